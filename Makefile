@@ -1,0 +1,34 @@
+# The two commands: `make report` (the main job) and `make test` (the test suite).
+# Both create .venv, install the package and fetch the dataset when missing.
+# Set HLSTUDY_DATA_FROM=DIR to copy the dataset from a local folder instead of downloading.
+
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: report test data lint bench clean
+
+report: data
+	$(BIN)/hlstudy report
+
+test: data
+	$(BIN)/python -m pytest
+
+data: $(STAMP)
+	$(BIN)/hlstudy data fetch
+
+lint: $(STAMP)
+	$(BIN)/ruff check hlstudy tests benchmarks conftest.py
+
+bench: data
+	$(BIN)/python -m pytest benchmarks -o python_files="bench_*.py" --benchmark-only -p no:cacheprovider
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[test]"
+	touch $(STAMP)
+
+clean:
+	rm -rf $(VENV) .pytest_cache

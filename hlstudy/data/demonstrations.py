@@ -1,0 +1,167 @@
+"""Loader of the human demonstration files (``human/<Letter>_<Case>.csv``, 40 Hz).
+
+Raw columns: ``participant, repetition, x_mm, y_mm, time, force_N``; one file per
+character, trajectories one after another.  The tidy frame has one row per sample:
+
+============  =====  ===========================================================
+column        unit   meaning
+============  =====  ===========================================================
+char_id       -      registry id (ordered categorical, registry order)
+letter        -      ``A``..``Z``
+case          -      ``Uppercase`` / ``Lowercase``
+participant   -      demonstrator id (1..22)
+repetition    -      repetition (1..3)
+sample        -      0-based index of the sample within its trajectory (file order)
+t_s           s      time stamp as recorded
+x_mm, y_mm    mm     pen position on the screen (0.077 mm pixels)
+force_n       N      normal force (>= 0)
+============  =====  ===========================================================
+
+Known quirks are kept, not dropped, and reported by :func:`find_time_quirks`: three
+``P_Lowercase`` trajectories have a time reset inside the record (the clock restarts near
+0 part-way through), so two of them do not start at t = 0.  :func:`continuous_time` gives
+a monotone clock for kinematics.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from hlstudy.characters import CHAR_IDS, char_id_categorical, get_character
+from hlstudy.data.csvfile import read_numeric_csv
+from hlstudy.errors import DatasetError, InputFileError
+
+HUMAN_COLUMNS = ("participant", "repetition", "x_mm", "y_mm", "time", "force_N")
+TRAJECTORY_KEYS = ["char_id", "participant", "repetition"]
+
+
+def character_from_filename(path: Path, prefix: str = "") -> str:
+    """The registry id a data file is named after (``RL_A_Uppercase.csv`` -> ``A_Uppercase``)."""
+    stem = path.stem
+    if prefix and stem.startswith(prefix):
+        stem = stem[len(prefix):]
+    if stem not in CHAR_IDS:
+        raise InputFileError(
+            path, f"unknown character name {stem!r} in the file name (expected e.g. "
+            f"{prefix}A_Uppercase.csv ... {prefix}Z_Lowercase.csv)"
+        )
+    return stem
+
+
+def list_character_files(folder: Path, prefix: str = "") -> list[tuple[str, Path]]:
+    """``(char_id, path)`` for every CSV in ``folder``, in registry order; names checked."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise DatasetError(
+            f"no dataset folder {folder}; run `hlstudy data fetch` (or `--from DIR`) first"
+        )
+    found = [(character_from_filename(p, prefix), p) for p in sorted(folder.glob("*.csv"))]
+    if not found:
+        raise DatasetError(f"{folder} holds no CSV files; run `hlstudy data fetch` first")
+    order = {c: i for i, c in enumerate(CHAR_IDS)}
+    return sorted(found, key=lambda item: order[item[0]])
+
+
+def read_demonstration_file(path: str | Path) -> pd.DataFrame:
+    """One human file as a tidy frame (see the module docstring for the columns).
+
+    >>> read_demonstration_file("demonstrations/human/B_Uppercase.csv").columns[:3].tolist()  # doctest: +SKIP
+    ['char_id', 'letter', 'case']
+    """
+    path = Path(path)
+    char_id = character_from_filename(path)
+    raw = read_numeric_csv(
+        path, HUMAN_COLUMNS, nonnegative=("force_N",), integer=("participant", "repetition")
+    )
+    character = get_character(char_id)
+    keys = raw["participant"].astype(np.int64) * 1000 + raw["repetition"].astype(np.int64)
+    # A trajectory's samples must be contiguous: a key that reappears later would be two
+    # recordings silently merged.
+    starts = keys.ne(keys.shift())
+    if int(starts.sum()) != keys.nunique():
+        again = keys[starts & keys.duplicated()].index[0]
+        raise InputFileError(
+            path, "trajectory (participant, repetition) appears in two separate blocks",
+            row=int(again) + 1, column="participant",
+        )
+    frame = pd.DataFrame(
+        {
+            "char_id": char_id_categorical([char_id] * len(raw)),
+            "letter": character.letter,
+            "case": character.case,
+            "participant": raw["participant"].astype(np.int64),
+            "repetition": raw["repetition"].astype(np.int64),
+            "sample": raw.groupby(keys, sort=False).cumcount().astype(np.int64),
+            "t_s": raw["time"].astype(float),
+            "x_mm": raw["x_mm"].astype(float),
+            "y_mm": raw["y_mm"].astype(float),
+            "force_n": raw["force_N"].astype(float),
+        }
+    )
+    return frame
+
+
+def load_demonstrations(folder: str | Path) -> pd.DataFrame:
+    """All human demonstration files of ``folder`` in one tidy frame, registry order.
+
+    >>> demos = load_demonstrations("demonstrations/human")  # doctest: +SKIP
+    >>> demos.groupby(["char_id", "participant", "repetition"], observed=True).ngroups  # doctest: +SKIP
+    3142
+    """
+    frames = [read_demonstration_file(path) for _, path in list_character_files(Path(folder))]
+    frame = pd.concat(frames, ignore_index=True)
+    frame["char_id"] = char_id_categorical(frame["char_id"].astype(str))
+    return frame
+
+
+def find_time_quirks(frame: pd.DataFrame) -> pd.DataFrame:
+    """Trajectories whose clock is not a simple monotone record starting at 0.
+
+    Returns one row per quirk: char_id, participant, repetition, kind (``time_reset``:
+    the time stamp drops inside the record; ``nonzero_start``: the first sample is not at
+    t = 0), sample (where), detail (text).
+
+    >>> find_time_quirks(load_demonstrations("demonstrations/human"))["kind"].value_counts().to_dict()  # doctest: +SKIP
+    {'time_reset': 3, 'nonzero_start': 2}
+    """
+    rows = []
+    for key, group in frame.groupby(TRAJECTORY_KEYS, observed=True, sort=True):
+        t = group["t_s"].to_numpy()
+        drops = np.flatnonzero(np.diff(t) < 0)
+        for i in drops:
+            rows.append((*key, "time_reset", int(i + 1),
+                         f"time drops from {t[i]:.4f} s to {t[i + 1]:.4f} s"))
+        if t[0] != 0:
+            rows.append((*key, "nonzero_start", 0, f"first time stamp {t[0]:.4f} s"))
+    quirks = pd.DataFrame(
+        rows, columns=[*TRAJECTORY_KEYS, "kind", "sample", "detail"]
+    )
+    quirks["char_id"] = char_id_categorical(quirks["char_id"].astype(str))
+    return quirks
+
+
+def continuous_time(frame: pd.DataFrame) -> pd.Series:
+    """A monotone clock per trajectory (s): resets are joined and the start shifted to 0.
+
+    After a reset the later part continues from the last time stamp before it plus the
+    trajectory's median sample interval, so the record keeps every sample in its file order.
+
+    >>> df = pd.DataFrame({"char_id": "A", "participant": 1, "repetition": 1,
+    ...                    "t_s": [0.1, 0.2, 0.0, 0.1]})
+    >>> continuous_time(df).round(3).tolist()
+    [0.0, 0.1, 0.2, 0.3]
+    """
+
+    def join(t: pd.Series) -> pd.Series:
+        values = t.to_numpy(dtype=float).copy()
+        steps = np.diff(values)
+        typical = float(np.median(steps[steps > 0])) if (steps > 0).any() else 0.0
+        for i in np.flatnonzero(steps < 0):
+            values[i + 1:] += values[i] + typical - values[i + 1]
+        return pd.Series(values - values[0], index=t.index)
+
+    keys = [frame[k] for k in TRAJECTORY_KEYS]
+    return frame["t_s"].groupby(keys, observed=True, group_keys=False).apply(join)

@@ -1,0 +1,89 @@
+"""Loader of the generated (GMM+GMR) trajectories (``generated/RL_<Letter>_<Case>.csv``).
+
+Raw columns, as the authors publish them and as the learner writes them:
+``Character,x (mm),y (mm),Force (N),Time (s),Contact (Yes/No)`` at 100 Hz.  The tidy frame:
+
+===========  ====  ==================================================
+column       unit  meaning
+===========  ====  ==================================================
+char_id      -     registry id (ordered categorical)
+letter       -     ``A``..``Z``
+case         -     ``Uppercase`` / ``Lowercase``
+sample       -     0-based row index within the file
+t_s          s     time stamp (10 ms grid)
+x_mm, y_mm   mm    commanded pen position
+force_n      N     commanded force (0 on pen-up rows)
+contact      -     bool, pen in contact (``Yes``) or lifted (``No``)
+===========  ====  ==================================================
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from hlstudy.characters import char_id_categorical, get_character
+from hlstudy.data.csvfile import read_numeric_csv
+from hlstudy.data.demonstrations import character_from_filename, list_character_files
+from hlstudy.errors import InputFileError
+
+GENERATED_PREFIX = "RL_"
+GENERATED_COLUMNS = ("Character", "x (mm)", "y (mm)", "Force (N)", "Time (s)", "Contact (Yes/No)")
+
+
+def read_generated_file(path: str | Path) -> pd.DataFrame:
+    """One generated trajectory file as a tidy frame (columns in the module docstring).
+
+    >>> read_generated_file("demonstrations/generated/RL_O_Lowercase.csv").contact.all()  # doctest: +SKIP
+    True
+    """
+    path = Path(path)
+    char_id = character_from_filename(path, GENERATED_PREFIX)
+    raw = read_numeric_csv(
+        path, GENERATED_COLUMNS[1:5], text=("Character", "Contact (Yes/No)"),
+        nonnegative=("Force (N)",),
+    )
+    wrong = np.flatnonzero((raw["Character"] != char_id).to_numpy())
+    if wrong.size:
+        raise InputFileError(
+            path, f"character {raw['Character'].iloc[wrong[0]]!r} does not match the file "
+            f"name ({char_id})", row=int(wrong[0]) + 1, column="Character",
+        )
+    contact_text = raw["Contact (Yes/No)"].astype(str).str.strip()
+    bad = np.flatnonzero(~contact_text.isin(["Yes", "No"]).to_numpy())
+    if bad.size:
+        raise InputFileError(
+            path, f"contact must be Yes or No, found {contact_text.iloc[bad[0]]!r}",
+            row=int(bad[0]) + 1, column="Contact (Yes/No)",
+        )
+    character = get_character(char_id)
+    return pd.DataFrame(
+        {
+            "char_id": char_id_categorical([char_id] * len(raw)),
+            "letter": character.letter,
+            "case": character.case,
+            "sample": np.arange(len(raw), dtype=np.int64),
+            "t_s": raw["Time (s)"].astype(float),
+            "x_mm": raw["x (mm)"].astype(float),
+            "y_mm": raw["y (mm)"].astype(float),
+            "force_n": raw["Force (N)"].astype(float),
+            "contact": (contact_text == "Yes").to_numpy(),
+        }
+    )
+
+
+def load_generated(folder: str | Path) -> pd.DataFrame:
+    """All generated trajectory files of ``folder`` in one tidy frame, registry order.
+
+    >>> load_generated("demonstrations/generated")["char_id"].nunique()  # doctest: +SKIP
+    52
+    """
+    frames = [
+        read_generated_file(path)
+        for _, path in list_character_files(Path(folder), GENERATED_PREFIX)
+    ]
+    frame = pd.concat(frames, ignore_index=True)
+    frame["char_id"] = char_id_categorical(frame["char_id"].astype(str))
+    return frame

@@ -1,0 +1,54 @@
+"""Where a project's folders are: one place, so no module guesses a path of its own.
+
+A *project* is a folder with ``demonstrations/``, ``ratings/``, ``questionnaires/`` and
+``figures/`` (this repository is one).  The root is the current directory unless
+``HLSTUDY_ROOT`` says otherwise; the dataset folder can be moved with ``HLSTUDY_DATA_DIR``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class ProjectPaths:
+    """The folders of one project.
+
+    >>> ProjectPaths.at("/tmp/p").ratings
+    PosixPath('/tmp/p/ratings')
+    """
+
+    root: Path
+    demonstrations: Path
+
+    @classmethod
+    def at(cls, root: str | Path, demonstrations: str | Path | None = None) -> ProjectPaths:
+        """Paths of the project rooted at ``root`` (dataset in ``root/demonstrations``)."""
+        root = Path(root)
+        return cls(root=root, demonstrations=Path(demonstrations or root / "demonstrations"))
+
+    @property
+    def human(self) -> Path:
+        """Folder of the 52 human demonstration CSV files."""
+        return self.demonstrations / "human"
+
+    @property
+    def generated(self) -> Path:
+        """Folder of the 52 generated (GMM+GMR) trajectory CSV files."""
+        return self.demonstrations / "generated"
+
+    @property
+    def ratings(self) -> Path:
+        """Folder of rating cohorts (``ratings/<cohort>/``)."""
+        return self.root / "ratings"
+
+    @property
+    def questionnaires(self) -> Path:
+        """Folder of questionnaire responses and the codebook."""
+        return self.root / "questionnaires"
+
+    @property
+    def figures(self) -> Path:
+        """Output folder of tables, figures and the report."""
+        return self.root / "figures"

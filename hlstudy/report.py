@@ -1,0 +1,67 @@
+"""``hlstudy report``: run every analysis step that the available data supports.
+
+Each step writes its outputs into the figures folder.  A failing step is reported by name
+with its reason; the other steps still run, and the exit status is non-zero.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from hlstudy.errors import HlstudyError
+from hlstudy.paths import ProjectPaths
+
+
+@dataclass(frozen=True)
+class Step:
+    """One report step: ``run(paths, out)`` returns the list of files it wrote."""
+
+    name: str
+    description: str
+    run: Callable[[ProjectPaths, Path], list[Path]]
+
+
+def _step_tables(paths: ProjectPaths, out: Path) -> list[Path]:
+    from hlstudy.data.summary import write_dataset_tables
+
+    return write_dataset_tables(paths.human, paths.generated, out)
+
+
+STEPS: tuple[Step, ...] = (
+    Step("tables", "Tables I and II from the demonstration and generated files", _step_tables),
+)
+
+
+def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False,
+               steps: tuple[Step, ...] = STEPS) -> int:
+    """Run ``steps`` in order; returns 0 if all succeeded, 1 otherwise.
+
+    >>> run_report(ProjectPaths.at("."))  # doctest: +SKIP
+    0
+    """
+    out = out or paths.figures
+    out.mkdir(parents=True, exist_ok=True)
+    failed: list[str] = []
+    for number, step in enumerate(steps, start=1):
+        started = time.perf_counter()
+        print(f"[{number}/{len(steps)}] {step.name}: {step.description} ...", flush=True)
+        try:
+            written = step.run(paths, out)
+        except Exception as exc:  # noqa: BLE001 - a failing step must not stop the others
+            failed.append(step.name)
+            print(f"    FAILED {step.name}: {exc}", file=sys.stderr, flush=True)
+            if not isinstance(exc, HlstudyError):
+                traceback.print_exc(file=sys.stderr)
+            continue
+        print(f"    done in {time.perf_counter() - started:.2f} s, {len(written)} files",
+              flush=True)
+    if failed:
+        print(f"report: {len(failed)} step(s) failed: {', '.join(failed)}", file=sys.stderr)
+        return 1
+    print(f"report: all {len(steps)} steps done; outputs in {out}")
+    return 0

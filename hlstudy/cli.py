@@ -62,6 +62,61 @@ def cmd_tables(args: argparse.Namespace, paths: ProjectPaths) -> int:
     return 0
 
 
+# ---------------------------------------------------------------- cohorts
+def cmd_cohort_add(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.cohorts.folders import add_cohort
+
+    report = add_cohort(paths, args.source, args.name, args.raw_min, args.raw_max,
+                        questionnaire=args.questionnaire, replace=args.replace, clip=args.clip,
+                        drop_personal=args.drop_personal, lab=args.lab, site=args.site,
+                        date=args.date, notes=args.notes)
+    print(report.describe())
+    return 0
+
+
+def cmd_cohort_list(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.cohorts.folders import cohort_overview
+
+    overview = cohort_overview(paths)
+    if overview.empty:
+        print(f"no cohorts under {paths.ratings}")
+        return 0
+    overview["simulated"] = overview["simulated"].map({True: "SIMULATED", False: "real"})
+    print(overview.to_string(index=False))
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from dataclasses import replace
+
+    from hlstudy.cohorts.simulate import SimulationParameters, write_simulated_cohort
+
+    params = SimulationParameters()
+    params = replace(params, n_raters=args.raters, seed=args.seed if args.seed is not None else params.seed)
+    for path in write_simulated_cohort(paths, args.name, params, replace_existing=args.replace):
+        print(f"wrote {path}")
+    print(f"SIMULATED cohort {args.name!r}: {params.n_raters} raters, seed {params.seed}")
+    return 0
+
+
+def cmd_ratings_describe(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.cohorts import load_study
+    from hlstudy.cohorts.describe import describe_json, describe_questionnaire, describe_tables
+    from hlstudy.tables import write_table
+
+    study = load_study(paths, args.cohort, allow_mixed=args.allow_mixed)
+    questionnaire = (describe_questionnaire(study.likert, study.codebook)
+                     if len(study.likert) else None)
+    if args.json:
+        _print_json(describe_json(study.ratings, questionnaire, study.simulated))
+        return 0
+    out = Path(args.out or paths.figures)
+    for table in describe_tables(study.ratings, questionnaire, study.simulated, list(study.cohorts)):
+        for path in write_table(table, out):
+            print(f"wrote {path}")
+    return 0
+
+
 # ---------------------------------------------------------------- report
 def cmd_report(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.report import run_report
@@ -110,6 +165,48 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
     p.add_argument("--generated", metavar="DIR",
                    help="folder of generated RL_*.csv files (e.g. a retrained set)")
+
+    cohort = sub.add_parser("cohort", help="add and list rater cohorts",
+                            description="Add and list rater cohorts (ratings/<cohort>/).",
+                            epilog="Example: hlstudy cohort add export.csv --name lab-b --raw-min 0 --raw-max 100")
+    cohort_sub = cohort.add_subparsers(dest="cohort_command", required=True, metavar="ACTION")
+    p = add("add", cmd_cohort_add,
+            "validate a rating export, then copy it into ratings/NAME/ (nothing written on error)",
+            "hlstudy cohort add export.csv --name paris-2027 --raw-min 0 --raw-max 1 "
+            "--questionnaire answers.csv", cohort_sub)
+    p.add_argument("source", metavar="SRC", help="rating file (long or wide; , or ; delimited)")
+    p.add_argument("--name", required=True, help="cohort name (folder name)")
+    p.add_argument("--raw-min", type=float, required=True, help="slider value at the left end")
+    p.add_argument("--raw-max", type=float, required=True, help="slider value at the right end")
+    p.add_argument("--questionnaire", metavar="FILE", help="questionnaire responses to copy along")
+    p.add_argument("--replace", action="store_true", help="overwrite an existing cohort")
+    p.add_argument("--clip", action="store_true", help="clip out-of-range values (count reported)")
+    p.add_argument("--drop-personal", action="store_true",
+                   help="leave personal-data columns (name, e-mail, ...) out of the copy")
+    for flag in ("lab", "site", "date", "notes"):
+        p.add_argument(f"--{flag}", default="", help=f"cohort.toml {flag}")
+    add("list", cmd_cohort_list, "list cohorts with counts and whether they are simulated",
+        "hlstudy cohort list", cohort_sub)
+
+    p = add("simulate", cmd_simulate,
+            "write a SIMULATED cohort from the calibrated, seeded generative model",
+            "hlstudy simulate --name simulated-paper --replace")
+    p.add_argument("--name", default="simulated-paper", help="cohort name (default: simulated-paper)")
+    p.add_argument("--raters", type=int, default=21, help="number of raters (default 21)")
+    p.add_argument("--seed", type=int, help="random seed (default: the committed cohort's)")
+    p.add_argument("--replace", action="store_true", help="overwrite an existing cohort")
+
+    ratings = sub.add_parser("ratings", help="descriptive results of the ratings",
+                             description="Descriptive results of ratings and questionnaires.",
+                             epilog="Example: hlstudy ratings describe --json")
+    ratings_sub = ratings.add_subparsers(dest="ratings_command", required=True, metavar="ACTION")
+    p = add("describe", cmd_ratings_describe,
+            "overall, per-rater, per-case, per-character statistics; Tables III and IV",
+            "hlstudy ratings describe --cohort simulated-paper --json", ratings_sub)
+    p.add_argument("--cohort", action="append", metavar="NAME", help="cohort to include (repeatable; default all)")
+    p.add_argument("--allow-mixed", action="store_true", help="allow simulated and real cohorts together")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
 
     p = add("report", cmd_report, "regenerate every table and figure into figures/",
             "hlstudy report --force")

@@ -32,8 +32,22 @@ def _step_tables(paths: ProjectPaths, out: Path) -> list[Path]:
     return write_dataset_tables(paths.human, paths.generated, out)
 
 
+def _step_ratings(paths: ProjectPaths, out: Path) -> list[Path]:
+    from hlstudy.cohorts import load_study
+    from hlstudy.cohorts.describe import describe_questionnaire, describe_tables
+    from hlstudy.tables import write_table
+
+    study = load_study(paths)
+    questionnaire = describe_questionnaire(study.likert, study.codebook) if len(study.likert) else None
+    written: list[Path] = []
+    for table in describe_tables(study.ratings, questionnaire, study.simulated, list(study.cohorts)):
+        written += write_table(table, out)
+    return written
+
+
 STEPS: tuple[Step, ...] = (
     Step("tables", "Tables I and II from the demonstration and generated files", _step_tables),
+    Step("ratings", "descriptive results of the rating cohorts and questionnaires", _step_ratings),
 )
 
 

@@ -1,0 +1,260 @@
+"""The project's own simulated rater cohort, calibrated to the paper's published numbers.
+
+The study's rating and questionnaire files are not public, so everything runs out of the box
+on a cohort drawn from this documented, seeded generative model.  Everything computed from
+it is marked SIMULATED.
+
+Ratings: a logit-normal model with crossed rater and character effects,
+
+    z[r, c] = mu + case_effect * (+1/2 Uppercase, -1/2 Lowercase) + u[r] + v[c] + e[r, c]
+    score   = 100 * sigmoid(z),   raw = raw_min + score / 100 * (raw_max - raw_min)
+
+* u[r]: rater leniency; the normal quantiles (Blom) times ``sd_rater`` in a seeded random
+  order over raters (so one cohort of 21 is not pushed around by the luck of 21 draws).
+* v[c]: character effect; the normal quantiles (Blom) times ``sd_character``, placed so that
+  the paper's three highest characters (o, S, c) and three lowest (F, j, k) get the extreme
+  quantiles in the paper's order, the other 46 in a seeded random order.
+* e[r, c]: N(0, ``sd_residual``) noise, double-centred (zero mean for every rater and every
+  character), so the design alone sets the ranking of raters and characters on the logit
+  scale and the paper's named extremes stay the extremes.
+
+Questionnaire answers: each Likert item has a latent normal cut at 1.5, 2.5, 3.5, 4.5
+(ordinal thresholds) whose location and scale give the paper's mean and SD (Tables III,
+IV) exactly in expectation; a cohort's answers are the item's quantiles at stratified
+probabilities, handed to raters in the order of a latent attitude (loading
+``attitude_loading``) so that items correlate as questionnaire items do.
+
+Calibration: :func:`calibrate` minimises, over (mu, case_effect, sd_rater, sd_character,
+sd_residual), the squared standardised distance between the *expected* cohort statistics
+(the mean over ``n_seeds`` simulated cohorts with common random numbers) and the paper's
+numbers.  The defaults below are its result, ``calibrate()`` with 100 seeds
+(``tests/test_simulate.py`` checks that they are a minimum of its misfit).  Expected values
+at the defaults: mean 71.9, SD 22.6, 81.5 % above 50, character means 57.5-84.1, case
+difference 1.0 points.  The one target it cannot reach is the rater-mean range: the
+paper's 50.02-96.15 is skewed to the top, and a normal rater effect gives about 43-92.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy import optimize, stats
+from scipy.special import expit
+
+from hlstudy.characters import CHAR_IDS, CHARACTERS
+from hlstudy.paths import ProjectPaths
+
+# The paper's results section (Sec. V-C, V-D; Tables III and IV).
+PAPER_RATINGS = {
+    "n": 1092, "mean": 71.50, "sd": 22.56, "n_above_50": 887, "share_above_50": 0.812,
+    "rater_mean_min": 50.02, "rater_mean_max": 96.15,
+    "uppercase_mean": 72.0, "uppercase_sd": 22.4, "lowercase_mean": 71.0, "lowercase_sd": 22.7,
+    "character_mean_min": 57.43, "character_mean_max": 83.95,
+    "highest": {"O_Lowercase": 83.95, "S_Uppercase": 82.38, "C_Lowercase": 81.76},
+    "lowest": {"F_Uppercase": 57.43, "J_Lowercase": 58.95, "K_Lowercase": 61.05},
+}
+PAPER_LIKERT = {  # column: (label, table, mean, sd)
+    "q_position": ("Geometric positioning", "influencing_factors", 3.71, 0.96),
+    "q_sequence": ("Trajectory sequence", "influencing_factors", 3.57, 1.03),
+    "q_force": ("Applied force", "influencing_factors", 3.52, 1.03),
+    "q_speed": ("Speed of motion", "influencing_factors", 2.81, 1.08),
+    "q_prefer_humanlike": ("Preference for human-like behaviour", "collaboration", 3.76, 0.62),
+    "q_predictability": ("Predictability", "collaboration", 3.52, 1.17),
+    "q_willingness": ("Willingness to collaborate", "collaboration", 3.43, 0.87),
+    "q_trust": ("Trust", "collaboration", 3.24, 0.94),
+}
+PAPER_DEMOGRAPHICS = {"n": 21, "male": 14, "female": 7, "age_min": 21, "age_max": 53,
+                      "age_mean": 27.24, "age_sd": 8.47}
+THRESHOLDS = np.array([1.5, 2.5, 3.5, 4.5])
+
+
+@dataclass(frozen=True)
+class SimulationParameters:
+    """Parameters of the simulated cohort (logit scale unless stated)."""
+
+    n_raters: int = 21
+    mu: float = 1.2824
+    case_effect: float = 0.0798
+    sd_rater: float = 0.882
+    sd_character: float = 0.3964
+    sd_residual: float = 1.1312
+    attitude_loading: float = 0.7
+    raw_min: float = 0.0
+    raw_max: float = 1.0
+    raw_decimals: int = 4
+    seed: int = 20260314
+
+
+def character_effects(sd_character: float, rng: np.random.Generator) -> np.ndarray:
+    """v[c] in registry order: Blom quantiles * sd, paper's extremes placed at the ends."""
+    n = len(CHAR_IDS)
+    quantiles = blom_quantiles(n) * sd_character
+    lowest = list(PAPER_RATINGS["lowest"])          # F, j, k  -> lowest three, in order
+    highest = list(PAPER_RATINGS["highest"])[::-1]  # c, S, o  -> highest three, o on top
+    middle = [c for c in CHAR_IDS if c not in lowest + highest]
+    order = lowest + [middle[i] for i in rng.permutation(len(middle))] + highest
+    effects = dict(zip(order, quantiles, strict=True))
+    return np.array([effects[c] for c in CHAR_IDS])
+
+
+def blom_quantiles(n: int) -> np.ndarray:
+    """Standard normal quantiles at the Blom plotting positions (i - 3/8) / (n + 1/4).
+
+    >>> blom_quantiles(3).round(3).tolist()
+    [-0.869, 0.0, 0.869]
+    """
+    return stats.norm.ppf((np.arange(1, n + 1) - 0.375) / (n + 0.25))
+
+
+def simulate_scores(params: SimulationParameters) -> pd.DataFrame:
+    """One cohort's scores: rater, char_id, trial (1..52, randomised order), score (0-100).
+
+    >>> simulate_scores(SimulationParameters(n_raters=3)).shape
+    (156, 4)
+    """
+    rng = np.random.default_rng(params.seed)
+    v = character_effects(params.sd_character, rng)
+    u = blom_quantiles(params.n_raters)[rng.permutation(params.n_raters)] * params.sd_rater
+    e = rng.standard_normal((params.n_raters, len(CHAR_IDS))) * params.sd_residual
+    e = e - e.mean(axis=0, keepdims=True) - e.mean(axis=1, keepdims=True) + e.mean()
+    case = np.array([0.5 if c.case == "Uppercase" else -0.5 for c in CHARACTERS])
+    z = params.mu + params.case_effect * case[None, :] + u[:, None] + v[None, :] + e
+    trials = np.argsort(rng.random((params.n_raters, len(CHAR_IDS))), axis=1).argsort(axis=1) + 1
+    width = len(str(params.n_raters))
+    return pd.DataFrame({
+        "rater": np.repeat([f"R{r + 1:0{width}d}" for r in range(params.n_raters)], len(CHAR_IDS)),
+        "char_id": np.tile(CHAR_IDS, params.n_raters),
+        "trial": trials.ravel(),
+        "score": 100.0 * expit(z).ravel(),
+    })
+
+
+def cohort_statistics(scores: pd.DataFrame) -> dict[str, float]:
+    """The paper's rating statistics of one cohort (mean, sd, share above 50, ranges)."""
+    s = scores["score"]
+    by_rater = scores.groupby("rater")["score"].mean()
+    by_char = scores.groupby("char_id", observed=True)["score"].mean()
+    upper = scores["char_id"].astype(str).str.endswith("Uppercase")
+    return {
+        "mean": float(s.mean()), "sd": float(s.std(ddof=1)), "share_above_50": float((s > 50).mean()),
+        "rater_mean_min": float(by_rater.min()), "rater_mean_max": float(by_rater.max()),
+        "character_mean_min": float(by_char.min()), "character_mean_max": float(by_char.max()),
+        "case_difference": float(s[upper].mean() - s[~upper].mean()),
+    }
+
+
+# target, scale (how far off counts as one unit of misfit)
+CALIBRATION_TARGETS = {
+    "mean": (PAPER_RATINGS["mean"], 0.5),
+    "sd": (PAPER_RATINGS["sd"], 0.5),
+    "share_above_50": (PAPER_RATINGS["share_above_50"], 0.01),
+    "rater_mean_min": (PAPER_RATINGS["rater_mean_min"], 3.0),
+    "rater_mean_max": (PAPER_RATINGS["rater_mean_max"], 1.5),
+    "character_mean_min": (PAPER_RATINGS["character_mean_min"], 1.5),
+    "character_mean_max": (PAPER_RATINGS["character_mean_max"], 1.5),
+    "case_difference": (PAPER_RATINGS["uppercase_mean"] - PAPER_RATINGS["lowercase_mean"], 0.5),
+}
+
+
+def expected_statistics(params: SimulationParameters, n_seeds: int = 100) -> dict[str, float]:
+    """Mean of :func:`cohort_statistics` over cohorts with seeds 0..n_seeds-1."""
+    runs = [cohort_statistics(simulate_scores(replace(params, seed=s))) for s in range(n_seeds)]
+    return {k: float(np.mean([r[k] for r in runs])) for k in runs[0]}
+
+
+def calibrate(n_seeds: int = 100, start: SimulationParameters | None = None) -> SimulationParameters:
+    """The documented search behind the default parameters (Nelder-Mead, common random numbers).
+
+    Takes about 55 s with the default 100 seeds; ``calibrate()`` gives the defaults.
+    """
+    start = start or SimulationParameters()
+    names = ("mu", "case_effect", "sd_rater", "sd_character", "sd_residual")
+
+    def misfit(x: np.ndarray) -> float:
+        if min(x[2:]) <= 0:
+            return 1e9
+        got = expected_statistics(replace(start, **dict(zip(names, x, strict=True))), n_seeds)
+        return float(sum(((got[k] - t) / w) ** 2 for k, (t, w) in CALIBRATION_TARGETS.items()))
+
+    x0 = np.array([getattr(start, n) for n in names])
+    result = optimize.minimize(misfit, x0, method="Nelder-Mead",
+                               options={"xatol": 1e-4, "fatol": 1e-3, "maxiter": 400})
+    return replace(start, **{n: round(float(v), 4) for n, v in zip(names, result.x, strict=True)})
+
+
+def likert_latent(mean: float, sd: float) -> tuple[float, float]:
+    """Location and scale of the latent normal whose 1-5 categories have this mean and SD."""
+
+    def moments(p: np.ndarray) -> np.ndarray:
+        cdf = stats.norm.cdf((THRESHOLDS - p[0]) / abs(p[1]))
+        probs = np.diff(np.concatenate([[0.0], cdf, [1.0]]))
+        k = np.arange(1, 6)
+        m = probs @ k
+        return np.array([m - mean, np.sqrt(probs @ (k - m) ** 2) - sd])
+
+    solution = optimize.fsolve(moments, x0=np.array([mean, sd]), full_output=True)
+    loc, scale = solution[0]
+    return float(loc), float(abs(scale))
+
+
+def simulate_questionnaire(params: SimulationParameters) -> pd.DataFrame:
+    """One row per rater: rater, the eight Likert items (1-5), age (years), gender."""
+    rng = np.random.default_rng([params.seed, 1])
+    n = params.n_raters
+    raters = simulate_scores(replace(params, n_raters=n))["rater"].unique()
+    probs = (np.arange(n) + rng.random(n)) / n  # stratified: one draw per n-tile
+    attitude = rng.standard_normal(n)
+    columns: dict[str, object] = {"rater": raters}
+    lam = params.attitude_loading
+    for column, (_, _, mean, sd) in PAPER_LIKERT.items():
+        loc, scale = likert_latent(mean, sd)
+        answers = np.searchsorted(THRESHOLDS, loc + scale * stats.norm.ppf(np.sort(rng.permutation(probs)))) + 1
+        latent = lam * attitude + np.sqrt(1 - lam**2) * rng.standard_normal(n)
+        ranks = np.argsort(np.argsort(latent))
+        columns[column] = answers[ranks]
+    d = PAPER_DEMOGRAPHICS
+    spread = d["age_mean"] - d["age_min"]
+    sigma = np.sqrt(np.log1p((d["age_sd"] / spread) ** 2))
+    excess = np.exp(np.log(spread) - sigma**2 / 2 + sigma * stats.norm.ppf(rng.permutation(probs)))
+    columns["age"] = np.clip(np.round(d["age_min"] + excess), d["age_min"], d["age_max"]).astype(int)
+    gender = np.array(["male"] * round(d["male"] * n / d["n"]) + ["female"] * n)[:n]
+    columns["gender"] = gender[rng.permutation(n)]
+    return pd.DataFrame(columns)
+
+
+def write_simulated_cohort(paths: ProjectPaths, name: str = "simulated-paper",
+                           params: SimulationParameters | None = None, replace_existing: bool = False) -> list[Path]:
+    """Write ``ratings/NAME/`` (cohort.toml, ratings.csv) and ``questionnaires/NAME/responses.csv``.
+
+    ratings.csv is long: rater, character, trial, value (raw slider position on
+    [raw_min, raw_max], ``raw_decimals`` decimals).
+
+    >>> write_simulated_cohort(ProjectPaths.at("."))  # doctest: +SKIP
+    """
+    from hlstudy.cohorts.folders import CohortError, CohortMeta
+
+    params = params or SimulationParameters()
+    folder = paths.ratings / name
+    if folder.exists() and not replace_existing:
+        raise CohortError(f"cohort {name!r} exists at {folder}; pass --replace to overwrite it")
+    scores = simulate_scores(params)
+    raw = params.raw_min + scores["score"] / 100.0 * (params.raw_max - params.raw_min)
+    ratings = pd.DataFrame({"rater": scores["rater"], "character": scores["char_id"],
+                            "trial": scores["trial"], "value": raw.round(params.raw_decimals)})
+    settings = ", ".join(f"{k}={v}" for k, v in asdict(params).items())
+    meta = CohortMeta(
+        name=name, raw_min=params.raw_min, raw_max=params.raw_max, simulated=True,
+        lab="hlstudy simulator (no real raters)", site="", date="",
+        notes="SIMULATED cohort from hlstudy.cohorts.simulate, calibrated to the paper's published "
+              f"summary numbers; not real data. Parameters: {settings}",
+    )
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "cohort.toml").write_text(meta.to_toml(), encoding="utf-8")
+    ratings.to_csv(folder / "ratings.csv", index=False, lineterminator="\n")
+    q_folder = paths.questionnaires / name
+    q_folder.mkdir(parents=True, exist_ok=True)
+    simulate_questionnaire(params).to_csv(q_folder / "responses.csv", index=False, lineterminator="\n")
+    return [folder / "cohort.toml", folder / "ratings.csv", q_folder / "responses.csv"]

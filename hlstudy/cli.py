@@ -117,6 +117,34 @@ def cmd_ratings_describe(args: argparse.Namespace, paths: ProjectPaths) -> int:
     return 0
 
 
+# ---------------------------------------------------------------- models
+def cmd_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    import pandas as pd
+
+    from hlstudy.cohorts import load_study
+    from hlstudy.models import attach_covariates, fit_rating_model, model_json, model_tables
+    from hlstudy.models.reliability import rater_icc
+    from hlstudy.tables import write_table
+
+    study = load_study(paths, args.cohort, allow_mixed=args.allow_mixed)
+    ratings = study.ratings
+    terms = ["case"] + (["cohort"] if ratings["cohort"].nunique() > 1 else [])
+    if args.interaction:
+        terms.append("case:cohort")
+    if args.covariates:
+        ratings = attach_covariates(ratings, pd.read_csv(args.covariates), source=args.covariates)
+        terms += [t for t in (args.terms or "").split(",") if t]
+    result = fit_rating_model(ratings, terms, simulated=study.simulated, bootstrap=args.bootstrap, seed=args.seed)
+    icc = rater_icc(ratings)
+    if args.json:
+        _print_json(model_json(result, icc))
+        return 0
+    for table in model_tables(result, icc, list(study.cohorts)):
+        for path in write_table(table, Path(args.out or paths.figures)):
+            print(f"wrote {path}")
+    return 0
+
+
 # ---------------------------------------------------------------- report
 def cmd_report(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.report import run_report
@@ -205,6 +233,19 @@ def build_parser() -> argparse.ArgumentParser:
             "hlstudy ratings describe --cohort simulated-paper --json", ratings_sub)
     p.add_argument("--cohort", action="append", metavar="NAME", help="cohort to include (repeatable; default all)")
     p.add_argument("--allow-mixed", action="store_true", help="allow simulated and real cohorts together")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
+
+    p = add("model", cmd_model,
+            "crossed mixed model score ~ case + (1|rater) + (1|character), REML, Satterthwaite df",
+            "hlstudy model --covariates features.csv --terms ldlj --json")
+    p.add_argument("--cohort", action="append", metavar="NAME", help="cohort to include (repeatable; default all)")
+    p.add_argument("--allow-mixed", action="store_true", help="allow simulated and real cohorts together")
+    p.add_argument("--covariates", metavar="FILE", help="CSV of per-character covariates (a character column)")
+    p.add_argument("--terms", metavar="NAME[,NAME]", help="covariate columns to add as fixed effects")
+    p.add_argument("--interaction", action="store_true", help="add case:cohort")
+    p.add_argument("--bootstrap", type=int, default=0, metavar="N", help="parametric-bootstrap LRT with N draws")
+    p.add_argument("--seed", type=int, default=1, help="bootstrap seed (default 1)")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
 

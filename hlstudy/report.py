@@ -45,9 +45,29 @@ def _step_ratings(paths: ProjectPaths, out: Path) -> list[Path]:
     return written
 
 
+def _step_model(paths: ProjectPaths, out: Path) -> list[Path]:
+    import json
+
+    from hlstudy.cohorts import load_study
+    from hlstudy.models import fit_rating_model, model_json, model_tables
+    from hlstudy.models.reliability import rater_icc
+    from hlstudy.tables import write_table
+
+    study = load_study(paths)
+    result = fit_rating_model(study.ratings, simulated=study.simulated)
+    icc = rater_icc(study.ratings)
+    written: list[Path] = []
+    for table in model_tables(result, icc, list(study.cohorts)):
+        written += write_table(table, out)
+    target = out / "model.json"
+    target.write_text(json.dumps(model_json(result, icc), indent=2) + "\n")
+    return [*written, target]
+
+
 STEPS: tuple[Step, ...] = (
     Step("tables", "Tables I and II from the demonstration and generated files", _step_tables),
     Step("ratings", "descriptive results of the rating cohorts and questionnaires", _step_ratings),
+    Step("model", "crossed mixed model with Satterthwaite inference, logit sensitivity, ICC", _step_model),
 )
 
 

@@ -1,0 +1,221 @@
+"""REML/ML fits of linear mixed models with two crossed random intercepts (rater, character).
+
+    y = X beta + Z_a a + Z_b b + e,   a ~ N(0, s_a^2 I), b ~ N(0, s_b^2 I), e ~ N(0, s^2 I)
+
+The criterion is lme4's profiled deviance (Bates, Maechler, Bolker & Walker 2015, "Fitting
+Linear Mixed-Effects Models Using lme4", J Stat Softw 67(1), eqs. 34-42) in the relative
+covariance factor theta = (s_a / s, s_b / s).  Instead of a sparse Cholesky of the whole
+system, the structure is used directly: factor ``a`` (raters: many levels) has a diagonal
+block in Z'Z, so eliminating it leaves a dense system of size (levels of b + p) only - 52
+characters plus the fixed effects - whatever the number of raters.  Everything is computed
+from sufficient statistics (counts and cross-products, built once with ``bincount``), so a
+criterion evaluation costs O(levels_a * levels_b^2) and never touches the n ratings.
+
+The criterion is minimised from several starting points with two optimisers; the best is
+kept, disagreement is reported, and a variance at zero is flagged as a singular fit.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from scipy import linalg, optimize
+
+
+@dataclass(frozen=True)
+class CrossedData:
+    """Sufficient statistics of y, X and two grouping factors (a: large, b: small)."""
+
+    n: int
+    p: int
+    n_a: int
+    n_b: int
+    count_a: np.ndarray          # (n_a,)
+    count_b: np.ndarray          # (n_b,)
+    count_ab: np.ndarray         # (n_a, n_b)
+    za_x: np.ndarray             # (n_a, p)
+    zb_x: np.ndarray             # (n_b, p)
+    xtx: np.ndarray              # (p, p)
+    za_y: np.ndarray             # (n_a,)
+    zb_y: np.ndarray             # (n_b,)
+    xty: np.ndarray              # (p,)
+    yty: float
+
+    @classmethod
+    def build(cls, y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray) -> CrossedData:
+        """From the response, design and integer codes (0..levels-1) of the two factors."""
+        n, p = x.shape
+        n_a, n_b = int(a.max()) + 1, int(b.max()) + 1
+        za_x = np.column_stack([np.bincount(a, weights=x[:, j], minlength=n_a) for j in range(p)])
+        zb_x = np.column_stack([np.bincount(b, weights=x[:, j], minlength=n_b) for j in range(p)])
+        return cls(
+            n=n, p=p, n_a=n_a, n_b=n_b,
+            count_a=np.bincount(a, minlength=n_a).astype(float),
+            count_b=np.bincount(b, minlength=n_b).astype(float),
+            count_ab=np.bincount(a * n_b + b, minlength=n_a * n_b).reshape(n_a, n_b).astype(float),
+            za_x=za_x, zb_x=zb_x, xtx=x.T @ x,
+            za_y=np.bincount(a, weights=y, minlength=n_a), zb_y=np.bincount(b, weights=y, minlength=n_b),
+            xty=x.T @ y, yty=float(y @ y),
+        )
+
+
+@dataclass(frozen=True)
+class Solution:
+    """Everything the criterion computes at one theta."""
+
+    logdet_random: float   # log |Lambda' Z'Z Lambda + I|
+    logdet_fixed: float    # log |R_X|^2
+    pwrss: float           # penalised weighted residual sum of squares r^2
+    beta: np.ndarray
+    rx_inv: np.ndarray     # (R_X' R_X)^-1 = Cov(beta) / sigma^2
+    b_a: np.ndarray        # spherical random effects (u = theta * b)
+    b_b: np.ndarray
+
+
+def solve(data: CrossedData, theta: np.ndarray) -> Solution:
+    """The penalised least-squares solution at ``theta`` (Bates et al. 2015, sec. 3.2-3.4)."""
+    ta, tb = float(theta[0]), float(theta[1])
+    d_a = ta * ta * data.count_a + 1.0                       # diagonal block of factor a
+    # rows of the blocks coupling factor a with (factor b, fixed effects)
+    couple = np.hstack([ta * tb * data.count_ab, ta * data.za_x])  # (n_a, n_b + p)
+    rhs_a = ta * data.za_y
+    top = np.block([
+        [tb * tb * np.diag(data.count_b) + np.eye(data.n_b), tb * data.zb_x],
+        [tb * data.zb_x.T, data.xtx],
+    ])
+    scaled = couple / d_a[:, None]
+    schur = top - couple.T @ scaled
+    rhs = np.concatenate([tb * data.zb_y, data.xty]) - scaled.T @ rhs_a
+    chol = linalg.cholesky(schur, lower=True, check_finite=False)
+    diag = np.log(np.diag(chol))
+    sol = linalg.cho_solve((chol, True), rhs, check_finite=False)
+    b_a = (rhs_a - couple @ sol) / d_a
+    pwrss = data.yty - b_a @ rhs_a - sol @ np.concatenate([tb * data.zb_y, data.xty])
+    # Cov(beta)/sigma^2 is the inverse of the Schur complement of the fixed block.
+    l_xx = chol[data.n_b:, data.n_b:]
+    rx_inv = linalg.cho_solve((l_xx, True), np.eye(data.p), check_finite=False)
+    return Solution(
+        logdet_random=float(np.log(d_a).sum() + 2 * diag[:data.n_b].sum()),
+        logdet_fixed=float(2 * diag[data.n_b:].sum()),
+        pwrss=float(max(pwrss, 1e-300)), beta=sol[data.n_b:], rx_inv=rx_inv,
+        b_a=b_a, b_b=sol[:data.n_b],
+    )
+
+
+def profiled_deviance(data: CrossedData, theta: np.ndarray, reml: bool = True) -> float:
+    """lme4's profiled deviance (REML criterion when ``reml``) at ``theta``."""
+    s = solve(data, theta)
+    if reml:
+        dof = data.n - data.p
+        return s.logdet_random + s.logdet_fixed + dof * (1 + np.log(2 * np.pi * s.pwrss / dof))
+    return s.logdet_random + data.n * (1 + np.log(2 * np.pi * s.pwrss / data.n))
+
+
+def deviance(data: CrossedData, varpar: np.ndarray, reml: bool = True) -> float:
+    """The (not profiled) deviance in lmerTest's parameters ``(theta_a, theta_b, sigma)``."""
+    s = solve(data, varpar[:2])
+    sigma2 = float(varpar[2]) ** 2
+    dof = data.n - data.p if reml else data.n
+    extra = s.logdet_fixed if reml else 0.0
+    return s.logdet_random + extra + dof * np.log(2 * np.pi * sigma2) + s.pwrss / sigma2
+
+
+@dataclass(frozen=True)
+class CrossedFit:
+    """A fitted crossed random-intercept model (learned attributes)."""
+
+    names: tuple[str, ...]
+    beta: np.ndarray
+    cov_beta: np.ndarray
+    theta: np.ndarray
+    sigma: float
+    criterion: float
+    reml: bool
+    n: int
+    levels: tuple[int, int]
+    factor_names: tuple[str, str]
+    singular: bool
+    optimiser_spread: float
+    optimiser_agree: int
+    data: CrossedData = field(repr=False)
+    random_effects: tuple[np.ndarray, np.ndarray] = field(repr=False)
+
+    @property
+    def variances(self) -> dict[str, float]:
+        """Variance components on the response scale: factor a, factor b, residual."""
+        s2 = self.sigma**2
+        return {self.factor_names[0]: float(self.theta[0] ** 2 * s2),
+                self.factor_names[1]: float(self.theta[1] ** 2 * s2), "residual": float(s2)}
+
+    @property
+    def se(self) -> np.ndarray:
+        """Standard errors of the fixed effects."""
+        return np.sqrt(np.diag(self.cov_beta))
+
+    def fixed_frame(self) -> pd.DataFrame:
+        """Estimate and SE per fixed effect."""
+        return pd.DataFrame({"estimate": self.beta, "se": self.se}, index=list(self.names))
+
+
+def _minimise(data: CrossedData, reml: bool, starts: list[np.ndarray]) -> tuple[np.ndarray, float, float, int]:
+    """Best theta over (L-BFGS-B, bounded Nelder-Mead) x starts; also the criterion spread
+    and how many runs reached the best value (to 1e-6)."""
+
+    def f(t: np.ndarray) -> float:
+        try:
+            return profiled_deviance(data, np.abs(t), reml)
+        except linalg.LinAlgError:
+            # Far out in theta the fixed block loses precision; such a point is never optimal.
+            return np.inf
+
+    # theta is a ratio of SDs; 1e3 (a random-effect SD 1000 times the residual one) is far
+    # beyond any rating study and keeps the system well conditioned.
+    bounds = [(0, 1e3), (0, 1e3)]
+    results = []
+    for x0 in starts:
+        r1 = optimize.minimize(f, x0, method="L-BFGS-B", bounds=bounds,
+                               options={"ftol": 1e-14, "gtol": 1e-10})
+        results.append((float(r1.fun), np.abs(r1.x)))
+        r2 = optimize.minimize(f, x0, method="Nelder-Mead", bounds=bounds,
+                               options={"xatol": 1e-7, "fatol": 1e-8, "maxiter": 1000})
+        results.append((float(r2.fun), np.abs(r2.x)))
+    best = min(results, key=lambda r: r[0])
+    spread = max(r[0] for r in results) - best[0]
+    n_agree = sum(r[0] - best[0] < 1e-6 for r in results)
+    return best[1], best[0], spread, n_agree
+
+
+def fit_crossed(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, names: list[str],
+                factor_names: tuple[str, str] = ("rater", "character"), reml: bool = True,
+                starts: list[np.ndarray] | None = None) -> CrossedFit:
+    """Fit ``y ~ X + (1|a) + (1|b)`` by REML (or ML); ``a``, ``b`` integer codes.
+
+    >>> rng = np.random.default_rng(0); a = np.repeat(np.arange(30), 10); b = np.tile(np.arange(10), 30)
+    >>> y = 5 + rng.normal(size=30)[a] + rng.normal(size=10)[b] + rng.normal(size=300)
+    >>> fit = fit_crossed(y, np.ones((300, 1)), a, b, ["Intercept"])
+    >>> round(fit.sigma, 2)
+    1.01
+    """
+    data = CrossedData.build(np.asarray(y, float), np.asarray(x, float), np.asarray(a), np.asarray(b))
+    starts = starts or [np.array([1.0, 1.0]), np.array([0.3, 0.3]), np.array([2.0, 0.5]), np.array([0.5, 2.0])]
+    theta, criterion, spread, n_agree = _minimise(data, reml, starts)
+    if n_agree < 2 and len(starts) > 1:
+        # A poor optimum from one start is common with crossed components (the reason for
+        # several starts); an optimum that only one run found is not yet confirmed.
+        warnings.warn(f"only one of {2 * len(starts)} optimiser runs reached the best "
+                      f"{'REML' if reml else 'ML'} criterion (spread {spread:.3g}); check the fit",
+                      RuntimeWarning, stacklevel=2)
+    s = solve(data, theta)
+    dof = data.n - data.p if reml else data.n
+    sigma2 = s.pwrss / dof
+    return CrossedFit(
+        names=tuple(names), beta=s.beta, cov_beta=sigma2 * s.rx_inv, theta=theta,
+        sigma=float(np.sqrt(sigma2)), criterion=criterion, reml=reml, n=data.n,
+        levels=(data.n_a, data.n_b), factor_names=factor_names,
+        singular=bool(np.any(theta < 1e-4)), optimiser_spread=float(spread), optimiser_agree=int(n_agree),
+        data=data,
+        random_effects=(theta[0] * s.b_a * np.sqrt(sigma2), theta[1] * s.b_b * np.sqrt(sigma2)),
+    )

@@ -1,0 +1,106 @@
+"""Small-sample inference for the crossed model: Satterthwaite t tests and a parametric
+bootstrap likelihood-ratio test.
+
+Satterthwaite degrees of freedom follow lmerTest (Kuznetsova, Brockhoff & Christensen 2017,
+"lmerTest Package: Tests in Linear Mixed Effects Models", J Stat Softw 82(13)): with the
+variance parameters ``varpar = (theta_rater, theta_character, sigma)``, ``A = 2 H^-1`` the
+asymptotic covariance of their REML estimates (H the Hessian of the REML deviance), and
+``C(varpar) = sigma^2 (R_X'R_X)^-1`` the covariance of the fixed effects,
+
+    df_j = 2 C_jj^2 / (g_j' A g_j),   g_j = d C_jj / d varpar,
+
+with H and g by central differences.  Variance parameters at the boundary (a singular fit)
+are held fixed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+from hlstudy.models.crossed import CrossedFit, deviance, fit_crossed, solve
+
+
+def _varpar(fit: CrossedFit) -> np.ndarray:
+    return np.array([fit.theta[0], fit.theta[1], fit.sigma])
+
+
+def _cov_beta(fit: CrossedFit, varpar: np.ndarray) -> np.ndarray:
+    return varpar[2] ** 2 * solve(fit.data, varpar[:2]).rx_inv
+
+
+def _hessian(f, x: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    k = len(x)
+    h = np.zeros((k, k))
+    for i in range(k):
+        for j in range(i, k):
+            ei, ej = np.eye(k)[i] * steps[i], np.eye(k)[j] * steps[j]
+            h[i, j] = h[j, i] = (f(x + ei + ej) - f(x + ei - ej) - f(x - ei + ej) + f(x - ei - ej)) / (
+                4 * steps[i] * steps[j])
+    return h
+
+
+def satterthwaite(fit: CrossedFit) -> tuple[np.ndarray, np.ndarray]:
+    """Satterthwaite df and t-test p-values, one per fixed effect (REML fits only).
+
+    >>> df, p = satterthwaite(fit)  # doctest: +SKIP
+    """
+    if not fit.reml:
+        raise ValueError("Satterthwaite degrees of freedom need a REML fit")
+    full = _varpar(fit)
+    free = np.flatnonzero(np.concatenate([fit.theta >= 1e-4, [True]]))
+    x0 = full[free]
+    steps = np.maximum(np.abs(x0), 1e-2) * 1e-4
+
+    def embed(x: np.ndarray) -> np.ndarray:
+        v = full.copy()
+        v[free] = x
+        return v
+
+    hess = _hessian(lambda x: deviance(fit.data, embed(x), reml=True), x0, steps)
+    a_cov = 2.0 * np.linalg.inv(hess)
+    base = np.diag(_cov_beta(fit, full))
+    grads = np.zeros((len(free), fit.data.p))
+    for k in range(len(free)):
+        e = np.zeros(len(free))
+        e[k] = steps[k]
+        grads[k] = (np.diag(_cov_beta(fit, embed(x0 + e))) - np.diag(_cov_beta(fit, embed(x0 - e)))) / (2 * steps[k])
+    denom = np.einsum("kj,kl,lj->j", grads, a_cov, grads)
+    df = 2.0 * base**2 / denom
+    t = fit.beta / np.sqrt(base)
+    return df, 2.0 * stats.t.sf(np.abs(t), df)
+
+
+def z_pvalues(fit: CrossedFit) -> np.ndarray:
+    """Wald z-test p-values (what statsmodels MixedLM reports): anti-conservative here."""
+    return 2.0 * stats.norm.sf(np.abs(fit.beta / fit.se))
+
+
+def parametric_bootstrap_lrt(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray,
+                             drop: list[int], n_boot: int, seed: int) -> dict[str, float]:
+    """Parametric-bootstrap likelihood-ratio test of dropping columns ``drop`` of ``x``.
+
+    ML fits of the full and reduced models; the reduced model's estimates simulate
+    ``n_boot`` data sets (seeded), both models are refitted to each, and
+    p = (1 + #{LR* >= LR}) / (n_boot + 1).  Also returns the chi-square p of the LR.
+    """
+    keep = [j for j in range(x.shape[1]) if j not in drop]
+    names = [f"x{j}" for j in range(x.shape[1])]
+    full = fit_crossed(y, x, a, b, names, reml=False)
+    reduced = fit_crossed(y, x[:, keep], a, b, [names[j] for j in keep], reml=False)
+    lr = reduced.criterion - full.criterion
+    rng = np.random.default_rng(seed)
+    var = list(reduced.variances.values())
+    mean = x[:, keep] @ reduced.beta
+    n_a, n_b = reduced.levels
+    exceed = 0
+    for _ in range(n_boot):
+        y_star = (mean + rng.normal(0, np.sqrt(var[0]), n_a)[a] + rng.normal(0, np.sqrt(var[1]), n_b)[b]
+                  + rng.normal(0, np.sqrt(var[2]), len(y)))
+        # Refits start from the fitted theta: the simulated data share the model's scale.
+        lr_star = (fit_crossed(y_star, x[:, keep], a, b, [names[j] for j in keep], reml=False,
+                               starts=[reduced.theta]).criterion
+                   - fit_crossed(y_star, x, a, b, names, reml=False, starts=[full.theta]).criterion)
+        exceed += lr_star >= lr - 1e-9
+    return {"lr": float(lr), "p_boot": float((1 + exceed) / (n_boot + 1)),
+            "p_chi2": float(stats.chi2.sf(max(lr, 0.0), len(drop))), "n_boot": int(n_boot), "seed": int(seed)}

@@ -1,0 +1,122 @@
+"""The crossed-REML engine against lme4/lmerTest (tests/R/reference.R) and statsmodels."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from hlstudy.models import fit_rating_model, logit_scores
+from hlstudy.models.crossed import fit_crossed
+from hlstudy.models.inference import parametric_bootstrap_lrt
+
+R_DIR = Path(__file__).parent / "R"
+REFERENCE = json.loads((R_DIR / "reference.json").read_text())
+
+
+def _ratings(name: str) -> pd.DataFrame:
+    frame = pd.read_csv(R_DIR / name).rename(columns={"character": "char_id"})
+    frame["char_id"] = pd.Categorical(frame["char_id"])
+    frame["cohort"] = "reference"
+    return frame
+
+
+@pytest.mark.parametrize("dataset, terms", [("case", ["case"]), ("covariate", ["case", "x"])])
+def test_agrees_with_lme4_and_lmertest(dataset, terms):
+    ref = REFERENCE[dataset]
+    result = fit_rating_model(_ratings(ref["file"]), terms)
+    assert result.fit.criterion == pytest.approx(ref["reml_criterion"], rel=1e-9)
+    for name, expected in ref["fixed"].items():
+        row = result.fixed.loc["Intercept" if name == "(Intercept)" else name]
+        assert row["estimate"] == pytest.approx(expected["estimate"], rel=1e-3, abs=1e-6)
+        assert row["se"] == pytest.approx(expected["se"], rel=1e-2)
+        assert row["df"] == pytest.approx(expected["df"], rel=1e-2)
+        assert row["p"] == pytest.approx(expected["p"], rel=5e-2)
+    for component, value in ref["variance"].items():
+        assert result.fit.variances[component] == pytest.approx(value, rel=1e-3)
+
+
+def test_covariate_t_test_is_less_optimistic_than_z():
+    result = fit_rating_model(_ratings("data_covariate.csv"), ["case", "x"])
+    row = result.fixed.loc["x"]
+    assert row["p"] > 2 * row["p_z"]
+
+
+def test_agrees_with_statsmodels_on_unbalanced_data():
+    import statsmodels.formula.api as smf
+
+    rng = np.random.default_rng(3)
+    a = np.repeat(np.arange(12), 15)
+    b = rng.integers(0, 9, size=a.size)
+    y = 3 + 2 * (b % 2) + rng.normal(0, 1.5, 12)[a] + rng.normal(0, 1.5, 9)[b] + rng.normal(size=a.size)
+    frame = pd.DataFrame({"y": y, "x": (b % 2).astype(float), "a": a, "b": b, "g": 1})
+    frame = frame.drop_duplicates(["a", "b"]).reset_index(drop=True)
+    ours = fit_crossed(frame["y"].to_numpy(), np.column_stack([np.ones(len(frame)), frame["x"]]),
+                       frame["a"].to_numpy(), frame["b"].to_numpy(), ["Intercept", "x"])
+    sm = smf.mixedlm("y ~ x", frame, groups="g", re_formula="0",
+                     vc_formula={"a": "0 + C(a)", "b": "0 + C(b)"}).fit(reml=True, method=["lbfgs", "powell"])
+    assert ours.beta == pytest.approx(sm.fe_params.to_numpy(), rel=1e-4)
+    # statsmodels' SEs differ from lme4's conditional ones by ~2e-3 on unbalanced data.
+    assert ours.se == pytest.approx(sm.bse_fe.to_numpy(), rel=5e-3)
+    assert [ours.variances["rater"], ours.variances["character"]] == pytest.approx(list(sm.vcomp), rel=1e-3)
+    assert ours.variances["residual"] == pytest.approx(sm.scale, rel=1e-3)
+
+
+def test_bad_start_is_guarded():
+    """From (0.5, 2) L-BFGS-B alone stops at a boundary optimum 27 units worse on this cohort."""
+    ref = _ratings("data_case.csv")
+    a = pd.factorize(ref["rater"])[0]
+    b = pd.factorize(ref["char_id"].astype(str))[0]
+    x = np.column_stack([np.ones(len(ref)), (ref["case"] == "Uppercase").astype(float)])
+    fit = fit_crossed(ref["score"].to_numpy(), x, a, b, ["Intercept", "caseUppercase"])
+    assert fit.criterion == pytest.approx(REFERENCE["case"]["reml_criterion"], rel=1e-9)
+    assert not fit.singular and fit.optimiser_agree >= 2
+
+
+def test_singular_fit_is_flagged():
+    rng = np.random.default_rng(0)
+    a = np.repeat(np.arange(20), 10)
+    b = np.tile(np.arange(10), 20)
+    noise = rng.normal(size=(20, 10))
+    noise -= noise.mean(axis=0, keepdims=True)  # every character mean exactly equal
+    y = rng.normal(0, 0.7, 20)[a] + noise.ravel()
+    fit = fit_crossed(y, np.ones((200, 1)), a, b, ["Intercept"])
+    assert fit.singular
+    assert fit.variances["character"] < 1e-6
+
+
+def test_bootstrap_is_seeded():
+    ref = _ratings("data_covariate.csv").iloc[:600]
+    a = pd.factorize(ref["rater"])[0]
+    b = pd.factorize(ref["char_id"].astype(str))[0]
+    x = np.column_stack([np.ones(len(ref)), ref["x"]])
+    first = parametric_bootstrap_lrt(ref["score"].to_numpy(), x, a, b, [1], n_boot=5, seed=9)
+    second = parametric_bootstrap_lrt(ref["score"].to_numpy(), x, a, b, [1], n_boot=5, seed=9)
+    assert first == second
+    assert 1 / 6 <= first["p_boot"] <= 1
+
+
+def test_logit_offset():
+    assert np.isfinite(logit_scores(np.array([0.0, 100.0, 50.0]))).all()
+    assert logit_scores(np.array([20.0, 80.0])).sum() == pytest.approx(0.0)
+
+
+def test_model_cli_json_and_tables(tmp_path, capsys):
+    from hlstudy.cli import main
+
+    repo = Path(__file__).resolve().parents[1]
+    covariates = tmp_path / "cov.csv"
+    pd.DataFrame({"character": [c.replace("_Uppercase", "_upper").replace("_Lowercase", "_lower")
+                                for c in __import__("hlstudy.characters").characters.CHAR_IDS],
+                  "ldlj": np.linspace(-1, 1, 52)}).to_csv(covariates, index=False)
+    assert main(["--root", str(repo), "model", "--covariates", str(covariates), "--terms", "ldlj", "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert set(payload["fixed"]) == {"Intercept", "caseUppercase", "ldlj"}
+    assert set(payload["fixed"]["ldlj"]) == {"estimate", "se", "df", "p", "p_z"}
+    assert set(payload["variance"]) == {"rater", "character", "residual"}
+    assert set(payload["icc"]) == {"ICC2_1", "ICC2_k"}
+    assert payload["simulated"] is True and payload["n"] == 1092
+    assert main(["--root", str(repo), "model", "--out", str(tmp_path)]) == 0
+    tex = (tmp_path / "model_fixed_effects.tex").read_text()
+    assert "SIMULATED" in tex and "REML" in tex and "Satterthwaite" in tex

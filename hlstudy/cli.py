@@ -102,7 +102,7 @@ def cmd_simulate(args: argparse.Namespace, paths: ProjectPaths) -> int:
 def cmd_ratings_describe(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.cohorts import load_study
     from hlstudy.cohorts.describe import describe_json, describe_questionnaire, describe_tables
-    from hlstudy.tables import write_table
+    from hlstudy.tables import write_tables
 
     study = load_study(paths, args.cohort, allow_mixed=args.allow_mixed)
     questionnaire = (describe_questionnaire(study.likert, study.codebook)
@@ -110,10 +110,9 @@ def cmd_ratings_describe(args: argparse.Namespace, paths: ProjectPaths) -> int:
     if args.json:
         _print_json(describe_json(study.ratings, questionnaire, study.simulated))
         return 0
-    out = Path(args.out or paths.figures)
-    for table in describe_tables(study.ratings, questionnaire, study.simulated, list(study.cohorts)):
-        for path in write_table(table, out):
-            print(f"wrote {path}")
+    for path in write_tables(describe_tables(study.ratings, questionnaire, study.simulated,
+                                             list(study.cohorts)), Path(args.out or paths.figures)):
+        print(f"wrote {path}")
     return 0
 
 
@@ -124,7 +123,7 @@ def cmd_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.cohorts import load_study
     from hlstudy.models import attach_covariates, fit_rating_model, model_json, model_tables
     from hlstudy.models.reliability import rater_icc
-    from hlstudy.tables import write_table
+    from hlstudy.tables import write_tables
 
     study = load_study(paths, args.cohort, allow_mixed=args.allow_mixed)
     ratings = study.ratings
@@ -139,9 +138,8 @@ def cmd_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
     if args.json:
         _print_json(model_json(result, icc))
         return 0
-    for table in model_tables(result, icc, list(study.cohorts)):
-        for path in write_table(table, Path(args.out or paths.figures)):
-            print(f"wrote {path}")
+    for path in write_tables(model_tables(result, icc, list(study.cohorts)), Path(args.out or paths.figures)):
+        print(f"wrote {path}")
     return 0
 
 
@@ -150,6 +148,14 @@ def cmd_report(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.report import run_report
 
     return run_report(paths, out=Path(args.out) if args.out else None, force=args.force)
+
+
+def _add_cohort_options(p: argparse.ArgumentParser) -> None:
+    """The options shared by every command that analyses cohorts."""
+    p.add_argument("--cohort", action="append", metavar="NAME", help="cohort to include (repeatable; default all)")
+    p.add_argument("--allow-mixed", action="store_true", help="allow simulated and real cohorts together")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -231,23 +237,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("describe", cmd_ratings_describe,
             "overall, per-rater, per-case, per-character statistics; Tables III and IV",
             "hlstudy ratings describe --cohort simulated-paper --json", ratings_sub)
-    p.add_argument("--cohort", action="append", metavar="NAME", help="cohort to include (repeatable; default all)")
-    p.add_argument("--allow-mixed", action="store_true", help="allow simulated and real cohorts together")
-    p.add_argument("--json", action="store_true", help="print the results as JSON")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
+    _add_cohort_options(p)
 
     p = add("model", cmd_model,
             "crossed mixed model score ~ case + (1|rater) + (1|character), REML, Satterthwaite df",
             "hlstudy model --covariates features.csv --terms ldlj --json")
-    p.add_argument("--cohort", action="append", metavar="NAME", help="cohort to include (repeatable; default all)")
-    p.add_argument("--allow-mixed", action="store_true", help="allow simulated and real cohorts together")
+    _add_cohort_options(p)
     p.add_argument("--covariates", metavar="FILE", help="CSV of per-character covariates (a character column)")
     p.add_argument("--terms", metavar="NAME[,NAME]", help="covariate columns to add as fixed effects")
     p.add_argument("--interaction", action="store_true", help="add case:cohort")
     p.add_argument("--bootstrap", type=int, default=0, metavar="N", help="parametric-bootstrap LRT with N draws")
     p.add_argument("--seed", type=int, default=1, help="bootstrap seed (default 1)")
-    p.add_argument("--json", action="store_true", help="print the results as JSON")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
 
     p = add("report", cmd_report, "regenerate every table and figure into figures/",
             "hlstudy report --force")

@@ -35,14 +35,11 @@ def _step_tables(paths: ProjectPaths, out: Path) -> list[Path]:
 def _step_ratings(paths: ProjectPaths, out: Path) -> list[Path]:
     from hlstudy.cohorts import load_study
     from hlstudy.cohorts.describe import describe_questionnaire, describe_tables
-    from hlstudy.tables import write_table
+    from hlstudy.tables import write_tables
 
     study = load_study(paths)
     questionnaire = describe_questionnaire(study.likert, study.codebook) if len(study.likert) else None
-    written: list[Path] = []
-    for table in describe_tables(study.ratings, questionnaire, study.simulated, list(study.cohorts)):
-        written += write_table(table, out)
-    return written
+    return write_tables(describe_tables(study.ratings, questionnaire, study.simulated, list(study.cohorts)), out)
 
 
 def _step_model(paths: ProjectPaths, out: Path) -> list[Path]:
@@ -51,14 +48,12 @@ def _step_model(paths: ProjectPaths, out: Path) -> list[Path]:
     from hlstudy.cohorts import load_study
     from hlstudy.models import fit_rating_model, model_json, model_tables
     from hlstudy.models.reliability import rater_icc
-    from hlstudy.tables import write_table
+    from hlstudy.tables import write_tables
 
     study = load_study(paths)
     result = fit_rating_model(study.ratings, simulated=study.simulated)
     icc = rater_icc(study.ratings)
-    written: list[Path] = []
-    for table in model_tables(result, icc, list(study.cohorts)):
-        written += write_table(table, out)
+    written = write_tables(model_tables(result, icc, list(study.cohorts)), out)
     target = out / "model.json"
     target.write_text(json.dumps(model_json(result, icc), indent=2) + "\n")
     return [*written, target]

@@ -104,3 +104,8 @@ def write_table(table: Table, folder: str | Path) -> list[Path]:
     paths[1].write_text(render_markdown(table))
     paths[2].write_text(render_latex(table))
     return paths
+
+
+def write_tables(tables: list[Table], folder: str | Path) -> list[Path]:
+    """:func:`write_table` for each table; all paths written, in order."""
+    return [path for table in tables for path in write_table(table, folder)]

@@ -250,9 +250,6 @@ def dataset_tables(summaries: dict) -> list[Table]:
 def write_dataset_tables(human_dir: str | Path, generated_dir: str | Path,
                          out: str | Path) -> list[Path]:
     """Write Tables I, II and the comparisons (CSV, Markdown, LaTeX) into ``out``."""
-    from hlstudy.tables import write_table
+    from hlstudy.tables import write_tables
 
-    written: list[Path] = []
-    for table in dataset_tables(dataset_summaries(human_dir, generated_dir)):
-        written += write_table(table, out)
-    return written
+    return write_tables(dataset_tables(dataset_summaries(human_dir, generated_dir)), out)

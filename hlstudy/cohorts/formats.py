@@ -42,7 +42,12 @@ PERSONAL_PATTERN = re.compile(
 _NUMBER = re.compile(r"^[+-]?(\d+([.,]\d*)?|[.,]\d+)([eE][+-]?\d+)?$")
 
 
-def _key(column: str) -> str:
+def column_key(column: str) -> str:
+    """A column name folded for matching: lower case, spaces and dashes as underscores.
+
+    >>> column_key(" Participant ID")
+    'participant_id'
+    """
     return re.sub(r"[\s\-]+", "_", str(column).strip().lower())
 
 
@@ -80,12 +85,12 @@ def personal_data_columns(columns: list[str]) -> list[str]:
     >>> personal_data_columns(["rater", "E-mail", "value", "Full Name"])
     ['E-mail', 'Full Name']
     """
-    return [c for c in columns if PERSONAL_PATTERN.match(_key(c))]
+    return [c for c in columns if PERSONAL_PATTERN.match(column_key(c))]
 
 
 def _find_column(path: Path, columns: list[str], aliases: tuple[str, ...], what: str,
                  required: bool) -> str | None:
-    found = [c for c in columns if _key(c) in aliases]
+    found = [c for c in columns if column_key(c) in aliases]
     if len(found) > 1:
         raise InputFileError(path, f"ambiguous {what} column: {found} all could be it; "
                                    "rename all but one", column=found[1])

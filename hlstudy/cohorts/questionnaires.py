@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hlstudy.cohorts.formats import RATER_ALIASES, _key, parse_number, personal_data_columns, sniff_delimiter
+from hlstudy.cohorts.formats import RATER_ALIASES, column_key, parse_number, personal_data_columns, sniff_delimiter
 from hlstudy.errors import InputFileError
 
 LIKERT_TABLES = ("influencing_factors", "collaboration")
@@ -110,7 +110,7 @@ def read_responses(path: str | Path, codebook: dict[str, Item], cohort: str = ""
         raise InputFileError(path, f"columns that look like personal data: {personal}; remove them "
                                    "or pass --drop-personal", column=personal[0])
     raw = raw.drop(columns=personal)
-    rater_cols = [c for c in raw.columns if _key(c) in RATER_ALIASES]
+    rater_cols = [c for c in raw.columns if column_key(c) in RATER_ALIASES]
     if len(rater_cols) != 1:
         raise InputFileError(path, f"need exactly one rater column, found {rater_cols}")
     rater_col = rater_cols[0]

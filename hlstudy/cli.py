@@ -176,10 +176,14 @@ def build_parser() -> argparse.ArgumentParser:
         p.set_defaults(handler=handler)
         return p
 
-    data = sub.add_parser("data", help="get and check the demonstration dataset",
-                          description="Get and check the public demonstration dataset.",
-                          epilog="Example: hlstudy data fetch --from ../shared/data/demonstrations")
-    data_sub = data.add_subparsers(dest="data_command", required=True, metavar="ACTION")
+    def group(name: str, help_: str, description: str, example: str):
+        """A command with actions of its own (``hlstudy data fetch``): returns their subparsers."""
+        p = sub.add_parser(name, help=help_, description=description, epilog=f"Example: {example}")
+        return p.add_subparsers(dest=f"{name}_command", required=True, metavar="ACTION")
+
+    data_sub = group(
+        "data", "get and check the demonstration dataset", "Get and check the public demonstration dataset.",
+                      "hlstudy data fetch --from ../shared/data/demonstrations")
     p = add("fetch", cmd_data_fetch,
             "download the pinned dataset (or copy it with --from) and verify every checksum",
             "hlstudy data fetch --from ../shared/data/demonstrations", data_sub)
@@ -200,10 +204,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--generated", metavar="DIR",
                    help="folder of generated RL_*.csv files (e.g. a retrained set)")
 
-    cohort = sub.add_parser("cohort", help="add and list rater cohorts",
-                            description="Add and list rater cohorts (ratings/<cohort>/).",
-                            epilog="Example: hlstudy cohort add export.csv --name lab-b --raw-min 0 --raw-max 100")
-    cohort_sub = cohort.add_subparsers(dest="cohort_command", required=True, metavar="ACTION")
+    cohort_sub = group(
+        "cohort", "add and list rater cohorts", "Add and list rater cohorts (ratings/<cohort>/).",
+                      "hlstudy cohort add export.csv --name lab-b --raw-min 0 --raw-max 100")
     p = add("add", cmd_cohort_add,
             "validate a rating export, then copy it into ratings/NAME/ (nothing written on error)",
             "hlstudy cohort add export.csv --name paris-2027 --raw-min 0 --raw-max 1 "
@@ -230,10 +233,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="random seed (default: the committed cohort's)")
     p.add_argument("--replace", action="store_true", help="overwrite an existing cohort")
 
-    ratings = sub.add_parser("ratings", help="descriptive results of the ratings",
-                             description="Descriptive results of ratings and questionnaires.",
-                             epilog="Example: hlstudy ratings describe --json")
-    ratings_sub = ratings.add_subparsers(dest="ratings_command", required=True, metavar="ACTION")
+    ratings_sub = group(
+        "ratings", "descriptive results of the ratings", "Descriptive results of ratings and questionnaires.",
+                      "hlstudy ratings describe --json")
     p = add("describe", cmd_ratings_describe,
             "overall, per-rater, per-case, per-character statistics; Tables III and IV",
             "hlstudy ratings describe --cohort simulated-paper --json", ratings_sub)

@@ -195,7 +195,7 @@ def _read_long(path: Path, raw: pd.DataFrame, rater_col: str, value_col: str,
     stamp_col = _find_column(path, columns, TIMESTAMP_ALIASES, "timestamp", required=False)
     cases = raw[case_col].tolist() if case_col else [None] * len(raw)
     char_ids = [
-        _character(path, spelling, case, i + 1, char_col if case is None else char_col)
+        _character(path, spelling, case, i + 1, char_col)
         for i, (spelling, case) in enumerate(zip(raw[char_col], cases, strict=True))
     ]
     frame = pd.DataFrame({

@@ -109,6 +109,16 @@ def blom_quantiles(n: int) -> np.ndarray:
     return stats.norm.ppf((np.arange(1, n + 1) - 0.375) / (n + 0.25))
 
 
+def rater_ids(n_raters: int) -> list[str]:
+    """Zero-padded rater ids of a simulated cohort.
+
+    >>> rater_ids(3)
+    ['R1', 'R2', 'R3']
+    """
+    width = len(str(n_raters))
+    return [f"R{r + 1:0{width}d}" for r in range(n_raters)]
+
+
 def simulate_scores(params: SimulationParameters) -> pd.DataFrame:
     """One cohort's scores: rater, char_id, trial (1..52, randomised order), score (0-100).
 
@@ -123,9 +133,8 @@ def simulate_scores(params: SimulationParameters) -> pd.DataFrame:
     case = np.array([0.5 if c.case == "Uppercase" else -0.5 for c in CHARACTERS])
     z = params.mu + params.case_effect * case[None, :] + u[:, None] + v[None, :] + e
     trials = np.argsort(rng.random((params.n_raters, len(CHAR_IDS))), axis=1).argsort(axis=1) + 1
-    width = len(str(params.n_raters))
     return pd.DataFrame({
-        "rater": np.repeat([f"R{r + 1:0{width}d}" for r in range(params.n_raters)], len(CHAR_IDS)),
+        "rater": np.repeat(rater_ids(params.n_raters), len(CHAR_IDS)),
         "char_id": np.tile(CHAR_IDS, params.n_raters),
         "trial": trials.ravel(),
         "score": 100.0 * expit(z).ravel(),
@@ -204,7 +213,7 @@ def simulate_questionnaire(params: SimulationParameters) -> pd.DataFrame:
     """One row per rater: rater, the eight Likert items (1-5), age (years), gender."""
     rng = np.random.default_rng([params.seed, 1])
     n = params.n_raters
-    raters = simulate_scores(replace(params, n_raters=n))["rater"].unique()
+    raters = rater_ids(n)
     probs = (np.arange(n) + rng.random(n)) / n  # stratified: one draw per n-tile
     attitude = rng.standard_normal(n)
     columns: dict[str, object] = {"rater": raters}

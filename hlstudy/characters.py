@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from hlstudy.errors import HlstudyError
+
 CASES: tuple[str, str] = ("Uppercase", "Lowercase")
 
 
@@ -63,7 +65,7 @@ _SPELLING = re.compile(
 )
 
 
-class CharacterError(ValueError):
+class CharacterError(HlstudyError, ValueError):
     """A character name that the registry cannot resolve unambiguously."""
 
 

@@ -143,6 +143,23 @@ def cmd_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
     return 0
 
 
+# ---------------------------------------------------------------- figures
+def cmd_figure(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.figures import FIGURES, FigureRequest, render_figure
+
+    if args.list or not args.name:
+        width = max(len(n) for n in FIGURES)
+        for spec in FIGURES.values():
+            char = f" (default --char {spec.default_char})" if spec.default_char else ""
+            print(f"{spec.name:<{width}}  {spec.description}{char}")
+        return 0
+    request = FigureRequest(char_id=args.char, cohorts=args.cohort, participant=args.participant,
+                            repetition=args.repetition)
+    for path in render_figure(args.name, paths, Path(args.out or paths.figures), request):
+        print(f"wrote {path}")
+    return 0
+
+
 # ---------------------------------------------------------------- report
 def cmd_report(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.report import run_report
@@ -250,6 +267,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--interaction", action="store_true", help="add case:cohort")
     p.add_argument("--bootstrap", type=int, default=0, metavar="N", help="parametric-bootstrap LRT with N draws")
     p.add_argument("--seed", type=int, default=1, help="bootstrap seed (default 1)")
+
+    p = add("figure", cmd_figure, "draw one paper figure as PDF and PNG (--list shows them)",
+            "hlstudy figure generated --char E_Uppercase --out figures/")
+    p.add_argument("name", nargs="?", metavar="NAME", help="figure name (see --list)")
+    p.add_argument("--list", action="store_true", help="list the figures and what they show")
+    p.add_argument("--char", metavar="ID", help="character for trajectory figures (any spelling: E_Uppercase, e_lower)")
+    p.add_argument("--cohort", action="append", metavar="NAME", help="cohort to include (repeatable; default all)")
+    p.add_argument("--participant", type=int, default=2, help="demonstration figure: participant (default 2)")
+    p.add_argument("--repetition", type=int, default=2, help="demonstration figure: repetition (default 2)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
 
     p = add("report", cmd_report, "regenerate every table and figure into figures/",
             "hlstudy report --force")

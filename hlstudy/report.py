@@ -59,10 +59,20 @@ def _step_model(paths: ProjectPaths, out: Path) -> list[Path]:
     return [*written, target]
 
 
+def _step_figures(paths: ProjectPaths, out: Path) -> list[Path]:
+    from hlstudy.figures import FIGURES, render_figure
+
+    written: list[Path] = []
+    for name in FIGURES:
+        written += render_figure(name, paths, out)
+    return written
+
+
 STEPS: tuple[Step, ...] = (
     Step("tables", "Tables I and II from the demonstration and generated files", _step_tables),
     Step("ratings", "descriptive results of the rating cohorts and questionnaires", _step_ratings),
     Step("model", "crossed mixed model with Satterthwaite inference, logit sensitivity, ICC", _step_model),
+    Step("figures", "the paper's figures (Fig. 3-6), Likert bars and scores per case", _step_figures),
 )
 
 

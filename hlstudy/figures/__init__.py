@@ -1,0 +1,145 @@
+"""Paper-ready figures.  ``FIGURES`` is the registry behind ``hlstudy figure NAME``.
+
+The drawing functions (``scores``, ``likert``, ``trajectories``) are pure: frames in, a
+matplotlib ``Figure`` out.  The registry entries are the I/O edge: they load what a figure
+needs from a project's folders and name the files.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from matplotlib.figure import Figure
+
+from hlstudy.figures.style import save_figure
+from hlstudy.paths import ProjectPaths
+
+Rendered = list[tuple[str, Figure]]
+
+
+@dataclass(frozen=True)
+class FigureRequest:
+    """What a user asked for: a character (None = the figure's default), cohorts (None = all),
+    and for the demonstration figure which recording."""
+
+    char_id: str | None = None
+    cohorts: list[str] | None = None
+    participant: int = 2
+    repetition: int = 2
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """One named figure: ``build(paths, request)`` returns ``[(file stem, Figure)]``."""
+
+    name: str
+    description: str
+    build: Callable[[ProjectPaths, FigureRequest], Rendered]
+    default_char: str | None = None
+
+
+def _study(paths: ProjectPaths, request: FigureRequest):
+    from hlstudy.cohorts import load_study
+
+    return load_study(paths, request.cohorts)
+
+
+def _boxplot(paths: ProjectPaths, request: FigureRequest) -> Rendered:
+    from hlstudy.figures.scores import boxplot_figure
+
+    study = _study(paths, request)
+    return [("fig6_boxplot", boxplot_figure(study.ratings, study.simulated))]
+
+
+def _cases(paths: ProjectPaths, request: FigureRequest) -> Rendered:
+    from hlstudy.figures.scores import cases_figure
+
+    study = _study(paths, request)
+    return [("scores_by_case", cases_figure(study.ratings, study.simulated))]
+
+
+def _likert(paths: ProjectPaths, request: FigureRequest) -> Rendered:
+    from hlstudy.errors import HlstudyError
+    from hlstudy.figures.likert import likert_figure
+
+    study = _study(paths, request)
+    if not len(study.likert):
+        raise HlstudyError(f"no questionnaire responses for {', '.join(study.cohorts)}")
+    return [("likert_items", likert_figure(study.likert, study.codebook, study.simulated))]
+
+
+def _demonstration(paths: ProjectPaths, request: FigureRequest) -> Rendered:
+    from hlstudy.data.demonstrations import read_demonstration_file
+    from hlstudy.errors import HlstudyError
+    from hlstudy.figures.trajectories import character_title, demonstration_figure
+
+    char_id = request.char_id or "B_Uppercase"
+    participant, repetition = request.participant, request.repetition
+    demos = read_demonstration_file(paths.human / f"{char_id}.csv")
+    one = demos[(demos["participant"] == participant) & (demos["repetition"] == repetition)]
+    if one.empty:
+        raise HlstudyError(f"{char_id} has no trajectory of participant {participant}, repetition {repetition}")
+    title = character_title(char_id, f"participant {participant}, repetition {repetition}")
+    return [(f"fig3_demonstration_{char_id}", demonstration_figure(one, title))]
+
+
+def _generated(paths: ProjectPaths, request: FigureRequest) -> Rendered:
+    from hlstudy.figures.trajectories import character_title, generated_figure
+
+    char_id = request.char_id or "E_Uppercase"
+    generated, training = _generated_and_training(paths, char_id)
+    return [(f"fig4_generated_{char_id}", generated_figure(generated, training, character_title(char_id)))]
+
+
+def _generated_and_training(paths: ProjectPaths, char_id: str):
+    """The published trajectory and the demonstrations the learner trains on for it."""
+    from hlstudy.data.demonstrations import read_demonstration_file
+    from hlstudy.data.generated import GENERATED_PREFIX, read_generated_file
+
+    generated = read_generated_file(paths.generated / f"{GENERATED_PREFIX}{char_id}.csv")
+    demos = read_demonstration_file(paths.human / f"{char_id}.csv")
+    return generated, demos
+
+
+def _output(paths: ProjectPaths, request: FigureRequest) -> Rendered:
+    from hlstudy.data.generated import GENERATED_PREFIX, read_generated_file
+    from hlstudy.figures.trajectories import character_title, output_figure
+
+    char_id = request.char_id or "E_Uppercase"
+    generated = read_generated_file(paths.generated / f"{GENERATED_PREFIX}{char_id}.csv")
+    return [(f"fig5_output_{char_id}", output_figure(generated, character_title(char_id, "100 Hz output")))]
+
+
+FIGURES: dict[str, FigureSpec] = {spec.name: spec for spec in (
+    FigureSpec("boxplot", "Fig. 6: scores of all 52 characters (box + raw points)", _boxplot),
+    FigureSpec("demonstration", "Fig. 3: a human trajectory, force as colour, 2-D and 3-D",
+               _demonstration, "B_Uppercase"),
+    FigureSpec("generated", "Fig. 4: generated trajectory over its training demonstrations",
+               _generated, "E_Uppercase"),
+    FigureSpec("output", "Fig. 5: 100 Hz output trajectory, pen-up samples grey", _output, "E_Uppercase"),
+    FigureSpec("likert", "Tables III-IV: Likert items as diverging stacked bars", _likert),
+    FigureSpec("cases", "scores per case as a raincloud", _cases),
+)}
+
+
+def render_figure(name: str, paths: ProjectPaths, out: str | Path,
+                  request: FigureRequest | None = None) -> list[Path]:
+    """Build the named figure and write it as PDF and PNG into ``out``; returns the files.
+
+    >>> render_figure("boxplot", ProjectPaths.at("."), "figures")  # doctest: +SKIP
+    [PosixPath('figures/fig6_boxplot.pdf'), PosixPath('figures/fig6_boxplot.png')]
+    """
+    from hlstudy.characters import parse_character
+    from hlstudy.errors import HlstudyError
+
+    if name not in FIGURES:
+        raise HlstudyError(f"unknown figure {name!r}; choose one of {', '.join(FIGURES)}")
+    request = request or FigureRequest()
+    if request.char_id is not None:
+        request = replace(request, char_id=parse_character(request.char_id))
+    written: list[Path] = []
+    for stem, fig in FIGURES[name].build(paths, request):
+        written += save_figure(fig, out, stem)
+    return written

@@ -1,0 +1,84 @@
+"""Likert items as diverging stacked bars centred on the neutral answer (Tables III and IV).
+
+Each row is one item; the segments are the shares of raters giving each answer, with the
+neutral answer split evenly across zero, so agreement extends to the right and
+disagreement to the left.  The item mean +- SD is printed at the right end of each bar.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+
+from hlstudy.cohorts.questionnaires import LIKERT_TABLES, TABLE_TITLES, Item
+from hlstudy.figures.style import SINGLE_COLUMN_IN, mark_simulated, paper_style
+
+# ColorBrewer RdBu (5 classes), colour-blind safe; the neutral answer is light grey.
+ANSWER_COLOURS = ("#CA0020", "#F4A582", "#D9D9D9", "#92C5DE", "#0571B0")
+ANSWER_LABELS = ("Strongly disagree", "Disagree", "Neutral", "Agree", "Strongly agree")
+
+
+def answer_shares(likert: pd.DataFrame, items: list[str], scale: tuple[int, int] = (1, 5)) -> pd.DataFrame:
+    """Share (0-1) of raters giving each answer, one row per item, columns = answers.
+
+    >>> answer_shares(pd.DataFrame({"item": ["q"] * 4, "score": [1, 2, 2, 5]}), ["q"]).loc["q"].tolist()
+    [0.25, 0.5, 0.0, 0.0, 0.25]
+    """
+    answers = list(range(scale[0], scale[1] + 1))
+    rows = {}
+    for item in items:
+        scores = likert.loc[likert["item"] == item, "score"].dropna().round().astype(int)
+        counts = scores.value_counts().reindex(answers, fill_value=0)
+        rows[item] = counts / max(int(counts.sum()), 1)
+    return pd.DataFrame.from_dict(rows, orient="index", columns=answers).astype(float)
+
+
+def likert_figure(likert: pd.DataFrame, codebook: dict[str, Item], simulated: bool = False) -> Figure:
+    """One panel per Likert table (factors, collaboration) of diverging stacked bars.
+
+    >>> from hlstudy.cohorts import load_study; from hlstudy.paths import ProjectPaths
+    >>> s = load_study(ProjectPaths.at("."))  # doctest: +SKIP
+    >>> fig = likert_figure(s.likert, s.codebook, s.simulated)  # doctest: +SKIP
+    """
+    tables = [t for t in LIKERT_TABLES if any(i.table == t and i.kind == "likert" for i in codebook.values())]
+    n_items = [sum(1 for i in codebook.values() if i.table == t and i.kind == "likert") for t in tables]
+    with paper_style():
+        fig = Figure(figsize=(SINGLE_COLUMN_IN, 0.9 + 0.3 * sum(n_items) + 0.35 * len(tables)),
+                     layout="constrained")
+        axes = fig.subplots(len(tables), 1, sharex=True, squeeze=False,
+                            gridspec_kw={"height_ratios": n_items})[:, 0]
+        for ax, table in zip(axes, tables, strict=True):
+            items = [c for c, i in codebook.items() if i.table == table and i.kind == "likert"]
+            scale = codebook[items[0]].scale
+            if scale != (1, 5):
+                raise ValueError(f"the diverging bars need 1-5 items; {items[0]} has scale {scale}")
+            shares = answer_shares(likert, items, scale) * 100
+            neutral = shares[3].to_numpy()
+            left = -(shares[1] + shares[2]).to_numpy() - neutral / 2
+            rows = np.arange(len(items))[::-1]
+            for answer, colour in zip(shares.columns, ANSWER_COLOURS, strict=True):
+                width = shares[answer].to_numpy()
+                ax.barh(rows, width, left=left, height=0.7, color=colour, edgecolor="white", linewidth=0.4,
+                        gid=f"answer:{answer}")
+                left = left + width
+            for row, item in zip(rows, items, strict=True):
+                scores = likert.loc[likert["item"] == item, "score"].dropna()
+                ax.text(101, row, f"{scores.mean():.2f} ± {scores.std(ddof=1):.2f}", va="center",
+                        ha="left", fontsize=6.5)
+            ax.set_yticks(rows, [codebook[i].label for i in items])
+            ax.axvline(0, color="0.2", linewidth=0.6)
+            ax.set_xlim(-100, 100)
+            ax.set_title(TABLE_TITLES[table].replace("Mean Likert ratings (1-5) for ", "").capitalize(),
+                         loc="left", fontsize=8)
+            ax.tick_params(axis="y", length=0)
+            ax.spines["left"].set_visible(False)
+        ticks = np.arange(-100, 101, 50)
+        axes[-1].set_xticks(ticks, [f"{abs(t)}" for t in ticks])
+        axes[-1].set_xlabel("Share of raters (%)   disagree | agree")
+        fig.legend(handles=[Patch(color=c, label=f"{k} {lab}") for k, (c, lab)
+                            in enumerate(zip(ANSWER_COLOURS, ANSWER_LABELS, strict=True), start=1)],
+                   loc="outside lower center", ncols=3, frameon=False, fontsize=6.5)
+        mark_simulated(fig, simulated)
+    return fig

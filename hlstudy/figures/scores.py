@@ -1,0 +1,119 @@
+"""Figures of the human-likeness scores: the 52-character boxplot (Fig. 6) and per case.
+
+Both take the tidy ratings frame of :func:`hlstudy.cohorts.load_study` (columns
+``char_id``, ``case``, ``score`` in 0-100) and return a matplotlib ``Figure``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+from scipy.stats import gaussian_kde
+
+from hlstudy.characters import CHARACTERS
+from hlstudy.figures.style import (
+    CASE_COLOURS,
+    SINGLE_COLUMN_IN,
+    TEXT_WIDTH_IN,
+    mark_simulated,
+    paper_style,
+)
+
+NEUTRAL_SCORE = 50.0
+SCORE_LABEL = "Human-likeness score (0-100)"
+JITTER_SEED = 0  # jitter is cosmetic, but seeded so a figure's bytes do not change
+
+
+def _jitter(n: int, width: float, rng: np.random.Generator) -> np.ndarray:
+    return rng.uniform(-width, width, size=n)
+
+
+def _neutral_line(ax) -> None:
+    ax.axhline(NEUTRAL_SCORE, color="0.35", linestyle="--", linewidth=0.6, zorder=0.5)
+
+
+def boxplot_figure(ratings: pd.DataFrame, simulated: bool = False, title: str | None = None) -> Figure:
+    """The paper's Fig. 6: one box per character in registry order, raw points jittered on top.
+
+    Uppercase boxes are blue and lowercase red; the dashed line marks the neutral 50.
+    Characters without ratings keep their slot (an empty box) so the x axis always has 52.
+
+    >>> from hlstudy.cohorts import load_study; from hlstudy.paths import ProjectPaths
+    >>> fig = boxplot_figure(load_study(ProjectPaths.at(".")).ratings, simulated=True)  # doctest: +SKIP
+    """
+    rng = np.random.default_rng(JITTER_SEED)
+    by_char = {c: g["score"].to_numpy(float) for c, g in ratings.groupby("char_id", observed=True)}
+    with paper_style():
+        fig = Figure(figsize=(TEXT_WIDTH_IN, 2.5), layout="constrained")
+        ax = fig.add_subplot()
+        positions = np.arange(1, len(CHARACTERS) + 1)
+        data = [by_char.get(c.char_id, np.array([])) for c in CHARACTERS]
+        boxes = ax.boxplot(data, positions=positions, widths=0.62, patch_artist=True, showfliers=False,
+                           medianprops={"color": "black", "linewidth": 0.8},
+                           whiskerprops={"linewidth": 0.6}, capprops={"linewidth": 0.6},
+                           boxprops={"linewidth": 0.6})
+        for patch, character in zip(boxes["boxes"], CHARACTERS, strict=True):
+            patch.set_facecolor(CASE_COLOURS[character.case])
+            patch.set_alpha(0.55)
+            patch.set_gid(f"box:{character.char_id}")
+        for pos, values, character in zip(positions, data, CHARACTERS, strict=True):
+            if len(values):
+                ax.scatter(pos + _jitter(len(values), 0.18, rng), values, s=2.5, linewidths=0,
+                           color=CASE_COLOURS[character.case], alpha=0.9, zorder=3,
+                           gid=f"points:{character.char_id}")
+        _neutral_line(ax)
+        ax.set_xticks(positions, [c.glyph for c in CHARACTERS])
+        ax.tick_params(axis="x", length=0, pad=2)
+        ax.set_xlim(0.3, len(CHARACTERS) + 0.7)
+        ax.set_ylim(-2, 102)
+        ax.set_ylabel(SCORE_LABEL)
+        ax.set_xlabel("Character")
+        ax.legend(handles=[Patch(facecolor=CASE_COLOURS[k], alpha=0.55, label=k) for k in CASE_COLOURS],
+                  loc="lower left", bbox_to_anchor=(0.0, 1.0), ncols=2, frameon=False, borderaxespad=0.2)
+        if title:
+            ax.set_title(title)
+        mark_simulated(fig, simulated)
+    return fig
+
+
+def cases_figure(ratings: pd.DataFrame, simulated: bool = False) -> Figure:
+    """Scores per case as a raincloud: half-violin, box with mean, jittered raw points.
+
+    >>> fig = cases_figure(pd.DataFrame({"case": ["Uppercase", "Lowercase"] * 20,
+    ...                                  "score": np.linspace(10, 90, 40)}))
+    >>> [t.get_text() for t in fig.axes[0].get_xticklabels()]
+    ['Uppercase', 'Lowercase']
+    """
+    rng = np.random.default_rng(JITTER_SEED)
+    grid = np.linspace(0, 100, 201)
+    with paper_style():
+        fig = Figure(figsize=(SINGLE_COLUMN_IN, 2.4), layout="constrained")
+        ax = fig.add_subplot()
+        for pos, case in enumerate(CASE_COLOURS):
+            values = ratings.loc[ratings["case"] == case, "score"].to_numpy(float)
+            colour = CASE_COLOURS[case]
+            if len(values) > 1 and np.ptp(values) > 0:
+                density = gaussian_kde(values)(grid)
+                density = 0.38 * density / density.max()
+                ax.fill_betweenx(grid, pos - 0.05, pos - 0.05 - density, color=colour, alpha=0.45,
+                                 linewidth=0, gid=f"cloud:{case}")
+            if len(values):
+                ax.boxplot([values], positions=[pos], widths=0.08, showfliers=False, patch_artist=True,
+                           boxprops={"facecolor": "white", "linewidth": 0.6},
+                           medianprops={"color": "black", "linewidth": 0.8},
+                           whiskerprops={"linewidth": 0.6}, capprops={"linewidth": 0})
+                ax.scatter(pos + 0.14 + _jitter(len(values), 0.07, rng), values, s=2, linewidths=0,
+                           color=colour, alpha=0.6, zorder=3, gid=f"points:{case}")
+                mean = float(values.mean())
+                ax.plot([pos], [mean], marker="D", markersize=3, color="black", zorder=4)
+                ax.annotate(f"M = {mean:.1f}\nn = {len(values)}", (pos + 0.28, mean), fontsize=6.5,
+                            va="center", ha="left")
+        _neutral_line(ax)
+        ax.set_xticks(range(len(CASE_COLOURS)), list(CASE_COLOURS))
+        ax.set_xlim(-0.6, len(CASE_COLOURS) - 0.1)
+        ax.set_ylim(-2, 102)
+        ax.set_ylabel(SCORE_LABEL)
+        mark_simulated(fig, simulated)
+    return fig

@@ -1,0 +1,97 @@
+"""Paper style shared by every figure: sizes, fonts, colours, the SIMULATED mark, saving.
+
+Sizes follow the IEEE two-column layout the paper uses: a single column is 3.5 in, the
+full text width 7.16 in.  Text is 8 pt STIX (a Times-like serif that ships with
+matplotlib, so a figure looks the same on every machine).  Colours come from the
+Okabe-Ito palette, which stays distinguishable with the common colour-vision deficiencies
+while keeping the paper's coding (uppercase blue, lowercase red).  PDFs embed TrueType
+fonts (``pdf.fonttype = 42``) so journals accept them and text stays editable.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from pathlib import Path
+
+import matplotlib as mpl
+from matplotlib.figure import Figure
+
+SINGLE_COLUMN_IN = 3.5
+TEXT_WIDTH_IN = 7.16
+
+CASE_COLOURS = {"Uppercase": "#0072B2", "Lowercase": "#D55E00"}  # Okabe-Ito blue, vermillion
+GREY = "#9E9E9E"
+GENERATED_COLOUR = "#000000"
+FORCE_CMAP = "coolwarm"  # blue = low force, red = high force, as in the paper's Fig. 3
+SIMULATED_TEXT = "SIMULATED DATA"
+SIMULATED_GID = "simulated-mark"
+
+PAPER_RC: dict[str, object] = {
+    "font.family": "serif",
+    "font.serif": ["STIXGeneral"],
+    "mathtext.fontset": "stix",
+    "font.size": 8,
+    "axes.titlesize": 8,
+    "axes.labelsize": 8,
+    "xtick.labelsize": 7,
+    "ytick.labelsize": 7,
+    "legend.fontsize": 7,
+    "axes.linewidth": 0.6,
+    "xtick.major.width": 0.6,
+    "ytick.major.width": 0.6,
+    "lines.linewidth": 1.0,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "pdf.fonttype": 42,
+    "ps.fonttype": 42,
+    "savefig.dpi": 300,
+    "figure.dpi": 100,
+    "svg.hashsalt": "hlstudy",
+}
+
+
+@contextlib.contextmanager
+def paper_style() -> Iterator[None]:
+    """Context in which figures are drawn in the paper style (restores rcParams after).
+
+    >>> with paper_style():
+    ...     mpl.rcParams["font.size"]
+    8.0
+    """
+    with mpl.rc_context(PAPER_RC):
+        yield
+
+
+def mark_simulated(fig: Figure, simulated: bool) -> None:
+    """Stamp ``SIMULATED DATA`` in the top-right corner of a figure built on simulated ratings.
+
+    >>> from matplotlib.figure import Figure
+    >>> fig = Figure(); mark_simulated(fig, True); fig.get_suptitle()
+    'SIMULATED DATA'
+    """
+    if not simulated:
+        return
+    # A suptitle, so that constrained layout keeps room for it above the axes.
+    fig.suptitle(SIMULATED_TEXT, x=0.995, ha="right", fontsize=7, fontweight="bold",
+                 color="#B00020", gid=SIMULATED_GID,
+                 bbox={"boxstyle": "round,pad=0.25", "facecolor": "white", "edgecolor": "#B00020",
+                       "linewidth": 0.6})
+
+
+def save_figure(fig: Figure, out: str | Path, stem: str) -> list[Path]:
+    """Write ``<stem>.pdf`` (vector) and ``<stem>.png`` (300 dpi) and return both paths.
+
+    Time stamps and software strings are left out of the files so that the same figure
+    gives the same bytes on every run.
+
+    >>> save_figure(Figure(), "/tmp", "empty")  # doctest: +SKIP
+    [PosixPath('/tmp/empty.pdf'), PosixPath('/tmp/empty.png')]
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    pdf, png = out / f"{stem}.pdf", out / f"{stem}.png"
+    with paper_style():
+        fig.savefig(pdf, metadata={"CreationDate": None, "Producer": None, "Creator": None})
+        fig.savefig(png, metadata={"Software": None})
+    return [pdf, png]

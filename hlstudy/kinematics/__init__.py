@@ -1,0 +1,1 @@
+"""Kinematics of trajectories: strokes, smoothness, power law, force, feature table."""

@@ -1,0 +1,67 @@
+"""Pen-down strokes: where a trajectory is split at pen lifts.
+
+Generated files carry a contact flag, so a stroke is a run of ``contact == True`` rows.
+Human recordings have no flag: the touchscreen only reports the pen while it touches, so a
+lift shows as a jump.  The rule is the authors' (published MATLAB pipeline): a lift lies
+between samples ``i`` and ``i + 1`` when the x-y step is longer than ``jump_mm`` (5 mm)
+*and* the force at sample ``i + 1`` is below ``force_n`` (0.75 N), i.e. the pen lands
+lightly somewhere else.  A fast but firm pen-down movement is not a lift.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+PEN_LIFT_JUMP_MM = 5.0
+PEN_LIFT_FORCE_N = 0.75
+
+
+def human_stroke_index(x_mm: np.ndarray, y_mm: np.ndarray, force_n: np.ndarray,
+                       jump_mm: float = PEN_LIFT_JUMP_MM, force_limit_n: float = PEN_LIFT_FORCE_N) -> np.ndarray:
+    """Stroke number (0, 1, ...) of every sample of one human trajectory.
+
+    >>> human_stroke_index(np.array([0, 1, 9, 10.]), np.zeros(4), np.array([1, 1, .5, 1])).tolist()
+    [0, 0, 1, 1]
+    """
+    x_mm, y_mm, force_n = (np.asarray(v, dtype=float) for v in (x_mm, y_mm, force_n))
+    if len(x_mm) == 0:
+        return np.zeros(0, dtype=np.int64)
+    step = np.hypot(np.diff(x_mm), np.diff(y_mm))
+    lift = (step > jump_mm) & (force_n[1:] < force_limit_n)
+    return np.concatenate([[0], np.cumsum(lift)]).astype(np.int64)
+
+
+def contact_stroke_index(contact: np.ndarray) -> np.ndarray:
+    """Stroke number of every pen-down row from a contact flag; -1 on pen-up rows.
+
+    >>> contact_stroke_index(np.array([True, True, False, True])).tolist()
+    [0, 0, -1, 1]
+    """
+    contact = np.asarray(contact, dtype=bool)
+    starts = contact & ~np.concatenate([[False], contact[:-1]])
+    index = np.cumsum(starts) - 1
+    return np.where(contact, index, -1).astype(np.int64)
+
+
+def add_stroke_column(frame: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    """A copy of a tidy trajectory frame with a ``stroke`` column (-1 = pen up).
+
+    Uses the ``contact`` column when the frame has one (generated files), the pen-lift rule
+    otherwise (human files).  ``keys`` name one trajectory (e.g. ``TRAJECTORY_KEYS``).
+
+    >>> df = pd.DataFrame({"char_id": "A", "x_mm": [0, 1, 9.], "y_mm": 0., "force_n": [1, 1, .2]})
+    >>> add_stroke_column(df, ["char_id"])["stroke"].tolist()
+    [0, 0, 1]
+    """
+    out = frame.copy()
+    stroke = np.empty(len(out), dtype=np.int64)
+    groups = out.groupby(keys, observed=True, sort=False).indices
+    for rows in groups.values():
+        if "contact" in out.columns:
+            stroke[rows] = contact_stroke_index(out["contact"].to_numpy()[rows])
+        else:
+            stroke[rows] = human_stroke_index(out["x_mm"].to_numpy()[rows], out["y_mm"].to_numpy()[rows],
+                                              out["force_n"].to_numpy()[rows])
+    out["stroke"] = stroke
+    return out

@@ -143,6 +143,35 @@ def cmd_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
     return 0
 
 
+# ---------------------------------------------------------------- features and link
+def cmd_features(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.kinematics.features import write_feature_tables
+
+    which = ("human",) if args.human else ("generated",)
+    out = Path(args.out) if args.out else paths.figures / f"features_{which[0]}.csv"
+    written = write_feature_tables(paths.human, Path(args.generated_dir or paths.generated), out.parent, which,
+                                   window_s=args.window, progress=sys.stderr.isatty())
+    main_file = out.parent / f"features_{which[0]}.csv"
+    if out != main_file:
+        main_file.replace(out)
+        written = [out if p == main_file else p for p in written]
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_link(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.link import link_json, link_study, write_link_outputs
+
+    result, per_char = link_study(paths, args.cohort, args.allow_mixed, args.generated_dir, draws=args.draws)
+    if args.json:
+        _print_json(link_json(result))
+        return 0
+    for path in write_link_outputs(result, per_char, Path(args.out or paths.figures)):
+        print(f"wrote {path}")
+    return 0
+
+
 # ---------------------------------------------------------------- figures
 def cmd_figure(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.figures import FIGURES, FigureRequest, render_figure
@@ -267,6 +296,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--interaction", action="store_true", help="add case:cohort")
     p.add_argument("--bootstrap", type=int, default=0, metavar="N", help="parametric-bootstrap LRT with N draws")
     p.add_argument("--seed", type=int, default=1, help="bootstrap seed (default 1)")
+
+    p = add("features", cmd_features,
+            "kinematic and force features per trajectory (and per stroke), with a column dictionary",
+            "hlstudy features --human --out figures/features_human.csv")
+    kind = p.add_mutually_exclusive_group()
+    kind.add_argument("--generated", action="store_true", help="the 52 generated trajectories (default)")
+    kind.add_argument("--human", action="store_true", help="the 3,142 human demonstrations")
+    p.add_argument("--generated-dir", metavar="DIR", help="folder of RL_*.csv files (e.g. a retrained set)")
+    p.add_argument("--window", type=float, default=0.21, metavar="S",
+                   help="Savitzky-Golay window in seconds (default 0.21)")
+    p.add_argument("--out", metavar="FILE", help="CSV to write (default: ROOT/figures/features_<kind>.csv)")
+
+    p = add("link", cmd_link,
+            "which features explain the ratings: crossed model per feature, BH, Spearman with bootstrap CI",
+            "hlstudy link --cohort simulated-paper --json")
+    _add_cohort_options(p)
+    p.add_argument("--generated-dir", metavar="DIR", help="folder of RL_*.csv files (default: the published set)")
+    p.add_argument("--draws", type=int, default=2000, help="bootstrap draws for the Spearman CI (default 2000)")
 
     p = add("figure", cmd_figure, "draw one paper figure as PDF and PNG (--list shows them)",
             "hlstudy figure generated --char E_Uppercase --out figures/")

@@ -59,6 +59,19 @@ def _step_model(paths: ProjectPaths, out: Path) -> list[Path]:
     return [*written, target]
 
 
+def _step_features(paths: ProjectPaths, out: Path) -> list[Path]:
+    from hlstudy.kinematics.features import write_feature_tables
+
+    return write_feature_tables(paths.human, paths.generated, out)
+
+
+def _step_link(paths: ProjectPaths, out: Path) -> list[Path]:
+    from hlstudy.link import link_study, write_link_outputs
+
+    result, per_char = link_study(paths)
+    return write_link_outputs(result, per_char, out)
+
+
 def _step_figures(paths: ProjectPaths, out: Path) -> list[Path]:
     from hlstudy.figures import FIGURES, render_figure
 
@@ -72,6 +85,8 @@ STEPS: tuple[Step, ...] = (
     Step("tables", "Tables I and II from the demonstration and generated files", _step_tables),
     Step("ratings", "descriptive results of the rating cohorts and questionnaires", _step_ratings),
     Step("model", "crossed mixed model with Satterthwaite inference, logit sensitivity, ICC", _step_model),
+    Step("features", "kinematic and force features of generated and human trajectories", _step_features),
+    Step("link", "features against ratings: crossed models, BH, Spearman, forest and scatter", _step_link),
     Step("figures", "the paper's figures (Fig. 3-6), Likert bars and scores per case", _step_figures),
 )
 

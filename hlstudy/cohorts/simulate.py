@@ -119,8 +119,11 @@ def rater_ids(n_raters: int) -> list[str]:
     return [f"R{r + 1:0{width}d}" for r in range(n_raters)]
 
 
-def simulate_scores(params: SimulationParameters) -> pd.DataFrame:
+def simulate_scores(params: SimulationParameters, character_shift: np.ndarray | None = None) -> pd.DataFrame:
     """One cohort's scores: rater, char_id, trial (1..52, randomised order), score (0-100).
+
+    ``character_shift`` (logit scale, registry order) is added to every character's effect:
+    it plants a known effect, e.g. ``0.3 * z(feature)``, to check that an analysis finds it.
 
     >>> simulate_scores(SimulationParameters(n_raters=3)).shape
     (156, 4)
@@ -131,6 +134,11 @@ def simulate_scores(params: SimulationParameters) -> pd.DataFrame:
     e = rng.standard_normal((params.n_raters, len(CHAR_IDS))) * params.sd_residual
     e = e - e.mean(axis=0, keepdims=True) - e.mean(axis=1, keepdims=True) + e.mean()
     case = np.array([0.5 if c.case == "Uppercase" else -0.5 for c in CHARACTERS])
+    if character_shift is not None:
+        shift = np.asarray(character_shift, dtype=float)
+        if shift.shape != v.shape:
+            raise ValueError(f"character_shift needs {v.size} values in registry order, got {shift.shape}")
+        v = v + shift
     z = params.mu + params.case_effect * case[None, :] + u[:, None] + v[None, :] + e
     trials = np.argsort(rng.random((params.n_raters, len(CHAR_IDS))), axis=1).argsort(axis=1) + 1
     return pd.DataFrame({

@@ -155,13 +155,19 @@ def continuous_time(frame: pd.DataFrame) -> pd.Series:
     [0.0, 0.1, 0.2, 0.3]
     """
 
-    def join(t: pd.Series) -> pd.Series:
-        values = t.to_numpy(dtype=float).copy()
-        steps = np.diff(values)
-        typical = float(np.median(steps[steps > 0])) if (steps > 0).any() else 0.0
-        for i in np.flatnonzero(steps < 0):
-            values[i + 1:] += values[i] + typical - values[i + 1]
-        return pd.Series(values - values[0], index=t.index)
-
-    keys = [frame[k] for k in TRAJECTORY_KEYS]
-    return frame["t_s"].groupby(keys, observed=True, group_keys=False).apply(join)
+    # Vectorised over all trajectories; each trajectory's rows are contiguous (loader check).
+    t = frame["t_s"].to_numpy(dtype=float)
+    group = frame.groupby(TRAJECTORY_KEYS, observed=True, sort=False).ngroup().to_numpy()
+    if t.size == 0:
+        return pd.Series(t, index=frame.index)
+    same = np.concatenate([[False], group[1:] == group[:-1]])
+    step = np.concatenate([[0.0], np.diff(t)])
+    positive = pd.Series(np.where(same & (step > 0), step, np.nan)).groupby(group).median()
+    typical = positive.reindex(range(group.max() + 1)).fillna(0.0).to_numpy()[group]
+    # A reset's shift is the same for every later sample, so shifts accumulate.
+    shift = np.where(same & (step < 0), typical - step, 0.0)
+    first = ~same
+    cumulative = np.cumsum(shift)
+    base = np.maximum.accumulate(np.where(first, np.arange(t.size), 0))
+    values = t + cumulative - cumulative[base]
+    return pd.Series(values - values[base], index=frame.index)

@@ -1,0 +1,85 @@
+"""Figures of the feature-rating link: a forest plot of standardised effects and scatter
+plots of per-character mean score against the top features, with glyphs as markers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from hlstudy.characters import get_character
+from hlstudy.figures.style import CASE_COLOURS, SINGLE_COLUMN_IN, TEXT_WIDTH_IN, mark_simulated, paper_style
+from hlstudy.kinematics.features import FEATURE_DICTIONARY
+
+SIGNIFICANT_FDR = 0.05
+
+
+def feature_label(name: str) -> str:
+    """Axis label of a feature: its name and unit (``ldlj`` -> ``ldlj``; ``duration_s`` -> ``duration_s (s)``).
+
+    >>> feature_label("duration_s")
+    'duration_s (s)'
+    """
+    unit = FEATURE_DICTIONARY.get(name, ("-", ""))[0]
+    return name if unit == "-" else f"{name} ({unit})"
+
+
+def forest_figure(table: pd.DataFrame, simulated: bool = False) -> Figure:
+    """Effect of one SD of each feature on the score (points) with its 95 % CI, sorted.
+
+    Filled markers: Benjamini-Hochberg adjusted p < 0.05; open markers otherwise.
+
+    >>> t = pd.DataFrame({"estimate": [1.0, -2.0], "ci95_low": [0.0, -3.0], "ci95_high": [2.0, -1.0],
+    ...                   "p_fdr": [0.2, 0.01], "n_characters": [52, 44]}, index=["a", "b"])
+    >>> [x.get_text() for x in forest_figure(t).axes[0].get_yticklabels()]
+    ['b (n = 44)', 'a']
+    """
+    t = table.dropna(subset=["estimate"]).sort_values("estimate")
+    with paper_style():
+        fig = Figure(figsize=(SINGLE_COLUMN_IN, 0.9 + 0.2 * len(t)), layout="constrained")
+        ax = fig.add_subplot()
+        rows = np.arange(len(t))
+        ax.hlines(rows, t["ci95_low"], t["ci95_high"], color="0.25", linewidth=0.8, gid="ci")
+        significant = (t["p_fdr"] < SIGNIFICANT_FDR).to_numpy()
+        ax.scatter(t["estimate"][significant], rows[significant], s=16, color="black", zorder=3, gid="significant")
+        ax.scatter(t["estimate"][~significant], rows[~significant], s=16, facecolors="white", edgecolors="black",
+                   linewidths=0.8, zorder=3, gid="not-significant")
+        ax.axvline(0, color="0.5", linewidth=0.6, linestyle="--")
+        labels = [name if int(n) == int(t["n_characters"].max()) else f"{name} (n = {int(n)})"
+                  for name, n in zip(t.index, t["n_characters"], strict=True)]
+        ax.set_yticks(rows, labels)
+        ax.set_ylim(-0.7, len(t) - 0.3)
+        ax.set_xlabel("Score change per SD of the feature (points, 95% CI)")
+        ax.tick_params(axis="y", length=0)
+        ax.spines["left"].set_visible(False)
+        mark_simulated(fig, simulated)
+    return fig
+
+
+def scatter_figure(per_character: pd.DataFrame, features: list[str], table: pd.DataFrame,
+                   simulated: bool = False) -> Figure:
+    """Per-character mean score against each feature; each character drawn as its glyph.
+
+    ``per_character``: index char_id, a ``mean_score`` column and the feature columns.
+    """
+    with paper_style():
+        width = SINGLE_COLUMN_IN if len(features) == 1 else TEXT_WIDTH_IN
+        fig = Figure(figsize=(width, 2.4), layout="constrained")
+        axes = fig.subplots(1, len(features), sharey=True, squeeze=False)[0]
+        for ax, name in zip(axes, features, strict=True):
+            data = per_character[[name, "mean_score"]].dropna()
+            for char_id, (x, y) in data.iterrows():
+                c = get_character(str(char_id))
+                ax.text(x, y, c.glyph, ha="center", va="center", fontsize=7, color=CASE_COLOURS[c.case],
+                        gid=f"glyph:{char_id}")
+            pad_x = 0.06 * (data[name].max() - data[name].min() or 1.0)
+            ax.set_xlim(data[name].min() - pad_x, data[name].max() + pad_x)
+            ax.set_xlabel(feature_label(name))
+            row = table.loc[name]
+            ax.set_title(f"Spearman ρ = {row['spearman_rho']:.2f} [{row['spearman_ci95_low']:.2f}, "
+                         f"{row['spearman_ci95_high']:.2f}]", fontsize=7)
+        low, high = per_character["mean_score"].min(), per_character["mean_score"].max()
+        axes[0].set_ylim(low - 2, high + 2)
+        axes[0].set_ylabel("Mean score of the character")
+        mark_simulated(fig, simulated)
+    return fig

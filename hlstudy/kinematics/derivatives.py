@@ -1,0 +1,157 @@
+"""Uniform resampling and Savitzky-Golay derivatives of one pen-down stroke.
+
+Human recordings are 40 Hz with jittered time stamps (18.8-34.1 ms, 1st-99th percentile)
+and positions that step in 0.077 mm screen pixels; the generated files are 100 Hz.  Every
+stroke is therefore put on one uniform 100 Hz clock (linear interpolation; repeated time
+stamps averaged) before differentiation, so that human and generated trajectories pass
+through the same filter.
+
+Derivatives come from a Savitzky-Golay filter (cubic, ``DEFAULT_WINDOW_S`` = 0.21 s =
+21 samples at 100 Hz; polynomial fit at the edges).  Shorter windows let the pixel steps
+through as jerk (LDLJ falls by several units between 0.07 and 0.13 s); from about 0.17 s
+on, the per-character ranking of LDLJ is stable (``tests/test_features.py`` checks 0.17,
+0.21 and 0.25 s).  A stroke shorter than the window is filtered with the longest odd
+window it allows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.signal import savgol_coeffs
+
+RESAMPLE_HZ = 100.0
+DEFAULT_WINDOW_S = 0.21
+POLYORDER = 3
+
+
+@dataclass(frozen=True)
+class StrokeKinematics:
+    """One stroke on a uniform clock: positions (mm), velocity (mm/s), acceleration (mm/s^2),
+    force (N), sampled at ``fs`` Hz from ``t[0]``."""
+
+    fs: float
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    ax: np.ndarray
+    ay: np.ndarray
+    force: np.ndarray
+
+    @property
+    def speed(self) -> np.ndarray:
+        """Tangential speed (mm/s)."""
+        return np.hypot(self.vx, self.vy)
+
+    @property
+    def duration_s(self) -> float:
+        """``N / fs`` (the smoothness measures' duration)."""
+        return self.t.size / self.fs
+
+
+def to_uniform_clock(t: np.ndarray, values: list[np.ndarray], fs: float = RESAMPLE_HZ) -> tuple[np.ndarray, list]:
+    """Linear interpolation of ``values`` onto ``t[0] + k / fs`` up to ``t[-1]``.
+
+    Samples sharing a time stamp are averaged first (np.interp needs increasing times).
+
+    >>> t, (v,) = to_uniform_clock(np.array([0, .02, .02, .05]), [np.array([0, 2, 4, 5.])], 100)
+    >>> t.round(2).tolist(), v.round(3).tolist()
+    ([0.0, 0.01, 0.02, 0.03, 0.04, 0.05], [0.0, 1.5, 3.0, 3.667, 4.333, 5.0])
+    """
+    t = np.asarray(t, dtype=float)
+    if t.size > 1 and np.any(np.diff(t) <= 0):
+        order = np.argsort(t, kind="stable")
+        t = t[order]
+        unique, inverse = np.unique(t, return_inverse=True)
+        counts = np.bincount(inverse)
+        values = [np.bincount(inverse, weights=np.asarray(v, float)[order]) / counts for v in values]
+        t = unique
+    n = int(np.floor((t[-1] - t[0]) * fs + 1e-9)) + 1 if t.size else 0
+    grid = t[0] + np.arange(n) / fs if n else np.zeros(0)
+    return grid, [np.interp(grid, t, np.asarray(v, float)) for v in values]
+
+
+@lru_cache(maxsize=64)
+def _window(n: int, window: int, polyorder: int) -> int:
+    window = min(window, n if n % 2 else n - 1)
+    return window if window > polyorder else 0
+
+
+def stroke_kinematics(t: np.ndarray, x: np.ndarray, y: np.ndarray, force: np.ndarray,
+                      fs: float = RESAMPLE_HZ, window_s: float = DEFAULT_WINDOW_S,
+                      polyorder: int = POLYORDER, uniform: bool = False) -> StrokeKinematics | None:
+    """Filtered positions and derivatives of one stroke, or None if it is too short to filter.
+
+    ``uniform=True`` says the samples already lie on a ``1/fs`` grid (generated files).
+
+    >>> t = np.arange(0, 1, 0.01); k = stroke_kinematics(t, 30 * t, 0 * t, 1 + 0 * t, uniform=True)
+    >>> round(float(k.speed.mean()), 6)
+    30.0
+    """
+    if uniform:
+        t = np.asarray(t, float)
+        x, y, force = (np.asarray(v, float) for v in (x, y, force))
+    else:
+        t, (x, y, force) = to_uniform_clock(t, [x, y, force], fs)
+    window = _window(t.size, int(round(window_s * fs)) | 1, polyorder)
+    if window == 0:
+        return None
+    (x_s, vx, ax), (y_s, vy, ay) = savgol_derivatives(np.vstack([x, y]), window, polyorder, fs)
+    return StrokeKinematics(fs, t, x_s, y_s, vx, vy, ax, ay, force)
+
+
+@lru_cache(maxsize=64)
+def _savgol_operator(window: int, polyorder: int, fs: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Weights of derivative orders 0-2: centre (3, W), head and tail (3, W//2, W).
+
+    The head and tail rows evaluate the window's least-squares polynomial at the first and
+    last half-window positions, which is what ``savgol_filter(mode="interp")`` does.
+    """
+    half = window // 2
+    delta = 1.0 / fs
+    centre = np.stack([savgol_coeffs(window, polyorder, deriv=d, delta=delta, use="dot") for d in range(3)])
+    head = np.stack([[savgol_coeffs(window, polyorder, deriv=d, delta=delta, pos=i, use="dot")
+                      for i in range(half)] for d in range(3)])
+    tail = np.stack([[savgol_coeffs(window, polyorder, deriv=d, delta=delta, pos=half + 1 + i, use="dot")
+                      for i in range(half)] for d in range(3)])
+    return centre, head, tail
+
+
+def savgol_derivatives(signals: np.ndarray, window: int, polyorder: int = POLYORDER,
+                       fs: float = RESAMPLE_HZ) -> np.ndarray:
+    """Savitzky-Golay smoothing, first and second derivative of each row of ``signals``.
+
+    Returns shape ``(rows, 3, n)``; identical to ``scipy.signal.savgol_filter(...,
+    mode="interp")`` for each derivative (a test checks it), but the weights are computed
+    once per window, which makes thousands of short strokes 20 times faster.
+
+    >>> v = np.vstack([np.arange(30.0) ** 2])
+    >>> savgol_derivatives(v, 7, 3, 1.0)[0, :, 10].round(6).tolist()
+    [100.0, 20.0, 2.0]
+    """
+    signals = np.atleast_2d(np.asarray(signals, dtype=float))
+    n = signals.shape[1]
+    if window % 2 == 0 or window > n or window <= polyorder:
+        raise ValueError(f"window {window} must be odd, > polyorder {polyorder} and <= the signal length {n}")
+    centre, head, tail = _savgol_operator(window, polyorder, float(fs))
+    half = window // 2
+    out = np.empty((signals.shape[0], 3, n))
+    windows = np.lib.stride_tricks.sliding_window_view(signals, window, axis=1)  # (rows, n - W + 1, W)
+    out[:, :, half:n - half] = np.einsum("rkw,dw->rdk", windows, centre)
+    out[:, :, :half] = np.einsum("dhw,rw->rdh", head, signals[:, :window])
+    out[:, :, n - half:] = np.einsum("dhw,rw->rdh", tail, signals[:, n - window:])
+    return out
+
+
+def savgol_weights(window_s: float = DEFAULT_WINDOW_S, fs: float = RESAMPLE_HZ, deriv: int = 1) -> np.ndarray:
+    """The filter's convolution weights (for inspecting its frequency response).
+
+    >>> savgol_weights(0.05, 100, deriv=0).size
+    5
+    """
+    window = int(round(window_s * fs)) | 1
+    return savgol_coeffs(window, POLYORDER, deriv=deriv, delta=1.0 / fs)

@@ -1,0 +1,290 @@
+"""Per-trajectory kinematic and force features, generated and human, and how far each
+generated trajectory lies from the human demonstrations of its character.
+
+:func:`stroke_features` gives one row per pen-down stroke, :func:`trajectory_features` one
+row per trajectory (first column ``char_id``; ``participant``, ``repetition`` for human
+trajectories).  ``FEATURE_DICTIONARY`` documents every column (unit, definition); it is
+written beside the CSV by ``hlstudy features``.
+
+Aggregation over strokes: smoothness (``ldlj``, ``sparc``) is the mean over strokes
+weighted by stroke duration, since a long stroke is more of the movement than a dot;
+``speed_peaks_per_stroke`` is the total number of speed peaks over the number of strokes;
+the power law is fitted once on the pooled usable samples of all strokes (and per stroke
+in the stroke table).  Strokes too short to filter (under 4 samples at 100 Hz) count for
+the basic features only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.signal import find_peaks
+
+from hlstudy.characters import char_id_categorical
+from hlstudy.data.demonstrations import TRAJECTORY_KEYS, continuous_time
+from hlstudy.kinematics.derivatives import DEFAULT_WINDOW_S, stroke_kinematics
+from hlstudy.kinematics.powerlaw import curvature, fit_power_law, usable_samples
+from hlstudy.kinematics.smoothness import ldlj, sparc
+from hlstudy.kinematics.strokes import contact_stroke_index, human_stroke_index
+
+SPEED_PEAK_PROMINENCE = 0.10  # of the stroke's peak speed: smaller bumps are pixel noise
+
+FEATURE_DICTIONARY: dict[str, tuple[str, str]] = {
+    "char_id": ("-", "character id (A_Uppercase ... Z_Lowercase)"),
+    "participant": ("-", "demonstrator (human trajectories only)"),
+    "repetition": ("-", "repetition 1-3 (human trajectories only)"),
+    "duration_s": ("s", "last minus first time stamp (human: continuous clock, resets joined)"),
+    "n_strokes": ("-", "pen-down strokes (generated: contact runs; human: jump > 5 mm with force < 0.75 N)"),
+    "path_length_mm": ("mm", "pen-down path length: sum of sample-to-sample steps within strokes"),
+    "path_length_with_lifts_mm": ("mm", "path length including the pen-lift jumps / pen-up rows"),
+    "contact_share": ("-", "pen-down time over duration (generated: share of contact rows)"),
+    "mean_speed_mm_s": ("mm/s", "pen-down path length over pen-down time"),
+    "peak_speed_mm_s": ("mm/s", "maximum filtered tangential speed over all strokes"),
+    "speed_peaks_per_stroke": ("-", "speed maxima with prominence >= 10 % of the stroke peak, per stroke"),
+    "ldlj": ("-", "log dimensionless jerk of the speed profile, stroke-duration weighted (larger = smoother)"),
+    "sparc": ("-", "spectral arc length of the speed profile (pad 4, 10 Hz, 0.05), duration weighted"),
+    "powerlaw_beta": ("-", "exponent beta of ln v = ln k + beta ln C, pooled usable samples (NaN: see reason)"),
+    "powerlaw_k": ("mm/s mm^beta", "gain k of the power-law fit"),
+    "powerlaw_r2": ("-", "R^2 of the power-law fit"),
+    "powerlaw_ci_low": ("-", "95 % OLS t interval of beta, lower end"),
+    "powerlaw_ci_high": ("-", "95 % OLS t interval of beta, upper end"),
+    "powerlaw_n": ("-", "samples used by the power-law fit"),
+    "powerlaw_reason": ("-", "why the fit is NaN (empty when it is usable)"),
+    "force_mean_n": ("N", "mean force over pen-down samples"),
+    "force_var_n2": ("N^2", "variance (ddof 1) of force over pen-down samples"),
+    "force_cv": ("-", "coefficient of variation of force (sd / mean) over pen-down samples"),
+    "force_speed_r": ("-", "Pearson correlation of force with filtered speed on the 100 Hz clock"),
+}
+STROKE_COLUMNS = ("stroke", "duration_s", "path_length_mm", "n_samples_100hz", "peak_speed_mm_s",
+                  "speed_peaks", "ldlj", "sparc", "powerlaw_beta", "powerlaw_r2", "powerlaw_n", "powerlaw_reason")
+# Features that describe the movement (the link analysis tests these; ids and counts are not).
+MOVEMENT_FEATURES = ("duration_s", "n_strokes", "path_length_mm", "contact_share", "mean_speed_mm_s",
+                     "peak_speed_mm_s", "speed_peaks_per_stroke", "ldlj", "sparc", "powerlaw_beta",
+                     "powerlaw_r2", "force_mean_n", "force_var_n2", "force_cv", "force_speed_r")
+
+
+def _weighted(values: list[float], weights: list[float]) -> float:
+    v, w = np.asarray(values, float), np.asarray(weights, float)
+    ok = np.isfinite(v)
+    return float(np.sum(v[ok] * w[ok]) / np.sum(w[ok])) if ok.any() and w[ok].sum() > 0 else float("nan")
+
+
+def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, stroke: np.ndarray,
+                    uniform: bool, window_s: float) -> tuple[dict, list[dict]]:
+    steps = np.hypot(np.diff(x), np.diff(y))
+    within = (stroke[1:] == stroke[:-1]) & (stroke[1:] >= 0)
+    rows: list[dict] = []
+    pooled_v, pooled_c, force_all, speed_all = [], [], [], []
+    peak_speed, total_peaks = 0.0, 0
+    down_time = 0.0
+    for s in np.unique(stroke[stroke >= 0]):
+        idx = np.flatnonzero(stroke == s)
+        duration = float(t[idx[-1]] - t[idx[0]])
+        down_time += duration
+        row = {"stroke": int(s), "duration_s": duration,
+               "path_length_mm": float(steps[idx[:-1]].sum()) if idx.size > 1 else 0.0,
+               "n_samples_100hz": 0, "peak_speed_mm_s": np.nan, "speed_peaks": 0, "ldlj": np.nan,
+               "sparc": np.nan, "powerlaw_beta": np.nan, "powerlaw_r2": np.nan, "powerlaw_n": 0,
+               "powerlaw_reason": "stroke too short to filter"}
+        kin = stroke_kinematics(t[idx], x[idx], y[idx], f[idx], window_s=window_s, uniform=uniform) \
+            if idx.size > 1 else None
+        if kin is not None:
+            speed = kin.speed
+            curv = curvature(kin.vx, kin.vy, kin.ax, kin.ay)
+            keep = usable_samples(speed, curv, kin.fs)
+            fit = fit_power_law(speed[keep], curv[keep])
+            peaks, _ = find_peaks(speed, prominence=SPEED_PEAK_PROMINENCE * speed.max())
+            row.update(n_samples_100hz=int(speed.size), peak_speed_mm_s=float(speed.max()), speed_peaks=int(peaks.size),
+                       ldlj=ldlj(speed, kin.fs), sparc=sparc(speed, kin.fs), powerlaw_beta=fit.beta,
+                       powerlaw_r2=fit.r2, powerlaw_n=fit.n, powerlaw_reason=fit.reason)
+            pooled_v.append(speed[keep])
+            pooled_c.append(curv[keep])
+            force_all.append(kin.force)
+            speed_all.append(speed)
+            peak_speed = max(peak_speed, float(speed.max()))
+            total_peaks += int(peaks.size)
+        rows.append(row)
+    n_strokes = len(rows)
+    pooled = fit_power_law(np.concatenate(pooled_v) if pooled_v else np.zeros(0),
+                           np.concatenate(pooled_c) if pooled_c else np.zeros(0))
+    down = stroke >= 0
+    force = f[down]
+    duration = float(t[-1] - t[0])
+    path_down = float(steps[within].sum())
+    fs_, ss_ = (np.concatenate(force_all), np.concatenate(speed_all)) if force_all else (np.zeros(0),) * 2
+    r = float(np.corrcoef(fs_, ss_)[0, 1]) if fs_.size > 2 and np.std(fs_) > 0 and np.std(ss_) > 0 else np.nan
+    mean_force = float(force.mean()) if force.size else np.nan
+    sd_force = float(force.std(ddof=1)) if force.size > 1 else np.nan
+    weights = [row["duration_s"] for row in rows]
+    features = {
+        "duration_s": duration,
+        "n_strokes": n_strokes,
+        "path_length_mm": path_down,
+        "path_length_with_lifts_mm": float(steps.sum()),
+        "contact_share": float(down.mean()) if uniform else (down_time / duration if duration > 0 else np.nan),
+        "mean_speed_mm_s": path_down / down_time if down_time > 0 else np.nan,
+        "peak_speed_mm_s": peak_speed if speed_all else np.nan,
+        "speed_peaks_per_stroke": total_peaks / n_strokes if n_strokes else np.nan,
+        "ldlj": _weighted([row["ldlj"] for row in rows], weights),
+        "sparc": _weighted([row["sparc"] for row in rows], weights),
+        "powerlaw_beta": pooled.beta, "powerlaw_k": pooled.k, "powerlaw_r2": pooled.r2,
+        "powerlaw_ci_low": pooled.ci95[0], "powerlaw_ci_high": pooled.ci95[1],
+        "powerlaw_n": pooled.n, "powerlaw_reason": pooled.reason,
+        "force_mean_n": mean_force,
+        "force_var_n2": sd_force ** 2,
+        "force_cv": sd_force / mean_force if mean_force else np.nan,
+        "force_speed_r": r,
+    }
+    return features, rows
+
+
+def _trajectories(frame: pd.DataFrame) -> Iterable[tuple[tuple, dict[str, np.ndarray], bool]]:
+    """(key, arrays, uniform) per trajectory of a human or generated frame."""
+    generated = "contact" in frame.columns
+    keys = ["char_id"] if generated else TRAJECTORY_KEYS
+    t_all = frame["t_s"].to_numpy(float) if generated else continuous_time(frame).to_numpy(float)
+    cols = {c: frame[c].to_numpy() for c in ("x_mm", "y_mm", "force_n")}
+    contact = frame["contact"].to_numpy(bool) if generated else None
+    for key, rows in frame.groupby(keys, observed=True, sort=True).indices.items():
+        key = key if isinstance(key, tuple) else (key,)
+        x, y, f = (cols[c][rows].astype(float) for c in ("x_mm", "y_mm", "force_n"))
+        stroke = contact_stroke_index(contact[rows]) if generated else human_stroke_index(x, y, f)
+        yield key, {"t": t_all[rows], "x": x, "y": y, "f": f, "stroke": stroke}, generated
+
+
+def feature_tables(frame: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S,
+                   progress: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(per-trajectory features, per-stroke features) of a tidy human or generated frame.
+
+    >>> from hlstudy.data import load_generated
+    >>> traj, strokes = feature_tables(load_generated("demonstrations/generated"))  # doctest: +SKIP
+    >>> traj.shape[0], strokes.shape[0]  # doctest: +SKIP
+    (52, ...)
+    """
+    generated = "contact" in frame.columns
+    key_names = ["char_id"] if generated else TRAJECTORY_KEYS
+    items = _trajectories(frame)
+    if progress:
+        from tqdm.auto import tqdm
+
+        total = frame.groupby(key_names, observed=True).ngroups
+        items = tqdm(items, total=total, desc="features", unit="traj")
+    traj_rows, stroke_rows = [], []
+    for key, a, uniform in items:
+        features, strokes = _one_trajectory(a["t"], a["x"], a["y"], a["f"], a["stroke"], uniform, window_s)
+        ids = dict(zip(key_names, key, strict=True))
+        traj_rows.append({**ids, **features})
+        stroke_rows += [{**ids, **row} for row in strokes]
+    traj = pd.DataFrame(traj_rows)
+    strokes = pd.DataFrame(stroke_rows, columns=[*key_names, *STROKE_COLUMNS])
+    for table in (traj, strokes):
+        table["char_id"] = char_id_categorical(table["char_id"].astype(str))
+    return traj, strokes
+
+
+def trajectory_features(frame: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S,
+                        progress: bool = False) -> pd.DataFrame:
+    """One row per trajectory (see ``FEATURE_DICTIONARY``).
+
+    >>> from hlstudy.data import load_generated
+    >>> features = trajectory_features(load_generated("demonstrations/generated"))  # doctest: +SKIP
+    >>> features["ldlj"].round(2).head(2).tolist()  # doctest: +SKIP
+    """
+    return feature_tables(frame, window_s, progress)[0]
+
+
+def dictionary_frame(columns: Iterable[str]) -> pd.DataFrame:
+    """The column dictionary (column, unit, definition) of a feature table's columns."""
+    rows = [(c, *FEATURE_DICTIONARY[c]) for c in columns if c in FEATURE_DICTIONARY]
+    rows += [(c, *FEATURE_DICTIONARY[c.removesuffix("_percentile").removesuffix("_robust_z")][:1],
+              "percentile among the character's human demonstrations" if c.endswith("_percentile")
+              else "robust z among the character's human demonstrations: (value - median) / (1.4826 MAD)")
+             for c in columns if c.endswith(("_percentile", "_robust_z"))]
+    if "humanlike_distance" in columns:
+        rows.append(("humanlike_distance", "-", "Mahalanobis distance of the robust z vector (Ledoit-Wolf covariance "
+                                                "of the human demonstrations' robust z vectors)"))
+    return pd.DataFrame(rows, columns=["column", "unit", "definition"])
+
+
+DISTANCE_FEATURES = ("duration_s", "path_length_mm", "mean_speed_mm_s", "peak_speed_mm_s", "speed_peaks_per_stroke",
+                     "ldlj", "sparc", "force_mean_n", "force_cv", "force_speed_r")
+
+
+def humanlike_distance(generated: pd.DataFrame, human: pd.DataFrame,
+                       features: tuple[str, ...] = DISTANCE_FEATURES) -> pd.DataFrame:
+    """Where each generated trajectory lies among the human demonstrations of its character.
+
+    For every feature: the percentile (0-100, ties counted half) and the robust z-score
+    ``(value - median) / (1.4826 MAD)`` among that character's demonstrations; combined as
+    the Mahalanobis distance of the robust z vector, with the covariance of the humans'
+    own robust z vectors shrunk by Ledoit-Wolf (about 60 demonstrations for 10 features).
+    The power law is left out of the distance: it is NaN for round letters.
+
+    >>> humanlike_distance(gen_features, human_features)  # doctest: +SKIP
+    """
+    from scipy.stats import percentileofscore
+    from sklearn.covariance import LedoitWolf
+
+    rows = []
+    for char_id, gen in generated.groupby("char_id", observed=True, sort=True):
+        demos = human.loc[human["char_id"] == char_id, list(features)].astype(float)
+        value = gen.iloc[0]
+        median = demos.median()
+        mad = 1.4826 * (demos - median).abs().median()
+        mad = mad.where(mad > 0, demos.std(ddof=1))
+        z_gen = (value[list(features)].astype(float) - median) / mad
+        row = {"char_id": char_id}
+        for f in features:
+            row[f"{f}_percentile"] = float(percentileofscore(demos[f].dropna(), value[f], kind="mean"))
+            row[f"{f}_robust_z"] = float(z_gen[f])
+        z_demos = ((demos - median) / mad).dropna()
+        cov = LedoitWolf().fit(z_demos.to_numpy()).covariance_
+        diff = z_gen.to_numpy()
+        row["humanlike_distance"] = float(np.sqrt(diff @ np.linalg.solve(cov, diff))) if np.isfinite(diff).all() \
+            else float("nan")
+        rows.append(row)
+    out = pd.DataFrame(rows)
+    out["char_id"] = char_id_categorical(out["char_id"].astype(str))
+    return out
+
+
+def generated_feature_table(generated: pd.DataFrame, human_features: pd.DataFrame,
+                            window_s: float = DEFAULT_WINDOW_S) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Features of the generated trajectories joined with their distance to the human ones."""
+    traj, strokes = feature_tables(generated, window_s)
+    return traj.merge(humanlike_distance(traj, human_features), on="char_id", how="left"), strokes
+
+
+def write_feature_tables(human_dir: str | Path, generated_dir: str | Path, out: str | Path,
+                         which: tuple[str, ...] = ("generated", "human"), window_s: float = DEFAULT_WINDOW_S,
+                         progress: bool = False) -> list[Path]:
+    """Write ``features_<kind>.csv``, ``features_<kind>_strokes.csv`` and ``features_dictionary.csv``.
+
+    The generated table always carries the distance to the human demonstrations, so the
+    human features are computed in either case.
+
+    >>> write_feature_tables("demonstrations/human", "demonstrations/generated", "figures")  # doctest: +SKIP
+    """
+    from hlstudy.data import load_demonstrations, load_generated
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    human, human_strokes = feature_tables(load_demonstrations(human_dir), window_s, progress)
+    written: list[Path] = []
+    tables = {}
+    if "generated" in which:
+        tables["generated"] = generated_feature_table(load_generated(generated_dir), human, window_s)
+    if "human" in which:
+        tables["human"] = (human, human_strokes)
+    columns: list[str] = []
+    for kind, (traj, strokes) in tables.items():
+        for name, frame in ((f"features_{kind}.csv", traj), (f"features_{kind}_strokes.csv", strokes)):
+            frame.to_csv(out / name, index=False, float_format="%.10g")
+            written.append(out / name)
+        columns += [c for c in traj.columns if c not in columns]
+    dictionary = dictionary_frame(columns)
+    dictionary.to_csv(out / "features_dictionary.csv", index=False)
+    return [*written, out / "features_dictionary.csv"]

@@ -1,0 +1,119 @@
+"""The two-thirds power law: tangential speed against curvature, ``v = k C^beta``.
+
+Lacquaniti, Terzuolo & Viviani (1983) state it as angular speed ``A = K C^(2/3)``, which is
+``v = K C^(-1/3)``; beta near -1/3 is the classic value, and exponents vary with shape
+(Huh & Sejnowski 2015).  We regress ``ln v`` on ``ln C`` by ordinary least squares (not
+``ln A`` on ``ln C``: since ``A = v C`` that regression shares ``ln C`` on both sides and
+inflates R^2).
+
+Curvature ``C = |x' y'' - y' x''| / v^3`` (1/mm) and speed come from the Savitzky-Golay
+derivatives of :mod:`hlstudy.kinematics.derivatives`.  Samples are excluded when
+
+* they lie within ``EDGE_S`` (0.05 s) of either end of a stroke (filter edge effects, pen
+  landing and lifting);
+* speed is below ``MIN_SPEED_FRACTION`` (10 %) of the stroke's peak (near-stops, where C
+  explodes and ln v is noise);
+* curvature is below ``MIN_CURVATURE_PER_MM`` (0.01 / mm, a radius above 100 mm, far beyond
+  the 37 mm workspace): straight parts whose ln C is a noise tail.
+
+A fit needs ``MIN_SAMPLES`` (20) samples and curvature that varies at least 8-fold between
+its 10th and 90th percentile (``MIN_LOG_CURVATURE_IDR`` = ln 8 on the log scale); otherwise
+it is NaN with the reason.  Round letters have nearly constant curvature and land there:
+on the 52 generated trajectories the rule flags C, c, O, o, S, U and b (a bowl once the
+straight stem is excluded), and I, whose few curved samples are noise around a straight
+line.  Their R^2 would be 0.002-0.13: the law is not testable on them.
+The 95 % CI of beta is the OLS t interval; neighbouring samples are correlated, so it is
+too narrow as an inference about a movement and serves as a precision indicator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy import stats
+
+EDGE_S = 0.05
+MIN_SPEED_FRACTION = 0.10
+MIN_CURVATURE_PER_MM = 0.01
+MIN_SAMPLES = 20
+MIN_LOG_CURVATURE_IDR = float(np.log(8.0))
+
+
+@dataclass(frozen=True)
+class PowerLawFit:
+    """``ln v = ln k + beta ln C``: beta, gain k (mm/s * mm^beta), R^2, 95 % CI, samples used."""
+
+    beta: float
+    k: float
+    r2: float
+    ci95: tuple[float, float]
+    n: int
+    reason: str = ""
+
+    @classmethod
+    def unusable(cls, n: int, reason: str) -> PowerLawFit:
+        """A fit that could not be made, with why."""
+        nan = float("nan")
+        return cls(nan, nan, nan, (nan, nan), n, reason)
+
+
+@lru_cache(maxsize=4096)
+def _t975(df: int) -> float:
+    return float(stats.t.ppf(0.975, df))
+
+
+def curvature(vx: np.ndarray, vy: np.ndarray, ax: np.ndarray, ay: np.ndarray) -> np.ndarray:
+    """Unsigned curvature (1/mm) from velocity and acceleration.
+
+    >>> t = np.linspace(0, 6, 7); round(float(curvature(-np.sin(t), np.cos(t), -np.cos(t), -np.sin(t))[0]), 9)
+    1.0
+    """
+    speed = np.hypot(vx, vy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.abs(vx * ay - vy * ax) / speed ** 3
+
+
+def usable_samples(speed: np.ndarray, curv: np.ndarray, fs: float) -> np.ndarray:
+    """Boolean mask of the samples the fit may use (the exclusions of the module docstring).
+
+    >>> int(usable_samples(np.ones(20), np.full(20, 0.1), 100.0).sum())
+    10
+    """
+    keep = np.ones(speed.size, dtype=bool)
+    edge = int(round(EDGE_S * fs))
+    keep[:edge] = False
+    keep[speed.size - edge:] = False
+    if speed.size:
+        keep &= speed >= MIN_SPEED_FRACTION * np.max(speed)
+    keep &= np.isfinite(curv) & (curv >= MIN_CURVATURE_PER_MM)
+    return keep
+
+
+def fit_power_law(speed: np.ndarray, curv: np.ndarray) -> PowerLawFit:
+    """OLS of ln speed on ln curvature over samples already selected by :func:`usable_samples`.
+
+    >>> c = np.geomspace(0.01, 1, 50); fit = fit_power_law(3 * c ** (-1 / 3), c)
+    >>> round(fit.beta, 6), round(fit.k, 6), round(fit.r2, 6)
+    (-0.333333, 3.0, 1.0)
+    """
+    n = int(speed.size)
+    if n < MIN_SAMPLES:
+        return PowerLawFit.unusable(n, f"too few usable samples ({n} < {MIN_SAMPLES})")
+    log_c, log_v = np.log(curv), np.log(speed)
+    ordered = np.sort(log_c)  # np.percentile's linear rule, without its per-call overhead
+    low, high = (float(np.interp(q * (n - 1), np.arange(n), ordered)) for q in (0.1, 0.9))
+    if high - low < MIN_LOG_CURVATURE_IDR:
+        return PowerLawFit.unusable(n, f"curvature nearly constant (C90 / C10 = {np.exp(high - low):.1f} < 8)")
+    xc = log_c - log_c.mean()
+    sxx = float(xc @ xc)
+    beta = float(xc @ (log_v - log_v.mean()) / sxx)
+    intercept = float(log_v.mean() - beta * log_c.mean())
+    residual = log_v - intercept - beta * log_c
+    ss_res = float(residual @ residual)
+    ss_tot = float(((log_v - log_v.mean()) ** 2).sum())
+    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else 0.0  # constant speed: nothing to explain
+    se = np.sqrt(ss_res / (n - 2) / sxx)
+    half = _t975(n - 2) * float(se)
+    return PowerLawFit(beta, float(np.exp(intercept)), float(r2), (beta - half, beta + half), n)

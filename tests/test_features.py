@@ -1,0 +1,168 @@
+"""Feature tables on the real dataset, the human-likeness distance, and the link to ratings."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.stats import spearmanr
+
+from hlstudy.characters import CHAR_IDS, CHARACTERS, char_id_categorical
+from hlstudy.cohorts.simulate import SimulationParameters, simulate_scores
+from hlstudy.kinematics.features import (
+    FEATURE_DICTIONARY,
+    dictionary_frame,
+    feature_tables,
+    generated_feature_table,
+    humanlike_distance,
+)
+from hlstudy.link import bootstrap_spearman, link_features, link_json, standardise
+
+REPO = Path(__file__).resolve().parents[1]
+ROUND_GENERATED = {"C_Uppercase", "C_Lowercase", "O_Uppercase", "O_Lowercase", "S_Uppercase"}
+
+
+@pytest.fixture(scope="module")
+def human_features(demonstrations):
+    return feature_tables(demonstrations)
+
+
+@pytest.fixture(scope="module")
+def generated_features(generated, human_features):
+    return generated_feature_table(generated, human_features[0])
+
+
+def test_one_row_per_trajectory_with_ids_first(human_features, generated_features):
+    human, strokes = human_features
+    assert len(human) == 3142 and list(human.columns[:3]) == ["char_id", "participant", "repetition"]
+    gen, gen_strokes = generated_features
+    assert len(gen) == 52 and gen.columns[0] == "char_id"
+    assert gen["char_id"].astype(str).tolist() == list(CHAR_IDS)
+    assert strokes.groupby(["char_id", "participant", "repetition"], observed=True).ngroups == 3142
+    assert (human["n_strokes"] == strokes.groupby(["char_id", "participant", "repetition"],
+                                                  observed=True).size().to_numpy()).all()
+    assert gen_strokes["stroke"].ge(0).all()
+
+
+def test_basic_features_reproduce_tables_i_and_ii(human_features, generated_features):
+    human, gen = human_features[0], generated_features[0]
+    # Table I / the files: path length with lifts 65.31 +- 20.38; duration 2.802 +- 1.543
+    assert human["path_length_with_lifts_mm"].mean() == pytest.approx(65.31, abs=0.005)
+    assert human["path_length_with_lifts_mm"].std() == pytest.approx(20.38, abs=0.005)
+    assert human["duration_s"].mean() == pytest.approx(2.802, abs=0.001)
+    assert gen["path_length_with_lifts_mm"].mean() == pytest.approx(63.889, abs=0.001)
+    assert gen["contact_share"].mean() == pytest.approx(0.864, abs=0.0005)
+    assert (gen["path_length_mm"] <= gen["path_length_with_lifts_mm"] + 1e-9).all()
+    assert gen.loc[gen["char_id"] == "E_Uppercase", "n_strokes"].item() == 3
+
+
+def test_round_letters_have_no_power_law_and_say_why(generated_features, human_features):
+    gen = generated_features[0].set_index(generated_features[0]["char_id"].astype(str))
+    for char_id in ROUND_GENERATED:
+        assert np.isnan(gen.loc[char_id, "powerlaw_beta"])
+        assert gen.loc[char_id, "powerlaw_reason"].startswith("curvature nearly constant")
+    usable = gen["powerlaw_beta"].notna()
+    assert (gen.loc[usable, "powerlaw_reason"] == "").all()
+    assert (gen.loc[usable, "powerlaw_ci_low"] < gen.loc[usable, "powerlaw_beta"]).all()
+    # human handwriting: the classic exponent, near -1/3
+    assert human_features[0]["powerlaw_beta"].median() == pytest.approx(-1 / 3, abs=0.03)
+
+
+def test_character_ranking_is_stable_across_nearby_filter_windows(demonstrations, generated):
+    def ranking(frame, window):
+        table = feature_tables(frame, window_s=window)[0]
+        return table.groupby("char_id", observed=True)[["ldlj", "sparc"]].mean()
+
+    for frame, floor in ((demonstrations, 0.99), (generated, 0.95)):
+        reference = ranking(frame, 0.21)
+        for window in (0.17, 0.25):
+            other = ranking(frame, window)
+            for column in ("ldlj", "sparc"):
+                assert spearmanr(reference[column], other[column])[0] > floor, (window, column)
+
+
+def test_humanlike_distance_percentiles_and_robust_z():
+    human = pd.DataFrame({"char_id": ["A_Uppercase"] * 5, "f": [1.0, 2, 3, 4, 5], "g": [2.0, 1, 4, 3, 5]})
+    gen = pd.DataFrame({"char_id": ["A_Uppercase"], "f": [3.0], "g": [5.0]})
+    out = humanlike_distance(gen, human, ("f", "g")).iloc[0]
+    assert out["f_percentile"] == 50.0 and out["g_percentile"] == 90.0
+    assert out["f_robust_z"] == 0.0
+    assert out["g_robust_z"] == pytest.approx(2 / 1.4826)
+    assert out["humanlike_distance"] > 0
+
+
+def test_generated_distance_columns_and_dictionary(generated_features):
+    gen = generated_features[0]
+    assert gen["humanlike_distance"].between(0, 50).all()
+    assert gen["ldlj_percentile"].between(0, 100).all()
+    dictionary = dictionary_frame(list(gen.columns))
+    assert set(dictionary["column"]) == set(gen.columns)
+    assert (dictionary["definition"].str.len() > 10).all()
+    assert {"ldlj", "sparc", "powerlaw_beta", "force_cv"} <= set(FEATURE_DICTIONARY)
+
+
+def _planted_cohort(feature: pd.Series, beta_logit: float, seed: int) -> pd.DataFrame:
+    z = standardise(feature.reindex(CHAR_IDS)).to_numpy()
+    scores = simulate_scores(SimulationParameters(seed=seed), character_shift=beta_logit * z)
+    case = {c.char_id: c.case for c in CHARACTERS}
+    return scores.assign(cohort="planted", rater_key=lambda d: "planted/" + d["rater"],
+                         case=scores["char_id"].map(case), char_id=char_id_categorical(scores["char_id"]))
+
+
+@pytest.mark.parametrize("beta_logit", [0.35, -0.35])
+def test_link_recovers_a_planted_feature_effect(generated_features, beta_logit):
+    gen = generated_features[0]
+    feature = gen.set_index(gen["char_id"].astype(str))["ldlj"]
+    ratings = _planted_cohort(feature, beta_logit, seed=7)
+    result = link_features(ratings, gen, names=("ldlj", "duration_s", "force_cv"), simulated=True, draws=300)
+    row = result.table.loc["ldlj"]
+    assert np.sign(row["estimate"]) == np.sign(beta_logit)
+    assert row["ci95_low_logit"] < beta_logit < row["ci95_high_logit"]
+    assert row["p_fdr"] < 0.05
+    assert np.sign(row["spearman_rho"]) == np.sign(beta_logit)
+    assert row["spearman_ci95_low"] < row["spearman_rho"] < row["spearman_ci95_high"]
+
+
+def test_link_json_has_the_documented_shape(generated_features):
+    from hlstudy.cohorts import load_study
+    from hlstudy.paths import ProjectPaths
+
+    study = load_study(ProjectPaths.at(REPO))
+    result = link_features(study.ratings, generated_features[0], simulated=study.simulated, draws=200)
+    payload = json.loads(json.dumps(link_json(result)))
+    assert payload["n_characters"] == 52 and payload["simulated"] is True
+    entry = payload["features"]["ldlj"]
+    assert set(entry) >= {"estimate", "ci95", "p", "p_fdr", "spearman_rho", "spearman_ci95"}
+    assert payload["features"]["powerlaw_beta"]["n_characters"] == 52 - int(
+        generated_features[0]["powerlaw_beta"].isna().sum())
+    p = result.table["p"].dropna().sort_values()
+    fdr = result.table.loc[p.index, "p_fdr"]
+    assert (fdr.to_numpy() >= p.to_numpy() - 1e-15).all() and fdr.is_monotonic_increasing
+    assert (result.multi["vif"] >= 1).all() and len(result.multi) <= 3
+
+
+def test_bootstrap_spearman_point_estimate_matches_scipy():
+    rng = np.random.default_rng(3)
+    matrix = pd.DataFrame(rng.normal(size=(21, 52)), columns=list(CHAR_IDS))
+    feature = pd.Series(rng.normal(size=52), index=list(CHAR_IDS))
+    rho, (low, high) = bootstrap_spearman(matrix, feature, draws=400, seed=1)
+    assert rho == pytest.approx(spearmanr(feature, matrix.mean())[0], abs=1e-12)
+    assert low < rho < high
+    assert bootstrap_spearman(matrix, feature, draws=400, seed=1) == (rho, (low, high))
+
+
+def test_cli_features_and_link(dataset_dir, tmp_path, capsys):
+    from hlstudy.cli import main
+
+    base = ["--root", str(REPO), "--data-dir", str(dataset_dir)]
+    assert main([*base, "features", "--human", "--out", str(tmp_path / "h.csv")]) == 0
+    human = pd.read_csv(tmp_path / "h.csv")
+    assert len(human) == 3142 and list(human.columns[:3]) == ["char_id", "participant", "repetition"]
+    assert (tmp_path / "features_dictionary.csv").is_file()
+    capsys.readouterr()
+    assert main([*base, "link", "--json", "--draws", "100"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["simulated"] is True and len(payload["features"]) >= 15

@@ -172,6 +172,39 @@ def cmd_link(args: argparse.Namespace, paths: ProjectPaths) -> int:
     return 0
 
 
+# ---------------------------------------------------------------- learner
+def _default_jobs() -> int:
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
+
+
+def cmd_learn(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    import time
+
+    from hlstudy.characters import CHAR_IDS, parse_character
+    from hlstudy.data.demonstrations import read_demonstration_file
+    from hlstudy.learning import LearnerConfig, choose_demonstrations, learn_characters, write_learned
+
+    config = LearnerConfig(seed=args.seed, init=args.init)
+    char_ids = list(CHAR_IDS) if args.all else [parse_character(args.char)]
+    if args.json:
+        payload = []
+        for char_id in char_ids:
+            selected, avg, training, n_strokes = choose_demonstrations(
+                read_demonstration_file(paths.human / f"{char_id}.csv"), config)
+            payload.append({"char_id": char_id, "selected": [[d.participant, d.repetition] for d in selected],
+                            "avg_duration_s": avg, "n_strokes": n_strokes,
+                            "training": [[d.participant, d.repetition] for d in training]})
+        _print_json(payload[0] if not args.all else payload)
+        return 0
+    started = time.perf_counter()
+    learned = learn_characters(paths.human, char_ids, config, progress=sys.stderr.isatty(), jobs=args.jobs)
+    out = Path(args.out or paths.figures / "learned")
+    written = write_learned(learned, out)
+    print(f"learned {len(learned)} character(s) in {time.perf_counter() - started:.1f} s; "
+          f"wrote {len(written)} files into {out}")
+    return 0
+
+
 # ---------------------------------------------------------------- figures
 def cmd_figure(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.figures import FIGURES, FigureRequest, render_figure
@@ -314,6 +347,19 @@ def build_parser() -> argparse.ArgumentParser:
     _add_cohort_options(p)
     p.add_argument("--generated-dir", metavar="DIR", help="folder of RL_*.csv files (default: the published set)")
     p.add_argument("--draws", type=int, default=2000, help="bootstrap draws for the Spearman CI (default 2000)")
+
+    p = add("learn", cmd_learn,
+            "retrain the GMM+GMR learner: 100 Hz trajectories in the published CSV format",
+            "hlstudy learn --all --out retrained/ && hlstudy tables --generated retrained/")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--char", metavar="ID", help="one character (any spelling: E_Uppercase, e_lower)")
+    which.add_argument("--all", action="store_true", help="all 52 characters")
+    p.add_argument("--seed", type=int, default=0, help="random seed (used by --init kmeans; default 0)")
+    p.add_argument("--init", choices=("time", "kmeans"), default="time",
+                   help="EM start: time-binned (deterministic, default) or seeded k-means restarts")
+    p.add_argument("--jobs", type=int, default=_default_jobs(), help="worker processes (default: the CPUs)")
+    p.add_argument("--json", action="store_true", help="print the selection and training set; write nothing")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures/learned)")
 
     p = add("figure", cmd_figure, "draw one paper figure as PDF and PNG (--list shows them)",
             "hlstudy figure generated --char E_Uppercase --out figures/")

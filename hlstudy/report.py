@@ -72,6 +72,28 @@ def _step_link(paths: ProjectPaths, out: Path) -> list[Path]:
     return write_link_outputs(result, per_char, out)
 
 
+def _step_learner(paths: ProjectPaths, out: Path) -> list[Path]:
+    import json
+    import os
+
+    from hlstudy.data import load_generated
+    from hlstudy.learning import learn_characters, write_learned
+    from hlstudy.learning.compare import compare_sets, comparison_summary, comparison_tables
+    from hlstudy.tables import write_tables
+
+    jobs = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+    learned = learn_characters(paths.human, jobs=jobs, progress=sys.stderr.isatty())
+    written = write_learned(learned, out / "learned")
+    retrained = load_generated(out / "learned")
+    table = compare_sets(retrained, load_generated(paths.generated))
+    summary = comparison_summary(table)
+    written += write_tables(comparison_tables(table, summary), out)
+    target = out / "learner.json"
+    choices = [{**item.choices(), "em": item.em_report()} for item in learned]
+    target.write_text(json.dumps({"summary": summary, "choices": choices}, indent=2) + "\n")
+    return [*written, target]
+
+
 def _step_figures(paths: ProjectPaths, out: Path) -> list[Path]:
     from hlstudy.figures import FIGURES, render_figure
 
@@ -87,6 +109,8 @@ STEPS: tuple[Step, ...] = (
     Step("model", "crossed mixed model with Satterthwaite inference, logit sensitivity, ICC", _step_model),
     Step("features", "kinematic and force features of generated and human trajectories", _step_features),
     Step("link", "features against ratings: crossed models, BH, Spearman, forest and scatter", _step_link),
+    Step("learner", "retrain the GMM+GMR learner on all 52 characters and compare with the published files",
+         _step_learner),
     Step("figures", "the paper's figures (Fig. 3-6), Likert bars and scores per case", _step_figures),
 )
 

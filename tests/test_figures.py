@@ -168,3 +168,13 @@ def test_cli_lists_and_draws_figures(project, tmp_path, capsys):
     assert main(["--root", str(REPO), "--data-dir", str(project.demonstrations), "figure", "demonstration",
                  "--char", "B_Uppercase", "--participant", "99", "--out", str(tmp_path)]) == 2
     assert "participant 99" in capsys.readouterr().err
+
+
+def test_generated_figure_of_the_registry_shows_the_learners_training_set_and_tube(project):
+    (stem, fig), = FIGURES["generated"].build(project, FigureRequest(char_id="E_Uppercase"))
+    assert stem == "fig4_generated_E_Uppercase"
+    assert _n_points(_by_gid(fig, "training")) == 10 * 200
+    assert len(_by_gid(fig, "gmr-tube")) == 3
+    assert len(_by_gid(fig, "reference:")) == 3
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels == ["generated", "published", "training (10 demos)", "GMR ±2 SD"]

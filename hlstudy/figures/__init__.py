@@ -89,18 +89,21 @@ def _generated(paths: ProjectPaths, request: FigureRequest) -> Rendered:
     from hlstudy.figures.trajectories import character_title, generated_figure
 
     char_id = request.char_id or "E_Uppercase"
-    generated, training = _generated_and_training(paths, char_id)
-    return [(f"fig4_generated_{char_id}", generated_figure(generated, training, character_title(char_id)))]
+    generated, training, published = _generated_and_training(paths, char_id)
+    figure = generated_figure(generated, training, character_title(char_id, "retrained by hlstudy"), published)
+    return [(f"fig4_generated_{char_id}", figure)]
 
 
 def _generated_and_training(paths: ProjectPaths, char_id: str):
-    """The published trajectory and the demonstrations the learner trains on for it."""
+    """The retrained trajectory (with its GMR SDs), its training demonstrations, and the
+    published trajectory of the character."""
     from hlstudy.data.demonstrations import read_demonstration_file
     from hlstudy.data.generated import GENERATED_PREFIX, read_generated_file
+    from hlstudy.learning import learn_character
 
-    generated = read_generated_file(paths.generated / f"{GENERATED_PREFIX}{char_id}.csv")
-    demos = read_demonstration_file(paths.human / f"{char_id}.csv")
-    return generated, demos
+    learned = learn_character(read_demonstration_file(paths.human / f"{char_id}.csv"))
+    published = read_generated_file(paths.generated / f"{GENERATED_PREFIX}{char_id}.csv")
+    return learned.tidy_trajectory(), learned.training_frame(), published
 
 
 def _output(paths: ProjectPaths, request: FigureRequest) -> Rendered:

@@ -13,6 +13,9 @@ import pandas as pd
 from matplotlib.collections import LineCollection
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+from matplotlib.ticker import MaxNLocator
 
 from hlstudy.characters import get_character
 from hlstudy.data.demonstrations import TRAJECTORY_KEYS, continuous_time
@@ -20,6 +23,8 @@ from hlstudy.figures.style import FORCE_CMAP, GENERATED_COLOUR, GREY, SINGLE_COL
 from hlstudy.kinematics.strokes import add_stroke_column, human_stroke_index
 
 FORCE_LABEL = "Force (N)"
+REFERENCE_COLOUR = "#0072B2"
+TUBE_COLOUR = "#56B4E9"
 
 
 def _trajectory_axes(fig: Figure):
@@ -37,6 +42,8 @@ def _trajectory_axes(fig: Figure):
     view.tick_params(axis="both", pad=-3, labelsize=6)
     view.tick_params(axis="z", pad=-2, labelsize=6)
     view.view_init(elev=22, azim=-60)
+    for axis in (view.xaxis, view.yaxis, view.zaxis):
+        axis.set_major_locator(MaxNLocator(5, integer=True))
     return top, view
 
 
@@ -87,13 +94,15 @@ def demonstration_figure(trajectory: pd.DataFrame, title: str | None = None) -> 
     return fig
 
 
-def generated_figure(generated: pd.DataFrame, training: pd.DataFrame, title: str | None = None) -> Figure:
+def generated_figure(generated: pd.DataFrame, training: pd.DataFrame, title: str | None = None,
+                     reference: pd.DataFrame | None = None) -> Figure:
     """Fig. 4: a generated trajectory (black) over the demonstrations it was trained on (grey).
 
     ``training`` holds the demonstrations (one or more trajectories; ``participant`` and
     ``repetition`` tell them apart, time from each one's own start).  An optional ``x_sd_mm``
     / ``y_sd_mm`` pair of columns in ``generated`` (the learner's GMR standard deviations)
-    is drawn as a shaded +-2 SD tube in the top view.
+    is drawn as a shaded +-2 SD tube in the top view; an optional ``reference`` trajectory
+    (e.g. the published one) as a thin dashed line.
     """
     gen = add_stroke_column(generated, ["char_id"]) if "stroke" not in generated else generated
     with paper_style():
@@ -111,32 +120,39 @@ def generated_figure(generated: pd.DataFrame, training: pd.DataFrame, title: str
                 _tube(top, part)
             top.plot(part["x_mm"], part["y_mm"], color=GENERATED_COLOUR, linewidth=1.2, gid=f"stroke:{s}")
             view.plot(part["x_mm"], part["y_mm"], part["t_s"], color=GENERATED_COLOUR, linewidth=1.0)
+        handles = []
+        if reference is not None:
+            ref = add_stroke_column(reference, ["char_id"])
+            for s, part in ref[ref["stroke"] >= 0].groupby("stroke"):
+                top.plot(part["x_mm"], part["y_mm"], color=REFERENCE_COLOUR, linewidth=0.7, linestyle="--",
+                         gid=f"reference:{s}")
+            handles.append(Line2D([], [], color=REFERENCE_COLOUR, linestyle="--", linewidth=0.7, label="published"))
         up = (gen["stroke"] < 0).to_numpy()
         runs = np.cumsum(np.concatenate([[True], up[1:] != up[:-1]]))
         for run in np.unique(runs[up]):
             lifted = gen[runs == run]
             top.plot(lifted["x_mm"], lifted["y_mm"], color=GENERATED_COLOUR, linestyle=":", linewidth=0.7,
                      gid="pen-up")
-        from matplotlib.lines import Line2D
-
-        fig.legend(handles=[Line2D([], [], color=GENERATED_COLOUR, label="generated"),
-                            Line2D([], [], color=GREY, marker="o", linestyle="", markersize=2,
-                                   label=f"training ({training.groupby(keys, observed=True).ngroups} demos)")],
-                   loc="outside lower center", ncols=2, frameon=False, fontsize=7)
+        handles = [Line2D([], [], color=GENERATED_COLOUR, label="generated"), *handles,
+                   Line2D([], [], color=GREY, marker="o", linestyle="", markersize=2,
+                          label=f"training ({training.groupby(keys, observed=True).ngroups} demos)")]
+        if {"x_sd_mm", "y_sd_mm"} <= set(gen.columns):
+            handles.append(Patch(color=TUBE_COLOUR, alpha=0.3, label="GMR ±2 SD"))
+        fig.legend(handles=handles, loc="outside lower center", ncols=2, frameon=False, fontsize=7)
         if title:
             top.set_title(title)
     return fig
 
 
 def _tube(ax, part: pd.DataFrame) -> None:
-    """Shade +-2 SD around a stroke as overlapping ellipse-free discs (one per sample)."""
+    """Shade +-2 SD around a stroke: one axis-aligned ellipse (2 SD in x and y) per sample."""
     from matplotlib.collections import EllipseCollection
 
     widths = 4 * part["x_sd_mm"].to_numpy(float)
     heights = 4 * part["y_sd_mm"].to_numpy(float)
     ax.add_collection(EllipseCollection(widths, heights, np.zeros(len(part)), units="xy",
                                         offsets=part[["x_mm", "y_mm"]].to_numpy(float),
-                                        offset_transform=ax.transData, facecolors="#56B4E9",
+                                        offset_transform=ax.transData, facecolors=TUBE_COLOUR,
                                         alpha=0.08, linewidths=0, gid="gmr-tube"))
 
 

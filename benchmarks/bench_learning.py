@@ -1,0 +1,18 @@
+"""Learner benchmark: `make bench`. Goal: all 52 characters in < 20 s on this machine (2 cores)."""
+
+import os
+
+from hlstudy.learning import learn_characters
+
+
+def test_learn_all_52_characters(benchmark, dataset_dir):
+    jobs = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+    learned = benchmark.pedantic(learn_characters, args=(dataset_dir / "human",), kwargs={"jobs": jobs},
+                                 rounds=2, iterations=1)
+    assert len(learned) == 52
+
+
+def test_learn_one_character_single_process(benchmark, dataset_dir):
+    learned = benchmark.pedantic(learn_characters, args=(dataset_dir / "human", ["B_Uppercase"]),
+                                 rounds=3, iterations=1)
+    assert learned[0].n_strokes == 1

@@ -1,0 +1,205 @@
+"""The GMM+GMR learner: from the human demonstrations to one 100 Hz trajectory per character.
+
+Pipeline (the paper's, and the authors' published MATLAB code): ``preprocess`` (pen lifts,
+200 arc-length samples, normalised time), ``selection`` (21 most typical demonstrations,
+10 training demonstrations with the modal stroke count), ``gmr`` (a K = 20 mixture on
+``[t, x, y, force, t_norm]`` per stroke and regression on t at 500 points), ``export``
+(the 10 ms robot trajectory and its CSV).  ``compare`` measures a retrained set against
+the published files.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.interpolate import CubicSpline
+
+from hlstudy.characters import CHAR_IDS, char_id_categorical, get_character
+from hlstudy.learning.export import StrokeRegression, assemble_trajectory, write_trajectory
+from hlstudy.learning.gmr import N_COMPONENTS, Mixture, fit_mixture, regress
+from hlstudy.learning.preprocess import N_SAMPLES, ResampledDemonstration, resample_character
+from hlstudy.learning.selection import N_SELECTED, N_TRAINING, select_typical, stroke_bounds, training_set
+
+GMR_POINTS = 500
+STEP_S = 0.01  # the GMM's input: t = (1..L) * 0.01 within a stroke
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """The learner's choices (defaults: the paper's, with a deterministic EM start)."""
+
+    n_samples: int = N_SAMPLES
+    n_selected: int = N_SELECTED
+    n_training: int = N_TRAINING
+    n_components: int = N_COMPONENTS
+    gmr_points: int = GMR_POINTS
+    init: str = "time"
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class LearnedCharacter:
+    """What the learner chose and produced for one character."""
+
+    char_id: str
+    selected: list[tuple[int, int]]
+    avg_duration_s: float
+    n_strokes: int
+    training: list[tuple[int, int]]
+    training_demos: list[ResampledDemonstration] = field(repr=False)
+    trajectory: pd.DataFrame = field(repr=False)
+    mixtures: list[Mixture] = field(repr=False)
+
+    def choices(self) -> dict:
+        """The ``hlstudy learn --json`` object."""
+        return {"char_id": self.char_id, "selected": [list(k) for k in self.selected],
+                "avg_duration_s": self.avg_duration_s, "n_strokes": self.n_strokes,
+                "training": [list(k) for k in self.training]}
+
+    def em_report(self) -> list[dict]:
+        """EM iterations and convergence of each stroke's mixture."""
+        return [{"stroke": i, "n_iter": m.n_iter, "converged": m.converged} for i, m in enumerate(self.mixtures)]
+
+    def tidy_trajectory(self) -> pd.DataFrame:
+        """The trajectory as the generated loader's tidy frame (plus the GMR SD columns)."""
+        c = get_character(self.char_id)
+        out = self.trajectory.copy()
+        out.insert(0, "sample", np.arange(len(out)))
+        out.insert(0, "case", c.case)
+        out.insert(0, "letter", c.letter)
+        out.insert(0, "char_id", char_id_categorical([self.char_id] * len(out)))
+        return out
+
+    def training_frame(self) -> pd.DataFrame:
+        """The training demonstrations as tidy rows (time = t_norm x average duration), for figures."""
+        rows = [pd.DataFrame({"char_id": self.char_id, "participant": d.participant, "repetition": d.repetition,
+                              "x_mm": d.pos[:, 0], "y_mm": d.pos[:, 1], "force_n": d.pos[:, 2],
+                              "t_s": d.pos[:, 3] * self.avg_duration_s}) for d in self.training_demos]
+        return pd.concat(rows, ignore_index=True)
+
+
+def _key(d: ResampledDemonstration) -> tuple[int, int]:
+    return d.participant, d.repetition
+
+
+def choose_demonstrations(demonstrations: pd.DataFrame, config: LearnerConfig = LearnerConfig()
+                          ) -> tuple[list[ResampledDemonstration], float, list[ResampledDemonstration], int]:
+    """Selected demonstrations, their mean duration (s), the training demonstrations, stroke count.
+
+    >>> from hlstudy.data.demonstrations import read_demonstration_file
+    >>> frame = read_demonstration_file("demonstrations/human/E_Uppercase.csv")  # doctest: +SKIP
+    >>> selected, avg_duration, training, n_strokes = choose_demonstrations(frame)  # doctest: +SKIP
+    """
+    demos = resample_character(demonstrations)
+    selected, avg_duration = select_typical(demos, config.n_selected)
+    training, n_strokes = training_set(selected, config.n_training)
+    return selected, avg_duration, training, n_strokes
+
+
+def _resample_rows(values: np.ndarray, length: int) -> np.ndarray:
+    """Not-a-knot cubic spline from N to ``length`` equally spaced samples (MATLAB ``spline``)."""
+    n = len(values)
+    if n == length:
+        return values
+    old, new = np.linspace(0, 1, n), np.linspace(0, 1, length)
+    if n < 4:  # too few knots for not-a-knot: a polynomial through all points, as MATLAB does
+        return np.column_stack([np.polyval(np.polyfit(old, values[:, j], n - 1), new) for j in range(values.shape[1])])
+    return CubicSpline(old, values, axis=0, bc_type="not-a-knot")(new)
+
+
+def learn_stroke(training: list[ResampledDemonstration], stroke: int, config: LearnerConfig
+                 ) -> tuple[StrokeRegression, Mixture]:
+    """Fit the mixture of one stroke on the training demonstrations and regress it on t."""
+    bounds = [stroke_bounds(d.pos)[stroke] for d in training]
+    length = int(np.floor(np.mean([b - a + 1 for a, b in bounds]) + 0.5))
+    t = np.arange(1, length + 1) * STEP_S
+    data = np.vstack([np.column_stack([t, _resample_rows(d.pos[a:b + 1], length)])
+                      for d, (a, b) in zip(training, bounds, strict=True)])
+    mixture = fit_mixture(data, config.n_components, config.init, config.seed)
+    query = np.linspace(data[:, 0].min(), data[:, 0].max(), config.gmr_points)
+    mean, cov = regress(mixture, query)
+    sd = np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2)[:, :3], 0.0, None))
+    return StrokeRegression(mean, sd), mixture
+
+
+def learn_character(demonstrations: pd.DataFrame, config: LearnerConfig = LearnerConfig()) -> LearnedCharacter:
+    """Run the whole learner on one character's demonstrations (a frame of one character).
+
+    >>> from hlstudy.data.demonstrations import read_demonstration_file
+    >>> learned = learn_character(read_demonstration_file("demonstrations/human/E_Uppercase.csv"))  # doctest: +SKIP
+    >>> learned.n_strokes, len(learned.trajectory)  # doctest: +SKIP
+    (3, ...)
+    """
+    char_ids = demonstrations["char_id"].astype(str).unique()
+    if len(char_ids) != 1:
+        raise ValueError(f"learn_character needs the demonstrations of one character, got {list(char_ids)}")
+    selected, avg_duration, training, n_strokes = choose_demonstrations(demonstrations, config)
+    regressions, mixtures = zip(*(learn_stroke(training, s, config) for s in range(n_strokes)), strict=True)
+    trajectory = assemble_trajectory(list(regressions), avg_duration)
+    return LearnedCharacter(str(char_ids[0]), [_key(d) for d in selected], avg_duration, n_strokes,
+                            [_key(d) for d in training], training, trajectory, list(mixtures))
+
+
+_THREAD_LIMIT = None
+
+
+def _one_blas_thread() -> None:
+    """Worker initialiser: the mixtures' matrices are 5 x 5, so BLAS threads only contend."""
+    global _THREAD_LIMIT
+    from threadpoolctl import threadpool_limits
+
+    _THREAD_LIMIT = threadpool_limits(1)
+
+
+def _learn_file(path: Path, config: LearnerConfig) -> LearnedCharacter:
+    from hlstudy.data.demonstrations import read_demonstration_file
+
+    return learn_character(read_demonstration_file(path), config)
+
+
+def learn_characters(human_dir: str | Path, char_ids: list[str] | None = None,
+                     config: LearnerConfig = LearnerConfig(), progress: bool = False,
+                     jobs: int = 1) -> list[LearnedCharacter]:
+    """Learn each character (default: all 52) from the human files of ``human_dir``.
+
+    ``jobs > 1`` learns characters in that many worker processes; the result does not
+    depend on it (every step is deterministic for a given config).
+
+    >>> learned = learn_characters("demonstrations/human", ["E_Uppercase"])  # doctest: +SKIP
+    """
+    char_ids = list(char_ids or CHAR_IDS)
+    paths = [Path(human_dir) / f"{c}.csv" for c in char_ids]
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(paths), desc="learn", unit="char")
+    results: dict[int, LearnedCharacter] = {}
+    if jobs > 1 and len(paths) > 1:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(max_workers=jobs, initializer=_one_blas_thread) as pool:
+            futures = {pool.submit(_learn_file, p, config): i for i, p in enumerate(paths)}
+            for future in as_completed(futures):
+                results[futures[future]] = future.result()
+                if bar is not None:
+                    bar.update()
+    else:
+        for i, p in enumerate(paths):
+            results[i] = _learn_file(p, config)
+            if bar is not None:
+                bar.update()
+    if bar is not None:
+        bar.close()
+    return [results[i] for i in range(len(paths))]
+
+
+def write_learned(learned: list[LearnedCharacter], out: str | Path) -> list[Path]:
+    """Write each trajectory in the published format (and its GMR SD side file) into ``out``."""
+    written: list[Path] = []
+    for item in learned:
+        written += write_trajectory(item.char_id, item.trajectory, out)
+    return written

@@ -1,0 +1,126 @@
+"""Step 4 of the learner: a Gaussian mixture over ``[t, x, y, force, t_norm]`` per stroke
+and Gaussian mixture regression (GMR) of the last four on ``t``.
+
+EM is scikit-learn's ``GaussianMixture`` (full covariances, ``reg_covar`` = 1e-6 added to
+the diagonal, as the authors add 1e-6 I).  Where the authors start EM from K random data
+rows, unseeded, and always run 100 iterations, we start from a *time-binned*
+initialisation (Calinon's standard for trajectory GMMs): the training rows are cut into K
+equal spans of ``t`` and each span's mean and covariance start one component.  It is
+deterministic, puts every component on the trajectory in time order, and EM then stops
+when the mean log-likelihood per sample gains less than 1e-3 nats (at most 100
+iterations).  Measured on all 52 characters: tol 1e-6 / 1e-4 / 1e-3 give median
+mean |dx| 0.254 / 0.252 / 0.263 mm against the published files, in 27.9 / 24.5 / 16.9 s;
+the differences are far inside the spread between seeds of the authors' own code.  ``init="kmeans"``
+gives scikit-learn's k-means initialisation with ``n_init`` seeded restarts instead.
+
+GMR (Ghahramani & Jordan 1994; Calinon 2007) is written out here: for query ``t``,
+``h_k(t) ∝ w_k N(t; mu_k,t, S_k,tt)``, the conditional means
+``m_k(t) = mu_k,o + S_k,ot S_k,tt^-1 (t - mu_k,t)``, the mean ``sum_k h_k m_k`` and the
+covariance ``sum_k h_k (S_k,oo - S_k,ot S_k,tt^-1 S_k,to + m_k m_k^T) - m m^T`` (the law of
+total covariance over components).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import logsumexp
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.mixture import GaussianMixture
+
+N_COMPONENTS = 20
+REG_COVAR = 1e-6
+MAX_ITER = 100
+TOL = 1e-3
+
+
+@dataclass(frozen=True)
+class Mixture:
+    """Weights (K,), means (K, D), covariances (K, D, D) of a fitted mixture."""
+
+    weights: np.ndarray
+    means: np.ndarray
+    covariances: np.ndarray
+    n_iter: int = 0
+    converged: bool = True
+
+
+def time_binned_init(data: np.ndarray, n_components: int, reg_covar: float = REG_COVAR
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Weights, means and precisions from K equal spans of column 0 (time).
+
+    >>> w, m, p = time_binned_init(np.column_stack([np.arange(10.0), np.arange(10.0) ** 2]), 2)
+    >>> w.tolist(), m[:, 0].tolist()
+    ([0.5, 0.5], [2.0, 7.0])
+    """
+    t = data[:, 0]
+    edges = np.linspace(t.min(), t.max(), n_components + 1)
+    label = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, n_components - 1)
+    dim = data.shape[1]
+    weights = np.empty(n_components)
+    means = np.empty((n_components, dim))
+    precisions = np.empty((n_components, dim, dim))
+    overall = np.cov(data, rowvar=False) + reg_covar * np.eye(dim)
+    for k in range(n_components):
+        rows = data[label == k]
+        weights[k] = max(len(rows), 1)
+        means[k] = rows.mean(axis=0) if len(rows) else data[np.argmin(np.abs(t - edges[k:k + 2].mean()))]
+        cov = np.cov(rows, rowvar=False) + reg_covar * np.eye(dim) if len(rows) > dim else overall
+        precisions[k] = np.linalg.inv(cov)
+    return weights / weights.sum(), means, precisions
+
+
+def fit_mixture(data: np.ndarray, n_components: int = N_COMPONENTS, init: str = "time", seed: int = 0,
+                n_init: int = 3) -> Mixture:
+    """EM for a full-covariance Gaussian mixture on ``data`` (rows = samples, column 0 = t).
+
+    >>> rng = np.random.default_rng(0); t = np.repeat(np.linspace(0, 1, 50), 4)
+    >>> m = fit_mixture(np.column_stack([t, np.sin(3 * t) + 0.01 * rng.normal(size=t.size)]), 4)
+    >>> m.means.shape
+    (4, 2)
+    """
+    n_components = min(n_components, len(data))
+    if init == "time":
+        weights, means, precisions = time_binned_init(data, n_components)
+        model = GaussianMixture(n_components, covariance_type="full", reg_covar=REG_COVAR, max_iter=MAX_ITER,
+                                tol=TOL, weights_init=weights, means_init=means, precisions_init=precisions,
+                                random_state=seed)
+    elif init == "kmeans":
+        model = GaussianMixture(n_components, covariance_type="full", reg_covar=REG_COVAR, max_iter=MAX_ITER,
+                                tol=TOL, init_params="kmeans", n_init=n_init, random_state=seed)
+    else:
+        raise ValueError(f"init must be 'time' or 'kmeans', not {init!r}")
+    with warnings.catch_warnings():
+        # Not converging within MAX_ITER is reported on the result (``converged``), not warned.
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(data)
+    return Mixture(model.weights_, model.means_, model.covariances_, int(model.n_iter_), bool(model.converged_))
+
+
+def regress(mixture: Mixture, query: np.ndarray, in_dim: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """GMR of all other dimensions on dimension ``in_dim``: means (n, D-1), covariances (n, D-1, D-1).
+
+    >>> m = Mixture(np.array([1.0]), np.array([[0.0, 1.0]]), np.array([[[1.0, 0.5], [0.5, 1.0]]]))
+    >>> mean, cov = regress(m, np.array([2.0]))
+    >>> float(mean[0, 0]), float(cov[0, 0, 0])
+    (2.0, 0.75)
+    """
+    query = np.asarray(query, dtype=float)
+    out = [d for d in range(mixture.means.shape[1]) if d != in_dim]
+    mu_t = mixture.means[:, in_dim]                                   # (K,)
+    mu_o = mixture.means[:, out]                                      # (K, O)
+    s_tt = mixture.covariances[:, in_dim, in_dim]                     # (K,)
+    s_ot = mixture.covariances[:, out, in_dim]                        # (K, O)
+    s_oo = mixture.covariances[:, out][:, :, out]                     # (K, O, O)
+    diff = query[:, None] - mu_t[None, :]                             # (n, K)
+    log_h = np.log(mixture.weights)[None, :] - 0.5 * (np.log(2 * np.pi * s_tt)[None, :] + diff ** 2 / s_tt[None, :])
+    h = np.exp(log_h - logsumexp(log_h, axis=1, keepdims=True))       # (n, K)
+    gain = s_ot / s_tt[:, None]                                       # (K, O)
+    cond_means = mu_o[None, :, :] + diff[:, :, None] * gain[None, :, :]   # (n, K, O)
+    cond_cov = s_oo - np.einsum("ko,kp->kop", gain, s_ot)             # (K, O, O)
+    mean = np.einsum("nk,nko->no", h, cond_means)
+    second = np.einsum("nk,kop->nop", h, cond_cov) + np.einsum("nk,nko,nkp->nop", h, cond_means, cond_means)
+    cov = second - np.einsum("no,np->nop", mean, mean)
+    return mean, cov

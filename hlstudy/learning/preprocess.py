@@ -1,0 +1,109 @@
+"""Step 1 of the learner: each human demonstration as 200 arc-length samples of
+``[x_mm, y_mm, force_n, t_norm]``.
+
+As in the authors' published pipeline (``Prepare_4D_mat_file.m``): the demonstration is
+split at pen lifts (:func:`hlstudy.kinematics.strokes.human_stroke_index`); repeated
+positions are dropped within each stroke; the 200 samples are shared among strokes in
+proportion to their arc length (at least 2 each; rounding half away from zero; the
+largest stroke absorbs the remainder); each stroke is resampled uniformly in arc length
+with a shape-preserving cubic (pchip) for x, y, force and time; time is divided by the
+demonstration's last resampled time stamp, so ``t_norm`` runs 0-1 and encodes speed.
+
+One deliberate difference: the clock is :func:`hlstudy.data.demonstrations.continuous_time`
+(resets joined), where the authors subtract the minimum time stamp; the two agree except
+on the three ``P_Lowercase`` recordings whose clock resets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy.interpolate import PchipInterpolator
+
+from hlstudy.data.demonstrations import TRAJECTORY_KEYS, continuous_time
+from hlstudy.kinematics.strokes import human_stroke_index
+
+N_SAMPLES = 200
+
+
+@dataclass(frozen=True)
+class ResampledDemonstration:
+    """One demonstration: ``pos`` is (200, 4) = x (mm), y (mm), force (N), t_norm (0-1)."""
+
+    participant: int
+    repetition: int
+    duration_s: float
+    pos: np.ndarray
+
+
+def round_half_away(values: np.ndarray) -> np.ndarray:
+    """Round half away from zero, as MATLAB's ``round`` (numpy rounds half to even).
+
+    >>> round_half_away(np.array([0.5, 1.5, 2.5, -0.5])).tolist()
+    [1.0, 2.0, 3.0, -1.0]
+    """
+    return np.sign(values) * np.floor(np.abs(values) + 0.5)
+
+
+def stroke_sample_counts(lengths_mm: np.ndarray, n_samples: int = N_SAMPLES) -> np.ndarray:
+    """Samples per stroke, proportional to arc length, at least 2 each, summing to ``n_samples``.
+
+    >>> stroke_sample_counts(np.array([30.0, 10.0, 0.1])).tolist()
+    [148, 50, 2]
+    """
+    counts = np.maximum(2, round_half_away(lengths_mm / lengths_mm.sum() * n_samples)).astype(int)
+    counts[int(np.argmax(counts))] += n_samples - int(counts.sum())
+    return counts
+
+
+def _without_repeats(points: np.ndarray) -> np.ndarray:
+    moved = np.concatenate([[True], np.sum(np.diff(points[:, :2], axis=0) ** 2, axis=1) > 1e-12])
+    points = points[moved]
+    return points if len(points) >= 2 else np.vstack([points, points])
+
+
+def resample_demonstration(t: np.ndarray, x: np.ndarray, y: np.ndarray, force: np.ndarray,
+                           n_samples: int = N_SAMPLES) -> np.ndarray:
+    """The (n_samples, 4) arc-length resampling of one demonstration (module docstring).
+
+    >>> t = np.linspace(0, 1, 11); pos = resample_demonstration(t, 10 * t, 0 * t, 1 + 0 * t, 5)
+    >>> pos[:, 0].round(3).tolist(), pos[:, 3].round(3).tolist()
+    ([0.0, 2.5, 5.0, 7.5, 10.0], [0.0, 0.25, 0.5, 0.75, 1.0])
+    """
+    stroke = human_stroke_index(x, y, force)
+    raw = np.column_stack([x, y, force, t]).astype(float)
+    strokes = [_without_repeats(raw[stroke == s]) for s in range(int(stroke.max()) + 1)]
+    lengths = np.array([max(np.hypot(*np.diff(p[:, :2], axis=0).T).sum(), np.finfo(float).eps) for p in strokes])
+    counts = stroke_sample_counts(lengths, n_samples)
+    parts = []
+    for points, count in zip(strokes, counts, strict=True):
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(points[:, :2], axis=0).T))])
+        arc = arc / max(arc[-1], np.finfo(float).eps)
+        arc, first = np.unique(arc, return_index=True)  # strictly increasing for the interpolant
+        points = points[first]
+        if len(arc) < 2:
+            arc, points = np.array([0.0, 1.0]), np.vstack([points, points])
+        parts.append(PchipInterpolator(arc, points, axis=0)(np.linspace(0.0, 1.0, count)))
+    pos = np.vstack(parts)
+    pos[:, 3] = pos[:, 3] / max(pos[-1, 3], np.finfo(float).eps)
+    return pos
+
+
+def resample_character(demonstrations: pd.DataFrame) -> list[ResampledDemonstration]:
+    """Every demonstration of one character, resampled, in (participant, repetition) order.
+
+    >>> from hlstudy.data.demonstrations import read_demonstration_file
+    >>> demos = resample_character(read_demonstration_file("demonstrations/human/E_Uppercase.csv"))  # doctest: +SKIP
+    >>> len(demos), demos[0].pos.shape  # doctest: +SKIP
+    (65, (200, 4))
+    """
+    clock = continuous_time(demonstrations).to_numpy(float)
+    columns = {c: demonstrations[c].to_numpy(float) for c in ("x_mm", "y_mm", "force_n")}
+    out = []
+    for key, rows in demonstrations.groupby(TRAJECTORY_KEYS, observed=True, sort=True).indices.items():
+        t = clock[rows]
+        pos = resample_demonstration(t, columns["x_mm"][rows], columns["y_mm"][rows], columns["force_n"][rows])
+        out.append(ResampledDemonstration(int(key[1]), int(key[2]), float(t.max() - t.min()), pos))
+    return out

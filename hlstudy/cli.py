@@ -205,6 +205,25 @@ def cmd_learn(args: argparse.Namespace, paths: ProjectPaths) -> int:
     return 0
 
 
+# ---------------------------------------------------------------- power
+def cmd_power(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.models.power import plan_power
+
+    raters = [int(v) for v in args.raters.split(",") if v.strip()]
+    if any(r < 2 for r in raters):
+        raise HlstudyError(f"--raters needs counts of at least 2, got {args.raters!r}")
+    kind, effect = ("feature", args.feature_effect) if args.feature_effect is not None else ("case", args.case_diff)
+    plan = plan_power(paths, raters, effect, kind, feature=args.feature, n_sims=args.sims, alpha=args.alpha,
+                      seed=args.seed, cohorts=args.cohort, allow_mixed=args.allow_mixed,
+                      progress=sys.stderr.isatty())
+    if args.json:
+        _print_json(plan.as_json())
+        return 0
+    for path in plan.write(Path(args.out or paths.figures)):
+        print(f"wrote {path}")
+    return 0
+
+
 # ---------------------------------------------------------------- figures
 def cmd_figure(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.figures import FIGURES, FigureRequest, render_figure
@@ -360,6 +379,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=_default_jobs(), help="worker processes (default: the CPUs)")
     p.add_argument("--json", action="store_true", help="print the selection and training set; write nothing")
     p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures/learned)")
+
+    p = add("power", cmd_power,
+            "simulation-based power of the next cohort from the fitted crossed model",
+            "hlstudy power --raters 10,21,42 --case-diff 3 --sims 500")
+    _add_cohort_options(p)
+    p.add_argument("--raters", default="10,21,42", help="rater counts to plan for (default 10,21,42)")
+    effect = p.add_mutually_exclusive_group()
+    effect.add_argument("--case-diff", type=float, default=3.0, metavar="POINTS",
+                        help="uppercase - lowercase difference to detect (default 3 points)")
+    effect.add_argument("--feature-effect", type=float, metavar="POINTS",
+                        help="per-SD effect of a character feature to detect (points)")
+    p.add_argument("--feature", metavar="NAME",
+                   help="feature whose values the effect multiplies (default: a seeded normal covariate)")
+    p.add_argument("--sims", type=int, default=200, help="simulated cohorts per rater count (default 200)")
+    p.add_argument("--alpha", type=float, default=0.05, help="significance level (default 0.05)")
+    p.add_argument("--seed", type=int, default=20261215, help="random seed (default 20261215)")
 
     p = add("figure", cmd_figure, "draw one paper figure as PDF and PNG (--list shows them)",
             "hlstudy figure generated --char E_Uppercase --out figures/")

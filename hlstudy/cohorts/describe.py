@@ -101,14 +101,15 @@ def _glyph(char_id: str) -> str:
     return get_character(char_id).glyph
 
 
-def describe_tables(ratings: pd.DataFrame, questionnaire: dict | None, simulated: bool,
-                    cohorts: list[str]) -> list[Table]:
-    """The descriptive tables: overall vs. paper, per case, per character, Tables III/IV,
-    and the questionnaire tests."""
-    d = describe_ratings(ratings)
-    who = ", ".join(cohorts)
+def paper_rating_rows(d: dict) -> list[tuple[str, float, float, int]]:
+    """(statistic, this analysis, paper, printed decimals) for every number of the paper's
+    Sec. V-C, from a :func:`describe_ratings` result.
+
+    >>> paper_rating_rows(describe_ratings(study.ratings))[1][0]  # doctest: +SKIP
+    'Mean score'
+    """
     paper = PAPER_RATINGS
-    rows = [
+    return [
         ("Ratings (n)", d["n"], paper["n"], 0),
         ("Mean score", d["mean"], paper["mean"], 2),
         ("SD", d["sd"], paper["sd"], 2),
@@ -125,6 +126,15 @@ def describe_tables(ratings: pd.DataFrame, questionnaire: dict | None, simulated
         ("Highest character mean", max(v["mean"] for v in d["by_character"].values()),
          paper["character_mean_max"], 2),
     ]
+
+
+def describe_tables(ratings: pd.DataFrame, questionnaire: dict | None, simulated: bool,
+                    cohorts: list[str]) -> list[Table]:
+    """The descriptive tables: overall vs. paper, per case, per character, Tables III/IV,
+    and the questionnaire tests."""
+    d = describe_ratings(ratings)
+    who = ", ".join(cohorts)
+    rows = paper_rating_rows(d)
     overall_values = pd.DataFrame(rows, columns=["statistic", "value", "paper", "decimals"]).drop(columns="decimals")
     overall_display = pd.DataFrame({
         "Statistic": [r[0] for r in rows],

@@ -117,3 +117,32 @@ def cases_figure(ratings: pd.DataFrame, simulated: bool = False) -> Figure:
         ax.set_ylabel(SCORE_LABEL)
         mark_simulated(fig, simulated)
     return fig
+
+
+def power_figure(tables: dict[str, pd.DataFrame], simulated: bool = False) -> Figure:
+    """Power against the number of raters, one line per planned effect, MC 95 % intervals.
+
+    ``tables`` maps a label (e.g. ``"case difference 3 points"``) to a
+    :func:`hlstudy.models.power.simulate_power` table.
+
+    >>> t = pd.DataFrame({"n_raters": [10, 20], "power": [0.4, 0.8], "ci95_low": [0.3, 0.7], "ci95_high": [0.5, 0.9]})
+    >>> power_figure({"effect": t}).axes[0].get_ylabel()
+    'Power'
+    """
+    markers = ("o", "s", "^", "D")
+    colours = ("#000000", "#009E73", "#CC79A7", "#E69F00")
+    with paper_style():
+        fig = Figure(figsize=(SINGLE_COLUMN_IN, 2.3), layout="constrained")
+        ax = fig.add_subplot()
+        for i, (label, table) in enumerate(tables.items()):
+            x, p = table["n_raters"].to_numpy(), table["power"].to_numpy()
+            err = np.vstack([p - table["ci95_low"].to_numpy(), table["ci95_high"].to_numpy() - p])
+            ax.errorbar(x, p, yerr=err, marker=markers[i % 4], markersize=3.5, capsize=2, linewidth=0.9,
+                        color=colours[i % 4], label=label, gid=f"power:{label}")
+        ax.axhline(0.8, color="0.5", linewidth=0.6, linestyle="--")
+        ax.set_ylim(0, 1.02)
+        ax.set_xlabel("Raters in the next cohort")
+        ax.set_ylabel("Power")
+        ax.legend(frameon=False, loc="lower right")
+        mark_simulated(fig, simulated)
+    return fig

@@ -1,0 +1,253 @@
+"""``figures/report.md`` and ``figures/report.html``: the provenance of every figure and table.
+
+The report is assembled from the files the steps wrote (``paper_comparison.csv``,
+``model.json``, ``link.json``, ``learner.json``, ``power.json``) and from the project's
+folders (cohorts, dataset manifest); nothing is recomputed here.  It is a list of blocks
+rendered twice, to Markdown and to HTML, so the two always say the same.  It contains no
+dates or durations, so it is byte-identical across runs over the same inputs.
+"""
+
+from __future__ import annotations
+
+import html
+import importlib.metadata
+import json
+import platform
+import re
+from pathlib import Path
+
+import pandas as pd
+
+from hlstudy.paths import ProjectPaths
+
+Block = tuple[str, object]
+
+
+# ---------------------------------------------------------------- renderers
+def _md_table(frame: pd.DataFrame) -> str:
+    def cell(value: object) -> str:
+        return str(value).replace("|", "\\|").replace("\n", " ")
+
+    lines = ["| " + " | ".join(cell(c) for c in frame.columns) + " |",
+             "| " + " | ".join("---" for _ in frame.columns) + " |"]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    return "\n".join(lines)
+
+
+def render_markdown(blocks: list[Block]) -> str:
+    """Markdown text of the blocks.
+
+    >>> render_markdown([("h1", "Title"), ("p", "Text.")])
+    '# Title\\n\\nText.\\n'
+    """
+    parts = []
+    for kind, value in blocks:
+        if kind in ("h1", "h2", "h3"):
+            parts.append("#" * int(kind[1]) + " " + str(value))
+        elif kind == "p":
+            parts.append(str(value))
+        elif kind == "banner":
+            parts.append(f"> **{value}**")
+        elif kind == "list":
+            parts.append("\n".join(f"- {item}" for item in value))
+        elif kind == "table":
+            parts.append(_md_table(value))
+        elif kind == "image":
+            parts.append(f"![{value[1]}]({value[0]})")
+    return "\n\n".join(parts) + "\n"
+
+
+def _inline_html(text: str) -> str:
+    escaped = html.escape(str(text))
+    escaped = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", escaped)
+    return re.sub(r"`(.+?)`", r"<code>\1</code>", escaped)
+
+
+STYLE = ("body{font-family:'STIX Two Text','Times New Roman',serif;max-width:60em;margin:2em auto;padding:0 1em;"
+         "line-height:1.4}table{border-collapse:collapse;margin:1em 0;font-size:90%}th,td{border-bottom:1px solid "
+         "#ccc;padding:2px 8px;text-align:left}th{border-bottom:2px solid #333}.banner{border:2px solid #b00020;"
+         "color:#b00020;padding:.5em 1em;font-weight:bold}img{max-width:100%}code{font-size:90%}")
+
+
+def render_html(blocks: list[Block], title: str) -> str:
+    """A standalone HTML page of the blocks (no scripts, no external files except images)."""
+    body = []
+    for kind, value in blocks:
+        if kind in ("h1", "h2", "h3"):
+            body.append(f"<{kind}>{_inline_html(value)}</{kind}>")
+        elif kind == "p":
+            body.append(f"<p>{_inline_html(value)}</p>")
+        elif kind == "banner":
+            body.append(f'<p class="banner">{_inline_html(value)}</p>')
+        elif kind == "list":
+            body.append("<ul>" + "".join(f"<li>{_inline_html(item)}</li>" for item in value) + "</ul>")
+        elif kind == "table":
+            head = "".join(f"<th>{html.escape(str(c))}</th>" for c in value.columns)
+            rows = "".join("<tr>" + "".join(f"<td>{html.escape(str(v))}</td>" for v in row) + "</tr>"
+                           for row in value.itertuples(index=False))
+            body.append(f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>")
+        elif kind == "image":
+            body.append(f'<p><img src="{html.escape(value[0])}" alt="{html.escape(value[1])}"></p>')
+    return (f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{html.escape(title)}</title>"
+            f"<style>{STYLE}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
+
+
+# ---------------------------------------------------------------- content
+def dependency_versions() -> pd.DataFrame:
+    """Python and every runtime dependency of hlstudy with its installed version."""
+    rows = [("Python", platform.python_version())]
+    try:
+        rows.append(("hlstudy", importlib.metadata.version("hlstudy")))
+        requirements = importlib.metadata.requires("hlstudy") or []
+    except importlib.metadata.PackageNotFoundError:
+        requirements = []
+    for requirement in requirements:
+        if "extra ==" in requirement:
+            continue
+        name = re.split(r"[<>=!~;\[ ]", requirement, maxsplit=1)[0]
+        try:
+            rows.append((name, importlib.metadata.version(name)))
+        except importlib.metadata.PackageNotFoundError:
+            rows.append((name, "not installed"))
+    return pd.DataFrame(rows, columns=["package", "version"])
+
+
+def _read_json(path: Path) -> object | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def _cohort_blocks(paths: ProjectPaths) -> tuple[list[Block], bool]:
+    from hlstudy.cohorts.folders import cohort_overview
+    from hlstudy.report import _files_under, sha256_file
+
+    overview = cohort_overview(paths)
+    simulated = bool(overview["simulated"].any()) if len(overview) else False
+    rows = []
+    for r in overview.itertuples():
+        files = _files_under(paths.ratings / r.cohort) + _files_under(paths.questionnaires / r.cohort)
+        digest = "; ".join(f"{p.name} {sha256_file(p)[:16]}" for p in files)
+        rows.append({"cohort": r.cohort, "data": "SIMULATED" if r.simulated else "real", "raters": r.raters,
+                     "ratings": r.ratings, "lab": r.lab, "files (sha256, first 16 hex)": digest})
+    return [("h2", "Cohorts"), ("table", pd.DataFrame(rows))], simulated
+
+
+def _comparison_blocks(out: Path) -> list[Block]:
+    path = out / "paper_comparison.csv"
+    if not path.is_file():
+        return [("h2", "The paper's results, reproduced"), ("p", "Not available: the `paper` step did not run.")]
+    frame = pd.read_csv(path, dtype=str, keep_default_na=False)
+    blocks: list[Block] = [("h2", "The paper's results, reproduced")]
+    counts = []
+    for source, group in frame.groupby("source", sort=False):
+        n_match = int((group["match"] == "True").sum())
+        counts.append(f"{source}: {n_match} of {len(group)} printed values match at the paper's precision")
+    blocks.append(("list", counts))
+    blocks.append(("p", "Values from the dataset are a reproduction from the public files. Values marked "
+                        "SIMULATED cohort come from a simulated cohort calibrated to the paper's summary "
+                        "numbers: their agreement shows the calibration, not a reproduction of the study."))
+    shown = frame.assign(match=frame["match"].map({"True": "yes", "False": "NO"}))
+    blocks.append(("table", shown.rename(columns=str.capitalize)))
+    return blocks
+
+
+def _results_blocks(out: Path) -> list[Block]:
+    blocks: list[Block] = [("h2", "Analyses of this package")]
+    model = _read_json(out / "model.json")
+    if isinstance(model, dict):
+        rows = [{"term": k, "estimate": f"{v['estimate']:.3f}", "SE": f"{v['se']:.3f}", "df": f"{v['df']:.1f}",
+                 "p (Satterthwaite)": f"{v['p']:.3g}", "p (z)": f"{v['p_z']:.3g}"} for k, v in model["fixed"].items()]
+        variance = ", ".join(f"{k} {v:.2f}" for k, v in model["variance"].items())
+        blocks += [("h3", "Crossed mixed model"), ("p", f"`{model['formula']}`, REML; variance components: "
+                                                      f"{variance}; n = {model['n']}."), ("table", pd.DataFrame(rows))]
+    link = _read_json(out / "link.json")
+    if isinstance(link, dict):
+        ranked = sorted(((name, v) for name, v in link["features"].items() if v["p"] is not None),
+                        key=lambda item: item[1]["p"])
+        rows = [{"feature": name, "points per SD": f"{v['estimate']:.2f}",
+                 "95% CI": f"[{v['ci95'][0]:.2f}, {v['ci95'][1]:.2f}]", "p": f"{v['p']:.3g}",
+                 "p (BH)": f"{v['p_fdr']:.3g}", "Spearman rho": f"{v['spearman_rho']:.2f}"} for name, v in ranked]
+        blocks += [("h3", "Trajectory features and human-likeness"), ("table", pd.DataFrame(rows)),
+                   ("image", ("link_forest.png", "forest plot of feature effects"))]
+    learner = _read_json(out / "learner.json")
+    if isinstance(learner, dict):
+        s = learner["summary"]
+        m, w = s["median"], s["worst"]
+        blocks += [("h3", "Retrained learner against the published trajectories"), ("list", [
+            f"same stroke count: {s['same_stroke_count']} of {s['n_characters']} characters",
+            f"median mean |dx| {m['dx_mean_mm']:.3f} mm, |dy| {m['dy_mean_mm']:.3f} mm, |dF| {m['dforce_mean_n']:.3f} N "
+            "(the authors' code with another seed: 0.3 mm, 0.45 mm, 0.03 N)",
+            f"worst: |dx| {w['dx_mean_mm']['char_id']} {w['dx_mean_mm']['value']:.2f} mm, |dy| "
+            f"{w['dy_mean_mm']['char_id']} {w['dy_mean_mm']['value']:.2f} mm, |dF| {w['dforce_mean_n']['char_id']} "
+            f"{w['dforce_mean_n']['value']:.3f} N",
+            f"median |duration difference| {s['median_abs_duration_difference_s']:.3f} s"])]
+    power = _read_json(out / "power.json")
+    if isinstance(power, list):
+        rows = [{"effect": f"{p['kind']} {p['effect']:g}" + (f" ({p['feature']})" if p["feature"] else ""),
+                 "raters": r["n_raters"], "power": f"{r['power']:.3f}", "MC SE": f"{r['mc_se']:.3f}"}
+                for p in power for r in p["rows"]]
+        blocks += [("h3", "Power of the next cohort"), ("table", pd.DataFrame(rows)),
+                   ("image", ("power.png", "power against raters"))]
+    return blocks
+
+
+def _dataset_blocks(paths: ProjectPaths) -> list[Block]:
+    from hlstudy.data.fetch import SOURCE_COMMIT, SOURCE_REPOSITORY, read_manifest, verify_dataset
+
+    result = verify_dataset(paths.demonstrations)
+    manifest = read_manifest()
+    table = pd.DataFrame(sorted(manifest.items()), columns=["file", "sha256"])
+    return [("h2", "Dataset"),
+            ("p", f"Source: `{SOURCE_REPOSITORY}` at commit `{SOURCE_COMMIT}`. Verification of the local copy "
+                  f"against the {len(manifest)} SHA-256 checksums of the manifest: {result.describe()}."),
+            ("table", table)]
+
+
+def _steps_blocks(steps, outputs: dict[str, list[str]], failed: dict[str, str]) -> list[Block]:
+    rows = []
+    for step in steps:
+        state = f"FAILED: {failed[step.name]}" if step.name in failed else "ok"
+        files = outputs.get(step.name, [])
+        shown = ", ".join(files[:8]) + (f", ... ({len(files)} files)" if len(files) > 8 else "")
+        rows.append({"step": step.name, "what": step.description, "status": state, "outputs": shown})
+    return [("h2", "Steps and their outputs"), ("table", pd.DataFrame(rows))]
+
+
+def build_report(paths: ProjectPaths, out: Path, steps, outputs: dict[str, list[str]],
+                 failed: dict[str, str], command: list[str]) -> list[Block]:
+    """The report's blocks (see the module docstring)."""
+    from hlstudy.learning.gmr import TOL
+    from hlstudy.link import BOOTSTRAP_SEED
+    from hlstudy.models.power import POWER_SEED
+
+    cohort_blocks, simulated = _cohort_blocks(paths)
+    blocks: list[Block] = [("h1", "hlstudy report")]
+    if simulated:
+        blocks.append(("banner", "SIMULATED DATA: at least one rating cohort in this report is simulated. Every "
+                                 "number computed from ratings or questionnaires below is simulated, not measured."))
+    if failed:
+        blocks.append(("banner", f"{len(failed)} step(s) FAILED: {', '.join(failed)}; see the step table."))
+    blocks += [("p", f"Command: `{' '.join(command)}`"),
+               ("list", [f"seeds: bootstrap (link) {BOOTSTRAP_SEED}; power {POWER_SEED}; the simulated cohort's "
+                         "seed is in its cohort.toml notes; the learner's EM start is time-binned (deterministic), "
+                         f"EM tolerance {TOL:g}",
+                         "figures: vector PDF and 300 dpi PNG, same names"])]
+    blocks += cohort_blocks
+    blocks += _comparison_blocks(out)
+    blocks += _results_blocks(out)
+    blocks += _steps_blocks(steps, outputs, failed)
+    blocks += [("h2", "Software"), ("table", dependency_versions())]
+    blocks += _dataset_blocks(paths)
+    return blocks
+
+
+def write_report(paths: ProjectPaths, out: Path, steps, outputs: dict[str, list[str]], failed: dict[str, str],
+                 command: list[str]) -> list[Path]:
+    """Write ``report.md`` and ``report.html`` into ``out``."""
+    blocks = build_report(paths, out, steps, outputs, failed, command)
+    md, page = out / "report.md", out / "report.html"
+    md.write_text(render_markdown(blocks))
+    page.write_text(render_html(blocks, "hlstudy report"))
+    return [md, page]

@@ -1,0 +1,106 @@
+"""`hlstudy report`: provenance report, byte-identical reruns, incremental skips, failures."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from hlstudy.paths import ProjectPaths
+from hlstudy.report import STEPS, Step, run_report
+
+REPO = Path(__file__).resolve().parents[1]
+ARGV = ["hlstudy", "report"]
+
+
+@pytest.fixture(scope="module")
+def project(dataset_dir, tmp_path_factory) -> ProjectPaths:
+    root = tmp_path_factory.mktemp("project")
+    for folder in ("ratings", "questionnaires"):
+        shutil.copytree(REPO / folder, root / folder)
+    return ProjectPaths.at(root, dataset_dir)
+
+
+@pytest.fixture(scope="module")
+def first_run(project):
+    out = project.root / "a"
+    assert run_report(project, out, argv=ARGV) == 0
+    return out
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_report_states_provenance_and_flags_simulated_data(first_run):
+    text = (first_run / "report.md").read_text()
+    lines = text.splitlines()
+    assert lines[0] == "# hlstudy report"
+    assert lines[2].startswith("> **SIMULATED DATA")
+    assert "Command: `hlstudy report`" in text
+    assert "dataset: 36 of 41 printed values match" in text
+    assert "| Table I | duration_s mean | 2.802 | 2.802 | yes | dataset |" in text
+    assert "| Table II | duration_s std | 0.744 | 0.747 | NO | dataset |" in text
+    assert "SIMULATED cohort" in text and "| simulated-paper | SIMULATED | 21 | 1092 |" in text
+    import numpy
+    import platform
+    assert f"| numpy | {numpy.__version__} |" in text and f"| Python | {platform.python_version()} |" in text
+    assert "4a5506f99fee157ec57cebebd4e38e16cd8b6329" in text and "all 104 files verified" in text
+    assert text.count("| human/") == 52 and text.count("| generated/RL_") == 52
+    html = (first_run / "report.html").read_text()
+    assert html.startswith("<!DOCTYPE html>") and 'class="banner"' in html and "<table>" in html
+    for name in ("fig6_boxplot.pdf", "fig3_demonstration_B_Uppercase.png", "link_forest.pdf", "power.png",
+                 "learner_vs_published.csv", "features_human.csv", "model_fixed_effects.tex", "paper_comparison.csv"):
+        assert (first_run / name).is_file(), name
+
+
+def test_second_run_skips_every_step_and_changes_nothing(project, first_run, capsys):
+    before = _files(first_run)
+    capsys.readouterr()
+    assert run_report(project, first_run, argv=ARGV) == 0
+    printed = capsys.readouterr().out
+    assert printed.count("skipped: inputs unchanged") == len(STEPS)
+    assert _files(first_run) == before
+
+
+def test_a_fresh_forced_run_gives_byte_identical_outputs(project, first_run):
+    other = project.root / "b"
+    assert run_report(project, other, force=True, argv=ARGV) == 0
+    a, b = _files(first_run), _files(other)
+    assert sorted(a) == sorted(b)
+    different = [name for name in a if a[name] != b[name]]
+    assert different == []
+
+
+def test_changed_input_reruns_only_the_steps_that_read_it(project, tmp_path, capsys):
+    steps = tuple(s for s in STEPS if s.name in ("tables", "ratings"))
+    out = tmp_path / "out"
+    assert run_report(project, out, steps=steps, argv=ARGV) == 0
+    notes = project.questionnaires / "codebook.toml"
+    original = notes.read_text()
+    capsys.readouterr()
+    try:
+        notes.write_text(original + "\n# a comment changes the bytes\n")
+        assert run_report(project, out, steps=steps, argv=ARGV) == 0
+        printed = capsys.readouterr().out
+        assert "[1/2] tables" in printed and printed.count("skipped: inputs unchanged") == 1
+        assert "[2/2] ratings" in printed and "done in" in printed.split("[2/2] ratings")[1]
+        assert run_report(project, out, steps=steps, force=True, argv=ARGV) == 0
+        assert capsys.readouterr().out.count("skipped") == 0
+    finally:
+        notes.write_text(original)
+
+
+def test_a_failing_step_is_named_and_the_others_still_run(project, tmp_path, capsys):
+    def broken(paths, out):
+        raise ValueError("planted failure")
+
+    steps = (Step("broken", "always fails", broken, lambda p: []), STEPS[0])
+    out = tmp_path / "out"
+    assert run_report(project, out, steps=steps, argv=ARGV) == 1
+    captured = capsys.readouterr()
+    assert "FAILED broken: planted failure" in captured.err
+    assert (out / "table_1_demonstrations.csv").is_file()
+    text = (out / "report.md").read_text()
+    assert "1 step(s) FAILED: broken" in text and "FAILED: ValueError: planted failure" in text

@@ -177,8 +177,8 @@ def _results_blocks(out: Path) -> list[Block]:
         m, w = s["median"], s["worst"]
         blocks += [("h3", "Retrained learner against the published trajectories"), ("list", [
             f"same stroke count: {s['same_stroke_count']} of {s['n_characters']} characters",
-            f"median mean |dx| {m['dx_mean_mm']:.3f} mm, |dy| {m['dy_mean_mm']:.3f} mm, |dF| {m['dforce_mean_n']:.3f} N "
-            "(the authors' code with another seed: 0.3 mm, 0.45 mm, 0.03 N)",
+            f"median mean |dx| {m['dx_mean_mm']:.3f} mm, |dy| {m['dy_mean_mm']:.3f} mm, "
+            f"|dF| {m['dforce_mean_n']:.3f} N (the authors' code with another seed: 0.3 mm, 0.45 mm, 0.03 N)",
             f"worst: |dx| {w['dx_mean_mm']['char_id']} {w['dx_mean_mm']['value']:.2f} mm, |dy| "
             f"{w['dy_mean_mm']['char_id']} {w['dy_mean_mm']['value']:.2f} mm, |dF| {w['dforce_mean_n']['char_id']} "
             f"{w['dforce_mean_n']['value']:.3f} N",

@@ -43,8 +43,10 @@ def test_report_states_provenance_and_flags_simulated_data(first_run):
     assert "| Table I | duration_s mean | 2.802 | 2.802 | yes | dataset |" in text
     assert "| Table II | duration_s std | 0.744 | 0.747 | NO | dataset |" in text
     assert "SIMULATED cohort" in text and "| simulated-paper | SIMULATED | 21 | 1092 |" in text
-    import numpy
     import platform
+
+    import numpy
+
     assert f"| numpy | {numpy.__version__} |" in text and f"| Python | {platform.python_version()} |" in text
     assert "4a5506f99fee157ec57cebebd4e38e16cd8b6329" in text and "all 104 files verified" in text
     assert text.count("| human/") == 52 and text.count("| generated/RL_") == 52

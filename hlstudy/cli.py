@@ -68,7 +68,7 @@ def cmd_cohort_add(args: argparse.Namespace, paths: ProjectPaths) -> int:
 
     report = add_cohort(paths, args.source, args.name, args.raw_min, args.raw_max,
                         questionnaire=args.questionnaire, replace=args.replace, clip=args.clip,
-                        drop_personal=args.drop_personal, lab=args.lab, site=args.site,
+                        drop_personal=args.drop_personal, simulated=args.simulated, lab=args.lab, site=args.site,
                         date=args.date, notes=args.notes)
     print(report.describe())
     return 0
@@ -318,6 +318,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clip", action="store_true", help="clip out-of-range values (count reported)")
     p.add_argument("--drop-personal", action="store_true",
                    help="leave personal-data columns (name, e-mail, ...) out of the copy")
+    p.add_argument("--simulated", action="store_true",
+                   help="the file holds simulated ratings (flagged SIMULATED in every output)")
     for flag in ("lab", "site", "date", "notes"):
         p.add_argument(f"--{flag}", default="", help=f"cohort.toml {flag}")
     add("list", cmd_cohort_list, "list cohorts with counts and whether they are simulated",

@@ -28,6 +28,26 @@ class ProjectPaths:
         root = Path(root)
         return cls(root=root, demonstrations=Path(demonstrations or root / "demonstrations"))
 
+    @classmethod
+    def discover(cls, start: str | Path = ".") -> ProjectPaths:
+        """The project around ``start``: ``$HLSTUDY_ROOT`` if set, else the nearest folder at
+        or above ``start`` holding ``ratings/`` and ``questionnaires/`` (so a notebook in
+        ``notebooks/`` finds the repository); ``$HLSTUDY_DATA_DIR`` moves the dataset.
+
+        >>> ProjectPaths.discover("/").root  # doctest: +SKIP
+        PosixPath('/')
+        """
+        import os
+
+        data = os.environ.get("HLSTUDY_DATA_DIR") or None
+        if os.environ.get("HLSTUDY_ROOT"):
+            return cls.at(os.environ["HLSTUDY_ROOT"], data)
+        here = Path(start).resolve()
+        for folder in (here, *here.parents):
+            if (folder / "ratings").is_dir() and (folder / "questionnaires").is_dir():
+                return cls.at(folder, data)
+        return cls.at(here, data)
+
     @property
     def human(self) -> Path:
         """Folder of the 52 human demonstration CSV files."""

@@ -1,0 +1,32 @@
+"""Every notebook in notebooks/ runs top to bottom against the dataset and the simulated cohort."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import nbformat
+import pytest
+from nbclient import NotebookClient
+
+NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
+
+
+def test_there_is_a_notebook_per_chapter():
+    assert [p.name[:2] for p in NOTEBOOKS] == ["01", "02", "03", "04", "05"]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_runs_and_is_committed_without_outputs(path, dataset_dir, monkeypatch):
+    book = nbformat.read(path, as_version=4)
+    code = [c for c in book.cells if c.cell_type == "code"]
+    assert all(not c.outputs and c.execution_count is None for c in code), "commit notebooks without outputs"
+    monkeypatch.setenv("HLSTUDY_DATA_DIR", str(dataset_dir))
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    NotebookClient(book, timeout=600, kernel_name="python3",
+                   resources={"metadata": {"path": str(path.parent)}}).execute()
+    errors = [o for c in book.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"]
+    assert not errors
+    assert any(o.output_type in ("execute_result", "display_data") for c in code for o in c.outputs)
+    for cell in code:
+        if "_figure(" in cell.source:  # a figure cell must show the figure, not its repr
+            assert any("image/png" in o.get("data", {}) for o in cell.outputs), cell.source

@@ -1,13 +1,10 @@
 """Learner benchmark: `make bench`. Goal: all 52 characters in < 20 s on this machine (2 cores)."""
 
-import os
-
-from hlstudy.learning import learn_characters
+from hlstudy.learning import default_jobs, learn_characters
 
 
 def test_learn_all_52_characters(benchmark, dataset_dir):
-    jobs = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
-    learned = benchmark.pedantic(learn_characters, args=(dataset_dir / "human",), kwargs={"jobs": jobs},
+    learned = benchmark.pedantic(learn_characters, args=(dataset_dir / "human",), kwargs={"jobs": default_jobs()},
                                  rounds=2, iterations=1)
     assert len(learned) == 52
 

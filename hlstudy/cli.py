@@ -173,16 +173,12 @@ def cmd_link(args: argparse.Namespace, paths: ProjectPaths) -> int:
 
 
 # ---------------------------------------------------------------- learner
-def _default_jobs() -> int:
-    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
-
-
 def cmd_learn(args: argparse.Namespace, paths: ProjectPaths) -> int:
     import time
 
     from hlstudy.characters import CHAR_IDS, parse_character
     from hlstudy.data.demonstrations import read_demonstration_file
-    from hlstudy.learning import LearnerConfig, choose_demonstrations, learn_characters, write_learned
+    from hlstudy.learning import LearnerConfig, choose_demonstrations, default_jobs, learn_characters, write_learned
 
     config = LearnerConfig(seed=args.seed, init=args.init)
     char_ids = list(CHAR_IDS) if args.all else [parse_character(args.char)]
@@ -197,7 +193,8 @@ def cmd_learn(args: argparse.Namespace, paths: ProjectPaths) -> int:
         _print_json(payload[0] if not args.all else payload)
         return 0
     started = time.perf_counter()
-    learned = learn_characters(paths.human, char_ids, config, progress=sys.stderr.isatty(), jobs=args.jobs)
+    learned = learn_characters(paths.human, char_ids, config, progress=sys.stderr.isatty(),
+                               jobs=args.jobs or default_jobs())
     out = Path(args.out or paths.figures / "learned")
     written = write_learned(learned, out)
     print(f"learned {len(learned)} character(s) in {time.perf_counter() - started:.1f} s; "
@@ -378,7 +375,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random seed (used by --init kmeans; default 0)")
     p.add_argument("--init", choices=("time", "kmeans"), default="time",
                    help="EM start: time-binned (deterministic, default) or seeded k-means restarts")
-    p.add_argument("--jobs", type=int, default=_default_jobs(), help="worker processes (default: the CPUs)")
+    p.add_argument("--jobs", type=int, help="worker processes (default: the CPUs this process may use)")
     p.add_argument("--json", action="store_true", help="print the selection and training set; write nothing")
     p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures/learned)")
 

@@ -87,19 +87,13 @@ def _step_link(paths: ProjectPaths, out: Path) -> list[Path]:
     return write_link_outputs(result, per_char, out)
 
 
-def _cpus() -> int:
-    import os
-
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-
-
 def _step_learner(paths: ProjectPaths, out: Path) -> list[Path]:
     from hlstudy.data import load_generated
-    from hlstudy.learning import learn_characters, write_learned
+    from hlstudy.learning import default_jobs, learn_characters, write_learned
     from hlstudy.learning.compare import compare_sets, comparison_summary, comparison_tables
     from hlstudy.tables import write_tables
 
-    learned = learn_characters(paths.human, jobs=_cpus(), progress=sys.stderr.isatty())
+    learned = learn_characters(paths.human, jobs=default_jobs(), progress=sys.stderr.isatty())
     written = write_learned(learned, out / "learned")
     table = compare_sets(load_generated(out / "learned"), load_generated(paths.generated))
     summary = comparison_summary(table)

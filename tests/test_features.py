@@ -161,7 +161,10 @@ def test_cli_features_and_link(dataset_dir, tmp_path, capsys):
     assert main([*base, "features", "--human", "--out", str(tmp_path / "h.csv")]) == 0
     human = pd.read_csv(tmp_path / "h.csv")
     assert len(human) == 3142 and list(human.columns[:3]) == ["char_id", "participant", "repetition"]
-    assert (tmp_path / "features_dictionary.csv").is_file()
+    dictionary = pd.read_csv(tmp_path / "features_dictionary.csv")
+    strokes = pd.read_csv(tmp_path / "features_human_strokes.csv")
+    assert set(human.columns) | set(strokes.columns) <= set(dictionary["column"])
+    assert dictionary["unit"].notna().all() and dictionary["definition"].notna().all()
     capsys.readouterr()
     assert main([*base, "link", "--json", "--draws", "100"]) == 0
     payload = json.loads(capsys.readouterr().out)

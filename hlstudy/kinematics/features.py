@@ -57,9 +57,14 @@ FEATURE_DICTIONARY: dict[str, tuple[str, str]] = {
     "force_var_n2": ("N^2", "variance (ddof 1) of force over pen-down samples"),
     "force_cv": ("-", "coefficient of variation of force (sd / mean) over pen-down samples"),
     "force_speed_r": ("-", "Pearson correlation of force with filtered speed on the 100 Hz clock"),
+    # columns of the per-stroke tables only (the other stroke columns share the names above)
+    "stroke": ("-", "stroke number within the trajectory, 0-based, in time order"),
+    "n_samples_100hz": ("-", "samples of the stroke on the uniform 100 Hz clock (0: too short to filter)"),
+    "speed_peaks": ("-", "speed maxima of the stroke with prominence >= 10 % of its peak speed"),
 }
 STROKE_COLUMNS = ("stroke", "duration_s", "path_length_mm", "n_samples_100hz", "peak_speed_mm_s",
-                  "speed_peaks", "ldlj", "sparc", "powerlaw_beta", "powerlaw_r2", "powerlaw_n", "powerlaw_reason")
+                  "speed_peaks", "ldlj", "sparc", "powerlaw_beta", "powerlaw_k", "powerlaw_r2", "powerlaw_ci_low",
+                  "powerlaw_ci_high", "powerlaw_n", "powerlaw_reason")
 # Features that describe the movement (the link analysis tests these; ids and counts are not).
 MOVEMENT_FEATURES = ("duration_s", "n_strokes", "path_length_mm", "contact_share", "mean_speed_mm_s",
                      "peak_speed_mm_s", "speed_peaks_per_stroke", "ldlj", "sparc", "powerlaw_beta",
@@ -87,7 +92,8 @@ def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, 
         row = {"stroke": int(s), "duration_s": duration,
                "path_length_mm": float(steps[idx[:-1]].sum()) if idx.size > 1 else 0.0,
                "n_samples_100hz": 0, "peak_speed_mm_s": np.nan, "speed_peaks": 0, "ldlj": np.nan,
-               "sparc": np.nan, "powerlaw_beta": np.nan, "powerlaw_r2": np.nan, "powerlaw_n": 0,
+               "sparc": np.nan, "powerlaw_beta": np.nan, "powerlaw_k": np.nan, "powerlaw_r2": np.nan,
+               "powerlaw_ci_low": np.nan, "powerlaw_ci_high": np.nan, "powerlaw_n": 0,
                "powerlaw_reason": "stroke too short to filter"}
         kin = stroke_kinematics(t[idx], x[idx], y[idx], f[idx], window_s=window_s, uniform=uniform) \
             if idx.size > 1 else None
@@ -99,7 +105,8 @@ def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, 
             peaks, _ = find_peaks(speed, prominence=SPEED_PEAK_PROMINENCE * speed.max())
             row.update(n_samples_100hz=int(speed.size), peak_speed_mm_s=float(speed.max()), speed_peaks=int(peaks.size),
                        ldlj=ldlj(speed, kin.fs), sparc=sparc(speed, kin.fs), powerlaw_beta=fit.beta,
-                       powerlaw_r2=fit.r2, powerlaw_n=fit.n, powerlaw_reason=fit.reason)
+                       powerlaw_k=fit.k, powerlaw_r2=fit.r2, powerlaw_ci_low=fit.ci95[0], powerlaw_ci_high=fit.ci95[1],
+                       powerlaw_n=fit.n, powerlaw_reason=fit.reason)
             pooled_v.append(speed[keep])
             pooled_c.append(curv[keep])
             force_all.append(kin.force)
@@ -284,7 +291,7 @@ def write_feature_tables(human_dir: str | Path, generated_dir: str | Path, out: 
         for name, frame in ((f"features_{kind}.csv", traj), (f"features_{kind}_strokes.csv", strokes)):
             frame.to_csv(out / name, index=False, float_format="%.10g")
             written.append(out / name)
-        columns += [c for c in traj.columns if c not in columns]
+        columns += [c for c in [*traj.columns, *strokes.columns] if c not in columns]
     dictionary = dictionary_frame(columns)
     dictionary.to_csv(out / "features_dictionary.csv", index=False)
     return [*written, out / "features_dictionary.csv"]

@@ -146,6 +146,17 @@ def learn_character(demonstrations: pd.DataFrame, config: LearnerConfig = Learne
 _THREAD_LIMIT = None
 
 
+def default_jobs() -> int:
+    """Worker processes to use: the CPUs this process may run on.
+
+    >>> default_jobs() >= 1
+    True
+    """
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
 def _one_blas_thread() -> None:
     """Worker initialiser: the mixtures' matrices are 5 x 5, so BLAS threads only contend."""
     global _THREAD_LIMIT

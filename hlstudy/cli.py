@@ -178,7 +178,14 @@ def cmd_learn(args: argparse.Namespace, paths: ProjectPaths) -> int:
 
     from hlstudy.characters import CHAR_IDS, parse_character
     from hlstudy.data.demonstrations import read_demonstration_file
-    from hlstudy.learning import LearnerConfig, choose_demonstrations, default_jobs, learn_characters, write_learned
+    from hlstudy.learning import (
+        LearnerConfig,
+        choices_json,
+        choose_demonstrations,
+        default_jobs,
+        learn_characters,
+        write_learned,
+    )
 
     config = LearnerConfig(seed=args.seed, init=args.init)
     char_ids = list(CHAR_IDS) if args.all else [parse_character(args.char)]
@@ -187,9 +194,7 @@ def cmd_learn(args: argparse.Namespace, paths: ProjectPaths) -> int:
         for char_id in char_ids:
             selected, avg, training, n_strokes = choose_demonstrations(
                 read_demonstration_file(paths.human / f"{char_id}.csv"), config)
-            payload.append({"char_id": char_id, "selected": [[d.participant, d.repetition] for d in selected],
-                            "avg_duration_s": avg, "n_strokes": n_strokes,
-                            "training": [[d.participant, d.repetition] for d in training]})
+            payload.append(choices_json(char_id, selected, avg, n_strokes, training))
         _print_json(payload[0] if not args.all else payload)
         return 0
     started = time.perf_counter()

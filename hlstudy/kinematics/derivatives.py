@@ -47,11 +47,6 @@ class StrokeKinematics:
         """Tangential speed (mm/s)."""
         return np.hypot(self.vx, self.vy)
 
-    @property
-    def duration_s(self) -> float:
-        """``N / fs`` (the smoothness measures' duration)."""
-        return self.t.size / self.fs
-
 
 def to_uniform_clock(t: np.ndarray, values: list[np.ndarray], fs: float = RESAMPLE_HZ) -> tuple[np.ndarray, list]:
     """Linear interpolation of ``values`` onto ``t[0] + k / fs`` up to ``t[-1]``.
@@ -145,13 +140,3 @@ def savgol_derivatives(signals: np.ndarray, window: int, polyorder: int = POLYOR
     out[:, :, :half] = np.einsum("dhw,rw->rdh", head, signals[:, :window])
     out[:, :, n - half:] = np.einsum("dhw,rw->rdh", tail, signals[:, n - window:])
     return out
-
-
-def savgol_weights(window_s: float = DEFAULT_WINDOW_S, fs: float = RESAMPLE_HZ, deriv: int = 1) -> np.ndarray:
-    """The filter's convolution weights (for inspecting its frequency response).
-
-    >>> savgol_weights(0.05, 100, deriv=0).size
-    5
-    """
-    window = int(round(window_s * fs)) | 1
-    return savgol_coeffs(window, POLYORDER, deriv=deriv, delta=1.0 / fs)

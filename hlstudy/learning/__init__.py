@@ -55,9 +55,7 @@ class LearnedCharacter:
 
     def choices(self) -> dict:
         """The ``hlstudy learn --json`` object."""
-        return {"char_id": self.char_id, "selected": [list(k) for k in self.selected],
-                "avg_duration_s": self.avg_duration_s, "n_strokes": self.n_strokes,
-                "training": [list(k) for k in self.training]}
+        return choices_json(self.char_id, self.selected, self.avg_duration_s, self.n_strokes, self.training)
 
     def em_report(self) -> list[dict]:
         """EM iterations and convergence of each stroke's mixture."""
@@ -83,6 +81,19 @@ class LearnedCharacter:
 
 def _key(d: ResampledDemonstration) -> tuple[int, int]:
     return d.participant, d.repetition
+
+
+def choices_json(char_id: str, selected: list, avg_duration_s: float, n_strokes: int, training: list) -> dict:
+    """What the learner chose: ``selected`` / ``training`` as demonstrations or (participant, repetition).
+
+    >>> choices_json("A_Uppercase", [(1, 2)], 2.5, 1, [(1, 2)])["selected"]
+    [[1, 2]]
+    """
+    def keys(items: list) -> list[list[int]]:
+        return [list(_key(d)) if isinstance(d, ResampledDemonstration) else list(d) for d in items]
+
+    return {"char_id": char_id, "selected": keys(selected), "avg_duration_s": avg_duration_s,
+            "n_strokes": n_strokes, "training": keys(training)}
 
 
 def choose_demonstrations(demonstrations: pd.DataFrame, config: LearnerConfig = LearnerConfig()

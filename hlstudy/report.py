@@ -120,7 +120,7 @@ def _step_power(paths: ProjectPaths, out: Path) -> list[Path]:
                         progress=sys.stderr.isatty())]
     written: list[Path] = []
     for plan, name in zip(plans, ("power_case", "power_feature"), strict=True):
-        written += plan.write(out, name)[:3]  # the tables; one figure shows both plans
+        written += plan.write(out, name, figure=False)  # one figure below shows both plans
     simulated = any(p.simulated for p in plans)
     written += save_figure(power_figure({p.label: p.table for p in plans}, simulated), out, "power")
     target = out / "power.json"

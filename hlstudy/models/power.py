@@ -191,15 +191,17 @@ class PowerPlan:
                 "seed": self.seed, "components": self.components.__dict__, "cohorts": list(self.cohorts),
                 "simulated": self.simulated, "rows": self.table.to_dict(orient="records")}
 
-    def write(self, out, name: str = "power") -> list:
-        """Table (CSV, Markdown, LaTeX) and the power-against-raters figure."""
+    def write(self, out, name: str = "power", figure: bool = True) -> list:
+        """Table (CSV, Markdown, LaTeX) and, unless ``figure=False``, the power-against-raters figure."""
         from hlstudy.figures.scores import power_figure
         from hlstudy.figures.style import save_figure
         from hlstudy.tables import write_tables
 
         written = write_tables(power_tables(self.table, self.components, self.effect, self.kind, self.alpha,
                                             self.seed, self.simulated, name), out)
-        return written + save_figure(power_figure({self.label: self.table}, self.simulated), out, name)
+        if figure:
+            written += save_figure(power_figure({self.label: self.table}, self.simulated), out, name)
+        return written
 
 
 def plan_power(paths, n_raters: list[int], effect: float, kind: str = "case", feature: str | None = None,

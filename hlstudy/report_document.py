@@ -162,6 +162,18 @@ def _results_blocks(out: Path) -> list[Block]:
         variance = ", ".join(f"{k} {v:.2f}" for k, v in model["variance"].items())
         blocks += [("h3", "Crossed mixed model"), ("p", f"`{model['formula']}`, REML; variance components: "
                                                       f"{variance}; n = {model['n']}."), ("table", pd.DataFrame(rows))]
+    baseline = _read_json(out / "powerlaw_baseline.json")
+    if isinstance(baseline, dict):
+        rows = [{"trajectories": f"{kind} ({v['n_fitted']} of {v['n_trajectories']} fitted)",
+                 "median beta": f"{v['beta_median']:.3f}", "median R^2": f"{v['r2_median']:.2f}"}
+                for kind, v in baseline["data"].items()]
+        rows += [{"trajectories": f"noise baseline: {v['kind'].replace('_', ' ')} ({v['n_fitted']}, seed {v['seed']})",
+                  "median beta": f"{v['beta_median']:.3f}", "median R^2": f"{v['r2_median']:.2f}"}
+                 for v in baseline["noise"]]
+        blocks += [("h3", "Two-thirds power law against a noise baseline"),
+                   ("p", "Smoothed noise obeys a power law too (Maoz et al. 2005): the data's exponent means "
+                         "something only beside the same fit on noise trajectories (same filter, same exclusions)."),
+                   ("table", pd.DataFrame(rows))]
     link = _read_json(out / "link.json")
     if isinstance(link, dict):
         ranked = sorted(((name, v) for name, v in link["features"].items() if v["p"] is not None),

@@ -113,3 +113,14 @@ def test_straight_line_at_constant_speed_is_exact():
     kin = stroke_kinematics(t, 3 + 30 * t, 4 + 40 * t, np.ones_like(t), uniform=True)
     np.testing.assert_allclose(kin.speed, 50.0)
     np.testing.assert_allclose(kin.ax, 0.0, atol=1e-8)
+
+
+def test_smoothed_noise_obeys_a_power_law_too():
+    # Maoz et al. (2005): the reason the report shows a noise baseline beside the data.
+    from hlstudy.kinematics.powerlaw import noise_baseline
+
+    walk = noise_baseline("random_walk", n_trajectories=60)
+    white = noise_baseline("white", n_trajectories=60)
+    assert -0.35 < walk["beta_median"] < -0.2 and walk["r2_median"] > 0.3
+    assert -0.3 < white["beta_median"] < -0.1
+    assert noise_baseline("white", n_trajectories=10) == noise_baseline("white", n_trajectories=10)

@@ -16,6 +16,7 @@ the basic features only.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -294,4 +295,16 @@ def write_feature_tables(human_dir: str | Path, generated_dir: str | Path, out: 
         columns += [c for c in [*traj.columns, *strokes.columns] if c not in columns]
     dictionary = dictionary_frame(columns)
     dictionary.to_csv(out / "features_dictionary.csv", index=False)
-    return [*written, out / "features_dictionary.csv"]
+    baseline = out / "powerlaw_baseline.json"
+    baseline.write_text(json.dumps(powerlaw_summary({k: v[0] for k, v in tables.items()}, window_s), indent=2) + "\n")
+    return [*written, out / "features_dictionary.csv", baseline]
+
+
+def powerlaw_summary(features: dict[str, pd.DataFrame], window_s: float = DEFAULT_WINDOW_S) -> dict:
+    """Median power-law beta and R^2 of each feature table beside the noise baselines."""
+    from hlstudy.kinematics.powerlaw import noise_baseline
+
+    data = {kind: {"beta_median": float(t["powerlaw_beta"].median()), "r2_median": float(t["powerlaw_r2"].median()),
+                   "n_fitted": int(t["powerlaw_beta"].notna().sum()), "n_trajectories": int(len(t))}
+            for kind, t in features.items()}
+    return {"data": data, "noise": [noise_baseline(kind, window_s=window_s) for kind in ("random_walk", "white")]}

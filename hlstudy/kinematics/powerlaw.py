@@ -117,3 +117,45 @@ def fit_power_law(speed: np.ndarray, curv: np.ndarray) -> PowerLawFit:
     se = np.sqrt(ss_res / (n - 2) / sxx)
     half = _t975(n - 2) * float(se)
     return PowerLawFit(beta, float(np.exp(intercept)), float(r2), (beta - half, beta + half), n)
+
+
+NOISE_SEED = 20050101  # Maoz et al. 2005
+
+
+def noise_baseline(kind: str = "random_walk", n_trajectories: int = 200, n_samples: int = 300, fs: float = 100.0,
+                   window_s: float | None = None, seed: int = NOISE_SEED) -> dict:
+    """The power law fitted, with the same filter and exclusions, to noise trajectories.
+
+    Maoz, Portugaly, Flash & Weiss (2005) showed that smoothed noise obeys a power law
+    close to the classic one; a beta or R^2 from handwriting means little unless it differs
+    from this baseline.  ``kind``: ``"random_walk"`` (cumulated Gaussian steps) or
+    ``"white"`` (Gaussian positions), ``n_samples`` at ``fs`` Hz each, seeded.  Measured
+    (200 each): random walks give beta -0.27 (R^2 0.50), white noise -0.20 (R^2 0.39),
+    against -0.31 (R^2 0.45) for the human demonstrations: the exponent alone does not
+    show that handwriting follows the law.
+
+    >>> round(noise_baseline(n_trajectories=20)["beta_median"], 1)
+    -0.3
+    """
+    from hlstudy.kinematics.derivatives import DEFAULT_WINDOW_S, stroke_kinematics
+
+    if kind not in ("random_walk", "white"):
+        raise ValueError(f"kind must be 'random_walk' or 'white', not {kind!r}")
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_samples) / fs
+    betas, r2s = [], []
+    for _ in range(n_trajectories):
+        xy = rng.standard_normal((2, n_samples))
+        if kind == "random_walk":
+            xy = xy.cumsum(axis=1)
+        kin = stroke_kinematics(t, xy[0], xy[1], np.ones(n_samples), fs, window_s or DEFAULT_WINDOW_S, uniform=True)
+        curv = curvature(kin.vx, kin.vy, kin.ax, kin.ay)
+        keep = usable_samples(kin.speed, curv, fs)
+        fit = fit_power_law(kin.speed[keep], curv[keep])
+        if np.isfinite(fit.beta):
+            betas.append(fit.beta)
+            r2s.append(fit.r2)
+    q25, median, q75 = np.percentile(betas, [25, 50, 75]) if betas else (np.nan,) * 3
+    return {"kind": kind, "n_trajectories": n_trajectories, "n_fitted": len(betas), "n_samples": n_samples,
+            "beta_median": float(median), "beta_q25": float(q25), "beta_q75": float(q75),
+            "r2_median": float(np.median(r2s)) if r2s else float("nan"), "seed": seed}

@@ -8,10 +8,12 @@ through the same filter.
 
 Derivatives come from a Savitzky-Golay filter (cubic, ``DEFAULT_WINDOW_S`` = 0.21 s =
 21 samples at 100 Hz; polynomial fit at the edges).  Shorter windows let the pixel steps
-through as jerk (LDLJ falls by several units between 0.07 and 0.13 s); from about 0.17 s
-on, the per-character ranking of LDLJ is stable (``tests/test_features.py`` checks 0.17,
-0.21 and 0.25 s).  A stroke shorter than the window is filtered with the longest odd
-window it allows.
+through as jerk: the mean human LDLJ is -14.70 at 0.07 s, -12.96 at 0.13 s, -11.82 at
+0.21 s and -11.19 at 0.31 s.  Around 0.21 s the per-character ranking is stable: against
+0.21 s, Spearman 0.999 / 0.996 (human) and 0.987 / 0.973 (generated) at 0.17 / 0.25 s,
+falling to 0.78 for the generated set at 0.07 s (``tests/test_features.py`` checks 0.17
+and 0.25 s).  A stroke shorter than the window is filtered with the longest odd window it
+allows.
 """
 
 from __future__ import annotations

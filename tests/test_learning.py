@@ -219,3 +219,6 @@ def test_cli_learn_json_and_a_retrained_set_for_tables(dataset_dir, tmp_path, ca
     capsys.readouterr()
     assert main([*base, "tables", "--generated", str(tmp_path), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["table2"]["n_trajectories"] == 1
+    assert main([*base, "features", "--generated-dir", str(tmp_path), "--out", str(tmp_path / "f.csv")]) == 0
+    features = pd.read_csv(tmp_path / "f.csv")
+    assert features["char_id"].tolist() == ["O_Lowercase"] and features["humanlike_distance"].notna().all()

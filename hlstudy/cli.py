@@ -193,7 +193,7 @@ def cmd_learn(args: argparse.Namespace, paths: ProjectPaths) -> int:
         payload = []
         for char_id in char_ids:
             selected, avg, training, n_strokes = choose_demonstrations(
-                read_demonstration_file(paths.human / f"{char_id}.csv"), config)
+                read_demonstration_file(paths.human_file(char_id)), config)
             payload.append(choices_json(char_id, selected, avg, n_strokes, training))
         _print_json(payload[0] if not args.all else payload)
         return 0

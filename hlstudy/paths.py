@@ -58,6 +58,24 @@ class ProjectPaths:
         """Folder of the 52 generated (GMM+GMR) trajectory CSV files."""
         return self.demonstrations / "generated"
 
+    def human_file(self, char_id: str) -> Path:
+        """The human demonstration file of a character (``human/<id>.csv``).
+
+        >>> ProjectPaths.at("/tmp/p").human_file("B_Uppercase")
+        PosixPath('/tmp/p/demonstrations/human/B_Uppercase.csv')
+        """
+        return self.human / f"{char_id}.csv"
+
+    def generated_file(self, char_id: str) -> Path:
+        """The published generated trajectory of a character (``generated/RL_<id>.csv``).
+
+        >>> ProjectPaths.at("/tmp/p").generated_file("B_Uppercase").name
+        'RL_B_Uppercase.csv'
+        """
+        from hlstudy.data.generated import GENERATED_PREFIX
+
+        return self.generated / f"{GENERATED_PREFIX}{char_id}.csv"
+
     @property
     def ratings(self) -> Path:
         """Folder of rating cohorts (``ratings/<cohort>/``)."""

@@ -77,7 +77,7 @@ def _demonstration(paths: ProjectPaths, request: FigureRequest) -> Rendered:
 
     char_id = request.char_id or "B_Uppercase"
     participant, repetition = request.participant, request.repetition
-    demos = read_demonstration_file(paths.human / f"{char_id}.csv")
+    demos = read_demonstration_file(paths.human_file(char_id))
     one = demos[(demos["participant"] == participant) & (demos["repetition"] == repetition)]
     if one.empty:
         raise HlstudyError(f"{char_id} has no trajectory of participant {participant}, repetition {repetition}")
@@ -98,20 +98,20 @@ def _generated_and_training(paths: ProjectPaths, char_id: str):
     """The retrained trajectory (with its GMR SDs), its training demonstrations, and the
     published trajectory of the character."""
     from hlstudy.data.demonstrations import read_demonstration_file
-    from hlstudy.data.generated import GENERATED_PREFIX, read_generated_file
+    from hlstudy.data.generated import read_generated_file
     from hlstudy.learning import learn_character
 
-    learned = learn_character(read_demonstration_file(paths.human / f"{char_id}.csv"))
-    published = read_generated_file(paths.generated / f"{GENERATED_PREFIX}{char_id}.csv")
+    learned = learn_character(read_demonstration_file(paths.human_file(char_id)))
+    published = read_generated_file(paths.generated_file(char_id))
     return learned.tidy_trajectory(), learned.training_frame(), published
 
 
 def _output(paths: ProjectPaths, request: FigureRequest) -> Rendered:
-    from hlstudy.data.generated import GENERATED_PREFIX, read_generated_file
+    from hlstudy.data.generated import read_generated_file
     from hlstudy.figures.trajectories import character_title, output_figure
 
     char_id = request.char_id or "E_Uppercase"
-    generated = read_generated_file(paths.generated / f"{GENERATED_PREFIX}{char_id}.csv")
+    generated = read_generated_file(paths.generated_file(char_id))
     return [(f"fig5_output_{char_id}", output_figure(generated, character_title(char_id, "100 Hz output")))]
 
 

@@ -101,12 +101,11 @@ def cmd_simulate(args: argparse.Namespace, paths: ProjectPaths) -> int:
 
 def cmd_ratings_describe(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.cohorts import load_study
-    from hlstudy.cohorts.describe import describe_json, describe_questionnaire, describe_tables
+    from hlstudy.cohorts.describe import describe_json, describe_tables
     from hlstudy.tables import write_tables
 
     study = load_study(paths, args.cohort, allow_mixed=args.allow_mixed)
-    questionnaire = (describe_questionnaire(study.likert, study.codebook)
-                     if len(study.likert) else None)
+    questionnaire = study.questionnaire_summary()
     if args.json:
         _print_json(describe_json(study.ratings, questionnaire, study.simulated))
         return 0

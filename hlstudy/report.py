@@ -51,11 +51,11 @@ def _step_tables(paths: ProjectPaths, out: Path) -> list[Path]:
 
 def _step_ratings(paths: ProjectPaths, out: Path) -> list[Path]:
     from hlstudy.cohorts import load_study
-    from hlstudy.cohorts.describe import describe_questionnaire, describe_tables
+    from hlstudy.cohorts.describe import describe_tables
     from hlstudy.tables import write_tables
 
     study = load_study(paths)
-    questionnaire = describe_questionnaire(study.likert, study.codebook) if len(study.likert) else None
+    questionnaire = study.questionnaire_summary()
     return write_tables(describe_tables(study.ratings, questionnaire, study.simulated, list(study.cohorts)), out)
 
 
@@ -139,12 +139,11 @@ def _step_figures(paths: ProjectPaths, out: Path) -> list[Path]:
 
 def _step_paper(paths: ProjectPaths, out: Path) -> list[Path]:
     from hlstudy.cohorts import load_study
-    from hlstudy.cohorts.describe import describe_questionnaire
     from hlstudy.data.summary import dataset_summaries
     from hlstudy.paper import paper_comparison
 
     study = load_study(paths)
-    questionnaire = describe_questionnaire(study.likert, study.codebook) if len(study.likert) else None
+    questionnaire = study.questionnaire_summary()
     frame = paper_comparison(dataset_summaries(paths.human, paths.generated), study.ratings, questionnaire,
                              study.simulated)
     target = out / "paper_comparison.csv"

@@ -20,6 +20,12 @@ class StudyRatings:
     codebook: dict
     simulated: bool
 
+    def questionnaire_summary(self) -> dict | None:
+        """:func:`hlstudy.cohorts.describe.describe_questionnaire` of the Likert answers (None if there are none)."""
+        from hlstudy.cohorts.describe import describe_questionnaire
+
+        return describe_questionnaire(self.likert, self.codebook) if len(self.likert) else None
+
     @property
     def label(self) -> str:
         """``"cohort-a, cohort-b"`` (with SIMULATED in front when any is simulated)."""

@@ -61,7 +61,8 @@ _CASE_WORDS = {
 }
 # "A_Uppercase", "A_upper", "A-lower", "A (uppercase)", "A upper", "RL_A_Uppercase"
 _SPELLING = re.compile(
-    r"^(?:RL_)?(?P<letter>[A-Za-z])\s*(?:[_\-\s]\s*\(?|\()\s*(?P<case>[A-Za-z]+)\s*\)?$"
+    r"^(?:RL_)?(?P<letter>[A-Za-z])\s*(?:[_\-\s]\s*\(?|\()\s*(?P<case>[A-Za-z]+(?:[\s_-]?case)?)\s*\)?$",
+    re.IGNORECASE,
 )
 
 
@@ -89,7 +90,7 @@ def normalise_case(value: str) -> str:
     >>> normalise_case("upper")
     'Uppercase'
     """
-    key = str(value).strip().lower()
+    key = re.sub(r"[\s_-]+", "", str(value).strip().lower())
     if key not in _CASE_WORDS:
         raise CharacterError(
             f"unknown case {value!r}; expected Uppercase/Lowercase (or upper/lower)"
@@ -100,10 +101,11 @@ def normalise_case(value: str) -> str:
 def parse_character(spelling: str, case: str | None = None) -> str:
     """Resolve any accepted spelling of a character to its canonical id.
 
-    Accepted: ``A_Uppercase``, ``A_upper``, ``A (uppercase)``, ``A upper``, ``RL_A_Uppercase``,
-    or a single glyph (``"A"``, ``"a"``) **only** together with an explicit ``case`` (the
-    glyph's own shape is not trusted: exports often upper-case everything).  A glyph whose
-    shape contradicts the given case, or anything else that is ambiguous, is an error.
+    Accepted: ``A_Uppercase``, ``A_upper``, ``A (uppercase)``, ``A upper``, ``A (upper case)``,
+    ``RL_A_Uppercase``, or a single glyph (``"A"``, ``"a"``) **only** together with an explicit ``case`` (the
+    glyph's own shape is not trusted: exports often upper-case everything).  A lowercase
+    glyph labelled uppercase (``a_upper``, or ``b`` with case ``upper``), or anything else
+    that is ambiguous, is an error.
 
     >>> parse_character("A (lowercase)")
     'A_Lowercase'
@@ -116,6 +118,11 @@ def parse_character(spelling: str, case: str | None = None) -> str:
         found_case = normalise_case(match["case"])
         if case is not None and normalise_case(case) != found_case:
             raise CharacterError(f"character {spelling!r} contradicts its case column {case!r}")
+        # "A_lower" is the dataset's own spelling, but a lowercase glyph labelled upper
+        # ("a_upper") says two different things: refuse it rather than pick one.
+        if match["letter"].islower() and found_case == "Uppercase":
+            raise CharacterError(f"character {spelling!r} is a lowercase glyph labelled uppercase; "
+                                 f"write {match['letter'].upper()}_Uppercase or {match['letter']}_lower")
         return f"{match['letter'].upper()}_{found_case}"
     if len(text) == 1 and text.isalpha() and text.isascii():
         if case is None:

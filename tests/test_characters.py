@@ -35,6 +35,8 @@ def test_registry_has_52_in_paper_order():
         ("b", "lower", "B_Lowercase"),
         ("B", "Lowercase", "B_Lowercase"),
         ("B", "upper", "B_Uppercase"),
+        ("A (upper case)", None, "A_Uppercase"),
+        ("g_Lower-Case", None, "G_Lowercase"),
     ],
 )
 def test_parse_accepts_the_documented_spellings(spelling, case, expected):
@@ -47,6 +49,8 @@ def test_parse_accepts_the_documented_spellings(spelling, case, expected):
         ("a", None, "ambiguous"),
         ("A", None, "ambiguous"),
         ("b", "upper", "contradicts"),
+        ("a_upper", None, "lowercase glyph labelled uppercase"),
+        ("RL_q_Uppercase", None, "lowercase glyph labelled uppercase"),
         ("A_upper", "lower", "contradicts"),
         ("AA", None, "cannot read"),
         ("A_middle", None, "unknown case"),
@@ -69,4 +73,5 @@ def test_every_spelling_round_trips(character, sep, wrap, short):
     case = character.case.lower()[:5] if short else character.case
     text = f"{character.letter}{sep}{wrap.format(case)}"
     assert parse_character(text) == character.char_id
+    assert parse_character(f"{character.glyph}{sep}{wrap.format(case)}") == character.char_id
     assert parse_character(character.glyph, character.case) == character.char_id

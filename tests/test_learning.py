@@ -210,7 +210,7 @@ def test_cli_learn_json_and_a_retrained_set_for_tables(dataset_dir, tmp_path, ca
     from hlstudy.cli import main
 
     base = ["--root", str(REPO), "--data-dir", str(dataset_dir)]
-    assert main([*base, "learn", "--char", "e_upper", "--json"]) == 0
+    assert main([*base, "learn", "--char", "E_upper", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)
     assert set(payload) == {"char_id", "selected", "avg_duration_s", "n_strokes", "training"}
     assert payload["char_id"] == "E_Uppercase" and len(payload["selected"]) == 21 and len(payload["training"]) == 10

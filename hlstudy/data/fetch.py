@@ -9,7 +9,6 @@ only at the end, so a failed fetch leaves nothing half-written.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import shutil
 import tarfile
@@ -21,6 +20,7 @@ from importlib import resources
 from pathlib import Path
 
 from hlstudy.errors import DatasetError
+from hlstudy.hashing import sha256_file
 
 SOURCE_REPOSITORY = "kenanalperen/Trajectory-and-Force-Data-for-Handwritten-Alphabet-Generation"
 SOURCE_COMMIT = "4a5506f99fee157ec57cebebd4e38e16cd8b6329"
@@ -55,18 +55,14 @@ def read_manifest(path: str | Path | None = None) -> dict[str, str]:
 
 
 def sha256_of(path: Path) -> str:
-    """Hex SHA-256 of a file's bytes.
+    """Hex SHA-256 of a file's bytes (:func:`hlstudy.hashing.sha256_file`).
 
     >>> import pathlib, tempfile
     >>> p = pathlib.Path(tempfile.mkdtemp()) / "x"; _ = p.write_bytes(b"")
     >>> sha256_of(p)[:8]
     'e3b0c442'
     """
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+    return sha256_file(path)
 
 
 @dataclass(frozen=True)

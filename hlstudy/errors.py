@@ -12,23 +12,28 @@ class HlstudyError(Exception):
 class InputFileError(HlstudyError, ValueError):
     """Bad input: names the file and, where known, the 1-based data row and the column.
 
-    ``row`` counts data rows as a spreadsheet shows them: the header is line 1, so data row
-    ``row`` is line ``row + 1`` of the file.
+    ``row`` counts data rows: the first row after the header is row 1.  Where the data do
+    not start on line 2 of the file (several header rows, a spreadsheet, JSON), ``line``
+    gives the file line (or sheet row) as well.
 
     >>> str(InputFileError("x.csv", "not a number: 'abc'", row=3, column="force_N"))
     "x.csv, row 3, column 'force_N': not a number: 'abc'"
+    >>> str(InputFileError("q.csv", "bad", row=1, column="Q1", line=4))
+    "q.csv, row 1 (line 4), column 'Q1': bad"
     """
 
     def __init__(
-        self, path: str | Path, message: str, row: int | None = None, column: str | None = None
+        self, path: str | Path, message: str, row: int | None = None, column: str | None = None,
+        line: int | None = None,
     ) -> None:
         self.path = str(path)
         self.row = row
         self.column = column
+        self.line = line
         self.message = message
         where = [self.path]
         if row is not None:
-            where.append(f"row {row}")
+            where.append(f"row {row}" + (f" (line {line})" if line is not None and line != row + 1 else ""))
         if column is not None:
             where.append(f"column {column!r}")
         super().__init__(f"{', '.join(where)}: {message}")

@@ -1,0 +1,239 @@
+"""Files as cells of text: encodings, delimiters, spreadsheets, and strict numbers.
+
+Nothing here interprets a layout; it only turns a file into rows of strings exactly as a
+spreadsheet would show them, so that every platform reader starts from the same place.
+
+* Text files (``.csv``, ``.tsv``, ``.txt``): UTF-8 (with or without a byte order mark),
+  UTF-16 with a byte order mark (Qualtrics' TSV export), delimiter ``,`` ``;`` or tab
+  sniffed from the first line; with ``;`` or tab, decimal commas are read as numbers.
+* Excel ``.xlsx`` (first sheet or a named one), through pandas + openpyxl.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from hlstudy.errors import InputFileError
+
+TEXT_SUFFIXES = (".csv", ".tsv", ".txt")
+SHEET_SUFFIXES = (".xlsx",)
+JSON_SUFFIXES = (".json",)
+SUPPORTED_SUFFIXES = TEXT_SUFFIXES + SHEET_SUFFIXES + JSON_SUFFIXES
+MISSING_WORDS = frozenset({"", "nan", "na", "n/a", "null", "none"})
+_NUMBER = re.compile(r"^[+-]?(\d+([.,]\d*)?|[.,]\d+)([eE][+-]?\d+)?$")
+
+
+def column_key(column: str) -> str:
+    """A column name folded for matching: lower case, spaces and dashes as underscores.
+
+    >>> column_key(" Participant ID")
+    'participant_id'
+    """
+    return re.sub(r"[\s\-]+", "_", str(column).strip().lower())
+
+
+def sniff_delimiter(header: str) -> str:
+    """The delimiter of a header line: tab, ``;`` or ``,`` (whichever splits it most).
+
+    >>> sniff_delimiter("rater;character;value")
+    ';'
+    """
+    counts = {d: header.count(d) for d in ("\t", ";", ",")}
+    best = max(counts, key=lambda d: counts[d])
+    return best if counts[best] else ","
+
+
+def parse_number(text: str, decimal_comma: bool) -> float:
+    """A cell as a finite float; empty or ``NA`` -> NaN; ``"0,75"`` with ``decimal_comma``.
+
+    Anything else (words, ``inf``, a number too large for a float such as ``1e400``) is
+    a ``ValueError``: a value is never silently turned into a missing one.
+
+    >>> parse_number("0,75", decimal_comma=True)
+    0.75
+    >>> parse_number("1e400", decimal_comma=False)
+    Traceback (most recent call last):
+    ValueError: 1e400 is too large for a number
+    """
+    text = str(text).strip()
+    if text.lower() in MISSING_WORDS:
+        return float("nan")
+    if not _NUMBER.match(text):
+        raise ValueError(text)
+    if "," in text:
+        if not decimal_comma:
+            raise ValueError(text)
+        text = text.replace(",", ".")
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"{text} is too large for a number")
+    return value
+
+
+def parse_numbers(values: pd.Series, decimal_comma: bool) -> tuple[np.ndarray, int | None]:
+    """Vectorised :func:`parse_number`: the floats and the position of the first bad cell.
+
+    >>> parse_numbers(pd.Series(["1", "", "x"]), False)[1]
+    2
+    """
+    text = values.astype(str).str.strip()
+    missing = text.str.lower().isin(MISSING_WORDS)
+    shaped = text.str.fullmatch(_NUMBER.pattern)
+    if not decimal_comma:
+        shaped &= ~text.str.contains(",", regex=False)
+    bad = ~missing & ~shaped
+    out = np.full(len(text), np.nan)
+    good = (~missing & shaped).to_numpy()
+    if good.any():
+        with np.errstate(over="ignore"):
+            out[good] = text[good].str.replace(",", ".", regex=False).astype(float).to_numpy()
+    overflow = good & ~np.isfinite(out)
+    bad_positions = np.flatnonzero(bad.to_numpy() | overflow)
+    return out, (int(bad_positions[0]) if bad_positions.size else None)
+
+
+def numbers_or_error(path: Path, values: pd.Series, column: str, decimal_comma: bool,
+                     rows: np.ndarray | None = None, lines: np.ndarray | None = None) -> np.ndarray:
+    """:func:`parse_numbers`, raising an error that names file, row and column."""
+    out, first_bad = parse_numbers(values, decimal_comma)
+    if first_bad is not None:
+        text = str(values.iloc[first_bad]).strip()
+        reason = (f"{text} is too large for a number" if _NUMBER.match(text.replace(",", "."))
+                  else f"not a number: {text!r}")
+        row = int(rows[first_bad]) if rows is not None else first_bad + 1
+        line = int(lines[first_bad]) if lines is not None else None
+        raise InputFileError(path, reason, row=row, column=column, line=line)
+    return out
+
+
+def is_numeric_column(values: pd.Series, decimal_comma: bool) -> bool:
+    """True if every non-empty cell is a number (and at least one cell is not empty)."""
+    text = values.astype(str).str.strip()
+    present = ~text.str.lower().isin(MISSING_WORDS)
+    if not present.any():
+        return False
+    return parse_numbers(text[present], decimal_comma)[1] is None
+
+
+def read_text(path: Path) -> str:
+    """A text file's contents: UTF-8 (BOM optional) or UTF-16/32 with a BOM.
+
+    Line endings are normalised to ``\\n``.
+    """
+    try:
+        data = path.read_bytes()
+    except IsADirectoryError:
+        raise InputFileError(path, "is a folder, not a file") from None
+    except OSError as exc:
+        raise InputFileError(path, f"cannot read: {exc.strerror or exc}") from None
+    boms = ((b"\xef\xbb\xbf", "utf-8-sig"), (b"\xff\xfe\x00\x00", "utf-32"), (b"\x00\x00\xfe\xff", "utf-32"),
+            (b"\xff\xfe", "utf-16"), (b"\xfe\xff", "utf-16"))
+    encoding = next((name for bom, name in boms if data.startswith(bom)), "utf-8")
+    if b"\x00" in data[:4096] and encoding == "utf-8":
+        raise InputFileError(path, "looks like a binary file, not text; export the ratings as CSV (UTF-8)")
+    try:
+        text = data.decode(encoding)
+    except UnicodeDecodeError as exc:
+        raise InputFileError(path, f"not UTF-8 text ({exc.reason} at byte {exc.start}); export the file "
+                                   "as UTF-8 CSV") from None
+    return text.replace("\r\n", "\n").replace("\r", "\n")
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A file as rows of text cells, as a spreadsheet shows them.
+
+    ``cells``: a frame of ``str`` with positional columns 0..n-1 and one row per line of
+    the file (header lines included); ``lines``: the 1-based file line (or sheet row) of
+    each row.  ``decimal_comma``: whether ``0,5`` is a number here.
+    """
+
+    path: Path
+    cells: pd.DataFrame
+    lines: np.ndarray
+    delimiter: str | None
+    decimal_comma: bool
+    kind: str  # "text" or "xlsx"
+
+
+def read_grid(path: Path, sheet: str | None = None) -> Grid:
+    """Read a ``.csv``/``.tsv``/``.txt`` or ``.xlsx`` file into a :class:`Grid`."""
+    suffix = path.suffix.lower()
+    if suffix in SHEET_SUFFIXES:
+        return _read_xlsx(path, sheet)
+    if suffix == ".xls":
+        raise InputFileError(path, "old Excel .xls files are not read; save it as .xlsx or CSV")
+    if suffix in (".ods", ".numbers"):
+        raise InputFileError(path, f"{suffix} spreadsheets are not read; save it as .xlsx or CSV")
+    if sheet is not None:
+        raise InputFileError(path, "--sheet applies to .xlsx files only")
+    text = read_text(path)
+    if not text.strip():
+        raise InputFileError(path, "the file is empty")
+    lines = text.split("\n")
+    first = next(line for line in lines if line.strip())
+    delimiter = "\t" if suffix == ".tsv" else sniff_delimiter(first)
+    try:
+        cells = pd.read_csv(io.StringIO(text), sep=delimiter, header=None, dtype=str, keep_default_na=False,
+                            skip_blank_lines=False, quotechar='"')
+    except (pd.errors.ParserError, csv_errors()) as exc:
+        raise InputFileError(path, f"not a readable {_delimiter_name(delimiter)}-separated file: {exc}") from None
+    # pandas keeps blank lines as rows of empty cells; drop them but remember the line numbers.
+    # With quoted newlines a row can span lines: count the newlines inside each row's cells.
+    spans = cells.apply(lambda col: col.str.count("\n")).sum(axis=1).to_numpy() + 1
+    line_numbers = np.cumsum(np.concatenate([[1], spans[:-1]]))
+    blank = (cells == "").all(axis=1).to_numpy()
+    cells = cells[~blank].reset_index(drop=True)
+    return Grid(path, cells, line_numbers[~blank], delimiter, delimiter != ",", "text")
+
+
+def csv_errors() -> type[Exception]:
+    import csv
+
+    return csv.Error
+
+
+def _delimiter_name(delimiter: str) -> str:
+    return {"\t": "tab", ";": "semicolon", ",": "comma"}.get(delimiter, repr(delimiter))
+
+
+def _read_xlsx(path: Path, sheet: str | None) -> Grid:
+    try:
+        import openpyxl  # noqa: F401  (pandas needs it; a clear error if it is missing)
+    except ImportError:  # pragma: no cover - a dependency of hlstudy
+        raise InputFileError(path, "reading .xlsx needs openpyxl (pip install openpyxl)") from None
+    try:
+        book = pd.ExcelFile(path, engine="openpyxl")
+    except Exception as exc:  # noqa: BLE001 - openpyxl raises many kinds for a broken file
+        raise InputFileError(path, f"not a readable .xlsx file: {exc}") from None
+    with book:
+        if sheet is not None and sheet not in book.sheet_names:
+            raise InputFileError(path, f"no sheet {sheet!r}; sheets: {book.sheet_names}")
+        name = sheet if sheet is not None else book.sheet_names[0]
+        raw = pd.read_excel(book, sheet_name=name, header=None, dtype=object)
+    cells = raw.map(_excel_cell_text)
+    cells.columns = range(cells.shape[1])
+    lines = np.arange(1, len(cells) + 1)
+    blank = (cells == "").all(axis=1).to_numpy()
+    if cells.empty or blank.all():
+        raise InputFileError(path, f"sheet {name!r} is empty")
+    return Grid(path, cells[~blank].reset_index(drop=True), lines[~blank], None, False, "xlsx")
+
+
+def _excel_cell_text(value: object) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    if isinstance(value, bool):
+        return "True" if value else "False"
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    if isinstance(value, pd.Timestamp):
+        return value.isoformat(sep=" ")
+    return str(value).strip() if isinstance(value, str) else str(value)

@@ -1,0 +1,256 @@
+"""Personal data in rating exports: found by column name and by content, never written.
+
+The study promised its raters confidentiality, so a cohort folder holds nothing that
+identifies a person.  Two checks run over every file a cohort is added from:
+
+* **by column name**, in the languages labs export in (English, French, German, Spanish,
+  Italian, Dutch, Portuguese), after folding accents, case, separators and camel case
+  (``IPAddress`` -> ``ip address``, ``E-Mail Address`` -> ``e mail address``): names,
+  e-mail, phone, postal address, IP address, location and coordinates, birth date,
+  Qualtrics' ``Recipient*`` and ``ResponseId``, crowd-sourcing worker ids (Prolific,
+  MTurk);
+* **by content**, in every data cell of every column: values that look like e-mail
+  addresses, phone numbers, IPv4/IPv6 addresses, coordinate pairs, Prolific ids (24 hex
+  digits) or MTurk worker ids.
+
+A finding is reported by file, column and first data row, never by its value.  Rater ids
+that are personal are replaced by :func:`pseudonyms` (``R001``, ``R002``, ... in order of
+first appearance).
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import re
+import unicodedata
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+# kind -> (exact tokens, stems matched inside the joined name)
+_NAME_RULES: dict[str, tuple[frozenset[str], tuple[str, ...]]] = {
+    "e-mail": (frozenset({"email", "emails", "mail", "courriel", "correo", "mailadresse"}),
+               ("email", "courriel", "correoelectronico")),
+    "phone": (frozenset({"phone", "telephone", "tel", "telefon", "telefono", "telefone", "mobile", "mobil",
+                         "cell", "cellphone", "handy", "portable", "fax", "whatsapp", "gsm"}),
+              ("phone", "telefon", "telephon", "handynummer", "mobilnummer", "cellphone", "natel")),
+    "IP address": (frozenset({"ip", "ipv4", "ipv6", "ipaddr"}), ("ipaddress", "ipaddr")),
+    "postal address": (frozenset({"address", "addresse", "adresse", "adress", "addr", "street", "strasse",
+                                  "rue", "calle", "postcode", "postal", "zip", "zipcode", "plz", "wohnort",
+                                  "domicile", "direccion", "indirizzo"}),
+                       ("address", "adresse", "strasse", "postcode", "postalcode", "zipcode", "postleitzahl",
+                        "wohnort", "codepostal", "direccion", "indirizzo")),
+    "location": (frozenset({"latitude", "longitude", "lat", "lon", "lng", "gps", "geo", "geolocation",
+                            "location", "coordinates", "coords"}),
+                 ("latitude", "longitude", "geolocation", "location", "coordinate")),
+    "birth date": (frozenset({"dob", "birth", "birthday", "birthdate", "birthplace", "naissance", "geburt",
+                              "geburtsdatum", "geburtstag", "nacimiento", "nascita"}),
+                   ("birth", "geburt", "naissance", "nacimiento", "nascita")),
+    "name": (frozenset({"name", "names", "nom", "noms", "nome", "naam", "nombre", "nombres", "surname",
+                        "forename", "vorname", "nachname", "prenom", "prenoms", "apellido", "apellidos",
+                        "cognome", "familienname", "fullname", "firstname", "lastname", "givenname",
+                        "familyname", "middlename", "username", "nickname", "initials"}),
+             ("firstname", "lastname", "fullname", "surname", "givenname", "familyname", "middlename",
+              "vorname", "nachname", "prenom", "apellido", "cognome", "forename", "username", "nickname")),
+    "survey recipient": (frozenset({"recipient"}), ("recipient",)),
+    "response id": (frozenset({"responseid"}), ("responseid", "recordid")),
+    "platform id": (frozenset({"prolific", "mturk", "workerid", "worker"}),
+                    ("prolific", "workerid", "mturk", "assignmentid", "turkid", "sonaid", "cloudresearch",
+                     "externalreference", "externaldatareference")),
+    "national id": (frozenset({"ssn", "passport"}), ("socialsecurity", "passport", "nationalid")),
+}
+# Words that make "name" (and only "name") describe a thing, not a person: expName,
+# stimulus_name, file name, ...
+_THING_WORDS = frozenset({
+    "stim", "stimulus", "stimuli", "file", "filename", "image", "img", "video", "movie", "clip", "sound",
+    "audio", "condition", "cond", "item", "character", "char", "letter", "glyph", "trial", "block", "exp",
+    "experiment", "task", "loop", "routine", "component", "question", "survey", "font", "column", "field",
+    "sheet", "project", "study", "lab", "site", "var", "variable", "key", "dataset", "session", "version",
+    "device", "browser", "os", "platform", "screen", "host", "computer", "machine", "app", "software",
+    "group", "team", "robot", "model", "feature", "label", "plugin", "node", "page", "form", "list",
+})
+_NAME_KINDS = frozenset({"name"})
+
+
+def fold_column_name(column: str) -> tuple[list[str], str]:
+    """A column name as lower-case ASCII tokens and the tokens joined.
+
+    Camel case is split (``IPAddress`` -> ``ip``, ``address``), accents dropped
+    (``Prénom`` -> ``prenom``), ``ß`` folded to ``ss``.
+
+    >>> fold_column_name("LocationLatitude")
+    (['location', 'latitude'], 'locationlatitude')
+    >>> fold_column_name("E-Mail Address")[1]
+    'emailaddress'
+    """
+    text = re.sub(r"(?<=[a-z0-9])(?=[A-Z])|(?<=[A-Z])(?=[A-Z][a-z])", " ", str(column))
+    text = unicodedata.normalize("NFKD", text.casefold())
+    text = "".join(ch for ch in text if not unicodedata.combining(ch))
+    tokens = [t for t in re.split(r"[^a-z0-9]+", text) if t]
+    return tokens, "".join(tokens)
+
+
+def personal_kind_of_name(column: str) -> str | None:
+    """The kind of personal data a column's name suggests, or None.
+
+    >>> personal_kind_of_name("IPAddress"), personal_kind_of_name("Prénom"), personal_kind_of_name("expName")
+    ('IP address', 'name', None)
+    >>> personal_kind_of_name("Handynummer"), personal_kind_of_name("value")
+    ('phone', None)
+    """
+    tokens, joined = fold_column_name(column)
+    token_set = set(tokens)
+    for kind, (exact, stems) in _NAME_RULES.items():
+        if kind in _NAME_KINDS and token_set & _THING_WORDS:
+            continue
+        if token_set & exact or any(stem in joined for stem in stems):
+            return kind
+    return None
+
+
+# ---------------------------------------------------------------- content
+_EMAIL = re.compile(r"[A-Za-z0-9._%+'-]+@[A-Za-z0-9-]+(?:\.[A-Za-z0-9-]+)*\.[A-Za-z]{2,}")
+_PHONE_CANDIDATE = re.compile(r"(?<![\w.,:])(?:\+|00)?\d[\d \t().\-/]{6,}\d(?![\w.,:])")
+_DATE = re.compile(r"^\d{4}[-/.]\d{1,2}[-/.]\d{1,2}|^\d{1,2}[-/.]\d{1,2}[-/.]\d{2,4}(?!\d)")
+_NODE_ID = re.compile(r"^\d+\.\d+(?:-\d+\.\d+)+$")  # jsPsych's internal_node_id
+_IPV4 = re.compile(r"(?<![\d.])(?:\d{1,3}\.){3}\d{1,3}(?![\d.])")
+_IPV6 = re.compile(r"(?<![\w:])(?:[0-9A-Fa-f]{0,4}:){2,7}[0-9A-Fa-f]{0,4}(?![\w:])")
+_COORDINATES = re.compile(r"(?<![\d.])[-+]?\d{1,2}\.\d{4,}\s*[,;]\s*[-+]?\d{1,3}\.\d{4,}(?![\d.])")
+_PROLIFIC = re.compile(r"^[0-9a-f]{24}$")
+_MTURK = re.compile(r"^A(?=(?:[A-Z]*\d){2})(?=(?:\d*[A-Z]){2})[0-9A-Z]{11,20}$")
+
+
+def _looks_like_phone(candidate: str) -> bool:
+    text = candidate.strip()
+    digits = sum(ch.isdigit() for ch in text)
+    if not 8 <= digits <= 15 or _DATE.match(text) or _NODE_ID.match(text):
+        return False
+    if re.fullmatch(r"\d+[.,]\d+", text):
+        return False  # a decimal number, however many digits
+    international = text.startswith(("+", "00"))
+    groups = [g for g in re.split(r"[ \t().\-/]+", text.lstrip("+")) if g]
+    if len(groups) == 1:
+        return international or (text.startswith("0") and 9 <= digits <= 11)
+    return sum(len(g) >= 2 for g in groups) >= 2 and max(len(g) for g in groups) <= 8
+
+
+def _is_ip(candidate: str) -> bool:
+    try:
+        address = ipaddress.ip_address(candidate)
+    except ValueError:
+        return False
+    if address.version == 6:
+        # Times such as 10:02:11 never parse, but require a hex letter or :: so that
+        # nothing numeric slips through by accident.
+        return "::" in candidate or any(ch.isalpha() for ch in candidate)
+    return True
+
+
+def personal_kind_of_value(value: str) -> str | None:
+    """The kind of personal data a cell's text looks like, or None.
+
+    >>> [personal_kind_of_value(v) for v in ("ann@example.org", "+33 6 12 34 56 78", "192.0.2.7",
+    ...                                      "0.8125", "2025-03-01 10:02:11", "5f1e2d3c4b5a697887766554")]
+    ['e-mail', 'phone', 'IP address', None, None, 'platform id']
+    """
+    text = str(value).strip()
+    if len(text) < 7:
+        return None
+    if "@" in text and _EMAIL.search(text):
+        return "e-mail"
+    if _PROLIFIC.match(text) or _MTURK.match(text):
+        return "platform id"
+    for match in _IPV4.finditer(text):
+        if _is_ip(match.group()):
+            return "IP address"
+    if text.count(":") >= 2:
+        for match in _IPV6.finditer(text):
+            if _is_ip(match.group()):
+                return "IP address"
+    if _COORDINATES.search(text):
+        return "location"
+    for match in _PHONE_CANDIDATE.finditer(text):
+        if _looks_like_phone(match.group()):
+            return "phone"
+    return None
+
+
+@dataclass(frozen=True)
+class Finding:
+    """Personal data found in a source: where (never what)."""
+
+    file: str
+    column: str
+    kind: str
+    by: str            # "name" (the column's name) or "content" (cell values)
+    row: int | None = None
+    count: int = 0
+
+    def describe(self) -> str:
+        """``export.csv: column 'Email' (e-mail, by its name)``."""
+        if self.by == "name":
+            return f"{self.file}: column {self.column!r} ({self.kind}, by its name)"
+        where = f", first at row {self.row}" if self.row is not None else ""
+        return f"{self.file}: column {self.column!r} ({self.count} value(s) that look like {self.kind}{where})"
+
+
+def scan_column_names(file: str, columns: Iterable[str]) -> list[Finding]:
+    """Findings for columns whose names look like personal data."""
+    found = []
+    for column in columns:
+        kind = personal_kind_of_name(column)
+        if kind is not None:
+            found.append(Finding(file, str(column), kind, "name"))
+    return found
+
+
+def scan_values(file: str, column: str, values: pd.Series, rows: np.ndarray | None = None) -> list[Finding]:
+    """A finding for a column whose cells look like personal data (the first kind seen).
+
+    ``rows`` are the data-row numbers of ``values`` (default 1..n).
+    """
+    texts = values.astype(str)
+    # Cheap filter first: personal values are at least 7 characters and contain a digit or @.
+    candidates = texts[(texts.str.len() >= 7) & texts.str.contains(r"[\d@]", regex=True)]
+    if candidates.empty:
+        return []
+    kinds = candidates.map(personal_kind_of_value)
+    hits = kinds.dropna()
+    if hits.empty:
+        return []
+    first = hits.index[0]
+    position = values.index.get_loc(first)
+    row = int(rows[position]) if rows is not None else int(position) + 1
+    return [Finding(file, str(column), str(hits.iloc[0]), "content", row, int(hits.size))]
+
+
+def scan_text(label: str, text: str) -> list[Finding]:
+    """Findings for a free text such as ``--notes`` (checked piece by piece)."""
+    pieces = re.split(r"[\s;,]+(?=\S)", str(text)) + [str(text)]
+    kinds = {personal_kind_of_value(p) for p in pieces} - {None}
+    return [Finding(label, label, kind, "content", None, 1) for kind in sorted(kinds)]
+
+
+def redact_text(text: str) -> str:
+    """``text`` with e-mail addresses, phone numbers and IP addresses replaced by ``[removed]``.
+
+    >>> redact_text("contact ann@example.org or +44 117 496 0123")
+    'contact [removed] or [removed]'
+    """
+    text = _EMAIL.sub("[removed]", str(text))
+    text = _IPV4.sub(lambda m: "[removed]" if _is_ip(m.group()) else m.group(), text)
+    text = _COORDINATES.sub("[removed]", text)
+    return _PHONE_CANDIDATE.sub(lambda m: "[removed]" if _looks_like_phone(m.group()) else m.group(), text)
+
+
+def pseudonyms(ids: Iterable[str]) -> dict[str, str]:
+    """Stable pseudonyms ``R001``, ``R002``, ... in order of first appearance.
+
+    >>> pseudonyms(["b@x.org", "a@x.org", "b@x.org"])
+    {'b@x.org': 'R001', 'a@x.org': 'R002'}
+    """
+    order = list(dict.fromkeys(str(i) for i in ids))
+    width = max(3, len(str(len(order))))
+    return {original: f"R{k + 1:0{width}d}" for k, original in enumerate(order)}

@@ -78,13 +78,18 @@ class ProjectPaths:
 
     @property
     def ratings(self) -> Path:
-        """Folder of rating cohorts (``ratings/<cohort>/``)."""
+        """Folder of rating cohorts (``ratings/<cohort>/``: ratings, questionnaire, provenance)."""
         return self.root / "ratings"
 
     @property
     def questionnaires(self) -> Path:
-        """Folder of questionnaire responses and the codebook."""
+        """Folder of the questionnaire codebook (the answers live in each cohort's folder)."""
         return self.root / "questionnaires"
+
+    @property
+    def codebook(self) -> Path:
+        """The questionnaire codebook (``questionnaires/codebook.toml``)."""
+        return self.questionnaires / "codebook.toml"
 
     @property
     def figures(self) -> Path:

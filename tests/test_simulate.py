@@ -30,8 +30,10 @@ def committed():
 def test_committed_cohort_is_the_simulators_output(tmp_path):
     paths = ProjectPaths.at(tmp_path)
     write_simulated_cohort(paths)
-    for rel in ("ratings/simulated-paper/ratings.csv", "ratings/simulated-paper/cohort.toml",
-                "questionnaires/simulated-paper/responses.csv"):
+    written = sorted(p.name for p in (tmp_path / "ratings" / "simulated-paper").iterdir())
+    assert written == ["cohort.toml", "provenance.json", "questionnaire.csv", "ratings.csv"]
+    for name in written:
+        rel = f"ratings/simulated-paper/{name}"
         assert (tmp_path / rel).read_bytes() == (REPO / rel).read_bytes(), rel
 
 

@@ -1,27 +1,30 @@
-"""Cohort folders: ``ratings/<cohort>/cohort.toml`` + ``ratings.csv`` (+ questionnaire).
+"""Cohort folders: one folder per cohort under ``ratings/``, written only by hlstudy.
 
-``cohort.toml`` (documented with an example in ``ratings/README.md``)::
+``ratings/<cohort>/``:
 
-    name = "paris-2025"
-    lab = "Autonomous Systems and Robotics Lab, ENSTA"
-    site = "Paris, France"
-    date = "2025-03-01"
-    simulated = false
-    notes = "free text"
+* ``cohort.toml``: name, lab, site, date, notes, whether the ratings are simulated, the
+  slider range, whether the folder has a questionnaire (example in ``ratings/README.md``);
+* ``ratings.csv``: the canonical long file, one row per rating present: ``rater``,
+  ``char_id``, ``raw``, ``score`` (0-100), and ``trial``, ``timestamp``, ``rt_ms`` where the
+  export had them; a simulated cohort's rows start with ``data = SIMULATED``;
+* ``questionnaire.csv`` (optional): one row per rater, one column per codebook item;
+* ``provenance.json``: where the data came from (file name, size, SHA-256, detected
+  format), what was excluded and why, warnings; never a personal value;
+* ``.gitignore`` (real cohorts): ``*``, so rater data stay out of version control.
 
-    [slider]
-    raw_min = 0.0
-    raw_max = 1.0
-    left_label = "original font"
-    right_label = "human writing"
-
-The raw files are never modified: a cohort is read, normalised and validated in memory.
+A cohort is built in a hidden staging folder and moved into place in one rename (swapped
+with the old one when replacing), so a killed ``cohort add`` leaves the old cohort or
+the new one.  Loaders read only folders whose names do not start with a dot and that
+hold a valid ``cohort.toml``; other folders are reported by name, never fatal for the
+rest.
 """
 
 from __future__ import annotations
 
-import io
-import shutil
+import dataclasses
+import json
+import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,15 +32,25 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hlstudy.atomic import commit_folder, folder_lock, remove_leftovers, staging_folder
 from hlstudy.characters import CHAR_IDS, get_character
-from hlstudy.cohorts.formats import RatingsFile, read_ratings_file
 from hlstudy.cohorts.normalise import SliderRangeError, normalise_slider
 from hlstudy.errors import HlstudyError, InputFileError
 from hlstudy.paths import ProjectPaths
 
+FORMAT_VERSION = 1
+META_FILE = "cohort.toml"
+RATINGS_FILE = "ratings.csv"
+QUESTIONNAIRE_FILE = "questionnaire.csv"
+PROVENANCE_FILE = "provenance.json"
+GITIGNORE_FILE = ".gitignore"
+CANONICAL_COLUMNS = ("rater", "char_id", "raw", "score", "trial", "timestamp", "rt_ms")
+NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
+TOP_FRACTION = 0.2  # "no value in the top (bottom) 20 % of the declared range" warns
+
 
 class CohortError(HlstudyError):
-    """A cohort that cannot be added or combined as asked."""
+    """A cohort that cannot be added, read or combined as asked."""
 
 
 @dataclass(frozen=True)
@@ -54,66 +67,88 @@ class CohortMeta:
     left_label: str = "original font"
     right_label: str = "human writing"
     notes: str = ""
+    questionnaire: bool = False
+    declared_real: str = ""  # why a cohort that resembles simulated data was declared real
+    format_version: int = FORMAT_VERSION
 
     def to_toml(self) -> str:
         """The metadata as ``cohort.toml`` text."""
 
         def q(text: str) -> str:
-            return '"' + str(text).replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+            escaped = str(text).replace("\\", "\\\\").replace('"', '\\"')
+            return '"' + escaped.replace("\n", "\\n").replace("\t", "\\t").replace("\r", "\\r") + '"'
 
-        return "\n".join([
-            f"name = {q(self.name)}", f"lab = {q(self.lab)}", f"site = {q(self.site)}",
-            f"date = {q(self.date)}", f"simulated = {str(self.simulated).lower()}",
-            f"notes = {q(self.notes)}", "", "[slider]", f"raw_min = {float(self.raw_min)!r}",
-            f"raw_max = {float(self.raw_max)!r}", f"left_label = {q(self.left_label)}",
-            f"right_label = {q(self.right_label)}", "",
-        ])
+        lines = [
+            f"format_version = {self.format_version}", f"name = {q(self.name)}", f"lab = {q(self.lab)}",
+            f"site = {q(self.site)}", f"date = {q(self.date)}", f"simulated = {str(self.simulated).lower()}",
+        ]
+        if self.declared_real:
+            lines.append(f"declared_real = {q(self.declared_real)}")
+        lines += [
+            f"questionnaire = {str(self.questionnaire).lower()}", f"notes = {q(self.notes)}", "", "[slider]",
+            f"raw_min = {float(self.raw_min)!r}", f"raw_max = {float(self.raw_max)!r}",
+            f"left_label = {q(self.left_label)}", f"right_label = {q(self.right_label)}", "",
+        ]
+        return "\n".join(lines)
 
 
 def read_cohort_meta(path: str | Path) -> CohortMeta:
     """Parse and check a ``cohort.toml``.
 
-    >>> read_cohort_meta("ratings/simulated-paper/cohort.toml").simulated  # doctest: +SKIP
+    >>> read_cohort_meta(ProjectPaths.discover().ratings / "simulated-paper" / "cohort.toml").simulated
     True
     """
     path = Path(path)
     try:
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise InputFileError(path, f"cannot read cohort metadata: {exc}") from None
     slider = doc.get("slider", {})
+    if doc.get("format_version") != FORMAT_VERSION:
+        raise InputFileError(path, "written by an older hlstudy (no format_version = 1): add the cohort again "
+                                   "with `hlstudy cohort add --replace` from its original export")
     for key, table in (("name", doc), ("simulated", doc), ("raw_min", slider), ("raw_max", slider)):
         if key not in table:
             raise InputFileError(path, f"missing key {key!r}" + (" in [slider]" if table is slider else ""))
-    if not isinstance(doc["simulated"], bool):
-        raise InputFileError(path, "simulated must be true or false")
+    for key in ("simulated", "questionnaire"):
+        if not isinstance(doc.get(key, False), bool):
+            raise InputFileError(path, f"{key} must be true or false")
+    try:
+        raw_min, raw_max = float(slider["raw_min"]), float(slider["raw_max"])
+    except (TypeError, ValueError):
+        raise InputFileError(path, "slider raw_min and raw_max must be numbers") from None
     meta = CohortMeta(
-        name=str(doc["name"]), raw_min=float(slider["raw_min"]), raw_max=float(slider["raw_max"]),
-        simulated=doc["simulated"], lab=str(doc.get("lab", "")), site=str(doc.get("site", "")),
-        date=str(doc.get("date", "")), left_label=str(slider.get("left_label", "original font")),
+        name=str(doc["name"]), raw_min=raw_min, raw_max=raw_max, simulated=doc["simulated"],
+        lab=str(doc.get("lab", "")), site=str(doc.get("site", "")), date=str(doc.get("date", "")),
+        left_label=str(slider.get("left_label", "original font")),
         right_label=str(slider.get("right_label", "human writing")), notes=str(doc.get("notes", "")),
+        questionnaire=bool(doc.get("questionnaire", False)), declared_real=str(doc.get("declared_real", "")),
     )
-    if not meta.raw_max > meta.raw_min:
+    if not (math.isfinite(meta.raw_min) and math.isfinite(meta.raw_max) and meta.raw_max > meta.raw_min):
         raise InputFileError(path, f"slider raw_max ({meta.raw_max}) must exceed raw_min ({meta.raw_min})")
+    if meta.name != path.parent.name:
+        raise InputFileError(path, f"name = {meta.name!r} but the folder is {path.parent.name!r} (a copied "
+                                   "folder?): make them agree")
     return meta
 
 
+# ---------------------------------------------------------------- reading a cohort
 @dataclass(frozen=True)
 class Cohort:
-    """One cohort read and normalised.
+    """One cohort read and validated.
 
-    ``ratings``: one row per (rater, character) rating present, columns cohort, rater,
-    char_id, letter, case, raw, score (0-100), plus trial / timestamp if the file has them.
-    ``n_missing``: (rater, character) cells without a rating (empty or absent).
+    ``ratings``: one row per rating present: cohort, rater, char_id (ordered
+    categorical), letter, case, raw, score (0-100), and trial / timestamp / rt_ms when
+    the export had them.  ``responses``: the questionnaire (None without one).
+    ``n_missing``: (rater, character) cells without a rating.
     """
 
     meta: CohortMeta
     folder: Path
     ratings: pd.DataFrame
     n_missing: int
-    n_clipped: int = 0
-    layout: str = "long"
-    dropped_columns: tuple[str, ...] = field(default_factory=tuple)
+    responses: object | None = None  # hlstudy.cohorts.questionnaires.Responses
+    provenance: dict = field(default_factory=dict)
 
     @property
     def n_raters(self) -> int:
@@ -121,81 +156,218 @@ class Cohort:
         return int(self.ratings["rater"].nunique())
 
 
-def normalise_ratings(source: RatingsFile, meta: CohortMeta, clip: bool = False) -> Cohort:
-    """Validate and normalise a read rating file with the cohort's slider range."""
-    frame = source.ratings
-    present = frame[np.isfinite(frame["raw"].to_numpy())]
+def _registry_columns(char_ids: pd.Series) -> tuple[list[str], list[str]]:
+    registry = {c: get_character(c) for c in CHAR_IDS}
+    return [registry[c].letter for c in char_ids], [registry[c].case for c in char_ids]
+
+
+def read_canonical_ratings(path: Path, meta: CohortMeta) -> pd.DataFrame:
+    """A cohort's ``ratings.csv`` with every value checked (scores recomputed from raw)."""
     try:
-        result = normalise_slider(present["raw"].to_numpy(), meta.raw_min, meta.raw_max, clip=clip)
+        frame = pd.read_csv(path, dtype=str, keep_default_na=False)
+    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise InputFileError(path, f"cannot read: {exc}") from None
+    columns = [c for c in frame.columns if c != "data"]
+    missing = [c for c in ("rater", "char_id", "raw", "score") if c not in columns]
+    unknown = [c for c in columns if c not in CANONICAL_COLUMNS]
+    if missing or unknown:
+        raise InputFileError(path, f"not a canonical cohort file (missing {missing}, unknown {unknown}); cohort "
+                                   "folders are written by `hlstudy cohort add`")
+    if "data" in frame.columns:
+        if not meta.simulated or not (frame["data"] == "SIMULATED").all():
+            raise InputFileError(path, "rows marked data = SIMULATED in a cohort whose cohort.toml says "
+                                       "simulated = false (or the mark is incomplete)", column="data")
+    elif meta.simulated:
+        raise InputFileError(path, "a simulated cohort's ratings must carry data = SIMULATED", column="data")
+    if frame.empty:
+        raise InputFileError(path, "no ratings")
+    bad_ids = ~frame["char_id"].isin(CHAR_IDS)
+    if bad_ids.any():
+        i = int(np.flatnonzero(bad_ids.to_numpy())[0])
+        raise InputFileError(path, f"unknown character id {frame['char_id'].iloc[i]!r}", row=i + 1, column="char_id")
+    if (frame["rater"].str.strip() == "").any():
+        i = int(np.flatnonzero((frame["rater"].str.strip() == "").to_numpy())[0])
+        raise InputFileError(path, "empty rater id", row=i + 1, column="rater")
+    from hlstudy.cohorts.formats.text import numbers_or_error
+
+    raw = numbers_or_error(path, frame["raw"], "raw", False)
+    stored = numbers_or_error(path, frame["score"], "score", False)
+    for name, values in (("raw", raw), ("score", stored)):
+        if np.isnan(values).any():
+            i = int(np.flatnonzero(np.isnan(values))[0])
+            raise InputFileError(path, f"empty {name}", row=i + 1, column=name)
+    try:
+        scores = normalise_slider(raw, meta.raw_min, meta.raw_max).scores
     except SliderRangeError as exc:
-        bad = present.iloc[int(exc.positions[0])]
-        raise InputFileError(
-            source.path, f"{exc.positions.size} value(s) outside the slider range "
-            f"[{meta.raw_min:g}, {meta.raw_max:g}], first {bad['raw']!r}; "
-            "pass --clip to clip them (the count is reported)",
-            row=int(bad["source_row"]), column=str(bad["source_column"])) from None
-    registry = [get_character(c) for c in present["char_id"].astype(str)]
-    ratings = pd.DataFrame({
-        "cohort": meta.name,
-        "rater": present["rater"].to_numpy(),
-        "char_id": present["char_id"].to_numpy(),
-        "letter": [c.letter for c in registry],
-        "case": [c.case for c in registry],
-        "raw": present["raw"].to_numpy(),
-        "score": result.scores,
-    })
-    for extra in ("trial", "timestamp"):
-        if extra in present.columns:
-            ratings[extra] = present[extra].to_numpy()
-    ratings["char_id"] = pd.Categorical(ratings["char_id"], categories=list(CHAR_IDS), ordered=True)
-    n_raters = ratings["rater"].nunique()
-    n_missing = int(n_raters * len(CHAR_IDS) - len(ratings))
-    return Cohort(meta=meta, folder=source.path.parent, ratings=ratings.reset_index(drop=True),
-                  n_missing=n_missing, n_clipped=result.n_clipped, layout=source.layout,
-                  dropped_columns=source.dropped_columns)
+        i = int(exc.positions[0])
+        raise InputFileError(path, f"raw {raw[i]!r} outside the slider range of cohort.toml "
+                                   f"[{meta.raw_min:g}, {meta.raw_max:g}]", row=i + 1, column="raw") from None
+    off = np.abs(scores - stored) > 1e-9 * 100
+    if off.any():
+        i = int(np.flatnonzero(off)[0])
+        raise InputFileError(path, f"score {stored[i]!r} does not follow from raw {raw[i]!r} and the slider range "
+                                   f"of cohort.toml [{meta.raw_min:g}, {meta.raw_max:g}]; was cohort.toml edited? "
+                                   "Add the cohort again with `hlstudy cohort add --replace`", row=i + 1,
+                             column="score")
+    duplicated = frame.duplicated(["rater", "char_id"])
+    if duplicated.any():
+        i = int(np.flatnonzero(duplicated.to_numpy())[0])
+        raise InputFileError(path, "duplicate (rater, char_id)", row=i + 1, column="char_id")
+    letters, cases = _registry_columns(frame["char_id"])
+    ratings = pd.DataFrame({"cohort": meta.name, "rater": frame["rater"].str.strip(),
+                            "char_id": pd.Categorical(frame["char_id"], categories=list(CHAR_IDS), ordered=True),
+                            "letter": letters, "case": cases, "raw": raw, "score": scores})
+    for extra in ("trial", "rt_ms"):
+        if extra in frame.columns:
+            ratings[extra] = numbers_or_error(path, frame[extra], extra, False)
+    if "timestamp" in frame.columns:
+        ratings["timestamp"] = frame["timestamp"].replace("", np.nan)
+    return ratings
 
 
-def load_cohort(folder: str | Path, clip: bool = False) -> Cohort:
-    """Read ``folder/cohort.toml`` and ``folder/ratings.csv`` into a :class:`Cohort`.
+def load_cohort(folder: str | Path, codebook: dict | None = None) -> Cohort:
+    """Read and validate ``folder`` (see the module docstring) into a :class:`Cohort`.
 
-    >>> load_cohort("ratings/simulated-paper").n_raters  # doctest: +SKIP
+    >>> load_cohort(ProjectPaths.discover().ratings / "simulated-paper").n_raters
     21
     """
+    from hlstudy.cohorts.questionnaires import read_codebook, read_responses
+
     folder = Path(folder)
-    if not (folder / "cohort.toml").is_file():
-        raise CohortError(f"{folder} is not a cohort folder: no cohort.toml")
-    meta = read_cohort_meta(folder / "cohort.toml")
-    return normalise_ratings(read_ratings_file(folder / "ratings.csv"), meta, clip=clip)
+    if folder.is_symlink():
+        raise CohortError(f"{folder} is a symbolic link; a cohort folder must be a real folder")
+    if not (folder / META_FILE).is_file():
+        raise CohortError(f"{folder} is not a cohort folder: no {META_FILE}")
+    meta = read_cohort_meta(folder / META_FILE)
+    if not (folder / RATINGS_FILE).is_file():
+        raise CohortError(f"{folder} has no {RATINGS_FILE}")
+    ratings = read_canonical_ratings(folder / RATINGS_FILE, meta)
+    responses = None
+    if meta.questionnaire:
+        path = folder / QUESTIONNAIRE_FILE
+        if not path.is_file():
+            raise CohortError(f"{folder}: cohort.toml says questionnaire = true but there is no {QUESTIONNAIRE_FILE}")
+        if codebook is None:
+            codebook = read_codebook(folder.parent.parent / "questionnaires" / "codebook.toml")
+        responses = read_responses(path, codebook, cohort=meta.name)
+        unknown = sorted(set(responses.other["rater"]) - set(ratings["rater"]))
+        if unknown:
+            raise InputFileError(path, f"questionnaire raters without ratings: {unknown[:10]}", column="rater")
+    provenance = {}
+    if (folder / PROVENANCE_FILE).is_file():
+        try:
+            provenance = json.loads((folder / PROVENANCE_FILE).read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise InputFileError(folder / PROVENANCE_FILE, f"cannot read: {exc}") from None
+    n_missing = int(ratings["rater"].nunique() * len(CHAR_IDS) - len(ratings))
+    return Cohort(meta, folder, ratings.reset_index(drop=True), n_missing, responses, provenance)
+
+
+@dataclass(frozen=True)
+class CohortEntry:
+    """A folder under ``ratings/``: its metadata if readable, else why not."""
+
+    name: str
+    meta: CohortMeta | None
+    problem: str = ""
+
+
+def scan_cohorts(paths: ProjectPaths) -> list[CohortEntry]:
+    """Every visible folder under ``ratings/`` with its metadata or its problem (sorted).
+
+    Hidden folders (staging, trash) and plain files are not cohorts and are not listed.
+    """
+    if not paths.ratings.is_dir():
+        return []
+    entries = []
+    for folder in sorted(paths.ratings.iterdir()):
+        if folder.name.startswith(".") or not (folder.is_dir() or folder.is_symlink()):
+            continue
+        if folder.is_symlink():
+            entries.append(CohortEntry(folder.name, None, "a symbolic link, not a cohort folder"))
+        elif not (folder / META_FILE).is_file():
+            entries.append(CohortEntry(folder.name, None, f"not a cohort folder (no {META_FILE})"))
+        elif not (folder / RATINGS_FILE).is_file():
+            entries.append(CohortEntry(folder.name, None, f"no {RATINGS_FILE}"))
+        else:
+            try:
+                entries.append(CohortEntry(folder.name, read_cohort_meta(folder / META_FILE)))
+            except HlstudyError as exc:
+                entries.append(CohortEntry(folder.name, None, str(exc)))
+    return entries
 
 
 def cohort_names(paths: ProjectPaths) -> list[str]:
-    """Names of the cohort folders under ``ratings/`` (sorted)."""
-    if not paths.ratings.is_dir():
-        return []
-    return sorted(p.parent.name for p in paths.ratings.glob("*/cohort.toml"))
+    """Names of the readable cohort folders under ``ratings/`` (sorted)."""
+    return [e.name for e in scan_cohorts(paths) if e.meta is not None]
 
 
-def load_cohorts(paths: ProjectPaths, names: list[str] | None = None,
-                 allow_mixed: bool = False) -> list[Cohort]:
-    """The named cohorts (default: all).  Mixing simulated and real ones needs ``allow_mixed``.
+@dataclass(frozen=True)
+class CohortSelection:
+    """Which cohorts an analysis uses, which it leaves out and why, and unreadable folders."""
 
-    >>> [c.meta.name for c in load_cohorts(ProjectPaths.at("."))]  # doctest: +SKIP
+    names: tuple[str, ...]
+    left_out: tuple[str, ...] = ()
+    note: str = ""
+    problems: tuple[str, ...] = ()
+    allow_mixed: bool = False
+
+
+def select_cohorts(paths: ProjectPaths, names: list[str] | None = None, allow_mixed: bool = False) -> CohortSelection:
+    """The cohorts an analysis uses, the same rule for every command and report step.
+
+    * ``names`` given: those (all must be readable; simulated with real only with
+      ``allow_mixed``);
+    * otherwise every real cohort when at least one exists (simulated ones are left out,
+      and the note says so), the simulated ones when they are alone, all with
+      ``allow_mixed``.
+
+    >>> select_cohorts(ProjectPaths.discover()).names
+    ('simulated-paper',)
+    """
+    entries = scan_cohorts(paths)
+    problems = tuple(f"ratings/{e.name}: {e.problem}" for e in entries if e.meta is None)
+    readable = {e.name: e.meta for e in entries if e.meta is not None}
+    if names:
+        names = list(dict.fromkeys(names))
+        unreadable = {e.name: e.problem for e in entries if e.meta is None and e.name in names}
+        if unreadable:
+            raise CohortError("; ".join(f"cohort {n!r} cannot be read: {why}" for n, why in unreadable.items()))
+        unknown = [n for n in names if n not in readable]
+        if unknown:
+            raise CohortError(f"no cohort {unknown} under {paths.ratings}; available: {sorted(readable)}")
+        kinds = {readable[n].simulated for n in names}
+        if len(kinds) > 1 and not allow_mixed:
+            sim = [n for n in names if readable[n].simulated]
+            raise CohortError(f"refusing to mix simulated cohorts {sim} with real ones; pick cohorts with "
+                              "--cohort, or pass --allow-mixed to combine them knowingly")
+        return CohortSelection(tuple(names), (), "", problems, allow_mixed)
+    if not readable:
+        hint = f" ({len(problems)} folder(s) could not be read: {'; '.join(problems)})" if problems else ""
+        raise CohortError(f"no cohorts under {paths.ratings}{hint}; run `hlstudy simulate` or `hlstudy cohort add`")
+    real = [n for n, m in readable.items() if not m.simulated]
+    simulated = [n for n, m in readable.items() if m.simulated]
+    if allow_mixed or not real:
+        chosen = sorted(readable) if allow_mixed else simulated
+        note = "real and simulated cohorts combined (--allow-mixed)" if allow_mixed and real and simulated else ""
+        return CohortSelection(tuple(chosen), (), note, problems, allow_mixed)
+    note = (f"simulated cohort(s) {', '.join(simulated)} left out: real cohorts exist (pick cohorts with "
+            "--cohort, or combine them with --allow-mixed)") if simulated else ""
+    return CohortSelection(tuple(real), tuple(simulated), note, problems, allow_mixed)
+
+
+def load_cohorts(paths: ProjectPaths, names: list[str] | None = None, allow_mixed: bool = False,
+                 selection: CohortSelection | None = None) -> list[Cohort]:
+    """The selected cohorts (:func:`select_cohorts`), read and validated.
+
+    >>> [c.meta.name for c in load_cohorts(ProjectPaths.discover())]
     ['simulated-paper']
     """
-    available = cohort_names(paths)
-    names = list(names) if names else available
-    unknown = [n for n in names if n not in available]
-    if unknown:
-        raise CohortError(f"no cohort {unknown} under {paths.ratings}; available: {available}")
-    if not names:
-        raise CohortError(f"no cohorts under {paths.ratings}; run `hlstudy simulate` or `hlstudy cohort add`")
-    cohorts = [load_cohort(paths.ratings / n) for n in names]
-    kinds = {c.meta.simulated for c in cohorts}
-    if len(kinds) > 1 and not allow_mixed:
-        sim = [c.meta.name for c in cohorts if c.meta.simulated]
-        raise CohortError(f"refusing to mix simulated cohorts {sim} with real ones; pick cohorts "
-                          "with --cohort, or pass --allow-mixed to combine them knowingly")
-    return cohorts
+    from hlstudy.cohorts.questionnaires import read_codebook
+
+    selection = selection or select_cohorts(paths, names, allow_mixed)
+    codebook = read_codebook(paths.codebook) if paths.codebook.is_file() else {}
+    return [load_cohort(paths.ratings / n, codebook) for n in selection.names]
 
 
 def combine_ratings(cohorts: list[Cohort]) -> pd.DataFrame:
@@ -208,124 +380,242 @@ def combine_ratings(cohorts: list[Cohort]) -> pd.DataFrame:
         frame["simulated"] = cohort.meta.simulated
         frames.append(frame)
     combined = pd.concat(frames, ignore_index=True)
-    combined["char_id"] = pd.Categorical(combined["char_id"].astype(str), categories=list(CHAR_IDS),
-                                         ordered=True)
+    combined["char_id"] = pd.Categorical(combined["char_id"].astype(str), categories=list(CHAR_IDS), ordered=True)
     return combined
+
+
+def cohort_overview(paths: ProjectPaths) -> tuple[pd.DataFrame, list[str]]:
+    """``cohort list``: one row per readable cohort, and one line per folder that is not.
+
+    A folder whose files fail validation is listed among the problems, not fatal.
+    """
+    from hlstudy.cohorts.questionnaires import read_codebook
+
+    codebook = read_codebook(paths.codebook) if paths.codebook.is_file() else {}
+    rows, problems = [], []
+    for entry in scan_cohorts(paths):
+        if entry.meta is None:
+            problems.append(f"ratings/{entry.name}: {entry.problem}")
+            continue
+        try:
+            cohort = load_cohort(paths.ratings / entry.name, codebook)
+        except HlstudyError as exc:
+            problems.append(f"ratings/{entry.name}: {exc}")
+            continue
+        rows.append({"cohort": entry.name, "simulated": cohort.meta.simulated, "raters": cohort.n_raters,
+                     "characters": int(cohort.ratings["char_id"].nunique()), "ratings": len(cohort.ratings),
+                     "missing": cohort.n_missing, "questionnaire": cohort.responses is not None,
+                     "lab": cohort.meta.lab, "date": cohort.meta.date})
+    columns = ["cohort", "simulated", "raters", "characters", "ratings", "missing", "questionnaire", "lab", "date"]
+    return pd.DataFrame(rows, columns=columns), problems
+
+
+# ---------------------------------------------------------------- writing a cohort
+def check_cohort_name(name: str) -> str:
+    """A cohort name: 1-64 characters, letters, digits, ``.``, ``_``, ``-``, not starting with a dot.
+
+    >>> check_cohort_name("paris-2027")
+    'paris-2027'
+    """
+    if not isinstance(name, str) or not NAME_PATTERN.match(name) or name.endswith("."):
+        shown = name if len(str(name)) <= 40 else str(name)[:37] + "..."
+        raise CohortError(f"cohort name {shown!r} is not allowed: use 1-64 letters, digits, '.', '_' or '-', "
+                          "starting with a letter or digit (it becomes a folder name)")
+    return name
+
+
+def canonical_ratings_csv(ratings: pd.DataFrame, simulated: bool) -> str:
+    """The text of a canonical ``ratings.csv`` (raw and score with full precision)."""
+    frame = pd.DataFrame({"rater": ratings["rater"].astype(str), "char_id": ratings["char_id"].astype(str),
+                          "raw": ratings["raw"].astype(float), "score": ratings["score"].astype(float)})
+    for extra in ("trial", "timestamp", "rt_ms"):
+        if extra in ratings.columns and ratings[extra].notna().any():
+            frame[extra] = ratings[extra].to_numpy()
+    if "trial" in frame and (frame["trial"].dropna() == frame["trial"].dropna().round()).all():
+        frame["trial"] = frame["trial"].astype("Int64")
+    if simulated:
+        frame.insert(0, "data", "SIMULATED")
+    return frame.to_csv(index=False, lineterminator="\n")
+
+
+def canonical_questionnaire_csv(responses: pd.DataFrame) -> str:
+    """The text of a canonical ``questionnaire.csv`` (numbers without trailing ``.0``)."""
+    frame = responses.copy()
+    for column in frame.columns[1:]:
+        if frame[column].dtype.kind == "f":
+            values = frame[column]
+            if (values.dropna() == values.dropna().round()).all():
+                frame[column] = values.astype("Int64")
+    return frame.to_csv(index=False, lineterminator="\n")
+
+
+def write_cohort(paths: ProjectPaths, meta: CohortMeta, ratings: pd.DataFrame, responses: pd.DataFrame | None,
+                 provenance: dict, replace_existing: bool = False) -> list[Path]:
+    """Write a whole cohort folder atomically (staged, then one rename or swap).
+
+    ``ratings`` needs rater, char_id, raw, score (and optional trial, timestamp, rt_ms);
+    ``responses`` is the canonical questionnaire frame (or None).
+    """
+    check_cohort_name(meta.name)
+    target = paths.ratings / meta.name
+    with folder_lock(paths.ratings):
+        remove_leftovers(paths.ratings)
+        if target.is_symlink():
+            raise CohortError(f"{target} is a symbolic link; hlstudy does not replace links (remove it yourself)")
+        if target.exists():
+            if not replace_existing:
+                raise CohortError(f"cohort {meta.name!r} already exists at {target}; pass --replace to overwrite it")
+            if not target.is_dir() or not (target / META_FILE).is_file():
+                raise CohortError(f"{target} exists and is not a cohort folder; move it away first")
+        staged = staging_folder(paths.ratings, meta.name)
+        try:
+            (staged / META_FILE).write_text(meta.to_toml(), encoding="utf-8")
+            (staged / RATINGS_FILE).write_text(canonical_ratings_csv(ratings, meta.simulated), encoding="utf-8")
+            if responses is not None:
+                (staged / QUESTIONNAIRE_FILE).write_text(canonical_questionnaire_csv(responses), encoding="utf-8")
+            (staged / PROVENANCE_FILE).write_text(json.dumps(provenance, indent=2, sort_keys=True) + "\n",
+                                                  encoding="utf-8")
+            if not meta.simulated:
+                (staged / GITIGNORE_FILE).write_text("# Rater data: kept out of version control by hlstudy.\n*\n",
+                                                     encoding="utf-8")
+            written = sorted(p.name for p in staged.iterdir())
+            commit_folder(staged, target)
+        finally:
+            if staged.exists():
+                import shutil
+
+                shutil.rmtree(staged, ignore_errors=True)
+    return [target / name for name in written]
+
+
+def normalise_ratings(ratings: pd.DataFrame, meta: CohortMeta, clip: bool = False) -> tuple[pd.DataFrame, int]:
+    """Present ratings with their 0-100 ``score`` (and letter, case); the number clipped.
+
+    Values outside the slider range are an error naming file, row and column unless
+    ``clip``.  Empty cells (NaN raw) are left out: they are missing ratings.
+    """
+    present = ratings[np.isfinite(ratings["raw"].to_numpy(dtype=float))].reset_index(drop=True)
+    try:
+        result = normalise_slider(present["raw"].to_numpy(dtype=float), meta.raw_min, meta.raw_max, clip=clip)
+    except SliderRangeError as exc:
+        bad = present.iloc[int(exc.positions[0])]
+        raise InputFileError(
+            bad["file"], f"{exc.positions.size} value(s) outside the slider range "
+            f"[{meta.raw_min:g}, {meta.raw_max:g}], first {float(bad['raw']):g}; check --raw-min/--raw-max, or pass "
+            "--clip to clip them (the count is reported)", row=int(bad["row"]), column=str(bad["column"]),
+            line=int(bad["line"])) from None
+    out = present.copy()
+    out["raw"] = np.clip(present["raw"].to_numpy(dtype=float), meta.raw_min, meta.raw_max)
+    out["score"] = result.scores
+    letters, cases = _registry_columns(out["char_id"].astype(str))
+    out["letter"], out["case"] = letters, cases
+    return out, result.n_clipped
+
+
+def refuse_duplicates(ratings: pd.DataFrame) -> None:
+    """A rater who rated a character twice is an error naming both rows."""
+    duplicated = ratings.duplicated(["rater", "char_id"], keep=False)
+    if not duplicated.any():
+        return
+    first = ratings[duplicated].iloc[0]
+    same = ratings[duplicated & (ratings["rater"] == first["rater"]) & (ratings["char_id"] == first["char_id"])]
+    rows = ", ".join(f"{r.file} row {r.row}" if r.file != first["file"] else f"row {r.row}"
+                     for r in same.itertuples())
+    raise InputFileError(first["file"], f"duplicate rating: rater {first['rater']!r} rated {first['char_id']} more "
+                                        f"than once ({rows}); {int(duplicated.sum())} duplicated cells in all",
+                         row=int(first["row"]), column=str(first["column"]), line=int(first["line"]))
+
+
+def rating_warnings(scores: pd.DataFrame, meta: CohortMeta) -> list[str]:
+    """What a careful analyst wants to hear about a new cohort: a declared slider range the
+    data never come near, raters with one constant value, raters missing over half.
+
+    >>> meta = CohortMeta("c", 0, 1000, False)
+    >>> frame = pd.DataFrame({"rater": ["a", "a"], "char_id": ["A_Uppercase", "B_Uppercase"], "raw": [100., 800.]})
+    >>> for warning in rating_warnings(frame, meta):
+    ...     print(warning.split(":")[0])
+    no value in the top 20 % of the declared slider range [0, 1000] (highest 800)
+    raters with more than half of the 52 characters missing
+    """
+    warnings = []
+    width = meta.raw_max - meta.raw_min
+    raw = scores["raw"].to_numpy(dtype=float)
+    if raw.size:
+        if not (raw > meta.raw_max - TOP_FRACTION * width).any():
+            warnings.append(f"no value in the top 20 % of the declared slider range [{meta.raw_min:g}, "
+                            f"{meta.raw_max:g}] (highest {raw.max():g}): is --raw-max right?")
+        if not (raw < meta.raw_min + TOP_FRACTION * width).any():
+            warnings.append(f"no value in the bottom 20 % of the declared slider range [{meta.raw_min:g}, "
+                            f"{meta.raw_max:g}] (lowest {raw.min():g}): is --raw-min right?")
+    by_rater = scores.groupby("rater", sort=False)["raw"]
+    constant = [r for r, g in by_rater if g.size > 1 and g.nunique() == 1]
+    if constant:
+        warnings.append(f"raters who gave one constant value: {_listed(constant)}")
+    sparse = [r for r, g in by_rater if g.size < len(CHAR_IDS) / 2]
+    if sparse:
+        warnings.append(f"raters with more than half of the 52 characters missing: {_listed(sparse)}")
+    return warnings
+
+
+def _listed(names: list[str], limit: int = 10) -> str:
+    shown = ", ".join(str(n) for n in names[:limit])
+    return shown + (f", ... ({len(names)} in all)" if len(names) > limit else "")
 
 
 @dataclass(frozen=True)
 class AddReport:
-    """What ``cohort add`` found and did."""
+    """What ``cohort add`` found and did (printed line by line)."""
 
     name: str
+    format: str
     n_raters: int
     n_characters: int
     n_ratings: int
     n_missing: int
     n_clipped: int
-    colliding_raters: dict[str, list[str]]
-    dropped_columns: tuple[str, ...]
-    layout: str
+    simulated: bool
     written: tuple[Path, ...]
+    lines: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
+    colliding_raters: dict[str, list[str]] = field(default_factory=dict)
 
     def describe(self) -> str:
         """Human-readable summary, one fact a line."""
-        lines = [
-            f"cohort {self.name!r} ({self.layout} file): {self.n_raters} raters, "
-            f"{self.n_characters} characters, {self.n_ratings} ratings",
-            f"missing (rater, character) cells: {self.n_missing}",
-            f"values clipped to the slider range: {self.n_clipped}",
-        ]
-        if self.dropped_columns:
-            lines.append(f"personal-data columns left out of the copy: {list(self.dropped_columns)}")
+        kind = "SIMULATED" if self.simulated else "real"
+        out = [f"cohort {self.name!r} ({kind}; {self.format}): {self.n_raters} raters, {self.n_characters} "
+               f"characters, {self.n_ratings} ratings",
+               f"missing (rater, character) cells: {self.n_missing}",
+               f"values clipped to the slider range: {self.n_clipped}", *self.lines]
         for other, ids in self.colliding_raters.items():
-            lines.append(f"rater ids also used in cohort {other!r}: {ids} (kept apart as cohort/rater)")
-        lines += [f"wrote {p}" for p in self.written]
-        return "\n".join(lines)
+            out.append(f"rater ids also used in cohort {other!r}: {_listed(ids)} (kept apart as cohort/rater)")
+        out += [f"wrote {p}" for p in self.written]
+        return "\n".join(out)
 
 
 def add_cohort(paths: ProjectPaths, source: str | Path, name: str, raw_min: float, raw_max: float,
                questionnaire: str | Path | None = None, replace: bool = False, clip: bool = False,
                drop_personal: bool = False, simulated: bool = False, lab: str = "", site: str = "",
-               date: str = "", notes: str = "") -> AddReport:
-    """Validate a rating export (and questionnaire), then copy it into ``ratings/NAME/``.
+               date: str = "", notes: str = "", fmt: str = "auto", character_map: str | Path | None = None,
+               questionnaire_map: str | Path | None = None, sheet: str | None = None,
+               rater_column: str | None = None, value_column: str | None = None,
+               declare_real: str = "") -> AddReport:
+    """Read a rating export (and questionnaire), check everything, then write ``ratings/NAME/``.
 
-    Nothing is written unless everything validates.  The source is never modified; with
-    ``drop_personal`` the copy leaves out the personal-data columns (the source keeps them).
+    Nothing is written unless everything validates, the sources are never modified, and
+    no personal data is written (see :mod:`hlstudy.cohorts.personal`): personal columns
+    are refused unless ``drop_personal``, which leaves them out and turns personal rater
+    ids into pseudonyms.  ``declare_real``: the reason for adding a file that resembles
+    the simulator's output as real data (stated in every report).
 
     >>> add_cohort(ProjectPaths.at("."), "export.csv", "lab-b", 0, 100)  # doctest: +SKIP
     """
-    from hlstudy.cohorts.questionnaires import read_codebook, read_responses
+    from hlstudy.cohorts.intake import prepare_cohort
 
-    if not name or any(ch in name for ch in "/\\ ") or name.startswith("."):
-        raise CohortError(f"cohort name {name!r} must be a plain folder name (no spaces or slashes)")
-    folder = paths.ratings / name
-    if folder.exists() and not replace:
-        raise CohortError(f"cohort {name!r} already exists at {folder}; pass --replace to overwrite it")
-    meta = CohortMeta(name=name, raw_min=raw_min, raw_max=raw_max, simulated=simulated, lab=lab,
-                      site=site, date=date, notes=notes)
-    source = Path(source)
-    read = read_ratings_file(source, drop_personal=drop_personal)
-    cohort = normalise_ratings(read, meta, clip=clip)
-    if questionnaire is not None:
-        read_responses(questionnaire, read_codebook(paths.questionnaires / "codebook.toml"),
-                       drop_personal=drop_personal)
-
-    collisions: dict[str, list[str]] = {}
-    ours = set(cohort.ratings["rater"])
-    for other in cohort_names(paths):
-        if other == name:
-            continue
-        theirs = set(load_cohort(paths.ratings / other).ratings["rater"])
-        if ours & theirs:
-            collisions[other] = sorted(ours & theirs)
-
-    staged = paths.ratings / f".{name}.adding"
-    if staged.exists():
-        shutil.rmtree(staged)
-    staged.mkdir(parents=True)
-    try:
-        (staged / "cohort.toml").write_text(meta.to_toml(), encoding="utf-8")
-        if read.dropped_columns:
-            _copy_without_columns(source, staged / "ratings.csv", read)
-        else:
-            shutil.copyfile(source, staged / "ratings.csv")
-        written = [folder / "cohort.toml", folder / "ratings.csv"]
-        q_target = paths.questionnaires / name / "responses.csv"
-        if folder.exists():
-            shutil.rmtree(folder)
-        staged.rename(folder)
-        if questionnaire is not None:
-            q_target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(questionnaire, q_target)
-            written.append(q_target)
-    finally:
-        if staged.exists():
-            shutil.rmtree(staged)
-    return AddReport(name=name, n_raters=cohort.n_raters,
-                     n_characters=int(cohort.ratings["char_id"].nunique()),
-                     n_ratings=len(cohort.ratings), n_missing=cohort.n_missing,
-                     n_clipped=cohort.n_clipped, colliding_raters=collisions,
-                     dropped_columns=read.dropped_columns, layout=read.layout,
-                     written=tuple(written))
-
-
-def _copy_without_columns(source: Path, target: Path, read: RatingsFile) -> None:
-    text = source.read_bytes().decode("utf-8-sig")
-    frame = pd.read_csv(io.StringIO(text), sep=read.delimiter, dtype=str,
-                        keep_default_na=False)
-    frame = frame.drop(columns=[c for c in frame.columns if c.strip() in read.dropped_columns])
-    frame.to_csv(target, sep=read.delimiter, index=False, lineterminator="\n")
-
-
-def cohort_overview(paths: ProjectPaths) -> pd.DataFrame:
-    """``cohort list``: one row per cohort with counts and whether it is simulated."""
-    rows = []
-    for name in cohort_names(paths):
-        cohort = load_cohort(paths.ratings / name)
-        rows.append({"cohort": name, "simulated": cohort.meta.simulated, "raters": cohort.n_raters,
-                     "characters": int(cohort.ratings["char_id"].nunique()),
-                     "ratings": len(cohort.ratings), "missing": cohort.n_missing,
-                     "lab": cohort.meta.lab, "date": cohort.meta.date})
-    return pd.DataFrame(rows, columns=["cohort", "simulated", "raters", "characters", "ratings",
-                                       "missing", "lab", "date"])
+    prepared = prepare_cohort(
+        paths, source, name, raw_min, raw_max, questionnaire=questionnaire, clip=clip, drop_personal=drop_personal,
+        simulated=simulated, lab=lab, site=site, date=date, notes=notes, fmt=fmt, character_map=character_map,
+        questionnaire_map=questionnaire_map, sheet=sheet, rater_column=rater_column, value_column=value_column,
+        declare_real=declare_real, replace=replace)
+    written = write_cohort(paths, prepared.meta, prepared.ratings, prepared.responses, prepared.provenance,
+                           replace_existing=replace)
+    return dataclasses.replace(prepared.report, written=tuple(written))

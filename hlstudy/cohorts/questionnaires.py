@@ -11,13 +11,14 @@ to (``influencing_factors`` = the paper's Table III, ``collaboration`` = Table I
     reversed = false
 
 Demographic items have ``kind = "numeric"`` or ``kind = "categorical"`` instead of a scale.
-``questionnaires/<cohort>/responses.csv``: one row per rater, a ``rater`` column and one
-column per codebook item.  A reversed item is scored ``min + max - answer``.
+A cohort's answers live in its folder, ``ratings/<cohort>/questionnaire.csv`` (one row per
+rater, a ``rater`` column and one column per codebook item answered), written by
+``hlstudy cohort add`` from whatever export the answers came in (:func:`answers_to_responses`).
+A reversed item is scored ``min + max - answer``.
 """
 
 from __future__ import annotations
 
-import io
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hlstudy.cohorts.formats import RATER_ALIASES, column_key, parse_number, personal_data_columns, sniff_delimiter
+from hlstudy.cohorts.formats.text import parse_number
 from hlstudy.errors import InputFileError
 
 LIKERT_TABLES = ("influencing_factors", "collaboration")
@@ -93,39 +94,91 @@ class Responses:
     n_missing: int
 
 
-def read_responses(path: str | Path, codebook: dict[str, Item], cohort: str = "",
-                   drop_personal: bool = False) -> Responses:
-    """Read and check ``responses.csv`` against the codebook (file never modified).
+def answers_to_responses(answers: pd.DataFrame, codebook: dict[str, Item]) -> pd.DataFrame:
+    """Raw answers (one row per rater and item, as any export reader gives them) as the
+    canonical questionnaire: one row per rater, one column per codebook item answered.
 
-    >>> read_responses("questionnaires/simulated-paper/responses.csv", book).likert.shape  # doctest: +SKIP
+    Likert answers must be whole numbers on the item's scale (a jsPsych ``survey-likert``
+    option index ``i`` is the answer ``scale_min + i``); numeric items must be numbers;
+    categorical answers are kept as text.  An answer given twice is an error.  Every error
+    names the file, row and column of the export.
+
+    >>> book = {"q_trust": Item("q_trust", "Trust", "collaboration", (1, 5))}
+    >>> raw = pd.DataFrame({"rater": ["R1"], "item": ["q_trust"], "text": ["2"], "index_based": [True],
+    ...                     "file": ["x.csv"], "row": [1], "line": [2], "column": ["response"]})
+    >>> answers_to_responses(raw, book)["q_trust"].tolist()
+    [3]
+    """
+    from hlstudy.cohorts.formats.text import parse_number
+
+    duplicated = answers.duplicated(["rater", "item"], keep=False)
+    if duplicated.any():
+        first = answers[duplicated].iloc[0]
+        rows = ", ".join(str(r) for r in answers.loc[duplicated & (answers["rater"] == first["rater"])
+                                                     & (answers["item"] == first["item"]), "row"])
+        raise InputFileError(first["file"], f"rater {first['rater']!r} answered {first['item']} more than once "
+                                            f"(rows {rows})", row=int(first["row"]), column=str(first["column"]))
+    raters = list(dict.fromkeys(answers["rater"]))
+    columns: dict[str, list] = {}
+    for column, item in codebook.items():
+        mine = answers[answers["item"] == column]
+        if mine.empty:
+            continue
+        values: dict[str, object] = {}
+        for r in mine.itertuples(index=False):
+            where = {"row": int(r.row), "column": str(r.column), "line": int(r.line)}
+            text = str(r.text).strip()
+            if item.kind == "categorical":
+                values[r.rater] = text or None
+                continue
+            try:
+                number = parse_number(text, decimal_comma=True)
+            except ValueError:
+                raise InputFileError(r.file, f"not a number: {text!r}", **where) from None
+            if item.kind == "numeric" or np.isnan(number):
+                values[r.rater] = None if np.isnan(number) else number
+                continue
+            lo, hi = item.scale
+            answer = lo + number if r.index_based else number
+            if answer != round(answer) or not lo <= answer <= hi:
+                shown = f"option index {text}" if r.index_based else repr(text)
+                raise InputFileError(r.file, f"answer {shown} is not a whole number on the {lo}-{hi} scale of "
+                                             f"{column}", **where)
+            values[r.rater] = int(answer)
+        columns[column] = [values.get(rater) for rater in raters]
+    frame = pd.DataFrame({"rater": raters, **columns})
+    for column, item in codebook.items():
+        if column in frame and item.kind == "likert":
+            frame[column] = frame[column].astype("Int64")
+    return frame
+
+
+def read_responses(path: str | Path, codebook: dict[str, Item], cohort: str = "") -> Responses:
+    """Read a cohort's canonical ``questionnaire.csv`` (a ``rater`` column and codebook items).
+
+    >>> from hlstudy.paths import ProjectPaths
+    >>> paths = ProjectPaths.discover()
+    >>> book = read_codebook(paths.codebook)
+    >>> read_responses(paths.ratings / "simulated-paper" / "questionnaire.csv", book).likert.shape
     (168, 7)
     """
     path = Path(path)
-    text = path.read_bytes().decode("utf-8-sig")
-    delimiter = sniff_delimiter(text.splitlines()[0] if text else "")
-    raw = pd.read_csv(io.StringIO(text), sep=delimiter, dtype=str, keep_default_na=False)
-    raw.columns = [c.strip() for c in raw.columns]
-    personal = personal_data_columns(list(raw.columns))
-    if personal and not drop_personal:
-        raise InputFileError(path, f"columns that look like personal data: {personal}; remove them "
-                                   "or pass --drop-personal", column=personal[0])
-    raw = raw.drop(columns=personal)
-    rater_cols = [c for c in raw.columns if column_key(c) in RATER_ALIASES]
-    if len(rater_cols) != 1:
-        raise InputFileError(path, f"need exactly one rater column, found {rater_cols}")
-    rater_col = rater_cols[0]
-    unknown = [c for c in raw.columns if c != rater_col and c not in codebook]
+    try:
+        raw = pd.read_csv(path, dtype=str, keep_default_na=False)
+    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise InputFileError(path, f"cannot read: {exc}") from None
+    if list(raw.columns[:1]) != ["rater"]:
+        raise InputFileError(path, "the first column must be 'rater' (a canonical questionnaire file)")
+    unknown = [c for c in raw.columns[1:] if c not in codebook]
     if unknown:
-        raise InputFileError(path, f"column(s) {unknown} are not in the codebook", column=unknown[0])
-    if raw[rater_col].duplicated().any():
-        row = int(np.flatnonzero(raw[rater_col].duplicated().to_numpy())[0]) + 1
-        raise InputFileError(path, "rater appears twice", row=row, column=rater_col)
-    decimal_comma = delimiter != ","
-    rows, other = [], {"cohort": cohort, "rater": raw[rater_col].str.strip()}
+        raise InputFileError(path, f"column(s) {unknown} are not in the codebook; its items: "
+                                   f"{', '.join(codebook)}", column=unknown[0])
+    if raw["rater"].duplicated().any():
+        row = int(np.flatnonzero(raw["rater"].duplicated().to_numpy())[0]) + 1
+        raise InputFileError(path, "rater appears twice", row=row, column="rater")
+    rows, other = [], {"cohort": cohort, "rater": raw["rater"].str.strip()}
     n_missing = 0
-    for column in raw.columns:
-        if column == rater_col:
-            continue
+    for column in raw.columns[1:]:
         item = codebook[column]
         if item.kind == "categorical":
             other[column] = raw[column].str.strip().replace("", np.nan)
@@ -133,7 +186,7 @@ def read_responses(path: str | Path, codebook: dict[str, Item], cohort: str = ""
         values = []
         for i, cell in enumerate(raw[column]):
             try:
-                values.append(parse_number(cell, decimal_comma))
+                values.append(parse_number(cell, decimal_comma=False))
             except ValueError:
                 raise InputFileError(path, f"not a number: {cell!r}", row=i + 1, column=column) from None
         values = np.asarray(values)
@@ -148,7 +201,7 @@ def read_responses(path: str | Path, codebook: dict[str, Item], cohort: str = ""
             raise InputFileError(path, f"answer {raw[column].iloc[i]!r} is not a whole number on the "
                                        f"{lo}-{hi} scale", row=i + 1, column=column)
         n_missing += int((~present).sum())
-        for rater, answer in zip(raw[rater_col].str.strip()[present], values[present], strict=True):
+        for rater, answer in zip(raw["rater"].str.strip()[present], values[present], strict=True):
             rows.append((cohort, rater, column, item.label, item.table, answer,
                          lo + hi - answer if item.reversed else answer))
     likert = pd.DataFrame(rows, columns=["cohort", "rater", "item", "label", "table", "answer", "score"])
@@ -220,12 +273,30 @@ def cronbach_alpha(likert: pd.DataFrame, codebook: dict[str, Item],
             "items": [codebook[c].label for c in items]}
 
 
-def load_questionnaires(questionnaire_root: str | Path, cohorts: list[str],
-                        codebook: dict[str, Item]) -> pd.DataFrame:
-    """The Likert answers of every named cohort that has ``<root>/<cohort>/responses.csv``
-    (cohorts without a questionnaire contribute nothing)."""
-    frames = [read_responses(Path(questionnaire_root) / c / "responses.csv", codebook, cohort=c).likert
-              for c in cohorts if (Path(questionnaire_root) / c / "responses.csv").is_file()]
-    if not frames:
-        return pd.DataFrame(columns=["cohort", "rater", "item", "label", "table", "answer", "score"])
-    return pd.concat(frames, ignore_index=True)
+def demographics_summary(other: pd.DataFrame, codebook: dict[str, Item]) -> dict:
+    """The demographic items of one cohort: numeric ones as n, min, max, mean, SD (ddof 1);
+    categorical ones as counts per answer (lower-cased).  Items nobody answered are absent.
+
+    >>> book = {"age": Item("age", "Age", "demographics", None, kind="numeric"),
+    ...         "gender": Item("gender", "Gender", "demographics", None, kind="categorical")}
+    >>> d = demographics_summary(pd.DataFrame({"age": [21.0, 25.0], "gender": ["Male", "female"]}), book)
+    >>> d["age"]["mean"], d["gender"]["counts"]
+    (23.0, {'female': 1, 'male': 1})
+    """
+    out: dict[str, dict] = {}
+    for column, item in codebook.items():
+        if item.table != "demographics" or column not in other.columns:
+            continue
+        values = other[column].dropna()
+        if values.empty:
+            continue
+        if item.kind == "numeric":
+            numbers = values.astype(float)
+            out[column] = {"label": item.label, "kind": "numeric", "n": int(numbers.size),
+                           "min": float(numbers.min()), "max": float(numbers.max()), "mean": float(numbers.mean()),
+                           "sd": float(numbers.std(ddof=1)) if numbers.size > 1 else float("nan")}
+        else:
+            counts = values.astype(str).str.strip().str.lower().value_counts()
+            out[column] = {"label": item.label, "kind": "categorical", "n": int(values.size),
+                           "counts": {str(k): int(v) for k, v in sorted(counts.items())}}
+    return out

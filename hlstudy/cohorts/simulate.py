@@ -242,36 +242,95 @@ def simulate_questionnaire(params: SimulationParameters) -> pd.DataFrame:
     return pd.DataFrame(columns)
 
 
+def simulated_ratings(params: SimulationParameters) -> pd.DataFrame:
+    """A simulated cohort's canonical ratings: rater, char_id, raw (``raw_decimals``
+    decimals on [raw_min, raw_max]), score (0-100 from raw), trial."""
+    from hlstudy.cohorts.normalise import normalise_slider
+
+    scores = simulate_scores(params)
+    raw = (params.raw_min + scores["score"] / 100.0 * (params.raw_max - params.raw_min)).round(params.raw_decimals)
+    return pd.DataFrame({"rater": scores["rater"], "char_id": scores["char_id"], "raw": raw,
+                         "score": normalise_slider(raw.to_numpy(), params.raw_min, params.raw_max).scores,
+                         "trial": scores["trial"]})
+
+
 def write_simulated_cohort(paths: ProjectPaths, name: str = "simulated-paper",
                            params: SimulationParameters | None = None, replace_existing: bool = False) -> list[Path]:
-    """Write ``ratings/NAME/`` (cohort.toml, ratings.csv) and ``questionnaires/NAME/responses.csv``.
-
-    ratings.csv is long: rater, character, trial, value (raw slider position on
-    [raw_min, raw_max], ``raw_decimals`` decimals).
+    """Write ``ratings/NAME/`` (cohort.toml, ratings.csv, questionnaire.csv, provenance.json)
+    atomically, as ``cohort add`` writes a cohort; every rating row carries ``data = SIMULATED``.
 
     >>> write_simulated_cohort(ProjectPaths.at("."))  # doctest: +SKIP
     """
-    from hlstudy.cohorts.folders import CohortError, CohortMeta
+    from hlstudy.cohorts.folders import CohortMeta, write_cohort
 
     params = params or SimulationParameters()
-    folder = paths.ratings / name
-    if folder.exists() and not replace_existing:
-        raise CohortError(f"cohort {name!r} exists at {folder}; pass --replace to overwrite it")
-    scores = simulate_scores(params)
-    raw = params.raw_min + scores["score"] / 100.0 * (params.raw_max - params.raw_min)
-    ratings = pd.DataFrame({"rater": scores["rater"], "character": scores["char_id"],
-                            "trial": scores["trial"], "value": raw.round(params.raw_decimals)})
     settings = ", ".join(f"{k}={v}" for k, v in asdict(params).items())
     meta = CohortMeta(
         name=name, raw_min=params.raw_min, raw_max=params.raw_max, simulated=True,
-        lab="hlstudy simulator (no real raters)", site="", date="",
+        lab="hlstudy simulator (no real raters)", site="", date="", questionnaire=True,
         notes="SIMULATED cohort from hlstudy.cohorts.simulate, calibrated to the paper's published "
               f"summary numbers; not real data. Parameters: {settings}",
     )
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "cohort.toml").write_text(meta.to_toml(), encoding="utf-8")
-    ratings.to_csv(folder / "ratings.csv", index=False, lineterminator="\n")
-    q_folder = paths.questionnaires / name
-    q_folder.mkdir(parents=True, exist_ok=True)
-    simulate_questionnaire(params).to_csv(q_folder / "responses.csv", index=False, lineterminator="\n")
-    return [folder / "cohort.toml", folder / "ratings.csv", q_folder / "responses.csv"]
+    provenance = {"format_version": 1, "simulated": {"flag": True, "why": "written by hlstudy simulate"},
+                  "ratings": {"source": "hlstudy.cohorts.simulate", "parameters": asdict(params)},
+                  "questionnaire": {"source": "hlstudy.cohorts.simulate", "parameters": asdict(params)}}
+    return write_cohort(paths, meta, simulated_ratings(params), simulate_questionnaire(params), provenance,
+                        replace_existing=replace_existing)
+
+
+def resemblance_to_simulated(ratings: pd.DataFrame, references: dict[str, pd.DataFrame]) -> str | None:
+    """Why ``ratings`` look like a simulated cohort's, or None.
+
+    A rater matches a simulated rater when at least half of their ratings (and at least
+    five) equal that rater's, on the 0-100 score or on the raw value (to 1e-9 of the
+    range), whatever the raters are called; the cohort resembles the reference when at
+    least half of its raters match.  So a copy, a renamed copy or an edited copy of the
+    simulator's output is recognised, and real ratings (which share values only by
+    chance, never for half of a rater's 52 characters at once) are not.
+
+    >>> ref = simulated_ratings(SimulationParameters(n_raters=4))
+    >>> resemblance_to_simulated(ref.assign(rater=ref["rater"] + "x"), {"sim": ref})
+    '4 of 4 raters rated exactly as raters of sim'
+    """
+    incoming = _matrices(ratings)
+    for label, reference in references.items():
+        theirs = _matrices(reference)
+        matched = np.zeros(incoming["score"].shape[0], dtype=bool)
+        for key, tolerance in (("score", 1e-7), ("raw", None)):
+            a, b = incoming[key], theirs[key]
+            tol = tolerance if tolerance is not None else 1e-9 * max(1.0, float(np.nanmax(np.abs(b))))
+            present = np.isfinite(a).sum(axis=1)
+            for start in range(0, a.shape[0], 1000):  # blocks keep memory at ~1000 x refs x 52
+                block = a[start:start + 1000]
+                equal = np.abs(block[:, None, :] - b[None, :, :]) <= tol  # NaN compares False
+                best = equal.sum(axis=2).max(axis=1)
+                matched[start:start + 1000] |= best >= np.maximum(5, 0.5 * present[start:start + 1000])
+        if matched.size and matched.sum() >= 0.5 * matched.size:
+            return f"{int(matched.sum())} of {matched.size} raters rated exactly as raters of {label}"
+    return None
+
+
+def _matrices(ratings: pd.DataFrame) -> dict[str, np.ndarray]:
+    frame = ratings.assign(char_id=ratings["char_id"].astype(str), rater=ratings["rater"].astype(str))
+    out = {}
+    for key in ("score", "raw"):
+        out[key] = (frame.pivot_table(index="rater", columns="char_id", values=key, aggfunc="first", sort=False)
+                    .reindex(columns=list(CHAR_IDS)).to_numpy(dtype=float))
+    return out
+
+
+def simulated_references(paths: ProjectPaths) -> dict[str, pd.DataFrame]:
+    """What a new cohort is compared with: the simulator's default output and every
+    simulated cohort of the project (read leniently: an unreadable one is skipped)."""
+    from hlstudy.cohorts.folders import load_cohort, scan_cohorts
+    from hlstudy.errors import HlstudyError
+
+    references = {"the simulator's default output": simulated_ratings(SimulationParameters())}
+    for entry in scan_cohorts(paths):
+        if entry.meta is None or not entry.meta.simulated:
+            continue
+        try:
+            references[f"the simulated cohort {entry.name!r}"] = load_cohort(paths.ratings / entry.name).ratings
+        except HlstudyError:
+            continue
+    return references

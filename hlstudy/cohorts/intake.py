@@ -1,0 +1,348 @@
+"""From an export to a cohort ready to write: every check ``cohort add`` makes, in order.
+
+1. the name, the slider range and the target folder;
+2. the export (and the questionnaire) read by :func:`hlstudy.cohorts.formats.read_export`;
+3. personal data (by column name, by content, in rater ids and in ``--notes``): refused,
+   or with ``--drop-personal`` left out, personal rater ids replaced by pseudonyms;
+4. ratings: at least one, no rater rating a character twice, inside the slider range
+   (or clipped and counted); warnings about the range and about raters;
+5. questionnaire answers on the codebook's scales, from raters who have ratings;
+6. whether the ratings are simulated (hlstudy's mark, or equal to the simulator's output);
+7. a final scan of everything that will be written, so no personal value ever is.
+
+Nothing is written here; :func:`hlstudy.cohorts.folders.write_cohort` does that.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from hlstudy.characters import CHAR_IDS
+from hlstudy.cohorts.folders import (
+    CANONICAL_COLUMNS,
+    FORMAT_VERSION,
+    AddReport,
+    CohortError,
+    CohortMeta,
+    check_cohort_name,
+    cohort_names,
+    load_cohort,
+    normalise_ratings,
+    rating_warnings,
+    refuse_duplicates,
+)
+from hlstudy.cohorts.formats import Export, ReadOptions, read_export, read_map
+from hlstudy.cohorts.personal import Finding, pseudonyms, redact_text, scan_text, scan_values
+from hlstudy.errors import HlstudyError, InputFileError
+from hlstudy.paths import ProjectPaths
+
+
+class PersonalDataError(HlstudyError):
+    """Personal data in an export, refused (the message lists where, never what)."""
+
+
+@dataclass(frozen=True)
+class PreparedCohort:
+    """A validated cohort, not yet written."""
+
+    meta: CohortMeta
+    ratings: pd.DataFrame
+    responses: pd.DataFrame | None
+    provenance: dict
+    report: AddReport
+
+
+def _check_range(raw_min: float, raw_max: float) -> None:
+    for label, value in (("--raw-min", raw_min), ("--raw-max", raw_max)):
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise CohortError(f"{label} must be a finite number, got {value!r}")
+    if raw_max <= raw_min:
+        raise CohortError(f"--raw-max ({raw_max:g}) must be greater than --raw-min ({raw_min:g})")
+
+
+def _check_target(paths: ProjectPaths, name: str, replace: bool) -> None:
+    target = paths.ratings / name
+    if target.is_symlink():
+        raise CohortError(f"{target} is a symbolic link; hlstudy does not replace links (remove it yourself)")
+    if target.exists() and not replace:
+        raise CohortError(f"cohort {name!r} already exists at {target}; pass --replace to overwrite it")
+    if target.exists() and (not target.is_dir() or not (target / "cohort.toml").is_file()):
+        raise CohortError(f"{target} exists and is not a cohort folder; move it away first")
+
+
+def _personal_error(source: str | Path, findings: list[Finding]) -> PersonalDataError:
+    by_name = [f for f in findings if f.by == "name"]
+    by_content = [f for f in findings if f.by == "content"]
+    parts = []
+    if by_name:
+        parts.append("columns named like personal data: " + ", ".join(f"{f.column!r} ({f.kind})" for f in by_name))
+    if by_content:
+        parts.append("values that look like personal data: " + ", ".join(
+            f"{f.count} in {f.column!r} ({f.kind}" + (f", first at row {f.row}" if f.row else "") + ")"
+            for f in by_content))
+    files = sorted({f.file for f in findings})
+    return PersonalDataError(
+        f"{source}: personal data found, nothing was written ({'; '.join(parts)}; in {', '.join(files)}). "
+        "The study promised confidentiality: remove them from the export, or pass --drop-personal to leave them "
+        "out (personal rater ids then become pseudonyms R001, R002, ...)")
+
+
+def _pseudonymise(export: Export, questionnaire: Export | None) -> dict[str, str] | None:
+    if not export.personal_raters and not (questionnaire and questionnaire.personal_raters):
+        return None
+    return pseudonyms(export.ratings["rater"])
+
+
+def _final_scan(frames: dict[str, pd.DataFrame], texts: dict[str, str]) -> list[Finding]:
+    found = []
+    for label, frame in frames.items():
+        for column in frame.columns:
+            if frame[column].dtype == object:
+                found += scan_values(label, str(column), frame[column].dropna().astype(str))
+    for label, text in texts.items():
+        found += scan_text(label, text)
+    return found
+
+
+def _provenance_source(export: Export) -> dict:
+    files = [{"name": f.name, "size": f.size, "sha256": f.sha256} for f in export.files]
+    if len(files) == 1:
+        return {"kind": "file", **files[0]}
+    import hashlib
+
+    combined = hashlib.sha256("".join(sorted(f["sha256"] for f in files)).encode()).hexdigest()
+    # File names of per-participant files are often participant codes: not kept.
+    return {"kind": "folder", "name": export.source.name, "n_files": len(files),
+            "size": int(sum(f["size"] for f in files)), "sha256_of_sorted_file_hashes": combined}
+
+
+def _personal_summary(findings: list[Finding]) -> dict:
+    columns = {(f.file, f.column) for f in findings}
+    return {"columns_left_out": len(columns), "kinds": sorted({f.kind for f in findings})}
+
+
+@dataclass(frozen=True)
+class Metadata:
+    """The free texts of a cohort (checked for personal data like every export cell)."""
+
+    lab: str = ""
+    site: str = ""
+    date: str = ""
+    notes: str = ""
+
+    def texts(self) -> dict[str, str]:
+        """``{"--notes": ..., ...}``, labelled as the command line names them."""
+        return {"--notes": self.notes, "--lab": self.lab, "--site": self.site, "--date": self.date}
+
+    def redacted(self) -> Metadata:
+        """The texts with personal values replaced by ``[removed]``."""
+        return Metadata(*(redact_text(t) for t in (self.lab, self.site, self.date, self.notes)))
+
+
+def _read_sources(paths: ProjectPaths, source: str | Path, questionnaire: str | Path | None, codebook: dict,
+                  options: ReadOptions, fmt: str) -> tuple[Export, Export | None]:
+    export = read_export(source, options, fmt)
+    if questionnaire is None:
+        return export, None
+    if not codebook:
+        raise CohortError(f"no codebook at {paths.codebook}: questionnaire items cannot be checked")
+    if len(export.answers):
+        raise CohortError(f"{source} already holds questionnaire answers ({export.answers['item'].nunique()} "
+                          "items); do not pass --questionnaire as well")
+    q_export = read_export(questionnaire, ReadOptions("questionnaire", None, options.questionnaire_map, codebook))
+    if q_export.answers.empty:
+        raise InputFileError(questionnaire, "no answers to codebook items; the codebook's items: "
+                                            f"{', '.join(codebook)} (map columns with --questionnaire-map)")
+    return export, q_export
+
+
+def _simulated_flag(scores: pd.DataFrame, export: Export, paths: ProjectPaths, simulated: bool,
+                    declare_real: str) -> tuple[bool, str, str]:
+    """(simulated?, why, the user's declaration that overrides a resemblance)."""
+    from hlstudy.cohorts.simulate import resemblance_to_simulated, simulated_references
+
+    resemblance = resemblance_to_simulated(scores, simulated_references(paths))
+    marked = export.simulated_mark
+    why = ("--simulated" if simulated else "the file carries hlstudy's data = SIMULATED mark" if marked
+           else resemblance or "")
+    is_simulated = simulated or ((marked or bool(resemblance)) and not declare_real)
+    declared = (f"declared real by the user ({declare_real}) although {why}"
+                if declare_real and (marked or resemblance) else "")
+    return is_simulated, why, declared
+
+
+def _questionnaire_responses(answers: pd.DataFrame, codebook: dict, raters: set[str],
+                             where: str | Path) -> pd.DataFrame | None:
+    from hlstudy.cohorts.questionnaires import answers_to_responses
+
+    if answers.empty:
+        return None
+    responses = answers_to_responses(answers, codebook)
+    unknown = sorted(set(responses["rater"]) - raters)
+    if unknown:
+        shown = ", ".join(repr(u) for u in unknown[:10]) + (f" ({len(unknown)} in all)" if len(unknown) > 10 else "")
+        raise InputFileError(where, f"questionnaire raters without ratings: {shown}; the rater ids must be the same "
+                                    "in the ratings and the questionnaire", column="rater")
+    return responses
+
+
+def _exclusions(export: Export) -> list[dict]:
+    return [{"count": e.count, "what": e.what, "reason": e.reason} for e in export.excluded]
+
+
+def _provenance(export: Export, q_export: Export | None, scores: pd.DataFrame, responses: pd.DataFrame | None,
+                n_clipped: int, rater_ids: str, warnings: list[str], flag: tuple[bool, str, str]) -> dict:
+    n_raters = int(scores["rater"].nunique())
+    provenance = {
+        "format_version": FORMAT_VERSION,
+        "ratings": {
+            "source": _provenance_source(export), "format": export.format, "description": export.description,
+            "rater_ids": rater_ids, "excluded": _exclusions(export),
+            "ignored": list(export.ignored) + ([f"{len(export.ignored_files)} files of other kinds"]
+                                               if export.ignored_files else []),
+            "personal_data_left_out": _personal_summary(list(export.findings)),
+            "counts": {"raters": n_raters, "characters": int(scores["char_id"].nunique()), "ratings": len(scores),
+                       "missing": n_raters * len(CHAR_IDS) - len(scores), "clipped": n_clipped},
+            "warnings": warnings,
+        },
+        "questionnaire": None,
+        "simulated": {"flag": flag[0], "why": flag[1], "declared_real": flag[2]},
+    }
+    if responses is not None:
+        origin = q_export or export
+        provenance["questionnaire"] = {
+            "source": _provenance_source(origin), "format": origin.format,
+            "items": [c for c in responses.columns if c != "rater"], "raters": len(responses),
+            "excluded": _exclusions(origin),
+            "personal_data_left_out": _personal_summary(list(q_export.findings) if q_export else []),
+        }
+    return provenance
+
+
+def _collisions(paths: ProjectPaths, name: str, raters: set[str], codebook: dict) -> dict[str, list[str]]:
+    collisions: dict[str, list[str]] = {}
+    for other in cohort_names(paths):
+        if other == name:
+            continue
+        try:
+            theirs = set(load_cohort(paths.ratings / other, codebook).ratings["rater"])
+        except HlstudyError:
+            continue  # reported by cohort list; not this command's business
+        if raters & theirs:
+            collisions[other] = sorted(raters & theirs)
+    return collisions
+
+
+def _report_lines(export: Export, q_export: Export | None, provenance: dict, findings: list[Finding],
+                  responses: pd.DataFrame | None, meta: CohortMeta, why: str, detected: bool,
+                  old_questionnaire_removed: bool) -> list[str]:
+    lines = [f"format: {export.description}" + (" (detected)" if detected else ""),
+             f"rater ids: {provenance['ratings']['rater_ids']}"]
+    lines += [e.describe() for e in export.excluded]
+    if q_export:
+        lines += [f"questionnaire {q_export.description}: " + e.describe() for e in q_export.excluded]
+    lines += [f"ignored: {i}" for i in export.ignored]
+    if export.ignored_files:
+        lines.append(f"ignored: {len(export.ignored_files)} file(s) of other kinds in the folder")
+    if findings:
+        lines.append("personal data left out (--drop-personal): " + "; ".join(f.describe() for f in findings))
+    if responses is not None:
+        lines.append(f"questionnaire: {len(responses)} raters, items {', '.join(responses.columns[1:])}")
+    else:
+        lines.append("questionnaire: none (the questionnaire outputs of the report will be skipped)")
+    if old_questionnaire_removed:
+        lines.append(f"the previous questionnaire of {meta.name!r} is removed: no --questionnaire was given")
+    if meta.simulated:
+        lines.append(f"SIMULATED: {why}; every output built on this cohort says SIMULATED")
+    elif meta.declared_real:
+        lines.append(f"note: {meta.declared_real}; every report states this")
+    if not meta.simulated:
+        lines.append(f"ratings/{meta.name}/ is git-ignored (its .gitignore): rater data stay out of version control")
+    return lines
+
+
+def prepare_cohort(paths: ProjectPaths, source: str | Path, name: str, raw_min: float, raw_max: float, *,
+                   questionnaire: str | Path | None = None, clip: bool = False, drop_personal: bool = False,
+                   simulated: bool = False, lab: str = "", site: str = "", date: str = "", notes: str = "",
+                   fmt: str = "auto", character_map: str | Path | None = None,
+                   questionnaire_map: str | Path | None = None, sheet: str | None = None,
+                   rater_column: str | None = None, value_column: str | None = None, declare_real: str = "",
+                   replace: bool = False) -> PreparedCohort:
+    """Every check of ``cohort add`` (see the module docstring); raises before writing anything."""
+    from hlstudy.cohorts.questionnaires import read_codebook
+
+    # 1. name, range, target
+    check_cohort_name(name)
+    _check_range(raw_min, raw_max)
+    if simulated and declare_real:
+        raise CohortError("--simulated and --declare-real contradict each other")
+    _check_target(paths, name, replace)
+    # 2. the exports
+    codebook = read_codebook(paths.codebook) if paths.codebook.is_file() else {}
+    options = ReadOptions("ratings", read_map(character_map, "character") if character_map else None,
+                          read_map(questionnaire_map, "item", codebook) if questionnaire_map else None,
+                          codebook, rater_column, value_column, sheet)
+    export, q_export = _read_sources(paths, source, questionnaire, codebook, options, fmt)
+    # 3. personal data
+    metadata = Metadata(lab, site, date, notes)
+    findings = list(export.findings) + (list(q_export.findings) if q_export else [])
+    findings += [f for label, text in metadata.texts().items() for f in scan_text(label, text)]
+    if findings and not drop_personal:
+        raise _personal_error(source, findings)
+    if drop_personal:
+        metadata = metadata.redacted()
+    mapping = _pseudonymise(export, q_export)
+    # 4. ratings
+    ratings = export.ratings
+    if ratings.empty:
+        raise InputFileError(source, "no ratings: the export has no rating rows (only a header?)")
+    refuse_duplicates(ratings)
+    if mapping:
+        ratings = ratings.assign(rater=ratings["rater"].map(mapping))
+    slider = CohortMeta(name=name, raw_min=float(raw_min), raw_max=float(raw_max), simulated=simulated)
+    scores, n_clipped = normalise_ratings(ratings, slider, clip=clip)
+    if scores.empty:
+        raise InputFileError(source, "no ratings: every rating cell is empty")
+    warnings = rating_warnings(scores, slider)
+    no_rating = sorted(set(ratings["rater"]) - set(scores["rater"]))
+    if no_rating:
+        warnings.append(f"raters without a single rating, left out: {', '.join(map(str, no_rating[:10]))}")
+    # 5. questionnaire
+    answers = export.answers if len(export.answers) else (q_export.answers if q_export else export.answers)
+    if len(answers) and mapping:
+        unknown = set(answers["rater"]) - set(mapping)
+        if unknown:
+            raise InputFileError(questionnaire or source, f"{len(unknown)} questionnaire rater(s) have no ratings "
+                                                          "(ids not shown: they are personal)", column="rater")
+        answers = answers.assign(rater=answers["rater"].map(mapping))
+    responses = _questionnaire_responses(answers, codebook, set(scores["rater"]), questionnaire or source)
+    # 6. simulated or real
+    flag = _simulated_flag(scores, export, paths, simulated, declare_real)
+    meta = CohortMeta(name=name, raw_min=float(raw_min), raw_max=float(raw_max), simulated=flag[0],
+                      questionnaire=responses is not None, declared_real=flag[2], lab=metadata.lab,
+                      site=metadata.site, date=metadata.date, notes=metadata.notes)
+    # 7. nothing personal in what is written
+    canonical = scores[[c for c in CANONICAL_COLUMNS if c in scores.columns]].reset_index(drop=True)
+    frames = {"ratings": canonical, **({"questionnaire": responses} if responses is not None else {})}
+    leaks = _final_scan(frames, metadata.texts())
+    if leaks:
+        raise PersonalDataError(
+            "personal data would be written even with --drop-personal: " + "; ".join(f.describe() for f in leaks)
+            + ". It sits in a column the analysis needs; remove it from the export")
+
+    rater_ids = ("pseudonyms R001, R002, ... in order of first appearance (the export's ids are personal)"
+                 if mapping else export.rater_source)
+    provenance = _provenance(export, q_export, scores, responses, n_clipped, rater_ids, warnings, flag)
+    old_removed = replace and responses is None and (paths.ratings / name / "questionnaire.csv").is_file()
+    lines = _report_lines(export, q_export, provenance, findings, responses, meta, flag[1], fmt == "auto",
+                          old_removed)
+    counts = provenance["ratings"]["counts"]
+    report = AddReport(name=name, format=export.format, n_raters=counts["raters"], n_characters=counts["characters"],
+                       n_ratings=counts["ratings"], n_missing=counts["missing"], n_clipped=n_clipped,
+                       simulated=meta.simulated, written=(), lines=tuple(lines), warnings=tuple(warnings),
+                       colliding_raters=_collisions(paths, name, set(scores["rater"]), codebook))
+    return PreparedCohort(meta, canonical, responses, provenance, report)

@@ -69,20 +69,27 @@ def cmd_cohort_add(args: argparse.Namespace, paths: ProjectPaths) -> int:
     report = add_cohort(paths, args.source, args.name, args.raw_min, args.raw_max,
                         questionnaire=args.questionnaire, replace=args.replace, clip=args.clip,
                         drop_personal=args.drop_personal, simulated=args.simulated, lab=args.lab, site=args.site,
-                        date=args.date, notes=args.notes)
+                        date=args.date, notes=args.notes, fmt=args.format, character_map=args.map,
+                        questionnaire_map=args.questionnaire_map, sheet=args.sheet, rater_column=args.rater_column,
+                        value_column=args.value_column, declare_real=args.declare_real or "")
     print(report.describe())
+    for warning in report.warnings:
+        print(f"hlstudy: warning: {warning}", file=sys.stderr)
     return 0
 
 
 def cmd_cohort_list(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.cohorts.folders import cohort_overview
 
-    overview = cohort_overview(paths)
+    overview, problems = cohort_overview(paths)
     if overview.empty:
         print(f"no cohorts under {paths.ratings}")
-        return 0
-    overview["simulated"] = overview["simulated"].map({True: "SIMULATED", False: "real"})
-    print(overview.to_string(index=False))
+    else:
+        overview["simulated"] = overview["simulated"].map({True: "SIMULATED", False: "real"})
+        overview["questionnaire"] = overview["questionnaire"].map({True: "yes", False: "no"})
+        print(overview.to_string(index=False))
+    for problem in problems:
+        print(f"not read: {problem}", file=sys.stderr)
     return 0
 
 
@@ -236,7 +243,7 @@ def cmd_figure(args: argparse.Namespace, paths: ProjectPaths) -> int:
             print(f"{spec.name:<{width}}  {spec.description}{char}")
         return 0
     request = FigureRequest(char_id=args.char, cohorts=args.cohort, participant=args.participant,
-                            repetition=args.repetition)
+                            repetition=args.repetition, allow_mixed=args.allow_mixed)
     for path in render_figure(args.name, paths, Path(args.out or paths.figures), request):
         print(f"wrote {path}")
     return 0
@@ -246,12 +253,14 @@ def cmd_figure(args: argparse.Namespace, paths: ProjectPaths) -> int:
 def cmd_report(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.report import run_report
 
-    return run_report(paths, out=Path(args.out) if args.out else None, force=args.force)
+    return run_report(paths, out=Path(args.out) if args.out else None, force=args.force, cohorts=args.cohort,
+                      allow_mixed=args.allow_mixed)
 
 
 def _add_cohort_options(p: argparse.ArgumentParser) -> None:
     """The options shared by every command that analyses cohorts."""
-    p.add_argument("--cohort", action="append", metavar="NAME", help="cohort to include (repeatable; default all)")
+    p.add_argument("--cohort", action="append", metavar="NAME",
+                   help="cohort to include (repeatable; default: every real cohort, else the simulated one)")
     p.add_argument("--allow-mixed", action="store_true", help="allow simulated and real cohorts together")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
@@ -310,17 +319,31 @@ def build_parser() -> argparse.ArgumentParser:
             "validate a rating export, then copy it into ratings/NAME/ (nothing written on error)",
             "hlstudy cohort add export.csv --name paris-2027 --raw-min 0 --raw-max 1 "
             "--questionnaire answers.csv", cohort_sub)
-    p.add_argument("source", metavar="SRC", help="rating file (long or wide; , or ; delimited)")
-    p.add_argument("--name", required=True, help="cohort name (folder name)")
-    p.add_argument("--raw-min", type=float, required=True, help="slider value at the left end")
-    p.add_argument("--raw-max", type=float, required=True, help="slider value at the right end")
-    p.add_argument("--questionnaire", metavar="FILE", help="questionnaire responses to copy along")
-    p.add_argument("--replace", action="store_true", help="overwrite an existing cohort")
+    p.add_argument("source", metavar="SRC",
+                   help="rating export: a file (.csv .tsv .txt .json .xlsx) or a folder of per-participant files")
+    p.add_argument("--name", required=True, help="cohort name (folder name: letters, digits, . _ -)")
+    p.add_argument("--raw-min", type=float, required=True, help="slider value at the left end ('original font')")
+    p.add_argument("--raw-max", type=float, required=True, help="slider value at the right end ('human writing')")
+    p.add_argument("--format", default="auto", choices=("auto", "long", "wide", "qualtrics", "jspsych", "psychopy",
+                                                         "gforms"),
+                   help="export format (default auto: detected, and said which)")
+    p.add_argument("--map", metavar="FILE",
+                   help="CSV column,character (or stimulus,character) naming what the export calls each character")
+    p.add_argument("--questionnaire", metavar="FILE", help="questionnaire answers in a separate file")
+    p.add_argument("--questionnaire-map", metavar="FILE", help="CSV column,item mapping export columns onto the "
+                                                                "codebook's items")
+    p.add_argument("--sheet", metavar="NAME", help="sheet of an .xlsx file (default: the first)")
+    p.add_argument("--rater-column", metavar="COL", help="the column that identifies raters")
+    p.add_argument("--value-column", metavar="COL", help="the column that holds the slider values")
+    p.add_argument("--replace", action="store_true", help="replace an existing cohort (all of it)")
     p.add_argument("--clip", action="store_true", help="clip out-of-range values (count reported)")
     p.add_argument("--drop-personal", action="store_true",
-                   help="leave personal-data columns (name, e-mail, ...) out of the copy")
-    p.add_argument("--simulated", action="store_true",
-                   help="the file holds simulated ratings (flagged SIMULATED in every output)")
+                   help="leave personal data out (columns and values); personal rater ids become R001, R002, ...")
+    flags = p.add_mutually_exclusive_group()
+    flags.add_argument("--simulated", action="store_true",
+                       help="the file holds simulated ratings (flagged SIMULATED in every output)")
+    flags.add_argument("--declare-real", metavar="REASON",
+                       help="add as real data although it resembles the simulator's output (stated in reports)")
     for flag in ("lab", "site", "date", "notes"):
         p.add_argument(f"--{flag}", default="", help=f"cohort.toml {flag}")
     add("list", cmd_cohort_list, "list cohorts with counts and whether they are simulated",
@@ -404,7 +427,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("name", nargs="?", metavar="NAME", help="figure name (see --list)")
     p.add_argument("--list", action="store_true", help="list the figures and what they show")
     p.add_argument("--char", metavar="ID", help="character for trajectory figures (any spelling: E_Uppercase, e_lower)")
-    p.add_argument("--cohort", action="append", metavar="NAME", help="cohort to include (repeatable; default all)")
+    p.add_argument("--cohort", action="append", metavar="NAME",
+                   help="cohort to include (repeatable; default: every real cohort, else the simulated one)")
+    p.add_argument("--allow-mixed", action="store_true", help="allow simulated and real cohorts together")
     p.add_argument("--participant", type=int, default=2, help="demonstration figure: participant (default 2)")
     p.add_argument("--repetition", type=int, default=2, help="demonstration figure: repetition (default 2)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
@@ -413,6 +438,9 @@ def build_parser() -> argparse.ArgumentParser:
             "hlstudy report --force")
     p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
     p.add_argument("--force", action="store_true", help="redo every step")
+    p.add_argument("--cohort", action="append", metavar="NAME",
+                   help="cohort to analyse (repeatable; default: every real cohort, else the simulated one)")
+    p.add_argument("--allow-mixed", action="store_true", help="combine simulated and real cohorts")
     return parser
 
 

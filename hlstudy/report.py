@@ -2,11 +2,13 @@
 ``figures/report.md`` and ``figures/report.html``.
 
 Each step writes its outputs into the figures folder.  A failing step is reported by name
-with its reason; the other steps still run, and the exit status is non-zero.
+with its reason; the other steps still run, and the exit status is non-zero.  Every step
+that reads ratings analyses the same cohorts (``--cohort``, ``--allow-mixed``; by default
+every real cohort when one exists, else the simulated one).
 
 Incremental runs: a step's *fingerprint* is the SHA-256 of the package's source code, the
-step's name and the bytes of every input file it reads (the dataset, the cohorts, the
-questionnaires).  ``figures/.report-cache.json`` keeps each step's fingerprint and the
+step's name, the cohort selection and the bytes of every input file it reads (the dataset,
+the selected cohorts' folders, the codebook).  ``figures/.report-cache.json`` keeps each step's fingerprint and the
 SHA-256 of each file it wrote; a step whose fingerprint is unchanged and whose outputs are
 all present and unmodified is skipped (and says so).  ``--force`` redoes everything.
 
@@ -22,77 +24,122 @@ import sys
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
+from hlstudy.cohorts.folders import CohortSelection
 from hlstudy.errors import HlstudyError
+from hlstudy.hashing import sha256_file
 from hlstudy.paths import ProjectPaths
 
 CACHE_FILE = ".report-cache.json"
 
 
+@dataclass
+class ReportContext:
+    """What every step of one report run shares: the folders, the output folder and the
+    cohort selection (the same for every step; see :func:`hlstudy.cohorts.folders.select_cohorts`)."""
+
+    paths: ProjectPaths
+    out: Path
+    selection: CohortSelection | None
+    selection_error: str = ""
+    _study: object | None = None
+
+    def study(self):
+        """The selected cohorts' ratings and questionnaires (loaded once per run)."""
+        from hlstudy.cohorts import load_study
+
+        if self.selection is None:
+            raise HlstudyError(self.selection_error or "no cohorts")
+        if self._study is None:
+            self._study = load_study(self.paths, list(self.selection.names), self.selection.allow_mixed)
+        return self._study
+
+
+@dataclass
+class StepOutput:
+    """The files a step wrote and what it wants the reader to know (skipped outputs, ...)."""
+
+    files: list[Path]
+    notes: list[str] = field(default_factory=list)
+
+
 @dataclass(frozen=True)
 class Step:
-    """One report step: ``run(paths, out)`` returns the files it wrote; ``inputs(paths)``
-    the files and folders it reads."""
+    """One report step: ``run(ctx)`` returns a :class:`StepOutput` (or a list of files);
+    ``inputs(ctx)`` the files and folders it reads, and strings for settings that change
+    its result (the cohort selection)."""
 
     name: str
     description: str
-    run: Callable[[ProjectPaths, Path], list[Path]]
-    inputs: Callable[[ProjectPaths], list[Path]]
+    run: Callable[[ReportContext], StepOutput | list[Path]]
+    inputs: Callable[[ReportContext], list[Path | str]]
 
 
 # ---------------------------------------------------------------- steps
-def _step_tables(paths: ProjectPaths, out: Path) -> list[Path]:
+def _step_tables(ctx: ReportContext) -> list[Path]:
     from hlstudy.data.summary import write_dataset_tables
 
-    return write_dataset_tables(paths.human, paths.generated, out)
+    return write_dataset_tables(ctx.paths.human, ctx.paths.generated, ctx.out)
 
 
-def _step_ratings(paths: ProjectPaths, out: Path) -> list[Path]:
-    from hlstudy.cohorts import load_study
-    from hlstudy.cohorts.describe import describe_tables
+def _questionnaire_note(study) -> list[str]:
+    if study.without_questionnaire and len(study.likert):
+        return [f"no questionnaire in cohort(s) {', '.join(study.without_questionnaire)}: Tables III-IV use the "
+                "other cohorts' answers"]
+    if not len(study.likert):
+        return [f"no questionnaire in {', '.join(study.cohorts)}: questionnaire tables, tests and Likert figure "
+                "skipped"]
+    return []
+
+
+def _step_ratings(ctx: ReportContext) -> StepOutput:
+    from hlstudy.cohorts.describe import describe_tables, participants_table
     from hlstudy.tables import write_tables
 
-    study = load_study(paths)
+    study = ctx.study()
     questionnaire = study.questionnaire_summary()
-    return write_tables(describe_tables(study.ratings, questionnaire, study.simulated, list(study.cohorts)), out)
+    tables = describe_tables(study.ratings, questionnaire, study.simulated, list(study.cohorts))
+    tables.append(participants_table(study))
+    return StepOutput(write_tables(tables, ctx.out), _questionnaire_note(study))
 
 
-def _step_model(paths: ProjectPaths, out: Path) -> list[Path]:
-    from hlstudy.cohorts import load_study
+def _step_model(ctx: ReportContext) -> list[Path]:
     from hlstudy.models import fit_rating_model, model_json, model_tables
     from hlstudy.models.reliability import rater_icc
     from hlstudy.tables import write_tables
 
-    study = load_study(paths)
+    study = ctx.study()
     result = fit_rating_model(study.ratings, simulated=study.simulated)
     icc = rater_icc(study.ratings)
-    written = write_tables(model_tables(result, icc, list(study.cohorts)), out)
-    target = out / "model.json"
+    written = write_tables(model_tables(result, icc, list(study.cohorts)), ctx.out)
+    target = ctx.out / "model.json"
     target.write_text(json.dumps(model_json(result, icc), indent=2) + "\n")
     return [*written, target]
 
 
-def _step_features(paths: ProjectPaths, out: Path) -> list[Path]:
+def _step_features(ctx: ReportContext) -> list[Path]:
     from hlstudy.kinematics.features import write_feature_tables
 
-    return write_feature_tables(paths.human, paths.generated, out)
+    return write_feature_tables(ctx.paths.human, ctx.paths.generated, ctx.out)
 
 
-def _step_link(paths: ProjectPaths, out: Path) -> list[Path]:
+def _step_link(ctx: ReportContext) -> list[Path]:
     from hlstudy.link import link_study, write_link_outputs
 
-    result, per_char = link_study(paths)
-    return write_link_outputs(result, per_char, out)
+    study = ctx.study()
+    result, per_char = link_study(ctx.paths, list(study.cohorts), ctx.selection.allow_mixed)
+    return write_link_outputs(result, per_char, ctx.out)
 
 
-def _step_learner(paths: ProjectPaths, out: Path) -> list[Path]:
+def _step_learner(ctx: ReportContext) -> list[Path]:
     from hlstudy.data import load_generated
     from hlstudy.learning import default_jobs, learn_characters, write_learned
     from hlstudy.learning.compare import compare_sets, comparison_summary, comparison_tables
     from hlstudy.tables import write_tables
 
+    paths, out = ctx.paths, ctx.out
     learned = learn_characters(paths.human, jobs=default_jobs(), progress=sys.stderr.isatty())
     written = write_learned(learned, out / "learned")
     table = compare_sets(load_generated(out / "learned"), load_generated(paths.generated))
@@ -110,72 +157,87 @@ POWER_FEATURE = "ldlj"
 POWER_FEATURE_EFFECT = 3.0
 
 
-def _step_power(paths: ProjectPaths, out: Path) -> list[Path]:
+def _step_power(ctx: ReportContext) -> list[Path]:
     from hlstudy.figures.scores import power_figure
     from hlstudy.figures.style import save_figure
     from hlstudy.models.power import plan_power
 
-    plans = [plan_power(paths, POWER_RATERS, POWER_CASE_DIFF, "case", progress=sys.stderr.isatty()),
-             plan_power(paths, POWER_RATERS, POWER_FEATURE_EFFECT, "feature", feature=POWER_FEATURE,
-                        progress=sys.stderr.isatty())]
+    study = ctx.study()
+    common = {"cohorts": list(study.cohorts), "allow_mixed": ctx.selection.allow_mixed,
+              "progress": sys.stderr.isatty()}
+    plans = [plan_power(ctx.paths, POWER_RATERS, POWER_CASE_DIFF, "case", **common),
+             plan_power(ctx.paths, POWER_RATERS, POWER_FEATURE_EFFECT, "feature", feature=POWER_FEATURE, **common)]
     written: list[Path] = []
     for plan, name in zip(plans, ("power_case", "power_feature"), strict=True):
-        written += plan.write(out, name, figure=False)  # one figure below shows both plans
+        written += plan.write(ctx.out, name, figure=False)  # one figure below shows both plans
     simulated = any(p.simulated for p in plans)
-    written += save_figure(power_figure({p.label: p.table for p in plans}, simulated), out, "power")
-    target = out / "power.json"
+    written += save_figure(power_figure({p.label: p.table for p in plans}, simulated), ctx.out, "power")
+    target = ctx.out / "power.json"
     target.write_text(json.dumps([p.as_json() for p in plans], indent=2) + "\n")
     return [*written, target]
 
 
-def _step_figures(paths: ProjectPaths, out: Path) -> list[Path]:
-    from hlstudy.figures import FIGURES, render_figure
+def _step_figures(ctx: ReportContext) -> StepOutput:
+    from hlstudy.figures import FIGURES, FigureRequest, render_figure
 
+    study = ctx.study()
+    request = FigureRequest(cohorts=list(study.cohorts), allow_mixed=ctx.selection.allow_mixed)
     written: list[Path] = []
-    for name in FIGURES:
-        written += render_figure(name, paths, out)
-    return written
+    notes = []
+    for name, spec in FIGURES.items():
+        if spec.needs_questionnaire and not len(study.likert):
+            notes.append(f"figure {name!r} skipped: no questionnaire in {', '.join(study.cohorts)}")
+            continue
+        written += render_figure(name, ctx.paths, ctx.out, request)
+    return StepOutput(written, notes)
 
 
-def _step_paper(paths: ProjectPaths, out: Path) -> list[Path]:
-    from hlstudy.cohorts import load_study
+def _step_paper(ctx: ReportContext) -> list[Path]:
     from hlstudy.data.summary import dataset_summaries
     from hlstudy.paper import paper_comparison
 
-    study = load_study(paths)
+    study = ctx.study()
     questionnaire = study.questionnaire_summary()
-    frame = paper_comparison(dataset_summaries(paths.human, paths.generated), study.ratings, questionnaire,
+    frame = paper_comparison(dataset_summaries(ctx.paths.human, ctx.paths.generated), study.ratings, questionnaire,
                              study.simulated)
-    target = out / "paper_comparison.csv"
+    target = ctx.out / "paper_comparison.csv"
     frame.to_csv(target, index=False)
     return [target]
 
 
-def _dataset(paths: ProjectPaths) -> list[Path]:
-    return [paths.human, paths.generated]
+def _dataset(ctx: ReportContext) -> list[Path | str]:
+    return [ctx.paths.human, ctx.paths.generated]
 
 
-def _cohorts(paths: ProjectPaths) -> list[Path]:
-    return [paths.ratings, paths.questionnaires]
+def _cohorts(ctx: ReportContext) -> list[Path | str]:
+    if ctx.selection is None:
+        return [f"no cohorts: {ctx.selection_error}"]
+    names = ", ".join(ctx.selection.names)
+    return [f"cohorts: {names}; allow_mixed: {ctx.selection.allow_mixed}", ctx.paths.codebook,
+            *[ctx.paths.ratings / n for n in ctx.selection.names]]
+
+
+def _everything(ctx: ReportContext) -> list[Path | str]:
+    return [*_dataset(ctx), *_cohorts(ctx)]
 
 
 STEPS: tuple[Step, ...] = (
     Step("tables", "Tables I and II from the demonstration and generated files", _step_tables, _dataset),
-    Step("ratings", "descriptive results of the rating cohorts and questionnaires", _step_ratings, _cohorts),
+    Step("ratings", "descriptive results of the rating cohorts and questionnaires, participants", _step_ratings,
+         _cohorts),
     Step("model", "crossed mixed model with Satterthwaite inference, logit sensitivity, ICC", _step_model,
          _cohorts),
     Step("features", "kinematic and force features of generated and human trajectories", _step_features,
          _dataset),
     Step("link", "features against ratings: crossed models, BH, Spearman, forest and scatter", _step_link,
-         lambda p: [*_dataset(p), *_cohorts(p)]),
+         _everything),
     Step("learner", "retrain the GMM+GMR learner on all 52 characters and compare with the published files",
          _step_learner, _dataset),
     Step("power", "simulation-based power of the next cohort (case difference, feature effect)", _step_power,
-         lambda p: [*_dataset(p), *_cohorts(p)]),
+         _everything),
     Step("figures", "the paper's figures (Fig. 3-6), Likert bars and scores per case", _step_figures,
-         lambda p: [*_dataset(p), *_cohorts(p)]),
-    Step("paper", "every number of the paper's results beside the reproduced value", _step_paper,
-         lambda p: [*_dataset(p), *_cohorts(p)]),
+         _everything),
+    Step("paper", "every number of the paper's results beside the reproduced value", _step_paper, _everything),
 )
 
 
@@ -186,15 +248,6 @@ def _files_under(path: Path) -> list[Path]:
     if path.is_dir():
         return sorted(p for p in path.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
     return []
-
-
-def sha256_file(path: Path) -> str:
-    """SHA-256 of a file's bytes (hex)."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def code_fingerprint() -> str:
@@ -208,14 +261,18 @@ def code_fingerprint() -> str:
     return digest.hexdigest()
 
 
-def step_fingerprint(step: Step, paths: ProjectPaths, code: str) -> str:
-    """SHA-256 of the code, the step's name and every input file (names and bytes).
+def step_fingerprint(step: Step, ctx: ReportContext, code: str) -> str:
+    """SHA-256 of the code, the step's name, its settings and every input file (names and bytes).
 
-    >>> len(step_fingerprint(STEPS[0], ProjectPaths.at("."), "code"))  # doctest: +SKIP
+    >>> len(step_fingerprint(STEPS[0], ReportContext(ProjectPaths.at("."), Path("figures"), None), "code"))
     64
     """
     digest = hashlib.sha256(f"{code}\n{step.name}\n".encode())
-    for root in map(Path, step.inputs(paths)):
+    for item in step.inputs(ctx):
+        if isinstance(item, str):
+            digest.update(f"setting {item}\n".encode())
+            continue
+        root = Path(item)
         for path in _files_under(root):
             # Names relative to the input folder, so a clone elsewhere has the same fingerprint.
             name = root.name if path == root else f"{root.name}/{path.relative_to(root)}"
@@ -231,6 +288,15 @@ def _load_cache(out: Path) -> dict:
         return {}
 
 
+def _remove_stale(out: Path, written_before: dict[str, str], written_now: set[str]) -> None:
+    """Delete what a step wrote last time but not this time (a Likert figure of a cohort
+    that is no longer analysed), if the file is still the one it wrote."""
+    for name, digest in written_before.items():
+        path = out / name
+        if name not in written_now and path.is_file() and sha256_file(path) == digest:
+            path.unlink()
+
+
 def _outputs_intact(entry: dict, out: Path) -> bool:
     files = entry.get("outputs", {})
     return bool(files) and all((out / name).is_file() and sha256_file(out / name) == digest
@@ -238,30 +304,55 @@ def _outputs_intact(entry: dict, out: Path) -> bool:
 
 
 # ---------------------------------------------------------------- running
+def _selection(paths: ProjectPaths, cohorts: list[str] | None, allow_mixed: bool) -> tuple[CohortSelection | None, str]:
+    from hlstudy.cohorts.folders import select_cohorts
+
+    try:
+        return select_cohorts(paths, cohorts, allow_mixed), ""
+    except HlstudyError as exc:
+        if cohorts:
+            raise  # the user named cohorts that cannot be used: nothing to run
+        return None, str(exc)
+
+
 def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False,
-               steps: tuple[Step, ...] = STEPS, argv: list[str] | None = None) -> int:
+               steps: tuple[Step, ...] = STEPS, argv: list[str] | None = None, cohorts: list[str] | None = None,
+               allow_mixed: bool = False) -> int:
     """Run ``steps`` in order (skipping unchanged ones), then write the report; 0 if all succeeded.
+
+    ``cohorts`` / ``allow_mixed`` choose the rating cohorts, the same for every step
+    (default: every real cohort when one exists, else the simulated one).
 
     >>> run_report(ProjectPaths.at("."))  # doctest: +SKIP
     0
     """
     out = out or paths.figures
     out.mkdir(parents=True, exist_ok=True)
-    cache = {} if force else _load_cache(out)
+    selection, selection_error = _selection(paths, cohorts, allow_mixed)
+    ctx = ReportContext(paths, out, selection, selection_error)
+    if selection is not None:
+        if selection.note:
+            print(f"cohorts: {', '.join(selection.names)} ({selection.note})", flush=True)
+        for problem in selection.problems:
+            print(f"hlstudy: warning: not read: {problem}", file=sys.stderr, flush=True)
+    previous = _load_cache(out)  # what earlier runs wrote: kept even with --force, to clean up
+    cache = dict(previous)
     code = code_fingerprint()
     failed: dict[str, str] = {}
     outputs: dict[str, list[str]] = {}
+    notes: dict[str, list[str]] = {}
     for number, step in enumerate(steps, start=1):
         started = time.perf_counter()
         print(f"[{number}/{len(steps)}] {step.name}: {step.description} ...", flush=True)
         try:
-            fingerprint = step_fingerprint(step, paths, code)
-            entry = cache.get(step.name, {})
-            if entry.get("fingerprint") == fingerprint and _outputs_intact(entry, out):
+            fingerprint = step_fingerprint(step, ctx, code)
+            entry = previous.get(step.name, {})
+            if not force and entry.get("fingerprint") == fingerprint and _outputs_intact(entry, out):
                 outputs[step.name] = sorted(entry["outputs"])
+                notes[step.name] = list(entry.get("notes", []))
                 print(f"    skipped: inputs unchanged ({len(entry['outputs'])} files up to date)", flush=True)
                 continue
-            written = step.run(paths, out)
+            result = step.run(ctx)
         except Exception as exc:  # noqa: BLE001 - a failing step must not stop the others
             failed[step.name] = f"{type(exc).__name__}: {exc}"
             cache.pop(step.name, None)
@@ -269,15 +360,22 @@ def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False
             if not isinstance(exc, HlstudyError):
                 traceback.print_exc(file=sys.stderr)
             continue
-        names = sorted({str(Path(p).resolve().relative_to(out.resolve())) for p in written})
-        cache[step.name] = {"fingerprint": fingerprint, "outputs": {n: sha256_file(out / n) for n in names}}
+        if not isinstance(result, StepOutput):
+            result = StepOutput(list(result))
+        names = sorted({str(Path(p).resolve().relative_to(out.resolve())) for p in result.files})
+        _remove_stale(out, previous.get(step.name, {}).get("outputs", {}), set(names))
+        cache[step.name] = {"fingerprint": fingerprint, "outputs": {n: sha256_file(out / n) for n in names},
+                            "notes": result.notes}
         outputs[step.name] = names
+        notes[step.name] = result.notes
+        for note in result.notes:
+            print(f"    note: {note}", flush=True)
         print(f"    done in {time.perf_counter() - started:.2f} s, {len(names)} files", flush=True)
     (out / CACHE_FILE).write_text(json.dumps(cache, indent=1, sort_keys=True) + "\n")
     from hlstudy.report_document import write_report
 
     command = argv if argv is not None else ["hlstudy", *sys.argv[1:]]
-    for path in write_report(paths, out, steps, outputs, failed, command):
+    for path in write_report(ctx, steps, outputs, failed, command, notes):
         print(f"wrote {path}")
     if failed:
         print(f"report: {len(failed)} step(s) failed: {', '.join(failed)}", file=sys.stderr)

@@ -119,19 +119,53 @@ def _read_json(path: Path) -> object | None:
         return None
 
 
-def _cohort_blocks(paths: ProjectPaths) -> tuple[list[Block], bool]:
+def _cohort_blocks(ctx) -> tuple[list[Block], bool]:
+    """The cohorts of the project: which this report used, which it left out and why."""
     from hlstudy.cohorts.folders import cohort_overview
     from hlstudy.report import _files_under, sha256_file
 
-    overview = cohort_overview(paths)
-    simulated = bool(overview["simulated"].any()) if len(overview) else False
+    paths, selection = ctx.paths, ctx.selection
+    used = set(selection.names) if selection else set()
+    overview, problems = cohort_overview(paths)
     rows = []
     for r in overview.itertuples():
-        files = _files_under(paths.ratings / r.cohort) + _files_under(paths.questionnaires / r.cohort)
+        files = [p for p in _files_under(paths.ratings / r.cohort) if p.name != ".gitignore"]
         digest = "; ".join(f"{p.name} {sha256_file(p)[:16]}" for p in files)
-        rows.append({"cohort": r.cohort, "data": "SIMULATED" if r.simulated else "real", "raters": r.raters,
-                     "ratings": r.ratings, "lab": r.lab, "files (sha256, first 16 hex)": digest})
-    return [("h2", "Cohorts"), ("table", pd.DataFrame(rows))], simulated
+        if r.cohort in used:
+            data, status = ("SIMULATED" if r.simulated else "real"), "used"
+        else:
+            data, status = ("simulated" if r.simulated else "real"), "left out"
+        rows.append({"cohort": r.cohort, "data": data, "in this report": status, "raters": r.raters,
+                     "ratings": r.ratings, "questionnaire": "yes" if r.questionnaire else "no", "lab": r.lab,
+                     "files (sha256, first 16 hex)": digest})
+    simulated = bool(len(overview)) and bool(overview[overview["cohort"].isin(used)]["simulated"].any())
+    blocks: list[Block] = [("h2", "Cohorts"), ("table", pd.DataFrame(rows))]
+    declared = [f"{r.cohort}: {m}" for r in overview.itertuples() if r.cohort in used
+                for m in [_declared_real(paths, r.cohort)] if m]
+    if declared:
+        blocks.append(("list", declared))
+    if problems:
+        blocks.append(("p", "Folders under ratings/ that could not be read (not used): " + "; ".join(problems)))
+    return blocks, simulated
+
+
+def _declared_real(paths: ProjectPaths, cohort: str) -> str:
+    from hlstudy.cohorts.folders import read_cohort_meta
+
+    return read_cohort_meta(paths.ratings / cohort / "cohort.toml").declared_real
+
+
+def _participants_blocks(ctx) -> list[Block]:
+    """The raters of each cohort used, as the paper reports its second study's participants."""
+    from hlstudy.cohorts.describe import participants_rows
+
+    if ctx.selection is None:
+        return []
+    rows = participants_rows(ctx.study())
+    return [("h2", "Participants"),
+            ("p", "Demographics from each cohort's questionnaire (the codebook's demographic items) beside the "
+                  "paper's second study; an item no rater answered is said to be absent."),
+            ("table", pd.DataFrame(rows))]
 
 
 def _comparison_blocks(out: Path) -> list[Block]:
@@ -145,9 +179,13 @@ def _comparison_blocks(out: Path) -> list[Block]:
         n_match = int((group["match"] == "True").sum())
         counts.append(f"{source}: {n_match} of {len(group)} printed values match at the paper's precision")
     blocks.append(("list", counts))
-    blocks.append(("p", "Values from the dataset are a reproduction from the public files. Values marked "
-                        "SIMULATED cohort come from a simulated cohort calibrated to the paper's summary "
-                        "numbers: their agreement shows the calibration, not a reproduction of the study."))
+    text = "Values from the dataset are a reproduction from the public files."
+    if (frame["source"] == "SIMULATED cohort").any():
+        text += (" Values marked SIMULATED cohort come from a simulated cohort calibrated to the paper's summary "
+                 "numbers: their agreement shows the calibration, not a reproduction of the study.")
+    else:
+        text += " Values from a rating cohort compare this cohort's ratings with the paper's cohort."
+    blocks.append(("p", text))
     shown = frame.assign(match=frame["match"].map({"True": "yes", "False": "NO"}))
     blocks.append(("table", shown.rename(columns=str.capitalize)))
     return blocks
@@ -217,28 +255,42 @@ def _dataset_blocks(paths: ProjectPaths) -> list[Block]:
             ("table", table)]
 
 
-def _steps_blocks(steps, outputs: dict[str, list[str]], failed: dict[str, str]) -> list[Block]:
+def _steps_blocks(steps, outputs: dict[str, list[str]], failed: dict[str, str],
+                  notes: dict[str, list[str]]) -> list[Block]:
     rows = []
     for step in steps:
         state = f"FAILED: {failed[step.name]}" if step.name in failed else "ok"
         files = outputs.get(step.name, [])
         shown = ", ".join(files[:8]) + (f", ... ({len(files)} files)" if len(files) > 8 else "")
-        rows.append({"step": step.name, "what": step.description, "status": state, "outputs": shown})
+        rows.append({"step": step.name, "what": step.description, "status": state, "outputs": shown,
+                     "notes": "; ".join(notes.get(step.name, []))})
     return [("h2", "Steps and their outputs"), ("table", pd.DataFrame(rows))]
 
 
-def build_report(paths: ProjectPaths, out: Path, steps, outputs: dict[str, list[str]],
-                 failed: dict[str, str], command: list[str]) -> list[Block]:
+def _selection_lines(ctx) -> list[str]:
+    selection = ctx.selection
+    if selection is None:
+        return [f"Rating cohorts: none ({ctx.selection_error})."]
+    lines = [f"Rating cohorts analysed: {', '.join(selection.names)}."]
+    if selection.note:
+        lines.append(selection.note[0].upper() + selection.note[1:] + ".")
+    return lines
+
+
+def build_report(ctx, steps, outputs: dict[str, list[str]], failed: dict[str, str], command: list[str],
+                 notes: dict[str, list[str]] | None = None) -> list[Block]:
     """The report's blocks (see the module docstring)."""
     from hlstudy.learning.gmr import TOL
     from hlstudy.link import BOOTSTRAP_SEED
     from hlstudy.models.power import POWER_SEED
 
-    cohort_blocks, simulated = _cohort_blocks(paths)
+    paths, out = ctx.paths, ctx.out
+    cohort_blocks, simulated = _cohort_blocks(ctx)
     blocks: list[Block] = [("h1", "hlstudy report")]
     if simulated:
         blocks.append(("banner", "SIMULATED DATA: at least one rating cohort in this report is simulated. Every "
                                  "number computed from ratings or questionnaires below is simulated, not measured."))
+    blocks.append(("p", " ".join(_selection_lines(ctx))))
     if failed:
         blocks.append(("banner", f"{len(failed)} step(s) FAILED: {', '.join(failed)}; see the step table."))
     blocks += [("p", f"Command: `{' '.join(command)}`"),
@@ -247,18 +299,20 @@ def build_report(paths: ProjectPaths, out: Path, steps, outputs: dict[str, list[
                          f"EM tolerance {TOL:g}",
                          "figures: vector PDF and 300 dpi PNG, same names"])]
     blocks += cohort_blocks
+    blocks += _participants_blocks(ctx)
     blocks += _comparison_blocks(out)
     blocks += _results_blocks(out)
-    blocks += _steps_blocks(steps, outputs, failed)
+    blocks += _steps_blocks(steps, outputs, failed, notes or {})
     blocks += [("h2", "Software"), ("table", dependency_versions())]
     blocks += _dataset_blocks(paths)
     return blocks
 
 
-def write_report(paths: ProjectPaths, out: Path, steps, outputs: dict[str, list[str]], failed: dict[str, str],
-                 command: list[str]) -> list[Path]:
-    """Write ``report.md`` and ``report.html`` into ``out``."""
-    blocks = build_report(paths, out, steps, outputs, failed, command)
+def write_report(ctx, steps, outputs: dict[str, list[str]], failed: dict[str, str], command: list[str],
+                 notes: dict[str, list[str]] | None = None) -> list[Path]:
+    """Write ``report.md`` and ``report.html`` into the context's output folder."""
+    out = ctx.out
+    blocks = build_report(ctx, steps, outputs, failed, command, notes)
     md, page = out / "report.md", out / "report.html"
     md.write_text(render_markdown(blocks))
     page.write_text(render_html(blocks, "hlstudy report"))

@@ -42,7 +42,9 @@ def test_report_states_provenance_and_flags_simulated_data(first_run):
     assert "dataset: 36 of 41 printed values match" in text
     assert "| Table I | duration_s mean | 2.802 | 2.802 | yes | dataset |" in text
     assert "| Table II | duration_s std | 0.744 | 0.747 | NO | dataset |" in text
-    assert "SIMULATED cohort" in text and "| simulated-paper | SIMULATED | 21 | 1092 |" in text
+    assert "SIMULATED cohort" in text and "| simulated-paper | SIMULATED | used | 21 | 1092 | yes |" in text
+    assert "Rating cohorts analysed: simulated-paper." in text
+    assert "| simulated-paper | 21 | 21 | 22-48; M = 27.00, SD = 6.37 (n = 21) | 7 female, 14 male |" in text
     import platform
 
     import numpy
@@ -95,7 +97,7 @@ def test_changed_input_reruns_only_the_steps_that_read_it(project, tmp_path, cap
 
 
 def test_a_failing_step_is_named_and_the_others_still_run(project, tmp_path, capsys):
-    def broken(paths, out):
+    def broken(ctx):
         raise ValueError("planted failure")
 
     steps = (Step("broken", "always fails", broken, lambda p: []), STEPS[0])
@@ -106,3 +108,62 @@ def test_a_failing_step_is_named_and_the_others_still_run(project, tmp_path, cap
     assert (out / "table_1_demonstrations.csv").is_file()
     text = (out / "report.md").read_text()
     assert "1 step(s) FAILED: broken" in text and "FAILED: ValueError: planted failure" in text
+
+
+def _slider_export(path: Path, n_raters: int = 12) -> Path:
+    """A real-looking cohort (not the simulator's values): slider 0-100, one decimal."""
+    import numpy as np
+    import pandas as pd
+
+    from hlstudy.characters import CHAR_IDS
+
+    rng = np.random.default_rng(2027)
+    leniency = rng.normal(0, 12, n_raters)
+    values = np.clip(70 + leniency[:, None] + rng.normal(0, 18, (n_raters, 52)), 0, 100).round(1)
+    pd.DataFrame({"participant": np.repeat([f"L{i:02d}" for i in range(n_raters)], 52),
+                  "character": np.tile(CHAR_IDS, n_raters), "rating": values.ravel()}).to_csv(path, index=False)
+    return path
+
+
+@pytest.fixture(scope="module")
+def real_run(project, first_run, tmp_path_factory):
+    """The README's workflow: a real cohort added beside the shipped one, then the report
+    again on the same figures folder."""
+    from hlstudy.cohorts.folders import add_cohort
+
+    root = tmp_path_factory.mktemp("real")
+    for folder in ("ratings", "questionnaires"):
+        shutil.copytree(project.root / folder, root / folder)
+    paths = ProjectPaths.at(root, project.demonstrations)
+    add_cohort(paths, _slider_export(root / "lab.csv"), "paris-2027", 0, 100)
+    out = root / "figures"
+    shutil.copytree(first_run, out)
+    assert run_report(paths, out, argv=ARGV) == 0
+    return out
+
+
+def test_a_real_cohort_is_analysed_and_the_simulated_one_left_out(real_run):
+    text = (real_run / "report.md").read_text()
+    assert "Rating cohorts analysed: paris-2027. Simulated cohort(s) simulated-paper left out" in text
+    assert "| paris-2027 | real | used | 12 | 624 | no |" in text
+    assert "| simulated-paper | simulated | left out | 21 | 1092 | yes |" in text
+    assert "FAILED" not in text
+    assert "| paris-2027 | 12 | 0 | absent | absent |" in text  # participants: no questionnaire
+    model = (real_run / "model.json").read_text()
+    assert '"n": 624' in model and '"simulated": false' in model
+
+
+def test_no_output_of_the_real_run_says_simulated(real_run):
+    marked = [p.name for p in real_run.rglob("*") if p.is_file() and b"SIMULATED" in p.read_bytes()]
+    assert marked == []
+
+
+def test_without_a_questionnaire_the_rating_outputs_are_written_and_the_others_skipped(real_run):
+    for name in ("fig6_boxplot.pdf", "scores_by_case.png", "model_fixed_effects.csv", "link_features.csv",
+                 "power.pdf", "ratings_overall.md", "participants.csv", "paper_comparison.csv"):
+        assert (real_run / name).is_file(), name
+    for name in ("likert_items.pdf", "likert_items.png", "questionnaire_table_III.csv", "questionnaire_tests.md"):
+        assert not (real_run / name).exists(), name  # written by the first run, removed as no step owns them
+    text = (real_run / "report.md").read_text()
+    assert "no questionnaire in paris-2027: questionnaire tables, tests and Likert figure skipped" in text
+    assert "figure 'likert' skipped: no questionnaire in paris-2027" in text

@@ -198,3 +198,81 @@ def describe_tables(ratings: pd.DataFrame, questionnaire: dict | None, simulated
             tables.append(Table("questionnaire_tests", f"Questionnaire tests ({who}).", values,
                                 display.rename(columns=str.capitalize), simulated))
     return tables
+
+
+def _demographic_items(codebook: dict[str, Item]) -> list[str]:
+    return [c for c, it in codebook.items() if it.table == "demographics"]
+
+
+def participants_rows(study) -> list[dict]:
+    """One display row per cohort used (raters, questionnaires, each demographic item),
+    and the paper's second study beside them.
+
+    Numeric items as ``min-max; M = .., SD = ..``, categorical ones as counts; an item no
+    rater of the cohort answered is ``absent``.
+    """
+    from hlstudy.cohorts.questionnaires import demographics_summary
+    from hlstudy.cohorts.simulate import PAPER_DEMOGRAPHICS
+
+    items = _demographic_items(study.codebook)
+    rows = []
+    raters = study.ratings.groupby("cohort")["rater"].nunique()
+    for cohort in study.cohorts:
+        mine = study.demographics[study.demographics["cohort"] == cohort] if len(study.demographics) else None
+        summary = demographics_summary(mine, study.codebook) if mine is not None and len(mine) else {}
+        row = {"cohort": cohort, "raters": int(raters.get(cohort, 0)),
+               "questionnaires": int(len(mine)) if mine is not None else 0}
+        for item in items:
+            row[study.codebook[item].label] = _demographic_text(summary.get(item))
+        rows.append(row)
+    paper = PAPER_DEMOGRAPHICS
+    row = {"cohort": "paper (second study)", "raters": paper["n"], "questionnaires": paper["n"]}
+    for item in items:
+        label = study.codebook[item].label
+        if item == "age":
+            row[label] = (f"{paper['age_min']}-{paper['age_max']}; M = {paper['age_mean']:.2f}, "
+                          f"SD = {paper['age_sd']:.2f} (n = {paper['n']})")
+        elif item == "gender":
+            row[label] = f"{paper['female']} female, {paper['male']} male"
+        else:
+            row[label] = "--"
+    rows.append(row)
+    return rows
+
+
+def _demographic_text(summary: dict | None) -> str:
+    if summary is None:
+        return "absent"
+    if summary["kind"] == "numeric":
+        sd = "--" if np.isnan(summary["sd"]) else f"{summary['sd']:.2f}"
+        return (f"{summary['min']:g}-{summary['max']:g}; M = {summary['mean']:.2f}, SD = {sd} "
+                f"(n = {summary['n']})")
+    return ", ".join(f"{count} {value}" for value, count in summary["counts"].items())
+
+
+def participants_table(study) -> Table:
+    """The participants table (``participants.*``): per cohort and the paper's values.
+
+    The CSV holds the unrounded numbers (n, min, max, mean, SD per numeric item; a count
+    per answer of each categorical item).
+    """
+    from hlstudy.cohorts.questionnaires import demographics_summary
+
+    values = []
+    raters = study.ratings.groupby("cohort")["rater"].nunique()
+    for cohort in study.cohorts:
+        mine = study.demographics[study.demographics["cohort"] == cohort] if len(study.demographics) else None
+        summary = demographics_summary(mine, study.codebook) if mine is not None and len(mine) else {}
+        row: dict[str, object] = {"cohort": cohort, "raters": int(raters.get(cohort, 0)),
+                                  "questionnaires": int(len(mine)) if mine is not None else 0}
+        for item, s in summary.items():
+            if s["kind"] == "numeric":
+                row.update({f"{item}_{k}": s[k] for k in ("n", "min", "max", "mean", "sd")})
+            else:
+                row.update({f"{item}_{value}": count for value, count in s["counts"].items()})
+        values.append(row)
+    display = pd.DataFrame(participants_rows(study))
+    display.columns = [c.capitalize() if c in ("cohort", "raters", "questionnaires") else c for c in display.columns]
+    return Table("participants", f"Participants of the rating cohorts ({', '.join(study.cohorts)}) and of the "
+                                 "paper's second study.", pd.DataFrame(values), display, study.simulated,
+                 ("Paper: 21 raters; 14 male, 7 female; aged 21-53 (M = 27.24, SD = 8.47).",))

@@ -21,13 +21,15 @@ Rendered = list[tuple[str, Figure]]
 
 @dataclass(frozen=True)
 class FigureRequest:
-    """What a user asked for: a character (None = the figure's default), cohorts (None = all),
-    and for the demonstration figure which recording."""
+    """What a user asked for: a character (None = the figure's default), cohorts (None = the
+    default selection), whether to combine simulated and real cohorts, and for the
+    demonstration figure which recording."""
 
     char_id: str | None = None
     cohorts: list[str] | None = None
     participant: int = 2
     repetition: int = 2
+    allow_mixed: bool = False
 
 
 @dataclass(frozen=True)
@@ -38,12 +40,13 @@ class FigureSpec:
     description: str
     build: Callable[[ProjectPaths, FigureRequest], Rendered]
     default_char: str | None = None
+    needs_questionnaire: bool = False
 
 
 def _study(paths: ProjectPaths, request: FigureRequest):
     from hlstudy.cohorts import load_study
 
-    return load_study(paths, request.cohorts)
+    return load_study(paths, request.cohorts, request.allow_mixed)
 
 
 def _boxplot(paths: ProjectPaths, request: FigureRequest) -> Rendered:
@@ -122,7 +125,7 @@ FIGURES: dict[str, FigureSpec] = {spec.name: spec for spec in (
     FigureSpec("generated", "Fig. 4: generated trajectory over its training demonstrations",
                _generated, "E_Uppercase"),
     FigureSpec("output", "Fig. 5: 100 Hz output trajectory, pen-up samples grey", _output, "E_Uppercase"),
-    FigureSpec("likert", "Tables III-IV: Likert items as diverging stacked bars", _likert),
+    FigureSpec("likert", "Tables III-IV: Likert items as diverging stacked bars", _likert, needs_questionnaire=True),
     FigureSpec("cases", "scores per case as a raincloud", _cases),
 )}
 

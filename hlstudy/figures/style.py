@@ -83,7 +83,8 @@ def save_figure(fig: Figure, out: str | Path, stem: str) -> list[Path]:
     """Write ``<stem>.pdf`` (vector) and ``<stem>.png`` (300 dpi) and return both paths.
 
     Time stamps and software strings are left out of the files so that the same figure
-    gives the same bytes on every run.
+    gives the same bytes on every run.  A figure marked SIMULATED also says so in the PDF's
+    Subject and the PNG's Description.
 
     >>> save_figure(Figure(), "/tmp", "empty")  # doctest: +SKIP
     [PosixPath('/tmp/empty.pdf'), PosixPath('/tmp/empty.png')]
@@ -91,7 +92,22 @@ def save_figure(fig: Figure, out: str | Path, stem: str) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     pdf, png = out / f"{stem}.pdf", out / f"{stem}.png"
+    pdf_meta: dict[str, str | None] = {"CreationDate": None, "Producer": None, "Creator": None}
+    png_meta: dict[str, str | None] = {"Software": None}
+    if is_marked_simulated(fig):
+        # The mark travels in the files' metadata too, so it survives cropping the image.
+        pdf_meta["Subject"] = SIMULATED_TEXT
+        png_meta["Description"] = SIMULATED_TEXT
     with paper_style():
-        fig.savefig(pdf, metadata={"CreationDate": None, "Producer": None, "Creator": None})
-        fig.savefig(png, metadata={"Software": None})
+        fig.savefig(pdf, metadata=pdf_meta)
+        fig.savefig(png, metadata=png_meta)
     return [pdf, png]
+
+
+def is_marked_simulated(fig: Figure) -> bool:
+    """True if :func:`mark_simulated` stamped the figure.
+
+    >>> fig = Figure(); mark_simulated(fig, True); is_marked_simulated(fig), is_marked_simulated(Figure())
+    (True, False)
+    """
+    return bool(fig.findobj(lambda artist: artist.get_gid() == SIMULATED_GID))

@@ -9,8 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from hlstudy.cohorts.folders import select_cohorts
 from hlstudy.paths import ProjectPaths
-from hlstudy.report import STEPS
+from hlstudy.report import STEPS, ReportContext
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -25,5 +26,6 @@ def project(dataset_dir, tmp_path_factory):
 
 @pytest.mark.parametrize("step", STEPS, ids=[s.name for s in STEPS])
 def test_report_step(benchmark, project, step, tmp_path):
-    written = benchmark.pedantic(step.run, args=(project, tmp_path), rounds=1, iterations=1)
+    context = ReportContext(project, tmp_path, select_cohorts(project))
+    written = benchmark.pedantic(step.run, args=(context,), rounds=1, iterations=1)
     assert written

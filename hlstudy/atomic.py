@@ -38,8 +38,11 @@ def _fsync_directory(folder: Path) -> None:
         os.close(fd)
 
 
-def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
+def write_bytes_atomic(path: str | Path, data: bytes, sync: bool = True) -> Path:
     """Write ``data`` to ``path`` so that readers see the old bytes or the new, never a part.
+
+    ``sync`` also flushes the bytes to disk before the rename (against power loss, not
+    needed against a killed process).
 
     >>> import tempfile; p = Path(tempfile.mkdtemp()) / "x.txt"
     >>> write_bytes_atomic(p, b"hello").read_bytes()
@@ -51,13 +54,15 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
     try:
         with open(temporary, "wb") as handle:
             handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
+            if sync:
+                handle.flush()
+                os.fsync(handle.fileno())
         os.replace(temporary, path)
     finally:
         if temporary.exists():
             temporary.unlink()
-    _fsync_directory(path.parent)
+    if sync:
+        _fsync_directory(path.parent)
     return path
 
 

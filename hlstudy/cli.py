@@ -1,9 +1,18 @@
-"""The ``hlstudy`` command line: one subcommand per capability, ``--help`` on each."""
+"""The ``hlstudy`` command line: one subcommand per capability, ``--help`` on each.
+
+One error boundary (:func:`main`): a user error is one line on stderr and exit status 2;
+Ctrl-C says "interrupted" and exits 130 (every file is written atomically, so nothing is
+left half-written); a closed pipe (``| head``) exits quietly with 141; an unexpected error
+prints a one-line summary, exit 1, and its traceback only with ``--debug`` (or
+``HLSTUDY_DEBUG=1``).  Every command that reads ``demonstrations/`` verifies it against the
+manifest first; every command that writes goes through :class:`hlstudy.outputs.OutputFolder`.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -13,6 +22,10 @@ from hlstudy.errors import HlstudyError
 from hlstudy.paths import ProjectPaths
 
 Handler = Callable[[argparse.Namespace, ProjectPaths], int]
+EXIT_USER_ERROR = 2
+EXIT_INTERNAL_ERROR = 1
+EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141
 
 
 def _paths(args: argparse.Namespace) -> ProjectPaths:
@@ -20,9 +33,52 @@ def _paths(args: argparse.Namespace) -> ProjectPaths:
     return ProjectPaths.at(root, args.data_dir or os.environ.get("HLSTUDY_DATA_DIR") or None)
 
 
-def _print_json(payload: object) -> None:
+def _dataset(args: argparse.Namespace, paths: ProjectPaths):
+    """The dataset's state, verified before anything is computed from it."""
+    from hlstudy.data.fetch import dataset_state
+
+    return dataset_state(paths, getattr(args, "allow_modified_data", False))
+
+
+def _folder(args: argparse.Namespace, paths: ProjectPaths, dataset=None, out: str | Path | None = None):
+    """Where a command writes: ``--out`` (default ``figures/``), never into the inputs."""
+    from hlstudy.outputs import project_output_folder
+
+    return project_output_folder(paths, out if out is not None else args.out, overwrite=args.overwrite,
+                                 modified_dataset=bool(dataset and dataset.modified))
+
+
+def output_path(text: str) -> str:
+    """argparse type: a non-empty path."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path")
+    return text
+
+
+def non_empty(text: str) -> str:
+    """argparse type: any text but an empty one."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty name")
+    return text
+
+
+def name_list(text: str) -> str:
+    """argparse type: one or more comma-separated names (``ldlj,sparc``)."""
+    if not [t for t in text.split(",") if t.strip()]:
+        raise argparse.ArgumentTypeError("no name given")
+    return text
+
+
+def _print_json(payload: object, dataset=None) -> None:
+    if dataset is not None and dataset.modified and isinstance(payload, dict):
+        payload = {"dataset": "MODIFIED DATASET", **payload}
     json.dump(payload, sys.stdout, indent=2, allow_nan=True)
     sys.stdout.write("\n")
+
+
+def _print_written(paths: list[Path]) -> None:
+    for path in paths:
+        print(f"wrote {path}")
 
 
 # ---------------------------------------------------------------- data
@@ -44,6 +100,7 @@ def cmd_data_verify(args: argparse.Namespace, paths: ProjectPaths) -> int:
 def cmd_data_quirks(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.data.demonstrations import find_time_quirks, load_demonstrations
 
+    _dataset(args, paths)
     quirks = find_time_quirks(load_demonstrations(paths.human))
     print(quirks.to_string(index=False) if len(quirks) else "no time quirks")
     return 0
@@ -53,12 +110,13 @@ def cmd_data_quirks(args: argparse.Namespace, paths: ProjectPaths) -> int:
 def cmd_tables(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.data.summary import dataset_summaries, write_dataset_tables
 
+    dataset = _dataset(args, paths)
+    folder = None if args.json else _folder(args, paths, dataset)
     generated = Path(args.generated) if args.generated else paths.generated
-    if args.json:
-        _print_json(dataset_summaries(paths.human, generated))
+    if folder is None:
+        _print_json(dataset_summaries(paths.human, generated), dataset)
         return 0
-    for path in write_dataset_tables(paths.human, generated, Path(args.out or paths.figures)):
-        print(f"wrote {path}")
+    _print_written(write_dataset_tables(paths.human, generated, folder))
     return 0
 
 
@@ -111,41 +169,41 @@ def cmd_ratings_describe(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.cohorts.describe import describe_json, describe_tables
     from hlstudy.tables import write_tables
 
+    folder = None if args.json else _folder(args, paths)  # an unusable --out fails before any work
     study = load_study(paths, args.cohort, allow_mixed=args.allow_mixed)
     questionnaire = study.questionnaire_summary()
-    if args.json:
+    if folder is None:
         _print_json(describe_json(study.ratings, questionnaire, study.simulated))
         return 0
-    for path in write_tables(describe_tables(study.ratings, questionnaire, study.simulated,
-                                             list(study.cohorts)), Path(args.out or paths.figures)):
-        print(f"wrote {path}")
+    _print_written(write_tables(describe_tables(study.ratings, questionnaire, study.simulated, list(study.cohorts)),
+                                folder))
     return 0
 
 
 # ---------------------------------------------------------------- models
 def cmd_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
-    import pandas as pd
-
     from hlstudy.cohorts import load_study
-    from hlstudy.models import attach_covariates, fit_rating_model, model_json, model_tables
+    from hlstudy.models import attach_covariates, fit_rating_model, model_json, model_tables, read_covariates
     from hlstudy.models.reliability import rater_icc
     from hlstudy.tables import write_tables
 
+    folder = None if args.json else _folder(args, paths)
     study = load_study(paths, args.cohort, allow_mixed=args.allow_mixed)
     ratings = study.ratings
     terms = ["case"] + (["cohort"] if ratings["cohort"].nunique() > 1 else [])
     if args.interaction:
         terms.append("case:cohort")
+    if args.terms and not args.covariates:
+        raise HlstudyError("--terms names covariate columns: pass them with --covariates FILE")
     if args.covariates:
-        ratings = attach_covariates(ratings, pd.read_csv(args.covariates), source=args.covariates)
+        ratings = attach_covariates(ratings, read_covariates(args.covariates), source=args.covariates)
         terms += [t for t in (args.terms or "").split(",") if t]
     result = fit_rating_model(ratings, terms, simulated=study.simulated, bootstrap=args.bootstrap, seed=args.seed)
     icc = rater_icc(ratings)
-    if args.json:
+    if folder is None:
         _print_json(model_json(result, icc))
         return 0
-    for path in write_tables(model_tables(result, icc, list(study.cohorts)), Path(args.out or paths.figures)):
-        print(f"wrote {path}")
+    _print_written(write_tables(model_tables(result, icc, list(study.cohorts)), folder))
     return 0
 
 
@@ -153,28 +211,37 @@ def cmd_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
 def cmd_features(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.kinematics.features import write_feature_tables
 
+    dataset = _dataset(args, paths)
+    if args.human and args.generated_dir:
+        raise HlstudyError("--generated-dir names generated trajectories; --human computes the human ones")
     which = ("human",) if args.human else ("generated",)
-    out = Path(args.out) if args.out else paths.figures / f"features_{which[0]}.csv"
-    written = write_feature_tables(paths.human, Path(args.generated_dir or paths.generated), out.parent, which,
+    main_name = f"features_{which[0]}.csv"
+    out = Path(args.out) if args.out else paths.figures / main_name
+    if out.is_dir():
+        raise HlstudyError(f"--out names the CSV file to write; {out} is a folder")
+    folder = _folder(args, paths, dataset, out.parent)
+    if out.name != main_name and not args.overwrite and not folder.owns(out.name):
+        folder.write_bytes(out.name, b"")  # refuses before any work is done
+    written = write_feature_tables(paths.human, Path(args.generated_dir or paths.generated), folder, which,
                                    window_s=args.window, progress=sys.stderr.isatty())
-    main_file = out.parent / f"features_{which[0]}.csv"
-    if out != main_file:
-        main_file.replace(out)
-        written = [out if p == main_file else p for p in written]
-    for path in written:
-        print(f"wrote {path}")
+    if out.name != main_name:
+        folder.write_bytes(out.name, (out.parent / main_name).read_bytes())
+        folder.remove(main_name)
+        written = [out if p.name == main_name else p for p in written]
+    _print_written(written)
     return 0
 
 
 def cmd_link(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.link import link_json, link_study, write_link_outputs
 
+    dataset = _dataset(args, paths)
+    folder = None if args.json else _folder(args, paths, dataset)
     result, per_char = link_study(paths, args.cohort, args.allow_mixed, args.generated_dir, draws=args.draws)
-    if args.json:
-        _print_json(link_json(result))
+    if folder is None:
+        _print_json(link_json(result), dataset)
         return 0
-    for path in write_link_outputs(result, per_char, Path(args.out or paths.figures)):
-        print(f"wrote {path}")
+    _print_written(write_link_outputs(result, per_char, folder))
     return 0
 
 
@@ -193,7 +260,8 @@ def cmd_learn(args: argparse.Namespace, paths: ProjectPaths) -> int:
         write_learned,
     )
 
-    config = LearnerConfig(seed=args.seed, init=args.init)
+    dataset = _dataset(args, paths)
+    config = LearnerConfig(seed=args.seed, init=args.init, clock=args.clock)
     char_ids = list(CHAR_IDS) if args.all else [parse_character(args.char)]
     if args.json:
         payload = []
@@ -201,15 +269,15 @@ def cmd_learn(args: argparse.Namespace, paths: ProjectPaths) -> int:
             selected, avg, training, n_strokes = choose_demonstrations(
                 read_demonstration_file(paths.human_file(char_id)), config)
             payload.append(choices_json(char_id, selected, avg, n_strokes, training))
-        _print_json(payload[0] if not args.all else payload)
+        _print_json(payload[0] if not args.all else payload, dataset)
         return 0
+    folder = _folder(args, paths, dataset, args.out or paths.figures / "learned")
     started = time.perf_counter()
     learned = learn_characters(paths.human, char_ids, config, progress=sys.stderr.isatty(),
                                jobs=args.jobs or default_jobs())
-    out = Path(args.out or paths.figures / "learned")
-    written = write_learned(learned, out)
+    written = write_learned(learned, folder)
     print(f"learned {len(learned)} character(s) in {time.perf_counter() - started:.1f} s; "
-          f"wrote {len(written)} files into {out}")
+          f"wrote {len(written)} files into {folder.path}")
     return 0
 
 
@@ -217,18 +285,18 @@ def cmd_learn(args: argparse.Namespace, paths: ProjectPaths) -> int:
 def cmd_power(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.models.power import plan_power
 
-    raters = [int(v) for v in args.raters.split(",") if v.strip()]
-    if any(r < 2 for r in raters):
-        raise HlstudyError(f"--raters needs counts of at least 2, got {args.raters!r}")
+    if args.feature and args.feature_effect is None:
+        raise HlstudyError("--feature names the feature whose effect --feature-effect POINTS sets: pass both")
     kind, effect = ("feature", args.feature_effect) if args.feature_effect is not None else ("case", args.case_diff)
-    plan = plan_power(paths, raters, effect, kind, feature=args.feature, n_sims=args.sims, alpha=args.alpha,
+    dataset = _dataset(args, paths) if kind == "feature" else None
+    folder = None if args.json else _folder(args, paths, dataset)
+    plan = plan_power(paths, args.raters, effect, kind, feature=args.feature, n_sims=args.sims, alpha=args.alpha,
                       seed=args.seed, cohorts=args.cohort, allow_mixed=args.allow_mixed,
                       progress=sys.stderr.isatty())
-    if args.json:
-        _print_json(plan.as_json())
+    if folder is None:
+        _print_json(plan.as_json(), dataset)
         return 0
-    for path in plan.write(Path(args.out or paths.figures)):
-        print(f"wrote {path}")
+    _print_written(plan.write(folder))
     return 0
 
 
@@ -236,16 +304,25 @@ def cmd_power(args: argparse.Namespace, paths: ProjectPaths) -> int:
 def cmd_figure(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.figures import FIGURES, FigureRequest, render_figure
 
-    if args.list or not args.name:
+    if (args.name is None) == (not args.list):
+        raise HlstudyError(f"name one figure, or pass --list; the figures: {', '.join(FIGURES)}")
+    defaults = {"char": None, "cohort": None, "out": None, "participant": 2, "repetition": 2, "allow_mixed": False,
+                "overwrite": False, "allow_modified_data": False}
+    if args.list and any(getattr(args, k) != v for k, v in defaults.items()):
+        raise HlstudyError("--list lists the figures and takes no other option")
+    if args.list:
         width = max(len(n) for n in FIGURES)
         for spec in FIGURES.values():
             char = f" (default --char {spec.default_char})" if spec.default_char else ""
             print(f"{spec.name:<{width}}  {spec.description}{char}")
         return 0
+    if args.name not in FIGURES:
+        raise HlstudyError(f"unknown figure {args.name!r}; choose one of {', '.join(FIGURES)}")
+    dataset = _dataset(args, paths) if FIGURES[args.name].reads_dataset else None
+    folder = _folder(args, paths, dataset)
     request = FigureRequest(char_id=args.char, cohorts=args.cohort, participant=args.participant,
                             repetition=args.repetition, allow_mixed=args.allow_mixed)
-    for path in render_figure(args.name, paths, Path(args.out or paths.figures), request):
-        print(f"wrote {path}")
+    _print_written(render_figure(args.name, paths, folder, request))
     return 0
 
 
@@ -254,72 +331,175 @@ def cmd_report(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.report import run_report
 
     return run_report(paths, out=Path(args.out) if args.out else None, force=args.force, cohorts=args.cohort,
-                      allow_mixed=args.allow_mixed)
+                      allow_mixed=args.allow_mixed, overwrite=args.overwrite,
+                      allow_modified_data=args.allow_modified_data)
 
 
-def _add_cohort_options(p: argparse.ArgumentParser) -> None:
+# ---------------------------------------------------------------- option types
+MAX_COUNT = 1_000_000  # draws, simulations, raters: beyond this a typo, not a plan
+MAX_SEED = 2**63 - 1
+
+
+def _whole(text: str, minimum: int, maximum: int) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if not minimum <= value <= maximum:
+        raise argparse.ArgumentTypeError(f"must be between {minimum} and {maximum}, got {value}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type: a count, 1 to :data:`MAX_COUNT`."""
+    return _whole(text, 1, MAX_COUNT)
+
+
+def non_negative_int(text: str) -> int:
+    """argparse type: a count or seed, 0 to :data:`MAX_COUNT` (seeds: 0 to 2^63 - 1)."""
+    return _whole(text, 0, MAX_COUNT)
+
+
+def rater_count(text: str) -> int:
+    """argparse type: a number of raters, 2 to 100,000."""
+    return _whole(text, 2, 100_000)
+
+
+def seed_int(text: str) -> int:
+    """argparse type: a random seed, 0 to 2^63 - 1."""
+    return _whole(text, 0, MAX_SEED)
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    value = finite_float(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be greater than 0, got {text}")
+    return value
+
+
+def points(text: str) -> float:
+    """argparse type: a score difference in points, -100 to 100 (the score runs 0-100)."""
+    value = finite_float(text)
+    if not -100 <= value <= 100:
+        raise argparse.ArgumentTypeError(f"must be between -100 and 100 score points, got {text}")
+    return value
+
+
+def window_seconds(text: str) -> float:
+    """argparse type: a filter window, more than 0 and at most 5 s."""
+    value = positive_float(text)
+    if value > 5:
+        raise argparse.ArgumentTypeError(f"must be at most 5 s, got {text}")
+    return value
+
+
+def probability(text: str) -> float:
+    """argparse type: a number strictly between 0 and 1."""
+    value = finite_float(text)
+    if not 0 < value < 1:
+        raise argparse.ArgumentTypeError(f"must be between 0 and 1, got {text}")
+    return value
+
+
+def rater_counts(text: str) -> list[int]:
+    """argparse type: comma-separated rater counts, each at least 2 (``10,21,42``)."""
+    try:
+        counts = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a comma-separated list of whole numbers: {text!r}") from None
+    if not counts or any(c < 2 or c > 100_000 for c in counts):
+        raise argparse.ArgumentTypeError(f"rater counts must be between 2 and 100000, got {text!r}")
+    return counts
+
+
+# ---------------------------------------------------------------- the parser
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``hlstudy model: error: ... (see hlstudy model --help)``)."""
+
+    def error(self, message: str):  # noqa: D102 - argparse's hook
+        self.exit(EXIT_USER_ERROR, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _add_cohort_options(p: argparse.ArgumentParser, json_option: bool = True) -> None:
     """The options shared by every command that analyses cohorts."""
-    p.add_argument("--cohort", action="append", metavar="NAME",
+    p.add_argument("--cohort", action="append", type=non_empty, metavar="NAME",
                    help="cohort to include (repeatable; default: every real cohort, else the simulated one)")
     p.add_argument("--allow-mixed", action="store_true", help="allow simulated and real cohorts together")
-    p.add_argument("--json", action="store_true", help="print the results as JSON")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
+    if json_option:
+        p.add_argument("--json", action="store_true", help="print the results as JSON")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every subcommand (also used to document them)."""
-    parser = argparse.ArgumentParser(
-        prog="hlstudy",
-        description="Analyse a human-likeness study of robot handwriting, end to end.",
-        epilog="Example: hlstudy data fetch --from ../shared/data/demonstrations && hlstudy report",
-    )
-    parser.add_argument("--root", help="project folder (default: $HLSTUDY_ROOT or the cwd)")
-    parser.add_argument("--data-dir", help="dataset folder (default: ROOT/demonstrations)")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+def _add_output_options(p: argparse.ArgumentParser, what: str = "DIR", default: str = "ROOT/figures") -> None:
+    p.add_argument("--out", metavar=what, type=output_path,
+                   help=f"output {'file' if what == 'FILE' else 'folder'} (default: {default}; never inside ratings/, "
+                        "questionnaires/ or demonstrations/)")
+    p.add_argument("--overwrite", action="store_true", help="replace files there that hlstudy did not write")
 
-    def add(name: str, handler: Handler, help_: str, example: str, parent=sub):
-        p = parent.add_parser(name, help=help_, description=help_,
-                              epilog=f"Example: {example}",
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+
+def _add_dataset_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--allow-modified-data", action="store_true",
+                   help="analyse a dataset that differs from the published one (outputs say MODIFIED DATASET)")
+
+
+class _Commands:
+    """Adds subcommands with a help text and an example each."""
+
+    def __init__(self, sub) -> None:
+        self.sub = sub
+
+    def add(self, name: str, handler: Handler, help_: str, example: str, parent=None) -> argparse.ArgumentParser:
+        p = (parent or self.sub).add_parser(name, help=help_, description=help_, epilog=f"Example: {example}",
+                                            formatter_class=argparse.RawDescriptionHelpFormatter)
         p.set_defaults(handler=handler)
         return p
 
-    def group(name: str, help_: str, description: str, example: str):
+    def group(self, name: str, help_: str, description: str, example: str):
         """A command with actions of its own (``hlstudy data fetch``): returns their subparsers."""
-        p = sub.add_parser(name, help=help_, description=description, epilog=f"Example: {example}")
+        p = self.sub.add_parser(name, help=help_, description=description, epilog=f"Example: {example}")
         return p.add_subparsers(dest=f"{name}_command", required=True, metavar="ACTION")
 
-    data_sub = group(
-        "data", "get and check the demonstration dataset", "Get and check the public demonstration dataset.",
-                      "hlstudy data fetch --from ../shared/data/demonstrations")
-    p = add("fetch", cmd_data_fetch,
-            "download the pinned dataset (or copy it with --from) and verify every checksum",
-            "hlstudy data fetch --from ../shared/data/demonstrations", data_sub)
-    p.add_argument("--from", dest="source", metavar="DIR",
-                   help="copy from a local folder with human/ and generated/ "
-                        "(default: $HLSTUDY_DATA_FROM, else download)")
-    p.add_argument("--force", action="store_true", help="fetch again even if already verified")
-    add("verify", cmd_data_verify, "check the dataset folder against MANIFEST.sha256",
-        "hlstudy data verify", data_sub)
-    add("quirks", cmd_data_quirks, "list trajectories with time resets or a non-zero start",
-        "hlstudy data quirks", data_sub)
 
-    p = add("tables", cmd_tables,
-            "Tables I and II (and paper-vs-files comparisons) from the raw files",
-            "hlstudy tables --json")
+def _data_commands(c: _Commands) -> None:
+    data = c.group("data", "get and check the demonstration dataset", "Get and check the public demonstration "
+                   "dataset.", "hlstudy data fetch --from ../shared/data/demonstrations")
+    p = c.add("fetch", cmd_data_fetch, "download the pinned dataset (or copy it with --from) and verify every checksum",
+              "hlstudy data fetch --from ../shared/data/demonstrations", data)
+    p.add_argument("--from", dest="source", metavar="DIR", type=output_path,
+                   help="copy from a local folder with human/ and generated/ (default: $HLSTUDY_DATA_FROM, else "
+                        "download)")
+    p.add_argument("--force", action="store_true", help="fetch again even if already verified")
+    c.add("verify", cmd_data_verify, "check the dataset folder against MANIFEST.sha256", "hlstudy data verify", data)
+    p = c.add("quirks", cmd_data_quirks, "list trajectories with time resets or a non-zero start",
+              "hlstudy data quirks", data)
+    _add_dataset_option(p)
+    p = c.add("tables", cmd_tables, "Tables I and II (and paper-vs-files comparisons) from the raw files",
+              "hlstudy tables --json")
     p.add_argument("--json", action="store_true", help="print the summaries as JSON instead")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
-    p.add_argument("--generated", metavar="DIR",
+    _add_output_options(p)
+    _add_dataset_option(p)
+    p.add_argument("--generated", metavar="DIR", type=output_path,
                    help="folder of generated RL_*.csv files (e.g. a retrained set)")
 
-    cohort_sub = group(
-        "cohort", "add and list rater cohorts", "Add and list rater cohorts (ratings/<cohort>/).",
-                      "hlstudy cohort add export.csv --name lab-b --raw-min 0 --raw-max 100")
-    p = add("add", cmd_cohort_add,
-            "validate a rating export, then copy it into ratings/NAME/ (nothing written on error)",
-            "hlstudy cohort add export.csv --name paris-2027 --raw-min 0 --raw-max 1 "
-            "--questionnaire answers.csv", cohort_sub)
-    p.add_argument("source", metavar="SRC",
+
+def _cohort_commands(c: _Commands) -> None:
+    cohort = c.group("cohort", "add and list rater cohorts", "Add and list rater cohorts (ratings/<cohort>/).",
+                     "hlstudy cohort add export.csv --name lab-b --raw-min 0 --raw-max 100")
+    p = c.add("add", cmd_cohort_add, "read a platform's rating export, check it, then write ratings/NAME/ "
+              "(nothing written on error)", "hlstudy cohort add export.csv --name paris-2027 --raw-min 0 --raw-max 1 "
+              "--questionnaire answers.csv", cohort)
+    p.add_argument("source", metavar="SRC", type=output_path,
                    help="rating export: a file (.csv .tsv .txt .json .xlsx) or a folder of per-participant files")
     p.add_argument("--name", required=True, help="cohort name (folder name: letters, digits, . _ -)")
     p.add_argument("--raw-min", type=float, required=True, help="slider value at the left end ('original font')")
@@ -327,14 +507,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", default="auto", choices=("auto", "long", "wide", "qualtrics", "jspsych", "psychopy",
                                                          "gforms"),
                    help="export format (default auto: detected, and said which)")
-    p.add_argument("--map", metavar="FILE",
+    p.add_argument("--map", metavar="FILE", type=output_path,
                    help="CSV column,character (or stimulus,character) naming what the export calls each character")
-    p.add_argument("--questionnaire", metavar="FILE", help="questionnaire answers in a separate file")
-    p.add_argument("--questionnaire-map", metavar="FILE", help="CSV column,item mapping export columns onto the "
-                                                                "codebook's items")
-    p.add_argument("--sheet", metavar="NAME", help="sheet of an .xlsx file (default: the first)")
-    p.add_argument("--rater-column", metavar="COL", help="the column that identifies raters")
-    p.add_argument("--value-column", metavar="COL", help="the column that holds the slider values")
+    p.add_argument("--questionnaire", metavar="FILE", type=output_path, help="questionnaire answers in a separate file")
+    p.add_argument("--questionnaire-map", metavar="FILE", type=output_path,
+                   help="CSV column,item mapping export columns onto the codebook's items")
+    p.add_argument("--sheet", type=non_empty, metavar="NAME", help="sheet of an .xlsx file (default: the first)")
+    p.add_argument("--rater-column", type=non_empty, metavar="COL", help="the column that identifies raters")
+    p.add_argument("--value-column", type=non_empty, metavar="COL", help="the column that holds the slider values")
     p.add_argument("--replace", action="store_true", help="replace an existing cohort (all of it)")
     p.add_argument("--clip", action="store_true", help="clip out-of-range values (count reported)")
     p.add_argument("--drop-personal", action="store_true",
@@ -346,116 +526,180 @@ def build_parser() -> argparse.ArgumentParser:
                        help="add as real data although it resembles the simulator's output (stated in reports)")
     for flag in ("lab", "site", "date", "notes"):
         p.add_argument(f"--{flag}", default="", help=f"cohort.toml {flag}")
-    add("list", cmd_cohort_list, "list cohorts with counts and whether they are simulated",
-        "hlstudy cohort list", cohort_sub)
-
-    p = add("simulate", cmd_simulate,
-            "write a SIMULATED cohort from the calibrated, seeded generative model",
-            "hlstudy simulate --name simulated-paper --replace")
+    c.add("list", cmd_cohort_list, "list cohorts with counts and whether they are simulated", "hlstudy cohort list",
+          cohort)
+    p = c.add("simulate", cmd_simulate, "write a SIMULATED cohort from the calibrated, seeded generative model",
+              "hlstudy simulate --name simulated-paper --replace")
     p.add_argument("--name", default="simulated-paper", help="cohort name (default: simulated-paper)")
-    p.add_argument("--raters", type=int, default=21, help="number of raters (default 21)")
-    p.add_argument("--seed", type=int, help="random seed (default: the committed cohort's)")
+    p.add_argument("--raters", type=rater_count, default=21, help="number of raters (2-100000; default 21)")
+    p.add_argument("--seed", type=seed_int, help="random seed (default: the committed cohort's)")
     p.add_argument("--replace", action="store_true", help="overwrite an existing cohort")
-
-    ratings_sub = group(
-        "ratings", "descriptive results of the ratings", "Descriptive results of ratings and questionnaires.",
-                      "hlstudy ratings describe --json")
-    p = add("describe", cmd_ratings_describe,
-            "overall, per-rater, per-case, per-character statistics; Tables III and IV",
-            "hlstudy ratings describe --cohort simulated-paper --json", ratings_sub)
+    ratings = c.group("ratings", "descriptive results of the ratings", "Descriptive results of ratings and "
+                      "questionnaires.", "hlstudy ratings describe --json")
+    p = c.add("describe", cmd_ratings_describe, "overall, per-rater, per-case, per-character statistics; Tables III "
+              "and IV", "hlstudy ratings describe --cohort simulated-paper --json", ratings)
     _add_cohort_options(p)
+    _add_output_options(p)
 
-    p = add("model", cmd_model,
-            "crossed mixed model score ~ case + (1|rater) + (1|character), REML, Satterthwaite df",
-            "hlstudy model --covariates features.csv --terms ldlj --json")
+
+def _analysis_commands(c: _Commands) -> None:
+    p = c.add("model", cmd_model, "crossed mixed model score ~ case + (1|rater) + (1|character), REML, Satterthwaite "
+              "df", "hlstudy model --covariates features.csv --terms ldlj --json")
     _add_cohort_options(p)
-    p.add_argument("--covariates", metavar="FILE", help="CSV of per-character covariates (a character column)")
-    p.add_argument("--terms", metavar="NAME[,NAME]", help="covariate columns to add as fixed effects")
+    _add_output_options(p)
+    p.add_argument("--covariates", metavar="FILE", type=output_path,
+                   help="CSV of per-character covariates (a character column)")
+    p.add_argument("--terms", metavar="NAME[,NAME]", type=name_list, help="covariate columns to add as fixed effects")
     p.add_argument("--interaction", action="store_true", help="add case:cohort")
-    p.add_argument("--bootstrap", type=int, default=0, metavar="N", help="parametric-bootstrap LRT with N draws")
-    p.add_argument("--seed", type=int, default=1, help="bootstrap seed (default 1)")
-
-    p = add("features", cmd_features,
-            "kinematic and force features per trajectory (and per stroke), with a column dictionary",
-            "hlstudy features --human --out figures/features_human.csv")
+    p.add_argument("--bootstrap", type=non_negative_int, default=0, metavar="N",
+                   help="parametric-bootstrap LRT with N draws")
+    p.add_argument("--seed", type=seed_int, default=1, help="bootstrap seed (default 1)")
+    p = c.add("features", cmd_features, "kinematic and force features per trajectory (and per stroke), with a "
+              "column dictionary", "hlstudy features --human --out figures/features_human.csv")
     kind = p.add_mutually_exclusive_group()
     kind.add_argument("--generated", action="store_true", help="the 52 generated trajectories (default)")
     kind.add_argument("--human", action="store_true", help="the 3,142 human demonstrations")
-    p.add_argument("--generated-dir", metavar="DIR", help="folder of RL_*.csv files (e.g. a retrained set)")
-    p.add_argument("--window", type=float, default=0.21, metavar="S",
+    p.add_argument("--generated-dir", metavar="DIR", type=output_path,
+                   help="folder of RL_*.csv files (e.g. a retrained set)")
+    p.add_argument("--window", type=window_seconds, default=0.21, metavar="S",
                    help="Savitzky-Golay window in seconds (default 0.21)")
-    p.add_argument("--out", metavar="FILE", help="CSV to write (default: ROOT/figures/features_<kind>.csv)")
-
-    p = add("link", cmd_link,
-            "which features explain the ratings: crossed model per feature, BH, Spearman with bootstrap CI",
-            "hlstudy link --cohort simulated-paper --json")
+    _add_output_options(p, "FILE", "ROOT/figures/features_<kind>.csv")
+    _add_dataset_option(p)
+    p = c.add("link", cmd_link, "which features explain the ratings: crossed model per feature, BH, Spearman with "
+              "bootstrap CI", "hlstudy link --cohort simulated-paper --json")
     _add_cohort_options(p)
-    p.add_argument("--generated-dir", metavar="DIR", help="folder of RL_*.csv files (default: the published set)")
-    p.add_argument("--draws", type=int, default=2000, help="bootstrap draws for the Spearman CI (default 2000)")
-
-    p = add("learn", cmd_learn,
-            "retrain the GMM+GMR learner: 100 Hz trajectories in the published CSV format",
-            "hlstudy learn --all --out retrained/ && hlstudy tables --generated retrained/")
+    _add_output_options(p)
+    _add_dataset_option(p)
+    p.add_argument("--generated-dir", metavar="DIR", type=output_path,
+                   help="folder of RL_*.csv files (default: the published set)")
+    p.add_argument("--draws", type=positive_int, default=2000, help="bootstrap draws for the Spearman CI (default "
+                                                                     "2000)")
+    p = c.add("learn", cmd_learn, "retrain the GMM+GMR learner: 100 Hz trajectories in the published CSV format",
+              "hlstudy learn --all --out retrained/ && hlstudy tables --generated retrained/")
     which = p.add_mutually_exclusive_group(required=True)
-    which.add_argument("--char", metavar="ID", help="one character (any spelling: E_Uppercase, e_lower)")
+    which.add_argument("--char", type=non_empty, metavar="ID",
+        help="one character (any spelling: E_Uppercase, e_lower)")
     which.add_argument("--all", action="store_true", help="all 52 characters")
-    p.add_argument("--seed", type=int, default=0, help="random seed (used by --init kmeans; default 0)")
+    p.add_argument("--seed", type=seed_int, default=0, help="random seed (used by --init kmeans; default 0)")
     p.add_argument("--init", choices=("time", "kmeans"), default="time",
                    help="EM start: time-binned (deterministic, default) or seeded k-means restarts")
-    p.add_argument("--jobs", type=int, help="worker processes (default: the CPUs this process may use)")
+    p.add_argument("--clock", choices=("authors", "joined"), default="authors",
+                   help="time of a record with a clock reset: t - min(t) as the authors' code (default) or the "
+                        "joined clock")
+    p.add_argument("--jobs", type=positive_int, help="worker processes (default: the CPUs this process may use)")
     p.add_argument("--json", action="store_true", help="print the selection and training set; write nothing")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures/learned)")
-
-    p = add("power", cmd_power,
-            "simulation-based power of the next cohort from the fitted crossed model",
-            "hlstudy power --raters 10,21,42 --case-diff 3 --sims 500")
+    _add_output_options(p, default="ROOT/figures/learned")
+    _add_dataset_option(p)
+    p = c.add("power", cmd_power, "simulation-based power of the next cohort from the fitted crossed model",
+              "hlstudy power --raters 10,21,42 --case-diff 3 --sims 500")
     _add_cohort_options(p)
-    p.add_argument("--raters", default="10,21,42", help="rater counts to plan for (default 10,21,42)")
+    _add_output_options(p)
+    _add_dataset_option(p)
+    p.add_argument("--raters", type=rater_counts, default="10,21,42", help="rater counts to plan for (default "
+                                                                             "10,21,42)")
     effect = p.add_mutually_exclusive_group()
-    effect.add_argument("--case-diff", type=float, default=3.0, metavar="POINTS",
+    effect.add_argument("--case-diff", type=points, default=3.0, metavar="POINTS",
                         help="uppercase - lowercase difference to detect (default 3 points)")
-    effect.add_argument("--feature-effect", type=float, metavar="POINTS",
+    effect.add_argument("--feature-effect", type=points, metavar="POINTS",
                         help="per-SD effect of a character feature to detect (points)")
-    p.add_argument("--feature", metavar="NAME",
+    p.add_argument("--feature", type=non_empty, metavar="NAME",
                    help="feature whose values the effect multiplies (default: a seeded normal covariate)")
-    p.add_argument("--sims", type=int, default=200, help="simulated cohorts per rater count (default 200)")
-    p.add_argument("--alpha", type=float, default=0.05, help="significance level (default 0.05)")
-    p.add_argument("--seed", type=int, default=20261215, help="random seed (default 20261215)")
+    p.add_argument("--sims", type=positive_int, default=200, help="simulated cohorts per rater count (default 200)")
+    p.add_argument("--alpha", type=probability, default=0.05, help="significance level (default 0.05)")
+    p.add_argument("--seed", type=seed_int, default=20261215, help="random seed (default 20261215)")
 
-    p = add("figure", cmd_figure, "draw one paper figure as PDF and PNG (--list shows them)",
-            "hlstudy figure generated --char E_Uppercase --out figures/")
+
+def _output_commands(c: _Commands) -> None:
+    p = c.add("figure", cmd_figure, "draw one paper figure as PDF and PNG (--list shows them)",
+              "hlstudy figure generated --char E_Uppercase --out figures/")
     p.add_argument("name", nargs="?", metavar="NAME", help="figure name (see --list)")
     p.add_argument("--list", action="store_true", help="list the figures and what they show")
-    p.add_argument("--char", metavar="ID", help="character for trajectory figures (any spelling: E_Uppercase, e_lower)")
-    p.add_argument("--cohort", action="append", metavar="NAME",
-                   help="cohort to include (repeatable; default: every real cohort, else the simulated one)")
-    p.add_argument("--allow-mixed", action="store_true", help="allow simulated and real cohorts together")
-    p.add_argument("--participant", type=int, default=2, help="demonstration figure: participant (default 2)")
-    p.add_argument("--repetition", type=int, default=2, help="demonstration figure: repetition (default 2)")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
-
-    p = add("report", cmd_report, "regenerate every table and figure into figures/",
-            "hlstudy report --force")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: ROOT/figures)")
+    p.add_argument("--char", type=non_empty, metavar="ID",
+                   help="character for trajectory figures (any spelling: E_Uppercase, "
+                                                "e_lower)")
+    _add_cohort_options(p, json_option=False)
+    p.add_argument("--participant", type=positive_int, default=2, help="demonstration figure: participant (default 2)")
+    p.add_argument("--repetition", type=positive_int, default=2, help="demonstration figure: repetition (default 2)")
+    _add_output_options(p)
+    _add_dataset_option(p)
+    p = c.add("report", cmd_report, "regenerate every table and figure into figures/", "hlstudy report --force")
+    _add_output_options(p)
+    _add_dataset_option(p)
     p.add_argument("--force", action="store_true", help="redo every step")
-    p.add_argument("--cohort", action="append", metavar="NAME",
+    p.add_argument("--cohort", action="append", type=non_empty, metavar="NAME",
                    help="cohort to analyse (repeatable; default: every real cohort, else the simulated one)")
     p.add_argument("--allow-mixed", action="store_true", help="combine simulated and real cohorts")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand (also used to document them)."""
+    parser = _Parser(prog="hlstudy", description="Analyse a human-likeness study of robot handwriting, end to end.",
+                     epilog="Example: hlstudy data fetch --from ../shared/data/demonstrations && hlstudy report")
+    parser.add_argument("--root", help="project folder (default: $HLSTUDY_ROOT or the cwd)")
+    parser.add_argument("--data-dir", help="dataset folder (default: ROOT/demonstrations)")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an unexpected error "
+                                                             "(also HLSTUDY_DEBUG=1)")
+    commands = _Commands(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"))
+    for add_group in (_data_commands, _cohort_commands, _analysis_commands, _output_commands):
+        add_group(commands)
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``hlstudy`` console script.
+def _subparser(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argparse.ArgumentParser:
+    """The parser of the subcommand that ``args`` came from (for its error message)."""
+    current = parser
+    while True:
+        actions = [a for a in current._actions if isinstance(a, argparse._SubParsersAction)]
+        if not actions or getattr(args, actions[0].dest, None) is None:
+            return current
+        current = actions[0].choices[getattr(args, actions[0].dest)]
 
-    >>> main(["tables", "--json"])  # doctest: +SKIP
-    0
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text if len(text) <= 2000 else text[:1997] + "..."
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``hlstudy`` console script (the error boundary of the module docstring).
+
+    >>> main(["cohort", "add", "missing.csv", "--name", "x", "--raw-min", "0", "--raw-max", "1"])
+    2
     """
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if getattr(args, "json", False) and getattr(args, "out", None):
+            _subparser(parser, args).error("--json prints the results, --out writes them: choose one")
+    except SystemExit as exit_:  # --help, or a usage error already printed on one line
+        return int(exit_.code or 0)
+    debug = args.debug or os.environ.get("HLSTUDY_DEBUG", "") not in ("", "0")
     try:
         return int(args.handler(args, _paths(args)))
     except HlstudyError as exc:
-        print(f"hlstudy: error: {exc}", file=sys.stderr)
-        return 2
+        print(f"hlstudy: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        print("hlstudy: interrupted (every file is written whole or not at all)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # The reader went away (| head): say nothing, and keep Python from complaining at exit.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
+    except OSError as exc:
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        print(f"hlstudy: error: {where}{exc.strerror or _one_line(exc)}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except Exception as exc:  # noqa: BLE001 - the one place that turns a bug into a summary
+        if debug:
+            import traceback
+
+            traceback.print_exc(file=sys.stderr)
+        hint = "" if debug else " (run with --debug for the traceback)"
+        print(f"hlstudy: internal error: {type(exc).__name__}: {_one_line(exc)}{hint}; please report it",
+              file=sys.stderr)
+        return EXIT_INTERNAL_ERROR
 
 
 if __name__ == "__main__":  # pragma: no cover

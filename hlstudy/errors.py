@@ -39,5 +39,23 @@ class InputFileError(HlstudyError, ValueError):
         super().__init__(f"{', '.join(where)}: {message}")
 
 
+def plain(value: object) -> str:
+    """A value as a message shows it: numbers plainly (``728``, ``0.5``), text quoted.
+
+    >>> import numpy as np
+    >>> plain(np.float64(728.0)), plain(np.int64(3)), plain("abc"), plain(0.1 + 0.2)
+    ('728', '3', "'abc'", '0.3')
+    """
+    import numbers
+
+    if isinstance(value, bool):
+        return str(value)
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        return f"{float(value):.6g}"
+    return repr(str(value))
+
+
 class DatasetError(HlstudyError):
     """The demonstration dataset is missing, incomplete or does not match its manifest."""

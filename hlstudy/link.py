@@ -253,8 +253,9 @@ def link_study(paths, cohorts: list[str] | None = None, allow_mixed: bool = Fals
     from hlstudy.kinematics.features import feature_tables, generated_feature_table
 
     study = load_study(paths, cohorts, allow_mixed=allow_mixed)
+    trajectories = load_generated(Path(generated_dir or paths.generated))  # a bad folder fails before any work
     human, _ = feature_tables(load_demonstrations(paths.human))
-    generated, _ = generated_feature_table(load_generated(Path(generated_dir or paths.generated)), human)
+    generated, _ = generated_feature_table(trajectories, human)
     result = link_features(study.ratings, generated, simulated=study.simulated, cohorts=study.cohorts,
                            draws=draws, seed=seed)
     means = study.ratings.assign(char_id=study.ratings["char_id"].astype(str)).groupby("char_id")["score"].mean()
@@ -265,18 +266,16 @@ def link_study(paths, cohorts: list[str] | None = None, allow_mixed: bool = Fals
 
 def write_link_outputs(result: LinkResult, per_character: pd.DataFrame, out: str | Path) -> list[Path]:
     """Tables, ``link.json``, the forest plot and the scatter of the top features into ``out``."""
-    import json
-
     from hlstudy.figures.link import forest_figure, scatter_figure
     from hlstudy.figures.style import save_figure
+    from hlstudy.outputs import OutputFolder
     from hlstudy.tables import write_tables
 
-    out = Path(out)
-    written = write_tables(link_tables(result), out)
-    target = out / "link.json"
-    target.write_text(json.dumps(link_json(result), indent=2) + "\n")
-    written.append(target)
-    written += save_figure(forest_figure(result.table, result.simulated), out, "link_forest")
+    folder = OutputFolder.of(out)
+    written = write_tables(link_tables(result), folder)
+    written.append(folder.write_json("link.json", link_json(result)))
+    written += save_figure(forest_figure(result.table, result.simulated), folder, "link_forest")
     top = list(result.table.dropna(subset=["p"]).sort_values("p").index[:3])
-    written += save_figure(scatter_figure(per_character, top, result.table, result.simulated), out, "link_scatter")
+    written += save_figure(scatter_figure(per_character, top, result.table, result.simulated), folder,
+                           "link_scatter")
     return written

@@ -88,24 +88,31 @@ def render_latex(table: Table) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_table(table: Table, folder: str | Path) -> list[Path]:
-    """Write ``<name>.csv`` (unrounded values), ``<name>.md`` and ``<name>.tex``.
+def write_table(table: Table, folder) -> list[Path]:
+    """Write ``<name>.csv`` (unrounded values), ``<name>.md`` and ``<name>.tex`` atomically
+    into ``folder`` (a path or an :class:`hlstudy.outputs.OutputFolder`).
 
     A simulated table's CSV gets a first column ``data`` = ``SIMULATED`` so the mark
-    survives any spreadsheet.  Returns the paths written.
+    survives any spreadsheet; on a modified dataset every form says MODIFIED DATASET too.
+    Returns the paths written.
     """
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    from dataclasses import replace
+
+    from hlstudy.outputs import MODIFIED_MARK, OutputFolder
+
+    out = OutputFolder.of(folder)
     values = table.values.reset_index() if table.values.index.name else table.values.copy()
     if table.simulated:
         values.insert(0, "data", SIMULATED_MARK)
-    paths = [folder / f"{table.name}.{ext}" for ext in ("csv", "md", "tex")]
-    values.to_csv(paths[0], index=False, float_format="%.10g", lineterminator="\n")
-    paths[1].write_text(render_markdown(table))
-    paths[2].write_text(render_latex(table))
-    return paths
+    shown = replace(table, caption=f"{MODIFIED_MARK}. {table.caption}") if out.modified_dataset else table
+    return [out.write_csv(f"{table.name}.csv", values, index=False, float_format="%.10g"),
+            out.write_text(f"{table.name}.md", render_markdown(shown)),
+            out.write_text(f"{table.name}.tex", render_latex(shown))]
 
 
-def write_tables(tables: list[Table], folder: str | Path) -> list[Path]:
+def write_tables(tables: list[Table], folder) -> list[Path]:
     """:func:`write_table` for each table; all paths written, in order."""
-    return [path for table in tables for path in write_table(table, folder)]
+    from hlstudy.outputs import OutputFolder
+
+    out = OutputFolder.of(folder)
+    return [path for table in tables for path in write_table(table, out)]

@@ -48,7 +48,7 @@ def _small_dataset(tmp_path: Path) -> tuple[Path, dict[str, str]]:
 @pytest.mark.parametrize("damage, expected", [
     ("missing", "1 missing: human/A_Uppercase.csv"),
     ("extra", "1 extra: human/B_Uppercase.csv"),
-    ("altered", "1 altered (checksum differs): human/A_Uppercase.csv"),
+    ("altered", "1 altered or truncated (checksum differs): human/A_Uppercase.csv"),
 ])
 def test_bad_source_is_refused_and_nothing_written(tmp_path, damage, expected):
     src, manifest = _small_dataset(tmp_path)

@@ -105,5 +105,6 @@ def test_describe_json_is_marked_simulated(capsys):
 def test_describe_tables_say_simulated(tmp_path):
     assert main(["--root", str(REPO), "ratings", "describe", "--out", str(tmp_path)]) == 0
     for path in tmp_path.iterdir():
-        text = path.read_text()
-        assert "SIMULATED" in text, path.name
+        if path.name.startswith("."):  # hlstudy's record of what it wrote there
+            continue
+        assert "SIMULATED" in path.read_text(), path.name

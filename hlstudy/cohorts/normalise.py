@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hlstudy.errors import plain
+
 
 class SliderRangeError(ValueError):
     """Raw values outside the slider range; ``positions`` are their 0-based indices."""
@@ -44,7 +46,7 @@ def normalise_slider(raw: np.ndarray | list[float], raw_min: float, raw_max: flo
     if outside.size and not clip:
         raise SliderRangeError(
             f"{outside.size} value(s) outside the slider range [{raw_min}, {raw_max}], first "
-            f"{values[outside[0]]!r}; pass clip to clip them to the range", outside)
+            f"{plain(values[outside[0]])}; pass clip to clip them to the range", outside)
     clipped = np.clip(values, raw_min, raw_max)
     # Divide first: (raw - min) / (max - min) <= 1 exactly in IEEE arithmetic, so scores
     # never leave [0, 100] by a rounding ulp.

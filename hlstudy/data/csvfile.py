@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hlstudy.errors import InputFileError
+from hlstudy.errors import InputFileError, plain
 
 
 def read_numeric_csv(
@@ -48,7 +48,7 @@ def read_numeric_csv(
             coerced = pd.to_numeric(values, errors="coerce")
             bad = int(np.flatnonzero(coerced.isna().to_numpy())[0])
             raise InputFileError(
-                path, f"not a number: {values.iloc[bad]!r}", row=bad + 1, column=column
+                path, f"not a number: {plain(values.iloc[bad])}", row=bad + 1, column=column
             )
         finite = np.isfinite(values.to_numpy(dtype=float))
         if not finite.all():
@@ -57,13 +57,13 @@ def read_numeric_csv(
         if column in nonnegative and (values < 0).any():
             bad = int(np.flatnonzero((values < 0).to_numpy())[0])
             raise InputFileError(
-                path, f"negative value {values.iloc[bad]!r} (must be >= 0)", row=bad + 1,
+                path, f"negative value {plain(values.iloc[bad])} (must be >= 0)", row=bad + 1,
                 column=column,
             )
         if column in integer and (values != np.round(values)).any():
             bad = int(np.flatnonzero((values != np.round(values)).to_numpy())[0])
             raise InputFileError(
-                path, f"not a whole number: {values.iloc[bad]!r}", row=bad + 1, column=column
+                path, f"not a whole number: {plain(values.iloc[bad])}", row=bad + 1, column=column
             )
     for column in text:
         empty = frame[column].isna().to_numpy()

@@ -86,6 +86,7 @@ class VerifyResult:
                              ("altered (checksum differs)", self.altered)):
             if names:
                 shown = ", ".join(names[:10]) + (f" (+{len(names) - 10} more)" if len(names) > 10 else "")
+                label = "altered or truncated (checksum differs)" if label.startswith("altered") else label
                 lines.append(f"{len(names)} {label}: {shown}")
         return "; ".join(lines) if lines else f"all {self.n_checked} files verified"
 
@@ -114,6 +115,34 @@ def verify_dataset(folder: str | Path, manifest: dict[str, str] | None = None) -
         sorted(name for name in set(manifest) & present if sha256_of(folder / name) != manifest[name])
     )
     return VerifyResult(missing, extra, altered, n_checked=len(set(manifest) & present))
+
+
+@dataclass(frozen=True)
+class DatasetState:
+    """Whether the demonstration files are the published ones; ``problems`` says how not."""
+
+    modified: bool = False
+    problems: str = ""
+
+
+def dataset_state(paths, allow_modified: bool = False) -> DatasetState:
+    """Check a project's ``demonstrations/`` against the manifest before anything is
+    computed from it (about 10 MB read); a missing, extra, truncated or altered file is a
+    :class:`~hlstudy.errors.DatasetError` that lists them, unless ``allow_modified``
+    (every output is then marked MODIFIED DATASET).
+
+    >>> from hlstudy.paths import ProjectPaths
+    >>> dataset_state(ProjectPaths.discover()).modified
+    False
+    """
+    result = verify_dataset(paths.demonstrations)
+    if result.ok:
+        return DatasetState()
+    if not allow_modified:
+        raise DatasetError(f"{paths.demonstrations} is not the published dataset: {result.describe()}. Run "
+                           "`hlstudy data fetch --force` to restore it, or pass --allow-modified-data to analyse "
+                           "it anyway (every output then says MODIFIED DATASET)")
+    return DatasetState(True, result.describe())
 
 
 def _require_ok(result: VerifyResult, where: str) -> None:
@@ -188,6 +217,11 @@ def fetch_dataset(
     destination = Path(destination)
     manifest = read_manifest() if manifest is None else manifest
     source_dir = source_dir or os.environ.get("HLSTUDY_DATA_FROM") or None
+    if source_dir:
+        missing = [sub for sub in DATASET_FOLDERS if not (Path(source_dir) / sub).is_dir()]
+        if missing:
+            raise DatasetError(f"{source_dir}: no folder {' and no folder '.join(f'{m}/' for m in missing)} (the "
+                               "dataset to copy needs human/ and generated/)")
     if not force and verify_dataset(destination, manifest).ok:
         return f"dataset already present in {destination}; all {len(manifest)} files verified"
     destination.parent.mkdir(parents=True, exist_ok=True)

@@ -27,7 +27,7 @@ import pandas as pd
 from hlstudy.characters import char_id_categorical, get_character
 from hlstudy.data.csvfile import read_numeric_csv
 from hlstudy.data.demonstrations import character_from_filename, list_character_files
-from hlstudy.errors import InputFileError
+from hlstudy.errors import InputFileError, plain
 
 GENERATED_PREFIX = "RL_"
 GENERATED_COLUMNS = ("Character", "x (mm)", "y (mm)", "Force (N)", "Time (s)", "Contact (Yes/No)")
@@ -57,6 +57,14 @@ def read_generated_file(path: str | Path) -> pd.DataFrame:
         raise InputFileError(
             path, f"contact must be Yes or No, found {contact_text.iloc[bad[0]]!r}",
             row=int(bad[0]) + 1, column="Contact (Yes/No)",
+        )
+    times = raw["Time (s)"].to_numpy(dtype=float)
+    back = np.flatnonzero(np.diff(times) <= 0)
+    if back.size:
+        i = int(back[0]) + 1
+        raise InputFileError(
+            path, f"the clock does not increase: {plain(times[i])} s after {plain(times[i - 1])} s (a generated "
+            "trajectory is sampled on one increasing clock)", row=i + 1, column="Time (s)",
         )
     character = get_character(char_id)
     return pd.DataFrame(

@@ -41,6 +41,7 @@ class FigureSpec:
     build: Callable[[ProjectPaths, FigureRequest], Rendered]
     default_char: str | None = None
     needs_questionnaire: bool = False
+    reads_dataset: bool = False
 
 
 def _study(paths: ProjectPaths, request: FigureRequest):
@@ -121,10 +122,11 @@ def _output(paths: ProjectPaths, request: FigureRequest) -> Rendered:
 FIGURES: dict[str, FigureSpec] = {spec.name: spec for spec in (
     FigureSpec("boxplot", "Fig. 6: scores of all 52 characters (box + raw points)", _boxplot),
     FigureSpec("demonstration", "Fig. 3: a human trajectory, force as colour, 2-D and 3-D",
-               _demonstration, "B_Uppercase"),
+               _demonstration, "B_Uppercase", reads_dataset=True),
     FigureSpec("generated", "Fig. 4: generated trajectory over its training demonstrations",
-               _generated, "E_Uppercase"),
-    FigureSpec("output", "Fig. 5: 100 Hz output trajectory, pen-up samples grey", _output, "E_Uppercase"),
+               _generated, "E_Uppercase", reads_dataset=True),
+    FigureSpec("output", "Fig. 5: 100 Hz output trajectory, pen-up samples grey", _output, "E_Uppercase",
+               reads_dataset=True),
     FigureSpec("likert", "Tables III-IV: Likert items as diverging stacked bars", _likert, needs_questionnaire=True),
     FigureSpec("cases", "scores per case as a raincloud", _cases),
 )}

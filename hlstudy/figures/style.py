@@ -79,29 +79,42 @@ def mark_simulated(fig: Figure, simulated: bool) -> None:
                        "linewidth": 0.6})
 
 
-def save_figure(fig: Figure, out: str | Path, stem: str) -> list[Path]:
-    """Write ``<stem>.pdf`` (vector) and ``<stem>.png`` (300 dpi) and return both paths.
+def save_figure(fig: Figure, out, stem: str) -> list[Path]:
+    """Write ``<stem>.pdf`` (vector) and ``<stem>.png`` (300 dpi) atomically into ``out`` (a
+    path or an :class:`hlstudy.outputs.OutputFolder`) and return both paths.
 
     Time stamps and software strings are left out of the files so that the same figure
     gives the same bytes on every run.  A figure marked SIMULATED also says so in the PDF's
-    Subject and the PNG's Description.
+    Subject and the PNG's Description; on a modified dataset the figure is stamped
+    MODIFIED DATASET as well.
 
     >>> save_figure(Figure(), "/tmp", "empty")  # doctest: +SKIP
     [PosixPath('/tmp/empty.pdf'), PosixPath('/tmp/empty.png')]
     """
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    pdf, png = out / f"{stem}.pdf", out / f"{stem}.png"
+    import io
+
+    from hlstudy.outputs import MODIFIED_MARK, OutputFolder
+
+    folder = OutputFolder.of(out)
     pdf_meta: dict[str, str | None] = {"CreationDate": None, "Producer": None, "Creator": None}
     png_meta: dict[str, str | None] = {"Software": None}
+    marks = []
     if is_marked_simulated(fig):
-        # The mark travels in the files' metadata too, so it survives cropping the image.
-        pdf_meta["Subject"] = SIMULATED_TEXT
-        png_meta["Description"] = SIMULATED_TEXT
+        marks.append(SIMULATED_TEXT)
+    if folder.modified_dataset:
+        fig.text(0.005, 0.995, MODIFIED_MARK, ha="left", va="top", fontsize=7, fontweight="bold",
+                 color="#B00020", gid="modified-dataset-mark")
+        marks.append(MODIFIED_MARK)
+    if marks:
+        # The marks travel in the files' metadata too, so they survive cropping the image.
+        pdf_meta["Subject"] = png_meta["Description"] = "; ".join(marks)
+    written = []
     with paper_style():
-        fig.savefig(pdf, metadata=pdf_meta)
-        fig.savefig(png, metadata=png_meta)
-    return [pdf, png]
+        for suffix, meta in (("pdf", pdf_meta), ("png", png_meta)):
+            buffer = io.BytesIO()
+            fig.savefig(buffer, format=suffix, metadata=meta)
+            written.append(folder.write_bytes(f"{stem}.{suffix}", buffer.getvalue()))
+    return written
 
 
 def is_marked_simulated(fig: Figure) -> bool:

@@ -10,13 +10,22 @@ Aggregation over strokes: smoothness (``ldlj``, ``sparc``) is the mean over stro
 weighted by stroke duration, since a long stroke is more of the movement than a dot;
 ``speed_peaks_per_stroke`` is the total number of speed peaks over the number of strokes;
 the power law is fitted once on the pooled usable samples of all strokes (and per stroke
-in the stroke table).  Strokes too short to filter (under 4 samples at 100 Hz) count for
-the basic features only.
+in the stroke table).  Strokes too short to filter (under 5 samples at 100 Hz: the cubic
+Savitzky-Golay filter needs a window of 5) count for the basic features only.
+
+Still strokes.  A pen-down stroke whose x and y each stay within ``STILL_EXTENT_MM``
+(0.077 mm, one screen pixel: the dataset's positions step in 0.076-0.077 mm) does not move
+above the data's resolution: the dot of an i or j, a pen resting before it starts.  Its
+"speed" is filter round-off (about 1e-13 mm/s) or pixel jitter, so it has no smoothness
+and no power law (NaN, ``smoothness_reason`` / ``powerlaw_reason`` say so); it is left out
+of the trajectory's smoothness means, pooled power-law fit, peak speed and speed peaks,
+and counted in ``n_still_strokes``.  In the 3,142 human demonstrations 71 strokes are
+still (41 of them never move at all); in the generated set the dots of i and j.
+A speed profile without measurable jerk (constant speed) has NaN LDLJ, with its reason.
 """
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -27,11 +36,15 @@ from scipy.signal import find_peaks
 from hlstudy.characters import char_id_categorical
 from hlstudy.data.demonstrations import TRAJECTORY_KEYS, continuous_time
 from hlstudy.kinematics.derivatives import DEFAULT_WINDOW_S, stroke_kinematics
-from hlstudy.kinematics.powerlaw import curvature, fit_power_law, usable_samples
+from hlstudy.kinematics.powerlaw import PowerLawFit, curvature, fit_power_law, usable_samples
 from hlstudy.kinematics.smoothness import ldlj, sparc
 from hlstudy.kinematics.strokes import contact_stroke_index, human_stroke_index
 
 SPEED_PEAK_PROMINENCE = 0.10  # of the stroke's peak speed: smaller bumps are pixel noise
+STILL_EXTENT_MM = 0.077  # one screen pixel of the demonstration touchscreen
+TOO_SHORT = "stroke too short to filter (under 5 samples at 100 Hz)"
+STILL = "still stroke: no movement above the 0.077 mm screen resolution"
+CONSTANT_SPEED = "constant speed: no jerk to measure"
 
 FEATURE_DICTIONARY: dict[str, tuple[str, str]] = {
     "char_id": ("-", "character id (A_Uppercase ... Z_Lowercase)"),
@@ -58,14 +71,36 @@ FEATURE_DICTIONARY: dict[str, tuple[str, str]] = {
     "force_var_n2": ("N^2", "variance (ddof 1) of force over pen-down samples"),
     "force_cv": ("-", "coefficient of variation of force (sd / mean) over pen-down samples"),
     "force_speed_r": ("-", "Pearson correlation of force with filtered speed on the 100 Hz clock"),
-    # columns of the per-stroke tables only (the other stroke columns share the names above)
-    "stroke": ("-", "stroke number within the trajectory, 0-based, in time order"),
-    "n_samples_100hz": ("-", "samples of the stroke on the uniform 100 Hz clock (0: too short to filter)"),
-    "speed_peaks": ("-", "speed maxima of the stroke with prominence >= 10 % of its peak speed"),
+    "n_still_strokes": ("-", "pen-down strokes that stay within 0.077 mm (one screen pixel): no smoothness, no power "
+                             "law, left out of the aggregates"),
+    "smoothness_reason": ("-", "why ldlj / sparc are NaN (empty when they are usable)"),
 }
-STROKE_COLUMNS = ("stroke", "duration_s", "path_length_mm", "n_samples_100hz", "peak_speed_mm_s",
-                  "speed_peaks", "ldlj", "sparc", "powerlaw_beta", "powerlaw_k", "powerlaw_r2", "powerlaw_ci_low",
-                  "powerlaw_ci_high", "powerlaw_n", "powerlaw_reason")
+# The per-stroke tables: their own wording, one stroke at a time.
+STROKE_DICTIONARY: dict[str, tuple[str, str]] = {
+    "char_id": FEATURE_DICTIONARY["char_id"],
+    "participant": FEATURE_DICTIONARY["participant"],
+    "repetition": FEATURE_DICTIONARY["repetition"],
+    "stroke": ("-", "stroke number within the trajectory, 0-based, in time order"),
+    "duration_s": ("s", "last minus first time stamp of the stroke"),
+    "path_length_mm": ("mm", "sum of the stroke's sample-to-sample steps"),
+    "n_samples_100hz": ("-", "samples of the stroke on the uniform 100 Hz clock (0: too short to filter)"),
+    "still": ("-", "True if x and y stay within 0.077 mm (one screen pixel): the stroke does not move"),
+    "peak_speed_mm_s": ("mm/s", "maximum filtered tangential speed of the stroke"),
+    "speed_peaks": ("-", "speed maxima of the stroke with prominence >= 10 % of its peak speed"),
+    "ldlj": ("-", "log dimensionless jerk of the stroke's speed profile (larger = smoother)"),
+    "sparc": ("-", "spectral arc length of the stroke's speed profile (pad 4, 10 Hz, 0.05)"),
+    "smoothness_reason": ("-", "why the stroke's ldlj / sparc are NaN (empty when usable)"),
+    "powerlaw_beta": ("-", "exponent beta of ln v = ln k + beta ln C over the stroke's usable samples"),
+    "powerlaw_k": ("mm/s mm^beta", "gain k of the stroke's power-law fit"),
+    "powerlaw_r2": ("-", "R^2 of the stroke's power-law fit"),
+    "powerlaw_ci_low": ("-", "95 % OLS t interval of the stroke's beta, lower end"),
+    "powerlaw_ci_high": ("-", "95 % OLS t interval of the stroke's beta, upper end"),
+    "powerlaw_n": ("-", "samples of the stroke used by its power-law fit"),
+    "powerlaw_reason": ("-", "why the stroke's fit is NaN (empty when usable)"),
+}
+STROKE_COLUMNS = ("stroke", "duration_s", "path_length_mm", "n_samples_100hz", "still", "peak_speed_mm_s",
+                  "speed_peaks", "ldlj", "sparc", "smoothness_reason", "powerlaw_beta", "powerlaw_k", "powerlaw_r2",
+                  "powerlaw_ci_low", "powerlaw_ci_high", "powerlaw_n", "powerlaw_reason")
 # Features that describe the movement (the link analysis tests these; ids and counts are not).
 MOVEMENT_FEATURES = ("duration_s", "n_strokes", "path_length_mm", "contact_share", "mean_speed_mm_s",
                      "peak_speed_mm_s", "speed_peaks_per_stroke", "ldlj", "sparc", "powerlaw_beta",
@@ -78,46 +113,71 @@ def _weighted(values: list[float], weights: list[float]) -> float:
     return float(np.sum(v[ok] * w[ok]) / np.sum(w[ok])) if ok.any() and w[ok].sum() > 0 else float("nan")
 
 
+def _is_still(x: np.ndarray, y: np.ndarray) -> bool:
+    # A hair above one pixel, so that a 0.077 mm step read back from the CSV still counts.
+    return bool(np.ptp(x) <= STILL_EXTENT_MM + 1e-9 and np.ptp(y) <= STILL_EXTENT_MM + 1e-9)
+
+
+def _stroke_row(s: int, duration: float, path: float) -> dict:
+    return {"stroke": int(s), "duration_s": duration, "path_length_mm": path, "n_samples_100hz": 0,
+            "still": False, "peak_speed_mm_s": np.nan, "speed_peaks": 0, "ldlj": np.nan, "sparc": np.nan,
+            "smoothness_reason": TOO_SHORT, "powerlaw_beta": np.nan, "powerlaw_k": np.nan, "powerlaw_r2": np.nan,
+            "powerlaw_ci_low": np.nan, "powerlaw_ci_high": np.nan, "powerlaw_n": 0, "powerlaw_reason": TOO_SHORT}
+
+
+def _smoothness_reason(rows: list[dict]) -> str:
+    """Why a trajectory's duration-weighted smoothness is NaN (empty when it is not)."""
+    if any(np.isfinite(r["ldlj"]) or np.isfinite(r["sparc"]) for r in rows):
+        return ""
+    reasons = sorted({r["smoothness_reason"] for r in rows if r["smoothness_reason"]})
+    return "; ".join(reasons) or "no stroke could be filtered"
+
+
 def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, stroke: np.ndarray,
                     uniform: bool, window_s: float) -> tuple[dict, list[dict]]:
     steps = np.hypot(np.diff(x), np.diff(y))
     within = (stroke[1:] == stroke[:-1]) & (stroke[1:] >= 0)
     rows: list[dict] = []
     pooled_v, pooled_c, force_all, speed_all = [], [], [], []
-    peak_speed, total_peaks = 0.0, 0
+    peak_speed, total_peaks, n_moving = 0.0, 0, 0
     down_time = 0.0
     for s in np.unique(stroke[stroke >= 0]):
         idx = np.flatnonzero(stroke == s)
         duration = float(t[idx[-1]] - t[idx[0]])
         down_time += duration
-        row = {"stroke": int(s), "duration_s": duration,
-               "path_length_mm": float(steps[idx[:-1]].sum()) if idx.size > 1 else 0.0,
-               "n_samples_100hz": 0, "peak_speed_mm_s": np.nan, "speed_peaks": 0, "ldlj": np.nan,
-               "sparc": np.nan, "powerlaw_beta": np.nan, "powerlaw_k": np.nan, "powerlaw_r2": np.nan,
-               "powerlaw_ci_low": np.nan, "powerlaw_ci_high": np.nan, "powerlaw_n": 0,
-               "powerlaw_reason": "stroke too short to filter"}
+        row = _stroke_row(s, duration, float(steps[idx[:-1]].sum()) if idx.size > 1 else 0.0)
+        rows.append(row)
+        if _is_still(x[idx], y[idx]):
+            row.update(still=True, smoothness_reason=STILL, powerlaw_reason=STILL)
+            continue
+        n_moving += 1
         kin = stroke_kinematics(t[idx], x[idx], y[idx], f[idx], window_s=window_s, uniform=uniform) \
             if idx.size > 1 else None
-        if kin is not None:
-            speed = kin.speed
-            curv = curvature(kin.vx, kin.vy, kin.ax, kin.ay)
-            keep = usable_samples(speed, curv, kin.fs)
-            fit = fit_power_law(speed[keep], curv[keep])
-            peaks, _ = find_peaks(speed, prominence=SPEED_PEAK_PROMINENCE * speed.max())
-            row.update(n_samples_100hz=int(speed.size), peak_speed_mm_s=float(speed.max()), speed_peaks=int(peaks.size),
-                       ldlj=ldlj(speed, kin.fs), sparc=sparc(speed, kin.fs), powerlaw_beta=fit.beta,
-                       powerlaw_k=fit.k, powerlaw_r2=fit.r2, powerlaw_ci_low=fit.ci95[0], powerlaw_ci_high=fit.ci95[1],
-                       powerlaw_n=fit.n, powerlaw_reason=fit.reason)
-            pooled_v.append(speed[keep])
-            pooled_c.append(curv[keep])
-            force_all.append(kin.force)
-            speed_all.append(speed)
-            peak_speed = max(peak_speed, float(speed.max()))
-            total_peaks += int(peaks.size)
-        rows.append(row)
+        if kin is None:
+            continue
+        speed = kin.speed
+        curv = curvature(kin.vx, kin.vy, kin.ax, kin.ay)
+        keep = usable_samples(speed, curv, kin.fs)
+        fit = fit_power_law(speed[keep], curv[keep])
+        peaks, _ = find_peaks(speed, prominence=SPEED_PEAK_PROMINENCE * speed.max())
+        stroke_ldlj = ldlj(speed, kin.fs)
+        row.update(n_samples_100hz=int(speed.size), peak_speed_mm_s=float(speed.max()), speed_peaks=int(peaks.size),
+                   ldlj=stroke_ldlj, sparc=sparc(speed, kin.fs),
+                   smoothness_reason="" if np.isfinite(stroke_ldlj) else CONSTANT_SPEED, powerlaw_beta=fit.beta,
+                   powerlaw_k=fit.k, powerlaw_r2=fit.r2, powerlaw_ci_low=fit.ci95[0], powerlaw_ci_high=fit.ci95[1],
+                   powerlaw_n=fit.n, powerlaw_reason=fit.reason)
+        pooled_v.append(speed[keep])
+        pooled_c.append(curv[keep])
+        force_all.append(kin.force)
+        speed_all.append(speed)
+        peak_speed = max(peak_speed, float(speed.max()))
+        total_peaks += int(peaks.size)
     n_strokes = len(rows)
-    pooled = fit_power_law(np.concatenate(pooled_v) if pooled_v else np.zeros(0),
-                           np.concatenate(pooled_c) if pooled_c else np.zeros(0))
+    n_still = sum(r["still"] for r in rows)
+    if pooled_v:
+        pooled = fit_power_law(np.concatenate(pooled_v), np.concatenate(pooled_c))
+    else:
+        pooled = PowerLawFit.unusable(0, STILL if n_still == n_strokes and n_strokes else TOO_SHORT)
     down = stroke >= 0
     force = f[down]
     duration = float(t[-1] - t[0])
@@ -130,14 +190,16 @@ def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, 
     features = {
         "duration_s": duration,
         "n_strokes": n_strokes,
+        "n_still_strokes": n_still,
         "path_length_mm": path_down,
         "path_length_with_lifts_mm": float(steps.sum()),
         "contact_share": float(down.mean()) if uniform else (down_time / duration if duration > 0 else np.nan),
         "mean_speed_mm_s": path_down / down_time if down_time > 0 else np.nan,
         "peak_speed_mm_s": peak_speed if speed_all else np.nan,
-        "speed_peaks_per_stroke": total_peaks / n_strokes if n_strokes else np.nan,
+        "speed_peaks_per_stroke": total_peaks / n_moving if n_moving else np.nan,
         "ldlj": _weighted([row["ldlj"] for row in rows], weights),
         "sparc": _weighted([row["sparc"] for row in rows], weights),
+        "smoothness_reason": _smoothness_reason(rows),
         "powerlaw_beta": pooled.beta, "powerlaw_k": pooled.k, "powerlaw_r2": pooled.r2,
         "powerlaw_ci_low": pooled.ci95[0], "powerlaw_ci_high": pooled.ci95[1],
         "powerlaw_n": pooled.n, "powerlaw_reason": pooled.reason,
@@ -174,6 +236,13 @@ def feature_tables(frame: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S,
     """
     generated = "contact" in frame.columns
     key_names = ["char_id"] if generated else TRAJECTORY_KEYS
+    for column in ("t_s", "x_mm", "y_mm", "force_n"):
+        if column not in frame.columns:
+            raise ValueError(f"the frame has no {column!r} column (a tidy demonstration or generated frame)")
+        values = pd.to_numeric(frame[column], errors="coerce").to_numpy(dtype=float)
+        if not np.isfinite(values).all():
+            row = int(np.flatnonzero(~np.isfinite(values))[0])
+            raise ValueError(f"column {column!r} is NaN or not a number at row {row} (of the frame)")
     items = _trajectories(frame)
     if progress:
         from tqdm.auto import tqdm
@@ -204,17 +273,26 @@ def trajectory_features(frame: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S,
     return feature_tables(frame, window_s, progress)[0]
 
 
-def dictionary_frame(columns: Iterable[str]) -> pd.DataFrame:
-    """The column dictionary (column, unit, definition) of a feature table's columns."""
-    rows = [(c, *FEATURE_DICTIONARY[c]) for c in columns if c in FEATURE_DICTIONARY]
-    rows += [(c, *FEATURE_DICTIONARY[c.removesuffix("_percentile").removesuffix("_robust_z")][:1],
-              "percentile among the character's human demonstrations" if c.endswith("_percentile")
-              else "robust z among the character's human demonstrations: (value - median) / (1.4826 MAD)")
+def dictionary_frame(columns: Iterable[str], stroke_columns: Iterable[str] = ()) -> pd.DataFrame:
+    """The column dictionary (table, column, unit, definition) of the trajectory table's
+    ``columns`` and the stroke table's ``stroke_columns``.
+
+    >>> dictionary_frame(["ldlj_percentile", "ldlj_robust_z"])["unit"].tolist()
+    ['%', '-']
+    """
+    columns, stroke_columns = list(columns), list(stroke_columns)
+    rows = [("trajectory", c, *FEATURE_DICTIONARY[c]) for c in columns if c in FEATURE_DICTIONARY]
+    rows += [("trajectory", c, "%" if c.endswith("_percentile") else "-",
+              f"percentile (0-100) of {c.removesuffix('_percentile')} among the character's human demonstrations"
+              if c.endswith("_percentile") else
+              f"robust z of {c.removesuffix('_robust_z')} among the character's human demonstrations: "
+              "(value - median) / (1.4826 MAD), dimensionless")
              for c in columns if c.endswith(("_percentile", "_robust_z"))]
     if "humanlike_distance" in columns:
-        rows.append(("humanlike_distance", "-", "Mahalanobis distance of the robust z vector (Ledoit-Wolf covariance "
-                                                "of the human demonstrations' robust z vectors)"))
-    return pd.DataFrame(rows, columns=["column", "unit", "definition"])
+        rows.append(("trajectory", "humanlike_distance", "-", "Mahalanobis distance of the robust z vector "
+                     "(Ledoit-Wolf covariance of the human demonstrations' robust z vectors)"))
+    rows += [("stroke", c, *STROKE_DICTIONARY[c]) for c in stroke_columns if c in STROKE_DICTIONARY]
+    return pd.DataFrame(rows, columns=["table", "column", "unit", "definition"])
 
 
 DISTANCE_FEATURES = ("duration_s", "path_length_mm", "mean_speed_mm_s", "peak_speed_mm_s", "speed_peaks_per_stroke",
@@ -246,8 +324,11 @@ def humanlike_distance(generated: pd.DataFrame, human: pd.DataFrame,
         z_gen = (value[list(features)].astype(float) - median) / mad
         row = {"char_id": char_id}
         for f in features:
-            row[f"{f}_percentile"] = float(percentileofscore(demos[f].dropna(), value[f], kind="mean"))
-            row[f"{f}_robust_z"] = float(z_gen[f])
+            # A NaN feature (a still or constant-speed profile) has no place among the humans'.
+            known = np.isfinite(float(value[f])) and demos[f].notna().any()
+            row[f"{f}_percentile"] = (float(percentileofscore(demos[f].dropna(), value[f], kind="mean")) if known
+                                      else float("nan"))
+            row[f"{f}_robust_z"] = float(z_gen[f]) if known else float("nan")
         z_demos = ((demos - median) / mad).dropna()
         cov = LedoitWolf().fit(z_demos.to_numpy()).covariance_
         diff = z_gen.to_numpy()
@@ -277,27 +358,28 @@ def write_feature_tables(human_dir: str | Path, generated_dir: str | Path, out: 
     >>> write_feature_tables("demonstrations/human", "demonstrations/generated", "figures")  # doctest: +SKIP
     """
     from hlstudy.data import load_demonstrations, load_generated
+    from hlstudy.outputs import OutputFolder
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    folder = OutputFolder.of(out)
+    trajectories = load_generated(generated_dir) if "generated" in which else None  # fail before any work
     human, human_strokes = feature_tables(load_demonstrations(human_dir), window_s, progress)
     written: list[Path] = []
     tables = {}
-    if "generated" in which:
-        tables["generated"] = generated_feature_table(load_generated(generated_dir), human, window_s)
+    if trajectories is not None:
+        tables["generated"] = generated_feature_table(trajectories, human, window_s)
     if "human" in which:
         tables["human"] = (human, human_strokes)
     columns: list[str] = []
+    stroke_columns: list[str] = []
     for kind, (traj, strokes) in tables.items():
         for name, frame in ((f"features_{kind}.csv", traj), (f"features_{kind}_strokes.csv", strokes)):
-            frame.to_csv(out / name, index=False, float_format="%.10g")
-            written.append(out / name)
-        columns += [c for c in [*traj.columns, *strokes.columns] if c not in columns]
-    dictionary = dictionary_frame(columns)
-    dictionary.to_csv(out / "features_dictionary.csv", index=False)
-    baseline = out / "powerlaw_baseline.json"
-    baseline.write_text(json.dumps(powerlaw_summary({k: v[0] for k, v in tables.items()}, window_s), indent=2) + "\n")
-    return [*written, out / "features_dictionary.csv", baseline]
+            written.append(folder.write_csv(name, frame, index=False, float_format="%.10g"))
+        columns += [c for c in traj.columns if c not in columns]
+        stroke_columns += [c for c in strokes.columns if c not in stroke_columns]
+    written.append(folder.write_csv("features_dictionary.csv", dictionary_frame(columns, stroke_columns), index=False))
+    written.append(folder.write_json("powerlaw_baseline.json",
+                                     powerlaw_summary({k: v[0] for k, v in tables.items()}, window_s)))
+    return written
 
 
 def powerlaw_summary(features: dict[str, pd.DataFrame], window_s: float = DEFAULT_WINDOW_S) -> dict:

@@ -102,14 +102,13 @@ def trajectory_csv(char_id: str, trajectory: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_trajectory(char_id: str, trajectory: pd.DataFrame, out: str | Path) -> list[Path]:
-    """Write ``RL_<id>.csv`` (published format) and ``RL_<id>_gmr_sd.csv`` into ``out``."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    main = out / f"{GENERATED_PREFIX}{char_id}.csv"
-    main.write_text(trajectory_csv(char_id, trajectory))
-    side_dir = out / "gmr_sd"
-    side_dir.mkdir(exist_ok=True)
-    side = side_dir / f"{GENERATED_PREFIX}{char_id}_gmr_sd.csv"
-    trajectory[["t_s", "x_sd_mm", "y_sd_mm", "force_sd_n"]].to_csv(side, index=False, float_format="%.5f")
+def write_trajectory(char_id: str, trajectory: pd.DataFrame, out) -> list[Path]:
+    """Write ``RL_<id>.csv`` (published format) and ``gmr_sd/RL_<id>_gmr_sd.csv`` into ``out``
+    (a path or an :class:`hlstudy.outputs.OutputFolder`)."""
+    from hlstudy.outputs import OutputFolder
+
+    folder = OutputFolder.of(out)
+    main = folder.write_text(f"{GENERATED_PREFIX}{char_id}.csv", trajectory_csv(char_id, trajectory))
+    side = folder.write_csv(f"gmr_sd/{GENERATED_PREFIX}{char_id}_gmr_sd.csv",
+                            trajectory[["t_s", "x_sd_mm", "y_sd_mm", "force_sd_n"]], index=False, float_format="%.5f")
     return [main, side]

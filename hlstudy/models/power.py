@@ -195,12 +195,14 @@ class PowerPlan:
         """Table (CSV, Markdown, LaTeX) and, unless ``figure=False``, the power-against-raters figure."""
         from hlstudy.figures.scores import power_figure
         from hlstudy.figures.style import save_figure
+        from hlstudy.outputs import OutputFolder
         from hlstudy.tables import write_tables
 
+        folder = OutputFolder.of(out)
         written = write_tables(power_tables(self.table, self.components, self.effect, self.kind, self.alpha,
-                                            self.seed, self.simulated, name), out)
+                                            self.seed, self.simulated, name), folder)
         if figure:
-            written += save_figure(power_figure({self.label: self.table}, self.simulated), out, name)
+            written += save_figure(power_figure({self.label: self.table}, self.simulated), folder, name)
         return written
 
 
@@ -217,8 +219,11 @@ def plan_power(paths, n_raters: list[int], effect: float, kind: str = "case", fe
     from hlstudy.characters import CHAR_IDS
     from hlstudy.cohorts import load_study
     from hlstudy.errors import HlstudyError
+    from hlstudy.kinematics.features import FEATURE_DICTIONARY
     from hlstudy.models import fit_rating_model
 
+    if kind == "feature" and feature and feature not in FEATURE_DICTIONARY:
+        raise HlstudyError(f"unknown feature {feature!r}; see features_dictionary.csv")
     study = load_study(paths, cohorts, allow_mixed=allow_mixed)
     components = Components.from_model(fit_rating_model(study.ratings, ["case"], simulated=study.simulated))
     covariate = None

@@ -1,0 +1,200 @@
+"""Where results are written: one object that every table, figure and file goes through.
+
+An :class:`OutputFolder`
+
+* writes each file atomically (a temporary file moved into place), so an interrupted
+  command leaves the old file or the new one;
+* refuses to write into the project's input folders (``ratings/``, ``questionnaires/``,
+  ``demonstrations/``);
+* never overwrites a file it did not write: ``.hlstudy-outputs.json`` in the folder
+  records the SHA-256 of every file written there, and a file that is not listed, or was
+  changed since, is replaced only with ``overwrite=True`` (``--overwrite``);
+* marks every output of a run on a modified dataset (``--allow-modified-data``):
+  ``MODIFIED DATASET`` in table captions and a ``dataset`` column, in figures, in JSON.
+
+Before a file is replaced its new checksum is recorded next to the old one, so a command
+killed between the two steps leaves a file that is still recognised as its own.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from collections.abc import Iterable
+from pathlib import Path
+
+import pandas as pd
+
+from hlstudy.atomic import write_bytes_atomic
+from hlstudy.errors import HlstudyError
+from hlstudy.hashing import sha256_file
+
+MANIFEST = ".hlstudy-outputs.json"
+MODIFIED_MARK = "MODIFIED DATASET"
+
+
+class OutputError(HlstudyError):
+    """An output that hlstudy will not write (a protected folder, someone else's file)."""
+
+
+def _sha256_bytes(data: bytes) -> str:
+    import hashlib
+
+    return hashlib.sha256(data).hexdigest()
+
+
+def _inside(path: Path, folder: Path) -> bool:
+    try:
+        path.relative_to(folder)
+    except ValueError:
+        return False
+    return True
+
+
+class OutputFolder:
+    """A folder that hlstudy writes results into (see the module docstring).
+
+    >>> import tempfile; folder = OutputFolder(tempfile.mkdtemp())
+    >>> folder.write_text("note.txt", "hello").name
+    'note.txt'
+    >>> folder.owns("note.txt")
+    True
+    """
+
+    def __init__(self, path: str | Path, *, overwrite: bool = False, modified_dataset: bool = False,
+                 protected: Iterable[str | Path] = (), adopt: dict[str, str] | None = None) -> None:
+        self.root = Path(path)
+        self.prefix = ""
+        self.overwrite = overwrite
+        self.modified_dataset = modified_dataset
+        resolved = self.root.resolve()
+        for folder in protected:
+            folder = Path(folder).resolve()
+            if _inside(resolved, folder) or resolved == folder:
+                raise OutputError(f"{self.root} is inside {folder}, which holds the project's inputs; write the "
+                                  "results somewhere else (e.g. --out results/)")
+        if self.root.exists() and not self.root.is_dir():
+            raise OutputError(f"{self.root} is a file, not a folder")
+        self._manifest: dict[str, dict] = self._read_manifest()
+        for name, digest in (adopt or {}).items():  # files an older hlstudy wrote before the manifest existed
+            self._manifest.setdefault(name, {"sha256": digest})
+
+    @classmethod
+    def of(cls, out: str | Path | OutputFolder) -> OutputFolder:
+        """``out`` itself if it is an :class:`OutputFolder`, else a default one at that path."""
+        return out if isinstance(out, OutputFolder) else cls(out)
+
+    @property
+    def path(self) -> Path:
+        """The folder written into (a subfolder of :attr:`root` for :meth:`subfolder` views)."""
+        return self.root / self.prefix if self.prefix else self.root
+
+    def subfolder(self, name: str) -> OutputFolder:
+        """A view that writes into ``name/`` with the same manifest, flags and checks.
+
+        >>> import tempfile; folder = OutputFolder(tempfile.mkdtemp())
+        >>> folder.subfolder("learned").write_text("a.csv", "x").parent.name
+        'learned'
+        """
+        view = object.__new__(OutputFolder)
+        view.__dict__.update(self.__dict__)
+        view.prefix = f"{self.prefix}{name.strip('/')}/"
+        return view
+
+    # ------------------------------------------------------------ ownership
+    def _read_manifest(self) -> dict[str, dict]:
+        try:
+            data = json.loads((self.root / MANIFEST).read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError):
+            return {}
+        return {str(k): v for k, v in data.get("files", {}).items() if isinstance(v, dict)}
+
+    def _save_manifest(self) -> None:
+        payload = {"written_by": "hlstudy", "files": dict(sorted(self._manifest.items()))}
+        write_bytes_atomic(self.root / MANIFEST, (json.dumps(payload, indent=1) + "\n").encode(), sync=False)
+
+    def owns(self, name: str) -> bool:
+        """True if ``name`` is absent, or is a file this folder's hlstudy wrote and nobody changed."""
+        target = self.path / name
+        if not target.exists():
+            return True
+        entry = self._manifest.get(self.prefix + name)
+        if entry is None or not target.is_file():
+            return False
+        current = sha256_file(target)
+        return current in (entry.get("sha256"), entry.get("previous"))
+
+    def _claim(self, name: str, data: bytes) -> tuple[Path, bool]:
+        """Record the new checksum before writing (beside the old one while the write is
+        under way); True if the old one must be dropped once the write is done."""
+        target = self.path / name
+        if not self.overwrite and not self.owns(name):
+            raise OutputError(f"{target} exists and was not written by hlstudy (or was changed since); pass "
+                              "--overwrite to replace it, or choose another --out")
+        new = _sha256_bytes(data)
+        previous = sha256_file(target) if target.is_file() else None
+        entry = {"sha256": new, "previous": previous if previous not in (None, new) else None}
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if self._manifest.get(self.prefix + name) != entry:
+            self._manifest[self.prefix + name] = entry
+            self._save_manifest()
+        return target, entry["previous"] is not None
+
+    # ------------------------------------------------------------ writing
+    def write_bytes(self, name: str, data: bytes) -> Path:
+        """Write ``data`` to ``name`` (a path relative to the folder) atomically."""
+        target, settle = self._claim(name, data)
+        write_bytes_atomic(target, data)
+        if settle:  # the old checksum only covered the moment of the write
+            self._manifest[self.prefix + name]["previous"] = None
+            self._save_manifest()
+        return target
+
+    def write_text(self, name: str, text: str) -> Path:
+        """:meth:`write_bytes` of UTF-8 text."""
+        return self.write_bytes(name, text.encode("utf-8"))
+
+    def write_json(self, name: str, payload: object) -> Path:
+        """JSON (indented), with ``"dataset": "MODIFIED DATASET"`` in every object on a modified dataset."""
+        return self.write_text(name, json.dumps(self.mark_json(payload), indent=2) + "\n")
+
+    def mark_json(self, payload: object) -> object:
+        """``payload`` with the dataset mark added where the dataset was modified."""
+        if not self.modified_dataset:
+            return payload
+        if isinstance(payload, dict):
+            return {"dataset": MODIFIED_MARK, **payload}
+        if isinstance(payload, list):
+            return [self.mark_json(item) for item in payload]
+        return payload
+
+    def write_csv(self, name: str, frame: pd.DataFrame, **options) -> Path:
+        """A frame as CSV (``\\n`` line ends); a ``dataset`` first column on a modified dataset."""
+        if self.modified_dataset:
+            frame = frame.copy()
+            frame.insert(0, "dataset", MODIFIED_MARK)
+        buffer = io.StringIO()
+        frame.to_csv(buffer, lineterminator="\n", **options)
+        return self.write_text(name, buffer.getvalue())
+
+    def remove(self, name: str) -> bool:
+        """Delete ``name`` if this folder's hlstudy wrote it and nobody changed it since."""
+        target = self.path / name
+        if not target.is_file() or self.prefix + name not in self._manifest or not self.owns(name):
+            return False
+        target.unlink()
+        del self._manifest[self.prefix + name]
+        self._save_manifest()
+        return True
+
+    def relative(self, path: str | Path) -> str:
+        """``path`` relative to the root folder (as the manifest names it)."""
+        return Path(path).resolve().relative_to(self.root.resolve()).as_posix()
+
+
+def project_output_folder(paths, out: str | Path | None = None, *, overwrite: bool = False,
+                          modified_dataset: bool = False, adopt: dict[str, str] | None = None) -> OutputFolder:
+    """The output folder of a command: ``out`` (default ``figures/``), refusing the
+    project's input folders (ratings, questionnaires, the dataset)."""
+    return OutputFolder(Path(out) if out else paths.figures, overwrite=overwrite, modified_dataset=modified_dataset,
+                        protected=(paths.ratings, paths.questionnaires, paths.demonstrations), adopt=adopt)

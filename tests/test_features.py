@@ -169,3 +169,79 @@ def test_cli_features_and_link(dataset_dir, tmp_path, capsys):
     assert main([*base, "link", "--json", "--draws", "100"]) == 0
     payload = json.loads(capsys.readouterr().out)
     assert payload["simulated"] is True and len(payload["features"]) >= 15
+
+
+# ---------------------------------------------------------------- degenerate input
+def _frame(t, x, y, f, char_id="I_Lowercase", participant=1):
+    n = len(t)
+    return pd.DataFrame({"char_id": char_id_categorical([char_id] * n), "participant": participant,
+                         "repetition": 1, "t_s": t, "x_mm": x, "y_mm": y, "force_n": f})
+
+
+def test_still_strokes_have_no_smoothness_and_leave_the_aggregates(human_features, generated_features):
+    traj, strokes = human_features
+    still = strokes[strokes["still"]]
+    assert len(still) == 71 and (still["path_length_mm"] == 0).sum() == 41
+    assert still["ldlj"].isna().all() and still["sparc"].isna().all() and still["powerlaw_beta"].isna().all()
+    assert (still["smoothness_reason"] == "still stroke: no movement above the 0.077 mm screen resolution").all()
+    assert traj["n_still_strokes"].sum() == 71
+    # The dot of an i used to be scored from round-off: SPARC -20.04 instead of -2.04.
+    dot = traj[(traj["char_id"] == "I_Lowercase") & (traj["participant"] == 20) & (traj["repetition"] == 3)]
+    assert dot["sparc"].iloc[0] == pytest.approx(-2.0399, abs=1e-4)
+    gen = generated_features[0].set_index(generated_features[0]["char_id"].astype(str))
+    assert gen.loc["I_Lowercase", "ldlj"] == pytest.approx(-7.9446, abs=1e-4)  # -6.93 with the dot's round-off
+    assert gen.loc["I_Lowercase", "n_still_strokes"] == 1 and gen.loc["J_Lowercase", "n_still_strokes"] == 1
+
+
+def test_a_motionless_trajectory_gives_nan_with_a_reason_and_no_percentile(human_features):
+    t = np.arange(0, 1.0, 0.025)
+    traj, strokes = feature_tables(_frame(t, np.full(t.size, 10.0), np.full(t.size, 5.0), np.full(t.size, 1.2)))
+    row = traj.iloc[0]
+    assert np.isnan(row["ldlj"]) and np.isnan(row["sparc"]) and np.isnan(row["powerlaw_beta"])
+    assert row["smoothness_reason"].startswith("still stroke") and row["n_still_strokes"] == 1
+    distance = humanlike_distance(traj.assign(participant=None).drop(columns=["participant", "repetition"]),
+                                  human_features[0])
+    assert np.isnan(distance["ldlj_percentile"].iloc[0]) and np.isnan(distance["sparc_robust_z"].iloc[0])
+
+
+def test_a_constant_speed_line_has_no_ldlj():
+    t = np.arange(0, 1.0, 0.01)
+    traj, strokes = feature_tables(_frame(t, 5 + 20 * t, np.full(t.size, 5.0), np.full(t.size, 1.0)))
+    assert np.isnan(traj["ldlj"].iloc[0])  # was +31.9: the log of round-off
+    assert strokes["smoothness_reason"].iloc[0] == "constant speed: no jerk to measure"
+
+
+def test_nan_input_and_a_clock_going_back_are_errors_naming_them():
+    from hlstudy.kinematics.derivatives import stroke_kinematics
+
+    t = np.arange(0, 0.5, 0.025)
+    with pytest.raises(ValueError, match="column 'x_mm' is NaN"):
+        feature_tables(_frame(t, np.where(t > 0.2, np.nan, t), t, np.ones(t.size)))
+    with pytest.raises(ValueError, match="the clock goes back at sample 10"):
+        stroke_kinematics(np.concatenate([t[:10], t[:10]]), np.arange(20.0), np.zeros(20), np.ones(20))
+
+
+def test_a_generated_file_whose_clock_resets_is_refused(tmp_path, dataset_dir):
+    from hlstudy.data.generated import read_generated_file
+    from hlstudy.errors import InputFileError
+
+    lines = (dataset_dir / "generated" / "RL_A_Uppercase.csv").read_text().splitlines()
+    header, rows = lines[0], lines[1:]
+    cut = len(rows) // 2
+    reset = [",".join(r.split(",")[:4] + [f"{float(r.split(',')[4]) - float(rows[cut].split(',')[4]):.3f}"]
+                      + r.split(",")[5:]) for r in rows[cut:]]
+    path = tmp_path / "RL_A_Uppercase.csv"
+    path.write_text("\n".join([header, *rows[:cut], *reset]) + "\n")
+    with pytest.raises(InputFileError, match=f"row {cut + 1}, column 'Time \\(s\\)': the clock does not increase"):
+        read_generated_file(path)
+
+
+def test_the_dictionary_has_units_of_derived_columns_and_stroke_wording(generated_features):
+    gen, strokes = generated_features
+    dictionary = dictionary_frame(list(gen.columns), list(strokes.columns)).set_index(["table", "column"])
+    assert dictionary.loc[("trajectory", "ldlj_percentile"), "unit"] == "%"
+    assert dictionary.loc[("trajectory", "ldlj_robust_z"), "unit"] == "-"
+    assert dictionary.loc[("trajectory", "duration_s"), "unit"] == "s"
+    stroke_rows = dictionary.xs("stroke", level="table")
+    assert set(strokes.columns) <= set(stroke_rows.index)
+    assert "stroke" in stroke_rows.loc["ldlj", "definition"] and "weighted" not in stroke_rows.loc["ldlj", "definition"]

@@ -84,11 +84,23 @@ def stroke_kinematics(t: np.ndarray, x: np.ndarray, y: np.ndarray, force: np.nda
     """Filtered positions and derivatives of one stroke, or None if it is too short to filter.
 
     ``uniform=True`` says the samples already lie on a ``1/fs`` grid (generated files).
+    Samples sharing a time stamp are averaged; a clock that goes back (a reset: join it
+    first with :func:`hlstudy.data.demonstrations.continuous_time`) or a NaN is a
+    ``ValueError`` naming the input.
 
     >>> t = np.arange(0, 1, 0.01); k = stroke_kinematics(t, 30 * t, 0 * t, 1 + 0 * t, uniform=True)
     >>> round(float(k.speed.mean()), 6)
     30.0
     """
+    for name, values in (("t", t), ("x", x), ("y", y), ("force", force)):
+        values = np.asarray(values, dtype=float)
+        if not np.isfinite(values).all():
+            i = int(np.flatnonzero(~np.isfinite(values))[0])
+            raise ValueError(f"{name} is NaN or infinite at sample {i}")
+    back = np.flatnonzero(np.diff(np.asarray(t, dtype=float)) < 0)
+    if back.size:
+        raise ValueError(f"the clock goes back at sample {int(back[0]) + 1} (a reset): join it first "
+                         "(hlstudy.data.demonstrations.continuous_time)")
     if uniform:
         t = np.asarray(t, float)
         x, y, force = (np.asarray(v, float) for v in (x, y, force))

@@ -66,14 +66,22 @@ def dimensionless_jerk(speed: np.ndarray, fs: float) -> float:
     return float(-(duration ** 3 / peak ** 2) * np.sum(second ** 2) * dt)
 
 
+# |dimensionless jerk| below this is round-off of a constant speed, not a movement's jerk:
+# any movement that speeds up or slows down has a dimensionless jerk of order 1 or more (a
+# minimum-jerk reach: 720), while a constant-speed line gives ~1e-14 and LDLJ ~ +32.
+ROUND_OFF_JERK = 1e-6
+
+
 def ldlj(speed: np.ndarray, fs: float) -> float:
     """Log dimensionless jerk of a speed profile: ``-ln |dimensionless_jerk|`` (larger = smoother).
 
+    NaN for a profile without measurable jerk (constant speed: :data:`ROUND_OFF_JERK`).
+
     >>> t = np.arange(-1, 1, 0.01)
-    >>> round(ldlj(np.exp(-5 * t ** 2), 100.0), 5)
-    -5.81636
+    >>> round(ldlj(np.exp(-5 * t ** 2), 100.0), 5), ldlj(np.full(50, 30.0), 100.0)
+    (-5.81636, nan)
     """
     dj = dimensionless_jerk(speed, fs)
-    if not np.isfinite(dj) or dj == 0:
+    if not np.isfinite(dj) or abs(dj) < ROUND_OFF_JERK:
         return float("nan")
     return float(-np.log(-dj))

@@ -7,9 +7,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hlstudy.models import fit_rating_model, logit_scores
+from hlstudy.models import fit_rating_model, logit_scores, model_json
 from hlstudy.models.crossed import fit_crossed
 from hlstudy.models.inference import parametric_bootstrap_lrt
+from hlstudy.paths import ProjectPaths
 
 R_DIR = Path(__file__).parent / "R"
 REFERENCE = json.loads((R_DIR / "reference.json").read_text())
@@ -115,8 +116,59 @@ def test_model_cli_json_and_tables(tmp_path, capsys):
     assert set(payload["fixed"]) == {"Intercept", "caseUppercase", "ldlj"}
     assert set(payload["fixed"]["ldlj"]) == {"estimate", "se", "df", "p", "p_z"}
     assert set(payload["variance"]) == {"rater", "character", "residual"}
-    assert set(payload["icc"]) == {"ICC2_1", "ICC2_k"}
+    assert {"ICC2_1", "ICC2_k", "method", "method_text"} <= set(payload["icc"])
+    assert payload["icc"]["method"] == "anova" and payload["notes"] == []
     assert payload["simulated"] is True and payload["n"] == 1092
     assert main(["--root", str(repo), "model", "--out", str(tmp_path)]) == 0
     tex = (tmp_path / "model_fixed_effects.tex").read_text()
     assert "SIMULATED" in tex and "REML" in tex and "Satterthwaite" in tex
+
+
+# ---------------------------------------------------------------- messy data
+def _simulated_ratings():
+    from hlstudy.cohorts import load_study
+
+    return load_study(ProjectPaths.at(Path(__file__).resolve().parents[1])).ratings
+
+
+@pytest.mark.parametrize("mutate, message", [
+    (lambda r: r.assign(score=50.0), "every score is 50: there is no variation"),
+    (lambda r: r[r["rater"] == "R01"], "1 rater: a crossed model needs at least 2 raters"),
+    (lambda r: r.iloc[:0], "no ratings to model"),
+    (lambda r: r[r["char_id"] == "A_Uppercase"], "1 character"),
+])
+def test_degenerate_cohorts_are_a_clear_error(mutate, message):
+    from hlstudy.models.design import ModelError
+
+    with pytest.raises(ModelError, match=message):
+        fit_rating_model(mutate(_simulated_ratings()))
+
+
+def test_one_case_only_is_a_stated_reduced_model():
+    ratings = _simulated_ratings()
+    result = fit_rating_model(ratings[ratings["case"] == "Uppercase"])
+    assert result.terms == () and list(result.fixed.index) == ["Intercept"]
+    assert result.notes == ("only Uppercase characters were rated: the case term is left out (reduced model)",)
+    assert model_json(result, None)["notes"] == list(result.notes)
+
+
+def test_a_features_table_works_as_covariates(tmp_path, generated, capsys):
+    from hlstudy.characters import registry_frame
+    from hlstudy.cli import main
+    from hlstudy.kinematics.features import feature_tables
+
+    repo = Path(__file__).resolve().parents[1]
+    # A features table as users keep it: merged with the registry's letter, case and glyph.
+    table = feature_tables(generated)[0].assign(char_id=lambda f: f["char_id"].astype(str))
+    table = table.merge(registry_frame().drop(columns="order"), on="char_id")
+    path = tmp_path / "features.csv"
+    table.to_csv(path, index=False)
+    assert {"case", "letter", "glyph"} <= set(table.columns)
+    assert main(["--root", str(repo), "model", "--covariates", str(path), "--terms", "ldlj", "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert set(payload["fixed"]) == {"Intercept", "caseUppercase", "ldlj"}
+    table.loc[3, "case"] = "Uppercase" if table.loc[3, "case"] == "Lowercase" else "Lowercase"
+    table.to_csv(path, index=False)
+    assert main(["--root", str(repo), "model", "--covariates", str(path), "--terms", "ldlj"]) == 2
+    err = capsys.readouterr().err
+    assert "row 4, column 'case'" in err and "contradicts the registry" in err

@@ -11,14 +11,15 @@ from __future__ import annotations
 
 import platform
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from hlstudy.characters import parse_character
-from hlstudy.errors import InputFileError
+from hlstudy.characters import CHAR_IDS, parse_character
+from hlstudy.errors import HlstudyError, InputFileError
 from hlstudy.models.crossed import CrossedFit, fit_crossed
-from hlstudy.models.design import design_matrix
+from hlstudy.models.design import ModelError, design_matrix
 from hlstudy.models.inference import parametric_bootstrap_lrt, satterthwaite, z_pvalues
 
 
@@ -36,7 +37,7 @@ def logit_scores(scores: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ModelResult:
-    """A fitted rating model with its inference."""
+    """A fitted rating model with its inference; ``notes`` say how the model was reduced."""
 
     terms: tuple[str, ...]
     fit: CrossedFit
@@ -45,6 +46,7 @@ class ModelResult:
     logit_fixed: pd.DataFrame
     bootstrap: dict | None
     simulated: bool
+    notes: tuple[str, ...] = ()
 
     @property
     def formula(self) -> str:
@@ -68,20 +70,103 @@ def _fixed_table(fit: CrossedFit) -> pd.DataFrame:
     return table
 
 
+REGISTRY_COLUMNS = ("case", "letter", "glyph")
+
+
+def read_covariates(path: str | Path) -> pd.DataFrame:
+    """A per-character covariate CSV (a character column and numeric columns).
+
+    >>> read_covariates("no/such.csv")
+    Traceback (most recent call last):
+    hlstudy.errors.InputFileError: no/such.csv: cannot read the covariates: no such file
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputFileError(path, "cannot read the covariates: " + ("no such file" if not path.exists()
+                                                                     else "not a file"))
+    try:
+        frame = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as exc:
+        raise InputFileError(path, f"cannot read the covariates: {exc}") from None
+    if frame.empty:
+        raise InputFileError(path, "the covariate file has no rows")
+    return frame
+
+
 def attach_covariates(ratings: pd.DataFrame, covariates: pd.DataFrame, source: str = "covariates") -> pd.DataFrame:
-    """Join per-character covariates (a ``character`` column in any registry spelling)."""
-    column = next((c for c in covariates.columns if c.lower() in ("character", "char_id", "char")), None)
+    """Join per-character covariates (a ``character`` column in any registry spelling).
+
+    The registry's own columns win: a ``case``, ``letter`` or ``glyph`` column (as a
+    features table has) is checked against the registry and dropped; one that contradicts
+    it is an error naming the row.  A covariate named like a column of the ratings
+    (``score``, ``rater``, ...) is an error.
+
+    >>> from hlstudy.characters import registry_frame
+    >>> r = pd.DataFrame({"char_id": pd.Categorical(["A_Uppercase"]), "case": ["Uppercase"], "score": [50.0]})
+    >>> list(attach_covariates(r, registry_frame().assign(x=1.0)).columns)
+    ['char_id', 'case', 'score', 'order', 'x']
+    """
+    from hlstudy.characters import get_character, normalise_case
+
+    column = next((c for c in covariates.columns if str(c).lower() in ("character", "char_id", "char")), None)
     if column is None:
         raise InputFileError(source, f"no character column; found {list(covariates.columns)}")
     table = covariates.copy()
-    table["char_id"] = [parse_character(v) for v in table[column]]
+    try:
+        table["char_id"] = [parse_character(v) for v in table[column]]
+    except HlstudyError as exc:
+        raise InputFileError(source, str(exc), column=column) from None
     if table["char_id"].duplicated().any():
         first = int(np.flatnonzero(table["char_id"].duplicated())[0]) + 1
         raise InputFileError(source, "a character appears twice", row=first, column=column)
+    registry = {c: get_character(c) for c in table["char_id"]}
+    for name in REGISTRY_COLUMNS:
+        own = next((c for c in table.columns if c != column and str(c).lower() == name), None)
+        if own is None:
+            continue
+        for i, (char_id, value) in enumerate(zip(table["char_id"], table[own], strict=True)):
+            expected = {"case": registry[char_id].case, "letter": registry[char_id].letter,
+                        "glyph": registry[char_id].glyph}[name]
+            given = str(value).strip()
+            try:
+                given = normalise_case(given) if name == "case" else given
+            except HlstudyError:
+                pass
+            if given != expected and not (name == "letter" and given.upper() == expected):
+                raise InputFileError(source, f"{name} {str(value)!r} contradicts the registry ({char_id} is "
+                                             f"{expected!r})", row=i + 1, column=own)
+        table = table.drop(columns=own)
     table = table.drop(columns=[column] if column != "char_id" else [])
+    clashes = [c for c in table.columns if c != "char_id" and c in ratings.columns]
+    if clashes:
+        raise InputFileError(source, f"covariate column(s) {clashes} have the names of the ratings' own columns; "
+                                     "rename them", column=clashes[0])
     merged = ratings.assign(char_id=ratings["char_id"].astype(str)).merge(table, on="char_id", how="left")
-    merged["char_id"] = pd.Categorical(merged["char_id"], categories=ratings["char_id"].cat.categories, ordered=True)
+    merged["char_id"] = pd.Categorical(merged["char_id"], categories=list(CHAR_IDS), ordered=True)
     return merged
+
+
+def _check_model_data(ratings: pd.DataFrame, rater_col: str, terms: list[str]) -> tuple[list[str], list[str]]:
+    """Refuse data no crossed model can be fitted to; drop a ``case`` term with one case."""
+    if ratings.empty:
+        raise ModelError("no ratings to model")
+    scores = ratings["score"].to_numpy(dtype=float)
+    if not np.isfinite(scores).all():
+        raise ModelError("some scores are missing or not finite; drop them first")
+    if np.ptp(scores) == 0:
+        raise ModelError(f"every score is {scores[0]:g}: there is no variation to model")
+    n_raters, n_chars = ratings[rater_col].nunique(), ratings["char_id"].astype(str).nunique()
+    if n_raters < 2:
+        raise ModelError(f"{n_raters} rater: a crossed model needs at least 2 raters to separate the rater "
+                         "variance from the residual")
+    if n_chars < 2:
+        raise ModelError(f"{n_chars} character: a crossed model needs at least 2 characters")
+    notes = []
+    if "case" in terms and ratings["case"].nunique() < 2:
+        only = ratings["case"].iloc[0]
+        terms = [t for t in terms if t not in ("case", "case:cohort", "cohort:case")]
+        notes.append(f"only {only} characters were rated: the case term is left out (reduced model)")
+    return terms, notes
 
 
 def fit_rating_model(ratings: pd.DataFrame, terms: list[str] | None = None, simulated: bool = False,
@@ -94,12 +179,13 @@ def fit_rating_model(ratings: pd.DataFrame, terms: list[str] | None = None, simu
     >>> res.fixed.loc["caseUppercase", ["estimate", "df", "p"]]  # doctest: +SKIP
     """
     if terms is None:
-        terms = ["case"] + (["cohort"] if ratings["cohort"].nunique() > 1 else [])
+        terms = ["case"] + (["cohort"] if "cohort" in ratings and ratings["cohort"].nunique() > 1 else [])
     rater_col = "rater_key" if "rater_key" in ratings.columns else "rater"
+    terms, notes = _check_model_data(ratings, rater_col, list(terms))
     for term in terms:
         if term in ratings.columns and ratings[term].isna().any():
             missing = sorted(ratings.loc[ratings[term].isna(), "char_id"].astype(str).unique())
-            raise ValueError(f"covariate {term!r} is missing for {missing}")
+            raise ModelError(f"covariate {term!r} is missing for {missing}")
     design = design_matrix(ratings, terms)
     x = design.to_numpy()
     a = pd.factorize(ratings[rater_col])[0]
@@ -112,7 +198,8 @@ def fit_rating_model(ratings: pd.DataFrame, terms: list[str] | None = None, simu
         tested = bootstrap_terms or [c for c in design.columns if c != "Intercept"]
         boot = {name: parametric_bootstrap_lrt(y, x, a, b, [list(design.columns).index(name)], bootstrap, seed)
                 for name in tested}
-    return ModelResult(tuple(terms), fit, _fixed_table(fit), logit_fit, _fixed_table(logit_fit), boot, simulated)
+    return ModelResult(tuple(terms), fit, _fixed_table(fit), logit_fit, _fixed_table(logit_fit), boot, simulated,
+                       tuple(notes))
 
 
 def model_json(result: ModelResult, icc: dict | None) -> dict:
@@ -135,6 +222,7 @@ def model_json(result: ModelResult, icc: dict | None) -> dict:
         "n_raters": result.fit.levels[0],
         "n_characters": result.fit.levels[1],
         "simulated": result.simulated,
+        "notes": list(result.notes),
     }
     if result.bootstrap:
         payload["bootstrap_lrt"] = result.bootstrap
@@ -161,11 +249,11 @@ def model_tables(result: ModelResult, icc: dict | None, cohorts: list[str]) -> l
                f"{v['residual']:.2f}; n = {result.fit.n} ratings, {result.fit.levels[0]} raters, "
                f"{result.fit.levels[1]} characters{'; SINGULAR FIT' if result.fit.singular else ''}. "
                f"Software: {software_versions()}.")
-    notes = [methods]
+    notes = [methods, *result.notes]
     if icc:
-        notes.append(f"ICC(2,1) = {icc['ICC2_1']['value']:.3f} [{icc['ICC2_1']['ci95'][0]:.2f}, "
-                     f"{icc['ICC2_1']['ci95'][1]:.2f}], ICC(2,k) = {icc['ICC2_k']['value']:.3f} "
-                     f"[{icc['ICC2_k']['ci95'][0]:.2f}, {icc['ICC2_k']['ci95'][1]:.2f}] (pingouin).")
+        notes.append(f"ICC(2,1) = {icc['ICC2_1']['value']:.3f} [{icc['ICC2_1']['ci95'][0]:.3f}, "
+                     f"{icc['ICC2_1']['ci95'][1]:.3f}], ICC(2,k) = {icc['ICC2_k']['value']:.3f} "
+                     f"[{icc['ICC2_k']['ci95'][0]:.3f}, {icc['ICC2_k']['ci95'][1]:.3f}] ({icc['method_text']}).")
     tables = []
     for name, table, scale in (("model_fixed_effects", result.fixed, "score points (0-100)"),
                                ("model_fixed_effects_logit", result.logit_fixed, "logit of score/100")):

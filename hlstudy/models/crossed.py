@@ -160,9 +160,10 @@ class CrossedFit:
         return pd.DataFrame({"estimate": self.beta, "se": self.se}, index=list(self.names))
 
 
-def _minimise(data: CrossedData, reml: bool, starts: list[np.ndarray]) -> tuple[np.ndarray, float, float, int]:
-    """Best theta over (L-BFGS-B, bounded Nelder-Mead) x starts; also the criterion spread
-    and how many runs reached the best value (to 1e-6)."""
+def _minimise(data: CrossedData, reml: bool, starts: list[np.ndarray], confirm: bool = True
+              ) -> tuple[np.ndarray, float, float, int]:
+    """Best theta over (L-BFGS-B, bounded Nelder-Mead) x starts (L-BFGS-B only without
+    ``confirm``); also the criterion spread and how many runs reached the best value (to 1e-6)."""
 
     def f(t: np.ndarray) -> float:
         try:
@@ -179,9 +180,10 @@ def _minimise(data: CrossedData, reml: bool, starts: list[np.ndarray]) -> tuple[
         r1 = optimize.minimize(f, x0, method="L-BFGS-B", bounds=bounds,
                                options={"ftol": 1e-14, "gtol": 1e-10})
         results.append((float(r1.fun), np.abs(r1.x)))
-        r2 = optimize.minimize(f, x0, method="Nelder-Mead", bounds=bounds,
-                               options={"xatol": 1e-7, "fatol": 1e-8, "maxiter": 1000})
-        results.append((float(r2.fun), np.abs(r2.x)))
+        if confirm:
+            r2 = optimize.minimize(f, x0, method="Nelder-Mead", bounds=bounds,
+                                   options={"xatol": 1e-7, "fatol": 1e-8, "maxiter": 1000})
+            results.append((float(r2.fun), np.abs(r2.x)))
     best = min(results, key=lambda r: r[0])
     spread = max(r[0] for r in results) - best[0]
     n_agree = sum(r[0] - best[0] < 1e-6 for r in results)
@@ -190,8 +192,11 @@ def _minimise(data: CrossedData, reml: bool, starts: list[np.ndarray]) -> tuple[
 
 def fit_crossed(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, names: list[str],
                 factor_names: tuple[str, str] = ("rater", "character"), reml: bool = True,
-                starts: list[np.ndarray] | None = None) -> CrossedFit:
+                starts: list[np.ndarray] | None = None, confirm: bool = True) -> CrossedFit:
     """Fit ``y ~ X + (1|a) + (1|b)`` by REML (or ML); ``a``, ``b`` integer codes.
+
+    ``confirm=False`` runs one quasi-Newton search per start and no confirming second
+    optimiser: for refits inside a simulation, started at known good values.
 
     >>> rng = np.random.default_rng(0); a = np.repeat(np.arange(30), 10); b = np.tile(np.arange(10), 30)
     >>> y = 5 + rng.normal(size=30)[a] + rng.normal(size=10)[b] + rng.normal(size=300)
@@ -201,8 +206,8 @@ def fit_crossed(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, name
     """
     data = CrossedData.build(np.asarray(y, float), np.asarray(x, float), np.asarray(a), np.asarray(b))
     starts = starts or [np.array([1.0, 1.0]), np.array([0.3, 0.3]), np.array([2.0, 0.5]), np.array([0.5, 2.0])]
-    theta, criterion, spread, n_agree = _minimise(data, reml, starts)
-    if n_agree < 2 and len(starts) > 1:
+    theta, criterion, spread, n_agree = _minimise(data, reml, starts, confirm)
+    if confirm and n_agree < 2 and len(starts) > 1:
         # A poor optimum from one start is common with crossed components (the reason for
         # several starts); an optimum that only one run found is not yet confirmed.
         warnings.warn(f"only one of {2 * len(starts)} optimiser runs reached the best "

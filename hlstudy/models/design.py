@@ -10,6 +10,12 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from hlstudy.errors import HlstudyError
+
+
+class ModelError(HlstudyError, ValueError):
+    """Data or terms the crossed model cannot be fitted to (the message says why)."""
+
 
 def design_matrix(frame: pd.DataFrame, terms: list[str]) -> pd.DataFrame:
     """``Intercept`` plus one column per coded term, one row per rating.
@@ -34,9 +40,9 @@ def design_matrix(frame: pd.DataFrame, terms: list[str]) -> pd.DataFrame:
         elif term in frame.columns and pd.api.types.is_numeric_dtype(frame[term]):
             columns[term] = frame[term].to_numpy(dtype=float)
         else:
-            raise KeyError(f"unknown fixed-effect term {term!r}: not case, cohort, case:cohort or a numeric column")
+            raise ModelError(f"unknown fixed-effect term {term!r}: not case, cohort, case:cohort or a numeric column")
     design = pd.DataFrame(columns, index=frame.index)
     constant = [c for c in design.columns[1:] if np.ptp(design[c].to_numpy()) == 0]
     if constant:
-        raise ValueError(f"term(s) {constant} do not vary in these data; drop them from the model")
+        raise ModelError(f"term(s) {constant} do not vary in these data; drop them from the model")
     return design

@@ -81,13 +81,41 @@ def _plain_selection(frame: pd.DataFrame, n_selected=21):
     return [keys[k] for k in order], float(np.mean([durations[k] for k in order]))
 
 
-@pytest.mark.parametrize("char_id", ["E_Uppercase", "B_Uppercase", "I_Lowercase"])
+@pytest.mark.parametrize("char_id", ["E_Uppercase", "B_Uppercase", "I_Lowercase", "P_Lowercase"])
 def test_selection_matches_a_second_implementation(dataset_dir, char_id):
     frame = read_demonstration_file(dataset_dir / "human" / f"{char_id}.csv")
     selected, avg, _, _ = choose_demonstrations(frame)
     expected, expected_avg = _plain_selection(frame)
     assert [(d.participant, d.repetition) for d in selected] == expected
     assert avg == pytest.approx(expected_avg, rel=1e-12)
+
+
+def test_the_joined_clock_is_an_option_that_changes_p_lowercase_only(dataset_dir):
+    # P_Lowercase holds the three records whose clock resets (participants 4, 10, 14).
+    frame = read_demonstration_file(dataset_dir / "human" / "P_Lowercase.csv")
+    authors, _ = _plain_selection(frame)
+    joined = [(d.participant, d.repetition) for d in choose_demonstrations(frame, LearnerConfig(clock="joined"))[0]]
+    assert joined != authors and len(set(joined) & set(authors)) == 20
+    e = read_demonstration_file(dataset_dir / "human" / "E_Uppercase.csv")
+    assert [(d.participant, d.repetition) for d in choose_demonstrations(e, LearnerConfig(clock="joined"))[0]] == \
+        _plain_selection(e)[0]
+
+
+def test_the_learner_runs_on_one_blas_thread_wherever_it_runs(dataset_dir, monkeypatch):
+    from threadpoolctl import threadpool_info
+
+    import hlstudy.learning as learning
+
+    seen = []
+    real = learning.fit_mixture
+
+    def spy(*args, **kwargs):
+        seen.append({p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"})
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(learning, "fit_mixture", spy)
+    learn_characters(dataset_dir / "human", ["T_Lowercase"], jobs=1)  # the serial path, no worker initialiser
+    assert seen and all(threads == {1} for threads in seen)
 
 
 def test_selection_and_training_set_of_uppercase_e(dataset_dir):

@@ -38,6 +38,7 @@ class LearnerConfig:
     gmr_points: int = GMR_POINTS
     init: str = "time"
     seed: int = 0
+    clock: str = "authors"  # or "joined": see hlstudy.learning.preprocess
 
 
 @dataclass(frozen=True)
@@ -104,7 +105,7 @@ def choose_demonstrations(demonstrations: pd.DataFrame, config: LearnerConfig = 
     >>> frame = read_demonstration_file("demonstrations/human/E_Uppercase.csv")  # doctest: +SKIP
     >>> selected, avg_duration, training, n_strokes = choose_demonstrations(frame)  # doctest: +SKIP
     """
-    demos = resample_character(demonstrations)
+    demos = resample_character(demonstrations, config.clock)
     selected, avg_duration = select_typical(demos, config.n_selected)
     training, n_strokes = training_set(selected, config.n_training)
     return selected, avg_duration, training, n_strokes
@@ -144,17 +145,19 @@ def learn_character(demonstrations: pd.DataFrame, config: LearnerConfig = Learne
     >>> learned.n_strokes, len(learned.trajectory)  # doctest: +SKIP
     (3, ...)
     """
+    from threadpoolctl import threadpool_limits
+
     char_ids = demonstrations["char_id"].astype(str).unique()
     if len(char_ids) != 1:
         raise ValueError(f"learn_character needs the demonstrations of one character, got {list(char_ids)}")
-    selected, avg_duration, training, n_strokes = choose_demonstrations(demonstrations, config)
-    regressions, mixtures = zip(*(learn_stroke(training, s, config) for s in range(n_strokes)), strict=True)
+    # The mixtures' matrices are 5 x 5: BLAS threads only contend (12x slower on 2 cores),
+    # wherever the learner runs (a worker, the serial path, a figure).
+    with threadpool_limits(1):
+        selected, avg_duration, training, n_strokes = choose_demonstrations(demonstrations, config)
+        regressions, mixtures = zip(*(learn_stroke(training, s, config) for s in range(n_strokes)), strict=True)
     trajectory = assemble_trajectory(list(regressions), avg_duration)
     return LearnedCharacter(str(char_ids[0]), [_key(d) for d in selected], avg_duration, n_strokes,
                             [_key(d) for d in training], training, trajectory, list(mixtures))
-
-
-_THREAD_LIMIT = None
 
 
 def default_jobs() -> int:
@@ -166,14 +169,6 @@ def default_jobs() -> int:
     import os
 
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-
-
-def _one_blas_thread() -> None:
-    """Worker initialiser: the mixtures' matrices are 5 x 5, so BLAS threads only contend."""
-    global _THREAD_LIMIT
-    from threadpoolctl import threadpool_limits
-
-    _THREAD_LIMIT = threadpool_limits(1)
 
 
 def _learn_file(path: Path, config: LearnerConfig) -> LearnedCharacter:
@@ -203,7 +198,7 @@ def learn_characters(human_dir: str | Path, char_ids: list[str] | None = None,
     if jobs > 1 and len(paths) > 1:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
-        with ProcessPoolExecutor(max_workers=jobs, initializer=_one_blas_thread) as pool:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
             futures = {pool.submit(_learn_file, p, config): i for i, p in enumerate(paths)}
             for future in as_completed(futures):
                 results[futures[future]] = future.result()
@@ -219,9 +214,13 @@ def learn_characters(human_dir: str | Path, char_ids: list[str] | None = None,
     return [results[i] for i in range(len(paths))]
 
 
-def write_learned(learned: list[LearnedCharacter], out: str | Path) -> list[Path]:
-    """Write each trajectory in the published format (and its GMR SD side file) into ``out``."""
+def write_learned(learned: list[LearnedCharacter], out) -> list[Path]:
+    """Write each trajectory in the published format (and its GMR SD side file) into ``out``
+    (a path or an :class:`hlstudy.outputs.OutputFolder`)."""
+    from hlstudy.outputs import OutputFolder
+
+    folder = OutputFolder.of(out)
     written: list[Path] = []
     for item in learned:
-        written += write_trajectory(item.char_id, item.trajectory, out)
+        written += write_trajectory(item.char_id, item.trajectory, folder)
     return written

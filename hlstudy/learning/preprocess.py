@@ -9,9 +9,12 @@ largest stroke absorbs the remainder); each stroke is resampled uniformly in arc
 with a shape-preserving cubic (pchip) for x, y, force and time; time is divided by the
 demonstration's last resampled time stamp, so ``t_norm`` runs 0-1 and encodes speed.
 
-One deliberate difference: the clock is :func:`hlstudy.data.demonstrations.continuous_time`
-(resets joined), where the authors subtract the minimum time stamp; the two agree except
-on the three ``P_Lowercase`` recordings whose clock resets.
+The clock, as the authors' code: each record's time stamps minus their minimum
+(``clock="authors"``, the default).  ``clock="joined"`` uses
+:func:`hlstudy.data.demonstrations.continuous_time` instead (resets joined into one
+increasing clock); the two differ only on the three ``P_Lowercase`` recordings whose
+clock resets, and only the authors' clock reproduces their selection of 21 on all 52
+characters.
 """
 
 from __future__ import annotations
@@ -91,19 +94,27 @@ def resample_demonstration(t: np.ndarray, x: np.ndarray, y: np.ndarray, force: n
     return pos
 
 
-def resample_character(demonstrations: pd.DataFrame) -> list[ResampledDemonstration]:
+CLOCKS = ("authors", "joined")
+
+
+def resample_character(demonstrations: pd.DataFrame, clock: str = "authors") -> list[ResampledDemonstration]:
     """Every demonstration of one character, resampled, in (participant, repetition) order.
+
+    ``clock``: ``"authors"`` (time minus the record's minimum, as published) or
+    ``"joined"`` (clock resets joined; see the module docstring).
 
     >>> from hlstudy.data.demonstrations import read_demonstration_file
     >>> demos = resample_character(read_demonstration_file("demonstrations/human/E_Uppercase.csv"))  # doctest: +SKIP
     >>> len(demos), demos[0].pos.shape  # doctest: +SKIP
     (65, (200, 4))
     """
-    clock = continuous_time(demonstrations).to_numpy(float)
+    if clock not in CLOCKS:
+        raise ValueError(f"clock must be one of {CLOCKS}, not {clock!r}")
+    times = (continuous_time(demonstrations) if clock == "joined" else demonstrations["t_s"]).to_numpy(float)
     columns = {c: demonstrations[c].to_numpy(float) for c in ("x_mm", "y_mm", "force_n")}
     out = []
     for key, rows in demonstrations.groupby(TRAJECTORY_KEYS, observed=True, sort=True).indices.items():
-        t = clock[rows]
+        t = times[rows] - times[rows].min()
         pos = resample_demonstration(t, columns["x_mm"][rows], columns["y_mm"][rows], columns["force_n"][rows])
         out.append(ResampledDemonstration(int(key[1]), int(key[2]), float(t.max() - t.min()), pos))
     return out

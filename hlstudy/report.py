@@ -27,24 +27,36 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hlstudy.atomic import write_bytes_atomic
 from hlstudy.cohorts.folders import CohortSelection
+from hlstudy.data.fetch import DatasetState, dataset_state
 from hlstudy.errors import HlstudyError
 from hlstudy.hashing import sha256_file
+from hlstudy.outputs import OutputFolder, project_output_folder
 from hlstudy.paths import ProjectPaths
 
 CACHE_FILE = ".report-cache.json"
+REPORT_FILES = ("report.md", "report.html")
 
 
 @dataclass
 class ReportContext:
-    """What every step of one report run shares: the folders, the output folder and the
-    cohort selection (the same for every step; see :func:`hlstudy.cohorts.folders.select_cohorts`)."""
+    """What every step of one report run shares: the folders, the output folder (where
+    every file is written, see :class:`hlstudy.outputs.OutputFolder`), the dataset's state
+    and the cohort selection (the same for every step; see
+    :func:`hlstudy.cohorts.folders.select_cohorts`)."""
 
     paths: ProjectPaths
     out: Path
     selection: CohortSelection | None
     selection_error: str = ""
+    folder: OutputFolder | None = None
+    dataset: DatasetState = field(default_factory=DatasetState)
     _study: object | None = None
+
+    def __post_init__(self) -> None:
+        if self.folder is None:
+            self.folder = OutputFolder(self.out)
 
     def study(self):
         """The selected cohorts' ratings and questionnaires (loaded once per run)."""
@@ -55,6 +67,29 @@ class ReportContext:
         if self._study is None:
             self._study = load_study(self.paths, list(self.selection.names), self.selection.allow_mixed)
         return self._study
+
+
+@dataclass
+class RunRecord:
+    """What one report run did: per step its outputs and notes, which failed (and why),
+    which were skipped with unchanged inputs."""
+
+    steps: tuple
+    command: list[str]
+    outputs: dict[str, list[str]] = field(default_factory=dict)
+    notes: dict[str, list[str]] = field(default_factory=dict)
+    failed: dict[str, str] = field(default_factory=dict)
+    skipped: set[str] = field(default_factory=set)
+
+    @property
+    def ran(self) -> set[str]:
+        """Steps of this run that produced (or kept) their outputs."""
+        return self.included - set(self.failed)
+
+    @property
+    def included(self) -> set[str]:
+        """Every step of this run, failed or not."""
+        return {s.name for s in self.steps}
 
 
 @dataclass
@@ -81,7 +116,7 @@ class Step:
 def _step_tables(ctx: ReportContext) -> list[Path]:
     from hlstudy.data.summary import write_dataset_tables
 
-    return write_dataset_tables(ctx.paths.human, ctx.paths.generated, ctx.out)
+    return write_dataset_tables(ctx.paths.human, ctx.paths.generated, ctx.folder)
 
 
 def _questionnaire_note(study) -> list[str]:
@@ -102,7 +137,7 @@ def _step_ratings(ctx: ReportContext) -> StepOutput:
     questionnaire = study.questionnaire_summary()
     tables = describe_tables(study.ratings, questionnaire, study.simulated, list(study.cohorts))
     tables.append(participants_table(study))
-    return StepOutput(write_tables(tables, ctx.out), _questionnaire_note(study))
+    return StepOutput(write_tables(tables, ctx.folder), _questionnaire_note(study))
 
 
 def _step_model(ctx: ReportContext) -> list[Path]:
@@ -113,16 +148,14 @@ def _step_model(ctx: ReportContext) -> list[Path]:
     study = ctx.study()
     result = fit_rating_model(study.ratings, simulated=study.simulated)
     icc = rater_icc(study.ratings)
-    written = write_tables(model_tables(result, icc, list(study.cohorts)), ctx.out)
-    target = ctx.out / "model.json"
-    target.write_text(json.dumps(model_json(result, icc), indent=2) + "\n")
-    return [*written, target]
+    written = write_tables(model_tables(result, icc, list(study.cohorts)), ctx.folder)
+    return [*written, ctx.folder.write_json("model.json", model_json(result, icc))]
 
 
 def _step_features(ctx: ReportContext) -> list[Path]:
     from hlstudy.kinematics.features import write_feature_tables
 
-    return write_feature_tables(ctx.paths.human, ctx.paths.generated, ctx.out)
+    return write_feature_tables(ctx.paths.human, ctx.paths.generated, ctx.folder)
 
 
 def _step_link(ctx: ReportContext) -> list[Path]:
@@ -130,7 +163,7 @@ def _step_link(ctx: ReportContext) -> list[Path]:
 
     study = ctx.study()
     result, per_char = link_study(ctx.paths, list(study.cohorts), ctx.selection.allow_mixed)
-    return write_link_outputs(result, per_char, ctx.out)
+    return write_link_outputs(result, per_char, ctx.folder)
 
 
 def _step_learner(ctx: ReportContext) -> list[Path]:
@@ -139,16 +172,14 @@ def _step_learner(ctx: ReportContext) -> list[Path]:
     from hlstudy.learning.compare import compare_sets, comparison_summary, comparison_tables
     from hlstudy.tables import write_tables
 
-    paths, out = ctx.paths, ctx.out
+    paths, folder = ctx.paths, ctx.folder
     learned = learn_characters(paths.human, jobs=default_jobs(), progress=sys.stderr.isatty())
-    written = write_learned(learned, out / "learned")
-    table = compare_sets(load_generated(out / "learned"), load_generated(paths.generated))
+    written = write_learned(learned, folder.subfolder("learned"))
+    table = compare_sets(load_generated(folder.path / "learned"), load_generated(paths.generated))
     summary = comparison_summary(table)
-    written += write_tables(comparison_tables(table, summary), out)
+    written += write_tables(comparison_tables(table, summary), folder)
     choices = [{**item.choices(), "em": item.em_report()} for item in learned]
-    target = out / "learner.json"
-    target.write_text(json.dumps({"summary": summary, "choices": choices}, indent=2) + "\n")
-    return [*written, target]
+    return [*written, folder.write_json("learner.json", {"summary": summary, "choices": choices})]
 
 
 POWER_RATERS = [10, 21, 42]
@@ -169,12 +200,10 @@ def _step_power(ctx: ReportContext) -> list[Path]:
              plan_power(ctx.paths, POWER_RATERS, POWER_FEATURE_EFFECT, "feature", feature=POWER_FEATURE, **common)]
     written: list[Path] = []
     for plan, name in zip(plans, ("power_case", "power_feature"), strict=True):
-        written += plan.write(ctx.out, name, figure=False)  # one figure below shows both plans
+        written += plan.write(ctx.folder, name, figure=False)  # one figure below shows both plans
     simulated = any(p.simulated for p in plans)
-    written += save_figure(power_figure({p.label: p.table for p in plans}, simulated), ctx.out, "power")
-    target = ctx.out / "power.json"
-    target.write_text(json.dumps([p.as_json() for p in plans], indent=2) + "\n")
-    return [*written, target]
+    written += save_figure(power_figure({p.label: p.table for p in plans}, simulated), ctx.folder, "power")
+    return [*written, ctx.folder.write_json("power.json", [p.as_json() for p in plans])]
 
 
 def _step_figures(ctx: ReportContext) -> StepOutput:
@@ -188,7 +217,7 @@ def _step_figures(ctx: ReportContext) -> StepOutput:
         if spec.needs_questionnaire and not len(study.likert):
             notes.append(f"figure {name!r} skipped: no questionnaire in {', '.join(study.cohorts)}")
             continue
-        written += render_figure(name, ctx.paths, ctx.out, request)
+        written += render_figure(name, ctx.paths, ctx.folder, request)
     return StepOutput(written, notes)
 
 
@@ -200,9 +229,7 @@ def _step_paper(ctx: ReportContext) -> list[Path]:
     questionnaire = study.questionnaire_summary()
     frame = paper_comparison(dataset_summaries(ctx.paths.human, ctx.paths.generated), study.ratings, questionnaire,
                              study.simulated)
-    target = ctx.out / "paper_comparison.csv"
-    frame.to_csv(target, index=False)
-    return [target]
+    return [ctx.folder.write_csv("paper_comparison.csv", frame, index=False)]
 
 
 def _dataset(ctx: ReportContext) -> list[Path | str]:
@@ -288,15 +315,6 @@ def _load_cache(out: Path) -> dict:
         return {}
 
 
-def _remove_stale(out: Path, written_before: dict[str, str], written_now: set[str]) -> None:
-    """Delete what a step wrote last time but not this time (a Likert figure of a cohort
-    that is no longer analysed), if the file is still the one it wrote."""
-    for name, digest in written_before.items():
-        path = out / name
-        if name not in written_now and path.is_file() and sha256_file(path) == digest:
-            path.unlink()
-
-
 def _outputs_intact(entry: dict, out: Path) -> bool:
     files = entry.get("outputs", {})
     return bool(files) and all((out / name).is_file() and sha256_file(out / name) == digest
@@ -317,30 +335,34 @@ def _selection(paths: ProjectPaths, cohorts: list[str] | None, allow_mixed: bool
 
 def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False,
                steps: tuple[Step, ...] = STEPS, argv: list[str] | None = None, cohorts: list[str] | None = None,
-               allow_mixed: bool = False) -> int:
+               allow_mixed: bool = False, overwrite: bool = False, allow_modified_data: bool = False) -> int:
     """Run ``steps`` in order (skipping unchanged ones), then write the report; 0 if all succeeded.
 
     ``cohorts`` / ``allow_mixed`` choose the rating cohorts, the same for every step
-    (default: every real cohort when one exists, else the simulated one).
+    (default: every real cohort when one exists, else the simulated one).  The dataset is
+    verified first (``allow_modified_data`` analyses a changed one, marked).  Outputs that
+    no step of this run owns - those of a step that failed now, or of earlier runs - are
+    removed; files hlstudy did not write are never touched.
 
     >>> run_report(ProjectPaths.at("."))  # doctest: +SKIP
     0
     """
-    out = out or paths.figures
-    out.mkdir(parents=True, exist_ok=True)
+    out = Path(out) if out else paths.figures
+    dataset = dataset_state(paths, allow_modified_data)
+    previous = _load_cache(out)  # what earlier runs wrote: kept even with --force, to clean up
+    adopted = {name: digest for entry in previous.values() for name, digest in entry.get("outputs", {}).items()}
+    folder = project_output_folder(paths, out, overwrite=overwrite, modified_dataset=dataset.modified,
+                                   adopt=adopted)
     selection, selection_error = _selection(paths, cohorts, allow_mixed)
-    ctx = ReportContext(paths, out, selection, selection_error)
+    ctx = ReportContext(paths, out, selection, selection_error, folder, dataset)
     if selection is not None:
         if selection.note:
             print(f"cohorts: {', '.join(selection.names)} ({selection.note})", flush=True)
         for problem in selection.problems:
             print(f"hlstudy: warning: not read: {problem}", file=sys.stderr, flush=True)
-    previous = _load_cache(out)  # what earlier runs wrote: kept even with --force, to clean up
-    cache = dict(previous)
-    code = code_fingerprint()
-    failed: dict[str, str] = {}
-    outputs: dict[str, list[str]] = {}
-    notes: dict[str, list[str]] = {}
+    code = code_fingerprint() + ("\nmodified dataset" if dataset.modified else "")
+    record = RunRecord(steps, argv if argv is not None else ["hlstudy", *sys.argv[1:]])
+    cache: dict = {}
     for number, step in enumerate(steps, start=1):
         started = time.perf_counter()
         print(f"[{number}/{len(steps)}] {step.name}: {step.description} ...", flush=True)
@@ -348,37 +370,42 @@ def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False
             fingerprint = step_fingerprint(step, ctx, code)
             entry = previous.get(step.name, {})
             if not force and entry.get("fingerprint") == fingerprint and _outputs_intact(entry, out):
-                outputs[step.name] = sorted(entry["outputs"])
-                notes[step.name] = list(entry.get("notes", []))
+                cache[step.name] = entry
+                record.outputs[step.name] = sorted(entry["outputs"])
+                record.notes[step.name] = list(entry.get("notes", []))
+                record.skipped.add(step.name)
                 print(f"    skipped: inputs unchanged ({len(entry['outputs'])} files up to date)", flush=True)
                 continue
             result = step.run(ctx)
         except Exception as exc:  # noqa: BLE001 - a failing step must not stop the others
-            failed[step.name] = f"{type(exc).__name__}: {exc}"
-            cache.pop(step.name, None)
+            record.failed[step.name] = f"{type(exc).__name__}: {exc}"
             print(f"    FAILED {step.name}: {exc}", file=sys.stderr, flush=True)
             if not isinstance(exc, HlstudyError):
                 traceback.print_exc(file=sys.stderr)
             continue
         if not isinstance(result, StepOutput):
             result = StepOutput(list(result))
-        names = sorted({str(Path(p).resolve().relative_to(out.resolve())) for p in result.files})
-        _remove_stale(out, previous.get(step.name, {}).get("outputs", {}), set(names))
+        names = sorted({folder.relative(p) for p in result.files})
         cache[step.name] = {"fingerprint": fingerprint, "outputs": {n: sha256_file(out / n) for n in names},
                             "notes": result.notes}
-        outputs[step.name] = names
-        notes[step.name] = result.notes
+        record.outputs[step.name] = names
+        record.notes[step.name] = result.notes
         for note in result.notes:
             print(f"    note: {note}", flush=True)
         print(f"    done in {time.perf_counter() - started:.2f} s, {len(names)} files", flush=True)
-    (out / CACHE_FILE).write_text(json.dumps(cache, indent=1, sort_keys=True) + "\n")
+    owned = {name for entry in cache.values() for name in entry["outputs"]}
+    # Only what earlier report runs' steps wrote: a figure made with `hlstudy figure` stays.
+    removed = [name for name in sorted(adopted) if name not in owned and name not in REPORT_FILES
+               and folder.remove(name)]
+    if removed:
+        print(f"removed {len(removed)} output(s) that no step of this run owns (e.g. {removed[0]})", flush=True)
+    write_bytes_atomic(out / CACHE_FILE, (json.dumps(cache, indent=1, sort_keys=True) + "\n").encode())
     from hlstudy.report_document import write_report
 
-    command = argv if argv is not None else ["hlstudy", *sys.argv[1:]]
-    for path in write_report(ctx, steps, outputs, failed, command, notes):
+    for path in write_report(ctx, record):
         print(f"wrote {path}")
-    if failed:
-        print(f"report: {len(failed)} step(s) failed: {', '.join(failed)}", file=sys.stderr)
+    if record.failed:
+        print(f"report: {len(record.failed)} step(s) failed: {', '.join(record.failed)}", file=sys.stderr)
         return 1
     print(f"report: all {len(steps)} steps done; outputs in {out}")
     return 0

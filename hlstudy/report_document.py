@@ -155,25 +155,42 @@ def _declared_real(paths: ProjectPaths, cohort: str) -> str:
     return read_cohort_meta(paths.ratings / cohort / "cohort.toml").declared_real
 
 
-def _participants_blocks(ctx) -> list[Block]:
+def _failed_section(record, step: str, title: str, level: str = "h3") -> list[Block] | None:
+    """The section of a step that failed in this run (no numbers), or None if it did not fail."""
+    if step in record.failed:
+        return [(level, title), ("p", f"FAILED in this run: {record.failed[step]}. No result of the `{step}` step "
+                                      "is shown, and its earlier outputs were removed.")]
+    return None
+
+
+def _participants_blocks(ctx, record) -> list[Block]:
     """The raters of each cohort used, as the paper reports its second study's participants."""
     from hlstudy.cohorts.describe import participants_rows
 
-    if ctx.selection is None:
+    title = "Participants"
+    if "ratings" not in record.included:
         return []
+    failed = _failed_section(record, "ratings", title, "h2")
+    if failed:
+        return failed
     rows = participants_rows(ctx.study())
-    return [("h2", "Participants"),
+    return [("h2", title),
             ("p", "Demographics from each cohort's questionnaire (the codebook's demographic items) beside the "
                   "paper's second study; an item no rater answered is said to be absent."),
             ("table", pd.DataFrame(rows))]
 
 
-def _comparison_blocks(out: Path) -> list[Block]:
+def _comparison_blocks(out: Path, record) -> list[Block]:
+    title = "The paper's results, reproduced"
+    failed = _failed_section(record, "paper", title, "h2")
+    if failed:
+        return failed
     path = out / "paper_comparison.csv"
-    if not path.is_file():
-        return [("h2", "The paper's results, reproduced"), ("p", "Not available: the `paper` step did not run.")]
+    if "paper" not in record.ran or not path.is_file():
+        return [("h2", title), ("p", "Not available: the `paper` step did not run.")]
     frame = pd.read_csv(path, dtype=str, keep_default_na=False)
-    blocks: list[Block] = [("h2", "The paper's results, reproduced")]
+    frame = frame.drop(columns=[c for c in ("dataset",) if c in frame.columns])
+    blocks: list[Block] = [("h2", title)]
     counts = []
     for source, group in frame.groupby("source", sort=False):
         n_match = int((group["match"] == "True").sum())
@@ -191,55 +208,77 @@ def _comparison_blocks(out: Path) -> list[Block]:
     return blocks
 
 
-def _results_blocks(out: Path) -> list[Block]:
+def _model_blocks(model: dict) -> list[Block]:
+    rows = [{"term": k, "estimate": f"{v['estimate']:.3f}", "SE": f"{v['se']:.3f}", "df": f"{v['df']:.1f}",
+             "p (Satterthwaite)": f"{v['p']:.3g}", "p (z)": f"{v['p_z']:.3g}"} for k, v in model["fixed"].items()]
+    variance = ", ".join(f"{k} {v:.2f}" for k, v in model["variance"].items())
+    return [("p", f"`{model['formula']}`, REML; variance components: {variance}; n = {model['n']}."),
+            ("table", pd.DataFrame(rows))]
+
+
+def _baseline_blocks(baseline: dict) -> list[Block]:
+    rows = [{"trajectories": f"{kind} ({v['n_fitted']} of {v['n_trajectories']} fitted)",
+             "median beta": f"{v['beta_median']:.3f}", "median R^2": f"{v['r2_median']:.2f}"}
+            for kind, v in baseline["data"].items()]
+    rows += [{"trajectories": f"noise baseline: {v['kind'].replace('_', ' ')} ({v['n_fitted']}, seed {v['seed']})",
+              "median beta": f"{v['beta_median']:.3f}", "median R^2": f"{v['r2_median']:.2f}"}
+             for v in baseline["noise"]]
+    return [("p", "Smoothed noise obeys a power law too (Maoz et al. 2005): the data's exponent means "
+                  "something only beside the same fit on noise trajectories (same filter, same exclusions)."),
+            ("table", pd.DataFrame(rows))]
+
+
+def _link_blocks(link: dict) -> list[Block]:
+    ranked = sorted(((name, v) for name, v in link["features"].items() if v["p"] is not None),
+                    key=lambda item: item[1]["p"])
+    rows = [{"feature": name, "points per SD": f"{v['estimate']:.2f}",
+             "95% CI": f"[{v['ci95'][0]:.2f}, {v['ci95'][1]:.2f}]", "p": f"{v['p']:.3g}",
+             "p (BH)": f"{v['p_fdr']:.3g}", "Spearman rho": f"{v['spearman_rho']:.2f}"} for name, v in ranked]
+    return [("table", pd.DataFrame(rows)), ("image", ("link_forest.png", "forest plot of feature effects"))]
+
+
+def _learner_blocks(learner: dict) -> list[Block]:
+    s = learner["summary"]
+    m, w = s["median"], s["worst"]
+    return [("list", [
+        f"same stroke count: {s['same_stroke_count']} of {s['n_characters']} characters",
+        f"median mean |dx| {m['dx_mean_mm']:.3f} mm, |dy| {m['dy_mean_mm']:.3f} mm, "
+        f"|dF| {m['dforce_mean_n']:.3f} N (the authors' code with another seed: 0.3 mm, 0.45 mm, 0.03 N)",
+        f"worst: |dx| {w['dx_mean_mm']['char_id']} {w['dx_mean_mm']['value']:.2f} mm, |dy| "
+        f"{w['dy_mean_mm']['char_id']} {w['dy_mean_mm']['value']:.2f} mm, |dF| {w['dforce_mean_n']['char_id']} "
+        f"{w['dforce_mean_n']['value']:.3f} N",
+        f"median |duration difference| {s['median_abs_duration_difference_s']:.3f} s"])]
+
+
+def _power_blocks(plans: list) -> list[Block]:
+    rows = [{"effect": f"{p['kind']} {p['effect']:g}" + (f" ({p['feature']})" if p["feature"] else ""),
+             "raters": r["n_raters"], "power": f"{r['power']:.3f}", "MC SE": f"{r['mc_se']:.3f}"}
+            for p in plans for r in p["rows"]]
+    return [("table", pd.DataFrame(rows)), ("image", ("power.png", "power against raters"))]
+
+
+# (step, file it wrote, section title, renderer): each section shows this run's result or says FAILED.
+RESULT_SECTIONS = (
+    ("model", "model.json", "Crossed mixed model", _model_blocks),
+    ("features", "powerlaw_baseline.json", "Two-thirds power law against a noise baseline", _baseline_blocks),
+    ("link", "link.json", "Trajectory features and human-likeness", _link_blocks),
+    ("learner", "learner.json", "Retrained learner against the published trajectories", _learner_blocks),
+    ("power", "power.json", "Power of the next cohort", _power_blocks),
+)
+
+
+def _results_blocks(out: Path, record) -> list[Block]:
     blocks: list[Block] = [("h2", "Analyses of this package")]
-    model = _read_json(out / "model.json")
-    if isinstance(model, dict):
-        rows = [{"term": k, "estimate": f"{v['estimate']:.3f}", "SE": f"{v['se']:.3f}", "df": f"{v['df']:.1f}",
-                 "p (Satterthwaite)": f"{v['p']:.3g}", "p (z)": f"{v['p_z']:.3g}"} for k, v in model["fixed"].items()]
-        variance = ", ".join(f"{k} {v:.2f}" for k, v in model["variance"].items())
-        blocks += [("h3", "Crossed mixed model"), ("p", f"`{model['formula']}`, REML; variance components: "
-                                                      f"{variance}; n = {model['n']}."), ("table", pd.DataFrame(rows))]
-    baseline = _read_json(out / "powerlaw_baseline.json")
-    if isinstance(baseline, dict):
-        rows = [{"trajectories": f"{kind} ({v['n_fitted']} of {v['n_trajectories']} fitted)",
-                 "median beta": f"{v['beta_median']:.3f}", "median R^2": f"{v['r2_median']:.2f}"}
-                for kind, v in baseline["data"].items()]
-        rows += [{"trajectories": f"noise baseline: {v['kind'].replace('_', ' ')} ({v['n_fitted']}, seed {v['seed']})",
-                  "median beta": f"{v['beta_median']:.3f}", "median R^2": f"{v['r2_median']:.2f}"}
-                 for v in baseline["noise"]]
-        blocks += [("h3", "Two-thirds power law against a noise baseline"),
-                   ("p", "Smoothed noise obeys a power law too (Maoz et al. 2005): the data's exponent means "
-                         "something only beside the same fit on noise trajectories (same filter, same exclusions)."),
-                   ("table", pd.DataFrame(rows))]
-    link = _read_json(out / "link.json")
-    if isinstance(link, dict):
-        ranked = sorted(((name, v) for name, v in link["features"].items() if v["p"] is not None),
-                        key=lambda item: item[1]["p"])
-        rows = [{"feature": name, "points per SD": f"{v['estimate']:.2f}",
-                 "95% CI": f"[{v['ci95'][0]:.2f}, {v['ci95'][1]:.2f}]", "p": f"{v['p']:.3g}",
-                 "p (BH)": f"{v['p_fdr']:.3g}", "Spearman rho": f"{v['spearman_rho']:.2f}"} for name, v in ranked]
-        blocks += [("h3", "Trajectory features and human-likeness"), ("table", pd.DataFrame(rows)),
-                   ("image", ("link_forest.png", "forest plot of feature effects"))]
-    learner = _read_json(out / "learner.json")
-    if isinstance(learner, dict):
-        s = learner["summary"]
-        m, w = s["median"], s["worst"]
-        blocks += [("h3", "Retrained learner against the published trajectories"), ("list", [
-            f"same stroke count: {s['same_stroke_count']} of {s['n_characters']} characters",
-            f"median mean |dx| {m['dx_mean_mm']:.3f} mm, |dy| {m['dy_mean_mm']:.3f} mm, "
-            f"|dF| {m['dforce_mean_n']:.3f} N (the authors' code with another seed: 0.3 mm, 0.45 mm, 0.03 N)",
-            f"worst: |dx| {w['dx_mean_mm']['char_id']} {w['dx_mean_mm']['value']:.2f} mm, |dy| "
-            f"{w['dy_mean_mm']['char_id']} {w['dy_mean_mm']['value']:.2f} mm, |dF| {w['dforce_mean_n']['char_id']} "
-            f"{w['dforce_mean_n']['value']:.3f} N",
-            f"median |duration difference| {s['median_abs_duration_difference_s']:.3f} s"])]
-    power = _read_json(out / "power.json")
-    if isinstance(power, list):
-        rows = [{"effect": f"{p['kind']} {p['effect']:g}" + (f" ({p['feature']})" if p["feature"] else ""),
-                 "raters": r["n_raters"], "power": f"{r['power']:.3f}", "MC SE": f"{r['mc_se']:.3f}"}
-                for p in power for r in p["rows"]]
-        blocks += [("h3", "Power of the next cohort"), ("table", pd.DataFrame(rows)),
-                   ("image", ("power.png", "power against raters"))]
+    for step, name, title, render in RESULT_SECTIONS:
+        if step not in record.included:
+            continue
+        failed = _failed_section(record, step, title)
+        if failed:
+            blocks += failed
+            continue
+        payload = _read_json(out / name)
+        if payload is not None:
+            blocks += [("h3", title), *render(payload)]
     return blocks
 
 
@@ -255,16 +294,20 @@ def _dataset_blocks(paths: ProjectPaths) -> list[Block]:
             ("table", table)]
 
 
-def _steps_blocks(steps, outputs: dict[str, list[str]], failed: dict[str, str],
-                  notes: dict[str, list[str]]) -> list[Block]:
+def _steps_blocks(record) -> list[Block]:
     rows = []
-    for step in steps:
-        state = f"FAILED: {failed[step.name]}" if step.name in failed else "ok"
-        files = outputs.get(step.name, [])
+    for step in record.steps:
+        # A step skipped with unchanged inputs says "ok" too: the report reads the same
+        # whether a result was computed now or kept (the terminal says which).
+        state = f"FAILED: {record.failed[step.name]}" if step.name in record.failed else "ok"
+        files = record.outputs.get(step.name, [])
         shown = ", ".join(files[:8]) + (f", ... ({len(files)} files)" if len(files) > 8 else "")
         rows.append({"step": step.name, "what": step.description, "status": state, "outputs": shown,
-                     "notes": "; ".join(notes.get(step.name, []))})
-    return [("h2", "Steps and their outputs"), ("table", pd.DataFrame(rows))]
+                     "notes": "; ".join(record.notes.get(step.name, []))})
+    return [("h2", "Steps and their outputs"),
+            ("p", "Each step owns the files listed beside it; a file of `figures/` that no step of this run owns "
+                  "(an output of a step that failed, or of an earlier run) is removed."),
+            ("table", pd.DataFrame(rows))]
 
 
 def _selection_lines(ctx) -> list[str]:
@@ -277,9 +320,9 @@ def _selection_lines(ctx) -> list[str]:
     return lines
 
 
-def build_report(ctx, steps, outputs: dict[str, list[str]], failed: dict[str, str], command: list[str],
-                 notes: dict[str, list[str]] | None = None) -> list[Block]:
-    """The report's blocks (see the module docstring)."""
+def build_report(ctx, record) -> list[Block]:
+    """The report's blocks (see the module docstring): only results of steps that succeeded
+    in this run (or were skipped with unchanged inputs)."""
     from hlstudy.learning.gmr import TOL
     from hlstudy.link import BOOTSTRAP_SEED
     from hlstudy.models.power import POWER_SEED
@@ -287,33 +330,34 @@ def build_report(ctx, steps, outputs: dict[str, list[str]], failed: dict[str, st
     paths, out = ctx.paths, ctx.out
     cohort_blocks, simulated = _cohort_blocks(ctx)
     blocks: list[Block] = [("h1", "hlstudy report")]
+    if ctx.dataset.modified:
+        blocks.append(("banner", f"MODIFIED DATASET: the demonstration files differ from the published dataset "
+                                 f"({ctx.dataset.problems}); every result computed from them is marked and is not "
+                                 "a reproduction of the paper (--allow-modified-data)."))
     if simulated:
         blocks.append(("banner", "SIMULATED DATA: at least one rating cohort in this report is simulated. Every "
                                  "number computed from ratings or questionnaires below is simulated, not measured."))
     blocks.append(("p", " ".join(_selection_lines(ctx))))
-    if failed:
-        blocks.append(("banner", f"{len(failed)} step(s) FAILED: {', '.join(failed)}; see the step table."))
-    blocks += [("p", f"Command: `{' '.join(command)}`"),
+    if record.failed:
+        blocks.append(("banner", f"{len(record.failed)} step(s) FAILED: {', '.join(record.failed)}; their sections "
+                                 "below say why and show no numbers."))
+    blocks += [("p", f"Command: `{' '.join(record.command)}`"),
                ("list", [f"seeds: bootstrap (link) {BOOTSTRAP_SEED}; power {POWER_SEED}; the simulated cohort's "
                          "seed is in its cohort.toml notes; the learner's EM start is time-binned (deterministic), "
                          f"EM tolerance {TOL:g}",
                          "figures: vector PDF and 300 dpi PNG, same names"])]
     blocks += cohort_blocks
-    blocks += _participants_blocks(ctx)
-    blocks += _comparison_blocks(out)
-    blocks += _results_blocks(out)
-    blocks += _steps_blocks(steps, outputs, failed, notes or {})
+    blocks += _participants_blocks(ctx, record)
+    blocks += _comparison_blocks(out, record)
+    blocks += _results_blocks(out, record)
+    blocks += _steps_blocks(record)
     blocks += [("h2", "Software"), ("table", dependency_versions())]
     blocks += _dataset_blocks(paths)
     return blocks
 
 
-def write_report(ctx, steps, outputs: dict[str, list[str]], failed: dict[str, str], command: list[str],
-                 notes: dict[str, list[str]] | None = None) -> list[Path]:
-    """Write ``report.md`` and ``report.html`` into the context's output folder."""
-    out = ctx.out
-    blocks = build_report(ctx, steps, outputs, failed, command, notes)
-    md, page = out / "report.md", out / "report.html"
-    md.write_text(render_markdown(blocks))
-    page.write_text(render_html(blocks, "hlstudy report"))
-    return [md, page]
+def write_report(ctx, record) -> list[Path]:
+    """Write ``report.md`` and ``report.html`` into the run's output folder."""
+    blocks = build_report(ctx, record)
+    return [ctx.folder.write_text("report.md", render_markdown(blocks)),
+            ctx.folder.write_text("report.html", render_html(blocks, "hlstudy report"))]

@@ -167,3 +167,41 @@ def test_without_a_questionnaire_the_rating_outputs_are_written_and_the_others_s
     text = (real_run / "report.md").read_text()
     assert "no questionnaire in paris-2027: questionnaire tables, tests and Likert figure skipped" in text
     assert "figure 'likert' skipped: no questionnaire in paris-2027" in text
+
+
+def test_a_failed_step_leaves_no_number_of_its_own_anywhere(project, tmp_path):
+    """A good run, then one whose model step fails: no number of the model survives."""
+    import json
+
+    import numpy as np
+    import pandas as pd
+
+    from hlstudy.characters import CHAR_IDS
+    from hlstudy.cohorts.folders import add_cohort
+
+    root = tmp_path / "project"
+    for folder in ("ratings", "questionnaires"):
+        shutil.copytree(project.root / folder, root / folder)
+    paths = ProjectPaths.at(root, project.demonstrations)
+    steps = tuple(s for s in STEPS if s.name in ("tables", "ratings", "model", "paper"))
+    out = root / "figures"
+    assert run_report(paths, out, steps=steps, argv=ARGV) == 0
+    model = json.loads((out / "model.json").read_text())
+    numbers = [f"{model['fixed']['Intercept']['estimate']:.3f}", f"{model['variance']['residual']:.2f}",
+               f"{model['fixed']['caseUppercase']['se']:.3f}", repr(model["reml_criterion"])[:12]]
+    everything = b"".join(p.read_bytes() for p in out.rglob("*") if p.is_file())
+    assert all(n.encode() in everything for n in numbers)
+
+    flat = tmp_path / "flat.csv"  # a real cohort whose raters all gave 0.5: no crossed model fits it
+    pd.DataFrame({"rater": np.repeat(["F1", "F2", "F3"], 52), "character": np.tile(CHAR_IDS, 3),
+                  "value": 0.5}).to_csv(flat, index=False)
+    add_cohort(paths, flat, "flat", 0, 1)
+    assert run_report(paths, out, steps=steps, argv=ARGV) == 1
+    text = (out / "report.md").read_text()
+    assert "\n### Crossed mixed model\n" in text
+    assert "FAILED in this run: ModelError: every score is 50: there is no variation to model" in text
+    for name in ("model.json", "model_fixed_effects.csv", "model_fixed_effects.md", "model_fixed_effects_logit.tex"):
+        assert not (out / name).exists(), name
+    everything = b"".join(p.read_bytes() for p in out.rglob("*") if p.is_file())
+    assert [n for n in numbers if n.encode() in everything] == []
+    assert (out / "ratings_overall.csv").is_file() and "| flat | real | used | 3 | 156 |" in text

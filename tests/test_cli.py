@@ -72,21 +72,25 @@ def test_interrupt_says_so_and_exits_130(project, capsys, monkeypatch):
     assert "interrupted" in capsys.readouterr().err
 
 
-def test_an_interrupted_write_leaves_the_old_file(tmp_path, monkeypatch):
+def test_an_interrupted_command_leaves_the_old_files(project, tmp_path, capsys, monkeypatch):
     import os
 
-    from hlstudy import atomic
+    assert _run(project, "tables", "--out", str(tmp_path)) == 0
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    real_replace = os.replace
 
-    target = tmp_path / "table.csv"
-    target.write_text("old")
+    def interrupted(src, dst):  # Ctrl-C just before the first table is moved into place
+        if str(dst).endswith(".csv"):
+            raise KeyboardInterrupt
+        return real_replace(src, dst)
 
-    def killed(src, dst):
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(os, "replace", killed)
-    with pytest.raises(KeyboardInterrupt):
-        atomic.write_bytes_atomic(target, b"new contents")
-    assert target.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["table.csv"]
+    monkeypatch.setattr(os, "replace", interrupted)
+    capsys.readouterr()
+    assert _run(project, "tables", "--out", str(tmp_path)) == 130
+    assert "interrupted" in capsys.readouterr().err
+    monkeypatch.setattr(os, "replace", real_replace)
+    after = {p.name: p.read_bytes() for p in tmp_path.iterdir() if not p.name.startswith(".")}
+    assert after == {k: v for k, v in before.items() if not k.startswith(".")}  # whole, and no temporary files
 
 
 def test_unexpected_errors_are_summarised_and_traced_only_with_debug(project, capsys, monkeypatch):
@@ -114,11 +118,19 @@ def test_a_closed_pipe_exits_quietly(project):
 
 
 def test_messages_show_plain_numbers(project, tmp_path, capsys):
+    from hlstudy.data.demonstrations import read_demonstration_file
+    from hlstudy.errors import InputFileError
+
     source = tmp_path / "r.csv"
     source.write_text("rater,character,value\nP1,A_Uppercase,728.0\nP1,B_Uppercase,5\n")
     assert _run(project, "cohort", "add", str(source), "--name", "x", "--raw-min", "0", "--raw-max", "100") == 2
     err = capsys.readouterr().err
     assert "first 728;" in err and "np." not in err
+    demo = tmp_path / "A_Uppercase.csv"
+    demo.write_text("participant,repetition,x_mm,y_mm,time,force_N\n1,1,10.0,5.0,0.0,-728.0\n")
+    with pytest.raises(InputFileError) as info:
+        read_demonstration_file(demo)
+    assert "negative value -728 (must be >= 0)" in str(info.value) and "np." not in str(info.value)
 
 
 # ---------------------------------------------------------------- outputs

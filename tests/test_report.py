@@ -205,3 +205,18 @@ def test_a_failed_step_leaves_no_number_of_its_own_anywhere(project, tmp_path):
     everything = b"".join(p.read_bytes() for p in out.rglob("*") if p.is_file())
     assert [n for n in numbers if n.encode() in everything] == []
     assert (out / "ratings_overall.csv").is_file() and "| flat | real | used | 3 | 156 |" in text
+
+
+def test_outputs_are_byte_identical_to_the_recorded_ones(first_run):
+    """Every output of the report equals the record (tests/golden/report_outputs.json,
+    written by tests/golden/record_report_outputs.py): restructuring the code changes no byte."""
+    import json
+    import sys
+
+    sys.path.insert(0, str(REPO / "tests" / "golden"))
+    from record_report_outputs import RECORD, output_hashes
+
+    recorded = json.loads(RECORD.read_text())
+    produced = output_hashes(first_run)
+    assert sorted(produced) == sorted(recorded)
+    assert [name for name in recorded if produced[name] != recorded[name]] == []

@@ -3,13 +3,13 @@
 from hlstudy.learning import default_jobs, learn_characters
 
 
-def test_learn_all_52_characters(benchmark, dataset_dir):
-    learned = benchmark.pedantic(learn_characters, args=(dataset_dir / "human",), kwargs={"jobs": default_jobs()},
+def test_learn_all_52_characters(benchmark, demonstrations):
+    learned = benchmark.pedantic(learn_characters, args=(demonstrations,), kwargs={"jobs": default_jobs()},
                                  rounds=2, iterations=1)
     assert len(learned) == 52
 
 
-def test_learn_one_character_single_process(benchmark, dataset_dir):
-    learned = benchmark.pedantic(learn_characters, args=(dataset_dir / "human", ["B_Uppercase"]),
+def test_learn_one_character_single_process(benchmark, demonstrations):
+    learned = benchmark.pedantic(learn_characters, args=(demonstrations, ["B_Uppercase"]),
                                  rounds=3, iterations=1)
     assert learned[0].n_strokes == 1

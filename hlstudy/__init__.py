@@ -1,0 +1,95 @@
+"""hlstudy: a human-likeness study of robot handwriting, end to end.
+
+The public API, one flat namespace (``import hlstudy as hl``).  Every function takes tidy
+frames and returns a frame or a small result object holding frames; the columns it reads
+are keyword arguments, its options keyword-only.  Frames loaded from a project carry their
+provenance (``frame.attrs["hlstudy"]``: simulated ratings, which cohorts, a modified
+dataset) into every result, table and figure built on them.
+
+Loaders
+    :func:`load_demonstrations`, :func:`load_generated`, :func:`load_ratings`,
+    :func:`load_questionnaires`, :func:`find_time_quirks`, :func:`verify_dataset`,
+    :func:`add_cohort`, :func:`project` (a project's folders)
+Analyses
+    :func:`dataset_summaries`, :func:`paper_comparisons`, :func:`paper_comparison`,
+    :func:`describe_ratings`, :func:`describe_questionnaire`, :func:`mixed_model`
+    (Gaussian or ordered beta), :func:`fit_rating_model`, :func:`likert_model`, :func:`icc`,
+    :func:`trajectory_features`, :func:`stroke_features`, :func:`link_features`, :func:`learn_character`,
+    :func:`learn_characters`, :func:`compare_trajectory`, :func:`power_analysis`
+Figures
+    :func:`boxplot`, :func:`forest_plot` (axes-level, ``ax=``); :func:`demonstration_figure`,
+    :func:`generated_figure`, :func:`output_figure`, :func:`likert_figure` (figure-level)
+
+Examples
+--------
+>>> import hlstudy as hl
+>>> m = hl.mixed_model(hl.load_ratings(), dv="score", fixed=["case"], groups=("rater_key", "char_id"))
+>>> m.fixed.loc["caseUppercase", ["estimate", "df"]].round(3).tolist()
+[1.035, 50.0]
+"""
+
+from __future__ import annotations
+
+import importlib
+
+_API: dict[str, str] = {
+    "load_demonstrations": "hlstudy.data.demonstrations",
+    "load_generated": "hlstudy.data.generated",
+    "load_ratings": "hlstudy.cohorts",
+    "load_questionnaires": "hlstudy.cohorts",
+    "find_time_quirks": "hlstudy.data.demonstrations",
+    "verify_dataset": "hlstudy.data.fetch",
+    "add_cohort": "hlstudy.cohorts.intake",
+    "project": "hlstudy.paths",
+    "dataset_summaries": "hlstudy.data.summary",
+    "paper_comparisons": "hlstudy.data.summary",
+    "paper_comparison": "hlstudy.paper",
+    "describe_ratings": "hlstudy.cohorts.describe",
+    "describe_questionnaire": "hlstudy.cohorts.describe",
+    "mixed_model": "hlstudy.models",
+    "fit_rating_model": "hlstudy.models",
+    "likert_model": "hlstudy.models",
+    "icc": "hlstudy.models.reliability",
+    "trajectory_features": "hlstudy.kinematics.features",
+    "stroke_features": "hlstudy.kinematics.features",
+    "link_features": "hlstudy.link",
+    "learn_character": "hlstudy.learning",
+    "learn_characters": "hlstudy.learning",
+    "compare_trajectory": "hlstudy.learning.compare",
+    "power_analysis": "hlstudy.models.power",
+    "boxplot": "hlstudy.figures.scores",
+    "forest_plot": "hlstudy.figures.link",
+    "demonstration_figure": "hlstudy.figures.trajectories",
+    "generated_figure": "hlstudy.figures.trajectories",
+    "output_figure": "hlstudy.figures.trajectories",
+    "likert_figure": "hlstudy.figures.likert",
+    "Provenance": "hlstudy.provenance",
+    "provenance_of": "hlstudy.provenance",
+}
+
+__all__ = [*_API, "__version__"]
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("hlstudy")
+    except PackageNotFoundError:  # a source tree that was never installed
+        return "0+unknown"
+
+
+__version__ = _version()
+
+
+def __getattr__(name: str) -> object:
+    # Lazy, so `import hlstudy` stays fast and a notebook imports only what it uses.
+    if name in _API:
+        value = getattr(importlib.import_module(_API[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'hlstudy' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_API})

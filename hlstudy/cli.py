@@ -108,21 +108,25 @@ def cmd_data_quirks(args: argparse.Namespace, paths: ProjectPaths) -> int:
 
 # ---------------------------------------------------------------- tables
 def cmd_tables(args: argparse.Namespace, paths: ProjectPaths) -> int:
-    from hlstudy.data.summary import dataset_summaries, write_dataset_tables
+    from hlstudy.data import load_demonstrations, load_generated
+    from hlstudy.data.summary import dataset_summaries
+    from hlstudy.report.steps.tables import dataset_tables
+    from hlstudy.tables import write_tables
 
     dataset = _dataset(args, paths)
     folder = None if args.json else _folder(args, paths, dataset)
-    generated = Path(args.generated) if args.generated else paths.generated
+    generated = load_generated(Path(args.generated) if args.generated else paths.generated)
+    summaries = dataset_summaries(load_demonstrations(paths.human), generated)
     if folder is None:
-        _print_json(dataset_summaries(paths.human, generated), dataset)
+        _print_json(summaries, dataset)
         return 0
-    _print_written(write_dataset_tables(paths.human, generated, folder))
+    _print_written(write_tables(dataset_tables(summaries), folder))
     return 0
 
 
 # ---------------------------------------------------------------- cohorts
 def cmd_cohort_add(args: argparse.Namespace, paths: ProjectPaths) -> int:
-    from hlstudy.cohorts.folders import add_cohort
+    from hlstudy.cohorts.intake import add_cohort
 
     report = add_cohort(paths, args.source, args.name, args.raw_min, args.raw_max,
                         questionnaire=args.questionnaire, replace=args.replace, clip=args.clip,
@@ -164,84 +168,166 @@ def cmd_simulate(args: argparse.Namespace, paths: ProjectPaths) -> int:
     return 0
 
 
-def cmd_ratings_describe(args: argparse.Namespace, paths: ProjectPaths) -> int:
+def _study(args: argparse.Namespace, paths: ProjectPaths):
     from hlstudy.cohorts import load_study
-    from hlstudy.cohorts.describe import describe_json, describe_tables
+
+    return load_study(paths, args.cohort, allow_mixed=args.allow_mixed)
+
+
+def cmd_ratings_describe(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.report.steps.ratings import describe_json, describe_tables
     from hlstudy.tables import write_tables
 
     folder = None if args.json else _folder(args, paths)  # an unusable --out fails before any work
-    study = load_study(paths, args.cohort, allow_mixed=args.allow_mixed)
+    study = _study(args, paths)
     questionnaire = study.questionnaire_summary()
     if folder is None:
-        _print_json(describe_json(study.ratings, questionnaire, study.simulated))
+        _print_json(describe_json(study.ratings, questionnaire))
         return 0
-    _print_written(write_tables(describe_tables(study.ratings, questionnaire, study.simulated, list(study.cohorts)),
-                                folder))
+    _print_written(write_tables(describe_tables(study.ratings, questionnaire), folder))
     return 0
 
 
 # ---------------------------------------------------------------- models
+def _read_covariates(path: str | Path):
+    """A per-character covariate CSV (a character column and numeric columns)."""
+    import pandas as pd
+
+    from hlstudy.errors import InputFileError
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputFileError(path, "cannot read the covariates: " + ("no such file" if not path.exists()
+                                                                     else "not a file"))
+    try:
+        frame = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as exc:
+        raise InputFileError(path, f"cannot read the covariates: {exc}") from None
+    if frame.empty:
+        raise InputFileError(path, "the covariate file has no rows")
+    return frame
+
+
 def cmd_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
-    from hlstudy.cohorts import load_study
-    from hlstudy.models import attach_covariates, fit_rating_model, model_json, model_tables, read_covariates
+    from hlstudy.models import attach_covariates, fit_rating_model
     from hlstudy.models.reliability import rater_icc
+    from hlstudy.report.steps.model import model_json, model_tables
     from hlstudy.tables import write_tables
 
+    if args.terms and not args.covariates:
+        raise HlstudyError("--terms names covariate columns: pass them with --covariates FILE")
     folder = None if args.json else _folder(args, paths)
-    study = load_study(paths, args.cohort, allow_mixed=args.allow_mixed)
-    ratings = study.ratings
+    ratings = _study(args, paths).ratings
     terms = ["case"] + (["cohort"] if ratings["cohort"].nunique() > 1 else [])
     if args.interaction:
         terms.append("case:cohort")
-    if args.terms and not args.covariates:
-        raise HlstudyError("--terms names covariate columns: pass them with --covariates FILE")
     if args.covariates:
-        ratings = attach_covariates(ratings, read_covariates(args.covariates), source=args.covariates)
+        ratings = attach_covariates(ratings, _read_covariates(args.covariates), source=args.covariates)
         terms += [t for t in (args.terms or "").split(",") if t]
-    result = fit_rating_model(ratings, terms, simulated=study.simulated, bootstrap=args.bootstrap, seed=args.seed)
+    if args.family == "ordbeta":
+        from hlstudy.models import mixed_model
+        from hlstudy.report.steps.model import ordbeta_tables
+
+        if args.bootstrap:
+            raise HlstudyError("--bootstrap is a test of the Gaussian model: leave it out with --family ordbeta")
+        model = mixed_model(ratings, dv="score", fixed=terms, groups=("rater_key", "char_id"), family="ordbeta")
+        if folder is None:
+            _print_json(model.as_dict())
+            return 0
+        _print_written(write_tables(ordbeta_tables(model), folder))
+        return 0
+    result = fit_rating_model(ratings, terms, bootstrap=args.bootstrap, seed=args.seed,
+                              char_by_cohort=args.char_by_cohort)
     icc = rater_icc(ratings)
     if folder is None:
         _print_json(model_json(result, icc))
         return 0
-    _print_written(write_tables(model_tables(result, icc, list(study.cohorts)), folder))
+    _print_written(write_tables(model_tables(result, icc), folder))
+    return 0
+
+
+def cmd_likert(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.cohorts.describe import MODEL_TABLES, codebook_of
+    from hlstudy.models import likert_model
+
+    study = _study(args, paths)
+    likert = study.likert
+    if not len(likert):
+        raise HlstudyError(f"no questionnaire answers in {', '.join(study.cohorts)}: nothing to model")
+    table = MODEL_TABLES[args.table]
+    rows = likert if table is None else likert[likert["table"] == table]
+    if rows.empty:
+        raise HlstudyError(f"no answers to the items of Table {args.table} in {', '.join(study.cohorts)}")
+    order = [c for c, item in (study.codebook or codebook_of(likert)).items() if item.kind == "likert"]
+    rows = rows.assign(rater_key=rows["cohort"].astype(str) + "/" + rows["rater"].astype(str))
+    model = likert_model(rows, answer="score", item="item", rater="rater_key",
+                         items=[i for i in order if i in set(rows["item"])], nagq=args.nagq)
+    if args.json:
+        _print_json({"table": args.table, **model.as_dict()})
+    else:
+        print(model.summary())
+    return 0
+
+
+def cmd_power(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.data import load_generated
+    from hlstudy.kinematics.features import FEATURE_DICTIONARY
+    from hlstudy.models.power import power_analysis
+    from hlstudy.report.steps.power import feature_covariate, write_power
+
+    if args.feature and args.feature_effect is None:
+        raise HlstudyError("--feature names the feature whose effect --feature-effect POINTS sets: pass both")
+    if args.feature and args.feature not in FEATURE_DICTIONARY:
+        raise HlstudyError(f"unknown feature {args.feature!r}; see features_dictionary.csv")
+    kind, effect = ("feature", args.feature_effect) if args.feature_effect is not None else ("case", args.case_diff)
+    dataset = _dataset(args, paths) if kind == "feature" else None
+    folder = None if args.json else _folder(args, paths, dataset)
+    ratings = _study(args, paths).ratings
+    covariate = feature_covariate(load_generated(paths.generated), args.feature) if args.feature else None
+    result = power_analysis(ratings, n_raters=args.raters, effect=effect, kind=kind, covariate=covariate,
+                            feature=args.feature, n_sims=args.sims, alpha=args.alpha, seed=args.seed,
+                            progress=sys.stderr.isatty())
+    if folder is None:
+        _print_json(result.as_json(), dataset)
+        return 0
+    _print_written(write_power(result, folder))
     return 0
 
 
 # ---------------------------------------------------------------- features and link
 def cmd_features(args: argparse.Namespace, paths: ProjectPaths) -> int:
-    from hlstudy.kinematics.features import write_feature_tables
+    from hlstudy.data import load_demonstrations, load_generated
+    from hlstudy.report.steps.features import compute_features, write_feature_tables
 
-    dataset = _dataset(args, paths)
     if args.human and args.generated_dir:
         raise HlstudyError("--generated-dir names generated trajectories; --human computes the human ones")
-    which = ("human",) if args.human else ("generated",)
-    main_name = f"features_{which[0]}.csv"
-    out = Path(args.out) if args.out else paths.figures / main_name
-    if out.is_dir():
-        raise HlstudyError(f"--out names the CSV file to write; {out} is a folder")
-    folder = _folder(args, paths, dataset, out.parent)
-    if out.name != main_name and not args.overwrite and not folder.owns(out.name):
-        folder.write_bytes(out.name, b"")  # refuses before any work is done
-    written = write_feature_tables(paths.human, Path(args.generated_dir or paths.generated), folder, which,
-                                   window_s=args.window, progress=sys.stderr.isatty())
-    if out.name != main_name:
-        folder.write_bytes(out.name, (out.parent / main_name).read_bytes())
-        folder.remove(main_name)
-        written = [out if p.name == main_name else p for p in written]
+    dataset = _dataset(args, paths)
+    folder = _folder(args, paths, dataset)
+    generated = None if args.human else load_generated(Path(args.generated_dir or paths.generated))
+    tables = compute_features(load_demonstrations(paths.human), generated, args.window, include_human=args.human,
+                              progress=sys.stderr.isatty())
+    written, _ = write_feature_tables(tables, folder, args.window)
     _print_written(written)
     return 0
 
 
 def cmd_link(args: argparse.Namespace, paths: ProjectPaths) -> int:
-    from hlstudy.link import link_json, link_study, write_link_outputs
+    from hlstudy.data import load_demonstrations, load_generated
+    from hlstudy.kinematics.features import feature_tables, generated_feature_table
+    from hlstudy.link import link_features
+    from hlstudy.report.steps.link import link_json, write_link_outputs
 
     dataset = _dataset(args, paths)
     folder = None if args.json else _folder(args, paths, dataset)
-    result, per_char = link_study(paths, args.cohort, args.allow_mixed, args.generated_dir, draws=args.draws)
+    ratings = _study(args, paths).ratings
+    generated = load_generated(Path(args.generated_dir or paths.generated))  # a bad folder fails before any work
+    human, _ = feature_tables(load_demonstrations(paths.human))
+    features, _ = generated_feature_table(generated, human)
+    result = link_features(ratings, features, draws=args.draws)
     if folder is None:
         _print_json(link_json(result), dataset)
         return 0
-    _print_written(write_link_outputs(result, per_char, folder))
+    _print_written(write_link_outputs(result, folder)[0])
     return 0
 
 
@@ -250,30 +336,24 @@ def cmd_learn(args: argparse.Namespace, paths: ProjectPaths) -> int:
     import time
 
     from hlstudy.characters import CHAR_IDS, parse_character
-    from hlstudy.data.demonstrations import read_demonstration_file
-    from hlstudy.learning import (
-        LearnerConfig,
-        choices_json,
-        choose_demonstrations,
-        default_jobs,
-        learn_characters,
-        write_learned,
-    )
+    from hlstudy.data import load_demonstrations
+    from hlstudy.learning import LearnerConfig, choices_json, choose_demonstrations, default_jobs, learn_characters
+    from hlstudy.report.steps.learner import write_learned
 
     dataset = _dataset(args, paths)
     config = LearnerConfig(seed=args.seed, init=args.init, clock=args.clock)
     char_ids = list(CHAR_IDS) if args.all else [parse_character(args.char)]
+    demonstrations = load_demonstrations(paths.human, characters=char_ids)
     if args.json:
         payload = []
-        for char_id in char_ids:
-            selected, avg, training, n_strokes = choose_demonstrations(
-                read_demonstration_file(paths.human_file(char_id)), config)
-            payload.append(choices_json(char_id, selected, avg, n_strokes, training))
+        for char_id, frame in demonstrations.groupby("char_id", observed=True, sort=True):
+            selected, avg, training, n_strokes = choose_demonstrations(frame, config)
+            payload.append(choices_json(str(char_id), selected, avg, n_strokes, training))
         _print_json(payload[0] if not args.all else payload, dataset)
         return 0
     folder = _folder(args, paths, dataset, args.out or paths.figures / "learned")
     started = time.perf_counter()
-    learned = learn_characters(paths.human, char_ids, config, progress=sys.stderr.isatty(),
+    learned = learn_characters(demonstrations, char_ids, config=config, progress=sys.stderr.isatty(),
                                jobs=args.jobs or default_jobs())
     written = write_learned(learned, folder)
     print(f"learned {len(learned)} character(s) in {time.perf_counter() - started:.1f} s; "
@@ -281,33 +361,15 @@ def cmd_learn(args: argparse.Namespace, paths: ProjectPaths) -> int:
     return 0
 
 
-# ---------------------------------------------------------------- power
-def cmd_power(args: argparse.Namespace, paths: ProjectPaths) -> int:
-    from hlstudy.models.power import plan_power
-
-    if args.feature and args.feature_effect is None:
-        raise HlstudyError("--feature names the feature whose effect --feature-effect POINTS sets: pass both")
-    kind, effect = ("feature", args.feature_effect) if args.feature_effect is not None else ("case", args.case_diff)
-    dataset = _dataset(args, paths) if kind == "feature" else None
-    folder = None if args.json else _folder(args, paths, dataset)
-    plan = plan_power(paths, args.raters, effect, kind, feature=args.feature, n_sims=args.sims, alpha=args.alpha,
-                      seed=args.seed, cohorts=args.cohort, allow_mixed=args.allow_mixed,
-                      progress=sys.stderr.isatty())
-    if folder is None:
-        _print_json(plan.as_json(), dataset)
-        return 0
-    _print_written(plan.write(folder))
-    return 0
-
-
 # ---------------------------------------------------------------- figures
 def cmd_figure(args: argparse.Namespace, paths: ProjectPaths) -> int:
-    from hlstudy.figures import FIGURES, FigureRequest, render_figure
+    from hlstudy.report.steps.figures import FIGURES, FigureRequest, render_figure
 
     if (args.name is None) == (not args.list):
         raise HlstudyError(f"name one figure, or pass --list; the figures: {', '.join(FIGURES)}")
-    defaults = {"char": None, "cohort": None, "out": None, "participant": 2, "repetition": 2, "allow_mixed": False,
-                "overwrite": False, "allow_modified_data": False}
+    defaults = {"char": None, "cohort": None, "out": None, "participant": FigureRequest.participant,
+                "repetition": FigureRequest.repetition, "allow_mixed": False, "overwrite": False,
+                "allow_modified_data": False}
     if args.list and any(getattr(args, k) != v for k, v in defaults.items()):
         raise HlstudyError("--list lists the figures and takes no other option")
     if args.list:
@@ -441,10 +503,10 @@ def _add_cohort_options(p: argparse.ArgumentParser, json_option: bool = True) ->
         p.add_argument("--json", action="store_true", help="print the results as JSON")
 
 
-def _add_output_options(p: argparse.ArgumentParser, what: str = "DIR", default: str = "ROOT/figures") -> None:
-    p.add_argument("--out", metavar=what, type=output_path,
-                   help=f"output {'file' if what == 'FILE' else 'folder'} (default: {default}; never inside ratings/, "
-                        "questionnaires/ or demonstrations/)")
+def _add_output_options(p: argparse.ArgumentParser, default: str = "ROOT/figures") -> None:
+    p.add_argument("--out", metavar="DIR", type=output_path,
+                   help=f"output folder (default: {default}; never inside ratings/, questionnaires/ or "
+                        "demonstrations/)")
     p.add_argument("--overwrite", action="store_true", help="replace files there that hlstudy did not write")
 
 
@@ -494,6 +556,9 @@ def _data_commands(c: _Commands) -> None:
 
 
 def _cohort_commands(c: _Commands) -> None:
+    from hlstudy.cohorts.simulate import SIMULATED_COHORT, SimulationParameters
+
+    simulation = SimulationParameters()
     cohort = c.group("cohort", "add and list rater cohorts", "Add and list rater cohorts (ratings/<cohort>/).",
                      "hlstudy cohort add export.csv --name lab-b --raw-min 0 --raw-max 100")
     p = c.add("add", cmd_cohort_add, "read a platform's rating export, check it, then write ratings/NAME/ "
@@ -530,8 +595,9 @@ def _cohort_commands(c: _Commands) -> None:
           cohort)
     p = c.add("simulate", cmd_simulate, "write a SIMULATED cohort from the calibrated, seeded generative model",
               "hlstudy simulate --name simulated-paper --replace")
-    p.add_argument("--name", default="simulated-paper", help="cohort name (default: simulated-paper)")
-    p.add_argument("--raters", type=rater_count, default=21, help="number of raters (2-100000; default 21)")
+    p.add_argument("--name", default=SIMULATED_COHORT, help=f"cohort name (default: {SIMULATED_COHORT})")
+    p.add_argument("--raters", type=rater_count, default=simulation.n_raters,
+                   help=f"number of raters (2-100000; default {simulation.n_raters})")
     p.add_argument("--seed", type=seed_int, help="random seed (default: the committed cohort's)")
     p.add_argument("--replace", action="store_true", help="overwrite an existing cohort")
     ratings = c.group("ratings", "descriptive results of the ratings", "Descriptive results of ratings and "
@@ -542,7 +608,10 @@ def _cohort_commands(c: _Commands) -> None:
     _add_output_options(p)
 
 
-def _analysis_commands(c: _Commands) -> None:
+def _model_commands(c: _Commands) -> None:
+    from hlstudy.models import BOOTSTRAP_LRT_SEED, FAMILIES
+    from hlstudy.models.power import ALPHA, DEFAULT_CASE_DIFFERENCE, DEFAULT_RATERS, N_SIMS, POWER_SEED
+
     p = c.add("model", cmd_model, "crossed mixed model score ~ case + (1|rater) + (1|character), REML, Satterthwaite "
               "df", "hlstudy model --covariates features.csv --terms ldlj --json")
     _add_cohort_options(p)
@@ -551,19 +620,58 @@ def _analysis_commands(c: _Commands) -> None:
                    help="CSV of per-character covariates (a character column)")
     p.add_argument("--terms", metavar="NAME[,NAME]", type=name_list, help="covariate columns to add as fixed effects")
     p.add_argument("--interaction", action="store_true", help="add case:cohort")
+    p.add_argument("--char-by-cohort", action=argparse.BooleanOptionalAction, default=None,
+                   help="add (1 | character:cohort) (default: whenever cohort or case:cohort is tested, i.e. "
+                        "with several cohorts)")
+    p.add_argument("--family", choices=FAMILIES, default="gaussian",
+                   help="gaussian (default: REML, Satterthwaite) or ordbeta (ordered beta model of the bounded "
+                        "slider, its piles at 0 and 100; effects also in points)")
     p.add_argument("--bootstrap", type=non_negative_int, default=0, metavar="N",
                    help="parametric-bootstrap LRT with N draws")
-    p.add_argument("--seed", type=seed_int, default=1, help="bootstrap seed (default 1)")
+    p.add_argument("--seed", type=seed_int, default=BOOTSTRAP_LRT_SEED,
+                   help=f"bootstrap seed (default {BOOTSTRAP_LRT_SEED})")
+    p = c.add("likert", cmd_likert, "cumulative link mixed model of the Likert items, answer ~ item + (1|rater) "
+              "(ordinal::clmm)", "hlstudy likert --table III --json")
+    _add_cohort_options(p)
+    p.add_argument("--table", choices=("III", "IV", "all"), default="all",
+                   help="Table III's items (influencing factors), Table IV's (collaboration) or all (default)")
+    p.add_argument("--nagq", type=positive_int, default=1, metavar="N",
+                   help="1: Laplace approximation (default, clmm's); N > 1: adaptive Gauss-Hermite with N nodes")
+    p = c.add("power", cmd_power, "simulation-based power of the next cohort from the fitted crossed model",
+              "hlstudy power --raters 10,21,42 --case-diff 3 --sims 500")
+    _add_cohort_options(p)
+    _add_output_options(p)
+    _add_dataset_option(p)
+    raters = ",".join(str(n) for n in DEFAULT_RATERS)
+    p.add_argument("--raters", type=rater_counts, default=raters, help=f"rater counts to plan for (default {raters})")
+    effect = p.add_mutually_exclusive_group()
+    effect.add_argument("--case-diff", type=points, default=DEFAULT_CASE_DIFFERENCE, metavar="POINTS",
+                        help=f"uppercase - lowercase difference to detect (default {DEFAULT_CASE_DIFFERENCE:g} points)")
+    effect.add_argument("--feature-effect", type=points, metavar="POINTS",
+                        help="per-SD effect of a character feature to detect (points)")
+    p.add_argument("--feature", type=non_empty, metavar="NAME",
+                   help="feature whose values the effect multiplies (default: a seeded normal covariate)")
+    p.add_argument("--sims", type=positive_int, default=N_SIMS,
+                   help=f"simulated cohorts per rater count (default {N_SIMS})")
+    p.add_argument("--alpha", type=probability, default=ALPHA, help=f"significance level (default {ALPHA:g})")
+    p.add_argument("--seed", type=seed_int, default=POWER_SEED, help=f"random seed (default {POWER_SEED})")
+
+
+def _trajectory_commands(c: _Commands) -> None:
+    from hlstudy.kinematics.derivatives import DEFAULT_WINDOW_S
+    from hlstudy.learning import LearnerConfig
+    from hlstudy.link import BOOTSTRAP_DRAWS
+
     p = c.add("features", cmd_features, "kinematic and force features per trajectory (and per stroke), with a "
-              "column dictionary", "hlstudy features --human --out figures/features_human.csv")
+              "column dictionary", "hlstudy features --human --out results/")
     kind = p.add_mutually_exclusive_group()
     kind.add_argument("--generated", action="store_true", help="the 52 generated trajectories (default)")
     kind.add_argument("--human", action="store_true", help="the 3,142 human demonstrations")
     p.add_argument("--generated-dir", metavar="DIR", type=output_path,
                    help="folder of RL_*.csv files (e.g. a retrained set)")
-    p.add_argument("--window", type=window_seconds, default=0.21, metavar="S",
-                   help="Savitzky-Golay window in seconds (default 0.21)")
-    _add_output_options(p, "FILE", "ROOT/figures/features_<kind>.csv")
+    p.add_argument("--window", type=window_seconds, default=DEFAULT_WINDOW_S, metavar="S",
+                   help=f"Savitzky-Golay window in seconds (default {DEFAULT_WINDOW_S:g})")
+    _add_output_options(p)
     _add_dataset_option(p)
     p = c.add("link", cmd_link, "which features explain the ratings: crossed model per feature, BH, Spearman with "
               "bootstrap CI", "hlstudy link --cohort simulated-paper --json")
@@ -572,44 +680,31 @@ def _analysis_commands(c: _Commands) -> None:
     _add_dataset_option(p)
     p.add_argument("--generated-dir", metavar="DIR", type=output_path,
                    help="folder of RL_*.csv files (default: the published set)")
-    p.add_argument("--draws", type=positive_int, default=2000, help="bootstrap draws for the Spearman CI (default "
-                                                                     "2000)")
+    p.add_argument("--draws", type=positive_int, default=BOOTSTRAP_DRAWS,
+                   help=f"bootstrap draws for the Spearman CI (default {BOOTSTRAP_DRAWS})")
+    defaults = LearnerConfig()
     p = c.add("learn", cmd_learn, "retrain the GMM+GMR learner: 100 Hz trajectories in the published CSV format",
               "hlstudy learn --all --out retrained/ && hlstudy tables --generated retrained/")
     which = p.add_mutually_exclusive_group(required=True)
     which.add_argument("--char", type=non_empty, metavar="ID",
-        help="one character (any spelling: E_Uppercase, e_lower)")
+                       help="one character (any spelling: E_Uppercase, e_lower)")
     which.add_argument("--all", action="store_true", help="all 52 characters")
-    p.add_argument("--seed", type=seed_int, default=0, help="random seed (used by --init kmeans; default 0)")
-    p.add_argument("--init", choices=("time", "kmeans"), default="time",
-                   help="EM start: time-binned (deterministic, default) or seeded k-means restarts")
-    p.add_argument("--clock", choices=("authors", "joined"), default="authors",
-                   help="time of a record with a clock reset: t - min(t) as the authors' code (default) or the "
-                        "joined clock")
+    p.add_argument("--seed", type=seed_int, default=defaults.seed,
+                   help=f"random seed (used by --init kmeans; default {defaults.seed})")
+    p.add_argument("--init", choices=("time", "kmeans"), default=defaults.init,
+                   help=f"EM start: time-binned (deterministic) or seeded k-means restarts (default {defaults.init})")
+    p.add_argument("--clock", choices=("authors", "joined"), default=defaults.clock,
+                   help="time of a record with a clock reset: t - min(t) as the authors' code, or the joined clock "
+                        f"(default {defaults.clock})")
     p.add_argument("--jobs", type=positive_int, help="worker processes (default: the CPUs this process may use)")
     p.add_argument("--json", action="store_true", help="print the selection and training set; write nothing")
     _add_output_options(p, default="ROOT/figures/learned")
     _add_dataset_option(p)
-    p = c.add("power", cmd_power, "simulation-based power of the next cohort from the fitted crossed model",
-              "hlstudy power --raters 10,21,42 --case-diff 3 --sims 500")
-    _add_cohort_options(p)
-    _add_output_options(p)
-    _add_dataset_option(p)
-    p.add_argument("--raters", type=rater_counts, default="10,21,42", help="rater counts to plan for (default "
-                                                                             "10,21,42)")
-    effect = p.add_mutually_exclusive_group()
-    effect.add_argument("--case-diff", type=points, default=3.0, metavar="POINTS",
-                        help="uppercase - lowercase difference to detect (default 3 points)")
-    effect.add_argument("--feature-effect", type=points, metavar="POINTS",
-                        help="per-SD effect of a character feature to detect (points)")
-    p.add_argument("--feature", type=non_empty, metavar="NAME",
-                   help="feature whose values the effect multiplies (default: a seeded normal covariate)")
-    p.add_argument("--sims", type=positive_int, default=200, help="simulated cohorts per rater count (default 200)")
-    p.add_argument("--alpha", type=probability, default=0.05, help="significance level (default 0.05)")
-    p.add_argument("--seed", type=seed_int, default=20261215, help="random seed (default 20261215)")
 
 
 def _output_commands(c: _Commands) -> None:
+    from hlstudy.report.steps.figures import FigureRequest
+
     p = c.add("figure", cmd_figure, "draw one paper figure as PDF and PNG (--list shows them)",
               "hlstudy figure generated --char E_Uppercase --out figures/")
     p.add_argument("name", nargs="?", metavar="NAME", help="figure name (see --list)")
@@ -618,8 +713,10 @@ def _output_commands(c: _Commands) -> None:
                    help="character for trajectory figures (any spelling: E_Uppercase, "
                                                 "e_lower)")
     _add_cohort_options(p, json_option=False)
-    p.add_argument("--participant", type=positive_int, default=2, help="demonstration figure: participant (default 2)")
-    p.add_argument("--repetition", type=positive_int, default=2, help="demonstration figure: repetition (default 2)")
+    p.add_argument("--participant", type=positive_int, default=FigureRequest.participant,
+                   help=f"demonstration figure: participant (default {FigureRequest.participant})")
+    p.add_argument("--repetition", type=positive_int, default=FigureRequest.repetition,
+                   help=f"demonstration figure: repetition (default {FigureRequest.repetition})")
     _add_output_options(p)
     _add_dataset_option(p)
     p = c.add("report", cmd_report, "regenerate every table and figure into figures/", "hlstudy report --force")
@@ -640,7 +737,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show the traceback of an unexpected error "
                                                              "(also HLSTUDY_DEBUG=1)")
     commands = _Commands(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"))
-    for add_group in (_data_commands, _cohort_commands, _analysis_commands, _output_commands):
+    for add_group in (_data_commands, _cohort_commands, _model_commands, _trajectory_commands, _output_commands):
         add_group(commands)
     return parser
 

@@ -22,32 +22,63 @@ already taken) and shows their variance inflation factors.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from scipy.stats import rankdata
 
 from hlstudy.kinematics.features import MOVEMENT_FEATURES
-from hlstudy.models import attach_covariates, fit_rating_model
+from hlstudy.models import ModelError, attach_covariates, fit_rating_model, mixed_model
+from hlstudy.provenance import Provenance, provenance_of
 
 LINK_FEATURES = (*MOVEMENT_FEATURES, "humanlike_distance")
 BOOTSTRAP_DRAWS = 2000
 BOOTSTRAP_SEED = 20261214
 MULTI_FEATURES = 3
 MAX_ABS_CORRELATION = 0.8
+_NO_LOGIT = pd.Series({"estimate": np.nan, "ci_low": np.nan, "ci_high": np.nan, "p": np.nan})
 
 
 @dataclass(frozen=True)
 class LinkResult:
-    """Per-feature effects (``table``), the multi-feature model and its VIFs."""
+    """What :func:`link_features` found.
+
+    Attributes
+    ----------
+    table : DataFrame
+        One row per feature (index ``feature``): ``n_characters``; the crossed model's
+        ``estimate`` (score points per SD of the feature), ``se``, ``df``, ``ci95_low``,
+        ``ci95_high``, ``p``, ``p_z`` and ``p_fdr`` (Benjamini-Hochberg across features);
+        the logit model's ``estimate_logit``, ``ci95_low_logit``, ``ci95_high_logit``,
+        ``p_logit``; ``spearman_rho`` and its bootstrap ``spearman_ci95_low`` /
+        ``spearman_ci95_high``; ``singular``; ``reason`` (why a feature was not tested).
+    multi : DataFrame
+        The multi-feature model: estimate, se, df, ci95_low, ci95_high, p, p_z, vif.
+    per_character : DataFrame
+        Index ``char_id``: the features and ``mean_score`` (what the scatter plots draw).
+    n_characters, n_ratings : int
+        Characters rated and ratings used.
+    provenance : Provenance
+        The ratings' (SIMULATED stays marked).
+    """
 
     table: pd.DataFrame
     multi: pd.DataFrame
+    per_character: pd.DataFrame
     n_characters: int
     n_ratings: int
-    simulated: bool
-    cohorts: tuple[str, ...]
+    draws: int = BOOTSTRAP_DRAWS
+    provenance: Provenance = Provenance()
+
+    @property
+    def simulated(self) -> bool:
+        """True if the ratings are simulated."""
+        return self.provenance.simulated
+
+    @property
+    def cohorts(self) -> tuple[str, ...]:
+        """The cohorts whose ratings were linked."""
+        return self.provenance.cohorts
 
 
 def standardise(values: pd.Series) -> pd.Series:
@@ -109,23 +140,68 @@ def _vif(design: pd.DataFrame) -> pd.Series:
     return pd.Series([variance_inflation_factor(x, i + 1) for i in range(design.shape[1])], index=design.columns)
 
 
-def link_features(ratings: pd.DataFrame, features: pd.DataFrame, names: tuple[str, ...] = LINK_FEATURES,
-                  simulated: bool = False, cohorts: tuple[str, ...] = (), draws: int = BOOTSTRAP_DRAWS,
-                  seed: int = BOOTSTRAP_SEED, n_multi: int = MULTI_FEATURES) -> LinkResult:
-    """Test each feature's link with the ratings (see the module docstring).
+def link_features(ratings: pd.DataFrame, features: pd.DataFrame, *, score: str = "score",
+                  rater: str = "rater_key", character: str = "char_id", names: tuple[str, ...] = LINK_FEATURES,
+                  draws: int = BOOTSTRAP_DRAWS, seed: int = BOOTSTRAP_SEED, n_multi: int = MULTI_FEATURES,
+                  ordbeta: bool = True) -> LinkResult:
+    """Test each trajectory feature's link with the human-likeness ratings.
 
-    ``features`` has one row per character: a ``char_id`` column and the feature columns.
+    Parameters
+    ----------
+    ratings : DataFrame
+        One row per rating: the ``score``, ``rater`` and ``character`` columns and ``case``.
+    features : DataFrame
+        One row per character: a ``char_id`` column (any registry spelling is not enough:
+        the registry ids) and the feature columns (e.g. :func:`trajectory_features` of the
+        generated trajectories).
+    score, rater, character : str
+        The ratings' columns.
+    names : tuple of str
+        Features to test (those missing from ``features`` are skipped).
+    draws, seed : int
+        Bootstrap draws and seed of the Spearman intervals.
+    n_multi : int
+        Features in the multi-feature model.
+    ordbeta : bool
+        Also fit each feature's model as an ordered beta model of the bounded slider and
+        report its per-SD average marginal effect in points (``estimate_ordbeta``,
+        ``ci95_low_ordbeta``, ``ci95_high_ordbeta``, ``p_ordbeta``): a sensitivity column.
 
-    >>> result = link_features(study.ratings, generated_features)  # doctest: +SKIP
-    >>> result.table.loc["ldlj", ["estimate", "p", "p_fdr", "spearman_rho"]]  # doctest: +SKIP
+    Returns
+    -------
+    LinkResult
+        ``.table`` (one row per feature), ``.multi``, ``.per_character``.
+
+    Notes
+    -----
+    See the module docstring: one crossed model ``score ~ case + z(feature) + (1|rater) +
+    (1|character)`` per feature, Benjamini-Hochberg across features, and a Spearman
+    correlation with the per-character mean score whose bootstrap resamples raters and
+    characters.
+
+    References
+    ----------
+    Benjamini & Hochberg (1995), J R Stat Soc B 57(1).
+
+    Examples
+    --------
+    >>> import hlstudy as hl
+    >>> features = hl.trajectory_features(hl.load_generated())
+    >>> result = hl.link_features(hl.load_ratings(), features, names=("ldlj", "duration_s"), draws=200)
+    >>> result.table[["n_characters", "estimate"]].round(2).values.tolist()
+    [[52.0, -2.35], [52.0, 0.03]]
     """
     from statsmodels.stats.multitest import multipletests
 
     per_char = features.assign(char_id=features["char_id"].astype(str)).set_index("char_id")
     names = tuple(n for n in names if n in per_char.columns)
-    rater_col = "rater_key" if "rater_key" in ratings.columns else "rater"
+    for column in (score, rater, character):
+        if column not in ratings.columns:
+            raise ModelError(f"no column {column!r} in the ratings (columns: {list(ratings.columns)})")
+    ratings = ratings.assign(char_id=ratings[character].astype(str)) if character != "char_id" else ratings
     matrix = ratings.assign(char_id=ratings["char_id"].astype(str)).pivot_table(
-        index=rater_col, columns="char_id", values="score", aggfunc="mean")
+        index=rater, columns="char_id", values=score, aggfunc="mean")
+    columns = {"rater": rater, "character": "char_id", "score": score}
     rows = []
     for name in names:
         values = per_char[name].astype(float)
@@ -136,26 +212,49 @@ def link_features(ratings: pd.DataFrame, features: pd.DataFrame, names: tuple[st
             continue
         z = standardise(values[usable]).rename("feature_z").rename_axis("char_id").reset_index()
         subset = ratings[ratings["char_id"].astype(str).isin(z["char_id"])]
-        model = fit_rating_model(attach_covariates(subset, z, source=name), ["case", "feature_z"], simulated=simulated)
-        fixed, logit = model.fixed.loc["feature_z"], model.logit_fixed.loc["feature_z"]
+        model = fit_rating_model(attach_covariates(subset, z, source=name), ["case", "feature_z"], **columns)
+        fixed = model.fixed.loc["feature_z"]
+        logit = model.logit_fixed.loc["feature_z"] if model.logit_model is not None else _NO_LOGIT
         rho, (rho_low, rho_high) = bootstrap_spearman(matrix[list(z["char_id"])], values[usable], draws, seed)
+        bounded = _ordbeta_effect(attach_covariates(subset, z, source=name), columns) if ordbeta else _NO_ORDBETA
         rows.append({**row, "estimate": fixed["estimate"], "se": fixed["se"], "df": fixed["df"],
-                     "ci95_low": fixed["ci95_low"], "ci95_high": fixed["ci95_high"], "p": fixed["p"],
-                     "p_z": fixed["p_z"], "estimate_logit": logit["estimate"], "ci95_low_logit": logit["ci95_low"],
-                     "ci95_high_logit": logit["ci95_high"], "p_logit": logit["p"], "spearman_rho": rho,
+                     "ci95_low": fixed["ci_low"], "ci95_high": fixed["ci_high"], "p": fixed["p"],
+                     "p_z": fixed["p_z"], "estimate_logit": logit["estimate"], "ci95_low_logit": logit["ci_low"],
+                     "ci95_high_logit": logit["ci_high"], "p_logit": logit["p"], "spearman_rho": rho,
                      "spearman_ci95_low": rho_low, "spearman_ci95_high": rho_high, "singular": model.fit.singular,
-                     "reason": ""})
+                     "reason": "", **bounded})
     table = pd.DataFrame(rows).set_index("feature")
     tested = table["p"].notna() if "p" in table else pd.Series(False, index=table.index)
     table["p_fdr"] = np.nan
     if tested.any():
         table.loc[tested, "p_fdr"] = multipletests(table.loc[tested, "p"], method="fdr_bh")[1]
-    multi = _multi_feature_model(ratings, per_char, table, simulated, n_multi)
-    return LinkResult(table, multi, int(matrix.shape[1]), int(len(ratings)), simulated, tuple(cohorts))
+    multi = _multi_feature_model(ratings, per_char, table, n_multi, columns)
+    means = ratings.groupby(ratings["char_id"].astype(str))[score].mean()
+    per_character = per_char.copy()
+    per_character["mean_score"] = means.reindex(per_character.index)
+    return LinkResult(table, multi, per_character, int(matrix.shape[1]), int(len(ratings)), draws,
+                      provenance_of(ratings))
 
 
-def _multi_feature_model(ratings: pd.DataFrame, per_char: pd.DataFrame, table: pd.DataFrame,
-                         simulated: bool, n_multi: int) -> pd.DataFrame:
+_NO_ORDBETA = {"estimate_ordbeta": np.nan, "ci95_low_ordbeta": np.nan, "ci95_high_ordbeta": np.nan,
+               "p_ordbeta": np.nan}
+
+
+def _ordbeta_effect(data: pd.DataFrame, columns: dict[str, str]) -> dict[str, float]:
+    """The feature's per-SD average marginal effect in points under the ordered beta model
+    (a sensitivity analysis: the slider is bounded and may pile at its ends)."""
+    scores = data[columns["score"]]
+    if scores.min() < 0 or scores.max() > 100:
+        return _NO_ORDBETA
+    model = mixed_model(data, dv=columns["score"], fixed=["case", "feature_z"],
+                        groups=(columns["rater"], columns["character"]), family="ordbeta")
+    ame = model.ame.loc["feature_z"]
+    return {"estimate_ordbeta": ame["estimate"], "ci95_low_ordbeta": ame["ci_low"],
+            "ci95_high_ordbeta": ame["ci_high"], "p_ordbeta": model.fixed.loc["feature_z", "p"]}
+
+
+def _multi_feature_model(ratings: pd.DataFrame, per_char: pd.DataFrame, table: pd.DataFrame, n_multi: int,
+                         columns: dict[str, str]) -> pd.DataFrame:
     complete = [f for f in table.index if "p" in table and np.isfinite(table.loc[f, "p"])
                 and per_char[f].notna().all()]
     chosen: list[str] = []
@@ -168,114 +267,10 @@ def _multi_feature_model(ratings: pd.DataFrame, per_char: pd.DataFrame, table: p
         return pd.DataFrame()
     z = pd.DataFrame({f"z_{f}": standardise(per_char[f].astype(float)) for f in chosen}).rename_axis("char_id")
     model = fit_rating_model(attach_covariates(ratings, z.reset_index(), source="features"),
-                             ["case", *z.columns], simulated=simulated)
-    fixed = model.fixed.loc[list(z.columns), ["estimate", "se", "df", "ci95_low", "ci95_high", "p", "p_z"]].copy()
+                             ["case", *z.columns], **columns)
+    fixed = model.fixed.loc[list(z.columns), ["estimate", "se", "df", "ci_low", "ci_high", "p", "p_z"]]
+    fixed = fixed.rename(columns={"ci_low": "ci95_low", "ci_high": "ci95_high"})
     case = pd.Series(per_char.index.str.endswith("_Uppercase").astype(float), index=per_char.index, name="case")
     fixed["vif"] = _vif(pd.concat([case, z], axis=1)).loc[list(z.columns)].to_numpy()
     fixed.index = chosen
     return fixed.rename_axis("feature")
-
-
-def link_json(result: LinkResult) -> dict:
-    """The ``hlstudy link --json`` object."""
-    def number(value) -> float | None:
-        return float(value) if value is not None and np.isfinite(value) else None
-
-    features = {}
-    for name, row in result.table.iterrows():
-        features[name] = {
-            "estimate": number(row.get("estimate")),
-            "ci95": [number(row.get("ci95_low")), number(row.get("ci95_high"))],
-            "p": number(row.get("p")),
-            "p_fdr": number(row.get("p_fdr")),
-            "spearman_rho": number(row.get("spearman_rho")),
-            "spearman_ci95": [number(row.get("spearman_ci95_low")), number(row.get("spearman_ci95_high"))],
-            "p_z": number(row.get("p_z")),
-            "estimate_logit": number(row.get("estimate_logit")),
-            "n_characters": int(row["n_characters"]),
-        }
-    multi = {name: {"estimate": float(r.estimate), "ci95": [float(r.ci95_low), float(r.ci95_high)],
-                    "p": float(r.p), "vif": float(r.vif)} for name, r in result.multi.iterrows()}
-    return {"features": features, "multi_feature_model": multi, "n_characters": result.n_characters,
-            "n_ratings": result.n_ratings, "cohorts": list(result.cohorts), "simulated": result.simulated}
-
-
-def link_tables(result: LinkResult) -> list:
-    """The per-feature table and the multi-feature table for ``figures/``."""
-    from hlstudy.tables import Table
-
-    t = result.table
-    fmt = lambda v, spec: "" if pd.isna(v) else format(v, spec)  # noqa: E731
-    display = pd.DataFrame({
-        "Feature": t.index,
-        "n chars": t["n_characters"].astype(int).astype(str),
-        "Estimate (points/SD)": [fmt(v, ".2f") for v in t.get("estimate", pd.Series(np.nan, index=t.index))],
-        "95% CI": [f"[{lo:.2f}, {hi:.2f}]" if pd.notna(lo) else "" for lo, hi in
-                   zip(t.get("ci95_low", np.nan), t.get("ci95_high", np.nan), strict=False)],
-        "p": [fmt(v, ".3g") for v in t.get("p", pd.Series(np.nan, index=t.index))],
-        "p (BH)": [fmt(v, ".3g") for v in t["p_fdr"]],
-        "Spearman rho": [fmt(v, ".2f") for v in t.get("spearman_rho", pd.Series(np.nan, index=t.index))],
-        "rho 95% CI": [f"[{lo:.2f}, {hi:.2f}]" if pd.notna(lo) else "" for lo, hi in
-                       zip(t.get("spearman_ci95_low", np.nan), t.get("spearman_ci95_high", np.nan), strict=False)],
-    })
-    notes = ("Each row: crossed model score ~ case + z(feature) + (1|rater) + (1|character), REML, "
-             "Satterthwaite df; estimate = score points per SD of the feature across characters; "
-             "p (BH) = Benjamini-Hochberg across features. Spearman rho of the feature with the "
-             f"per-character mean score; CI from {BOOTSTRAP_DRAWS} bootstrap draws resampling raters and "
-             f"characters. {result.n_ratings} ratings, {result.n_characters} characters.",)
-    tables = [Table("link_features", "Trajectory features and human-likeness", t.reset_index(), display,
-                    result.simulated, notes)]
-    if len(result.multi):
-        m = result.multi
-        mdisplay = pd.DataFrame({
-            "Feature": m.index, "Estimate (points/SD)": m["estimate"].map("{:.2f}".format),
-            "95% CI": [f"[{lo:.2f}, {hi:.2f}]" for lo, hi in zip(m["ci95_low"], m["ci95_high"], strict=True)],
-            "p": m["p"].map("{:.3g}".format), "VIF": m["vif"].map("{:.2f}".format)})
-        tables.append(Table("link_multi_feature", "Multi-feature model of human-likeness", m.reset_index(),
-                            mdisplay, result.simulated,
-                            ("score ~ case + the strongest features (|r| < 0.8 between them) + (1|rater) + "
-                             "(1|character); VIF from the character-level design.",)))
-    return tables
-
-
-def link_study(paths, cohorts: list[str] | None = None, allow_mixed: bool = False,
-               generated_dir: str | Path | None = None, draws: int = BOOTSTRAP_DRAWS,
-               seed: int = BOOTSTRAP_SEED) -> tuple[LinkResult, pd.DataFrame]:
-    """Load the cohorts and the trajectories, compute the features and link them.
-
-    Returns the result and the per-character frame (features and ``mean_score``) the
-    figures draw.
-
-    >>> result, per_char = link_study(ProjectPaths.at("."))  # doctest: +SKIP
-    """
-    from hlstudy.cohorts import load_study
-    from hlstudy.data import load_demonstrations, load_generated
-    from hlstudy.kinematics.features import feature_tables, generated_feature_table
-
-    study = load_study(paths, cohorts, allow_mixed=allow_mixed)
-    trajectories = load_generated(Path(generated_dir or paths.generated))  # a bad folder fails before any work
-    human, _ = feature_tables(load_demonstrations(paths.human))
-    generated, _ = generated_feature_table(trajectories, human)
-    result = link_features(study.ratings, generated, simulated=study.simulated, cohorts=study.cohorts,
-                           draws=draws, seed=seed)
-    means = study.ratings.assign(char_id=study.ratings["char_id"].astype(str)).groupby("char_id")["score"].mean()
-    per_char = generated.assign(char_id=generated["char_id"].astype(str)).set_index("char_id")
-    per_char["mean_score"] = means.reindex(per_char.index)
-    return result, per_char
-
-
-def write_link_outputs(result: LinkResult, per_character: pd.DataFrame, out: str | Path) -> list[Path]:
-    """Tables, ``link.json``, the forest plot and the scatter of the top features into ``out``."""
-    from hlstudy.figures.link import forest_figure, scatter_figure
-    from hlstudy.figures.style import save_figure
-    from hlstudy.outputs import OutputFolder
-    from hlstudy.tables import write_tables
-
-    folder = OutputFolder.of(out)
-    written = write_tables(link_tables(result), folder)
-    written.append(folder.write_json("link.json", link_json(result)))
-    written += save_figure(forest_figure(result.table, result.simulated), folder, "link_forest")
-    top = list(result.table.dropna(subset=["p"]).sort_values("p").index[:3])
-    written += save_figure(scatter_figure(per_character, top, result.table, result.simulated), folder,
-                           "link_scatter")
-    return written

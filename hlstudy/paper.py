@@ -1,10 +1,13 @@
-"""Every number of the paper's results section beside the value reproduced from the data.
+"""The paper's published results, and every number of its results section beside the value
+reproduced from the data.
 
-One row per printed number: section, quantity, the paper's value, this analysis's value
-(at the paper's printed precision), whether they match, and where the value comes from:
-``dataset`` (the public demonstration files, a real reproduction) or ``SIMULATED cohort``
-(the ratings and questionnaires of a simulated cohort: agreement there shows the
-simulator's calibration, not a reproduction of the study).
+``PAPER_RATINGS``, ``PAPER_LIKERT``, ``PAPER_DEMOGRAPHICS``: what the paper prints (Sec. V-C,
+V-D; Tables III and IV; the second study's participants).  :func:`paper_comparison` gives one
+row per printed number: section, quantity, the paper's value, this analysis's value (at the
+paper's printed precision), whether they match, and where the value comes from: ``dataset``
+(the public demonstration files, a real reproduction) or ``SIMULATED cohort`` (the ratings
+and questionnaires of a simulated cohort: agreement there shows the simulator's
+calibration, not a reproduction of the study).
 """
 
 from __future__ import annotations
@@ -12,6 +15,29 @@ from __future__ import annotations
 import pandas as pd
 
 from hlstudy.characters import get_character
+from hlstudy.provenance import provenance_of
+
+# The paper's results section (Sec. V-C, V-D; Tables III and IV).
+PAPER_RATINGS = {
+    "n": 1092, "mean": 71.50, "sd": 22.56, "n_above_50": 887, "share_above_50": 0.812,
+    "rater_mean_min": 50.02, "rater_mean_max": 96.15,
+    "uppercase_mean": 72.0, "uppercase_sd": 22.4, "lowercase_mean": 71.0, "lowercase_sd": 22.7,
+    "character_mean_min": 57.43, "character_mean_max": 83.95,
+    "highest": {"O_Lowercase": 83.95, "S_Uppercase": 82.38, "C_Lowercase": 81.76},
+    "lowest": {"F_Uppercase": 57.43, "J_Lowercase": 58.95, "K_Lowercase": 61.05},
+}
+PAPER_LIKERT = {  # column: (label, table, mean, sd)
+    "q_position": ("Geometric positioning", "influencing_factors", 3.71, 0.96),
+    "q_sequence": ("Trajectory sequence", "influencing_factors", 3.57, 1.03),
+    "q_force": ("Applied force", "influencing_factors", 3.52, 1.03),
+    "q_speed": ("Speed of motion", "influencing_factors", 2.81, 1.08),
+    "q_prefer_humanlike": ("Preference for human-like behaviour", "collaboration", 3.76, 0.62),
+    "q_predictability": ("Predictability", "collaboration", 3.52, 1.17),
+    "q_willingness": ("Willingness to collaborate", "collaboration", 3.43, 0.87),
+    "q_trust": ("Trust", "collaboration", 3.24, 0.94),
+}
+PAPER_DEMOGRAPHICS = {"n": 21, "male": 14, "female": 7, "age_min": 21, "age_max": 53,
+                      "age_mean": 27.24, "age_sd": 8.47}
 
 DATASET = "dataset"
 SIMULATED = "SIMULATED cohort"
@@ -30,38 +56,61 @@ def _row(section: str, quantity: str, paper: float | str, value: float | str, de
 
 def dataset_rows(summaries: dict) -> list[dict]:
     """Tables I and II (and the text's dataset numbers) against the public files."""
-    from hlstudy.data.summary import PAPER_TABLE_1, PAPER_TABLE_1_TEXT, PAPER_TABLE_2, comparison_frame
+    from hlstudy.data.summary import paper_comparisons
 
     rows = []
-    for label, summary, paper, extra in (("Table I", summaries["table1"], PAPER_TABLE_1, PAPER_TABLE_1_TEXT),
-                                         ("Table II", summaries["table2"], PAPER_TABLE_2, None)):
-        frame = comparison_frame(summary, paper, extra)
+    for (label, frame) in zip(("Table I", "Table II"), paper_comparisons(summaries).values(), strict=True):
         for r in frame.itertuples():
             quantity = f"{r.metric} {r.statistic}".replace(" value", "")
             rows.append(_row(label, quantity, r.paper, r.value, int(r.decimals), DATASET))
     return rows
 
 
-def rating_rows(ratings: pd.DataFrame, simulated: bool) -> list[dict]:
-    """Sec. V-C: the human-likeness scores, including the three highest and lowest characters."""
-    from hlstudy.cohorts.describe import describe_ratings, paper_rating_rows
-    from hlstudy.cohorts.simulate import PAPER_RATINGS
+def paper_rating_rows(d) -> list[tuple[str, float, float, int]]:
+    """(statistic, this analysis, paper, printed decimals) for every number of the paper's
+    Sec. V-C, from a :func:`hlstudy.describe_ratings` result.
 
-    source = SIMULATED if simulated else COHORT
+    >>> import hlstudy as hl
+    >>> [row[:3] for row in paper_rating_rows(hl.describe_ratings(hl.load_ratings()))[:2]]
+    [('Ratings (n)', 1092, 1092), ('Mean score', 72.03793956043957, 71.5)]
+    """
+    paper = PAPER_RATINGS
+    cases = d.by_case
+    return [
+        ("Ratings (n)", d.n, paper["n"], 0),
+        ("Mean score", d.mean, paper["mean"], 2),
+        ("SD", d.sd, paper["sd"], 2),
+        ("Ratings above 50 (n)", d.n_above_50, paper["n_above_50"], 0),
+        ("Ratings above 50 (%)", 100 * d.share_above_50, 100 * paper["share_above_50"], 1),
+        ("Lowest rater mean", d.rater_mean_min, paper["rater_mean_min"], 2),
+        ("Highest rater mean", d.rater_mean_max, paper["rater_mean_max"], 2),
+        ("Uppercase mean", float(cases.loc["Uppercase", "mean"]), paper["uppercase_mean"], 1),
+        ("Uppercase SD", float(cases.loc["Uppercase", "sd"]), paper["uppercase_sd"], 1),
+        ("Lowercase mean", float(cases.loc["Lowercase", "mean"]), paper["lowercase_mean"], 1),
+        ("Lowercase SD", float(cases.loc["Lowercase", "sd"]), paper["lowercase_sd"], 1),
+        ("Lowest character mean", float(d.by_character["mean"].min()), paper["character_mean_min"], 2),
+        ("Highest character mean", float(d.by_character["mean"].max()), paper["character_mean_max"], 2),
+    ]
+
+
+def rating_rows(ratings: pd.DataFrame) -> list[dict]:
+    """Sec. V-C: the human-likeness scores, including the three highest and lowest characters."""
+    from hlstudy.cohorts.describe import describe_ratings
+
+    source = SIMULATED if provenance_of(ratings).simulated else COHORT
     d = describe_ratings(ratings)
     rows = [_row("V-C ratings", name, paper, value, decimals, source)
             for name, value, paper, decimals in paper_rating_rows(d)]
     for which in ("highest", "lowest"):
         paper = ", ".join(get_character(c).glyph for c in PAPER_RATINGS[which])
-        mine = ", ".join(h["glyph"] for h in d[which])
+        mine = ", ".join(d.extremes(which)["glyph"])
         rows.append(_row("V-C ratings", f"three {which}-rated characters", paper, mine, None, source))
     return rows
 
 
 def questionnaire_rows(questionnaire: dict, simulated: bool) -> list[dict]:
-    """Tables III and IV: mean and SD of each Likert item."""
-    from hlstudy.cohorts.simulate import PAPER_LIKERT
-
+    """Tables III and IV: mean and SD of each Likert item (``questionnaire``:
+    :func:`hlstudy.cohorts.describe.describe_questionnaire`)."""
     source = SIMULATED if simulated else COHORT
     rows = []
     for label, table, mean, sd in PAPER_LIKERT.values():
@@ -74,16 +123,35 @@ def questionnaire_rows(questionnaire: dict, simulated: bool) -> list[dict]:
     return rows
 
 
-def paper_comparison(summaries: dict, ratings: pd.DataFrame | None, questionnaire: dict | None,
-                     simulated: bool) -> pd.DataFrame:
-    """All rows: dataset tables, ratings and questionnaires (those the data supports).
+def paper_comparison(summaries: dict, *, ratings: pd.DataFrame | None = None,
+                     questionnaire: dict | None = None) -> pd.DataFrame:
+    """Every printed number of the paper's results beside the reproduced value.
 
-    >>> frame = paper_comparison(dataset_summaries(human, generated), study.ratings, None, True)  # doctest: +SKIP
-    >>> frame.groupby("source")["match"].mean()  # doctest: +SKIP
+    Parameters
+    ----------
+    summaries : dict
+        :func:`hlstudy.dataset_summaries` of the demonstration and generated frames.
+    ratings : DataFrame, optional
+        The ratings (their provenance says whether they are simulated).
+    questionnaire : dict, optional
+        :func:`hlstudy.cohorts.describe.describe_questionnaire` of the same cohorts.
+
+    Returns
+    -------
+    DataFrame
+        section, quantity, paper, reproduced (both as printed), match, source.
+
+    Examples
+    --------
+    >>> import hlstudy as hl
+    >>> summaries = hl.dataset_summaries(hl.load_demonstrations(), hl.load_generated())
+    >>> frame = hl.paper_comparison(summaries, ratings=hl.load_ratings())
+    >>> frame.groupby("source", sort=False)["match"].sum().to_dict()
+    {'dataset': 36, 'SIMULATED cohort': 2}
     """
     rows = dataset_rows(summaries)
     if ratings is not None and len(ratings):
-        rows += rating_rows(ratings, simulated)
+        rows += rating_rows(ratings)
     if questionnaire:
-        rows += questionnaire_rows(questionnaire, simulated)
+        rows += questionnaire_rows(questionnaire, provenance_of(ratings).simulated if ratings is not None else False)
     return pd.DataFrame(rows, columns=["section", "quantity", "paper", "reproduced", "match", "source"])

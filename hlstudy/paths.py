@@ -10,6 +10,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+GENERATED_PREFIX = "RL_"  # the published generated files are RL_<Letter>_<Case>.csv
+
+
+def project(root: str | Path | None = None) -> ProjectPaths:
+    """The folders of a project: the one around the current folder (see
+    :meth:`ProjectPaths.discover`), or the one rooted at ``root``.
+
+    >>> import hlstudy as hl
+    >>> (hl.project().ratings / "simulated-paper").is_dir()
+    True
+    """
+    return ProjectPaths.of(root)
+
 
 @dataclass(frozen=True)
 class ProjectPaths:
@@ -34,8 +47,12 @@ class ProjectPaths:
         or above ``start`` holding ``ratings/`` and ``questionnaires/`` (so a notebook in
         ``notebooks/`` finds the repository); ``$HLSTUDY_DATA_DIR`` moves the dataset.
 
-        >>> ProjectPaths.discover("/").root  # doctest: +SKIP
-        PosixPath('/')
+        >>> import os, tempfile
+        >>> project = Path(tempfile.mkdtemp())
+        >>> for name in ("ratings", "questionnaires", "notebooks"):
+        ...     (project / name).mkdir()
+        >>> "HLSTUDY_ROOT" in os.environ or ProjectPaths.discover(project / "notebooks").root == project
+        True
         """
         import os
 
@@ -47,6 +64,17 @@ class ProjectPaths:
             if (folder / "ratings").is_dir() and (folder / "questionnaires").is_dir():
                 return cls.at(folder, data)
         return cls.at(here, data)
+
+    @classmethod
+    def of(cls, project: str | Path | ProjectPaths | None = None) -> ProjectPaths:
+        """``project`` itself, the project rooted at a folder, or (None) :meth:`discover`'s.
+
+        >>> ProjectPaths.of("/tmp/p").root, ProjectPaths.of(ProjectPaths.at("/q")).root
+        (PosixPath('/tmp/p'), PosixPath('/q'))
+        """
+        if isinstance(project, ProjectPaths):
+            return project
+        return cls.discover() if project is None else cls.at(project)
 
     @property
     def human(self) -> Path:
@@ -72,8 +100,6 @@ class ProjectPaths:
         >>> ProjectPaths.at("/tmp/p").generated_file("B_Uppercase").name
         'RL_B_Uppercase.csv'
         """
-        from hlstudy.data.generated import GENERATED_PREFIX
-
         return self.generated / f"{GENERATED_PREFIX}{char_id}.csv"
 
     @property

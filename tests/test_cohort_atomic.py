@@ -15,7 +15,8 @@ import pytest
 
 from hlstudy import atomic
 from hlstudy.characters import CHAR_IDS
-from hlstudy.cohorts.folders import add_cohort, cohort_overview, load_cohort
+from hlstudy.cohorts.folders import cohort_overview, load_cohort
+from hlstudy.cohorts.intake import add_cohort
 from hlstudy.paths import ProjectPaths
 
 REPO = Path(__file__).resolve().parents[1]

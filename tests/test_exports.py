@@ -16,8 +16,9 @@ import pandas as pd
 import pytest
 
 from hlstudy.cli import main
-from hlstudy.cohorts.folders import add_cohort, load_cohort
+from hlstudy.cohorts.folders import load_cohort
 from hlstudy.cohorts.formats import detect_format, read_export
+from hlstudy.cohorts.intake import add_cohort
 from hlstudy.errors import InputFileError
 from hlstudy.paths import ProjectPaths
 

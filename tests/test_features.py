@@ -19,7 +19,9 @@ from hlstudy.kinematics.features import (
     generated_feature_table,
     humanlike_distance,
 )
-from hlstudy.link import bootstrap_spearman, link_features, link_json, standardise
+from hlstudy.link import bootstrap_spearman, link_features, standardise
+from hlstudy.provenance import Provenance, with_provenance
+from hlstudy.report.steps.link import link_json
 
 REPO = Path(__file__).resolve().parents[1]
 ROUND_GENERATED = {"C_Uppercase", "C_Lowercase", "O_Uppercase", "O_Lowercase", "S_Uppercase"}
@@ -108,8 +110,9 @@ def _planted_cohort(feature: pd.Series, beta_logit: float, seed: int) -> pd.Data
     z = standardise(feature.reindex(CHAR_IDS)).to_numpy()
     scores = simulate_scores(SimulationParameters(seed=seed), character_shift=beta_logit * z)
     case = {c.char_id: c.case for c in CHARACTERS}
-    return scores.assign(cohort="planted", rater_key=lambda d: "planted/" + d["rater"],
-                         case=scores["char_id"].map(case), char_id=char_id_categorical(scores["char_id"]))
+    ratings = scores.assign(cohort="planted", rater_key=lambda d: "planted/" + d["rater"],
+                            case=scores["char_id"].map(case), char_id=char_id_categorical(scores["char_id"]))
+    return with_provenance(ratings, Provenance(simulated=True, cohorts=("planted",)))
 
 
 @pytest.mark.parametrize("beta_logit", [0.35, -0.35])
@@ -117,7 +120,8 @@ def test_link_recovers_a_planted_feature_effect(generated_features, beta_logit):
     gen = generated_features[0]
     feature = gen.set_index(gen["char_id"].astype(str))["ldlj"]
     ratings = _planted_cohort(feature, beta_logit, seed=7)
-    result = link_features(ratings, gen, names=("ldlj", "duration_s", "force_cv"), simulated=True, draws=300)
+    result = link_features(ratings, gen, names=("ldlj", "duration_s", "force_cv"), draws=300)
+    assert result.simulated and result.cohorts == ("planted",)
     row = result.table.loc["ldlj"]
     assert np.sign(row["estimate"]) == np.sign(beta_logit)
     assert row["ci95_low_logit"] < beta_logit < row["ci95_high_logit"]
@@ -131,7 +135,7 @@ def test_link_json_has_the_documented_shape(generated_features):
     from hlstudy.paths import ProjectPaths
 
     study = load_study(ProjectPaths.at(REPO))
-    result = link_features(study.ratings, generated_features[0], simulated=study.simulated, draws=200)
+    result = link_features(study.ratings, generated_features[0], draws=200)
     payload = json.loads(json.dumps(link_json(result)))
     assert payload["n_characters"] == 52 and payload["simulated"] is True
     entry = payload["features"]["ldlj"]
@@ -142,6 +146,16 @@ def test_link_json_has_the_documented_shape(generated_features):
     fdr = result.table.loc[p.index, "p_fdr"]
     assert (fdr.to_numpy() >= p.to_numpy() - 1e-15).all() and fdr.is_monotonic_increasing
     assert (result.multi["vif"] >= 1).all() and len(result.multi) <= 3
+
+
+def test_link_features_takes_a_users_own_column_names(generated_features):
+    gen = generated_features[0]
+    ratings = _planted_cohort(gen.set_index(gen["char_id"].astype(str))["ldlj"], 0.35, seed=7)
+    theirs = ratings.rename(columns={"rater_key": "judge", "char_id": "glyph_id", "score": "rating"})
+    ours = link_features(ratings, gen, names=("ldlj",), draws=50)
+    mine = link_features(theirs, gen, names=("ldlj",), draws=50, score="rating", rater="judge",
+                         character="glyph_id")
+    pd.testing.assert_frame_equal(ours.table, mine.table)
 
 
 def test_bootstrap_spearman_point_estimate_matches_scipy():
@@ -158,13 +172,14 @@ def test_cli_features_and_link(dataset_dir, tmp_path, capsys):
     from hlstudy.cli import main
 
     base = ["--root", str(REPO), "--data-dir", str(dataset_dir)]
-    assert main([*base, "features", "--human", "--out", str(tmp_path / "h.csv")]) == 0
-    human = pd.read_csv(tmp_path / "h.csv")
+    assert main([*base, "features", "--human", "--out", str(tmp_path)]) == 0
+    human = pd.read_csv(tmp_path / "features_human.csv")
     assert len(human) == 3142 and list(human.columns[:3]) == ["char_id", "participant", "repetition"]
     dictionary = pd.read_csv(tmp_path / "features_dictionary.csv")
     strokes = pd.read_csv(tmp_path / "features_human_strokes.csv")
     assert set(human.columns) | set(strokes.columns) <= set(dictionary["column"])
     assert dictionary["unit"].notna().all() and dictionary["definition"].notna().all()
+    assert not (tmp_path / "features_generated.csv").exists()  # --human writes the human tables only
     capsys.readouterr()
     assert main([*base, "link", "--json", "--draws", "100"]) == 0
     payload = json.loads(capsys.readouterr().out)

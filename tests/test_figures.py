@@ -13,12 +13,12 @@ from matplotlib.collections import PathCollection
 
 from hlstudy.characters import CHARACTERS
 from hlstudy.cohorts import load_study
-from hlstudy.figures import FIGURES, FigureRequest, render_figure
 from hlstudy.figures.likert import answer_shares, likert_figure
-from hlstudy.figures.scores import boxplot_figure, cases_figure
+from hlstudy.figures.scores import boxplot, boxplot_figure, cases_figure
 from hlstudy.figures.style import CASE_COLOURS, SIMULATED_TEXT, TEXT_WIDTH_IN
 from hlstudy.figures.trajectories import demonstration_figure, generated_figure, output_figure
 from hlstudy.paths import ProjectPaths
+from hlstudy.report.steps.figures import FIGURES, FigureRequest, render_figure
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -65,6 +65,21 @@ def test_boxplot_has_52_boxes_in_registry_order_coloured_by_case(study):
     assert fig.get_size_inches()[0] == pytest.approx(TEXT_WIDTH_IN)
     assert _simulated_mark(fig)
     assert not _simulated_mark(boxplot_figure(study.ratings, simulated=False))
+
+
+def test_boxplot_draws_on_the_axes_it_is_given_and_reads_the_provenance(study):
+    from matplotlib.figure import Figure
+
+    fig = Figure()
+    left, right = fig.subplots(1, 2)
+    assert boxplot(study.ratings, ax=right) is right
+    assert len(_by_gid(fig, "box:")) == 52 and not left.has_data()
+    assert _simulated_mark(fig)  # the ratings' provenance says simulated
+    own = pd.DataFrame({"judge": ["a", "b"] * 2, "glyph": ["A_Uppercase"] * 2 + ["b_lower"] * 2,
+                        "rating": [10.0, 20.0, 30.0, 40.0]})
+    ax = boxplot(own.assign(glyph=lambda d: d["glyph"].str.replace("b_lower", "B_Lowercase")), score="rating",
+                 character="glyph")
+    assert _n_points(_by_gid(ax.figure, "points:")) == 4 and not _simulated_mark(ax.figure)
 
 
 def test_boxplot_keeps_a_slot_for_an_unrated_character(study):

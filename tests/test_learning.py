@@ -19,9 +19,10 @@ from hlstudy.data.demonstrations import read_demonstration_file
 from hlstudy.data.generated import read_generated_file
 from hlstudy.learning import LearnerConfig, choose_demonstrations, learn_character, learn_characters
 from hlstudy.learning.compare import compare_sets, comparison_summary
-from hlstudy.learning.export import StrokeRegression, assemble_trajectory, trajectory_csv, write_trajectory
+from hlstudy.learning.export import StrokeRegression, assemble_trajectory, trajectory_csv
 from hlstudy.learning.gmr import Mixture, fit_mixture, regress
 from hlstudy.learning.preprocess import stroke_sample_counts
+from hlstudy.report.steps.learner import write_trajectory
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -114,7 +115,8 @@ def test_the_learner_runs_on_one_blas_thread_wherever_it_runs(dataset_dir, monke
         return real(*args, **kwargs)
 
     monkeypatch.setattr(learning, "fit_mixture", spy)
-    learn_characters(dataset_dir / "human", ["T_Lowercase"], jobs=1)  # the serial path, no worker initialiser
+    # jobs=1: the serial path, where no worker initialiser sets the thread count
+    learn_characters(read_demonstration_file(dataset_dir / "human" / "T_Lowercase.csv"), ["T_Lowercase"], jobs=1)
     assert seen and all(threads == {1} for threads in seen)
 
 
@@ -211,13 +213,13 @@ def test_learning_one_character_is_reproducible(dataset_dir, tmp_path):
     first, second = learn_character(frame), learn_character(frame)
     assert trajectory_csv("T_Lowercase", first.trajectory) == trajectory_csv("T_Lowercase", second.trajectory)
     assert first.n_strokes == 2 and len(first.mixtures) == 2
-    kmeans = learn_character(frame, LearnerConfig(init="kmeans", seed=3))
+    kmeans = learn_character(frame, config=LearnerConfig(init="kmeans", seed=3))
     assert kmeans.n_strokes == 2
 
 
 @pytest.fixture(scope="module")
-def retrained_all(dataset_dir):
-    learned = learn_characters(dataset_dir / "human", jobs=2)
+def retrained_all(demonstrations):
+    learned = learn_characters(demonstrations, jobs=2)
     frames = pd.concat([item.tidy_trajectory() for item in learned], ignore_index=True)
     return learned, frames
 
@@ -247,6 +249,6 @@ def test_cli_learn_json_and_a_retrained_set_for_tables(dataset_dir, tmp_path, ca
     capsys.readouterr()
     assert main([*base, "tables", "--generated", str(tmp_path), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["table2"]["n_trajectories"] == 1
-    assert main([*base, "features", "--generated-dir", str(tmp_path), "--out", str(tmp_path / "f.csv")]) == 0
-    features = pd.read_csv(tmp_path / "f.csv")
+    assert main([*base, "features", "--generated-dir", str(tmp_path), "--out", str(tmp_path / "features")]) == 0
+    features = pd.read_csv(tmp_path / "features" / "features_generated.csv")
     assert features["char_id"].tolist() == ["O_Lowercase"] and features["humanlike_distance"].notna().all()

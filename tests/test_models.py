@@ -7,10 +7,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hlstudy.models import fit_rating_model, logit_scores, model_json
+from hlstudy.models import ModelError, fit_rating_model, logit_scores, mixed_model
 from hlstudy.models.crossed import fit_crossed
 from hlstudy.models.inference import parametric_bootstrap_lrt
 from hlstudy.paths import ProjectPaths
+from hlstudy.report.steps.model import model_json
 
 R_DIR = Path(__file__).parent / "R"
 REFERENCE = json.loads((R_DIR / "reference.json").read_text())
@@ -26,10 +27,10 @@ def _ratings(name: str) -> pd.DataFrame:
 @pytest.mark.parametrize("dataset, terms", [("case", ["case"]), ("covariate", ["case", "x"])])
 def test_agrees_with_lme4_and_lmertest(dataset, terms):
     ref = REFERENCE[dataset]
-    result = fit_rating_model(_ratings(ref["file"]), terms)
+    result = fit_rating_model(_ratings(ref["file"]), terms, rater="rater")
     assert result.fit.criterion == pytest.approx(ref["reml_criterion"], rel=1e-9)
     for name, expected in ref["fixed"].items():
-        row = result.fixed.loc["Intercept" if name == "(Intercept)" else name]
+        row = result.fixed.loc[name]  # R's coefficient names, (Intercept) included
         assert row["estimate"] == pytest.approx(expected["estimate"], rel=1e-3, abs=1e-6)
         assert row["se"] == pytest.approx(expected["se"], rel=1e-2)
         assert row["df"] == pytest.approx(expected["df"], rel=1e-2)
@@ -38,8 +39,59 @@ def test_agrees_with_lme4_and_lmertest(dataset, terms):
         assert result.fit.variances[component] == pytest.approx(value, rel=1e-3)
 
 
+@pytest.mark.parametrize("dataset, terms", [("case", ["case"]), ("covariate", ["case", "x"])])
+def test_mixed_model_fits_a_users_own_frame_as_lmer_does(dataset, terms):
+    """The public API on the reference file as it is (columns rater, character, score, ...)."""
+    ref = REFERENCE[dataset]
+    data = pd.read_csv(R_DIR / ref["file"])
+    m = mixed_model(data, dv="score", fixed=terms, groups=("rater", "character"), reml=True)
+    assert list(m.fixed.index) == list(ref["fixed"])
+    assert list(m.fixed.columns) == ["estimate", "se", "df", "t", "p", "ci_low", "ci_high", "p_z"]
+    for name, expected in ref["fixed"].items():
+        assert m.fixed.loc[name, "estimate"] == pytest.approx(expected["estimate"], rel=1e-3, abs=1e-6)
+        assert m.fixed.loc[name, "df"] == pytest.approx(expected["df"], rel=1e-2)
+    assert m.criterion == pytest.approx(ref["reml_criterion"], rel=1e-9)
+    assert m.variances.loc["Residual", "variance"] == pytest.approx(ref["variance"]["residual"], rel=1e-3)
+    assert m.variances.loc["rater", "sd"] ** 2 == pytest.approx(ref["variance"]["rater"], rel=1e-3)
+    # the 95 % interval is the t interval with Satterthwaite df
+    from scipy import stats
+
+    row = m.fixed.iloc[-1]
+    assert row["ci_high"] - row["estimate"] == pytest.approx(stats.t.ppf(0.975, row["df"]) * row["se"])
+    text = m.summary()
+    assert text.splitlines()[0].startswith("Linear mixed model fit by REML. t-tests use Satterthwaite's method")
+    assert f"Formula: score ~ {' + '.join(terms)} + (1 | rater) + (1 | character)" in text
+    assert f"REML criterion at convergence: {ref['reml_criterion']:.1f}" in text
+    assert (f"Number of obs: {len(data)}, groups:  rater, {data['rater'].nunique()}; character, 52") in text
+    assert any(line.startswith("(Intercept)") for line in text.splitlines())
+
+
+def test_factor_levels_are_sorted_unless_ordered():
+    data = pd.read_csv(R_DIR / "data_case.csv")
+    data["case"] = data["case"].map({"Uppercase": "upper", "Lowercase": "lower"})
+    sorted_levels = mixed_model(data, fixed=["case"], groups=("rater", "character"))
+    assert list(sorted_levels.fixed.index) == ["(Intercept)", "caseupper"]
+    data["case"] = pd.Categorical(data["case"], categories=["upper", "lower"], ordered=True)
+    ordered = mixed_model(data, fixed=["case"], groups=("rater", "character"))
+    assert list(ordered.fixed.index) == ["(Intercept)", "caselower"]
+    # the same model with the other reference level: the effect changes sign, nothing else
+    assert ordered.fixed.loc["caselower", "estimate"] == pytest.approx(
+        -sorted_levels.fixed.loc["caseupper", "estimate"], rel=1e-6)
+    assert ordered.criterion == pytest.approx(sorted_levels.criterion, rel=1e-9)
+
+
+def test_mixed_model_names_a_missing_column():
+    from hlstudy.models.design import ModelError
+
+    data = pd.read_csv(R_DIR / "data_case.csv")
+    with pytest.raises(ModelError, match="no column 'char_id'"):
+        mixed_model(data, groups=("rater", "char_id"))
+    with pytest.raises(ModelError, match="unknown fixed-effect term 'feature_z'"):
+        mixed_model(data, fixed=["case", "feature_z"], groups=("rater", "character"))
+
+
 def test_covariate_t_test_is_less_optimistic_than_z():
-    result = fit_rating_model(_ratings("data_covariate.csv"), ["case", "x"])
+    result = fit_rating_model(_ratings("data_covariate.csv"), ["case", "x"], rater="rater")
     row = result.fixed.loc["x"]
     assert row["p"] > 2 * row["p_z"]
 
@@ -147,7 +199,7 @@ def test_degenerate_cohorts_are_a_clear_error(mutate, message):
 def test_one_case_only_is_a_stated_reduced_model():
     ratings = _simulated_ratings()
     result = fit_rating_model(ratings[ratings["case"] == "Uppercase"])
-    assert result.terms == () and list(result.fixed.index) == ["Intercept"]
+    assert result.terms == () and list(result.fixed.index) == ["(Intercept)"]
     assert result.notes == ("only Uppercase characters were rated: the case term is left out (reduced model)",)
     assert model_json(result, None)["notes"] == list(result.notes)
 
@@ -172,3 +224,39 @@ def test_a_features_table_works_as_covariates(tmp_path, generated, capsys):
     assert main(["--root", str(repo), "model", "--covariates", str(path), "--terms", "ldlj"]) == 2
     err = capsys.readouterr().err
     assert "row 4, column 'case'" in err and "contradicts the registry" in err
+
+
+# ---------------------------------------------------------------- several cohorts
+CHAR_BY_COHORT = json.loads((Path(__file__).resolve().parent / "R" / "char_by_cohort.json").read_text())
+
+
+@pytest.mark.parametrize("key,char_by_cohort", [("with", None), ("without", False)])
+def test_character_within_cohort_agrees_with_lme4(key, char_by_cohort):
+    data = pd.read_csv(Path(__file__).resolve().parent / "R" / "data_two_cohorts.csv").rename(
+        columns={"rater": "rater_key", "character": "char_id"})
+    result = fit_rating_model(data, ["case", "cohort", "case:cohort"], char_by_cohort=char_by_cohort)
+    ref = CHAR_BY_COHORT[key]
+    for term, values in ref["fixed"].items():
+        row = result.fixed.loc[term]
+        assert row["estimate"] == pytest.approx(values["estimate"], rel=1e-4, abs=1e-6)
+        assert row["se"] == pytest.approx(values["se"], rel=1e-3)
+        assert row["df"] == pytest.approx(values["df"], rel=1e-2)
+    variance = result.fit.variances
+    assert variance["rater"] == pytest.approx(ref["variance"]["rater"], rel=1e-3)
+    assert variance["character"] == pytest.approx(ref["variance"]["character"], rel=1e-3)
+    assert variance["residual"] == pytest.approx(ref["variance"]["Residual"], rel=1e-3)
+    if key == "with":
+        assert variance["character:cohort"] == pytest.approx(ref["variance"]["character:cohort"], rel=1e-3)
+        assert result.formula.endswith("(1 | rater) + (1 | character) + (1 | character:cohort)")
+        assert result.fit.levels == (36, 52, 104)
+    assert result.fit.criterion == pytest.approx(ref["reml_criterion"], abs=1e-3)
+
+
+def test_without_the_character_within_cohort_term_the_cohort_test_is_anti_conservative():
+    data = pd.read_csv(Path(__file__).resolve().parent / "R" / "data_two_cohorts.csv").rename(
+        columns={"rater": "rater_key", "character": "char_id"})
+    terms = ["case", "cohort", "case:cohort"]
+    assert fit_rating_model(data, terms, char_by_cohort=False).fixed.loc["caseUppercase:cohortlab-b", "df"] > 1000
+    assert fit_rating_model(data, terms).fixed.loc["caseUppercase:cohortlab-b", "df"] < 60
+    with pytest.raises(ModelError, match="at least two cohorts"):
+        fit_rating_model(data[data["cohort"] == "lab-a"], ["case"], char_by_cohort=True)

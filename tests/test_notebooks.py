@@ -27,6 +27,7 @@ def test_notebook_runs_and_is_committed_without_outputs(path, dataset_dir, monke
     errors = [o for c in book.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"]
     assert not errors
     assert any(o.output_type in ("execute_result", "display_data") for c in code for o in c.outputs)
-    for cell in code:
-        if "_figure(" in cell.source:  # a figure cell must show the figure, not its repr
-            assert any("image/png" in o.get("data", {}) for o in cell.outputs), cell.source
+    figure_cells = [c for c in code if "_figure(" in c.source or c.source.rstrip().endswith(".figure")]
+    assert figure_cells or path.stem.startswith("04"), "every chapter but the cohort one shows a figure"
+    for cell in figure_cells:  # a figure cell must show the figure, not its repr
+        assert any("image/png" in o.get("data", {}) for o in cell.outputs), cell.source

@@ -12,8 +12,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from hlstudy.characters import CHAR_IDS
-from hlstudy.cohorts.folders import add_cohort, load_cohort
-from hlstudy.cohorts.intake import PersonalDataError
+from hlstudy.cohorts.folders import load_cohort
+from hlstudy.cohorts.intake import PersonalDataError, add_cohort
 from hlstudy.cohorts.personal import personal_kind_of_name, personal_kind_of_value, pseudonyms
 from hlstudy.paths import ProjectPaths
 

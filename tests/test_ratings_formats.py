@@ -16,7 +16,6 @@ from hlstudy.cli import main
 from hlstudy.cohorts.folders import (
     CohortError,
     CohortMeta,
-    add_cohort,
     cohort_overview,
     load_cohort,
     load_cohorts,
@@ -24,6 +23,7 @@ from hlstudy.cohorts.folders import (
     select_cohorts,
 )
 from hlstudy.cohorts.formats import read_export
+from hlstudy.cohorts.intake import add_cohort
 from hlstudy.cohorts.normalise import SliderRangeError, normalise_slider
 from hlstudy.cohorts.simulate import SimulationParameters, write_simulated_cohort
 from hlstudy.errors import InputFileError

@@ -10,7 +10,7 @@ import pandas as pd
 import pingouin as pg
 import pytest
 
-from hlstudy.models.reliability import ReliabilityError, icc_table, rater_icc
+from hlstudy.models.reliability import ReliabilityError, icc, rater_icc
 
 R = Path(__file__).resolve().parent / "R"
 REFERENCE = json.loads((R / "icc.json").read_text())
@@ -65,10 +65,25 @@ def test_three_missing_cells_keep_all_52_characters(complete):
     assert icc["ICC2_1"]["value"] == pytest.approx(REFERENCE["complete"]["ICC2"], rel=0.02)
 
 
-def test_icc_table_is_laid_out_like_pingouin(complete):
-    table = icc_table(complete, rater="rater", target="character")
-    assert table["Type"].tolist() == ["ICC2", "ICC2k"]
-    assert {"ICC", "CI95_low", "CI95_high", "method"} <= set(table.columns)
+def test_icc_is_laid_out_like_pingouin_and_agrees_with_it(complete):
+    ours = icc(complete, targets="character", raters="rater", ratings="score").set_index("Type")
+    theirs = pg.intraclass_corr(complete, targets="character", raters="rater", ratings="score").set_index("Type")
+    assert list(ours.index) == ["ICC(A,1)", "ICC(A,k)"]
+    assert list(theirs.columns) == list(ours.columns[:-1]) and ours.columns[-1] == "method"
+    for kind in ours.index:
+        for column in ("ICC", "F", "pval"):
+            assert ours.loc[kind, column] == pytest.approx(theirs.loc[kind, column], rel=1e-9)
+        assert (ours.loc[kind, "df1"], ours.loc[kind, "df2"]) == (theirs.loc[kind, "df1"], theirs.loc[kind, "df2"])
+        # pingouin rounds its interval to two decimals; ours is psych's, unrounded
+        np.testing.assert_allclose(np.round(ours.loc[kind, "CI95"], 2), theirs.loc[kind, "CI95"])
+    ref = REFERENCE["complete"]
+    np.testing.assert_allclose(ours.loc["ICC(A,1)", "CI95"], [ref["ICC2_low"], ref["ICC2_high"]], rtol=1e-9)
+
+
+def test_icc_with_missing_cells_has_no_f_test(incomplete):
+    table = icc(incomplete, targets="character", raters="rater")
+    assert (table["method"] == "reml").all() and table["F"].isna().all() and table["df1"].isna().all()
+    assert table.loc[0, "ICC"] == pytest.approx(REFERENCE["missing"]["ICC2"], rel=1e-4)
 
 
 @pytest.mark.parametrize("frame, message", [

@@ -5,6 +5,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from hlstudy.paths import ProjectPaths
@@ -129,7 +130,7 @@ def _slider_export(path: Path, n_raters: int = 12) -> Path:
 def real_run(project, first_run, tmp_path_factory):
     """The README's workflow: a real cohort added beside the shipped one, then the report
     again on the same figures folder."""
-    from hlstudy.cohorts.folders import add_cohort
+    from hlstudy.cohorts.intake import add_cohort
 
     root = tmp_path_factory.mktemp("real")
     for folder in ("ratings", "questionnaires"):
@@ -177,7 +178,7 @@ def test_a_failed_step_leaves_no_number_of_its_own_anywhere(project, tmp_path):
     import pandas as pd
 
     from hlstudy.characters import CHAR_IDS
-    from hlstudy.cohorts.folders import add_cohort
+    from hlstudy.cohorts.intake import add_cohort
 
     root = tmp_path / "project"
     for folder in ("ratings", "questionnaires"):
@@ -220,3 +221,27 @@ def test_outputs_are_byte_identical_to_the_recorded_ones(first_run):
     produced = output_hashes(first_run)
     assert sorted(produced) == sorted(recorded)
     assert [name for name in recorded if produced[name] != recorded[name]] == []
+
+
+def test_a_new_analysis_is_one_step_module_and_one_line(project, tmp_path):
+    """What a newcomer writes to add an analysis: a Step whose ``run`` computes through the
+    public API, writes its files through the run's folder and returns its section."""
+    import hlstudy as hl
+    from hlstudy.report.context import StepOutput, all_inputs
+
+    def run(ctx):
+        described = hl.describe_ratings(ctx.study().ratings)
+        table = described.by_case.reset_index()
+        return StepOutput([ctx.folder.write_csv("case_means.csv", table, index=False)],
+                          section=[("h3", "Ratings per case"), ("table", table)])
+
+    new = Step("cases", "mean rating per case", run, all_inputs, title="Ratings per case", slot="analyses")
+    out = tmp_path / "new"
+    assert run_report(project, out, steps=(new,), argv=ARGV) == 0
+    report = (out / "report.md").read_text()
+    assert "### Ratings per case" in report and "| cases | mean rating per case | ok | case_means.csv |" in report
+    means = pd.read_csv(out / "case_means.csv")
+    assert len(means) == 2 and means.columns[0] == "case"
+    import json
+
+    assert "case_means.csv" in json.loads((out / ".hlstudy-outputs.json").read_text())["files"]

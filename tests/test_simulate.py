@@ -39,7 +39,7 @@ def test_committed_cohort_is_the_simulators_output(tmp_path):
 
 def test_calibration_of_the_committed_cohort(committed):
     assert committed.simulated
-    d = describe_ratings(committed.ratings)
+    d = describe_ratings(committed.ratings).as_dict()
     assert d["n"] == 1092 and d["n_raters"] == 21
     assert abs(d["mean"] - 71.50) < 2
     assert abs(d["sd"] - 22.56) < 2

@@ -1,278 +1,346 @@
 """Descriptive results of the rating cohorts and questionnaires (the paper's Sec. V-C, V-D).
 
-All functions take tidy frames (see :mod:`hlstudy.cohorts.folders` and
-:mod:`hlstudy.cohorts.questionnaires`) and return plain dicts or frames; writing is done by
-:func:`describe_tables` + :func:`hlstudy.tables.write_table`.
+Pure functions of tidy frames (:func:`hlstudy.load_ratings`, :func:`hlstudy.load_questionnaires`)
+that return small result objects, frames or dicts; tables and reports are written
+elsewhere (:mod:`hlstudy.report.steps.ratings`).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 
 from hlstudy.characters import CHAR_IDS, get_character
-from hlstudy.cohorts.questionnaires import (
-    LIKERT_TABLES,
-    TABLE_TITLES,
-    Item,
-    cronbach_alpha,
-    friedman_factors,
-    item_summary,
-)
-from hlstudy.cohorts.simulate import PAPER_LIKERT, PAPER_RATINGS
-from hlstudy.tables import Table
+from hlstudy.cohorts.questionnaires import Item
+from hlstudy.models.ordinal import LikertModel, likert_model
+from hlstudy.provenance import Provenance, provenance_of
 
 NEUTRAL = 50.0
+CASES = ("Uppercase", "Lowercase")
 
 
-def describe_ratings(ratings: pd.DataFrame) -> dict:
+@dataclass(frozen=True)
+class RatingsDescription:
+    """What :func:`describe_ratings` found.
+
+    Attributes
+    ----------
+    n, mean, sd, median : float
+        Over all ratings (SD with ddof 1); ``n`` an int.
+    n_above_50, share_above_50 : int, float
+        Ratings strictly above the neutral 50, as in the paper.
+    by_rater : DataFrame
+        Index the rater: ``mean``, ``sd``, ``n``.
+    by_case : DataFrame
+        Index ``Uppercase``, ``Lowercase``: ``mean``, ``sd``, ``n``.
+    by_character : DataFrame
+        Index the character (registry order): ``glyph``, ``mean``, ``sd``, ``median``,
+        ``iqr`` (75th - 25th percentile), ``n``.
+    provenance : Provenance
+        The ratings' (SIMULATED stays marked).
+    """
+
+    n: int
+    mean: float
+    sd: float
+    median: float
+    n_above_50: int
+    share_above_50: float
+    by_rater: pd.DataFrame
+    by_case: pd.DataFrame
+    by_character: pd.DataFrame
+    provenance: Provenance = field(default_factory=Provenance)
+
+    @property
+    def n_raters(self) -> int:
+        """Raters with at least one rating."""
+        return int(len(self.by_rater))
+
+    @property
+    def rater_mean_min(self) -> float:
+        """The lowest rater mean."""
+        return float(self.by_rater["mean"].min())
+
+    @property
+    def rater_mean_max(self) -> float:
+        """The highest rater mean."""
+        return float(self.by_rater["mean"].max())
+
+    def extremes(self, which: str = "highest", count: int = 3) -> pd.DataFrame:
+        """The ``count`` characters with the highest (or lowest) mean: char_id, glyph, mean."""
+        means = self.by_character["mean"].sort_values(kind="stable")
+        chosen = means.index[::-1][:count] if which == "highest" else means.index[:count]
+        return pd.DataFrame({"char_id": list(chosen), "glyph": self.by_character.loc[chosen, "glyph"].tolist(),
+                             "mean": [float(means[c]) for c in chosen]})
+
+    def as_dict(self) -> dict:
+        """Every statistic as plain Python values (the ``hlstudy ratings describe --json`` layout)."""
+        def rows(frame: pd.DataFrame, keys: tuple[str, ...]) -> dict:
+            return {str(name): {k: (int(r[k]) if k == "n" else float(r[k])) for k in keys}
+                    for name, r in frame.iterrows()}
+
+        return {
+            "n": self.n, "mean": self.mean, "sd": self.sd, "median": self.median,
+            "n_above_50": self.n_above_50, "share_above_50": self.share_above_50, "n_raters": self.n_raters,
+            "rater_mean_min": self.rater_mean_min, "rater_mean_max": self.rater_mean_max,
+            "by_case": rows(self.by_case, ("mean", "sd", "n")),
+            "by_character": rows(self.by_character, ("mean", "sd", "median", "iqr", "n")),
+            "highest": self.extremes("highest").to_dict(orient="records"),
+            "lowest": self.extremes("lowest").to_dict(orient="records"),
+        }
+
+
+def _character_order(values: pd.Series) -> list[str]:
+    present = set(values)
+    registry = [c for c in CHAR_IDS if c in present]
+    return registry + sorted(present - set(registry))
+
+
+def _glyph(char_id: str) -> str:
+    return get_character(char_id).glyph if char_id in CHAR_IDS else char_id
+
+
+def describe_ratings(data: pd.DataFrame, *, score: str = "score", rater: str = "rater_key",
+                     character: str = "char_id", case: str = "case") -> RatingsDescription:
     """Overall, per-rater, per-case and per-character statistics of 0-100 scores.
 
-    ``ratings`` needs columns rater_key (or rater), char_id, case, score.  "Above 50" is
-    strictly greater than the neutral midpoint, as in the paper.  SD with ddof = 1.
+    Parameters
+    ----------
+    data : DataFrame
+        One row per rating.
+    score, rater, character, case : str
+        Its columns (``case`` may be absent: ``by_case`` is then empty).
 
-    >>> df = pd.DataFrame({"rater": ["a", "a", "b", "b"], "char_id": ["A_Uppercase", "A_Lowercase"] * 2,
-    ...                    "case": ["Uppercase", "Lowercase"] * 2, "score": [40., 60., 80., 100.]})
-    >>> describe_ratings(df)["n_above_50"], describe_ratings(df)["rater_mean_max"]
-    (3, 90.0)
+    Returns
+    -------
+    RatingsDescription
+        Scalars (``mean``, ``sd``, ``share_above_50``, ...) and frames (``by_rater``,
+        ``by_case``, ``by_character``); ``as_dict()`` for JSON.
+
+    Notes
+    -----
+    "Above 50" is strictly greater than the neutral midpoint, as in the paper (Sec. V-C).
+    SD with ddof = 1; IQR from linear-interpolation percentiles (numpy's default).
+
+    Examples
+    --------
+    >>> import hlstudy as hl
+    >>> d = hl.describe_ratings(hl.load_ratings())
+    >>> d.n, round(d.mean, 2), round(d.sd, 2), d.n_above_50
+    (1092, 72.04, 22.5, 897)
+    >>> toy = pd.DataFrame({"who": ["a", "a", "b", "b"], "char": ["A_Uppercase", "A_Lowercase"] * 2,
+    ...                     "case": ["Uppercase", "Lowercase"] * 2, "score": [40., 60., 80., 100.]})
+    >>> d = describe_ratings(toy, rater="who", character="char")
+    >>> d.n_above_50, d.rater_mean_max, d.by_case["mean"].tolist()
+    (3, 90.0, [60.0, 80.0])
     """
-    rater = "rater_key" if "rater_key" in ratings.columns else "rater"
-    score = ratings["score"]
-    by_rater = ratings.groupby(rater)["score"].mean()
-    by_case = {
-        case: {"mean": float(g.mean()), "sd": float(g.std(ddof=1)), "n": int(g.size)}
-        for case in ("Uppercase", "Lowercase")
-        for g in [score[ratings["case"] == case]]
-    }
-    grouped = ratings.groupby(ratings["char_id"].astype(str))["score"]
-    by_character = {}
-    for char_id in CHAR_IDS:
-        if char_id not in grouped.groups:
-            continue
+    for column in (score, rater, character):
+        if column not in data.columns:
+            raise ValueError(f"no column {column!r} in the ratings (columns: {list(data.columns)})")
+    scores = data[score]
+    by_rater = data.groupby(rater)[score]
+    rater_frame = pd.DataFrame({"mean": by_rater.mean(), "sd": by_rater.std(ddof=1), "n": by_rater.size()})
+    case_rows = {}
+    if case in data.columns:
+        for level in CASES:
+            g = scores[data[case] == level]
+            case_rows[level] = {"mean": float(g.mean()), "sd": float(g.std(ddof=1)), "n": int(g.size)}
+    case_frame = pd.DataFrame.from_dict(case_rows, orient="index", columns=["mean", "sd", "n"])
+    case_frame.index.name = case
+    ids = data[character].astype(str)
+    grouped = scores.groupby(ids)
+    char_rows = {}
+    for char_id in _character_order(ids):
         g = grouped.get_group(char_id)
         q1, q3 = np.percentile(g, [25, 75])
-        by_character[char_id] = {"mean": float(g.mean()), "sd": float(g.std(ddof=1)),
-                                 "median": float(g.median()), "iqr": float(q3 - q1), "n": int(g.size)}
-    means = pd.Series({c: v["mean"] for c, v in by_character.items()}).sort_values(kind="stable")
-    return {
-        "n": int(score.size), "mean": float(score.mean()), "sd": float(score.std(ddof=1)),
-        "median": float(score.median()),
-        "n_above_50": int((score > NEUTRAL).sum()), "share_above_50": float((score > NEUTRAL).mean()),
-        "n_raters": int(by_rater.size),
-        "rater_mean_min": float(by_rater.min()), "rater_mean_max": float(by_rater.max()),
-        "by_case": by_case, "by_character": by_character,
-        "highest": [{"char_id": c, "glyph": get_character(c).glyph, "mean": float(means[c])}
-                    for c in means.index[::-1][:3]],
-        "lowest": [{"char_id": c, "glyph": get_character(c).glyph, "mean": float(means[c])}
-                   for c in means.index[:3]],
-    }
+        char_rows[char_id] = {"glyph": _glyph(char_id), "mean": float(g.mean()), "sd": float(g.std(ddof=1)),
+                              "median": float(g.median()), "iqr": float(q3 - q1), "n": int(g.size)}
+    char_frame = pd.DataFrame.from_dict(char_rows, orient="index",
+                                        columns=["glyph", "mean", "sd", "median", "iqr", "n"])
+    char_frame.index.name = "char_id"
+    return RatingsDescription(
+        n=int(scores.size), mean=float(scores.mean()), sd=float(scores.std(ddof=1)), median=float(scores.median()),
+        n_above_50=int((scores > NEUTRAL).sum()), share_above_50=float((scores > NEUTRAL).mean()),
+        by_rater=rater_frame, by_case=case_frame, by_character=char_frame, provenance=provenance_of(data))
 
 
-def describe_questionnaire(likert: pd.DataFrame, codebook: dict[str, Item]) -> dict:
-    """Per-item mean, SD, n, median; Friedman + Holm-Wilcoxon on the influencing factors;
-    Cronbach's alpha of the collaboration items."""
+def codebook_of(likert: pd.DataFrame) -> dict[str, Item]:
+    """The codebook a Likert frame implies (items in order of appearance, their label and table).
+
+    >>> codebook_of(pd.DataFrame({"item": ["q1"], "label": ["Trust"], "table": ["collaboration"]}))["q1"].label
+    'Trust'
+    """
+    first = likert.drop_duplicates("item")
+    return {str(r.item): Item(str(r.item), str(r.label), str(r.table), None) for r in first.itertuples()}
+
+
+#: The Likert tables the cumulative link models are fitted to, by the paper's table numbers.
+MODEL_TABLES = {"III": "influencing_factors", "IV": "collaboration", "all": None}
+
+
+def questionnaire_models(likert: pd.DataFrame, codebook: dict[str, Item] | None = None, *,
+                         nagq: int = 1) -> dict[str, LikertModel]:
+    """``answer ~ item + (1 | rater)`` (:func:`hlstudy.likert_model`) for Table III's items,
+    Table IV's and all eight, keyed ``III``, ``IV``, ``all``; the reference item is each
+    set's first in codebook order, and raters of different cohorts are different raters.
+
+    >>> import hlstudy as hl
+    >>> models = questionnaire_models(hl.load_questionnaires())
+    >>> sorted(models), models["IV"].reference
+    (['III', 'IV', 'all'], 'q_prefer_humanlike')
+    """
+    codebook = codebook if codebook is not None else codebook_of(likert)
+    order = [c for c, it in codebook.items() if it.kind == "likert"]
+    data = likert.assign(rater_key=likert["cohort"].astype(str) + "/" + likert["rater"].astype(str)
+                         if "cohort" in likert else likert["rater"].astype(str))
+    out = {}
+    for name, table in MODEL_TABLES.items():
+        rows = data if table is None else data[data["table"] == table]
+        if rows["item"].nunique() >= 2:
+            out[name] = likert_model(rows, answer="score", item="item", rater="rater_key",
+                                     items=[i for i in order if i in set(rows["item"])], nagq=nagq)
+    return out
+
+
+def describe_questionnaire(likert: pd.DataFrame, codebook: dict[str, Item] | None = None, *,
+                           models: bool = False) -> dict:
+    """Questionnaire results as the paper reports them (Tables III and IV).
+
+    Parameters
+    ----------
+    likert : DataFrame
+        One row per (rater, item): ``cohort``, ``rater``, ``item``, ``label``, ``table``,
+        ``score`` (:func:`hlstudy.load_questionnaires`).
+    codebook : dict, optional
+        The items' order and tables (default: as they appear in ``likert``).
+
+    Returns
+    -------
+    dict
+        ``items`` (per label: mean, SD, n, median, table); ``friedman`` (the influencing
+        factors: chi2, df, p, Kendall's W, Holm-corrected pairwise Wilcoxon tests);
+        ``cronbach_alpha`` (the collaboration items, with pingouin's 95 % CI); with
+        ``models``, ``item_models``: the cumulative link mixed models of
+        :func:`questionnaire_models` (``III``, ``IV``, ``all``) as plain numbers.
+
+    Examples
+    --------
+    >>> import hlstudy as hl
+    >>> q = hl.describe_questionnaire(hl.load_questionnaires())
+    >>> round(q["items"]["Trust"]["mean"], 2), q["friedman"]["n"], q["friedman"]["df"]
+    (3.29, 21, 3)
+    """
+    codebook = codebook if codebook is not None else codebook_of(likert)
     summary = item_summary(likert, codebook)
     out = {"items": {row.label: {"mean": float(row.mean), "sd": float(row.sd), "n": int(row.n),
-                                 "median": float(row.median), "table": row.table}
+                                 "median": float(row.median), "table": row.table, "item": row.Index}
                      for row in summary.itertuples()}}
     tables = set(summary["table"])
     if "influencing_factors" in tables:
         out["friedman"] = friedman_factors(likert, codebook)
     if "collaboration" in tables:
         out["cronbach_alpha"] = cronbach_alpha(likert, codebook)
+    if models:
+        out["item_models"] = {name: {**model.as_dict(), "reference_label": codebook[model.reference].label}
+                              for name, model in questionnaire_models(likert, codebook).items()}
     return out
 
 
-def describe_json(ratings: pd.DataFrame, questionnaire: dict | None, simulated: bool) -> dict:
-    """The ``hlstudy ratings describe --json`` object."""
-    d = describe_ratings(ratings)
-    payload = {k: d[k] for k in ("n", "mean", "sd", "n_above_50", "share_above_50",
-                                 "rater_mean_min", "rater_mean_max", "by_case")}
-    payload["by_character"] = {c: {k: v[k] for k in ("mean", "sd", "median", "n")}
-                               for c, v in d["by_character"].items()}
-    payload["questionnaire"] = ({label: {k: v[k] for k in ("mean", "sd", "n")}
-                                 for label, v in questionnaire["items"].items()}
-                                if questionnaire else {})
-    payload["simulated"] = bool(simulated)
-    return payload
+def item_summary(likert: pd.DataFrame, codebook: dict[str, Item]) -> pd.DataFrame:
+    """Mean, SD (ddof 1), n and median per Likert item, in codebook order.
 
-
-def _glyph(char_id: str) -> str:
-    return get_character(char_id).glyph
-
-
-def paper_rating_rows(d: dict) -> list[tuple[str, float, float, int]]:
-    """(statistic, this analysis, paper, printed decimals) for every number of the paper's
-    Sec. V-C, from a :func:`describe_ratings` result.
-
-    >>> paper_rating_rows(describe_ratings(study.ratings))[1][0]  # doctest: +SKIP
-    'Mean score'
+    >>> import hlstudy as hl
+    >>> from hlstudy.cohorts.questionnaires import read_codebook
+    >>> from hlstudy.paths import ProjectPaths
+    >>> book = read_codebook(ProjectPaths.discover().codebook)
+    >>> item_summary(hl.load_questionnaires(), book)["mean"].round(2).head(2).tolist()
+    [3.71, 3.57]
     """
-    paper = PAPER_RATINGS
-    return [
-        ("Ratings (n)", d["n"], paper["n"], 0),
-        ("Mean score", d["mean"], paper["mean"], 2),
-        ("SD", d["sd"], paper["sd"], 2),
-        ("Ratings above 50 (n)", d["n_above_50"], paper["n_above_50"], 0),
-        ("Ratings above 50 (%)", 100 * d["share_above_50"], 100 * paper["share_above_50"], 1),
-        ("Lowest rater mean", d["rater_mean_min"], paper["rater_mean_min"], 2),
-        ("Highest rater mean", d["rater_mean_max"], paper["rater_mean_max"], 2),
-        ("Uppercase mean", d["by_case"]["Uppercase"]["mean"], paper["uppercase_mean"], 1),
-        ("Uppercase SD", d["by_case"]["Uppercase"]["sd"], paper["uppercase_sd"], 1),
-        ("Lowercase mean", d["by_case"]["Lowercase"]["mean"], paper["lowercase_mean"], 1),
-        ("Lowercase SD", d["by_case"]["Lowercase"]["sd"], paper["lowercase_sd"], 1),
-        ("Lowest character mean", min(v["mean"] for v in d["by_character"].values()),
-         paper["character_mean_min"], 2),
-        ("Highest character mean", max(v["mean"] for v in d["by_character"].values()),
-         paper["character_mean_max"], 2),
-    ]
+    order = [c for c, it in codebook.items() if it.kind == "likert"]
+    grouped = likert.groupby("item")["score"]
+    out = pd.DataFrame({"mean": grouped.mean(), "sd": grouped.std(ddof=1), "n": grouped.size(),
+                        "median": grouped.median()}).reindex([c for c in order if c in grouped.groups])
+    out.insert(0, "label", [codebook[c].label for c in out.index])
+    out.insert(1, "table", [codebook[c].table for c in out.index])
+    out.index.name = "item"
+    return out
 
 
-def describe_tables(ratings: pd.DataFrame, questionnaire: dict | None, simulated: bool,
-                    cohorts: list[str]) -> list[Table]:
-    """The descriptive tables: overall vs. paper, per case, per character, Tables III/IV,
-    and the questionnaire tests."""
-    d = describe_ratings(ratings)
-    who = ", ".join(cohorts)
-    rows = paper_rating_rows(d)
-    overall_values = pd.DataFrame(rows, columns=["statistic", "value", "paper", "decimals"]).drop(columns="decimals")
-    overall_display = pd.DataFrame({
-        "Statistic": [r[0] for r in rows],
-        "This analysis": [f"{r[1]:.{r[3]}f}" for r in rows],
-        "Paper": [f"{r[2]:.{r[3]}f}" for r in rows],
-    })
-    top = ", ".join(f"{h['glyph']} ({h['mean']:.2f})" for h in d["highest"])
-    low = ", ".join(f"{h['glyph']} ({h['mean']:.2f})" for h in d["lowest"])
-    tables = [Table("ratings_overall", f"Human-likeness scores (0-100), cohorts: {who}.",
-                    overall_values, overall_display, simulated,
-                    (f"Highest: {top}. Lowest: {low}. Paper: o (83.95), S (82.38), c (81.76); "
-                     "F (57.43), j (58.95), k (61.05).",))]
-
-    chars = pd.DataFrame.from_dict(d["by_character"], orient="index")
-    chars.index.name = "char_id"
-    chars.insert(0, "glyph", [_glyph(c) for c in chars.index])
-    chars_display = pd.DataFrame({
-        "Character": chars["glyph"], "Case": [get_character(c).case for c in chars.index],
-        "Mean": chars["mean"].map("{:.2f}".format), "SD": chars["sd"].map("{:.2f}".format),
-        "Median": chars["median"].map("{:.2f}".format), "IQR": chars["iqr"].map("{:.2f}".format),
-        "n": chars["n"].astype(int),
-    })
-    tables.append(Table("ratings_by_character", f"Human-likeness per character, registry order ({who}).",
-                        chars, chars_display, simulated))
-
-    if questionnaire:
-        for table, number in zip(LIKERT_TABLES, ("III", "IV"), strict=True):
-            items = {label: v for label, v in questionnaire["items"].items() if v["table"] == table}
-            if not items:
-                continue
-            paper_by_label = {lab: (m, s) for lab, t, m, s in PAPER_LIKERT.values() if t == table}
-            values = pd.DataFrame([
-                {"item": label, "mean": v["mean"], "sd": v["sd"], "n": v["n"], "median": v["median"],
-                 "paper_mean": paper_by_label.get(label, (np.nan,))[0],
-                 "paper_sd": paper_by_label.get(label, (np.nan, np.nan))[1]}
-                for label, v in items.items()])
-            display = pd.DataFrame({
-                "Item": values["item"],
-                "Mean +- SD": [f"{m:.2f} +- {s:.2f}" for m, s in zip(values["mean"], values["sd"], strict=True)],
-                "n": values["n"], "Median": values["median"].map("{:.1f}".format),
-                "Paper": ["--" if np.isnan(m) else f"{m:.2f} +- {s:.2f}"
-                          for m, s in zip(values["paper_mean"], values["paper_sd"], strict=True)],
-            })
-            tables.append(Table(f"questionnaire_table_{number}", f"{TABLE_TITLES[table]} (Table {number}; {who}).",
-                                values, display, simulated))
-        tests = []
-        if "friedman" in questionnaire:
-            f = questionnaire["friedman"]
-            tests.append(("Friedman (influencing factors)", f"chi2({f['df']}) = {f['chi2']:.2f}",
-                          f["p"], f"n = {f['n']}, Kendall W = {f['kendall_w']:.3f}"))
-            for pair in f["pairwise"]:
-                tests.append((f"Wilcoxon {pair['a']} vs {pair['b']}", f"W = {pair['W']:.1f}",
-                              pair["p_holm"], f"uncorrected p = {pair['p']:.4f} (Holm-corrected p shown)"))
-        if "cronbach_alpha" in questionnaire:
-            a = questionnaire["cronbach_alpha"]
-            tests.append(("Cronbach's alpha (collaboration)", f"alpha = {a['alpha']:.3f}", np.nan,
-                          f"95% CI [{a['ci95'][0]:.2f}, {a['ci95'][1]:.2f}], n = {a['n']}"))
-        if tests:
-            values = pd.DataFrame(tests, columns=["test", "statistic", "p", "detail"])
-            display = values.assign(p=["--" if np.isnan(p) else f"{p:.4f}" for p in values["p"]])
-            tables.append(Table("questionnaire_tests", f"Questionnaire tests ({who}).", values,
-                                display.rename(columns=str.capitalize), simulated))
-    return tables
+def _complete_wide(likert: pd.DataFrame, items: list[str]) -> pd.DataFrame:
+    key = likert["cohort"].astype(str) + "/" + likert["rater"].astype(str)
+    wide = likert.assign(rater_key=key).pivot(index="rater_key", columns="item", values="score")
+    return wide.reindex(columns=items).dropna()
 
 
-def _demographic_items(codebook: dict[str, Item]) -> list[str]:
-    return [c for c, it in codebook.items() if it.table == "demographics"]
+def friedman_factors(likert: pd.DataFrame, codebook: dict[str, Item],
+                     table: str = "influencing_factors") -> dict:
+    """Friedman test across the items of ``table`` plus Holm-corrected pairwise Wilcoxon tests.
 
-
-def participants_rows(study) -> list[dict]:
-    """One display row per cohort used (raters, questionnaires, each demographic item),
-    and the paper's second study beside them.
-
-    Numeric items as ``min-max; M = .., SD = ..``, categorical ones as counts; an item no
-    rater of the cohort answered is ``absent``.
+    Raters with any of these items unanswered are left out (counted in ``n``).  Uses
+    pingouin (``friedman``, ``pairwise_tests(parametric=False, padjust="holm")``), which
+    follow R's ``friedman.test`` and ``pairwise.wilcox.test(paired=TRUE, p.adjust="holm")``.
     """
-    from hlstudy.cohorts.questionnaires import demographics_summary
-    from hlstudy.cohorts.simulate import PAPER_DEMOGRAPHICS
+    import pingouin as pg
 
-    items = _demographic_items(study.codebook)
-    rows = []
-    raters = study.ratings.groupby("cohort")["rater"].nunique()
-    for cohort in study.cohorts:
-        mine = study.demographics[study.demographics["cohort"] == cohort] if len(study.demographics) else None
-        summary = demographics_summary(mine, study.codebook) if mine is not None and len(mine) else {}
-        row = {"cohort": cohort, "raters": int(raters.get(cohort, 0)),
-               "questionnaires": int(len(mine)) if mine is not None else 0}
-        for item in items:
-            row[study.codebook[item].label] = _demographic_text(summary.get(item))
-        rows.append(row)
-    paper = PAPER_DEMOGRAPHICS
-    row = {"cohort": "paper (second study)", "raters": paper["n"], "questionnaires": paper["n"]}
-    for item in items:
-        label = study.codebook[item].label
-        if item == "age":
-            row[label] = (f"{paper['age_min']}-{paper['age_max']}; M = {paper['age_mean']:.2f}, "
-                          f"SD = {paper['age_sd']:.2f} (n = {paper['n']})")
-        elif item == "gender":
-            row[label] = f"{paper['female']} female, {paper['male']} male"
+    items = [c for c, it in codebook.items() if it.table == table and it.kind == "likert"]
+    wide = _complete_wide(likert, items)
+    long = wide.reset_index().melt(id_vars="rater_key", var_name="item", value_name="score")
+    fried = pg.friedman(data=long, dv="score", within="item", subject="rater_key")
+    pairs = pg.pairwise_tests(data=long, dv="score", within="item", subject="rater_key",
+                              parametric=False, padjust="holm")
+    label = {c: codebook[c].label for c in items}
+    return {
+        "n": int(len(wide)),
+        "chi2": float(fried["Q"].iloc[0]),
+        "df": int(fried["ddof1"].iloc[0]),
+        "p": float(fried["p_unc"].iloc[0]),
+        "kendall_w": float(fried["W"].iloc[0]),
+        "pairwise": [
+            {"a": label[r["A"]], "b": label[r["B"]], "W": float(r["W_val"]),
+             "p": float(r["p_unc"]), "p_holm": float(r["p_corr"])}
+            for _, r in pairs.iterrows()
+        ],
+    }
+
+
+def cronbach_alpha(likert: pd.DataFrame, codebook: dict[str, Item],
+                   table: str = "collaboration") -> dict:
+    """Cronbach's alpha of the items of ``table`` (complete cases) with pingouin's 95 % CI."""
+    import pingouin as pg
+
+    items = [c for c, it in codebook.items() if it.table == table and it.kind == "likert"]
+    wide = _complete_wide(likert, items)
+    alpha, ci = pg.cronbach_alpha(data=wide)
+    return {"alpha": float(alpha), "ci95": [float(ci[0]), float(ci[1])], "n": int(len(wide)),
+            "items": [codebook[c].label for c in items]}
+
+
+def demographics_summary(other: pd.DataFrame, codebook: dict[str, Item]) -> dict:
+    """The demographic items of one cohort: numeric ones as n, min, max, mean, SD (ddof 1);
+    categorical ones as counts per answer (lower-cased).  Items nobody answered are absent.
+
+    >>> book = {"age": Item("age", "Age", "demographics", None, kind="numeric"),
+    ...         "gender": Item("gender", "Gender", "demographics", None, kind="categorical")}
+    >>> d = demographics_summary(pd.DataFrame({"age": [21.0, 25.0], "gender": ["Male", "female"]}), book)
+    >>> d["age"]["mean"], d["gender"]["counts"]
+    (23.0, {'female': 1, 'male': 1})
+    """
+    out: dict[str, dict] = {}
+    for column, item in codebook.items():
+        if item.table != "demographics" or column not in other.columns:
+            continue
+        values = other[column].dropna()
+        if values.empty:
+            continue
+        if item.kind == "numeric":
+            numbers = values.astype(float)
+            out[column] = {"label": item.label, "kind": "numeric", "n": int(numbers.size),
+                           "min": float(numbers.min()), "max": float(numbers.max()), "mean": float(numbers.mean()),
+                           "sd": float(numbers.std(ddof=1)) if numbers.size > 1 else float("nan")}
         else:
-            row[label] = "--"
-    rows.append(row)
-    return rows
-
-
-def _demographic_text(summary: dict | None) -> str:
-    if summary is None:
-        return "absent"
-    if summary["kind"] == "numeric":
-        sd = "--" if np.isnan(summary["sd"]) else f"{summary['sd']:.2f}"
-        return (f"{summary['min']:g}-{summary['max']:g}; M = {summary['mean']:.2f}, SD = {sd} "
-                f"(n = {summary['n']})")
-    return ", ".join(f"{count} {value}" for value, count in summary["counts"].items())
-
-
-def participants_table(study) -> Table:
-    """The participants table (``participants.*``): per cohort and the paper's values.
-
-    The CSV holds the unrounded numbers (n, min, max, mean, SD per numeric item; a count
-    per answer of each categorical item).
-    """
-    from hlstudy.cohorts.questionnaires import demographics_summary
-
-    values = []
-    raters = study.ratings.groupby("cohort")["rater"].nunique()
-    for cohort in study.cohorts:
-        mine = study.demographics[study.demographics["cohort"] == cohort] if len(study.demographics) else None
-        summary = demographics_summary(mine, study.codebook) if mine is not None and len(mine) else {}
-        row: dict[str, object] = {"cohort": cohort, "raters": int(raters.get(cohort, 0)),
-                                  "questionnaires": int(len(mine)) if mine is not None else 0}
-        for item, s in summary.items():
-            if s["kind"] == "numeric":
-                row.update({f"{item}_{k}": s[k] for k in ("n", "min", "max", "mean", "sd")})
-            else:
-                row.update({f"{item}_{value}": count for value, count in s["counts"].items()})
-        values.append(row)
-    display = pd.DataFrame(participants_rows(study))
-    display.columns = [c.capitalize() if c in ("cohort", "raters", "questionnaires") else c for c in display.columns]
-    return Table("participants", f"Participants of the rating cohorts ({', '.join(study.cohorts)}) and of the "
-                                 "paper's second study.", pd.DataFrame(values), display, study.simulated,
-                 ("Paper: 21 raters; 14 male, 7 female; aged 21-53 (M = 27.24, SD = 8.47).",))
+            counts = values.astype(str).str.strip().str.lower().value_counts()
+            out[column] = {"label": item.label, "kind": "categorical", "n": int(values.size),
+                           "counts": {str(k): int(v) for k, v in sorted(counts.items())}}
+    return out

@@ -21,7 +21,6 @@ rest.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import re
@@ -590,32 +589,3 @@ class AddReport:
             out.append(f"rater ids also used in cohort {other!r}: {_listed(ids)} (kept apart as cohort/rater)")
         out += [f"wrote {p}" for p in self.written]
         return "\n".join(out)
-
-
-def add_cohort(paths: ProjectPaths, source: str | Path, name: str, raw_min: float, raw_max: float,
-               questionnaire: str | Path | None = None, replace: bool = False, clip: bool = False,
-               drop_personal: bool = False, simulated: bool = False, lab: str = "", site: str = "",
-               date: str = "", notes: str = "", fmt: str = "auto", character_map: str | Path | None = None,
-               questionnaire_map: str | Path | None = None, sheet: str | None = None,
-               rater_column: str | None = None, value_column: str | None = None,
-               declare_real: str = "") -> AddReport:
-    """Read a rating export (and questionnaire), check everything, then write ``ratings/NAME/``.
-
-    Nothing is written unless everything validates, the sources are never modified, and
-    no personal data is written (see :mod:`hlstudy.cohorts.personal`): personal columns
-    are refused unless ``drop_personal``, which leaves them out and turns personal rater
-    ids into pseudonyms.  ``declare_real``: the reason for adding a file that resembles
-    the simulator's output as real data (stated in every report).
-
-    >>> add_cohort(ProjectPaths.at("."), "export.csv", "lab-b", 0, 100)  # doctest: +SKIP
-    """
-    from hlstudy.cohorts.intake import prepare_cohort
-
-    prepared = prepare_cohort(
-        paths, source, name, raw_min, raw_max, questionnaire=questionnaire, clip=clip, drop_personal=drop_personal,
-        simulated=simulated, lab=lab, site=site, date=date, notes=notes, fmt=fmt, character_map=character_map,
-        questionnaire_map=questionnaire_map, sheet=sheet, rater_column=rater_column, value_column=value_column,
-        declare_real=declare_real, replace=replace)
-    written = write_cohort(paths, prepared.meta, prepared.ratings, prepared.responses, prepared.provenance,
-                           replace_existing=replace)
-    return dataclasses.replace(prepared.report, written=tuple(written))

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from dataclasses import replace as replaced
 from pathlib import Path
 
 import pandas as pd
@@ -34,6 +35,7 @@ from hlstudy.cohorts.folders import (
     normalise_ratings,
     rating_warnings,
     refuse_duplicates,
+    write_cohort,
 )
 from hlstudy.cohorts.formats import Export, ReadOptions, read_export, read_map
 from hlstudy.cohorts.personal import Finding, pseudonyms, redact_text, scan_text, scan_values
@@ -346,3 +348,72 @@ def prepare_cohort(paths: ProjectPaths, source: str | Path, name: str, raw_min: 
                        simulated=meta.simulated, written=(), lines=tuple(lines), warnings=tuple(warnings),
                        colliding_raters=_collisions(paths, name, set(scores["rater"]), codebook))
     return PreparedCohort(meta, canonical, responses, provenance, report)
+
+
+def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str, raw_min: float, raw_max: float,
+               *, questionnaire: str | Path | None = None, replace: bool = False, clip: bool = False,
+               drop_personal: bool = False, simulated: bool = False, lab: str = "", site: str = "",
+               date: str = "", notes: str = "", fmt: str = "auto", character_map: str | Path | None = None,
+               questionnaire_map: str | Path | None = None, sheet: str | None = None,
+               rater_column: str | None = None, value_column: str | None = None,
+               declare_real: str = "") -> AddReport:
+    """Read a rating export (and questionnaire), check everything, then write ``ratings/NAME/``.
+
+    Parameters
+    ----------
+    project : path or ProjectPaths
+        The project whose ``ratings/`` gets the cohort.
+    source : path
+        The export: a file (CSV, TSV, JSON, xlsx of Qualtrics, jsPsych / JATOS, PsychoPy,
+        Google Forms, or a plain long / wide table) or a folder of per-participant files.
+    name : str
+        The cohort's name (its folder).
+    raw_min, raw_max : float
+        The slider's values at "original font" and "human writing" (scores are
+        ``100 (raw - raw_min) / (raw_max - raw_min)``).
+    questionnaire : path, optional
+        Questionnaire answers in a file of their own.
+    replace, clip, drop_personal, simulated, declare_real
+        Replace an existing cohort; clip values outside the slider range (counted); leave
+        personal data out (pseudonymous rater ids); mark the ratings SIMULATED; the reason
+        for adding as real a file that resembles the simulator's output.
+    lab, site, date, notes : str
+        What ``cohort.toml`` records.
+    fmt, character_map, questionnaire_map, sheet, rater_column, value_column
+        How to read the export when detection is not enough (see ``ratings/README.md``).
+
+    Returns
+    -------
+    AddReport
+        Counts, warnings and the files written (``describe()`` prints them).
+
+    Notes
+    -----
+    Nothing is written unless everything validates, the sources are never modified, and
+    no personal data is written (see :mod:`hlstudy.cohorts.personal`): personal columns
+    are refused unless ``drop_personal``, which leaves them out and turns personal rater
+    ids into pseudonyms.  The folder appears whole or not at all.
+
+    Examples
+    --------
+    >>> import shutil, tempfile
+    >>> import hlstudy as hl
+    >>> from hlstudy.paths import ProjectPaths
+    >>> project = ProjectPaths.at(tempfile.mkdtemp())
+    >>> _ = shutil.copytree(ProjectPaths.discover().questionnaires, project.questionnaires)
+    >>> export = project.root / "export.csv"
+    >>> _ = export.write_text("rater,character,value\\nP1,A_Uppercase,0.8\\nP1,b_lower,0.2\\n"
+    ...                       "P2,A_Uppercase,0.6\\nP2,b_lower,0.5\\n")
+    >>> report = hl.add_cohort(project, export, "lab-b", 0, 1, lab="a second lab")
+    >>> report.n_raters, report.n_ratings, hl.load_ratings(project=project)["score"].tolist()
+    (2, 4, [80.0, 20.0, 60.0, 50.0])
+    """
+    paths = ProjectPaths.of(project)
+    prepared = prepare_cohort(
+        paths, source, name, raw_min, raw_max, questionnaire=questionnaire, clip=clip, drop_personal=drop_personal,
+        simulated=simulated, lab=lab, site=site, date=date, notes=notes, fmt=fmt, character_map=character_map,
+        questionnaire_map=questionnaire_map, sheet=sheet, rater_column=rater_column, value_column=value_column,
+        declare_real=declare_real, replace=replace)
+    written = write_cohort(paths, prepared.meta, prepared.ratings, prepared.responses, prepared.provenance,
+                           replace_existing=replace)
+    return replaced(prepared.report, written=tuple(written))

@@ -52,7 +52,8 @@ class Item:
 def read_codebook(path: str | Path) -> dict[str, Item]:
     """The codebook as ``{column: Item}``, in file order.
 
-    >>> list(read_codebook("questionnaires/codebook.toml"))[:2]  # doctest: +SKIP
+    >>> from hlstudy.paths import ProjectPaths
+    >>> list(read_codebook(ProjectPaths.discover().codebook))[:2]
     ['q_position', 'q_sequence']
     """
     path = Path(path)
@@ -206,97 +207,3 @@ def read_responses(path: str | Path, codebook: dict[str, Item], cohort: str = ""
                          lo + hi - answer if item.reversed else answer))
     likert = pd.DataFrame(rows, columns=["cohort", "rater", "item", "label", "table", "answer", "score"])
     return Responses(likert=likert, other=pd.DataFrame(other), n_missing=n_missing)
-
-
-def item_summary(likert: pd.DataFrame, codebook: dict[str, Item]) -> pd.DataFrame:
-    """Mean, SD (ddof 1), n and median per Likert item, in codebook order.
-
-    >>> item_summary(resp.likert, book).loc["q_position", "mean"]  # doctest: +SKIP
-    3.71...
-    """
-    order = [c for c, it in codebook.items() if it.kind == "likert"]
-    grouped = likert.groupby("item")["score"]
-    out = pd.DataFrame({"mean": grouped.mean(), "sd": grouped.std(ddof=1), "n": grouped.size(),
-                        "median": grouped.median()}).reindex([c for c in order if c in grouped.groups])
-    out.insert(0, "label", [codebook[c].label for c in out.index])
-    out.insert(1, "table", [codebook[c].table for c in out.index])
-    out.index.name = "item"
-    return out
-
-
-def _complete_wide(likert: pd.DataFrame, items: list[str]) -> pd.DataFrame:
-    key = likert["cohort"].astype(str) + "/" + likert["rater"].astype(str)
-    wide = likert.assign(rater_key=key).pivot(index="rater_key", columns="item", values="score")
-    return wide.reindex(columns=items).dropna()
-
-
-def friedman_factors(likert: pd.DataFrame, codebook: dict[str, Item],
-                     table: str = "influencing_factors") -> dict:
-    """Friedman test across the items of ``table`` plus Holm-corrected pairwise Wilcoxon tests.
-
-    Raters with any of these items unanswered are left out (counted in ``n``).  Uses
-    pingouin (``friedman``, ``pairwise_tests(parametric=False, padjust="holm")``), which
-    follow R's ``friedman.test`` and ``pairwise.wilcox.test(paired=TRUE, p.adjust="holm")``.
-    """
-    import pingouin as pg
-
-    items = [c for c, it in codebook.items() if it.table == table and it.kind == "likert"]
-    wide = _complete_wide(likert, items)
-    long = wide.reset_index().melt(id_vars="rater_key", var_name="item", value_name="score")
-    fried = pg.friedman(data=long, dv="score", within="item", subject="rater_key")
-    pairs = pg.pairwise_tests(data=long, dv="score", within="item", subject="rater_key",
-                              parametric=False, padjust="holm")
-    label = {c: codebook[c].label for c in items}
-    return {
-        "n": int(len(wide)),
-        "chi2": float(fried["Q"].iloc[0]),
-        "df": int(fried["ddof1"].iloc[0]),
-        "p": float(fried["p_unc"].iloc[0]),
-        "kendall_w": float(fried["W"].iloc[0]),
-        "pairwise": [
-            {"a": label[r["A"]], "b": label[r["B"]], "W": float(r["W_val"]),
-             "p": float(r["p_unc"]), "p_holm": float(r["p_corr"])}
-            for _, r in pairs.iterrows()
-        ],
-    }
-
-
-def cronbach_alpha(likert: pd.DataFrame, codebook: dict[str, Item],
-                   table: str = "collaboration") -> dict:
-    """Cronbach's alpha of the items of ``table`` (complete cases) with pingouin's 95 % CI."""
-    import pingouin as pg
-
-    items = [c for c, it in codebook.items() if it.table == table and it.kind == "likert"]
-    wide = _complete_wide(likert, items)
-    alpha, ci = pg.cronbach_alpha(data=wide)
-    return {"alpha": float(alpha), "ci95": [float(ci[0]), float(ci[1])], "n": int(len(wide)),
-            "items": [codebook[c].label for c in items]}
-
-
-def demographics_summary(other: pd.DataFrame, codebook: dict[str, Item]) -> dict:
-    """The demographic items of one cohort: numeric ones as n, min, max, mean, SD (ddof 1);
-    categorical ones as counts per answer (lower-cased).  Items nobody answered are absent.
-
-    >>> book = {"age": Item("age", "Age", "demographics", None, kind="numeric"),
-    ...         "gender": Item("gender", "Gender", "demographics", None, kind="categorical")}
-    >>> d = demographics_summary(pd.DataFrame({"age": [21.0, 25.0], "gender": ["Male", "female"]}), book)
-    >>> d["age"]["mean"], d["gender"]["counts"]
-    (23.0, {'female': 1, 'male': 1})
-    """
-    out: dict[str, dict] = {}
-    for column, item in codebook.items():
-        if item.table != "demographics" or column not in other.columns:
-            continue
-        values = other[column].dropna()
-        if values.empty:
-            continue
-        if item.kind == "numeric":
-            numbers = values.astype(float)
-            out[column] = {"label": item.label, "kind": "numeric", "n": int(numbers.size),
-                           "min": float(numbers.min()), "max": float(numbers.max()), "mean": float(numbers.mean()),
-                           "sd": float(numbers.std(ddof=1)) if numbers.size > 1 else float("nan")}
-        else:
-            counts = values.astype(str).str.strip().str.lower().value_counts()
-            out[column] = {"label": item.label, "kind": "categorical", "n": int(values.size),
-                           "counts": {str(k): int(v) for k, v in sorted(counts.items())}}
-    return out

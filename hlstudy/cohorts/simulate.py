@@ -45,29 +45,10 @@ from scipy import optimize, stats
 from scipy.special import expit
 
 from hlstudy.characters import CHAR_IDS, CHARACTERS
+from hlstudy.paper import PAPER_DEMOGRAPHICS, PAPER_LIKERT, PAPER_RATINGS
 from hlstudy.paths import ProjectPaths
 
-# The paper's results section (Sec. V-C, V-D; Tables III and IV).
-PAPER_RATINGS = {
-    "n": 1092, "mean": 71.50, "sd": 22.56, "n_above_50": 887, "share_above_50": 0.812,
-    "rater_mean_min": 50.02, "rater_mean_max": 96.15,
-    "uppercase_mean": 72.0, "uppercase_sd": 22.4, "lowercase_mean": 71.0, "lowercase_sd": 22.7,
-    "character_mean_min": 57.43, "character_mean_max": 83.95,
-    "highest": {"O_Lowercase": 83.95, "S_Uppercase": 82.38, "C_Lowercase": 81.76},
-    "lowest": {"F_Uppercase": 57.43, "J_Lowercase": 58.95, "K_Lowercase": 61.05},
-}
-PAPER_LIKERT = {  # column: (label, table, mean, sd)
-    "q_position": ("Geometric positioning", "influencing_factors", 3.71, 0.96),
-    "q_sequence": ("Trajectory sequence", "influencing_factors", 3.57, 1.03),
-    "q_force": ("Applied force", "influencing_factors", 3.52, 1.03),
-    "q_speed": ("Speed of motion", "influencing_factors", 2.81, 1.08),
-    "q_prefer_humanlike": ("Preference for human-like behaviour", "collaboration", 3.76, 0.62),
-    "q_predictability": ("Predictability", "collaboration", 3.52, 1.17),
-    "q_willingness": ("Willingness to collaborate", "collaboration", 3.43, 0.87),
-    "q_trust": ("Trust", "collaboration", 3.24, 0.94),
-}
-PAPER_DEMOGRAPHICS = {"n": 21, "male": 14, "female": 7, "age_min": 21, "age_max": 53,
-                      "age_mean": 27.24, "age_sd": 8.47}
+SIMULATED_COHORT = "simulated-paper"  # the cohort the project ships
 THRESHOLDS = np.array([1.5, 2.5, 3.5, 4.5])
 
 
@@ -254,12 +235,16 @@ def simulated_ratings(params: SimulationParameters) -> pd.DataFrame:
                          "trial": scores["trial"]})
 
 
-def write_simulated_cohort(paths: ProjectPaths, name: str = "simulated-paper",
+def write_simulated_cohort(paths: ProjectPaths, name: str = SIMULATED_COHORT,
                            params: SimulationParameters | None = None, replace_existing: bool = False) -> list[Path]:
     """Write ``ratings/NAME/`` (cohort.toml, ratings.csv, questionnaire.csv, provenance.json)
     atomically, as ``cohort add`` writes a cohort; every rating row carries ``data = SIMULATED``.
 
-    >>> write_simulated_cohort(ProjectPaths.at("."))  # doctest: +SKIP
+    >>> import tempfile
+    >>> from dataclasses import replace
+    >>> project = ProjectPaths.at(tempfile.mkdtemp())
+    >>> [p.name for p in write_simulated_cohort(project, "demo", replace(SimulationParameters(), n_raters=3))]
+    ['cohort.toml', 'provenance.json', 'questionnaire.csv', 'ratings.csv']
     """
     from hlstudy.cohorts.folders import CohortMeta, write_cohort
 

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hlstudy.characters import CHAR_IDS, char_id_categorical, get_character
+from hlstudy.characters import CHAR_IDS, char_id_categorical, get_character, parse_character
 from hlstudy.data.csvfile import read_numeric_csv
 from hlstudy.errors import DatasetError, InputFileError
 
@@ -68,7 +68,8 @@ def list_character_files(folder: Path, prefix: str = "") -> list[tuple[str, Path
 def read_demonstration_file(path: str | Path) -> pd.DataFrame:
     """One human file as a tidy frame (see the module docstring for the columns).
 
-    >>> read_demonstration_file("demonstrations/human/B_Uppercase.csv").columns[:3].tolist()  # doctest: +SKIP
+    >>> from hlstudy.paths import ProjectPaths
+    >>> read_demonstration_file(ProjectPaths.discover().human_file("B_Uppercase")).columns[:3].tolist()
     ['char_id', 'letter', 'case']
     """
     path = Path(path)
@@ -104,17 +105,64 @@ def read_demonstration_file(path: str | Path) -> pd.DataFrame:
     return frame
 
 
-def load_demonstrations(folder: str | Path) -> pd.DataFrame:
-    """All human demonstration files of ``folder`` in one tidy frame, registry order.
+def load_demonstrations(folder: str | Path | None = None, *, characters: list[str] | None = None) -> pd.DataFrame:
+    """The human demonstrations as one tidy frame, one row per 40 Hz sample, registry order.
 
-    >>> demos = load_demonstrations("demonstrations/human")  # doctest: +SKIP
-    >>> demos.groupby(["char_id", "participant", "repetition"], observed=True).ngroups  # doctest: +SKIP
+    Parameters
+    ----------
+    folder : path, optional
+        A folder of ``<Letter>_<Case>.csv`` files (default: the project's
+        ``demonstrations/human``, see :class:`hlstudy.paths.ProjectPaths`).
+    characters : list of str, optional
+        Only these characters (any registry spelling: ``E_Uppercase``, ``e_lower``).
+
+    Returns
+    -------
+    DataFrame
+        The columns of the module docstring (char_id, letter, case, participant,
+        repetition, sample, t_s, x_mm, y_mm, force_n).  ``attrs["hlstudy"]`` records
+        whether the files are the published ones (a changed file: ``modified_dataset``).
+
+    Examples
+    --------
+    >>> import hlstudy as hl
+    >>> demos = hl.load_demonstrations()
+    >>> demos.groupby(["char_id", "participant", "repetition"], observed=True).ngroups
     3142
+    >>> hl.load_demonstrations(characters=["B_upper"])["char_id"].unique().tolist()
+    ['B_Uppercase']
     """
-    frames = [read_demonstration_file(path) for _, path in list_character_files(Path(folder))]
-    frame = pd.concat(frames, ignore_index=True)
+    folder = Path(folder) if folder is not None else _project_folder("human")
+    files = list_character_files(folder)
+    if characters is not None:
+        wanted = {parse_character(c) for c in characters}
+        files = [(c, p) for c, p in files if c in wanted]
+        _require_characters(folder, wanted, files)
+    frame = pd.concat([read_demonstration_file(path) for _, path in files], ignore_index=True)
     frame["char_id"] = char_id_categorical(frame["char_id"].astype(str))
-    return frame
+    return with_dataset_provenance(frame, folder)
+
+
+def _project_folder(name: str) -> Path:
+    from hlstudy.paths import ProjectPaths
+
+    paths = ProjectPaths.discover()
+    return paths.human if name == "human" else paths.generated
+
+
+def _require_characters(folder: Path, wanted: set[str], files: list[tuple[str, Path]]) -> None:
+    missing = sorted(wanted - {c for c, _ in files})
+    if missing:
+        raise DatasetError(f"{folder} has no file for {', '.join(missing)}")
+
+
+def with_dataset_provenance(frame: pd.DataFrame, folder: Path) -> pd.DataFrame:
+    """``frame`` marked ``modified_dataset`` when ``folder`` is a dataset folder whose files
+    differ from the published ones."""
+    from hlstudy.data.fetch import folder_is_published
+    from hlstudy.provenance import Provenance, with_provenance
+
+    return with_provenance(frame, Provenance(modified_dataset=folder_is_published(folder) is False))
 
 
 def find_time_quirks(frame: pd.DataFrame) -> pd.DataFrame:
@@ -124,7 +172,7 @@ def find_time_quirks(frame: pd.DataFrame) -> pd.DataFrame:
     the time stamp drops inside the record; ``nonzero_start``: the first sample is not at
     t = 0), sample (where), detail (text).
 
-    >>> find_time_quirks(load_demonstrations("demonstrations/human"))["kind"].value_counts().to_dict()  # doctest: +SKIP
+    >>> find_time_quirks(load_demonstrations())["kind"].value_counts().to_dict()
     {'time_reset': 3, 'nonzero_start': 2}
     """
     rows = []

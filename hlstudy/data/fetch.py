@@ -91,15 +91,23 @@ class VerifyResult:
         return "; ".join(lines) if lines else f"all {self.n_checked} files verified"
 
 
-def verify_dataset(folder: str | Path, manifest: dict[str, str] | None = None) -> VerifyResult:
-    """Check ``folder/human`` and ``folder/generated`` file by file against the manifest.
+def verify_dataset(folder: str | Path | None = None, *, manifest: dict[str, str] | None = None) -> VerifyResult:
+    """Check ``folder/human`` and ``folder/generated`` file by file against the manifest
+    (default: the project's ``demonstrations/``).
 
     Extra files are CSV (or any) files inside the two dataset folders that the manifest does
     not list.  Nothing is modified.
 
     >>> verify_dataset("/nonexistent").missing[:1]
     ('generated/RL_A_Lowercase.csv',)
+    >>> import hlstudy as hl
+    >>> hl.verify_dataset().describe()
+    'all 104 files verified'
     """
+    if folder is None:
+        from hlstudy.paths import ProjectPaths
+
+        folder = ProjectPaths.discover().demonstrations
     folder = Path(folder)
     manifest = read_manifest() if manifest is None else manifest
     present = {
@@ -115,6 +123,22 @@ def verify_dataset(folder: str | Path, manifest: dict[str, str] | None = None) -
         sorted(name for name in set(manifest) & present if sha256_of(folder / name) != manifest[name])
     )
     return VerifyResult(missing, extra, altered, n_checked=len(set(manifest) & present))
+
+
+def folder_is_published(folder: str | Path) -> bool | None:
+    """Whether a ``human/`` or ``generated/`` folder holds exactly the published files
+    (None: a folder of another name, e.g. a retrained set, which the manifest does not cover).
+
+    >>> folder_is_published("/nonexistent/human"), folder_is_published("/tmp/retrained")
+    (False, None)
+    """
+    folder = Path(folder)
+    if folder.name not in DATASET_FOLDERS:
+        return None
+    mine = {name: digest for name, digest in read_manifest().items() if name.startswith(f"{folder.name}/")}
+    present = {f"{folder.name}/{p.relative_to(folder).as_posix()}" for p in folder.rglob("*") if p.is_file()} \
+        if folder.is_dir() else set()
+    return present == set(mine) and all(sha256_of(folder.parent / name) == digest for name, digest in mine.items())
 
 
 @dataclass(frozen=True)
@@ -211,8 +235,10 @@ def fetch_dataset(
     downloading.  An already complete, verified destination is left as it is unless
     ``force``.  Returns a one-line account of what was done.
 
-    >>> fetch_dataset("demonstrations", source_dir="../shared/data/demonstrations")  # doctest: +SKIP
-    'copied 104 files from ../shared/data/demonstrations; all 104 files verified'
+    >>> import tempfile
+    >>> from hlstudy.paths import ProjectPaths
+    >>> fetch_dataset(tempfile.mkdtemp(), source_dir=ProjectPaths.discover().demonstrations).split(";")[-1]
+    ' all 104 files verified'
     """
     destination = Path(destination)
     manifest = read_manifest() if manifest is None else manifest
@@ -222,7 +248,7 @@ def fetch_dataset(
         if missing:
             raise DatasetError(f"{source_dir}: no folder {' and no folder '.join(f'{m}/' for m in missing)} (the "
                                "dataset to copy needs human/ and generated/)")
-    if not force and verify_dataset(destination, manifest).ok:
+    if not force and verify_dataset(destination, manifest=manifest).ok:
         return f"dataset already present in {destination}; all {len(manifest)} files verified"
     destination.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=".fetch-", dir=destination.parent) as tmp:
@@ -233,7 +259,7 @@ def fetch_dataset(
         else:
             download_archive(url, staging)
             origin = f"downloaded {SOURCE_REPOSITORY}@{SOURCE_COMMIT[:12]}"
-        result = verify_dataset(staging, manifest)
+        result = verify_dataset(staging, manifest=manifest)
         _require_ok(result, f"the dataset {origin} does not match the manifest")
         _install(staging, destination)
     return f"{origin} into {destination}; {result.describe()}"

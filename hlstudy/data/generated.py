@@ -24,19 +24,26 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hlstudy.characters import char_id_categorical, get_character
+from hlstudy.characters import char_id_categorical, get_character, parse_character
 from hlstudy.data.csvfile import read_numeric_csv
-from hlstudy.data.demonstrations import character_from_filename, list_character_files
+from hlstudy.data.demonstrations import (
+    _project_folder,
+    _require_characters,
+    character_from_filename,
+    list_character_files,
+    with_dataset_provenance,
+)
 from hlstudy.errors import InputFileError, plain
+from hlstudy.paths import GENERATED_PREFIX
 
-GENERATED_PREFIX = "RL_"
 GENERATED_COLUMNS = ("Character", "x (mm)", "y (mm)", "Force (N)", "Time (s)", "Contact (Yes/No)")
 
 
 def read_generated_file(path: str | Path) -> pd.DataFrame:
     """One generated trajectory file as a tidy frame (columns in the module docstring).
 
-    >>> read_generated_file("demonstrations/generated/RL_O_Lowercase.csv").contact.all()  # doctest: +SKIP
+    >>> from hlstudy.paths import ProjectPaths
+    >>> read_generated_file(ProjectPaths.discover().generated_file("O_Lowercase"))["contact"].all().item()
     True
     """
     path = Path(path)
@@ -82,16 +89,37 @@ def read_generated_file(path: str | Path) -> pd.DataFrame:
     )
 
 
-def load_generated(folder: str | Path) -> pd.DataFrame:
-    """All generated trajectory files of ``folder`` in one tidy frame, registry order.
+def load_generated(folder: str | Path | None = None, *, characters: list[str] | None = None) -> pd.DataFrame:
+    """Generated (GMM+GMR) trajectories as one tidy frame, one row per 10 ms sample.
 
-    >>> load_generated("demonstrations/generated")["char_id"].nunique()  # doctest: +SKIP
-    52
+    Parameters
+    ----------
+    folder : path, optional
+        A folder of ``RL_<Letter>_<Case>.csv`` files in the published format (default:
+        the project's ``demonstrations/generated``; a retrained set works the same).
+    characters : list of str, optional
+        Only these characters (any registry spelling).
+
+    Returns
+    -------
+    DataFrame
+        The columns of the module docstring (char_id, letter, case, sample, t_s, x_mm,
+        y_mm, force_n, contact), registry order; ``attrs["hlstudy"]`` records whether a
+        dataset folder's files are the published ones.
+
+    Examples
+    --------
+    >>> import hlstudy as hl
+    >>> generated = hl.load_generated()
+    >>> generated["char_id"].nunique(), len(generated)
+    (52, 14091)
     """
-    frames = [
-        read_generated_file(path)
-        for _, path in list_character_files(Path(folder), GENERATED_PREFIX)
-    ]
-    frame = pd.concat(frames, ignore_index=True)
+    folder = Path(folder) if folder is not None else _project_folder("generated")
+    files = list_character_files(folder, GENERATED_PREFIX)
+    if characters is not None:
+        wanted = {parse_character(c) for c in characters}
+        files = [(c, p) for c, p in files if c in wanted]
+        _require_characters(folder, wanted, files)
+    frame = pd.concat([read_generated_file(path) for _, path in files], ignore_index=True)
     frame["char_id"] = char_id_categorical(frame["char_id"].astype(str))
-    return frame
+    return with_dataset_provenance(frame, folder)

@@ -16,12 +16,8 @@ authors' own analysis script does):
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
-
-from hlstudy.tables import Table
 
 # Values printed in the paper (Tables I and II, and the text beside them).
 PAPER_TABLE_1 = {
@@ -108,7 +104,8 @@ def _metrics(frame: pd.DataFrame, traj: pd.DataFrame) -> dict[str, dict[str, flo
 def table_1_summary(demonstrations: pd.DataFrame) -> dict:
     """Table I (human demonstrations) as the ``hlstudy tables --json`` ``table1`` object.
 
-    >>> table_1_summary(load_demonstrations("demonstrations/human"))["n_trajectories"]  # doctest: +SKIP
+    >>> import hlstudy as hl
+    >>> table_1_summary(hl.load_demonstrations())["n_trajectories"]
     3142
     """
     keys = ["char_id", "participant", "repetition"]
@@ -129,7 +126,8 @@ def table_1_summary(demonstrations: pd.DataFrame) -> dict:
 def table_2_summary(generated: pd.DataFrame) -> dict:
     """Table II (generated trajectories) as the ``hlstudy tables --json`` ``table2`` object.
 
-    >>> table_2_summary(load_generated("demonstrations/generated"))["n_trajectories"]  # doctest: +SKIP
+    >>> import hlstudy as hl
+    >>> table_2_summary(hl.load_generated())["n_trajectories"]
     52
     """
     traj = per_trajectory(generated, ["char_id"])
@@ -139,28 +137,6 @@ def table_2_summary(generated: pd.DataFrame) -> dict:
         **_metrics(generated, traj),
         "contact_activation": {"mean": float(share.mean()), "std": float(share.std(ddof=1))},
     }
-
-
-def _fmt(value: float | None, decimals: int | None) -> str:
-    if decimals is None or value is None:
-        return "--"
-    return f"{value:.{decimals}f}"
-
-
-def summary_table(summary: dict, name: str, caption: str) -> Table:
-    """The paper-layout table (Metric x Mean, Std, Min, Max) of a Table I/II summary."""
-    metrics = [m for m in LABELS if m in summary]
-    values = pd.DataFrame(
-        [[summary[m].get(s, np.nan) for s in STATS] for m in metrics],
-        index=pd.Index([LABELS[m] for m in metrics], name="Metric"),
-        columns=["Mean", "Std", "Min", "Max"],
-    )
-    display = pd.DataFrame(
-        [[_fmt(summary[m].get(s), d) for s, d in zip(STATS, DECIMALS[m], strict=True)]
-         for m in metrics],
-        index=values.index, columns=values.columns,
-    )
-    return Table(name=name, caption=caption, values=values, display=display)
 
 
 def _printed_decimals(metric: str, stat: str) -> int:
@@ -196,60 +172,37 @@ def comparison_frame(summary: dict, paper: dict, extra_paper: dict | None = None
     return frame
 
 
-def comparison_table(summary: dict, paper: dict, name: str, caption: str,
-                     extra_paper: dict | None = None) -> Table:
-    """:func:`comparison_frame` as a writable :class:`Table`."""
-    values = comparison_frame(summary, paper, extra_paper)
-    display = pd.DataFrame(
-        {
-            "Metric": [LABELS.get(m, m) for m in values["metric"]],
-            "Statistic": values["statistic"],
-            "These files": [f"{v:.{d + 1}f}" for v, d in zip(values["value"], values["decimals"],
-                                                             strict=True)],
-            "Paper": [f"{p:.{d}f}" for p, d in zip(values["paper"], values["decimals"],
-                                                   strict=True)],
-            "Difference": [f"{x:+.{d + 1}f}" for x, d in zip(values["difference"],
-                                                             values["decimals"], strict=True)],
-            "Match": ["yes" if m else "NO" for m in values["match"]],
-        }
-    )
-    n_match = int(values["match"].sum())
-    note = f"{n_match} of {len(values)} printed values reproduced at printed precision."
-    return Table(name=name, caption=caption, values=values.drop(columns="decimals"),
-                 display=display, notes=(note,))
+def dataset_summaries(demonstrations: pd.DataFrame, generated: pd.DataFrame) -> dict:
+    """Tables I and II: ``{"table1": ..., "table2": ...}`` (unrounded floats).
+
+    Parameters
+    ----------
+    demonstrations, generated : DataFrame
+        The tidy human and generated frames (:func:`hlstudy.load_demonstrations`,
+        :func:`hlstudy.load_generated`).
+
+    Returns
+    -------
+    dict
+        :func:`table_1_summary` and :func:`table_2_summary`.
+
+    Examples
+    --------
+    >>> import hlstudy as hl
+    >>> s = hl.dataset_summaries(hl.load_demonstrations(), hl.load_generated())
+    >>> s["table1"]["n_trajectories"], round(s["table2"]["duration_s"]["mean"], 3)
+    (3142, 2.702)
+    """
+    return {"table1": table_1_summary(demonstrations), "table2": table_2_summary(generated)}
 
 
-def dataset_summaries(human_dir: str | Path, generated_dir: str | Path) -> dict:
-    """``{"table1": ..., "table2": ...}`` from the two data folders (unrounded floats)."""
-    from hlstudy.data.demonstrations import load_demonstrations
-    from hlstudy.data.generated import load_generated
+def paper_comparisons(summaries: dict) -> dict[str, pd.DataFrame]:
+    """Tables I and II beside the values the paper prints: :func:`comparison_frame` of each.
 
-    return {
-        "table1": table_1_summary(load_demonstrations(human_dir)),
-        "table2": table_2_summary(load_generated(generated_dir)),
-    }
-
-
-def dataset_tables(summaries: dict) -> list[Table]:
-    """Tables I and II in the paper's layout plus their paper-vs-files comparisons."""
-    s1, s2 = summaries["table1"], summaries["table2"]
-    return [
-        summary_table(s1, "table_1_demonstrations",
-                      "Statistical summary of the collected human demonstration dataset "
-                      f"({s1['n_trajectories']} trajectories, {s1['n_participants']} participants)."),
-        summary_table(s2, "table_2_generated",
-                      "Statistical summary of the robot learning generated trajectory dataset "
-                      f"({s2['n_trajectories']} trajectories)."),
-        comparison_table(s1, PAPER_TABLE_1, "table_1_vs_paper",
-                         "Table I: paper vs. these files.", PAPER_TABLE_1_TEXT),
-        comparison_table(s2, PAPER_TABLE_2, "table_2_vs_paper",
-                         "Table II: paper vs. these files."),
-    ]
-
-
-def write_dataset_tables(human_dir: str | Path, generated_dir: str | Path,
-                         out: str | Path) -> list[Path]:
-    """Write Tables I, II and the comparisons (CSV, Markdown, LaTeX) into ``out``."""
-    from hlstudy.tables import write_tables
-
-    return write_tables(dataset_tables(dataset_summaries(human_dir, generated_dir)), out)
+    >>> import hlstudy as hl
+    >>> frames = hl.paper_comparisons(hl.dataset_summaries(hl.load_demonstrations(), hl.load_generated()))
+    >>> {name: f"{int(f['match'].sum())} of {len(f)}" for name, f in frames.items()}
+    {'table1': '23 of 23', 'table2': '13 of 18'}
+    """
+    return {"table1": comparison_frame(summaries["table1"], PAPER_TABLE_1, PAPER_TABLE_1_TEXT),
+            "table2": comparison_frame(summaries["table2"], PAPER_TABLE_2)}

@@ -14,6 +14,7 @@ from matplotlib.patches import Patch
 
 from hlstudy.cohorts.questionnaires import LIKERT_TABLES, TABLE_TITLES, Item
 from hlstudy.figures.style import SINGLE_COLUMN_IN, mark_simulated, paper_style
+from hlstudy.provenance import provenance_of
 
 # ColorBrewer RdBu (5 classes), colour-blind safe; the neutral answer is light grey.
 ANSWER_COLOURS = ("#CA0020", "#F4A582", "#D9D9D9", "#92C5DE", "#0571B0")
@@ -35,12 +36,17 @@ def answer_shares(likert: pd.DataFrame, items: list[str], scale: tuple[int, int]
     return pd.DataFrame.from_dict(rows, orient="index", columns=answers).astype(float)
 
 
-def likert_figure(likert: pd.DataFrame, codebook: dict[str, Item], simulated: bool = False) -> Figure:
+def likert_figure(likert: pd.DataFrame, codebook: dict[str, Item], *, simulated: bool | None = None) -> Figure:
     """One panel per Likert table (factors, collaboration) of diverging stacked bars.
 
-    >>> from hlstudy.cohorts import load_study; from hlstudy.paths import ProjectPaths
-    >>> s = load_study(ProjectPaths.at("."))  # doctest: +SKIP
-    >>> fig = likert_figure(s.likert, s.codebook, s.simulated)  # doctest: +SKIP
+    ``simulated`` stamps SIMULATED DATA (default: the answers' provenance).
+
+    >>> import hlstudy as hl
+    >>> from hlstudy.cohorts.questionnaires import read_codebook
+    >>> from hlstudy.paths import ProjectPaths
+    >>> fig = likert_figure(hl.load_questionnaires(), read_codebook(ProjectPaths.discover().codebook))
+    >>> [ax.get_title(loc="left") for ax in fig.axes], fig.get_suptitle()
+    (['Factors influencing human-likeness', 'Collaboration-related statements'], 'SIMULATED DATA')
     """
     tables = [t for t in LIKERT_TABLES if any(i.table == t and i.kind == "likert" for i in codebook.values())]
     n_items = [sum(1 for i in codebook.values() if i.table == t and i.kind == "likert") for t in tables]
@@ -80,5 +86,5 @@ def likert_figure(likert: pd.DataFrame, codebook: dict[str, Item], simulated: bo
         fig.legend(handles=[Patch(color=c, label=f"{k} {lab}") for k, (c, lab)
                             in enumerate(zip(ANSWER_COLOURS, ANSWER_LABELS, strict=True), start=1)],
                    loc="outside lower center", ncols=3, frameon=False, fontsize=6.5)
-        mark_simulated(fig, simulated)
+        mark_simulated(fig, provenance_of(likert).simulated if simulated is None else simulated)
     return fig

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from hlstudy.characters import get_character
@@ -24,20 +25,35 @@ def feature_label(name: str) -> str:
     return name if unit == "-" else f"{name} ({unit})"
 
 
-def forest_figure(table: pd.DataFrame, simulated: bool = False) -> Figure:
+def forest_plot(table: pd.DataFrame, *, ax: Axes | None = None, simulated: bool = False) -> Axes:
     """Effect of one SD of each feature on the score (points) with its 95 % CI, sorted.
 
-    Filled markers: Benjamini-Hochberg adjusted p < 0.05; open markers otherwise.
+    Parameters
+    ----------
+    table : DataFrame
+        :attr:`hlstudy.link.LinkResult.table` (index the feature; ``estimate``,
+        ``ci95_low``, ``ci95_high``, ``p_fdr``, ``n_characters``).
+    ax : matplotlib Axes, optional
+        Where to draw (default: a new single-column figure sized to the features).
+    simulated : bool
+        Stamp SIMULATED DATA on the figure.
 
+    Returns
+    -------
+    Axes
+        Filled markers: Benjamini-Hochberg adjusted p < 0.05; open markers otherwise.
+
+    Examples
+    --------
     >>> t = pd.DataFrame({"estimate": [1.0, -2.0], "ci95_low": [0.0, -3.0], "ci95_high": [2.0, -1.0],
     ...                   "p_fdr": [0.2, 0.01], "n_characters": [52, 44]}, index=["a", "b"])
-    >>> [x.get_text() for x in forest_figure(t).axes[0].get_yticklabels()]
+    >>> [x.get_text() for x in forest_plot(t).get_yticklabels()]
     ['b (n = 44)', 'a']
     """
     t = table.dropna(subset=["estimate"]).sort_values("estimate")
     with paper_style():
-        fig = Figure(figsize=(SINGLE_COLUMN_IN, 0.9 + 0.2 * len(t)), layout="constrained")
-        ax = fig.add_subplot()
+        if ax is None:
+            ax = Figure(figsize=(SINGLE_COLUMN_IN, 0.9 + 0.2 * len(t)), layout="constrained").add_subplot()
         rows = np.arange(len(t))
         ax.hlines(rows, t["ci95_low"], t["ci95_high"], color="0.25", linewidth=0.8, gid="ci")
         significant = (t["p_fdr"] < SIGNIFICANT_FDR).to_numpy()
@@ -52,8 +68,13 @@ def forest_figure(table: pd.DataFrame, simulated: bool = False) -> Figure:
         ax.set_xlabel("Score change per SD of the feature (points, 95% CI)")
         ax.tick_params(axis="y", length=0)
         ax.spines["left"].set_visible(False)
-        mark_simulated(fig, simulated)
-    return fig
+        mark_simulated(ax.figure, simulated)
+    return ax
+
+
+def forest_figure(table: pd.DataFrame, simulated: bool = False) -> Figure:
+    """:func:`forest_plot` on a figure of its own (the report's ``link_forest``)."""
+    return forest_plot(table, simulated=simulated).figure
 
 
 def scatter_figure(per_character: pd.DataFrame, features: list[str], table: pd.DataFrame,

@@ -1,13 +1,16 @@
 """Figures of the human-likeness scores: the 52-character boxplot (Fig. 6) and per case.
 
-Both take the tidy ratings frame of :func:`hlstudy.cohorts.load_study` (columns
-``char_id``, ``case``, ``score`` in 0-100) and return a matplotlib ``Figure``.
+They take the tidy ratings frame of :func:`hlstudy.load_ratings` (columns ``char_id``,
+``case``, ``score`` in 0-100).  :func:`boxplot` draws on an Axes and returns it, as seaborn's
+functions do; the ``*_figure`` functions make the report's figures.  A figure of SIMULATED
+ratings (their provenance) is stamped so.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 from scipy.stats import gaussian_kde
@@ -20,6 +23,7 @@ from hlstudy.figures.style import (
     mark_simulated,
     paper_style,
 )
+from hlstudy.provenance import provenance_of
 
 NEUTRAL_SCORE = 50.0
 SCORE_LABEL = "Human-likeness score (0-100)"
@@ -34,35 +38,63 @@ def _neutral_line(ax) -> None:
     ax.axhline(NEUTRAL_SCORE, color="0.35", linestyle="--", linewidth=0.6, zorder=0.5)
 
 
-def boxplot_figure(ratings: pd.DataFrame, simulated: bool = False, title: str | None = None) -> Figure:
+def _is_simulated(simulated: bool | None, *data: object) -> bool:
+    return provenance_of(*data).simulated if simulated is None else bool(simulated)
+
+
+def boxplot(data: pd.DataFrame, *, score: str = "score", character: str = "char_id", ax: Axes | None = None,
+            simulated: bool | None = None) -> Axes:
     """The paper's Fig. 6: one box per character in registry order, raw points jittered on top.
 
-    Uppercase boxes are blue and lowercase red; the dashed line marks the neutral 50.
-    Characters without ratings keep their slot (an empty box) so the x axis always has 52.
+    Parameters
+    ----------
+    data : DataFrame
+        One row per rating, scores on 0-100.
+    score, character : str
+        Its columns (characters as registry ids).
+    ax : matplotlib Axes, optional
+        Where to draw (default: a new figure, 7.16 x 2.5 in, the paper's text width).
+    simulated : bool, optional
+        Stamp SIMULATED DATA on the figure (default: the data's provenance).
 
-    >>> from hlstudy.cohorts import load_study; from hlstudy.paths import ProjectPaths
-    >>> fig = boxplot_figure(load_study(ProjectPaths.at(".")).ratings, simulated=True)  # doctest: +SKIP
+    Returns
+    -------
+    Axes
+        The axes drawn on (``ax.figure`` is the figure).
+
+    Notes
+    -----
+    Uppercase boxes are blue and lowercase red (Okabe-Ito); the dashed line marks the
+    neutral 50.  A character without ratings keeps its slot, so the x axis always has 52.
+    Boxes without fliers: every rating is drawn as a point (jitter seeded, so the image's
+    bytes do not change between runs).
+
+    Examples
+    --------
+    >>> import hlstudy as hl
+    >>> ax = hl.boxplot(hl.load_ratings())
+    >>> len(ax.get_xticklabels()), ax.get_ylabel(), ax.figure.get_suptitle()
+    (52, 'Human-likeness score (0-100)', 'SIMULATED DATA')
     """
     rng = np.random.default_rng(JITTER_SEED)
-    by_char = {c: g["score"].to_numpy(float) for c, g in ratings.groupby("char_id", observed=True)}
+    by_char = {c: g[score].to_numpy(float) for c, g in data.groupby(data[character].astype(str))}
     with paper_style():
-        fig = Figure(figsize=(TEXT_WIDTH_IN, 2.5), layout="constrained")
-        ax = fig.add_subplot()
+        if ax is None:
+            ax = Figure(figsize=(TEXT_WIDTH_IN, 2.5), layout="constrained").add_subplot()
         positions = np.arange(1, len(CHARACTERS) + 1)
-        data = [by_char.get(c.char_id, np.array([])) for c in CHARACTERS]
-        boxes = ax.boxplot(data, positions=positions, widths=0.62, patch_artist=True, showfliers=False,
+        values = [by_char.get(c.char_id, np.array([])) for c in CHARACTERS]
+        boxes = ax.boxplot(values, positions=positions, widths=0.62, patch_artist=True, showfliers=False,
                            medianprops={"color": "black", "linewidth": 0.8},
                            whiskerprops={"linewidth": 0.6}, capprops={"linewidth": 0.6},
                            boxprops={"linewidth": 0.6})
-        for patch, character in zip(boxes["boxes"], CHARACTERS, strict=True):
-            patch.set_facecolor(CASE_COLOURS[character.case])
+        for patch, c in zip(boxes["boxes"], CHARACTERS, strict=True):
+            patch.set_facecolor(CASE_COLOURS[c.case])
             patch.set_alpha(0.55)
-            patch.set_gid(f"box:{character.char_id}")
-        for pos, values, character in zip(positions, data, CHARACTERS, strict=True):
-            if len(values):
-                ax.scatter(pos + _jitter(len(values), 0.18, rng), values, s=2.5, linewidths=0,
-                           color=CASE_COLOURS[character.case], alpha=0.9, zorder=3,
-                           gid=f"points:{character.char_id}")
+            patch.set_gid(f"box:{c.char_id}")
+        for pos, points, c in zip(positions, values, CHARACTERS, strict=True):
+            if len(points):
+                ax.scatter(pos + _jitter(len(points), 0.18, rng), points, s=2.5, linewidths=0,
+                           color=CASE_COLOURS[c.case], alpha=0.9, zorder=3, gid=f"points:{c.char_id}")
         _neutral_line(ax)
         ax.set_xticks(positions, [c.glyph for c in CHARACTERS])
         ax.tick_params(axis="x", length=0, pad=2)
@@ -72,13 +104,25 @@ def boxplot_figure(ratings: pd.DataFrame, simulated: bool = False, title: str | 
         ax.set_xlabel("Character")
         ax.legend(handles=[Patch(facecolor=CASE_COLOURS[k], alpha=0.55, label=k) for k in CASE_COLOURS],
                   loc="lower left", bbox_to_anchor=(0.0, 1.0), ncols=2, frameon=False, borderaxespad=0.2)
-        if title:
+        mark_simulated(ax.figure, _is_simulated(simulated, data))
+    return ax
+
+
+def boxplot_figure(ratings: pd.DataFrame, simulated: bool | None = None, title: str | None = None) -> Figure:
+    """:func:`boxplot` on a figure of its own (the report's ``fig6_boxplot``).
+
+    >>> import hlstudy as hl
+    >>> boxplot_figure(hl.load_ratings()).get_size_inches().tolist()
+    [7.16, 2.5]
+    """
+    ax = boxplot(ratings, simulated=simulated)
+    if title:
+        with paper_style():
             ax.set_title(title)
-        mark_simulated(fig, simulated)
-    return fig
+    return ax.figure
 
 
-def cases_figure(ratings: pd.DataFrame, simulated: bool = False) -> Figure:
+def cases_figure(ratings: pd.DataFrame, simulated: bool | None = None) -> Figure:
     """Scores per case as a raincloud: half-violin, box with mean, jittered raw points.
 
     >>> fig = cases_figure(pd.DataFrame({"case": ["Uppercase", "Lowercase"] * 20,
@@ -115,7 +159,7 @@ def cases_figure(ratings: pd.DataFrame, simulated: bool = False) -> Figure:
         ax.set_xlim(-0.6, len(CASE_COLOURS) - 0.1)
         ax.set_ylim(-2, 102)
         ax.set_ylabel(SCORE_LABEL)
-        mark_simulated(fig, simulated)
+        mark_simulated(fig, _is_simulated(simulated, ratings))
     return fig
 
 

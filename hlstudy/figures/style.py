@@ -88,8 +88,9 @@ def save_figure(fig: Figure, out, stem: str) -> list[Path]:
     Subject and the PNG's Description; on a modified dataset the figure is stamped
     MODIFIED DATASET as well.
 
-    >>> save_figure(Figure(), "/tmp", "empty")  # doctest: +SKIP
-    [PosixPath('/tmp/empty.pdf'), PosixPath('/tmp/empty.png')]
+    >>> import tempfile
+    >>> [p.name for p in save_figure(Figure(), tempfile.mkdtemp(), "empty")]
+    ['empty.pdf', 'empty.png']
     """
     import io
 

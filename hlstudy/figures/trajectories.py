@@ -61,9 +61,11 @@ def demonstration_figure(trajectory: pd.DataFrame, title: str | None = None) -> 
     Pen-down segments are coloured by the mean force of their two samples; pen lifts (the
     rule of :mod:`hlstudy.kinematics.strokes`) are drawn as thin grey dotted lines.
 
-    >>> from hlstudy.data.demonstrations import read_demonstration_file
-    >>> demo = read_demonstration_file("demonstrations/human/B_Uppercase.csv")  # doctest: +SKIP
-    >>> fig = demonstration_figure(demo.query("participant == 2 and repetition == 2"))  # doctest: +SKIP
+    >>> import hlstudy as hl
+    >>> demo = hl.load_demonstrations(characters=["B_Uppercase"])
+    >>> fig = hl.demonstration_figure(demo.query("participant == 2 and repetition == 2"), "B")
+    >>> fig.axes[0].get_title(), fig.axes[-1].get_ylabel()
+    ('B', 'Force (N)')
     """
     x, y, f = (trajectory[c].to_numpy(float) for c in ("x_mm", "y_mm", "force_n"))
     t = continuous_time(trajectory).to_numpy(float) if "participant" in trajectory else trajectory["t_s"].to_numpy()
@@ -94,7 +96,7 @@ def demonstration_figure(trajectory: pd.DataFrame, title: str | None = None) -> 
     return fig
 
 
-def generated_figure(generated: pd.DataFrame, training: pd.DataFrame, title: str | None = None,
+def generated_figure(generated: pd.DataFrame, training: pd.DataFrame, title: str | None = None, *,
                      reference: pd.DataFrame | None = None) -> Figure:
     """Fig. 4: a generated trajectory (black) over the demonstrations it was trained on (grey).
 
@@ -103,6 +105,13 @@ def generated_figure(generated: pd.DataFrame, training: pd.DataFrame, title: str
     / ``y_sd_mm`` pair of columns in ``generated`` (the learner's GMR standard deviations)
     is drawn as a shaded +-2 SD tube in the top view; an optional ``reference`` trajectory
     (e.g. the published one) as a thin dashed line.
+
+    >>> import hlstudy as hl
+    >>> learned = hl.learn_character(hl.load_demonstrations(characters=["L_Uppercase"]))
+    >>> fig = hl.generated_figure(learned.tidy_trajectory(), learned.training_frame(), "L",
+    ...                           reference=hl.load_generated(characters=["L_Uppercase"]))
+    >>> fig.axes[0].get_title()
+    'L'
     """
     gen = add_stroke_column(generated, ["char_id"]) if "stroke" not in generated else generated
     with paper_style():
@@ -159,8 +168,10 @@ def _tube(ax, part: pd.DataFrame) -> None:
 def output_figure(generated: pd.DataFrame, title: str | None = None) -> Figure:
     """Fig. 5: every 100 Hz output sample; pen-down coloured by force, pen-up samples grey.
 
-    >>> from hlstudy.data.generated import read_generated_file
-    >>> fig = output_figure(read_generated_file("demonstrations/generated/RL_E_Uppercase.csv"))  # doctest: +SKIP
+    >>> import hlstudy as hl
+    >>> fig = hl.output_figure(hl.load_generated(characters=["E_Uppercase"]))
+    >>> [a.get_gid() for a in fig.axes[0].collections]
+    ['pen-down', 'pen-up']
     """
     contact = generated["contact"].to_numpy(bool)
     x, y, f, t = (generated[c].to_numpy(float) for c in ("x_mm", "y_mm", "force_n", "t_s"))

@@ -2,9 +2,9 @@
 generated trajectory lies from the human demonstrations of its character.
 
 :func:`stroke_features` gives one row per pen-down stroke, :func:`trajectory_features` one
-row per trajectory (first column ``char_id``; ``participant``, ``repetition`` for human
-trajectories).  ``FEATURE_DICTIONARY`` documents every column (unit, definition); it is
-written beside the CSV by ``hlstudy features``.
+row per trajectory, :func:`feature_tables` both at once (first column ``char_id``;
+``participant``, ``repetition`` for human trajectories).  ``FEATURE_DICTIONARY`` documents
+every column (unit, definition); it is written beside the CSV by ``hlstudy features``.
 
 Aggregation over strokes: smoothness (``ldlj``, ``sparc``) is the mean over strokes
 weighted by stroke duration, since a long stroke is more of the movement than a dot;
@@ -27,7 +27,6 @@ A speed profile without measurable jerk (constant speed) has NaN LDLJ, with its 
 from __future__ import annotations
 
 from collections.abc import Iterable
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -229,10 +228,10 @@ def feature_tables(frame: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S,
                    progress: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(per-trajectory features, per-stroke features) of a tidy human or generated frame.
 
-    >>> from hlstudy.data import load_generated
-    >>> traj, strokes = feature_tables(load_generated("demonstrations/generated"))  # doctest: +SKIP
-    >>> traj.shape[0], strokes.shape[0]  # doctest: +SKIP
-    (52, ...)
+    >>> import hlstudy as hl
+    >>> traj, strokes = feature_tables(hl.load_generated())
+    >>> traj.shape[0], strokes.shape[0]
+    (52, 79)
     """
     generated = "contact" in frame.columns
     key_names = ["char_id"] if generated else TRAJECTORY_KEYS
@@ -262,15 +261,71 @@ def feature_tables(frame: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S,
     return traj, strokes
 
 
-def trajectory_features(frame: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S,
-                        progress: bool = False) -> pd.DataFrame:
-    """One row per trajectory (see ``FEATURE_DICTIONARY``).
+def trajectory_features(frame: pd.DataFrame, *, reference: pd.DataFrame | None = None,
+                        window_s: float = DEFAULT_WINDOW_S, progress: bool = False) -> pd.DataFrame:
+    """Kinematic and force features of every trajectory in a frame, one row per trajectory.
 
-    >>> from hlstudy.data import load_generated
-    >>> features = trajectory_features(load_generated("demonstrations/generated"))  # doctest: +SKIP
-    >>> features["ldlj"].round(2).head(2).tolist()  # doctest: +SKIP
+    Parameters
+    ----------
+    frame : DataFrame
+        Tidy human demonstrations (:func:`hlstudy.load_demonstrations`) or generated
+        trajectories (:func:`hlstudy.load_generated`; told apart by the ``contact`` column).
+    reference : DataFrame, optional
+        The features of human demonstrations (this function's output on them): each
+        trajectory then also gets its place among the demonstrations of its character
+        (``<feature>_percentile``, ``<feature>_robust_z``, ``humanlike_distance``; see
+        :func:`humanlike_distance`).
+    window_s : float
+        Savitzky-Golay window (s) of the derivatives, on a uniform 100 Hz clock.
+    progress : bool
+        Show a progress bar.
+
+    Returns
+    -------
+    DataFrame
+        ``char_id`` (and ``participant``, ``repetition`` for human trajectories), then the
+        columns of ``FEATURE_DICTIONARY`` (units there): duration, strokes, path length,
+        speeds, ``ldlj`` and ``sparc`` (smoothness), the two-thirds power law fit
+        (``powerlaw_beta`` ...), force mean / variance / CV, force-speed correlation, and the
+        reasons why a value is NaN.
+
+    Notes
+    -----
+    See the module docstring: smoothness is the stroke-duration weighted mean over strokes;
+    the power law is fitted on the pooled usable samples of all strokes; still strokes (no
+    movement above one 0.077 mm pixel) are counted and left out.
+
+    References
+    ----------
+    Balasubramanian, Melendez-Calderon, Roby-Brami & Burdet (2015), J NeuroEng Rehabil 12
+    (SPARC, LDLJ); Lacquaniti, Terzuolo & Viviani (1983), Acta Psychol 54 (power law).
+
+    Examples
+    --------
+    >>> import hlstudy as hl
+    >>> features = hl.trajectory_features(hl.load_generated())
+    >>> features[["char_id", "n_strokes", "ldlj"]].head(2).round(2).values.tolist()
+    [['A_Uppercase', 2, -11.05], ['A_Lowercase', 2, -10.59]]
+    >>> human = hl.trajectory_features(hl.load_demonstrations(characters=["C_Lowercase"]))
+    >>> hl.trajectory_features(hl.load_generated(characters=["C_Lowercase"]), reference=human)[
+    ...     "humanlike_distance"].round(2).tolist()
+    [2.71]
     """
-    return feature_tables(frame, window_s, progress)[0]
+    table = feature_tables(frame, window_s, progress)[0]
+    if reference is None:
+        return table
+    return table.merge(humanlike_distance(table, reference), on="char_id", how="left")
+
+
+def stroke_features(frame: pd.DataFrame, *, window_s: float = DEFAULT_WINDOW_S) -> pd.DataFrame:
+    """The features of every pen-down stroke (``STROKE_DICTIONARY``), one row per stroke.
+
+    >>> import hlstudy as hl
+    >>> strokes = hl.stroke_features(hl.load_generated(characters=["E_Uppercase"]))
+    >>> strokes[["stroke", "still"]].values.tolist()
+    [[0, False], [1, False], [2, False]]
+    """
+    return feature_tables(frame, window_s)[1]
 
 
 def dictionary_frame(columns: Iterable[str], stroke_columns: Iterable[str] = ()) -> pd.DataFrame:
@@ -309,7 +364,11 @@ def humanlike_distance(generated: pd.DataFrame, human: pd.DataFrame,
     own robust z vectors shrunk by Ledoit-Wolf (about 60 demonstrations for 10 features).
     The power law is left out of the distance: it is NaN for round letters.
 
-    >>> humanlike_distance(gen_features, human_features)  # doctest: +SKIP
+    >>> import hlstudy as hl
+    >>> human = hl.trajectory_features(hl.load_demonstrations(characters=["C_Lowercase"]))
+    >>> generated = hl.trajectory_features(hl.load_generated(characters=["C_Lowercase"]))
+    >>> humanlike_distance(generated, human)["humanlike_distance"].round(2).tolist()
+    [2.71]
     """
     from scipy.stats import percentileofscore
     from sklearn.covariance import LedoitWolf
@@ -345,41 +404,6 @@ def generated_feature_table(generated: pd.DataFrame, human_features: pd.DataFram
     """Features of the generated trajectories joined with their distance to the human ones."""
     traj, strokes = feature_tables(generated, window_s)
     return traj.merge(humanlike_distance(traj, human_features), on="char_id", how="left"), strokes
-
-
-def write_feature_tables(human_dir: str | Path, generated_dir: str | Path, out: str | Path,
-                         which: tuple[str, ...] = ("generated", "human"), window_s: float = DEFAULT_WINDOW_S,
-                         progress: bool = False) -> list[Path]:
-    """Write ``features_<kind>.csv``, ``features_<kind>_strokes.csv`` and ``features_dictionary.csv``.
-
-    The generated table always carries the distance to the human demonstrations, so the
-    human features are computed in either case.
-
-    >>> write_feature_tables("demonstrations/human", "demonstrations/generated", "figures")  # doctest: +SKIP
-    """
-    from hlstudy.data import load_demonstrations, load_generated
-    from hlstudy.outputs import OutputFolder
-
-    folder = OutputFolder.of(out)
-    trajectories = load_generated(generated_dir) if "generated" in which else None  # fail before any work
-    human, human_strokes = feature_tables(load_demonstrations(human_dir), window_s, progress)
-    written: list[Path] = []
-    tables = {}
-    if trajectories is not None:
-        tables["generated"] = generated_feature_table(trajectories, human, window_s)
-    if "human" in which:
-        tables["human"] = (human, human_strokes)
-    columns: list[str] = []
-    stroke_columns: list[str] = []
-    for kind, (traj, strokes) in tables.items():
-        for name, frame in ((f"features_{kind}.csv", traj), (f"features_{kind}_strokes.csv", strokes)):
-            written.append(folder.write_csv(name, frame, index=False, float_format="%.10g"))
-        columns += [c for c in traj.columns if c not in columns]
-        stroke_columns += [c for c in strokes.columns if c not in stroke_columns]
-    written.append(folder.write_csv("features_dictionary.csv", dictionary_frame(columns, stroke_columns), index=False))
-    written.append(folder.write_json("powerlaw_baseline.json",
-                                     powerlaw_summary({k: v[0] for k, v in tables.items()}, window_s)))
-    return written
 
 
 def powerlaw_summary(features: dict[str, pd.DataFrame], window_s: float = DEFAULT_WINDOW_S) -> dict:

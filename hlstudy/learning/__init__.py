@@ -11,14 +11,13 @@ the published files.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from scipy.interpolate import CubicSpline
 
-from hlstudy.characters import CHAR_IDS, char_id_categorical, get_character
-from hlstudy.learning.export import StrokeRegression, assemble_trajectory, write_trajectory
+from hlstudy.characters import CHAR_IDS, char_id_categorical, get_character, parse_character
+from hlstudy.learning.export import StrokeRegression, assemble_trajectory, trajectory_csv
 from hlstudy.learning.gmr import N_COMPONENTS, Mixture, fit_mixture, regress
 from hlstudy.learning.preprocess import N_SAMPLES, ResampledDemonstration, resample_character
 from hlstudy.learning.selection import N_SELECTED, N_TRAINING, select_typical, stroke_bounds, training_set
@@ -62,6 +61,10 @@ class LearnedCharacter:
         """EM iterations and convergence of each stroke's mixture."""
         return [{"stroke": i, "n_iter": m.n_iter, "converged": m.converged} for i, m in enumerate(self.mixtures)]
 
+    def published_csv(self) -> str:
+        """The trajectory in the published ``RL_<id>.csv`` format (10 ms rows)."""
+        return trajectory_csv(self.char_id, self.trajectory)
+
     def tidy_trajectory(self) -> pd.DataFrame:
         """The trajectory as the generated loader's tidy frame (plus the GMR SD columns)."""
         c = get_character(self.char_id)
@@ -101,9 +104,11 @@ def choose_demonstrations(demonstrations: pd.DataFrame, config: LearnerConfig = 
                           ) -> tuple[list[ResampledDemonstration], float, list[ResampledDemonstration], int]:
     """Selected demonstrations, their mean duration (s), the training demonstrations, stroke count.
 
-    >>> from hlstudy.data.demonstrations import read_demonstration_file
-    >>> frame = read_demonstration_file("demonstrations/human/E_Uppercase.csv")  # doctest: +SKIP
-    >>> selected, avg_duration, training, n_strokes = choose_demonstrations(frame)  # doctest: +SKIP
+    >>> import hlstudy as hl
+    >>> selected, avg_duration, training, n_strokes = choose_demonstrations(
+    ...     hl.load_demonstrations(characters=["E_Uppercase"]))
+    >>> len(selected), round(avg_duration, 3), len(training), n_strokes
+    (21, 4.538, 10, 3)
     """
     demos = resample_character(demonstrations, config.clock)
     selected, avg_duration = select_typical(demos, config.n_selected)
@@ -137,13 +142,39 @@ def learn_stroke(training: list[ResampledDemonstration], stroke: int, config: Le
     return StrokeRegression(mean, sd), mixture
 
 
-def learn_character(demonstrations: pd.DataFrame, config: LearnerConfig = LearnerConfig()) -> LearnedCharacter:
-    """Run the whole learner on one character's demonstrations (a frame of one character).
+def learn_character(demonstrations: pd.DataFrame, *, config: LearnerConfig = LearnerConfig()) -> LearnedCharacter:
+    """Run the whole GMM+GMR learner on one character's demonstrations.
 
-    >>> from hlstudy.data.demonstrations import read_demonstration_file
-    >>> learned = learn_character(read_demonstration_file("demonstrations/human/E_Uppercase.csv"))  # doctest: +SKIP
-    >>> learned.n_strokes, len(learned.trajectory)  # doctest: +SKIP
-    (3, ...)
+    Parameters
+    ----------
+    demonstrations : DataFrame
+        The tidy demonstrations of one character (:func:`hlstudy.load_demonstrations`).
+    config : LearnerConfig
+        The learner's choices (default: the paper's, deterministic EM start).
+
+    Returns
+    -------
+    LearnedCharacter
+        ``.selected`` and ``.training`` (participant, repetition), ``.n_strokes``,
+        ``.avg_duration_s``, ``.trajectory`` (the 100 Hz output: t_s, x_mm, y_mm,
+        force_n, contact and the GMR SDs), ``.tidy_trajectory()`` and ``.training_frame()``.
+
+    Notes
+    -----
+    The paper's pipeline and the authors' MATLAB code (module docstring): 21 most typical
+    demonstrations, 10 for training with the modal stroke count, a K = 20 mixture per
+    stroke on ``[t, x, y, force, t_norm]``, regression on t, a 10 ms trajectory.
+
+    References
+    ----------
+    Calinon (2016), Intell Serv Robot 9(1): GMM/GMR for robot learning from demonstration.
+
+    Examples
+    --------
+    >>> import hlstudy as hl
+    >>> learned = hl.learn_character(hl.load_demonstrations(characters=["E_Uppercase"]))
+    >>> learned.n_strokes, len(learned.training), round(float(learned.trajectory["contact"].mean()), 2)
+    (3, 10, 0.73)
     """
     from threadpoolctl import threadpool_limits
 
@@ -171,56 +202,46 @@ def default_jobs() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
-def _learn_file(path: Path, config: LearnerConfig) -> LearnedCharacter:
-    from hlstudy.data.demonstrations import read_demonstration_file
-
-    return learn_character(read_demonstration_file(path), config)
-
-
-def learn_characters(human_dir: str | Path, char_ids: list[str] | None = None,
+def learn_characters(demonstrations: pd.DataFrame, characters: list[str] | None = None, *,
                      config: LearnerConfig = LearnerConfig(), progress: bool = False,
                      jobs: int = 1) -> list[LearnedCharacter]:
-    """Learn each character (default: all 52) from the human files of ``human_dir``.
+    """Learn each character of a demonstrations frame (default: every character in it).
 
     ``jobs > 1`` learns characters in that many worker processes; the result does not
     depend on it (every step is deterministic for a given config).
 
-    >>> learned = learn_characters("demonstrations/human", ["E_Uppercase"])  # doctest: +SKIP
+    >>> import hlstudy as hl
+    >>> [item.char_id for item in learn_characters(hl.load_demonstrations(characters=["C_Lowercase"]))]
+    ['C_Lowercase']
     """
-    char_ids = list(char_ids or CHAR_IDS)
-    paths = [Path(human_dir) / f"{c}.csv" for c in char_ids]
+    present = [str(c) for c in demonstrations["char_id"].astype(str).unique()]
+    wanted = [parse_character(c) for c in characters] if characters is not None else \
+        [c for c in CHAR_IDS if c in present]
+    missing = [c for c in wanted if c not in present]
+    if missing:
+        raise ValueError(f"no demonstrations of {', '.join(missing)}")
+    groups = dict(tuple(demonstrations.groupby(demonstrations["char_id"].astype(str), sort=False)))
+    frames = [groups[c] for c in wanted]
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=len(paths), desc="learn", unit="char")
+        bar = tqdm(total=len(frames), desc="learn", unit="char")
     results: dict[int, LearnedCharacter] = {}
-    if jobs > 1 and len(paths) > 1:
+    if jobs > 1 and len(frames) > 1:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(_learn_file, p, config): i for i, p in enumerate(paths)}
+            futures = {pool.submit(learn_character, frame, config=config): i for i, frame in enumerate(frames)}
             for future in as_completed(futures):
                 results[futures[future]] = future.result()
                 if bar is not None:
                     bar.update()
     else:
-        for i, p in enumerate(paths):
-            results[i] = _learn_file(p, config)
+        for i, frame in enumerate(frames):
+            results[i] = learn_character(frame, config=config)
             if bar is not None:
                 bar.update()
     if bar is not None:
         bar.close()
-    return [results[i] for i in range(len(paths))]
-
-
-def write_learned(learned: list[LearnedCharacter], out) -> list[Path]:
-    """Write each trajectory in the published format (and its GMR SD side file) into ``out``
-    (a path or an :class:`hlstudy.outputs.OutputFolder`)."""
-    from hlstudy.outputs import OutputFolder
-
-    folder = OutputFolder.of(out)
-    written: list[Path] = []
-    for item in learned:
-        written += write_trajectory(item.char_id, item.trajectory, folder)
-    return written
+    return [results[i] for i in range(len(frames))]

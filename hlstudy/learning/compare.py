@@ -66,34 +66,3 @@ def comparison_summary(table: pd.DataFrame) -> dict:
             "authors_seed_spread": AUTHORS_SEED_SPREAD,
             "median_abs_duration_difference_s": float(
                 (table["duration_retrained_s"] - table["duration_published_s"]).abs().median())}
-
-
-def comparison_tables(table: pd.DataFrame, summary: dict, seconds: float | None = None) -> list:
-    """The per-character comparison table with the medians and the worst cases as notes."""
-    from hlstudy.tables import Table
-
-    display = pd.DataFrame({
-        "Character": table["char_id"],
-        "Strokes (ours/pub.)": [f"{a}/{b}" for a, b in zip(table["strokes_retrained"], table["strokes_published"],
-                                                           strict=True)],
-        "Duration s (ours/pub.)": [f"{a:.2f}/{b:.2f}" for a, b in
-                                   zip(table["duration_retrained_s"], table["duration_published_s"], strict=True)],
-        "Rows (ours/pub.)": [f"{a}/{b}" for a, b in zip(table["rows_retrained"], table["rows_published"], strict=True)],
-        "mean |dx| mm": table["dx_mean_mm"].map("{:.3f}".format),
-        "mean |dy| mm": table["dy_mean_mm"].map("{:.3f}".format),
-        "mean |dF| N": table["dforce_mean_n"].map("{:.3f}".format),
-        "max |dx| mm": table["dx_max_mm"].map("{:.2f}".format),
-        "max |dy| mm": table["dy_max_mm"].map("{:.2f}".format),
-        "max |dF| N": table["dforce_max_n"].map("{:.2f}".format),
-    })
-    m, w = summary["median"], summary["worst"]
-    notes = [f"Medians over {summary['n_characters']} characters: mean |dx| {m['dx_mean_mm']:.3f} mm, "
-             f"|dy| {m['dy_mean_mm']:.3f} mm, |dF| {m['dforce_mean_n']:.3f} N (the authors' code with another "
-             f"seed: 0.3 mm, 0.45 mm, 0.03 N). Worst: |dx| {w['dx_mean_mm']['char_id']} "
-             f"{w['dx_mean_mm']['value']:.2f} mm, |dy| {w['dy_mean_mm']['char_id']} {w['dy_mean_mm']['value']:.2f} "
-             f"mm, |dF| {w['dforce_mean_n']['char_id']} {w['dforce_mean_n']['value']:.3f} N. Same stroke count: "
-             f"{summary['same_stroke_count']} of {summary['n_characters']}."]
-    if seconds is not None:
-        notes.append(f"Retraining took {seconds:.1f} s.")
-    return [Table("learner_vs_published", "Retrained GMM+GMR trajectories against the published files",
-                  table, display, False, tuple(notes))]

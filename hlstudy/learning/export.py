@@ -18,12 +18,11 @@ confidence tube the trajectory figure draws.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from hlstudy.data.generated import GENERATED_COLUMNS, GENERATED_PREFIX
+from hlstudy.data.generated import GENERATED_COLUMNS
 
 DT_S = 0.01
 EPS_GRID = 1e-9  # a time stamp within 1e-9 of a grid point counts as on it
@@ -100,15 +99,3 @@ def trajectory_csv(char_id: str, trajectory: pd.DataFrame) -> str:
         # "%.4f" of -0.0 would print "-0.0000"; the published files never do.
         lines.append(f"{char_id},{x + 0.0:.4f},{y + 0.0:.4f},{f + 0.0:.4f},{t + 0.0:.3f},{'Yes' if c else 'No'}")
     return "\n".join(lines) + "\n"
-
-
-def write_trajectory(char_id: str, trajectory: pd.DataFrame, out) -> list[Path]:
-    """Write ``RL_<id>.csv`` (published format) and ``gmr_sd/RL_<id>_gmr_sd.csv`` into ``out``
-    (a path or an :class:`hlstudy.outputs.OutputFolder`)."""
-    from hlstudy.outputs import OutputFolder
-
-    folder = OutputFolder.of(out)
-    main = folder.write_text(f"{GENERATED_PREFIX}{char_id}.csv", trajectory_csv(char_id, trajectory))
-    side = folder.write_csv(f"gmr_sd/{GENERATED_PREFIX}{char_id}_gmr_sd.csv",
-                            trajectory[["t_s", "x_sd_mm", "y_sd_mm", "force_sd_n"]], index=False, float_format="%.5f")
-    return [main, side]

@@ -103,9 +103,9 @@ def resample_character(demonstrations: pd.DataFrame, clock: str = "authors") -> 
     ``clock``: ``"authors"`` (time minus the record's minimum, as published) or
     ``"joined"`` (clock resets joined; see the module docstring).
 
-    >>> from hlstudy.data.demonstrations import read_demonstration_file
-    >>> demos = resample_character(read_demonstration_file("demonstrations/human/E_Uppercase.csv"))  # doctest: +SKIP
-    >>> len(demos), demos[0].pos.shape  # doctest: +SKIP
+    >>> import hlstudy as hl
+    >>> demos = resample_character(hl.load_demonstrations(characters=["E_Uppercase"]))
+    >>> len(demos), demos[0].pos.shape
     (65, (200, 4))
     """
     if clock not in CLOCKS:

@@ -1,96 +1,140 @@
 """Mixed-effects models of the ratings: the crossed-LMM engine, small-sample inference,
-reliability.
+reliability, power.
 
-:func:`fit_rating_model` fits ``score ~ case [+ cohort] [+ covariates] + (1|rater) +
-(1|character)`` by REML with the package's engine (:mod:`hlstudy.models.crossed`), adds
-Satterthwaite df and t-test p-values (:mod:`hlstudy.models.inference`), and the same model
-on the logit scale as a sensitivity analysis.
+:func:`mixed_model` fits any ``dv ~ fixed + (1|a) + (1|b)`` by REML with the package's
+engine (:mod:`hlstudy.models.crossed`) and Satterthwaite df (:mod:`hlstudy.models.inference`);
+:func:`fit_rating_model` is the study's model on a ratings frame (and the same model on the
+logit scale as a sensitivity analysis).  Everything here is computation on frames: no file
+is read or written.
 """
 
 from __future__ import annotations
 
-import platform
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from hlstudy.characters import CHAR_IDS, parse_character
 from hlstudy.errors import HlstudyError, InputFileError
-from hlstudy.models.crossed import CrossedFit, fit_crossed
-from hlstudy.models.design import ModelError, design_matrix
-from hlstudy.models.inference import parametric_bootstrap_lrt, satterthwaite, z_pvalues
+from hlstudy.models.bounded import OrderedBetaModel, ordered_beta_model
+from hlstudy.models.crossed import CrossedFit
+from hlstudy.models.design import INTERCEPT, ModelError, design_matrix
+from hlstudy.models.inference import parametric_bootstrap_lrt
+from hlstudy.models.lmm import MixedModel, _check_model_data, group_values, linear_mixed_model, logit_scores
+from hlstudy.models.ordinal import LikertModel, likert_model
+from hlstudy.provenance import Provenance, provenance_of, with_provenance
+
+__all__ = ["FAMILIES", "LikertModel", "MixedModel", "ModelError", "ModelResult", "OrderedBetaModel",
+           "attach_covariates", "fit_rating_model", "likert_model", "logit_scores", "mixed_model"]
+
+#: The response families :func:`mixed_model` fits.
+FAMILIES = ("gaussian", "ordbeta")
 
 
-def logit_scores(scores: np.ndarray) -> np.ndarray:
-    """logit of score/100 after Smithson & Verkuilen's (2006) squeeze (s (n - 1) + 0.5) / n,
-    n = number of ratings, so that 0 and 100 stay finite.
+def mixed_model(data: pd.DataFrame, *, dv: str = "score", fixed: list[str] | tuple[str, ...] = ("case",),
+                groups: tuple[str, str] = ("rater", "character"), reml: bool = True,
+                labels: tuple[str, str] | None = None, family: str = "gaussian",
+                bounds: tuple[float, float] = (0.0, 100.0)) -> MixedModel | OrderedBetaModel:
+    """Fit ``dv ~ fixed + (1 | groups[0]) + (1 | groups[1])``, crossed random intercepts.
 
-    >>> logit_scores(np.array([0.0, 50.0, 100.0])).round(3).tolist()
-    [-1.609, 0.0, 1.609]
+    ``family="gaussian"`` (default): a linear mixed model by REML (``reml``) with lmerTest's
+    Satterthwaite inference, :func:`hlstudy.models.lmm.linear_mixed_model` (R:
+    ``lmerTest::lmer``).  ``family="ordbeta"``: the ordered beta model for a bounded slider
+    with piles at its ``bounds``, by ML with the Laplace approximation,
+    :func:`hlstudy.models.bounded.ordered_beta_model` (R: ``glmmTMB(..., family = ordbeta)``).
+
+    Parameters
+    ----------
+    data : DataFrame
+        One row per observation.
+    dv : str
+        The response column.
+    fixed : list of str
+        Fixed-effect terms: columns (numeric as is, others as factors in treatment coding,
+        named as R names them) or interactions ``a:b``; an intercept is always included.
+    groups : (str, str)
+        The two crossed grouping columns (e.g. raters and characters).
+    reml : bool
+        REML (default) or maximum likelihood (Gaussian family; ordbeta is always ML).
+    labels : (str, str), optional
+        Names of the two variance components in the fit (default: ``groups``).
+    family : {"gaussian", "ordbeta"}
+    bounds : (float, float)
+        The scale's ends for ``family="ordbeta"`` (default 0-100).
+
+    Returns
+    -------
+    MixedModel or OrderedBetaModel
+        ``.fixed``, ``.summary()`` and the family's own parts (``.variances`` and
+        ``.criterion``; ``.ame``, ``.cutpoints``, ``.phi``, ``.loglik``).
+
+    Raises
+    ------
+    ModelError
+        No variation, fewer than two levels of a group, a term that does not vary, a missing
+        column or covariate value, a score outside the bounds (ordbeta), an unknown family.
+
+    Examples
+    --------
+    >>> import hlstudy as hl
+    >>> m = hl.mixed_model(hl.load_ratings(), dv="score", fixed=["case"], groups=("rater", "char_id"))
+    >>> m.fixed.loc["caseUppercase", ["estimate", "df"]].round(3).tolist()
+    [1.035, 50.0]
     """
-    n = len(scores)
-    p = (np.asarray(scores, float) / 100.0 * (n - 1) + 0.5) / n
-    return np.log(p / (1 - p))
+    if family == "gaussian":
+        return linear_mixed_model(data, dv=dv, fixed=fixed, groups=groups, reml=reml, labels=labels)
+    if family == "ordbeta":
+        return ordered_beta_model(data, dv=dv, fixed=fixed, groups=groups, bounds=bounds)
+    raise ModelError(f"unknown family {family!r}: choose one of {', '.join(FAMILIES)}")
 
 
 @dataclass(frozen=True)
 class ModelResult:
-    """A fitted rating model with its inference; ``notes`` say how the model was reduced."""
+    """The study's rating model: the score model, the same model on the logit scale
+    (sensitivity), an optional bootstrap LRT; ``notes`` say how the model was reduced."""
 
     terms: tuple[str, ...]
-    fit: CrossedFit
-    fixed: pd.DataFrame          # estimate, se, df, t, p, p_z, ci95_low, ci95_high
-    logit_fit: CrossedFit
-    logit_fixed: pd.DataFrame
+    model: MixedModel
+    logit_model: MixedModel | None  # None when scores leave 0-100 (the logit is undefined)
     bootstrap: dict | None
-    simulated: bool
     notes: tuple[str, ...] = ()
+    group_labels: tuple[str, ...] = ("rater", "character")
+
+    @property
+    def fit(self) -> CrossedFit:
+        """The score model's engine fit."""
+        return self.model.fit
+
+    @property
+    def fixed(self) -> pd.DataFrame:
+        """The score model's fixed effects (see :class:`MixedModel`)."""
+        return self.model.fixed
+
+    @property
+    def logit_fit(self) -> CrossedFit | None:
+        """The logit model's engine fit (None without a logit model)."""
+        return self.logit_model.fit if self.logit_model is not None else None
+
+    @property
+    def logit_fixed(self) -> pd.DataFrame | None:
+        """The logit model's fixed effects (None without a logit model)."""
+        return self.logit_model.fixed if self.logit_model is not None else None
+
+    @property
+    def provenance(self) -> Provenance:
+        """The ratings' provenance."""
+        return self.model.provenance
 
     @property
     def formula(self) -> str:
         """The model in lme4 notation."""
         rhs = " + ".join(self.terms) if self.terms else "1"
-        return f"score ~ {rhs} + (1 | rater) + (1 | character)"
-
-
-def _fixed_table(fit: CrossedFit) -> pd.DataFrame:
-    from scipy import stats
-
-    df, p = satterthwaite(fit)
-    table = fit.fixed_frame()
-    table["df"] = df
-    table["t"] = table["estimate"] / table["se"]
-    table["p"] = p
-    table["p_z"] = z_pvalues(fit)
-    half = stats.t.ppf(0.975, df) * table["se"]
-    table["ci95_low"] = table["estimate"] - half
-    table["ci95_high"] = table["estimate"] + half
-    return table
+        return f"score ~ {rhs} + " + " + ".join(f"(1 | {g})" for g in self.group_labels)
 
 
 REGISTRY_COLUMNS = ("case", "letter", "glyph")
-
-
-def read_covariates(path: str | Path) -> pd.DataFrame:
-    """A per-character covariate CSV (a character column and numeric columns).
-
-    >>> read_covariates("no/such.csv")
-    Traceback (most recent call last):
-    hlstudy.errors.InputFileError: no/such.csv: cannot read the covariates: no such file
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise InputFileError(path, "cannot read the covariates: " + ("no such file" if not path.exists()
-                                                                     else "not a file"))
-    try:
-        frame = pd.read_csv(path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as exc:
-        raise InputFileError(path, f"cannot read the covariates: {exc}") from None
-    if frame.empty:
-        raise InputFileError(path, "the covariate file has no rows")
-    return frame
+BOOTSTRAP_LRT_SEED = 1
 
 
 def attach_covariates(ratings: pd.DataFrame, covariates: pd.DataFrame, source: str = "covariates") -> pd.DataFrame:
@@ -143,132 +187,70 @@ def attach_covariates(ratings: pd.DataFrame, covariates: pd.DataFrame, source: s
                                      "rename them", column=clashes[0])
     merged = ratings.assign(char_id=ratings["char_id"].astype(str)).merge(table, on="char_id", how="left")
     merged["char_id"] = pd.Categorical(merged["char_id"], categories=list(CHAR_IDS), ordered=True)
-    return merged
+    return with_provenance(merged, provenance_of(ratings))
 
 
-def _check_model_data(ratings: pd.DataFrame, rater_col: str, terms: list[str]) -> tuple[list[str], list[str]]:
-    """Refuse data no crossed model can be fitted to; drop a ``case`` term with one case."""
-    if ratings.empty:
-        raise ModelError("no ratings to model")
-    scores = ratings["score"].to_numpy(dtype=float)
-    if not np.isfinite(scores).all():
-        raise ModelError("some scores are missing or not finite; drop them first")
-    if np.ptp(scores) == 0:
-        raise ModelError(f"every score is {scores[0]:g}: there is no variation to model")
-    n_raters, n_chars = ratings[rater_col].nunique(), ratings["char_id"].astype(str).nunique()
-    if n_raters < 2:
-        raise ModelError(f"{n_raters} rater: a crossed model needs at least 2 raters to separate the rater "
-                         "variance from the residual")
-    if n_chars < 2:
-        raise ModelError(f"{n_chars} character: a crossed model needs at least 2 characters")
+def _reduced_terms(ratings: pd.DataFrame, terms: list[str]) -> tuple[list[str], list[str]]:
+    """Drop a ``case`` term (and its interactions) when one case only was rated, with a note."""
     notes = []
-    if "case" in terms and ratings["case"].nunique() < 2:
+    if "case" in terms and "case" in ratings and ratings["case"].nunique() == 1:
         only = ratings["case"].iloc[0]
         terms = [t for t in terms if t not in ("case", "case:cohort", "cohort:case")]
         notes.append(f"only {only} characters were rated: the case term is left out (reduced model)")
     return terms, notes
 
 
-def fit_rating_model(ratings: pd.DataFrame, terms: list[str] | None = None, simulated: bool = False,
-                     bootstrap: int = 0, seed: int = 1, bootstrap_terms: list[str] | None = None) -> ModelResult:
-    """REML crossed model of ``score`` with Satterthwaite inference (and the logit model).
+def fit_rating_model(ratings: pd.DataFrame, terms: list[str] | None = None, *, rater: str = "rater_key",
+                     character: str = "char_id", score: str = "score", bootstrap: int = 0,
+                     seed: int = BOOTSTRAP_LRT_SEED, bootstrap_terms: list[str] | None = None,
+                     char_by_cohort: bool | None = None) -> ModelResult:
+    """The study's model: ``score ~ case [+ cohort] [+ covariates] + (1|rater) + (1|character)
+    [+ (1|character:cohort)]`` by REML with Satterthwaite inference, the same model on the
+    logit scale, and (with ``bootstrap`` draws) a parametric-bootstrap likelihood-ratio test
+    of each term.
 
-    ``terms`` default: ``["case"]`` plus ``"cohort"`` when there are several cohorts.
+    ``terms`` default: ``["case"]`` plus ``"cohort"`` when there are several cohorts; one
+    case only gives a stated reduced model without ``case``.  ``char_by_cohort`` adds the
+    characters-within-cohorts intercept; by default it is there whenever ``cohort`` or
+    ``case:cohort`` is tested, because without it a character-by-cohort variance makes those
+    tests anti-conservative (their df would be those of the residual).
 
-    >>> res = fit_rating_model(study.ratings)  # doctest: +SKIP
-    >>> res.fixed.loc["caseUppercase", ["estimate", "df", "p"]]  # doctest: +SKIP
+    >>> from hlstudy.cohorts import load_ratings
+    >>> res = fit_rating_model(load_ratings())
+    >>> res.fixed.loc["caseUppercase", ["estimate", "df"]].round(3).tolist()
+    [1.035, 50.0]
     """
     if terms is None:
         terms = ["case"] + (["cohort"] if "cohort" in ratings and ratings["cohort"].nunique() > 1 else [])
-    rater_col = "rater_key" if "rater_key" in ratings.columns else "rater"
-    terms, notes = _check_model_data(ratings, rater_col, list(terms))
-    for term in terms:
-        if term in ratings.columns and ratings[term].isna().any():
-            missing = sorted(ratings.loc[ratings[term].isna(), "char_id"].astype(str).unique())
-            raise ModelError(f"covariate {term!r} is missing for {missing}")
-    design = design_matrix(ratings, terms)
-    x = design.to_numpy()
-    a = pd.factorize(ratings[rater_col])[0]
-    b = pd.factorize(ratings["char_id"].astype(str))[0]
-    y = ratings["score"].to_numpy(dtype=float)
-    fit = fit_crossed(y, x, a, b, list(design.columns))
-    logit_fit = fit_crossed(logit_scores(y), x, a, b, list(design.columns))
+    _check_model_data(ratings, score, (rater, character))
+    terms, notes = _reduced_terms(ratings, list(terms))
+    groups, labels = (rater, character), ("rater", "character")
+    several = "cohort" in ratings and ratings["cohort"].nunique() > 1
+    if char_by_cohort is None:
+        char_by_cohort = several and any(t in terms for t in ("cohort", "case:cohort", "cohort:case"))
+    if char_by_cohort:
+        if not several:
+            raise ModelError("(1 | character:cohort) needs ratings of at least two cohorts")
+        groups, labels = (*groups, f"{character}:cohort"), (*labels, "character:cohort")
+    model = linear_mixed_model(ratings, dv=score, fixed=terms, groups=groups, labels=labels)
+    values = ratings[score].to_numpy(dtype=float)
+    logit = None
+    if values.min() < 0 or values.max() > 100:
+        notes.append(f"scores outside 0-100 ({values.min():g} to {values.max():g}): the logit-scale sensitivity "
+                     "model is left out")
+    else:
+        squeezed = ratings.assign(**{f"{score}_logit": logit_scores(values)})
+        logit = linear_mixed_model(squeezed, dv=f"{score}_logit", fixed=terms, groups=groups, labels=labels)
     boot = None
     if bootstrap:
-        tested = bootstrap_terms or [c for c in design.columns if c != "Intercept"]
-        boot = {name: parametric_bootstrap_lrt(y, x, a, b, [list(design.columns).index(name)], bootstrap, seed)
+        fit = model.fit
+        design = design_matrix(ratings, terms)
+        x = design.to_numpy()
+        a = pd.factorize(group_values(ratings, rater))[0]
+        dense = [pd.factorize(group_values(ratings, g))[0] for g in groups[1:]]
+        b = dense[0] if len(dense) == 1 else dense
+        tested = bootstrap_terms or [c for c in design.columns if c != INTERCEPT]
+        y = ratings[score].to_numpy(dtype=float)
+        boot = {name: parametric_bootstrap_lrt(y, x, a, b, [list(fit.names).index(name)], bootstrap, seed)
                 for name in tested}
-    return ModelResult(tuple(terms), fit, _fixed_table(fit), logit_fit, _fixed_table(logit_fit), boot, simulated,
-                       tuple(notes))
-
-
-def model_json(result: ModelResult, icc: dict | None) -> dict:
-    """The ``hlstudy model --json`` object."""
-
-    def fixed(table: pd.DataFrame) -> dict:
-        return {name: {"estimate": float(r.estimate), "se": float(r.se), "df": float(r.df), "p": float(r.p),
-                       "p_z": float(r.p_z)} for name, r in table.iterrows()}
-
-    payload = {
-        "formula": result.formula,
-        "fixed": fixed(result.fixed),
-        "variance": result.fit.variances,
-        "icc": icc,
-        "logit_fixed": fixed(result.logit_fixed),
-        "logit_variance": result.logit_fit.variances,
-        "reml_criterion": result.fit.criterion,
-        "singular": result.fit.singular,
-        "n": result.fit.n,
-        "n_raters": result.fit.levels[0],
-        "n_characters": result.fit.levels[1],
-        "simulated": result.simulated,
-        "notes": list(result.notes),
-    }
-    if result.bootstrap:
-        payload["bootstrap_lrt"] = result.bootstrap
-    return payload
-
-
-def software_versions() -> str:
-    """``Python x, numpy y, scipy z, pingouin w`` for the methods statement."""
-    import pingouin
-    import scipy
-
-    return f"hlstudy crossed-REML engine; Python {platform.python_version()}, numpy {np.__version__}, " \
-           f"scipy {scipy.__version__}, pingouin {pingouin.__version__}"
-
-
-def model_tables(result: ModelResult, icc: dict | None, cohorts: list[str]) -> list:
-    """The fixed-effects tables (score and logit scale) with the methods statement as notes."""
-    from hlstudy.tables import Table
-
-    v = result.fit.variances
-    methods = (f"Model: {result.formula}; REML; Satterthwaite df (lmerTest method) for t tests, z-test "
-               f"p shown for comparison; random intercepts for rater and character (crossed). "
-               f"Variance components: rater {v['rater']:.2f}, character {v['character']:.2f}, residual "
-               f"{v['residual']:.2f}; n = {result.fit.n} ratings, {result.fit.levels[0]} raters, "
-               f"{result.fit.levels[1]} characters{'; SINGULAR FIT' if result.fit.singular else ''}. "
-               f"Software: {software_versions()}.")
-    notes = [methods, *result.notes]
-    if icc:
-        notes.append(f"ICC(2,1) = {icc['ICC2_1']['value']:.3f} [{icc['ICC2_1']['ci95'][0]:.3f}, "
-                     f"{icc['ICC2_1']['ci95'][1]:.3f}], ICC(2,k) = {icc['ICC2_k']['value']:.3f} "
-                     f"[{icc['ICC2_k']['ci95'][0]:.3f}, {icc['ICC2_k']['ci95'][1]:.3f}] ({icc['method_text']}).")
-    tables = []
-    for name, table, scale in (("model_fixed_effects", result.fixed, "score points (0-100)"),
-                               ("model_fixed_effects_logit", result.logit_fixed, "logit of score/100")):
-        display = pd.DataFrame({
-            "Term": table.index,
-            "Estimate": table["estimate"].map("{:.3f}".format),
-            "SE": table["se"].map("{:.3f}".format),
-            "df": table["df"].map("{:.1f}".format),
-            "t": table["t"].map("{:.2f}".format),
-            "p (Satterthwaite)": table["p"].map("{:.3g}".format),
-            "p (z)": table["p_z"].map("{:.3g}".format),
-            "95% CI": [f"[{lo:.2f}, {hi:.2f}]" for lo, hi in zip(table["ci95_low"], table["ci95_high"], strict=True)],
-        })
-        values = table.copy()
-        values.index.name = "term"
-        tables.append(Table(name, f"Crossed mixed model of human-likeness, {scale} ({', '.join(cohorts)}).",
-                            values, display, result.simulated, tuple(notes)))
-    return tables
+    return ModelResult(tuple(terms), model, logit, boot, tuple(notes), labels)

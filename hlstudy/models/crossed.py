@@ -11,6 +11,10 @@ characters plus the fixed effects - whatever the number of raters.  Everything i
 from sufficient statistics (counts and cross-products, built once with ``bincount``), so a
 criterion evaluation costs O(levels_a * levels_b^2) and never touches the n ratings.
 
+Factor ``b`` may be several factors (characters, and characters within cohorts: the
+``(1 | character:cohort)`` term): their levels form one dense block, each with its own
+relative SD, and Z_b'Z_b is then a full matrix rather than a diagonal one.
+
 The criterion is minimised from several starting points with two optimisers; the best is
 kept, disagreement is reported, and a variance at zero is flagged as a singular fit.
 """
@@ -32,10 +36,11 @@ class CrossedData:
     n: int
     p: int
     n_a: int
-    n_b: int
+    n_b: int                     # levels of all dense factors together
     count_a: np.ndarray          # (n_a,)
-    count_b: np.ndarray          # (n_b,)
+    zb_zb: np.ndarray            # (n_b, n_b): Z_b'Z_b (diagonal for one dense factor)
     count_ab: np.ndarray         # (n_a, n_b)
+    b_factor: np.ndarray         # (n_b,): which dense factor each level belongs to
     za_x: np.ndarray             # (n_a, p)
     zb_x: np.ndarray             # (n_b, p)
     xtx: np.ndarray              # (p, p)
@@ -44,20 +49,41 @@ class CrossedData:
     xty: np.ndarray              # (p,)
     yty: float
 
+    @property
+    def n_dense(self) -> int:
+        """How many dense factors (1: characters only)."""
+        return int(self.b_factor.max()) + 1
+
+    @property
+    def dense_levels(self) -> tuple[int, ...]:
+        """Levels of each dense factor."""
+        return tuple(int(v) for v in np.bincount(self.b_factor))
+
     @classmethod
-    def build(cls, y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray) -> CrossedData:
-        """From the response, design and integer codes (0..levels-1) of the two factors."""
+    def build(cls, y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray | list[np.ndarray]) -> CrossedData:
+        """From the response, design and integer codes (0..levels-1) of factor ``a`` and of
+        one dense factor ``b`` or several (a list of code arrays)."""
         n, p = x.shape
-        n_a, n_b = int(a.max()) + 1, int(b.max()) + 1
+        parts = [np.asarray(b)] if not isinstance(b, list | tuple) else [np.asarray(c) for c in b]
+        sizes = [int(c.max()) + 1 for c in parts]
+        offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        codes = [c + o for c, o in zip(parts, offsets, strict=True)]
+        n_a, n_b = int(a.max()) + 1, int(sum(sizes))
         za_x = np.column_stack([np.bincount(a, weights=x[:, j], minlength=n_a) for j in range(p)])
-        zb_x = np.column_stack([np.bincount(b, weights=x[:, j], minlength=n_b) for j in range(p)])
+        zb_x = sum(np.column_stack([np.bincount(c, weights=x[:, j], minlength=n_b) for j in range(p)])
+                   for c in codes)
+        zb_zb = sum(np.bincount(ci * n_b + cj, minlength=n_b * n_b).reshape(n_b, n_b)
+                    for ci in codes for cj in codes).astype(float)
         return cls(
             n=n, p=p, n_a=n_a, n_b=n_b,
             count_a=np.bincount(a, minlength=n_a).astype(float),
-            count_b=np.bincount(b, minlength=n_b).astype(float),
-            count_ab=np.bincount(a * n_b + b, minlength=n_a * n_b).reshape(n_a, n_b).astype(float),
+            zb_zb=zb_zb,
+            count_ab=sum(np.bincount(a * n_b + c, minlength=n_a * n_b).reshape(n_a, n_b) for c in codes
+                         ).astype(float),
+            b_factor=np.repeat(np.arange(len(sizes)), sizes),
             za_x=za_x, zb_x=zb_x, xtx=x.T @ x,
-            za_y=np.bincount(a, weights=y, minlength=n_a), zb_y=np.bincount(b, weights=y, minlength=n_b),
+            za_y=np.bincount(a, weights=y, minlength=n_a),
+            zb_y=sum(np.bincount(c, weights=y, minlength=n_b) for c in codes),
             xty=x.T @ y, yty=float(y @ y),
         )
 
@@ -77,14 +103,15 @@ class Solution:
 
 def solve(data: CrossedData, theta: np.ndarray) -> Solution:
     """The penalised least-squares solution at ``theta`` (Bates et al. 2015, sec. 3.2-3.4)."""
-    ta, tb = float(theta[0]), float(theta[1])
+    ta = float(theta[0])
+    tb = np.asarray(theta[1:], dtype=float)[data.b_factor]   # relative SD of each dense level
     d_a = ta * ta * data.count_a + 1.0                       # diagonal block of factor a
-    # rows of the blocks coupling factor a with (factor b, fixed effects)
-    couple = np.hstack([ta * tb * data.count_ab, ta * data.za_x])  # (n_a, n_b + p)
+    # rows of the blocks coupling factor a with (dense factors, fixed effects)
+    couple = np.hstack([(ta * tb)[None, :] * data.count_ab, ta * data.za_x])  # (n_a, n_b + p)
     rhs_a = ta * data.za_y
     top = np.block([
-        [tb * tb * np.diag(data.count_b) + np.eye(data.n_b), tb * data.zb_x],
-        [tb * data.zb_x.T, data.xtx],
+        [np.outer(tb, tb) * data.zb_zb + np.eye(data.n_b), tb[:, None] * data.zb_x],
+        [(tb[:, None] * data.zb_x).T, data.xtx],
     ])
     scaled = couple / d_a[:, None]
     schur = top - couple.T @ scaled
@@ -115,9 +142,9 @@ def profiled_deviance(data: CrossedData, theta: np.ndarray, reml: bool = True) -
 
 
 def deviance(data: CrossedData, varpar: np.ndarray, reml: bool = True) -> float:
-    """The (not profiled) deviance in lmerTest's parameters ``(theta_a, theta_b, sigma)``."""
-    s = solve(data, varpar[:2])
-    sigma2 = float(varpar[2]) ** 2
+    """The (not profiled) deviance in lmerTest's parameters ``(theta_a, theta_b..., sigma)``."""
+    s = solve(data, varpar[:-1])
+    sigma2 = float(varpar[-1]) ** 2
     dof = data.n - data.p if reml else data.n
     extra = s.logdet_fixed if reml else 0.0
     return s.logdet_random + extra + dof * np.log(2 * np.pi * sigma2) + s.pwrss / sigma2
@@ -135,20 +162,21 @@ class CrossedFit:
     criterion: float
     reml: bool
     n: int
-    levels: tuple[int, int]
-    factor_names: tuple[str, str]
+    levels: tuple[int, ...]
+    factor_names: tuple[str, ...]
     singular: bool
     optimiser_spread: float
     optimiser_agree: int
     data: CrossedData = field(repr=False)
-    random_effects: tuple[np.ndarray, np.ndarray] = field(repr=False)
+    random_effects: tuple[np.ndarray, ...] = field(repr=False)
 
     @property
     def variances(self) -> dict[str, float]:
-        """Variance components on the response scale: factor a, factor b, residual."""
+        """Variance components on the response scale: factor a, the dense factors, residual."""
         s2 = self.sigma**2
-        return {self.factor_names[0]: float(self.theta[0] ** 2 * s2),
-                self.factor_names[1]: float(self.theta[1] ** 2 * s2), "residual": float(s2)}
+        out = {name: float(t ** 2 * s2) for name, t in zip(self.factor_names, self.theta, strict=True)}
+        out["residual"] = float(s2)
+        return out
 
     @property
     def se(self) -> np.ndarray:
@@ -174,7 +202,7 @@ def _minimise(data: CrossedData, reml: bool, starts: list[np.ndarray], confirm: 
 
     # theta is a ratio of SDs; 1e3 (a random-effect SD 1000 times the residual one) is far
     # beyond any rating study and keeps the system well conditioned.
-    bounds = [(0, 1e3), (0, 1e3)]
+    bounds = [(0, 1e3)] * len(starts[0])
     results = []
     for x0 in starts:
         r1 = optimize.minimize(f, x0, method="L-BFGS-B", bounds=bounds,
@@ -190,10 +218,11 @@ def _minimise(data: CrossedData, reml: bool, starts: list[np.ndarray], confirm: 
     return best[1], best[0], spread, n_agree
 
 
-def fit_crossed(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, names: list[str],
-                factor_names: tuple[str, str] = ("rater", "character"), reml: bool = True,
+def fit_crossed(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray | list[np.ndarray], names: list[str],
+                factor_names: tuple[str, ...] = ("rater", "character"), reml: bool = True,
                 starts: list[np.ndarray] | None = None, confirm: bool = True) -> CrossedFit:
-    """Fit ``y ~ X + (1|a) + (1|b)`` by REML (or ML); ``a``, ``b`` integer codes.
+    """Fit ``y ~ X + (1|a) + (1|b)`` by REML (or ML); ``a``, ``b`` integer codes (``b`` may
+    be a list of code arrays: several dense factors, e.g. characters and character:cohort).
 
     ``confirm=False`` runs one quasi-Newton search per start and no confirming second
     optimiser: for refits inside a simulation, started at known good values.
@@ -204,8 +233,13 @@ def fit_crossed(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, name
     >>> round(fit.sigma, 2)
     1.01
     """
-    data = CrossedData.build(np.asarray(y, float), np.asarray(x, float), np.asarray(a), np.asarray(b))
-    starts = starts or [np.array([1.0, 1.0]), np.array([0.3, 0.3]), np.array([2.0, 0.5]), np.array([0.5, 2.0])]
+    data = CrossedData.build(np.asarray(y, float), np.asarray(x, float), np.asarray(a),
+                             b if isinstance(b, list | tuple) else np.asarray(b))
+    if len(factor_names) != 1 + data.n_dense:
+        raise ValueError(f"{len(factor_names)} factor names for {1 + data.n_dense} factors")
+    extra = [0.5] * (data.n_dense - 1)  # further dense factors (character:cohort) start small
+    starts = starts or [np.array([1.0, 1.0, *extra]), np.array([0.3, 0.3, *extra]), np.array([2.0, 0.5, *extra]),
+                        np.array([0.5, 2.0, *extra])]
     theta, criterion, spread, n_agree = _minimise(data, reml, starts, confirm)
     if confirm and n_agree < 2 and len(starts) > 1:
         # A poor optimum from one start is common with crossed components (the reason for
@@ -219,8 +253,10 @@ def fit_crossed(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, name
     return CrossedFit(
         names=tuple(names), beta=s.beta, cov_beta=sigma2 * s.rx_inv, theta=theta,
         sigma=float(np.sqrt(sigma2)), criterion=criterion, reml=reml, n=data.n,
-        levels=(data.n_a, data.n_b), factor_names=factor_names,
+        levels=(data.n_a, *data.dense_levels), factor_names=tuple(factor_names),
         singular=bool(np.any(theta < 1e-4)), optimiser_spread=float(spread), optimiser_agree=int(n_agree),
         data=data,
-        random_effects=(theta[0] * s.b_a * np.sqrt(sigma2), theta[1] * s.b_b * np.sqrt(sigma2)),
+        # b = Lambda u (Bates et al. 2015, eq. 10), one array per factor
+        random_effects=(theta[0] * s.b_a, *np.split(theta[1:][data.b_factor] * s.b_b,
+                                                     np.cumsum(data.dense_levels)[:-1])),
     )

@@ -15,6 +15,8 @@ are held fixed.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from scipy import stats
 
@@ -22,14 +24,19 @@ from hlstudy.models.crossed import CrossedFit, deviance, fit_crossed, solve
 
 
 def _varpar(fit: CrossedFit) -> np.ndarray:
-    return np.array([fit.theta[0], fit.theta[1], fit.sigma])
+    return np.array([*fit.theta, fit.sigma])
 
 
 def _cov_beta(fit: CrossedFit, varpar: np.ndarray) -> np.ndarray:
-    return varpar[2] ** 2 * solve(fit.data, varpar[:2]).rx_inv
+    return varpar[-1] ** 2 * solve(fit.data, varpar[:-1]).rx_inv
 
 
-def _hessian(f, x: np.ndarray, steps: np.ndarray) -> np.ndarray:
+def central_hessian(f: Callable[[np.ndarray], float], x: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """The Hessian of ``f`` at ``x`` by central differences with one step per coordinate.
+
+    >>> central_hessian(lambda v: v[0] ** 2 * v[1], np.array([1.0, 2.0]), np.array([1e-3, 1e-3])).round(6).tolist()
+    [[4.0, 2.0], [2.0, 0.0]]
+    """
     k = len(x)
     h = np.zeros((k, k))
     for i in range(k):
@@ -43,7 +50,10 @@ def _hessian(f, x: np.ndarray, steps: np.ndarray) -> np.ndarray:
 def satterthwaite(fit: CrossedFit) -> tuple[np.ndarray, np.ndarray]:
     """Satterthwaite df and t-test p-values, one per fixed effect (REML fits only).
 
-    >>> df, p = satterthwaite(fit)  # doctest: +SKIP
+    >>> import hlstudy as hl
+    >>> df, p = satterthwaite(hl.mixed_model(hl.load_ratings(), groups=("rater_key", "char_id")).fit)
+    >>> df.round(2).tolist()
+    [26.04, 50.0]
     """
     if not fit.reml:
         raise ValueError("Satterthwaite degrees of freedom need a REML fit")
@@ -57,7 +67,7 @@ def satterthwaite(fit: CrossedFit) -> tuple[np.ndarray, np.ndarray]:
         v[free] = x
         return v
 
-    hess = _hessian(lambda x: deviance(fit.data, embed(x), reml=True), x0, steps)
+    hess = central_hessian(lambda x: deviance(fit.data, embed(x), reml=True), x0, steps)
     a_cov = 2.0 * np.linalg.inv(hess)
     base = np.diag(_cov_beta(fit, full))
     grads = np.zeros((len(free), fit.data.p))
@@ -76,31 +86,37 @@ def z_pvalues(fit: CrossedFit) -> np.ndarray:
     return 2.0 * stats.norm.sf(np.abs(fit.beta / fit.se))
 
 
-def parametric_bootstrap_lrt(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray,
+def parametric_bootstrap_lrt(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray | list[np.ndarray],
                              drop: list[int], n_boot: int, seed: int) -> dict[str, float]:
     """Parametric-bootstrap likelihood-ratio test of dropping columns ``drop`` of ``x``.
 
     ML fits of the full and reduced models; the reduced model's estimates simulate
     ``n_boot`` data sets (seeded), both models are refitted to each, and
     p = (1 + #{LR* >= LR}) / (n_boot + 1).  Also returns the chi-square p of the LR.
+    ``b`` may be several dense factors (a list of codes), as in :func:`fit_crossed`.
     """
+    dense = list(b) if isinstance(b, list | tuple) else [b]
+    factor_names = tuple(f"f{k}" for k in range(1 + len(dense)))
     keep = [j for j in range(x.shape[1]) if j not in drop]
     names = [f"x{j}" for j in range(x.shape[1])]
-    full = fit_crossed(y, x, a, b, names, reml=False)
-    reduced = fit_crossed(y, x[:, keep], a, b, [names[j] for j in keep], reml=False)
+    full = fit_crossed(y, x, a, dense if len(dense) > 1 else b, names, factor_names=factor_names, reml=False)
+    reduced = fit_crossed(y, x[:, keep], a, dense if len(dense) > 1 else b, [names[j] for j in keep],
+                          factor_names=factor_names, reml=False)
     lr = reduced.criterion - full.criterion
     rng = np.random.default_rng(seed)
     var = list(reduced.variances.values())
     mean = x[:, keep] @ reduced.beta
-    n_a, n_b = reduced.levels
     exceed = 0
     for _ in range(n_boot):
-        y_star = (mean + rng.normal(0, np.sqrt(var[0]), n_a)[a] + rng.normal(0, np.sqrt(var[1]), n_b)[b]
-                  + rng.normal(0, np.sqrt(var[2]), len(y)))
+        y_star = mean + rng.normal(0, np.sqrt(var[0]), reduced.levels[0])[a]
+        for k, codes in enumerate(dense):
+            y_star = y_star + rng.normal(0, np.sqrt(var[1 + k]), reduced.levels[1 + k])[codes]
+        y_star = y_star + rng.normal(0, np.sqrt(var[-1]), len(y))
         # Refits start from the fitted theta: the simulated data share the model's scale.
-        lr_star = (fit_crossed(y_star, x[:, keep], a, b, [names[j] for j in keep], reml=False,
-                               starts=[reduced.theta]).criterion
-                   - fit_crossed(y_star, x, a, b, names, reml=False, starts=[full.theta]).criterion)
+        lr_star = (fit_crossed(y_star, x[:, keep], a, dense if len(dense) > 1 else b, [names[j] for j in keep],
+                               factor_names=factor_names, reml=False, starts=[reduced.theta]).criterion
+                   - fit_crossed(y_star, x, a, dense if len(dense) > 1 else b, names, factor_names=factor_names,
+                                 reml=False, starts=[full.theta]).criterion)
         exceed += lr_star >= lr - 1e-9
     return {"lr": float(lr), "p_boot": float((1 + exceed) / (n_boot + 1)),
             "p_chi2": float(stats.chi2.sf(max(lr, 0.0), len(drop))), "n_boot": int(n_boot), "seed": int(seed)}

@@ -27,13 +27,17 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from hlstudy.characters import CHARACTERS
+from hlstudy.characters import CHAR_IDS, CHARACTERS
 from hlstudy.models.crossed import fit_crossed
+from hlstudy.models.design import INTERCEPT, ModelError
 from hlstudy.models.inference import satterthwaite
+from hlstudy.provenance import Provenance, provenance_of
 
 ALPHA = 0.05
 N_SIMS = 200
 POWER_SEED = 20261215
+DEFAULT_RATERS = (10, 21, 42)
+DEFAULT_CASE_DIFFERENCE = 3.0
 
 
 @dataclass(frozen=True)
@@ -48,14 +52,19 @@ class Components:
 
     @classmethod
     def from_model(cls, result) -> Components:
-        """The components of a :class:`hlstudy.models.ModelResult` (score scale).
+        """The components of a fitted :class:`hlstudy.models.MixedModel` or
+        :class:`hlstudy.models.ModelResult` (score scale).
 
-        >>> Components.from_model(fit_rating_model(study.ratings))  # doctest: +SKIP
+        >>> from hlstudy.cohorts import load_ratings
+        >>> from hlstudy.models import fit_rating_model
+        >>> c = Components.from_model(fit_rating_model(load_ratings()))
+        >>> round(c.intercept, 2), round(c.case_effect, 2), round(c.sd_residual, 2)
+        (71.52, 1.03, 18.1)
         """
         v = result.fit.variances
         fixed = result.fixed["estimate"]
         case = float(fixed.get("caseUppercase", 0.0))
-        intercept = float(fixed["Intercept"])
+        intercept = float(fixed[INTERCEPT])
         return cls(intercept, case, float(np.sqrt(v["rater"])), float(np.sqrt(v["character"])),
                    float(np.sqrt(v["residual"])))
 
@@ -140,33 +149,18 @@ def simulate_power(components: Components, n_raters: list[int], effect: float, k
     return pd.DataFrame(rows)
 
 
-def power_tables(table: pd.DataFrame, components: Components, effect: float, kind: str, alpha: float,
-                 seed: int, simulated: bool, name: str = "power") -> list:
-    """The power table with the simulation's assumptions as notes."""
-    from hlstudy.tables import Table
-
-    unit = "points (uppercase - lowercase)" if kind == "case" else "points per SD of the feature"
-    display = pd.DataFrame({
-        "Raters": table["n_raters"].astype(str),
-        "Ratings": table["n_ratings"].astype(str),
-        "Power": table["power"].map("{:.3f}".format),
-        "MC SE": table["mc_se"].map("{:.3f}".format),
-        "95% CI (Wilson)": [f"[{lo:.2f}, {hi:.2f}]" for lo, hi in zip(table["ci95_low"], table["ci95_high"],
-                                                                      strict=True)],
-        "Median df": table["median_df"].map("{:.1f}".format),
-    })
-    note = (f"Effect {effect:g} {unit}; alpha {alpha:g}, Satterthwaite t test; {int(table['n_sims'].iloc[0])} "
-            f"simulated cohorts per row (seed {seed}), all 52 characters rated by every rater. Drawn from the "
-            f"fitted model: intercept {components.intercept:.2f}, case {components.case_effect:.2f}, SD rater "
-            f"{components.sd_rater:.2f}, SD character {components.sd_character:.2f}, SD residual "
-            f"{components.sd_residual:.2f}.")
-    caption = f"Simulation-based power for a {'case difference' if kind == 'case' else 'feature effect'}"
-    return [Table(name, caption, table, display, simulated, (note,))]
-
-
 @dataclass(frozen=True)
-class PowerPlan:
-    """A power analysis with what it was computed from, ready to print or write."""
+class PowerResult:
+    """A power analysis with what it was computed from.
+
+    Attributes
+    ----------
+    table : DataFrame
+        One row per rater count: ``n_raters``, ``n_ratings``, ``power``, ``mc_se``,
+        ``ci95_low``, ``ci95_high`` (Wilson), ``n_sims``, ``mean_estimate``, ``median_df``.
+    components : Components
+        Intercept, case effect and SDs the cohorts were drawn from.
+    """
 
     table: pd.DataFrame
     components: Components
@@ -175,8 +169,12 @@ class PowerPlan:
     feature: str | None
     alpha: float
     seed: int
-    simulated: bool
-    cohorts: tuple[str, ...]
+    provenance: Provenance = Provenance()
+
+    @property
+    def simulated(self) -> bool:
+        """True if the components come from simulated ratings."""
+        return self.provenance.simulated
 
     @property
     def label(self) -> str:
@@ -188,54 +186,83 @@ class PowerPlan:
     def as_json(self) -> dict:
         """The ``hlstudy power --json`` object."""
         return {"kind": self.kind, "effect": self.effect, "feature": self.feature, "alpha": self.alpha,
-                "seed": self.seed, "components": self.components.__dict__, "cohorts": list(self.cohorts),
+                "seed": self.seed, "components": self.components.__dict__, "cohorts": list(self.provenance.cohorts),
                 "simulated": self.simulated, "rows": self.table.to_dict(orient="records")}
 
-    def write(self, out, name: str = "power", figure: bool = True) -> list:
-        """Table (CSV, Markdown, LaTeX) and, unless ``figure=False``, the power-against-raters figure."""
-        from hlstudy.figures.scores import power_figure
-        from hlstudy.figures.style import save_figure
-        from hlstudy.outputs import OutputFolder
-        from hlstudy.tables import write_tables
 
-        folder = OutputFolder.of(out)
-        written = write_tables(power_tables(self.table, self.components, self.effect, self.kind, self.alpha,
-                                            self.seed, self.simulated, name), folder)
-        if figure:
-            written += save_figure(power_figure({self.label: self.table}, self.simulated), folder, name)
-        return written
+def _covariate_values(covariate: pd.Series | np.ndarray | None, feature: str | None) -> np.ndarray | None:
+    """A covariate in registry order (a Series indexed by character id, or 52 values)."""
+    if covariate is None:
+        return None
+    if isinstance(covariate, pd.Series):
+        values = covariate.set_axis(covariate.index.astype(str)).reindex(list(CHAR_IDS)).to_numpy(float)
+    else:
+        values = np.asarray(covariate, dtype=float)
+    name = f"feature {feature!r}" if feature else "the covariate"
+    if values.shape != (len(CHAR_IDS),):
+        raise ModelError(f"{name} needs one value per character ({len(CHAR_IDS)}), got {values.size}")
+    if not np.isfinite(values).all():
+        raise ModelError(f"{name} is NaN for some characters; choose one defined for all {len(CHAR_IDS)}")
+    return values
 
 
-def plan_power(paths, n_raters: list[int], effect: float, kind: str = "case", feature: str | None = None,
-               n_sims: int = N_SIMS, alpha: float = ALPHA, seed: int = POWER_SEED, cohorts: list[str] | None = None,
-               allow_mixed: bool = False, progress: bool = False) -> PowerPlan:
-    """Fit the crossed model to the chosen cohorts and simulate the power of the next one.
+def power_analysis(ratings: pd.DataFrame, *, n_raters: list[int] | tuple[int, ...] = DEFAULT_RATERS,
+                   effect: float = DEFAULT_CASE_DIFFERENCE, kind: str = "case",
+                   covariate: pd.Series | np.ndarray | None = None, feature: str | None = None,
+                   score: str = "score", rater: str = "rater_key", character: str = "char_id",
+                   n_sims: int = N_SIMS, alpha: float = ALPHA, seed: int = POWER_SEED,
+                   progress: bool = False) -> PowerResult:
+    """Simulation-based power of the next cohort, from the crossed model fitted to ``ratings``.
 
-    ``feature`` names a column of the generated trajectories' feature table; its values
-    across the 52 characters become the covariate of a ``kind="feature"`` effect.
+    Parameters
+    ----------
+    ratings : DataFrame
+        One row per rating (``score``, ``rater``, ``character`` and ``case`` columns).
+    n_raters : list of int
+        Rater counts of the planned cohort.
+    effect : float
+        The effect to detect, in score points: the uppercase - lowercase difference
+        (``kind="case"``) or the change per SD of ``covariate`` (``kind="feature"``).
+    kind : {"case", "feature"}
+        Which effect.
+    covariate : Series or array, optional
+        Per-character values of the feature (a Series indexed by character id, or 52
+        values in registry order); default a seeded standard-normal draw.
+    feature : str, optional
+        The covariate's name (for labels).
+    score, rater, character : str
+        The ratings' columns.
+    n_sims, alpha, seed : int, float, int
+        Simulated cohorts per count, significance level, seed.
+    progress : bool
+        Show a progress bar.
 
-    >>> plan = plan_power(ProjectPaths.at("."), [10, 21], 3.0)  # doctest: +SKIP
+    Returns
+    -------
+    PowerResult
+        ``.table`` (one row per rater count), ``.components``, ``.label``.
+
+    Notes
+    -----
+    See the module docstring (Kumle, Vo & Draschkow 2021's simulation approach).
+
+    References
+    ----------
+    Kumle, Vo & Draschkow (2021), Behav Res Methods 53.
+
+    Examples
+    --------
+    >>> import hlstudy as hl
+    >>> result = hl.power_analysis(hl.load_ratings(), n_raters=[10], effect=10.0, n_sims=20)
+    >>> result.table[["n_raters", "power"]].values.tolist()
+    [[10.0, 1.0]]
     """
-    from hlstudy.characters import CHAR_IDS
-    from hlstudy.cohorts import load_study
-    from hlstudy.errors import HlstudyError
-    from hlstudy.kinematics.features import FEATURE_DICTIONARY
     from hlstudy.models import fit_rating_model
 
-    if kind == "feature" and feature and feature not in FEATURE_DICTIONARY:
-        raise HlstudyError(f"unknown feature {feature!r}; see features_dictionary.csv")
-    study = load_study(paths, cohorts, allow_mixed=allow_mixed)
-    components = Components.from_model(fit_rating_model(study.ratings, ["case"], simulated=study.simulated))
-    covariate = None
-    if kind == "feature" and feature:
-        from hlstudy.data import load_generated
-        from hlstudy.kinematics.features import trajectory_features
-
-        table = trajectory_features(load_generated(paths.generated))
-        if feature not in table.columns:
-            raise HlstudyError(f"unknown feature {feature!r}; see features_dictionary.csv")
-        covariate = table.set_index(table["char_id"].astype(str))[feature].reindex(list(CHAR_IDS)).to_numpy(float)
-        if not np.isfinite(covariate).all():
-            raise HlstudyError(f"feature {feature!r} is NaN for some characters; choose one defined for all 52")
-    result = simulate_power(components, n_raters, effect, kind, covariate, n_sims, alpha, seed, progress)
-    return PowerPlan(result, components, effect, kind, feature, alpha, seed, study.simulated, study.cohorts)
+    if kind not in ("case", "feature"):
+        raise ModelError(f"kind must be 'case' or 'feature', not {kind!r}")
+    values = _covariate_values(covariate, feature) if kind == "feature" else None
+    model = fit_rating_model(ratings, ["case"], score=score, rater=rater, character=character)
+    components = Components.from_model(model)
+    table = simulate_power(components, list(n_raters), effect, kind, values, n_sims, alpha, seed, progress)
+    return PowerResult(table, components, effect, kind, feature, alpha, seed, provenance_of(ratings))

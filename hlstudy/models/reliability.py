@@ -166,12 +166,59 @@ def _bootstrap_interval(y: np.ndarray, target: np.ndarray, rater: np.ndarray, co
     return (float(low[0]), float(high[0])), (float(low[1]), float(high[1]))
 
 
-def icc_table(ratings: pd.DataFrame, rater: str = "rater_key", target: str = "char_id", score: str = "score"
-              ) -> pd.DataFrame:
-    """:func:`rater_icc` as a frame laid out like pingouin's ``intraclass_corr`` (two rows)."""
-    icc = rater_icc(ratings, rater, target, score)
-    rows = [{"Type": label, "Description": description, "ICC": icc[key]["value"],
-             "CI95_low": icc[key]["ci95"][0], "CI95_high": icc[key]["ci95"][1], "method": icc["method"]}
-            for key, label, description in (("ICC2_1", "ICC2", "Single random raters"),
-                                            ("ICC2_k", "ICC2k", "Average random raters"))]
-    return pd.DataFrame(rows)
+def icc(data: pd.DataFrame, *, targets: str = "char_id", raters: str = "rater_key", ratings: str = "score",
+        draws: int = BOOTSTRAP_DRAWS, seed: int = BOOTSTRAP_SEED) -> pd.DataFrame:
+    """Two-way random-effects, absolute-agreement ICCs of long-format ratings, laid out like
+    pingouin's ``intraclass_corr``.
+
+    Parameters
+    ----------
+    data : DataFrame
+        One row per rating.
+    targets, raters, ratings : str
+        The columns of the rated things (characters), the raters and the scores.
+    draws, seed : int
+        Parametric-bootstrap draws and seed of the interval when some cells are missing.
+
+    Returns
+    -------
+    DataFrame
+        Two rows, ``ICC(A,1)`` (one rater: Shrout & Fleiss's ICC(2,1)) and ``ICC(A,k)``
+        (the mean of the k raters: ICC(2,k)), with pingouin's columns ``Type``, ``ICC``,
+        ``F``, ``df1``, ``df2``, ``pval``, ``CI95`` (an array ``[low, high]``, unrounded)
+        and ``method`` (``anova`` or ``reml``, see Notes).
+
+    Notes
+    -----
+    Complete data: ANOVA mean squares and McGraw & Wong's F intervals (as ``psych::ICC``
+    and pingouin).  Missing cells: crossed REML variance components (``psych::ICC(lmer =
+    TRUE)``) with a seeded parametric-bootstrap interval; F, df and p are NaN, since the
+    F test needs a complete table.  Unlike pingouin, a target with a missing cell is kept.
+
+    References
+    ----------
+    Shrout & Fleiss (1979), Psychol Bull 86(2); McGraw & Wong (1996), Psychol Methods 1(1).
+
+    Examples
+    --------
+    >>> import hlstudy as hl
+    >>> table = hl.icc(hl.load_ratings())
+    >>> table[["Type", "ICC", "df1", "df2", "method"]].round(4).values.tolist()
+    [['ICC(A,1)', 0.0449, 51, 1020, 'anova'], ['ICC(A,k)', 0.4966, 51, 1020, 'anova']]
+    """
+    result = rater_icc(data, raters, targets, ratings, draws, seed)
+    matrix = rating_matrix(data, targets, raters, ratings).to_numpy(float)
+    n, k = matrix.shape
+    if result["method"] == "anova":
+        msb, _, mse = anova_mean_squares(matrix)
+        f_value, df1, df2 = msb / mse, n - 1, (n - 1) * (k - 1)
+        p_value = float(stats.f.sf(f_value, df1, df2))
+    else:  # no F test without a complete table
+        f_value, df1, df2, p_value = float("nan"), pd.NA, pd.NA, float("nan")
+    rows = [{"Type": label, "ICC": result[key]["value"], "F": f_value, "df1": df1, "df2": df2, "pval": p_value,
+             "CI95": np.array(result[key]["ci95"]), "method": result["method"]}
+            for key, label in (("ICC2_1", "ICC(A,1)"), ("ICC2_k", "ICC(A,k)"))]
+    table = pd.DataFrame(rows)
+    if result["method"] != "anova":
+        table[["df1", "df2"]] = table[["df1", "df2"]].astype("Int64")
+    return table

@@ -181,7 +181,13 @@ def read_export(source: str | Path, options: ReadOptions | None = None, fmt: str
     Nothing is written and the source is never modified.  Personal data are found, not
     acted on: the caller (``cohort add``) refuses or drops them.
 
-    >>> export = read_export("ratings/simulated-paper/ratings.csv")  # doctest: +SKIP
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> source = Path(tempfile.mkdtemp()) / "export.csv"
+    >>> _ = source.write_text("rater,char_id,value\\nP1,A_Uppercase,55\\nP1,B_Lowercase,70\\n")
+    >>> export = read_export(source)
+    >>> export.format, len(export.ratings)
+    ('long', 2)
     """
     options = options or ReadOptions()
     if fmt != "auto" and fmt not in FORMATS:

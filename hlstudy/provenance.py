@@ -1,0 +1,56 @@
+"""Where data came from, carried with the data: simulated or real ratings, which cohorts,
+whether the dataset was the published one.
+
+Loaders attach a :class:`Provenance` to the frames they return
+(``frame.attrs["hlstudy"]``; pandas keeps ``attrs`` through copies, selections and most
+transformations).  Analyses never take a ``simulated=`` flag: they carry their inputs'
+provenance into their results, and tables, figures and reports read it where they are
+written and mark them (SIMULATED, MODIFIED DATASET).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pandas as pd
+
+ATTRS_KEY = "hlstudy"
+
+
+@dataclass(frozen=True)
+class Provenance:
+    """What every output built on some data must say about them.
+
+    >>> Provenance(simulated=True, cohorts=("a",)).combine(Provenance(cohorts=("b",)))
+    Provenance(simulated=True, cohorts=('a', 'b'), modified_dataset=False)
+    """
+
+    simulated: bool = False
+    cohorts: tuple[str, ...] = ()
+    modified_dataset: bool = False
+
+    def combine(self, other: Provenance) -> Provenance:
+        """The provenance of something computed from both."""
+        cohorts = tuple(dict.fromkeys((*self.cohorts, *other.cohorts)))
+        return Provenance(self.simulated or other.simulated, cohorts, self.modified_dataset or other.modified_dataset)
+
+
+def provenance_of(*items: object) -> Provenance:
+    """The combined provenance of frames (or objects with a ``provenance``); none is real data.
+
+    >>> frame = with_provenance(pd.DataFrame({"score": [50.0]}), Provenance(simulated=True))
+    >>> provenance_of(frame.head(1)).simulated, provenance_of(pd.DataFrame()).simulated
+    (True, False)
+    """
+    out = Provenance()
+    for item in items:
+        found = item.attrs.get(ATTRS_KEY) if isinstance(item, pd.DataFrame) else getattr(item, "provenance", None)
+        if isinstance(found, Provenance):
+            out = out.combine(found)
+    return out
+
+
+def with_provenance(frame: pd.DataFrame, provenance: Provenance) -> pd.DataFrame:
+    """``frame`` (the same object) carrying ``provenance``."""
+    frame.attrs[ATTRS_KEY] = provenance
+    return frame

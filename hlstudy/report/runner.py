@@ -1,0 +1,121 @@
+"""Running the report: every step the data supports, in order, then the report itself."""
+
+from __future__ import annotations
+
+import sys
+import time
+import traceback
+from pathlib import Path
+
+from hlstudy.cohorts.folders import CohortSelection
+from hlstudy.data.fetch import dataset_state
+from hlstudy.errors import HlstudyError
+from hlstudy.hashing import sha256_file
+from hlstudy.outputs import project_output_folder
+from hlstudy.paths import ProjectPaths
+from hlstudy.report.cache import code_fingerprint, load_cache, outputs_intact, save_cache, step_fingerprint
+from hlstudy.report.context import ReportContext, RunRecord, Step, StepOutput, blocks_from_json, blocks_to_json
+from hlstudy.report.document import write_report
+from hlstudy.report.steps import STEPS
+
+REPORT_FILES = ("report.md", "report.html")
+
+
+def _selection(paths: ProjectPaths, cohorts: list[str] | None, allow_mixed: bool) -> tuple[CohortSelection | None, str]:
+    from hlstudy.cohorts.folders import select_cohorts
+
+    try:
+        return select_cohorts(paths, cohorts, allow_mixed), ""
+    except HlstudyError as exc:
+        if cohorts:
+            raise  # the user named cohorts that cannot be used: nothing to run
+        return None, str(exc)
+
+
+def _kept(entry: dict, step: Step, fingerprint: str, out: Path, force: bool) -> bool:
+    """True if the cached run of ``step`` still stands (same fingerprint, outputs intact)."""
+    return (not force and entry.get("fingerprint") == fingerprint and "section" in entry
+            and outputs_intact(entry, out))
+
+
+def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False,
+               steps: tuple[Step, ...] = STEPS, argv: list[str] | None = None, cohorts: list[str] | None = None,
+               allow_mixed: bool = False, overwrite: bool = False, allow_modified_data: bool = False) -> int:
+    """Run ``steps`` in order (skipping unchanged ones), then write the report; 0 if all succeeded.
+
+    ``cohorts`` / ``allow_mixed`` choose the rating cohorts, the same for every step
+    (default: every real cohort when one exists, else the simulated one).  The dataset is
+    verified first (``allow_modified_data`` analyses a changed one, marked).  Outputs that
+    no step of this run owns - those of a step that failed now, or of earlier runs - are
+    removed; files hlstudy did not write are never touched.
+
+    >>> import tempfile
+    >>> from hlstudy.report.steps import ratings
+    >>> run_report(ProjectPaths.discover(), Path(tempfile.mkdtemp()), steps=(ratings.STEP,), argv=["doctest"])
+    [1/1] ratings: ...
+    0
+    """
+    out = Path(out) if out else paths.figures
+    dataset = dataset_state(paths, allow_modified_data)
+    previous = load_cache(out)  # what earlier runs wrote: kept even with --force, to clean up
+    adopted = {name: digest for entry in previous.values() for name, digest in entry.get("outputs", {}).items()}
+    folder = project_output_folder(paths, out, overwrite=overwrite, modified_dataset=dataset.modified,
+                                   adopt=adopted)
+    selection, selection_error = _selection(paths, cohorts, allow_mixed)
+    ctx = ReportContext(paths, out, selection, selection_error, folder, dataset)
+    if selection is not None:
+        if selection.note:
+            print(f"cohorts: {', '.join(selection.names)} ({selection.note})", flush=True)
+        for problem in selection.problems:
+            print(f"hlstudy: warning: not read: {problem}", file=sys.stderr, flush=True)
+    code = code_fingerprint() + ("\nmodified dataset" if dataset.modified else "")
+    record = RunRecord(steps, argv if argv is not None else ["hlstudy", *sys.argv[1:]])
+    cache: dict = {}
+    for number, step in enumerate(steps, start=1):
+        started = time.perf_counter()
+        print(f"[{number}/{len(steps)}] {step.name}: {step.description} ...", flush=True)
+        try:
+            fingerprint = step_fingerprint(step, ctx, code)
+            entry = previous.get(step.name, {})
+            if _kept(entry, step, fingerprint, out, force):
+                cache[step.name] = entry
+                record.outputs[step.name] = sorted(entry["outputs"])
+                record.notes[step.name] = list(entry.get("notes", []))
+                if entry["section"]:
+                    record.sections[step.name] = blocks_from_json(entry["section"])
+                record.skipped.add(step.name)
+                print(f"    skipped: inputs unchanged ({len(entry['outputs'])} files up to date)", flush=True)
+                continue
+            result = step.run(ctx)
+        except Exception as exc:  # noqa: BLE001 - a failing step must not stop the others
+            record.failed[step.name] = f"{type(exc).__name__}: {exc}"
+            print(f"    FAILED {step.name}: {exc}", file=sys.stderr, flush=True)
+            if not isinstance(exc, HlstudyError):
+                traceback.print_exc(file=sys.stderr)
+            continue
+        if not isinstance(result, StepOutput):
+            result = StepOutput(list(result))
+        names = sorted({folder.relative(p) for p in result.files})
+        cache[step.name] = {"fingerprint": fingerprint, "outputs": {n: sha256_file(out / n) for n in names},
+                            "notes": result.notes, "section": blocks_to_json(result.section)}
+        record.outputs[step.name] = names
+        record.notes[step.name] = result.notes
+        if result.section:
+            record.sections[step.name] = result.section
+        for note in result.notes:
+            print(f"    note: {note}", flush=True)
+        print(f"    done in {time.perf_counter() - started:.2f} s, {len(names)} files", flush=True)
+    owned = {name for entry in cache.values() for name in entry["outputs"]}
+    # Only what earlier report runs' steps wrote: a figure made with `hlstudy figure` stays.
+    removed = [name for name in sorted(adopted) if name not in owned and name not in REPORT_FILES
+               and folder.remove(name)]
+    if removed:
+        print(f"removed {len(removed)} output(s) that no step of this run owns (e.g. {removed[0]})", flush=True)
+    save_cache(out, cache)
+    for path in write_report(ctx, record):
+        print(f"wrote {path}")
+    if record.failed:
+        print(f"report: {len(record.failed)} step(s) failed: {', '.join(record.failed)}", file=sys.stderr)
+        return 1
+    print(f"report: all {len(steps)} steps done; outputs in {out}")
+    return 0

@@ -1,0 +1,83 @@
+"""Step ``features``: kinematic and force features of the generated and human trajectories,
+their column dictionary and the power-law fit beside a noise baseline (``hlstudy
+features`` writes the same files)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from hlstudy.kinematics.derivatives import DEFAULT_WINDOW_S
+from hlstudy.kinematics.features import dictionary_frame, feature_tables, generated_feature_table, powerlaw_summary
+from hlstudy.outputs import OutputFolder
+from hlstudy.report.context import Block, ReportContext, Step, StepOutput, dataset_inputs
+
+FeatureTables = dict[str, tuple[pd.DataFrame, pd.DataFrame]]  # kind -> (per trajectory, per stroke)
+
+
+def compute_features(demonstrations: pd.DataFrame, generated: pd.DataFrame | None,
+                     window_s: float = DEFAULT_WINDOW_S, human: tuple[pd.DataFrame, pd.DataFrame] | None = None,
+                     include_human: bool = True, progress: bool = False) -> FeatureTables:
+    """``{"generated": ..., "human": ...}`` feature tables (trajectory, stroke).
+
+    The generated table carries the distance to the human demonstrations, so the human
+    features are computed in either case (or taken from ``human``).
+    """
+    human = human or feature_tables(demonstrations, window_s, progress)
+    tables: FeatureTables = {}
+    if generated is not None:
+        tables["generated"] = generated_feature_table(generated, human[0], window_s)
+    if include_human:
+        tables["human"] = human
+    return tables
+
+
+def write_feature_tables(tables: FeatureTables, folder: OutputFolder,
+                         window_s: float = DEFAULT_WINDOW_S) -> tuple[list[Path], dict]:
+    """Write ``features_<kind>.csv``, ``features_<kind>_strokes.csv``, ``features_dictionary.csv``
+    and ``powerlaw_baseline.json``; returns the files and the baseline summary."""
+    written: list[Path] = []
+    columns: list[str] = []
+    stroke_columns: list[str] = []
+    for kind, (traj, strokes) in tables.items():
+        for name, frame in ((f"features_{kind}.csv", traj), (f"features_{kind}_strokes.csv", strokes)):
+            written.append(folder.write_csv(name, frame, index=False, float_format="%.10g"))
+        columns += [c for c in traj.columns if c not in columns]
+        stroke_columns += [c for c in strokes.columns if c not in stroke_columns]
+    written.append(folder.write_csv("features_dictionary.csv", dictionary_frame(columns, stroke_columns), index=False))
+    baseline = powerlaw_summary({k: v[0] for k, v in tables.items()}, window_s)
+    written.append(folder.write_json("powerlaw_baseline.json", baseline))
+    return written, baseline
+
+
+TITLE = "Two-thirds power law against a noise baseline"
+
+
+def section(baseline: dict) -> list[Block]:
+    """The report's power-law section, from :func:`hlstudy.kinematics.features.powerlaw_summary`."""
+    rows = [{"trajectories": f"{kind} ({v['n_fitted']} of {v['n_trajectories']} fitted)",
+             "median beta": f"{v['beta_median']:.3f}", "median R^2": f"{v['r2_median']:.2f}"}
+            for kind, v in baseline["data"].items()]
+    rows += [{"trajectories": f"noise baseline: {v['kind'].replace('_', ' ')} ({v['n_fitted']}, seed {v['seed']})",
+              "median beta": f"{v['beta_median']:.3f}", "median R^2": f"{v['r2_median']:.2f}"}
+             for v in baseline["noise"]]
+    return [("p", "Smoothed noise obeys a power law too (Maoz et al. 2005): the data's exponent means "
+                  "something only beside the same fit on noise trajectories (same filter, same exclusions)."),
+            ("table", pd.DataFrame(rows))]
+
+
+def human_features(ctx: ReportContext) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The human demonstrations' features (per trajectory, per stroke), computed once per run."""
+    return ctx.once("human_features", lambda: feature_tables(ctx.demonstrations()))
+
+
+def run(ctx: ReportContext) -> StepOutput:
+    """Compute and write the feature tables of both trajectory sets."""
+    tables = compute_features(ctx.demonstrations(), ctx.generated(), human=human_features(ctx))
+    written, baseline = write_feature_tables(tables, ctx.folder)
+    return StepOutput(written, section=section(baseline))
+
+
+STEP = Step("features", "kinematic and force features of generated and human trajectories", run, dataset_inputs,
+            title=TITLE, slot="analyses")

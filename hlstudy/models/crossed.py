@@ -15,6 +15,13 @@ Factor ``b`` may be several factors (characters, and characters within cohorts: 
 ``(1 | character:cohort)`` term): their levels form one dense block, each with its own
 relative SD, and Z_b'Z_b is then a full matrix rather than a diagonal one.
 
+With many raters the criterion no longer touches them one by one either: raters who rated
+the same number of items share d_a = theta_a^2 n_a + 1, so the rater block's contribution
+to the Schur complement is a sum over the distinct counts of precomputed cross-products
+(:class:`RaterGroups`, built once); an evaluation then costs O(distinct counts x (levels
+of b + p)^2) whatever the number of raters.  Below :data:`GROUPED_MIN_RATERS` raters the
+direct computation is kept (it is as fast there, and keeps small fits' digits as they were).
+
 The criterion is minimised from several starting points with two optimisers; the best is
 kept, disagreement is reported, and a variance at zero is flagged as a singular fit.
 """
@@ -27,6 +34,44 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 from scipy import linalg, optimize
+
+#: From this many raters on, the criterion works from the rater groups (see the module docstring).
+GROUPED_MIN_RATERS = 200
+
+
+@dataclass(frozen=True)
+class RaterGroups:
+    """Sums over the raters that share a count: sum W_a W_a', sum W_a za_y, sum za_y^2,
+    with W_a = (counts of rater a per dense level, Z_a'X) - everything the rater block
+    contributes to the penalised least squares at any theta."""
+
+    counts: np.ndarray   # (G,) the distinct numbers of ratings per rater
+    sizes: np.ndarray    # (G,) raters with that number
+    m_flat: np.ndarray   # (G, k * k)
+    v: np.ndarray        # (G, k)
+    y2: np.ndarray       # (G,)
+    t0: np.ndarray       # (k, k): [Zb'Zb Zb'X; X'Zb X'X]
+    t0_y: np.ndarray     # (k,): [Zb'y; X'y]
+    eye_b: np.ndarray    # (k, k): identity on the dense levels, zero on the fixed effects
+
+    @classmethod
+    def of(cls, count_a: np.ndarray, count_ab: np.ndarray, za_x: np.ndarray, za_y: np.ndarray, zb_zb: np.ndarray,
+           zb_x: np.ndarray, xtx: np.ndarray, zb_y: np.ndarray, xty: np.ndarray) -> RaterGroups:
+        w = np.hstack([count_ab, za_x])
+        counts, inverse = np.unique(count_a, return_inverse=True)
+        m = np.empty((len(counts), w.shape[1], w.shape[1]))
+        v = np.empty((len(counts), w.shape[1]))
+        y2 = np.empty(len(counts))
+        for g in range(len(counts)):
+            rows = inverse == g
+            m[g] = w[rows].T @ w[rows]
+            v[g] = w[rows].T @ za_y[rows]
+            y2[g] = za_y[rows] @ za_y[rows]
+        n_b = zb_zb.shape[0]
+        eye_b = np.zeros((w.shape[1], w.shape[1]))
+        eye_b[:n_b, :n_b] = np.eye(n_b)
+        return cls(counts, np.bincount(inverse).astype(float), m.reshape(len(counts), -1), v, y2,
+                   np.block([[zb_zb, zb_x], [zb_x.T, xtx]]), np.concatenate([zb_y, xty]), eye_b)
 
 
 @dataclass(frozen=True)
@@ -48,6 +93,7 @@ class CrossedData:
     zb_y: np.ndarray             # (n_b,)
     xty: np.ndarray              # (p,)
     yty: float
+    rater_groups: RaterGroups | None = None   # with GROUPED_MIN_RATERS raters or more
 
     @property
     def n_dense(self) -> int:
@@ -69,22 +115,23 @@ class CrossedData:
         offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]])
         codes = [c + o for c, o in zip(parts, offsets, strict=True)]
         n_a, n_b = int(a.max()) + 1, int(sum(sizes))
+        count_a = np.bincount(a, minlength=n_a).astype(float)
         za_x = np.column_stack([np.bincount(a, weights=x[:, j], minlength=n_a) for j in range(p)])
         zb_x = sum(np.column_stack([np.bincount(c, weights=x[:, j], minlength=n_b) for j in range(p)])
                    for c in codes)
         zb_zb = sum(np.bincount(ci * n_b + cj, minlength=n_b * n_b).reshape(n_b, n_b)
                     for ci in codes for cj in codes).astype(float)
+        count_ab = sum(np.bincount(a * n_b + c, minlength=n_a * n_b).reshape(n_a, n_b) for c in codes).astype(float)
+        za_y = np.bincount(a, weights=y, minlength=n_a)
+        zb_y = sum(np.bincount(c, weights=y, minlength=n_b) for c in codes)
+        xtx, xty = x.T @ x, x.T @ y
+        groups = (RaterGroups.of(count_a, count_ab, za_x, za_y, zb_zb, zb_x, xtx, zb_y, xty)
+                  if n_a >= GROUPED_MIN_RATERS else None)
         return cls(
-            n=n, p=p, n_a=n_a, n_b=n_b,
-            count_a=np.bincount(a, minlength=n_a).astype(float),
-            zb_zb=zb_zb,
-            count_ab=sum(np.bincount(a * n_b + c, minlength=n_a * n_b).reshape(n_a, n_b) for c in codes
-                         ).astype(float),
+            n=n, p=p, n_a=n_a, n_b=n_b, count_a=count_a, zb_zb=zb_zb, count_ab=count_ab,
             b_factor=np.repeat(np.arange(len(sizes)), sizes),
-            za_x=za_x, zb_x=zb_x, xtx=x.T @ x,
-            za_y=np.bincount(a, weights=y, minlength=n_a),
-            zb_y=sum(np.bincount(c, weights=y, minlength=n_b) for c in codes),
-            xty=x.T @ y, yty=float(y @ y),
+            za_x=za_x, zb_x=zb_x, xtx=xtx, za_y=za_y, zb_y=zb_y, xty=xty, yty=float(y @ y),
+            rater_groups=groups,
         )
 
 
@@ -97,12 +144,61 @@ class Solution:
     pwrss: float           # penalised weighted residual sum of squares r^2
     beta: np.ndarray
     rx_inv: np.ndarray     # (R_X' R_X)^-1 = Cov(beta) / sigma^2
-    b_a: np.ndarray        # spherical random effects (u = theta * b)
+    b_a: np.ndarray | None  # spherical random effects (u = theta * b); None when not asked for
     b_b: np.ndarray
 
 
-def solve(data: CrossedData, theta: np.ndarray) -> Solution:
-    """The penalised least-squares solution at ``theta`` (Bates et al. 2015, sec. 3.2-3.4)."""
+def _solve_grouped(data: CrossedData, theta: np.ndarray, effects: bool) -> Solution:
+    """:func:`solve` from the rater groups: the same algebra, the rater sums precomputed.
+
+    With scale = (theta_b per dense level, 1 per fixed effect), the system is
+    scale scale' * (T0 - theta_a^2 sum_g M_g / d_g) + [I 0; 0 0], T0 = [Zb'Zb Zb'X; X'Zb X'X]."""
+    groups = data.rater_groups
+    ta = float(theta[0])
+    ta2 = ta * ta
+    scale = np.concatenate([np.asarray(theta[1:], dtype=float)[data.b_factor], np.ones(data.p)])
+    inv_d = 1.0 / (ta2 * groups.counts + 1.0)
+    k = len(scale)
+    schur = np.outer(scale, scale) * (groups.t0 - ta2 * (inv_d @ groups.m_flat).reshape(k, k)) + groups.eye_b
+    summed_v = inv_d @ groups.v
+    base = scale * groups.t0_y
+    chol, info = _potrf(schur)
+    if info:
+        raise linalg.LinAlgError("the penalised system is not positive definite here")
+    sol, _ = _potrs(chol, base - ta2 * scale * summed_v)
+    diag = np.log(np.diag(chol))
+    pwrss = data.yty - ta2 * (inv_d @ groups.y2 - (scale * sol) @ summed_v) - sol @ base
+    rx_inv, _ = _potrs(chol[data.n_b:, data.n_b:], np.eye(data.p))
+    b_a = None
+    if effects:
+        tb = scale[:data.n_b]
+        couple = np.hstack([(ta * tb)[None, :] * data.count_ab, ta * data.za_x])
+        b_a = (ta * data.za_y - couple @ sol) / (ta2 * data.count_a + 1.0)
+    return Solution(
+        logdet_random=float(groups.sizes @ np.log(ta2 * groups.counts + 1.0) + 2 * diag[:data.n_b].sum()),
+        logdet_fixed=float(2 * diag[data.n_b:].sum()),
+        pwrss=float(max(pwrss, 1e-300)), beta=sol[data.n_b:], rx_inv=rx_inv, b_a=b_a, b_b=sol[:data.n_b],
+    )
+
+
+def _potrf(matrix: np.ndarray) -> tuple[np.ndarray, int]:
+    """Lower Cholesky factor by LAPACK directly (scipy's wrapper costs more than the work here)."""
+    chol, info = linalg.lapack.dpotrf(matrix, lower=1, clean=1, overwrite_a=0)
+    return chol, int(info)
+
+
+def _potrs(chol: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, int]:
+    out, info = linalg.lapack.dpotrs(chol, rhs, lower=1)
+    return out, int(info)
+
+
+def solve(data: CrossedData, theta: np.ndarray, effects: bool = True) -> Solution:
+    """The penalised least-squares solution at ``theta`` (Bates et al. 2015, sec. 3.2-3.4).
+
+    ``effects=False`` may leave the per-rater modes ``b_a`` out (None) where they cost more
+    than the criterion (with the rater groups)."""
+    if data.rater_groups is not None:
+        return _solve_grouped(data, theta, effects)
     ta = float(theta[0])
     tb = np.asarray(theta[1:], dtype=float)[data.b_factor]   # relative SD of each dense level
     d_a = ta * ta * data.count_a + 1.0                       # diagonal block of factor a
@@ -134,7 +230,7 @@ def solve(data: CrossedData, theta: np.ndarray) -> Solution:
 
 def profiled_deviance(data: CrossedData, theta: np.ndarray, reml: bool = True) -> float:
     """lme4's profiled deviance (REML criterion when ``reml``) at ``theta``."""
-    s = solve(data, theta)
+    s = solve(data, theta, effects=False)
     if reml:
         dof = data.n - data.p
         return s.logdet_random + s.logdet_fixed + dof * (1 + np.log(2 * np.pi * s.pwrss / dof))
@@ -143,7 +239,7 @@ def profiled_deviance(data: CrossedData, theta: np.ndarray, reml: bool = True) -
 
 def deviance(data: CrossedData, varpar: np.ndarray, reml: bool = True) -> float:
     """The (not profiled) deviance in lmerTest's parameters ``(theta_a, theta_b..., sigma)``."""
-    s = solve(data, varpar[:-1])
+    s = solve(data, varpar[:-1], effects=False)
     sigma2 = float(varpar[-1]) ** 2
     dof = data.n - data.p if reml else data.n
     extra = s.logdet_fixed if reml else 0.0

@@ -28,7 +28,7 @@ def _varpar(fit: CrossedFit) -> np.ndarray:
 
 
 def _cov_beta(fit: CrossedFit, varpar: np.ndarray) -> np.ndarray:
-    return varpar[-1] ** 2 * solve(fit.data, varpar[:-1]).rx_inv
+    return varpar[-1] ** 2 * solve(fit.data, varpar[:-1], effects=False).rx_inv
 
 
 def central_hessian(f: Callable[[np.ndarray], float], x: np.ndarray, steps: np.ndarray) -> np.ndarray:

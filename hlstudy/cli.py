@@ -315,15 +315,16 @@ def cmd_link(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.data import load_demonstrations, load_generated
     from hlstudy.kinematics.features import feature_tables, generated_feature_table
     from hlstudy.link import link_features
+    from hlstudy.parallel import default_jobs
     from hlstudy.report.steps.link import link_json, write_link_outputs
 
     dataset = _dataset(args, paths)
     folder = None if args.json else _folder(args, paths, dataset)
     ratings = _study(args, paths).ratings
     generated = load_generated(Path(args.generated_dir or paths.generated))  # a bad folder fails before any work
-    human, _ = feature_tables(load_demonstrations(paths.human))
+    human, _ = feature_tables(load_demonstrations(paths.human), jobs=default_jobs())
     features, _ = generated_feature_table(generated, human)
-    result = link_features(ratings, features, draws=args.draws)
+    result = link_features(ratings, features, draws=args.draws, jobs=default_jobs())
     if folder is None:
         _print_json(link_json(result), dataset)
         return 0
@@ -703,7 +704,7 @@ def _trajectory_commands(c: _Commands) -> None:
 
 
 def _output_commands(c: _Commands) -> None:
-    from hlstudy.report.steps.figures import FigureRequest
+    from hlstudy.paper import FIG3_PARTICIPANT, FIG3_REPETITION
 
     p = c.add("figure", cmd_figure, "draw one paper figure as PDF and PNG (--list shows them)",
               "hlstudy figure generated --char E_Uppercase --out figures/")
@@ -713,10 +714,10 @@ def _output_commands(c: _Commands) -> None:
                    help="character for trajectory figures (any spelling: E_Uppercase, "
                                                 "e_lower)")
     _add_cohort_options(p, json_option=False)
-    p.add_argument("--participant", type=positive_int, default=FigureRequest.participant,
-                   help=f"demonstration figure: participant (default {FigureRequest.participant})")
-    p.add_argument("--repetition", type=positive_int, default=FigureRequest.repetition,
-                   help=f"demonstration figure: repetition (default {FigureRequest.repetition})")
+    p.add_argument("--participant", type=positive_int, default=FIG3_PARTICIPANT,
+                   help=f"demonstration figure: participant (default {FIG3_PARTICIPANT}, as Fig. 3)")
+    p.add_argument("--repetition", type=positive_int, default=FIG3_REPETITION,
+                   help=f"demonstration figure: repetition (default {FIG3_REPETITION}, as Fig. 3)")
     _add_output_options(p)
     _add_dataset_option(p)
     p = c.add("report", cmd_report, "regenerate every table and figure into figures/", "hlstudy report --force")

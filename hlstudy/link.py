@@ -29,6 +29,7 @@ from scipy.stats import rankdata
 
 from hlstudy.kinematics.features import MOVEMENT_FEATURES
 from hlstudy.models import ModelError, attach_covariates, fit_rating_model, mixed_model
+from hlstudy.parallel import map_in_order
 from hlstudy.provenance import Provenance, provenance_of
 
 LINK_FEATURES = (*MOVEMENT_FEATURES, "humanlike_distance")
@@ -143,7 +144,7 @@ def _vif(design: pd.DataFrame) -> pd.Series:
 def link_features(ratings: pd.DataFrame, features: pd.DataFrame, *, score: str = "score",
                   rater: str = "rater_key", character: str = "char_id", names: tuple[str, ...] = LINK_FEATURES,
                   draws: int = BOOTSTRAP_DRAWS, seed: int = BOOTSTRAP_SEED, n_multi: int = MULTI_FEATURES,
-                  ordbeta: bool = True) -> LinkResult:
+                  ordbeta: bool = True, jobs: int = 1) -> LinkResult:
     """Test each trajectory feature's link with the human-likeness ratings.
 
     Parameters
@@ -166,6 +167,8 @@ def link_features(ratings: pd.DataFrame, features: pd.DataFrame, *, score: str =
         Also fit each feature's model as an ordered beta model of the bounded slider and
         report its per-SD average marginal effect in points (``estimate_ordbeta``,
         ``ci95_low_ordbeta``, ``ci95_high_ordbeta``, ``p_ordbeta``): a sensitivity column.
+    jobs : int
+        Worker processes for the features (the same results with any number).
 
     Returns
     -------
@@ -202,27 +205,8 @@ def link_features(ratings: pd.DataFrame, features: pd.DataFrame, *, score: str =
     matrix = ratings.assign(char_id=ratings["char_id"].astype(str)).pivot_table(
         index=rater, columns="char_id", values=score, aggfunc="mean")
     columns = {"rater": rater, "character": "char_id", "score": score}
-    rows = []
-    for name in names:
-        values = per_char[name].astype(float)
-        usable = values.notna() & values.index.isin(matrix.columns)
-        row = {"feature": name, "n_characters": int(usable.sum())}
-        if usable.sum() < 5 or values[usable].std(ddof=1) == 0:
-            rows.append({**row, "reason": "fewer than 5 characters or no variation"})
-            continue
-        z = standardise(values[usable]).rename("feature_z").rename_axis("char_id").reset_index()
-        subset = ratings[ratings["char_id"].astype(str).isin(z["char_id"])]
-        model = fit_rating_model(attach_covariates(subset, z, source=name), ["case", "feature_z"], **columns)
-        fixed = model.fixed.loc["feature_z"]
-        logit = model.logit_fixed.loc["feature_z"] if model.logit_model is not None else _NO_LOGIT
-        rho, (rho_low, rho_high) = bootstrap_spearman(matrix[list(z["char_id"])], values[usable], draws, seed)
-        bounded = _ordbeta_effect(attach_covariates(subset, z, source=name), columns) if ordbeta else _NO_ORDBETA
-        rows.append({**row, "estimate": fixed["estimate"], "se": fixed["se"], "df": fixed["df"],
-                     "ci95_low": fixed["ci_low"], "ci95_high": fixed["ci_high"], "p": fixed["p"],
-                     "p_z": fixed["p_z"], "estimate_logit": logit["estimate"], "ci95_low_logit": logit["ci_low"],
-                     "ci95_high_logit": logit["ci_high"], "p_logit": logit["p"], "spearman_rho": rho,
-                     "spearman_ci95_low": rho_low, "spearman_ci95_high": rho_high, "singular": model.fit.singular,
-                     "reason": "", **bounded})
+    tasks = [(name, per_char[name].astype(float), ratings, matrix, columns, draws, seed, ordbeta) for name in names]
+    rows = map_in_order(_feature_row, tasks, jobs)
     table = pd.DataFrame(rows).set_index("feature")
     tested = table["p"].notna() if "p" in table else pd.Series(False, index=table.index)
     table["p_fdr"] = np.nan
@@ -234,6 +218,28 @@ def link_features(ratings: pd.DataFrame, features: pd.DataFrame, *, score: str =
     per_character["mean_score"] = means.reindex(per_character.index)
     return LinkResult(table, multi, per_character, int(matrix.shape[1]), int(len(ratings)), draws,
                       provenance_of(ratings))
+
+
+def _feature_row(task: tuple) -> dict:
+    """One feature's row of the link table (a task of its own: each is seeded alike)."""
+    name, values, ratings, matrix, columns, draws, seed, ordbeta = task
+    usable = values.notna() & values.index.isin(matrix.columns)
+    row = {"feature": name, "n_characters": int(usable.sum())}
+    if usable.sum() < 5 or values[usable].std(ddof=1) == 0:
+        return {**row, "reason": "fewer than 5 characters or no variation"}
+    z = standardise(values[usable]).rename("feature_z").rename_axis("char_id").reset_index()
+    subset = ratings[ratings["char_id"].astype(str).isin(z["char_id"])]
+    model = fit_rating_model(attach_covariates(subset, z, source=name), ["case", "feature_z"], **columns)
+    fixed = model.fixed.loc["feature_z"]
+    logit = model.logit_fixed.loc["feature_z"] if model.logit_model is not None else _NO_LOGIT
+    rho, (rho_low, rho_high) = bootstrap_spearman(matrix[list(z["char_id"])], values[usable], draws, seed)
+    bounded = _ordbeta_effect(attach_covariates(subset, z, source=name), columns) if ordbeta else _NO_ORDBETA
+    return {**row, "estimate": fixed["estimate"], "se": fixed["se"], "df": fixed["df"],
+            "ci95_low": fixed["ci_low"], "ci95_high": fixed["ci_high"], "p": fixed["p"],
+            "p_z": fixed["p_z"], "estimate_logit": logit["estimate"], "ci95_low_logit": logit["ci_low"],
+            "ci95_high_logit": logit["ci_high"], "p_logit": logit["p"], "spearman_rho": rho,
+            "spearman_ci95_low": rho_low, "spearman_ci95_high": rho_high, "singular": model.fit.singular,
+            "reason": "", **bounded}
 
 
 _NO_ORDBETA = {"estimate_ordbeta": np.nan, "ci95_low_ordbeta": np.nan, "ci95_high_ordbeta": np.nan,

@@ -17,6 +17,10 @@ import pandas as pd
 from hlstudy.characters import get_character
 from hlstudy.provenance import provenance_of
 
+#: The recording the paper's Fig. 3 shows (B, uppercase): participant 2, repetition 2.
+FIG3_PARTICIPANT = 2
+FIG3_REPETITION = 2
+
 # The paper's results section (Sec. V-C, V-D; Tables III and IV).
 PAPER_RATINGS = {
     "n": 1092, "mean": 71.50, "sd": 22.56, "n_above_50": 887, "share_above_50": 0.812,

@@ -41,7 +41,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy import optimize, stats
 from scipy.special import expit
 
 from hlstudy.characters import CHAR_IDS, CHARACTERS
@@ -87,6 +86,8 @@ def blom_quantiles(n: int) -> np.ndarray:
     >>> blom_quantiles(3).round(3).tolist()
     [-0.869, 0.0, 0.869]
     """
+    from scipy import stats  # lazily: the command line starts faster
+
     return stats.norm.ppf((np.arange(1, n + 1) - 0.375) / (n + 0.25))
 
 
@@ -168,6 +169,8 @@ def calibrate(n_seeds: int = 100, start: SimulationParameters | None = None) -> 
 
     Takes about 55 s with the default 100 seeds; ``calibrate()`` gives the defaults.
     """
+    from scipy import optimize  # lazily: the command line starts faster
+
     start = start or SimulationParameters()
     names = ("mu", "case_effect", "sd_rater", "sd_character", "sd_residual")
 
@@ -185,6 +188,7 @@ def calibrate(n_seeds: int = 100, start: SimulationParameters | None = None) -> 
 
 def likert_latent(mean: float, sd: float) -> tuple[float, float]:
     """Location and scale of the latent normal whose 1-5 categories have this mean and SD."""
+    from scipy import optimize, stats  # lazily: the command line starts faster
 
     def moments(p: np.ndarray) -> np.ndarray:
         cdf = stats.norm.cdf((THRESHOLDS - p[0]) / abs(p[1]))
@@ -200,6 +204,8 @@ def likert_latent(mean: float, sd: float) -> tuple[float, float]:
 
 def simulate_questionnaire(params: SimulationParameters) -> pd.DataFrame:
     """One row per rater: rater, the eight Likert items (1-5), age (years), gender."""
+    from scipy import stats  # lazily: the command line starts faster
+
     rng = np.random.default_rng([params.seed, 1])
     n = params.n_raters
     raters = rater_ids(n)

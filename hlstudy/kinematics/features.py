@@ -27,6 +27,7 @@ A speed profile without measurable jerk (constant speed) has NaN LDLJ, with its 
 from __future__ import annotations
 
 from collections.abc import Iterable
+from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -38,6 +39,7 @@ from hlstudy.kinematics.derivatives import DEFAULT_WINDOW_S, stroke_kinematics
 from hlstudy.kinematics.powerlaw import PowerLawFit, curvature, fit_power_law, usable_samples
 from hlstudy.kinematics.smoothness import ldlj, sparc
 from hlstudy.kinematics.strokes import contact_stroke_index, human_stroke_index
+from hlstudy.parallel import map_in_order
 
 SPEED_PEAK_PROMINENCE = 0.10  # of the stroke's peak speed: smaller bumps are pixel noise
 STILL_EXTENT_MM = 0.077  # one screen pixel of the demonstration touchscreen
@@ -224,9 +226,17 @@ def _trajectories(frame: pd.DataFrame) -> Iterable[tuple[tuple, dict[str, np.nda
         yield key, {"t": t_all[rows], "x": x, "y": y, "f": f, "stroke": stroke}, generated
 
 
+def _compute_chunk(items: list, window_s: float) -> list[tuple[dict, list[dict]]]:
+    """(features, stroke rows) of each (key, arrays, uniform) trajectory, in order."""
+    return [_one_trajectory(a["t"], a["x"], a["y"], a["f"], a["stroke"], uniform, window_s) for _, a, uniform in items]
+
+
 def feature_tables(frame: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S,
-                   progress: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:
+                   progress: bool = False, jobs: int = 1) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(per-trajectory features, per-stroke features) of a tidy human or generated frame.
+
+    ``jobs`` > 1 computes the trajectories in that many worker processes (the same tables:
+    every trajectory is computed on its own, and the rows keep their order).
 
     >>> import hlstudy as hl
     >>> traj, strokes = feature_tables(hl.load_generated())
@@ -242,15 +252,22 @@ def feature_tables(frame: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S,
         if not np.isfinite(values).all():
             row = int(np.flatnonzero(~np.isfinite(values))[0])
             raise ValueError(f"column {column!r} is NaN or not a number at row {row} (of the frame)")
-    items = _trajectories(frame)
-    if progress:
+    items = list(_trajectories(frame))
+    if jobs > 1 and len(items) > 1:
+        # The trajectories (cut from the whole frame, so their clocks are the same numbers)
+        # go to the workers in chunks; each is computed on its own, the order is kept.
+        size = -(-len(items) // (4 * jobs))
+        chunks = [items[i:i + size] for i in range(0, len(items), size)]
+        computed = [r for part in map_in_order(partial(_compute_chunk, window_s=window_s), chunks, jobs,
+                                               "features" if progress else None) for r in part]
+    elif progress:
         from tqdm.auto import tqdm
 
-        total = frame.groupby(key_names, observed=True).ngroups
-        items = tqdm(items, total=total, desc="features", unit="traj")
+        computed = _compute_chunk(tqdm(items, desc="features", unit="traj"), window_s)
+    else:
+        computed = _compute_chunk(items, window_s)
     traj_rows, stroke_rows = [], []
-    for key, a, uniform in items:
-        features, strokes = _one_trajectory(a["t"], a["x"], a["y"], a["f"], a["stroke"], uniform, window_s)
+    for (key, _, _), (features, strokes) in zip(items, computed, strict=True):
         ids = dict(zip(key_names, key, strict=True))
         traj_rows.append({**ids, **features})
         stroke_rows += [{**ids, **row} for row in strokes]

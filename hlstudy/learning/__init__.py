@@ -11,6 +11,7 @@ the published files.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -21,6 +22,8 @@ from hlstudy.learning.export import StrokeRegression, assemble_trajectory, traje
 from hlstudy.learning.gmr import N_COMPONENTS, Mixture, fit_mixture, regress
 from hlstudy.learning.preprocess import N_SAMPLES, ResampledDemonstration, resample_character
 from hlstudy.learning.selection import N_SELECTED, N_TRAINING, select_typical, stroke_bounds, training_set
+from hlstudy.parallel import default_jobs as default_jobs  # re-exported: the learner's callers use it
+from hlstudy.parallel import map_in_order
 
 GMR_POINTS = 500
 STEP_S = 0.01  # the GMM's input: t = (1..L) * 0.01 within a stroke
@@ -191,17 +194,6 @@ def learn_character(demonstrations: pd.DataFrame, *, config: LearnerConfig = Lea
                             [_key(d) for d in training], training, trajectory, list(mixtures))
 
 
-def default_jobs() -> int:
-    """Worker processes to use: the CPUs this process may run on.
-
-    >>> default_jobs() >= 1
-    True
-    """
-    import os
-
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-
-
 def learn_characters(demonstrations: pd.DataFrame, characters: list[str] | None = None, *,
                      config: LearnerConfig = LearnerConfig(), progress: bool = False,
                      jobs: int = 1) -> list[LearnedCharacter]:
@@ -222,26 +214,4 @@ def learn_characters(demonstrations: pd.DataFrame, characters: list[str] | None 
         raise ValueError(f"no demonstrations of {', '.join(missing)}")
     groups = dict(tuple(demonstrations.groupby(demonstrations["char_id"].astype(str), sort=False)))
     frames = [groups[c] for c in wanted]
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=len(frames), desc="learn", unit="char")
-    results: dict[int, LearnedCharacter] = {}
-    if jobs > 1 and len(frames) > 1:
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(learn_character, frame, config=config): i for i, frame in enumerate(frames)}
-            for future in as_completed(futures):
-                results[futures[future]] = future.result()
-                if bar is not None:
-                    bar.update()
-    else:
-        for i, frame in enumerate(frames):
-            results[i] = learn_character(frame, config=config)
-            if bar is not None:
-                bar.update()
-    if bar is not None:
-        bar.close()
-    return [results[i] for i in range(len(frames))]
+    return map_in_order(partial(learn_character, config=config), frames, jobs, "learn" if progress else None)

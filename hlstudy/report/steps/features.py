@@ -11,6 +11,7 @@ import pandas as pd
 from hlstudy.kinematics.derivatives import DEFAULT_WINDOW_S
 from hlstudy.kinematics.features import dictionary_frame, feature_tables, generated_feature_table, powerlaw_summary
 from hlstudy.outputs import OutputFolder
+from hlstudy.parallel import default_jobs
 from hlstudy.report.context import Block, ReportContext, Step, StepOutput, dataset_inputs
 
 FeatureTables = dict[str, tuple[pd.DataFrame, pd.DataFrame]]  # kind -> (per trajectory, per stroke)
@@ -24,7 +25,7 @@ def compute_features(demonstrations: pd.DataFrame, generated: pd.DataFrame | Non
     The generated table carries the distance to the human demonstrations, so the human
     features are computed in either case (or taken from ``human``).
     """
-    human = human or feature_tables(demonstrations, window_s, progress)
+    human = human or feature_tables(demonstrations, window_s, progress, jobs=default_jobs())
     tables: FeatureTables = {}
     if generated is not None:
         tables["generated"] = generated_feature_table(generated, human[0], window_s)
@@ -69,7 +70,7 @@ def section(baseline: dict) -> list[Block]:
 
 def human_features(ctx: ReportContext) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The human demonstrations' features (per trajectory, per stroke), computed once per run."""
-    return ctx.once("human_features", lambda: feature_tables(ctx.demonstrations()))
+    return ctx.once("human_features", lambda: feature_tables(ctx.demonstrations(), jobs=default_jobs()))
 
 
 def run(ctx: ReportContext) -> StepOutput:

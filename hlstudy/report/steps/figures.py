@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 from hlstudy.characters import parse_character
 from hlstudy.errors import HlstudyError
 from hlstudy.figures.style import save_figure
+from hlstudy.paper import FIG3_PARTICIPANT, FIG3_REPETITION
 from hlstudy.paths import ProjectPaths
 from hlstudy.report.context import ReportContext, Step, StepOutput, all_inputs
 
@@ -31,8 +32,8 @@ class FigureRequest:
 
     char_id: str | None = None
     cohorts: list[str] | None = None
-    participant: int = 2
-    repetition: int = 2
+    participant: int = FIG3_PARTICIPANT
+    repetition: int = FIG3_REPETITION
     allow_mixed: bool = False
 
 

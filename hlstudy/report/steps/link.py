@@ -14,6 +14,7 @@ from hlstudy.figures.style import save_figure
 from hlstudy.kinematics.features import generated_feature_table
 from hlstudy.link import LinkResult, link_features
 from hlstudy.outputs import OutputFolder
+from hlstudy.parallel import default_jobs
 from hlstudy.report.context import Block, ReportContext, Step, StepOutput, all_inputs
 from hlstudy.report.steps.features import human_features
 from hlstudy.tables import Table, write_tables
@@ -116,7 +117,7 @@ def run(ctx: ReportContext) -> StepOutput:
     """Link the generated trajectories' features to the selected cohorts' ratings."""
     ratings = ctx.study().ratings
     features, _ = generated_feature_table(ctx.generated(), human_features(ctx)[0])
-    written, payload = write_link_outputs(link_features(ratings, features), ctx.folder)
+    written, payload = write_link_outputs(link_features(ratings, features, jobs=default_jobs()), ctx.folder)
     return StepOutput(written, section=section(payload))
 
 

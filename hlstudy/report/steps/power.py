@@ -15,6 +15,7 @@ from hlstudy.figures.style import save_figure
 from hlstudy.kinematics.features import FEATURE_DICTIONARY, trajectory_features
 from hlstudy.models.power import DEFAULT_CASE_DIFFERENCE, DEFAULT_RATERS, Components, PowerResult, power_analysis
 from hlstudy.outputs import OutputFolder
+from hlstudy.parallel import default_jobs, map_in_order
 from hlstudy.report.context import Block, ReportContext, Step, StepOutput, all_inputs
 from hlstudy.tables import Table, write_tables
 
@@ -74,14 +75,20 @@ def section(payloads: list[dict]) -> list[Block]:
     return [("table", pd.DataFrame(rows)), ("image", ("power.png", "power against raters"))]
 
 
+def _analysis(job: tuple[pd.DataFrame, dict]) -> PowerResult:
+    ratings, options = job
+    return power_analysis(ratings, n_raters=DEFAULT_RATERS, **options)
+
+
 def run(ctx: ReportContext) -> StepOutput:
-    """Plan a case difference and an ldlj effect; one figure shows both."""
+    """Plan a case difference and an ldlj effect (the two in parallel: each is seeded on its
+    own); one figure shows both."""
     ratings = ctx.study().ratings
-    progress = sys.stderr.isatty()
     covariate = feature_covariate(ctx.generated(), REPORT_FEATURE)
-    results = [power_analysis(ratings, n_raters=DEFAULT_RATERS, effect=DEFAULT_CASE_DIFFERENCE, progress=progress),
-               power_analysis(ratings, n_raters=DEFAULT_RATERS, effect=REPORT_FEATURE_EFFECT, kind="feature",
-                              covariate=covariate, feature=REPORT_FEATURE, progress=progress)]
+    jobs = [(ratings, {"effect": DEFAULT_CASE_DIFFERENCE}),
+            (ratings, {"effect": REPORT_FEATURE_EFFECT, "kind": "feature", "covariate": covariate,
+                       "feature": REPORT_FEATURE})]
+    results = map_in_order(_analysis, jobs, default_jobs(), "power" if sys.stderr.isatty() else None)
     written: list[Path] = []
     for result, name in zip(results, ("power_case", "power_feature"), strict=True):
         written += write_power(result, ctx.folder, name, figure=False)  # one figure below shows both

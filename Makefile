@@ -23,6 +23,7 @@ lint: $(STAMP)
 
 bench: data
 	$(BIN)/python -m pytest benchmarks -o python_files="bench_*.py" --benchmark-only -p no:cacheprovider
+	$(BIN)/python benchmarks/speed_table.py
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)

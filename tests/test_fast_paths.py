@@ -1,0 +1,92 @@
+"""The fast paths give the numbers of the paths they replace (issue 16): the grouped REML
+criterion, the stacked EM, and every computation run in worker processes."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import replace
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import hlstudy as hl
+from hlstudy.models.crossed import GROUPED_MIN_RATERS, CrossedData, fit_crossed, profiled_deviance, solve
+
+
+def _unbalanced(n_raters: int, seed: int = 3):
+    rng = np.random.default_rng(seed)
+    a = np.repeat(np.arange(n_raters), 52)
+    b = np.tile(np.arange(52), n_raters)
+    keep = rng.random(len(a)) > 0.15  # raters with different numbers of ratings
+    a, b = a[keep], b[keep]
+    y = 70 + rng.normal(0, 12, n_raters)[a] + rng.normal(0, 5, 52)[b] + rng.normal(0, 18, len(a))
+    return y, np.column_stack([np.ones(len(a)), b % 2]), a, b
+
+
+def test_the_grouped_criterion_is_the_direct_one():
+    y, x, a, b = _unbalanced(GROUPED_MIN_RATERS + 50)
+    grouped = CrossedData.build(y, x, a, b)
+    direct = replace(grouped, rater_groups=None)
+    assert grouped.rater_groups is not None and len(grouped.rater_groups.counts) > 5
+    for theta in ([0.7, 0.3], [0.05, 1.2], [2.0, 0.01]):
+        s, r = solve(grouped, np.array(theta)), solve(direct, np.array(theta))
+        assert s.logdet_random == pytest.approx(r.logdet_random, rel=1e-12)
+        assert s.pwrss == pytest.approx(r.pwrss, rel=1e-12)
+        assert s.beta == pytest.approx(r.beta, rel=1e-9, abs=1e-9)
+        assert s.rx_inv == pytest.approx(r.rx_inv, rel=1e-10)
+        assert s.b_a == pytest.approx(r.b_a, rel=1e-9, abs=1e-9)
+        assert profiled_deviance(grouped, np.array(theta)) == pytest.approx(profiled_deviance(direct, np.array(theta)),
+                                                                           rel=1e-13)
+
+
+def test_a_large_fit_agrees_with_the_direct_engine():
+    y, x, a, b = _unbalanced(400)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        fast = fit_crossed(y, x, a, b, ["i", "c"])
+    assert fast.data.rater_groups is not None
+    direct = replace(fast.data, rater_groups=None)
+    assert fast.criterion == pytest.approx(profiled_deviance(direct, fast.theta), rel=1e-12)
+    # the optimum: no direction of theta lowers the direct criterion
+    for step in (np.array([1e-4, 0]), np.array([0, 1e-4])):
+        assert profiled_deviance(direct, fast.theta + step) >= fast.criterion - 1e-8
+        assert profiled_deviance(direct, fast.theta - step) >= fast.criterion - 1e-8
+
+
+def test_the_stacked_em_is_scikit_learns_on_a_real_stroke(monkeypatch):
+    from sklearn.mixture import GaussianMixture
+
+    import hlstudy.learning as learning
+    from hlstudy.learning.gmr import REG_COVAR, TOL, expectation_maximisation, fit_mixture, time_binned_init
+
+    seen = []
+    monkeypatch.setattr(learning, "fit_mixture", lambda data, *a, **k: seen.append(data) or fit_mixture(data, *a, **k))
+    learning.learn_character(hl.load_demonstrations(characters=["S_Lowercase"]))
+    data = seen[0]
+    w, m, p = time_binned_init(data, 20)
+    ours = expectation_maximisation(data, w, m, p)
+    theirs = GaussianMixture(20, reg_covar=REG_COVAR, tol=TOL, max_iter=100, weights_init=w, means_init=m,
+                             precisions_init=p).fit(data)
+    assert ours.n_iter == theirs.n_iter_ and ours.converged == theirs.converged_
+    assert ours.means == pytest.approx(theirs.means_, abs=1e-8)
+    assert ours.covariances == pytest.approx(theirs.covariances_, abs=1e-8)
+    assert ours.weights == pytest.approx(theirs.weights_, abs=1e-10)
+
+
+def test_features_in_workers_are_the_serial_features():
+    from hlstudy.kinematics.features import feature_tables
+
+    demos = hl.load_demonstrations(characters=["Q_Uppercase", "a_lower", "B_upper"])
+    serial, parallel = feature_tables(demos), feature_tables(demos, jobs=2)
+    for one, other in zip(serial, parallel, strict=True):
+        assert one.to_csv() == other.to_csv()
+
+
+def test_link_in_workers_is_the_serial_link():
+    features = hl.trajectory_features(hl.load_generated())
+    ratings = hl.load_ratings()
+    names = ("ldlj", "n_strokes", "force_cv")
+    serial = hl.link_features(ratings, features, names=names, draws=100, ordbeta=False)
+    parallel = hl.link_features(ratings, features, names=names, draws=100, ordbeta=False, jobs=2)
+    pd.testing.assert_frame_equal(serial.table, parallel.table, check_exact=True)

@@ -1,8 +1,10 @@
 """Step 4 of the learner: a Gaussian mixture over ``[t, x, y, force, t_norm]`` per stroke
 and Gaussian mixture regression (GMR) of the last four on ``t``.
 
-EM is scikit-learn's ``GaussianMixture`` (full covariances, ``reg_covar`` = 1e-6 added to
-the diagonal, as the authors add 1e-6 I).  Where the authors start EM from K random data
+EM is scikit-learn's ``GaussianMixture`` algorithm (full covariances, ``reg_covar`` = 1e-6
+added to the diagonal, as the authors add 1e-6 I), written out in
+:func:`expectation_maximisation` with the components stacked (the same steps and stopping
+rule; scikit-learn itself runs the ``init="kmeans"`` option).  Where the authors start EM from K random data
 rows, unseeded, and always run 100 iterations, we start from a *time-binned*
 initialisation (Calinon's standard for trajectory GMMs): the training rows are cut into K
 equal spans of ``t`` and each span's mean and covariance start one component.  It is

@@ -1,0 +1,84 @@
+# ruff: noqa: E501 - each cell's text is one line, as it appears in the notebook
+"""Write the notebooks of this folder from the cells below (committed without outputs;
+`make test` executes them).  Edit a cell here, then run:  .venv/bin/python notebooks/build.py"""
+
+from pathlib import Path
+
+import nbformat
+from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+
+HERE = Path(__file__).resolve().parent
+
+def book(cells):
+    nb = new_notebook(cells=[new_markdown_cell(c[1]) if c[0] == "md" else new_code_cell(c[1]) for c in cells])
+    nb.metadata["kernelspec"] = {"display_name": "Python 3", "language": "python", "name": "python3"}
+    nb.metadata["language_info"] = {"name": "python"}
+    for i, c in enumerate(nb.cells):
+        c.id = f"cell-{i:02d}"  # fixed ids: regenerating a notebook changes no byte
+    return nb
+
+NB = {}
+NB["01_dataset_and_tables.ipynb"] = [
+("md", "# 1. The demonstration dataset and Tables I-II\n\nThe public dataset: 22 demonstrators, 52 character-case combinations, 3,142 trajectories of x, y, force and time at 40 Hz, and the 52 trajectories the GMM+GMR learner generated from them (100 Hz). `make data` (or `hlstudy data fetch`) puts it in `demonstrations/` and checks every SHA-256. The loaders find the project around this notebook."),
+("code", "%matplotlib inline\nimport hlstudy as hl\n\nprint(hl.verify_dataset().describe())\ndemos = hl.load_demonstrations()\ngenerated = hl.load_generated()\ndemos.head()"),
+("md", "One row per sample; a trajectory is `(char_id, participant, repetition)`."),
+("code", "n_traj = demos.groupby([\"char_id\", \"participant\", \"repetition\"], observed=True).ngroups\nassert n_traj == 3142\nn_traj, len(demos), len(generated)"),
+("md", "## Tables I and II, beside the paper's printed values"),
+("code", "summaries = hl.dataset_summaries(demos, generated)\nt1, t2 = hl.paper_comparisons(summaries).values()\nprint(f\"Table I: {t1['match'].sum()} of {len(t1)} match; Table II: {t2['match'].sum()} of {len(t2)} match\")\nt2[~t2[\"match\"]]"),
+("md", "The Table II values that do not match are the four standard deviations and the mean path length that the published files do not give (REFERENCES.md). The known data quirks are kept and reported:"),
+("code", "hl.find_time_quirks(demos)"),
+("md", "## Fig. 3: a recorded trajectory"),
+("code", "one = demos.query(\"char_id == 'B_Uppercase' and participant == 2 and repetition == 2\")\nhl.demonstration_figure(one, \"B (uppercase), participant 2, repetition 2\")"),
+]
+NB["02_ratings_models_boxplot.ipynb"] = [
+("md", "# 2. Ratings, the crossed mixed model and the boxplot\n\n**The ratings here are SIMULATED** (the study's rating files are not public): the committed cohort `ratings/simulated-paper` comes from the package's seeded simulator, calibrated to the paper's summary numbers. Every table and figure says so; the frames carry it (`ratings.attrs[\"hlstudy\"]`)."),
+("code", "%matplotlib inline\nimport hlstudy as hl\n\nratings = hl.load_ratings()\nprint(ratings.attrs[\"hlstudy\"])\nd = hl.describe_ratings(ratings)\n{\"n\": d.n, \"mean\": round(d.mean, 2), \"sd\": round(d.sd, 2), \"share above 50\": round(d.share_above_50, 3),\n \"rater means\": (round(d.rater_mean_min, 2), round(d.rater_mean_max, 2))}"),
+("code", "d.by_case"),
+("md", "## The crossed model: `score ~ case + (1 | rater) + (1 | character)`\n\nREML with Satterthwaite degrees of freedom (checked against lme4 / lmerTest in `tests/R/`). The columns are keyword arguments: `rater_key` is the rater (unique across cohorts), `char_id` the character."),
+("code", "model = hl.mixed_model(ratings, dv=\"score\", fixed=[\"case\"], groups=(\"rater_key\", \"char_id\"), reml=True)\nprint(model.summary())"),
+("code", "model.fixed"),
+("code", "model.variances"),
+("md", "Inter-rater reliability, laid out like pingouin's `intraclass_corr` (ICC(A,1) is Shrout & Fleiss's ICC(2,1)):"),
+("code", "hl.icc(ratings, targets=\"char_id\", raters=\"rater_key\", ratings=\"score\")"),
+("md", "## A bounded slider: the ordered beta model\n\nThe slider ends at 0 and 100; real sliders pile up there. The ordered beta model (glmmTMB's `ordbeta`, checked against it in `tests/R/`) models the piles and the values between, with the same crossed intercepts, and reports each term's average marginal effect in points. This simulated cohort has no rating at either end, so both cutpoints are left out, and said so:"),
+("code", "ordbeta = hl.mixed_model(ratings, dv=\"score\", fixed=[\"case\"], groups=(\"rater_key\", \"char_id\"), family=\"ordbeta\")\nprint(ordbeta.notes())\nordbeta.ame"),
+("md", "The Likert answers are ordinal: a cumulative link mixed model (`ordinal::clmm`), `answer ~ item + (1 | rater)`, for Table III's items:"),
+("code", "questionnaire = hl.load_questionnaires()\nlikert = hl.likert_model(questionnaire[questionnaire[\"table\"] == \"influencing_factors\"])\nlikert.items"),
+("md", "## Fig. 6"),
+("code", "ax = hl.boxplot(ratings)\nax.figure"),
+]
+NB["03_features_and_link.ipynb"] = [
+("md", "# 3. Trajectory features and their link to human-likeness\n\nSmoothness (LDLJ, SPARC), the two-thirds power law, force and speed features of every trajectory; then, for each feature, the crossed model `score ~ case + z(feature) + (1|rater) + (1|character)`. **The ratings are SIMULATED**, so the links below illustrate the method, not the study's finding."),
+("code", "%matplotlib inline\nimport hlstudy as hl\n\nhuman = hl.trajectory_features(hl.load_demonstrations())\ngen = hl.trajectory_features(hl.load_generated(), reference=human)  # + the distance to the humans' own\ngen[[\"char_id\", \"n_strokes\", \"ldlj\", \"sparc\", \"powerlaw_beta\", \"powerlaw_reason\", \"force_cv\", \"humanlike_distance\"]].head(10)"),
+("md", "Round letters have nearly constant curvature: the power-law fit is reported as not usable, with the reason, instead of a number."),
+("code", "gen.loc[gen[\"powerlaw_beta\"].isna(), [\"char_id\", \"powerlaw_reason\"]]"),
+("md", "Human handwriting follows the classic exponent (near -1/3):"),
+("code", "human[\"powerlaw_beta\"].describe()"),
+("code", "result = hl.link_features(hl.load_ratings(), gen, draws=500)\nresult.table[[\"n_characters\", \"estimate\", \"ci95_low\", \"ci95_high\", \"p\", \"p_fdr\", \"spearman_rho\"]].sort_values(\"p\")"),
+("code", "result.multi"),
+("code", "ax = hl.forest_plot(result.table, simulated=result.simulated)\nax.figure"),
+]
+NB["04_adding_a_cohort.ipynb"] = [
+("md", "# 4. Adding a cohort: from a rating export to the analyses of both cohorts\n\nA new lab sends a wide export (one row per rater, one column per character, slider 0-100). Here we make such a file from a small seeded model (so it is added with `simulated=True` and flagged SIMULATED), add it to a scratch copy of the project, and rerun the analyses with both cohorts."),
+("code", "%matplotlib inline\nimport shutil\nimport tempfile\nfrom pathlib import Path\n\nimport numpy as np\nimport pandas as pd\n\nimport hlstudy as hl\n\nrepository = hl.project()  # the project around this notebook\nscratch = Path(tempfile.mkdtemp()) / \"project\"\nfor folder in (\"ratings\", \"questionnaires\"):\n    shutil.copytree(repository.root / folder, scratch / folder)\nscratch"),
+("md", "The export, as a lab would send it (semicolon-separated, slider 0-100, 12 raters):"),
+("code", "rng = np.random.default_rng(7)\ncharacters = hl.load_ratings()[\"char_id\"].cat.categories\nscores = (72 + rng.normal(0, 8, (12, 1)) + rng.normal(0, 5, (1, len(characters)))\n          + rng.normal(0, 15, (12, len(characters)))).clip(0, 100).round(1)\nwide = pd.DataFrame(scores, columns=characters).rename_axis(\"char_id\", axis=1)\nwide.insert(0, \"rater\", [f\"B{i:02d}\" for i in range(1, 13)])\nexport = scratch.parent / \"lab-b-export.csv\"\nwide.to_csv(export, sep=\";\", index=False)\nprint(export.read_text()[:300])"),
+("code", "report = hl.add_cohort(scratch, export, \"lab-b\", 0, 100, simulated=True, lab=\"second lab (simulated)\")\nprint(report.describe())"),
+("md", "Both cohorts together: the rating model gains a cohort term (the cohorts' raters are distinct levels of the rater factor, `rater_key` = `cohort/rater`)."),
+("code", "both = hl.load_ratings(project=scratch)\nprint(both.attrs[\"hlstudy\"], len(both))\nhl.fit_rating_model(both).fixed[[\"estimate\", \"se\", \"df\", \"p\"]]"),
+("code", "pd.DataFrame({cohort: {\"mean\": d.mean, \"sd\": d.sd, \"share above 50\": d.share_above_50}\n              for cohort, d in ((c, hl.describe_ratings(g)) for c, g in both.groupby(\"cohort\"))})"),
+("md", "The whole report on the updated project is one command: `hlstudy --root <project> report` (it analyses every cohort the same way and says which it used)."),
+]
+NB["05_learner.ipynb"] = [
+("md", "# 5. The GMM+GMR learner\n\nFrom the human demonstrations of one character to its 100 Hz robot trajectory: 200 arc-length samples per demonstration, the 21 most typical demonstrations, 10 with the modal stroke count, a K = 20 mixture per stroke and Gaussian mixture regression. `hlstudy learn --all` does all 52 (about 9 s on 2 cores)."),
+("code", "%matplotlib inline\nimport hlstudy as hl\n\nlearned = hl.learn_character(hl.load_demonstrations(characters=[\"E_Uppercase\"]))\nlearned.choices()"),
+("code", "learned.trajectory.head()"),
+("md", "Against the published trajectory of the same character:"),
+("code", "published = hl.load_generated(characters=[\"E_Uppercase\"])\nhl.compare_trajectory(learned.trajectory, published)"),
+("code", "hl.generated_figure(learned.tidy_trajectory(), learned.training_frame(), \"E (uppercase), retrained\", reference=published)"),
+("md", "The output in the published CSV format (robot-ready):"),
+("code", "print(learned.published_csv()[:300])"),
+]
+for name, cells in NB.items():
+    nbformat.write(book(cells), HERE / name)
+print(f"wrote {len(NB)} notebooks in {HERE}")

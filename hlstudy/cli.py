@@ -269,6 +269,23 @@ def cmd_likert(args: argparse.Namespace, paths: ProjectPaths) -> int:
     return 0
 
 
+def cmd_stimuli(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.data import load_generated
+    from hlstudy.parallel import default_jobs
+    from hlstudy.stimuli import stimulus_set
+
+    dataset = None if args.from_dir else _dataset(args, paths)
+    folder = _folder(args, paths, dataset, args.out or paths.root / "stimuli")
+    generated = load_generated(Path(args.from_dir) if args.from_dir else paths.generated)
+    files, legend_png, about = stimulus_set(generated, fmt=args.format, size_px=args.size, fps=args.fps,
+                                            jobs=default_jobs(), progress=sys.stderr.isatty())
+    written = [folder.write_bytes(f"{char}.{args.format}", data) for char, data in files.items()]
+    written.append(folder.write_bytes("legend.png", legend_png))
+    written.append(folder.write_json("stimuli.json", about))
+    print(f"wrote {len(files)} stimuli, the force legend and stimuli.json into {folder.path}")
+    return 0
+
+
 def cmd_power(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.data import load_generated
     from hlstudy.kinematics.features import FEATURE_DICTIONARY
@@ -683,6 +700,19 @@ def _trajectory_commands(c: _Commands) -> None:
                    help="folder of RL_*.csv files (default: the published set)")
     p.add_argument("--draws", type=positive_int, default=BOOTSTRAP_DRAWS,
                    help=f"bootstrap draws for the Spearman CI (default {BOOTSTRAP_DRAWS})")
+    from hlstudy.stimuli import DEFAULT_FPS, DEFAULT_SIZE_PX, FORMATS
+
+    p = c.add("stimuli", cmd_stimuli, "one animation per character of the robot drawing it, trace width and "
+              "opacity following the force (the raters' stimuli)", "hlstudy stimuli --out stimuli/ --format gif")
+    p.add_argument("--from", dest="from_dir", metavar="DIR", type=output_path,
+                   help="folder of trajectories in the published CSV format (default: the 52 published ones)")
+    p.add_argument("--format", choices=FORMATS, default="gif", help="gif (default, needs nothing more), mp4 or "
+                                                                    "webm (need ffmpeg)")
+    p.add_argument("--size", type=positive_int, default=DEFAULT_SIZE_PX, metavar="PX",
+                   help=f"square canvas in pixels (default {DEFAULT_SIZE_PX})")
+    p.add_argument("--fps", type=positive_int, default=DEFAULT_FPS, help=f"frames per second (default {DEFAULT_FPS})")
+    _add_output_options(p, default="ROOT/stimuli")
+    _add_dataset_option(p)
     defaults = LearnerConfig()
     p = c.add("learn", cmd_learn, "retrain the GMM+GMR learner: 100 Hz trajectories in the published CSV format",
               "hlstudy learn --all --out retrained/ && hlstudy tables --generated retrained/")

@@ -1,0 +1,252 @@
+"""Rating-study stimuli: one animation per character of a robot drawing its trajectory, as
+the paper's raters saw it (a simulated marker whose trace follows the applied force).
+
+- Time: the pen moves at the file's own clock (the published trajectories are 100 Hz);
+  frame k shows every sample up to t = k / fps, so an animation lasts its trajectory's
+  duration, and its last frame is the whole character (a still).
+- Pen lifts: a segment is drawn only where both of its samples touch the surface
+  (``contact``); a pen-up move is not drawn (the pen's position is shown as a grey dot).
+- Force: each segment's width and opacity grow linearly with its mean force over one range
+  shared by all characters (:data:`FORCE_WIDTH_PX`, :data:`FORCE_ALPHA`), so that a firmer
+  stroke looks darker and wider on every stimulus; ``legend`` draws the mapping.
+- One canvas and one scale (mm per pixel) for all characters, so their sizes compare.
+
+GIF is written with matplotlib's Pillow writer (no other program needed); MP4 and WebM
+with its ffmpeg writer, which needs an ``ffmpeg`` on the PATH.  The same input gives the
+same GIF bytes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+#: Segment width (pixels at the default size) at the lowest and highest force of the set.
+FORCE_WIDTH_PX = (1.0, 7.0)
+#: Segment opacity at the lowest and highest force of the set.
+FORCE_ALPHA = (0.35, 1.0)
+DEFAULT_FPS = 25
+DEFAULT_SIZE_PX = 480
+FORMATS = ("gif", "mp4", "webm")
+MARGIN_MM = 3.0
+
+
+@dataclass(frozen=True)
+class Canvas:
+    """The shared drawing area (mm) and force range (N) of a set of trajectories."""
+
+    xlim: tuple[float, float]
+    ylim: tuple[float, float]
+    force: tuple[float, float]
+
+    @classmethod
+    def of(cls, trajectories: pd.DataFrame) -> Canvas:
+        """A square canvas holding every trajectory, and the force range of pen-down samples.
+
+        >>> frame = pd.DataFrame({"x_mm": [0.0, 10.0], "y_mm": [0.0, 4.0], "force_n": [0.5, 1.5],
+        ...                       "contact": [True, True]})
+        >>> Canvas.of(frame)
+        Canvas(xlim=(-3.0, 13.0), ylim=(-6.0, 10.0), force=(0.5, 1.5))
+        """
+        x, y = trajectories["x_mm"].to_numpy(float), trajectories["y_mm"].to_numpy(float)
+        half = float(max(np.ptp(x), np.ptp(y))) / 2 + MARGIN_MM
+        cx, cy = float(x.max() + x.min()) / 2, float(y.max() + y.min()) / 2
+        down = trajectories["force_n"].to_numpy(float)[trajectories["contact"].to_numpy(bool)]
+        force = (float(down.min()), float(down.max())) if len(down) else (0.0, 1.0)
+        return cls((cx - half, cx + half), (cy - half, cy + half), force)
+
+    def style(self, force_n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(width in px at the default size, opacity) of segments with these mean forces.
+
+        >>> Canvas((0, 1), (0, 1), (1.0, 2.0)).style(np.array([1.0, 1.5, 2.0]))[0].tolist()
+        [1.0, 4.0, 7.0]
+        """
+        lo, hi = self.force
+        share = np.clip((np.asarray(force_n, dtype=float) - lo) / ((hi - lo) or 1.0), 0.0, 1.0)
+        width = FORCE_WIDTH_PX[0] + share * (FORCE_WIDTH_PX[1] - FORCE_WIDTH_PX[0])
+        alpha = FORCE_ALPHA[0] + share * (FORCE_ALPHA[1] - FORCE_ALPHA[0])
+        return width, alpha
+
+
+def frame_count(duration_s: float, fps: int) -> int:
+    """Frames of an animation of this duration: frame k at t = k / fps from t = 0 until the
+    first frame at or after the end, ceil(duration x fps) + 1.
+
+    >>> frame_count(2.76, 25), frame_count(2.0, 25)
+    (70, 51)
+    """
+    return int(np.ceil(duration_s * fps - 1e-9)) + 1
+
+
+def _segments(trajectory: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pen-down segments (n, 2, 2) in mm, their end times (s), mean forces (N), and all points."""
+    t = trajectory["t_s"].to_numpy(float)
+    t = t - t[0]
+    xy = trajectory[["x_mm", "y_mm"]].to_numpy(float)
+    force = trajectory["force_n"].to_numpy(float)
+    contact = trajectory["contact"].to_numpy(bool)
+    down = contact[:-1] & contact[1:]
+    segments = np.stack([xy[:-1], xy[1:]], axis=1)[down]
+    return segments, t[1:][down], ((force[:-1] + force[1:]) / 2)[down], np.column_stack([t, xy])
+
+
+def _figure(size_px: int, canvas: Canvas):
+    from matplotlib.figure import Figure
+
+    dpi = 100
+    fig = Figure(figsize=(size_px / dpi, size_px / dpi), dpi=dpi, facecolor="white")
+    ax = fig.add_axes((0, 0, 1, 1))
+    ax.set_xlim(*canvas.xlim)
+    ax.set_ylim(*canvas.ylim)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    return fig, ax
+
+
+def _collection(segments: np.ndarray, forces: np.ndarray, canvas: Canvas, size_px: int):
+    from matplotlib.collections import LineCollection
+
+    width, alpha = canvas.style(forces)
+    colours = np.zeros((len(segments), 4))
+    colours[:, 3] = alpha
+    # widths scale with the image so that a stimulus looks the same at any size
+    return LineCollection(list(segments), colors=colours, linewidths=width * size_px / DEFAULT_SIZE_PX * 0.72,
+                          capstyle="round", joinstyle="round")
+
+
+def still(trajectory: pd.DataFrame, canvas: Canvas, size_px: int = DEFAULT_SIZE_PX) -> np.ndarray:
+    """The whole character as one RGB image (what the animation's last frame shows).
+
+    >>> import hlstudy as hl
+    >>> g = hl.load_generated(characters=["L_Uppercase"])
+    >>> still(g, Canvas.of(g), 120).shape
+    (120, 120, 3)
+    """
+    fig, ax = _figure(size_px, canvas)
+    segments, _, forces, points = _segments(trajectory)
+    ax.add_collection(_collection(segments, forces, canvas, size_px))
+    ax.plot([points[-1, 1]], [points[-1, 2]], "o", color="0.55", markersize=3 * size_px / DEFAULT_SIZE_PX)
+    return _rgb(fig)
+
+
+def _rgb(fig) -> np.ndarray:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    agg = FigureCanvasAgg(fig)
+    agg.draw()
+    return np.asarray(agg.buffer_rgba())[:, :, :3].copy()
+
+
+def animate(trajectory: pd.DataFrame, path: str | Path, canvas: Canvas, *, fmt: str = "gif",
+            size_px: int = DEFAULT_SIZE_PX, fps: int = DEFAULT_FPS) -> Path:
+    """Write one stimulus (``fmt``: gif, mp4, webm) of ``trajectory`` (one character, the
+    published CSV's columns) and return its path.
+
+    >>> import tempfile, hlstudy as hl
+    >>> g = hl.load_generated(characters=["L_Uppercase"])
+    >>> out = animate(g, Path(tempfile.mkdtemp()) / "L.gif", Canvas.of(g), size_px=80, fps=10)
+    >>> from PIL import Image
+    >>> Image.open(out).n_frames == frame_count(float(g["t_s"].max() - g["t_s"].min()), 10)
+    True
+    """
+    from matplotlib import animation
+
+    if fmt not in FORMATS:
+        raise ValueError(f"unknown stimulus format {fmt!r}: choose one of {', '.join(FORMATS)}")
+    path = Path(path)
+    segments, ends, forces, points = _segments(trajectory)
+    duration = float(points[-1, 0])
+    n_frames = frame_count(duration, fps)
+    fig, ax = _figure(size_px, canvas)
+    lines = _collection(segments[:0], forces[:0], canvas, size_px)
+    ax.add_collection(lines)
+    (pen,) = ax.plot([], [], "o", color="0.55", markersize=3 * size_px / DEFAULT_SIZE_PX)
+
+    def draw(k: int):
+        now = min(k / fps, duration)
+        shown = ends <= now + 1e-9
+        width, alpha = canvas.style(forces[shown])
+        colours = np.zeros((int(shown.sum()), 4))
+        colours[:, 3] = alpha
+        lines.set_segments(list(segments[shown]))
+        lines.set_color(colours)
+        lines.set_linewidth(width * size_px / DEFAULT_SIZE_PX * 0.72)
+        i = int(np.searchsorted(points[:, 0], now + 1e-9, side="right")) - 1
+        pen.set_data([points[i, 1]], [points[i, 2]])
+        return lines, pen
+
+    if fmt == "gif":
+        writer = animation.PillowWriter(fps=fps)
+    else:
+        if not animation.writers.is_available("ffmpeg"):
+            raise RuntimeError(f"{fmt.upper()} stimuli need ffmpeg on the PATH (Debian: apt-get install ffmpeg); "
+                               "GIF needs nothing more: --format gif")
+        codec = "libx264" if fmt == "mp4" else "libvpx-vp9"
+        writer = animation.FFMpegWriter(fps=fps, codec=codec, extra_args=["-pix_fmt", "yuv420p"])
+    anim = animation.FuncAnimation(fig, draw, frames=n_frames, blit=False, repeat=False)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    anim.save(str(path), writer=writer, dpi=100)
+    return path
+
+
+def legend(canvas: Canvas, size_px: int = DEFAULT_SIZE_PX):
+    """A figure of the force mapping: segments at five forces across the set's range."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(size_px / 100, size_px / 200), dpi=100, facecolor="white")
+    ax = fig.add_axes((0.08, 0.3, 0.84, 0.55))
+    forces = np.linspace(*canvas.force, 5)
+    width, alpha = canvas.style(forces)
+    for i, (f, w, a) in enumerate(zip(forces, width, alpha, strict=True)):
+        ax.plot([i - 0.35, i + 0.35], [0, 0], color=(0, 0, 0, a), linewidth=w * 0.72, solid_capstyle="round")
+        ax.text(i, -0.6, f"{f:.2f} N", ha="center", va="top", fontsize=8)
+    ax.set_xlim(-0.6, 4.6)
+    ax.set_ylim(-1.2, 0.6)
+    ax.axis("off")
+    fig.suptitle("Trace width and opacity follow the applied force", fontsize=9)
+    return fig
+
+
+def stimulus_bytes(job: tuple[pd.DataFrame, Canvas, str, int, int]) -> bytes:
+    """The file of one stimulus as bytes (a job of :func:`hlstudy.parallel.map_in_order`:
+    (trajectory, canvas, format, size in px, fps))."""
+    import tempfile
+
+    trajectory, canvas, fmt, size_px, fps = job
+    with tempfile.TemporaryDirectory() as tmp:
+        return animate(trajectory, Path(tmp) / f"stimulus.{fmt}", canvas, fmt=fmt, size_px=size_px,
+                       fps=fps).read_bytes()
+
+
+def stimulus_set(generated: pd.DataFrame, *, fmt: str = "gif", size_px: int = DEFAULT_SIZE_PX,
+                 fps: int = DEFAULT_FPS, jobs: int = 1, progress: bool = False
+                 ) -> tuple[dict[str, bytes], bytes, dict]:
+    """Every character's stimulus (file bytes by character id), the legend (PNG bytes) and a
+    description (canvas, force mapping, frames and duration per character).
+
+    >>> import hlstudy as hl
+    >>> files, legend_png, about = stimulus_set(hl.load_generated(characters=["L_Uppercase"]), size_px=60, fps=5)
+    >>> list(files), about["characters"]["L_Uppercase"]["frames"], legend_png[:4] == b"\\x89PNG"
+    (['L_Uppercase'], 10, True)
+    """
+    import io
+
+    from hlstudy.parallel import map_in_order
+
+    canvas = Canvas.of(generated)
+    parts = [(str(c), part) for c, part in generated.groupby(generated["char_id"].astype(str), sort=False)]
+    blobs = map_in_order(stimulus_bytes, [(part, canvas, fmt, size_px, fps) for _, part in parts], jobs,
+                         "stimuli" if progress else None)
+    buffer = io.BytesIO()
+    legend(canvas, size_px).savefig(buffer, format="png", metadata={"Software": None})
+    about = {"format": fmt, "fps": fps, "size_px": size_px,
+             "canvas_mm": {"x": list(canvas.xlim), "y": list(canvas.ylim)},
+             "force_range_n": list(canvas.force), "width_px": list(FORCE_WIDTH_PX), "opacity": list(FORCE_ALPHA),
+             "mapping": "width and opacity linear in the segment's mean force over force_range_n",
+             "characters": {c: {"file": f"{c}.{fmt}", "duration_s": float(part["t_s"].max() - part["t_s"].min()),
+                                "frames": frame_count(float(part["t_s"].max() - part["t_s"].min()), fps)}
+                            for c, part in parts}}
+    return {c: b for (c, _), b in zip(parts, blobs, strict=True)}, buffer.getvalue(), about

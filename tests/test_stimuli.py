@@ -1,0 +1,86 @@
+"""`hlstudy stimuli`: one animation per character, real-time clock, force-styled trace,
+pen-up moves not drawn, a shared canvas, byte-identical GIFs (issue 17, first part)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import hlstudy as hl
+from hlstudy.stimuli import Canvas, animate, frame_count, still
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def generated():
+    return hl.load_generated(characters=["i_lower", "B_Uppercase"])
+
+
+def test_frames_follow_the_clock_and_the_last_is_the_still(generated, tmp_path):
+    canvas = Canvas.of(hl.load_generated())
+    b = generated[generated["char_id"] == "B_Uppercase"]
+    path = animate(b, tmp_path / "B.gif", canvas, size_px=160, fps=20)
+    image = Image.open(path)
+    duration = float(b["t_s"].max() - b["t_s"].min())
+    assert image.n_frames == frame_count(duration, 20) == int(np.ceil(duration * 20)) + 1
+    image.seek(image.n_frames - 1)
+    last = np.asarray(image.convert("RGB"))
+    assert np.array_equal(last, still(b, canvas, 160))
+    image.seek(image.n_frames // 2)
+    middle = np.asarray(image.convert("RGB"))
+    image.seek(0)
+    first = np.asarray(image.convert("RGB"))
+    dark = [int((frame.min(axis=2) < 128).sum()) for frame in (first, middle, last)]
+    assert dark[0] < 30 < dark[1] < dark[2]  # the trace grows from the pen's dot to the whole character
+    assert animate(b, tmp_path / "again.gif", canvas, size_px=160, fps=20).read_bytes() == path.read_bytes()
+
+
+def test_pen_up_moves_are_not_drawn(generated):
+    i = generated[generated["char_id"] == "I_Lowercase"].copy()
+    canvas = Canvas.of(i)
+    drawn = still(i, canvas, 200)
+    lifted = still(i.assign(contact=False), canvas, 200)
+    assert (drawn.min(axis=2) < 100).sum() > 50            # the strokes are drawn
+    assert (lifted.min(axis=2) < 100).sum() < 10           # with every sample up, only the pen's dot
+
+
+def test_force_sets_width_and_opacity_on_one_scale():
+    canvas = Canvas((0, 1), (0, 1), (0.5, 1.5))
+    width, alpha = canvas.style(np.array([0.5, 1.0, 1.5, 3.0]))
+    assert width.tolist() == [1.0, 4.0, 7.0, 7.0] and alpha[0] == pytest.approx(0.35) and alpha[-1] == 1.0
+
+
+def test_video_formats_need_ffmpeg_and_say_so(generated, tmp_path, monkeypatch):
+    from matplotlib import animation
+
+    monkeypatch.setattr(animation.writers, "is_available", lambda name: False)
+    with pytest.raises(RuntimeError, match="need ffmpeg on the PATH"):
+        animate(generated[generated["char_id"] == "B_Uppercase"], tmp_path / "B.mp4", Canvas.of(generated),
+                fmt="mp4")
+
+
+def test_stimuli_command_from_a_folder_of_trajectories(tmp_path, capsys, dataset_dir):
+    from hlstudy.cli import main
+
+    source = tmp_path / "trajectories"
+    source.mkdir()
+    for name in ("RL_I_Lowercase.csv", "RL_B_Uppercase.csv"):
+        shutil.copy(dataset_dir / "generated" / name, source / name)
+    out = tmp_path / "stimuli"
+    assert main(["--root", str(REPO), "stimuli", "--from", str(source), "--out", str(out), "--size", "96",
+                 "--fps", "10"]) == 0
+    assert "wrote 2 stimuli" in capsys.readouterr().out
+    about = json.loads((out / "stimuli.json").read_text())
+    assert sorted(about["characters"]) == ["B_Uppercase", "I_Lowercase"] and about["fps"] == 10
+    for entry in about["characters"].values():
+        assert Image.open(out / entry["file"]).n_frames == entry["frames"]
+    assert Image.open(out / "legend.png").size[0] == 96
+    manifest = json.loads((out / ".hlstudy-outputs.json").read_text())
+    assert {"B_Uppercase.gif", "I_Lowercase.gif", "legend.png", "stimuli.json"} <= set(manifest["files"])
+    assert main(["--root", str(REPO), "stimuli", "--from", str(tmp_path / "nowhere"), "--out", str(out)]) == 2

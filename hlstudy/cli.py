@@ -247,21 +247,16 @@ def cmd_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
 
 
 def cmd_likert(args: argparse.Namespace, paths: ProjectPaths) -> int:
-    from hlstudy.cohorts.describe import MODEL_TABLES, codebook_of
-    from hlstudy.models import likert_model
+    from hlstudy.cohorts.describe import MODEL_TABLES, questionnaire_model
 
     study = _study(args, paths)
     likert = study.likert
     if not len(likert):
         raise HlstudyError(f"no questionnaire answers in {', '.join(study.cohorts)}: nothing to model")
     table = MODEL_TABLES[args.table]
-    rows = likert if table is None else likert[likert["table"] == table]
-    if rows.empty:
+    if table is not None and not (likert["table"] == table).any():
         raise HlstudyError(f"no answers to the items of Table {args.table} in {', '.join(study.cohorts)}")
-    order = [c for c, item in (study.codebook or codebook_of(likert)).items() if item.kind == "likert"]
-    rows = rows.assign(rater_key=rows["cohort"].astype(str) + "/" + rows["rater"].astype(str))
-    model = likert_model(rows, answer="score", item="item", rater="rater_key",
-                         items=[i for i in order if i in set(rows["item"])], nagq=args.nagq)
+    model = questionnaire_model(likert, args.table, study.codebook or None, nagq=args.nagq)
     if args.json:
         _print_json({"table": args.table, **model.as_dict()})
     else:

@@ -180,11 +180,31 @@ def codebook_of(likert: pd.DataFrame) -> dict[str, Item]:
 MODEL_TABLES = {"III": "influencing_factors", "IV": "collaboration", "all": None}
 
 
+def questionnaire_model(likert: pd.DataFrame, table: str = "all", codebook: dict[str, Item] | None = None, *,
+                        nagq: int = 1) -> LikertModel:
+    """``answer ~ item + (1 | rater)`` (:func:`hlstudy.likert_model`) for one set of items:
+    ``table`` ``III`` (influencing factors), ``IV`` (collaboration) or ``all``.  The reference
+    item is the set's first in codebook order; raters of different cohorts are different
+    raters.
+
+    >>> import hlstudy as hl
+    >>> questionnaire_model(hl.load_questionnaires(), "IV").reference
+    'q_prefer_humanlike'
+    """
+    codebook = codebook if codebook is not None else codebook_of(likert)
+    order = [c for c, it in codebook.items() if it.kind == "likert"]
+    rows = likert if MODEL_TABLES[table] is None else likert[likert["table"] == MODEL_TABLES[table]]
+    rows = rows.assign(rater_key=rows["cohort"].astype(str) + "/" + rows["rater"].astype(str)
+                       if "cohort" in rows else rows["rater"].astype(str))
+    present = set(rows["item"])
+    return likert_model(rows, answer="score", item="item", rater="rater_key",
+                        items=[i for i in order if i in present], nagq=nagq)
+
+
 def questionnaire_models(likert: pd.DataFrame, codebook: dict[str, Item] | None = None, *,
                          nagq: int = 1) -> dict[str, LikertModel]:
-    """``answer ~ item + (1 | rater)`` (:func:`hlstudy.likert_model`) for Table III's items,
-    Table IV's and all eight, keyed ``III``, ``IV``, ``all``; the reference item is each
-    set's first in codebook order, and raters of different cohorts are different raters.
+    """:func:`questionnaire_model` for Table III's items, Table IV's and all eight, keyed
+    ``III``, ``IV``, ``all`` (a set with fewer than two items is left out).
 
     >>> import hlstudy as hl
     >>> models = questionnaire_models(hl.load_questionnaires())
@@ -192,16 +212,8 @@ def questionnaire_models(likert: pd.DataFrame, codebook: dict[str, Item] | None 
     (['III', 'IV', 'all'], 'q_prefer_humanlike')
     """
     codebook = codebook if codebook is not None else codebook_of(likert)
-    order = [c for c, it in codebook.items() if it.kind == "likert"]
-    data = likert.assign(rater_key=likert["cohort"].astype(str) + "/" + likert["rater"].astype(str)
-                         if "cohort" in likert else likert["rater"].astype(str))
-    out = {}
-    for name, table in MODEL_TABLES.items():
-        rows = data if table is None else data[data["table"] == table]
-        if rows["item"].nunique() >= 2:
-            out[name] = likert_model(rows, answer="score", item="item", rater="rater_key",
-                                     items=[i for i in order if i in set(rows["item"])], nagq=nagq)
-    return out
+    return {name: questionnaire_model(likert, name, codebook, nagq=nagq) for name, table in MODEL_TABLES.items()
+            if (likert if table is None else likert[likert["table"] == table])["item"].nunique() >= 2}
 
 
 def describe_questionnaire(likert: pd.DataFrame, codebook: dict[str, Item] | None = None, *,

@@ -60,11 +60,10 @@ def simulation_study(n_cohorts: int = 200, seed: int = SEED) -> tuple[pd.DataFra
     runs = pd.DataFrame(rows)
     runs["error"] = runs["estimate"] - runs["truth"]
     runs["covered"] = (runs["ci_low"] <= runs["truth"]) & (runs["truth"] <= runs["ci_high"])
+    runs["ci_width"] = runs["ci_high"] - runs["ci_low"]
     summary = runs.groupby("model", sort=False).agg(
         bias=("error", "mean"), rmse=("error", lambda e: float(np.sqrt(np.mean(e ** 2)))),
-        coverage=("covered", "mean"), mean_ci_width=("ci_high", "mean"))
-    summary["mean_ci_width"] = (runs["ci_high"] - runs["ci_low"]).groupby(runs["model"], sort=False).mean()
-    summary["true_ame_mean"] = runs.groupby("model", sort=False)["truth"].mean()
+        coverage=("covered", "mean"), mean_ci_width=("ci_width", "mean"), true_ame_mean=("truth", "mean"))
     summary["cohorts"] = n_cohorts
     return runs, summary
 

@@ -229,11 +229,12 @@ def _feature_row(task: tuple) -> dict:
         return {**row, "reason": "fewer than 5 characters or no variation"}
     z = standardise(values[usable]).rename("feature_z").rename_axis("char_id").reset_index()
     subset = ratings[ratings["char_id"].astype(str).isin(z["char_id"])]
-    model = fit_rating_model(attach_covariates(subset, z, source=name), ["case", "feature_z"], **columns)
+    data = attach_covariates(subset, z, source=name)
+    model = fit_rating_model(data, ["case", "feature_z"], **columns)
     fixed = model.fixed.loc["feature_z"]
     logit = model.logit_fixed.loc["feature_z"] if model.logit_model is not None else _NO_LOGIT
     rho, (rho_low, rho_high) = bootstrap_spearman(matrix[list(z["char_id"])], values[usable], draws, seed)
-    bounded = _ordbeta_effect(attach_covariates(subset, z, source=name), columns) if ordbeta else _NO_ORDBETA
+    bounded = _ordbeta_effect(data, columns) if ordbeta else _NO_ORDBETA
     return {**row, "estimate": fixed["estimate"], "se": fixed["se"], "df": fixed["df"],
             "ci95_low": fixed["ci_low"], "ci95_high": fixed["ci_high"], "p": fixed["p"],
             "p_z": fixed["p_z"], "estimate_logit": logit["estimate"], "ci95_low_logit": logit["ci_low"],

@@ -106,15 +106,20 @@ def _figure(size_px: int, canvas: Canvas):
     return fig, ax
 
 
+def _paint(forces: np.ndarray, canvas: Canvas, size_px: int) -> tuple[np.ndarray, np.ndarray]:
+    """(RGBA colours, line widths in points) of segments with these mean forces."""
+    width, alpha = canvas.style(forces)
+    colours = np.zeros((len(width), 4))
+    colours[:, 3] = alpha
+    # widths scale with the image so that a stimulus looks the same at any size
+    return colours, width * size_px / DEFAULT_SIZE_PX * 0.72
+
+
 def _collection(segments: np.ndarray, forces: np.ndarray, canvas: Canvas, size_px: int):
     from matplotlib.collections import LineCollection
 
-    width, alpha = canvas.style(forces)
-    colours = np.zeros((len(segments), 4))
-    colours[:, 3] = alpha
-    # widths scale with the image so that a stimulus looks the same at any size
-    return LineCollection(list(segments), colors=colours, linewidths=width * size_px / DEFAULT_SIZE_PX * 0.72,
-                          capstyle="round", joinstyle="round")
+    colours, widths = _paint(forces, canvas, size_px)
+    return LineCollection(list(segments), colors=colours, linewidths=widths, capstyle="round", joinstyle="round")
 
 
 def still(trajectory: pd.DataFrame, canvas: Canvas, size_px: int = DEFAULT_SIZE_PX) -> np.ndarray:
@@ -168,12 +173,10 @@ def animate(trajectory: pd.DataFrame, path: str | Path, canvas: Canvas, *, fmt: 
     def draw(k: int):
         now = min(k / fps, duration)
         shown = ends <= now + 1e-9
-        width, alpha = canvas.style(forces[shown])
-        colours = np.zeros((int(shown.sum()), 4))
-        colours[:, 3] = alpha
+        colours, widths = _paint(forces[shown], canvas, size_px)
         lines.set_segments(list(segments[shown]))
         lines.set_color(colours)
-        lines.set_linewidth(width * size_px / DEFAULT_SIZE_PX * 0.72)
+        lines.set_linewidth(widths)
         i = int(np.searchsorted(points[:, 0], now + 1e-9, side="right")) - 1
         pen.set_data([points[i, 1]], [points[i, 2]])
         return lines, pen

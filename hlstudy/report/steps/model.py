@@ -109,8 +109,7 @@ def model_tables(result: ModelResult, icc: dict | None) -> list[Table]:
             "t": values["t"].map("{:.2f}".format),
             "p (Satterthwaite)": values["p"].map("{:.3g}".format),
             "p (z)": values["p_z"].map("{:.3g}".format),
-            "95% CI": [f"[{lo:.2f}, {hi:.2f}]" for lo, hi in zip(values["ci95_low"], values["ci95_high"],
-                                                                 strict=True)],
+            "95% CI": [_interval(lo, hi) for lo, hi in zip(values["ci95_low"], values["ci95_high"], strict=True)],
         })
         tables.append(Table(name, f"Crossed mixed model of human-likeness, {scale} ({cohorts}).",
                             values, display.reset_index(drop=True), result.provenance.simulated, tuple(notes)))

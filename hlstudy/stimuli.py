@@ -11,9 +11,11 @@ the paper's raters saw it (a simulated marker whose trace follows the applied fo
   stroke looks darker and wider on every stimulus; ``legend`` draws the mapping.
 - One canvas and one scale (mm per pixel) for all characters, so their sizes compare.
 
-GIF is written with matplotlib's Pillow writer (no other program needed); MP4 and WebM
-with its ffmpeg writer, which needs an ``ffmpeg`` on the PATH.  The same input gives the
-same GIF bytes.
+GIF frames are rendered by matplotlib and written by Pillow (no other program needed), with
+no loop count, so that a browser plays each stimulus once and keeps its last frame; MP4 and
+WebM go through matplotlib's ffmpeg writer (``ffmpeg`` on the PATH, else the binary of the
+``imageio-ffmpeg`` wheel).  The same input gives the same GIF bytes and the same decoded
+video frames.
 """
 
 from __future__ import annotations
@@ -130,11 +132,9 @@ def still(trajectory: pd.DataFrame, canvas: Canvas, size_px: int = DEFAULT_SIZE_
     >>> still(g, Canvas.of(g), 120).shape
     (120, 120, 3)
     """
-    fig, ax = _figure(size_px, canvas)
-    segments, _, forces, points = _segments(trajectory)
-    ax.add_collection(_collection(segments, forces, canvas, size_px))
-    ax.plot([points[-1, 1]], [points[-1, 2]], "o", color="0.55", markersize=3 * size_px / DEFAULT_SIZE_PX)
-    return _rgb(fig)
+    drawing = _Drawing(trajectory, canvas, size_px)
+    drawing.at(drawing.duration)
+    return _rgb(drawing.fig)
 
 
 def _rgb(fig) -> np.ndarray:
@@ -145,10 +145,88 @@ def _rgb(fig) -> np.ndarray:
     return np.asarray(agg.buffer_rgba())[:, :, :3].copy()
 
 
+def ffmpeg_executable() -> str | None:
+    """The ffmpeg program the video writers use: ``ffmpeg`` on the PATH, else the binary of
+    the ``imageio-ffmpeg`` wheel (``pip install hlstudy[video]``), else None."""
+    import shutil
+
+    found = shutil.which("ffmpeg")
+    if found:
+        return found
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        return None
+    try:
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError:
+        return None
+
+
+class _Drawing:
+    """One character's figure, redrawn at time t: the segments ended by t and the pen."""
+
+    def __init__(self, trajectory: pd.DataFrame, canvas: Canvas, size_px: int) -> None:
+        self.segments, self.ends, self.forces, self.points = _segments(trajectory)
+        self.duration = float(self.points[-1, 0])
+        self.canvas, self.size_px = canvas, size_px
+        self.fig, ax = _figure(size_px, canvas)
+        self.lines = _collection(self.segments[:0], self.forces[:0], canvas, size_px)
+        ax.add_collection(self.lines)
+        (self.pen,) = ax.plot([], [], "o", color="0.55", markersize=3 * size_px / DEFAULT_SIZE_PX)
+
+    def at(self, t_s: float) -> None:
+        now = min(t_s, self.duration)
+        shown = self.ends <= now + 1e-9
+        colours, widths = _paint(self.forces[shown], self.canvas, self.size_px)
+        self.lines.set_segments(list(self.segments[shown]))
+        self.lines.set_color(colours)
+        self.lines.set_linewidth(widths)
+        i = int(np.searchsorted(self.points[:, 0], now + 1e-9, side="right")) - 1
+        self.pen.set_data([self.points[i, 1]], [self.points[i, 2]])
+
+
+def _write_gif(drawing: _Drawing, path: Path, n_frames: int, fps: int) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image
+
+    agg = FigureCanvasAgg(drawing.fig)
+    frames = []
+    for k in range(n_frames):
+        drawing.at(k / fps)
+        agg.draw()
+        # black ink over white and a grey pen: every pixel is grey, so 8-bit grey is exact
+        frames.append(Image.fromarray(np.asarray(agg.buffer_rgba())[:, :, 0].copy(), mode="L"))
+    # no loop count is written, so a browser plays the stimulus once and keeps its last frame
+    frames[0].save(path, format="GIF", save_all=True, append_images=frames[1:], duration=round(1000 / fps))
+
+
+def _write_video(drawing: _Drawing, path: Path, n_frames: int, fps: int, fmt: str) -> None:
+    import matplotlib
+    from matplotlib import animation
+
+    executable = ffmpeg_executable()
+    if executable is None:
+        raise RuntimeError(f"{fmt.upper()} stimuli need ffmpeg: on the PATH (Debian: apt-get install ffmpeg) or "
+                           "from the imageio-ffmpeg wheel (pip install 'hlstudy[video]'); GIF needs nothing more: "
+                           "--format gif")
+    codec = ["-c:v", "libx264", "-crf", "18", "-preset", "medium"] if fmt == "mp4" else \
+        ["-c:v", "libvpx-vp9", "-crf", "24", "-b:v", "0", "-row-mt", "0"]
+    # one thread and bit-exact muxing: the same input gives the same decoded frames (and bytes)
+    extra = [*codec, "-pix_fmt", "yuv420p", "-threads", "1", "-map_metadata", "-1", "-fflags", "+bitexact",
+             "-flags:v", "+bitexact"]
+    with matplotlib.rc_context({"animation.ffmpeg_path": executable}):
+        writer = animation.FFMpegWriter(fps=fps, extra_args=extra)
+        with writer.saving(drawing.fig, str(path), dpi=100):
+            for k in range(n_frames):
+                drawing.at(k / fps)
+                writer.grab_frame()
+
+
 def animate(trajectory: pd.DataFrame, path: str | Path, canvas: Canvas, *, fmt: str = "gif",
             size_px: int = DEFAULT_SIZE_PX, fps: int = DEFAULT_FPS) -> Path:
     """Write one stimulus (``fmt``: gif, mp4, webm) of ``trajectory`` (one character, the
-    published CSV's columns) and return its path.
+    published CSV's columns) and return its path.  A GIF plays once (no loop count).
 
     >>> import tempfile, hlstudy as hl
     >>> g = hl.load_generated(characters=["L_Uppercase"])
@@ -157,41 +235,19 @@ def animate(trajectory: pd.DataFrame, path: str | Path, canvas: Canvas, *, fmt: 
     >>> Image.open(out).n_frames == frame_count(float(g["t_s"].max() - g["t_s"].min()), 10)
     True
     """
-    from matplotlib import animation
-
     if fmt not in FORMATS:
         raise ValueError(f"unknown stimulus format {fmt!r}: choose one of {', '.join(FORMATS)}")
+    if fmt != "gif" and size_px % 2:
+        raise ValueError(f"{fmt.upper()} needs an even size (its colour planes are half the size): --size "
+                         f"{size_px + 1}")
     path = Path(path)
-    segments, ends, forces, points = _segments(trajectory)
-    duration = float(points[-1, 0])
-    n_frames = frame_count(duration, fps)
-    fig, ax = _figure(size_px, canvas)
-    lines = _collection(segments[:0], forces[:0], canvas, size_px)
-    ax.add_collection(lines)
-    (pen,) = ax.plot([], [], "o", color="0.55", markersize=3 * size_px / DEFAULT_SIZE_PX)
-
-    def draw(k: int):
-        now = min(k / fps, duration)
-        shown = ends <= now + 1e-9
-        colours, widths = _paint(forces[shown], canvas, size_px)
-        lines.set_segments(list(segments[shown]))
-        lines.set_color(colours)
-        lines.set_linewidth(widths)
-        i = int(np.searchsorted(points[:, 0], now + 1e-9, side="right")) - 1
-        pen.set_data([points[i, 1]], [points[i, 2]])
-        return lines, pen
-
-    if fmt == "gif":
-        writer = animation.PillowWriter(fps=fps)
-    else:
-        if not animation.writers.is_available("ffmpeg"):
-            raise RuntimeError(f"{fmt.upper()} stimuli need ffmpeg on the PATH (Debian: apt-get install ffmpeg); "
-                               "GIF needs nothing more: --format gif")
-        codec = "libx264" if fmt == "mp4" else "libvpx-vp9"
-        writer = animation.FFMpegWriter(fps=fps, codec=codec, extra_args=["-pix_fmt", "yuv420p"])
-    anim = animation.FuncAnimation(fig, draw, frames=n_frames, blit=False, repeat=False)
+    drawing = _Drawing(trajectory, canvas, size_px)
+    n_frames = frame_count(drawing.duration, fps)
     path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(str(path), writer=writer, dpi=100)
+    if fmt == "gif":
+        _write_gif(drawing, path, n_frames, fps)
+    else:
+        _write_video(drawing, path, n_frames, fps, fmt)
     return path
 
 

@@ -56,13 +56,53 @@ def test_force_sets_width_and_opacity_on_one_scale():
     assert width.tolist() == [1.0, 4.0, 7.0, 7.0] and alpha[0] == pytest.approx(0.35) and alpha[-1] == 1.0
 
 
-def test_video_formats_need_ffmpeg_and_say_so(generated, tmp_path, monkeypatch):
-    from matplotlib import animation
+def test_a_gif_plays_once(generated, tmp_path):
+    path = animate(generated[generated["char_id"] == "I_Lowercase"], tmp_path / "i.gif", Canvas.of(generated),
+                   size_px=64, fps=10)
+    image = Image.open(path)
+    assert "loop" not in image.info and b"NETSCAPE2.0" not in path.read_bytes()  # no loop extension
+    assert image.info["duration"] == 100
 
-    monkeypatch.setattr(animation.writers, "is_available", lambda name: False)
-    with pytest.raises(RuntimeError, match="need ffmpeg on the PATH"):
-        animate(generated[generated["char_id"] == "B_Uppercase"], tmp_path / "B.mp4", Canvas.of(generated),
-                fmt="mp4")
+
+def test_video_formats_need_ffmpeg_and_say_so(generated, tmp_path, monkeypatch):
+    import hlstudy.stimuli as stimuli
+
+    monkeypatch.setattr(stimuli, "ffmpeg_executable", lambda: None)
+    b = generated[generated["char_id"] == "B_Uppercase"]
+    with pytest.raises(RuntimeError, match="need ffmpeg: on the PATH .* imageio-ffmpeg"):
+        animate(b, tmp_path / "B.mp4", Canvas.of(generated), fmt="mp4")
+    with pytest.raises(ValueError, match="even size"):
+        animate(b, tmp_path / "B.mp4", Canvas.of(generated), fmt="mp4", size_px=161)
+
+
+def _decoded(path: Path, size: int) -> np.ndarray:
+    import subprocess
+
+    from hlstudy.stimuli import ffmpeg_executable
+
+    raw = subprocess.run([ffmpeg_executable(), "-v", "error", "-i", str(path), "-f", "rawvideo", "-pix_fmt", "gray",
+                          "-"], capture_output=True, check=True).stdout
+    return np.frombuffer(raw, np.uint8).reshape(-1, size, size)
+
+
+@pytest.mark.parametrize("fmt", ["mp4", "webm"])
+def test_a_decoded_video_has_the_clock_s_frames_and_ends_on_the_still(generated, tmp_path, fmt):
+    from hlstudy.stimuli import ffmpeg_executable
+
+    if ffmpeg_executable() is None:  # the test extra installs imageio-ffmpeg, so CI runs this
+        pytest.skip("no ffmpeg and no imageio-ffmpeg")
+    canvas = Canvas.of(hl.load_generated())
+    b = generated[generated["char_id"] == "B_Uppercase"]
+    frames = _decoded(animate(b, tmp_path / f"B.{fmt}", canvas, fmt=fmt, size_px=160, fps=20), 160)
+    duration = float(b["t_s"].max() - b["t_s"].min())
+    assert len(frames) == frame_count(duration, 20) == int(np.ceil(duration * 20)) + 1
+    # lossy coding: the last frame is the still up to coding noise, and far from the frame before the end
+    reference = still(b, canvas, 160)[:, :, 0].astype(int)
+    error = np.abs(frames[-1].astype(int) - reference)
+    assert error.mean() < 0.5 and np.percentile(error, 99) <= 6
+    assert np.abs(frames[len(frames) // 2].astype(int) - reference).mean() > 5 * error.mean()
+    again = _decoded(animate(b, tmp_path / f"again.{fmt}", canvas, fmt=fmt, size_px=160, fps=20), 160)
+    assert np.array_equal(again, frames)
 
 
 def test_stimuli_command_from_a_folder_of_trajectories(tmp_path, capsys, dataset_dir):

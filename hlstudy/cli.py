@@ -281,6 +281,70 @@ def cmd_stimuli(args: argparse.Namespace, paths: ProjectPaths) -> int:
     return 0
 
 
+def cmd_experiment_build(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy import __version__
+    from hlstudy.cohorts.questionnaires import read_codebook
+    from hlstudy.errors import InputFileError
+    from hlstudy.experiment.build import (
+        Texts,
+        default_consent,
+        experiment_files,
+        questionnaire_pages,
+        unedited_placeholders,
+    )
+    from hlstudy.experiment.jspsych import jspsych_files
+    from hlstudy.experiment.stimulus_folder import read_stimulus_folder
+
+    codebook = read_codebook(Path(args.codebook) if args.codebook else paths.codebook)
+    if args.consent:
+        try:
+            consent = Path(args.consent).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputFileError(Path(args.consent), f"cannot read the consent text: {exc}") from None
+        if not consent.strip():
+            raise InputFileError(Path(args.consent), "the consent text is empty (start from `hlstudy experiment "
+                                                     "consent`)")
+    else:
+        consent = default_consent()
+    dataset = None if args.stimuli else _dataset(args, paths)
+    folder = _folder(args, paths, dataset, args.out or paths.root / "experiment")
+    jspsych = jspsych_files(source=Path(args.jspsych_from) if args.jspsych_from else None)
+    if args.stimuli:
+        stimuli, about = read_stimulus_folder(args.stimuli)
+    else:
+        from hlstudy.data import load_generated
+        from hlstudy.parallel import default_jobs
+        from hlstudy.stimuli import stimulus_set
+
+        by_character, legend_png, about = stimulus_set(load_generated(paths.generated), jobs=default_jobs(),
+                                                       progress=sys.stderr.isatty())
+        stimuli = {about["characters"][c]["file"]: data for c, data in by_character.items()}
+        stimuli["legend.png"] = legend_png
+    files = experiment_files(stimuli, about, codebook, jspsych, texts=Texts(consent=consent),
+                             practice=args.practice, name=args.name, version=__version__)
+    for name, data in files.items():
+        folder.write_bytes(name, data)
+    n_characters = len(about["characters"])
+    print(f"wrote the experiment into {folder.path}: {n_characters} characters ({about['format'].upper()}), "
+          f"{args.practice} practice trial(s), {sum(len(p['items']) for p in questionnaire_pages(codebook))} "
+          "questionnaire items, jsPsych from the npm registry (pinned, integrity checked)")
+    print(f"open {folder.path / 'index.html'}?participant=P01 or host the folder (HOW-TO-RUN.md); read the data "
+          f"with: hlstudy cohort add DATA --format jspsych --name NEW-COHORT --raw-min 0 --raw-max 100")
+    left = unedited_placeholders(consent)
+    if left:
+        print(f"note: the consent text still has {len(left)} template placeholder(s) such as {left[0]}: copy "
+              "hlstudy's template (hlstudy experiment consent > consent.html), edit it, and build with "
+              "--consent consent.html", file=sys.stderr)
+    return 0
+
+
+def cmd_experiment_consent(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.experiment.build import default_consent
+
+    sys.stdout.write(default_consent())
+    return 0
+
+
 def cmd_power(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.data import load_generated
     from hlstudy.kinematics.features import FEATURE_DICTIONARY
@@ -423,6 +487,16 @@ def _whole(text: str, minimum: int, maximum: int) -> int:
     if not minimum <= value <= maximum:
         raise argparse.ArgumentTypeError(f"must be between {minimum} and {maximum}, got {value}")
     return value
+
+
+def file_name_part(text: str) -> str:
+    """argparse type: a name that can start a file name (letters, digits, . _ -; up to 64)."""
+    from hlstudy.cohorts.folders import NAME_PATTERN
+
+    if not NAME_PATTERN.match(text):
+        raise argparse.ArgumentTypeError(f"{text[:40]!r}: use 1-64 letters, digits, '.', '_' or '-', starting "
+                                         "with a letter or digit")
+    return text
 
 
 def positive_int(text: str) -> int:
@@ -728,6 +802,34 @@ def _trajectory_commands(c: _Commands) -> None:
     _add_dataset_option(p)
 
 
+def _experiment_commands(c: _Commands) -> None:
+    from hlstudy.experiment.build import DEFAULT_NAME, DEFAULT_PRACTICE
+
+    experiment = c.group("experiment", "build the browser rating experiment for a new cohort",
+                         "Build the browser rating experiment (jsPsych 8) whose data `hlstudy cohort add` reads.",
+                         "hlstudy experiment build --stimuli stimuli/ --out experiment/")
+    p = c.add("build", cmd_experiment_build, "write a self-contained jsPsych 8 experiment folder: consent, "
+              "instructions, practice, every character once in a per-participant order with the paper's slider, "
+              "then the codebook's Likert items", "hlstudy experiment build --stimuli stimuli/ --out experiment/ "
+              "--consent consent.html", experiment)
+    p.add_argument("--stimuli", metavar="DIR", type=output_path,
+                   help="a folder written by `hlstudy stimuli` (default: make GIFs of the 52 published trajectories)")
+    p.add_argument("--codebook", metavar="FILE", type=output_path,
+                   help="questionnaire codebook with prompts and answer labels (default: questionnaires/codebook.toml)")
+    p.add_argument("--consent", metavar="FILE", type=output_path,
+                   help="information and consent text (HTML; start from `hlstudy experiment consent`)")
+    p.add_argument("--practice", type=non_negative_int, default=DEFAULT_PRACTICE, metavar="N",
+                   help=f"familiarisation trials before the ratings (default {DEFAULT_PRACTICE}; not analysed)")
+    p.add_argument("--name", default=DEFAULT_NAME, type=file_name_part,
+                   help=f"experiment name, the start of each data file's name (default {DEFAULT_NAME})")
+    p.add_argument("--jspsych-from", metavar="DIR", type=output_path,
+                   help="folder with the pinned jsPsych .tgz files (default: the npm registry, then a cache)")
+    _add_output_options(p, default="ROOT/experiment")
+    _add_dataset_option(p)
+    c.add("consent", cmd_experiment_consent, "print the information and consent template to edit",
+          "hlstudy experiment consent > consent.html", experiment)
+
+
 def _output_commands(c: _Commands) -> None:
     from hlstudy.paper import FIG3_PARTICIPANT, FIG3_REPETITION
 
@@ -763,7 +865,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show the traceback of an unexpected error "
                                                              "(also HLSTUDY_DEBUG=1)")
     commands = _Commands(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"))
-    for add_group in (_data_commands, _cohort_commands, _model_commands, _trajectory_commands, _output_commands):
+    for add_group in (_data_commands, _cohort_commands, _model_commands, _trajectory_commands,
+                      _experiment_commands, _output_commands):
         add_group(commands)
     return parser
 

@@ -79,6 +79,19 @@ def test_normalisation_bounds_monotone_midpoint(values, lo, width):
     assert normalise_slider([lo, (lo + hi) / 2, hi], lo, hi).scores.tolist() == pytest.approx([0, 50, 100])
 
 
+@given(st.integers(1, 10_000), st.data())
+def test_whole_slider_steps_give_the_correctly_rounded_score(span, data):
+    """A slider of whole steps 0..span: each score is the double nearest 100 * step / span
+    (so a 0-100 slider's values come back unchanged)."""
+    from fractions import Fraction
+
+    steps = data.draw(st.lists(st.integers(0, span), min_size=1, max_size=20))
+    scores = normalise_slider(steps, 0, span).scores
+    assert scores.tolist() == [float(Fraction(100 * k, span)) for k in steps]
+    if span == 100:
+        assert scores.tolist() == [float(k) for k in steps]
+
+
 def test_out_of_range_needs_clip():
     with pytest.raises(SliderRangeError, match="outside the slider range"):
         normalise_slider([0.5, 1.2], 0, 1)

@@ -48,7 +48,8 @@ def normalise_slider(raw: np.ndarray | list[float], raw_min: float, raw_max: flo
             f"{outside.size} value(s) outside the slider range [{raw_min}, {raw_max}], first "
             f"{plain(values[outside[0]])}; pass clip to clip them to the range", outside)
     clipped = np.clip(values, raw_min, raw_max)
-    # Divide first: (raw - min) / (max - min) <= 1 exactly in IEEE arithmetic, so scores
-    # never leave [0, 100] by a rounding ulp.
-    scores = 100.0 * ((clipped - raw_min) / (raw_max - raw_min))
+    # Multiply first: (raw - min) * 100 is exact for whole slider steps, so one correctly
+    # rounded division gives the score nearest to its true value (a 0-100 slider's 57 stays
+    # 57, not 57.00000000000001); the clip keeps a rounding ulp from leaving [0, 100].
+    scores = np.clip((clipped - raw_min) * 100.0 / (raw_max - raw_min), 0.0, 100.0)
     return NormalisedScores(scores=scores, n_clipped=int(outside.size))

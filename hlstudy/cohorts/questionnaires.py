@@ -9,8 +9,12 @@ to (``influencing_factors`` = the paper's Table III, ``collaboration`` = Table I
     table = "influencing_factors"
     scale = [1, 5]
     reversed = false
+    prompt = "The geometric positioning of the strokes influenced my judgement."
 
-Demographic items have ``kind = "numeric"`` or ``kind = "categorical"`` instead of a scale.
+``prompt`` (the statement shown to a rater; default: the label) and ``anchors`` (the answer
+labels from min to max; default: ``[defaults] anchors``) are what ``hlstudy experiment
+build`` puts on the questionnaire pages.  Demographic items have ``kind = "numeric"`` or
+``kind = "categorical"`` instead of a scale.
 A cohort's answers live in its folder, ``ratings/<cohort>/questionnaire.csv`` (one row per
 rater, a ``rater`` column and one column per codebook item answered), written by
 ``hlstudy cohort add`` from whatever export the answers came in (:func:`answers_to_responses`).
@@ -47,6 +51,13 @@ class Item:
     scale: tuple[int, int] | None
     reversed: bool = False
     kind: str = "likert"
+    prompt: str = ""
+    anchors: tuple[str, ...] = ()
+
+    @property
+    def statement(self) -> str:
+        """What a rater is asked: the prompt, else the label."""
+        return self.prompt or self.label
 
 
 def read_codebook(path: str | Path) -> dict[str, Item]:
@@ -59,9 +70,10 @@ def read_codebook(path: str | Path) -> dict[str, Item]:
     path = Path(path)
     try:
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise InputFileError(path, f"cannot read the codebook: {exc}") from None
     items: dict[str, Item] = {}
+    default_anchors = doc.get("defaults", {}).get("anchors", [])
     for column, entry in doc.get("items", {}).items():
         for key in ("label", "table"):
             if key not in entry:
@@ -72,10 +84,16 @@ def read_codebook(path: str | Path) -> dict[str, Item]:
             if not (isinstance(scale, list) and len(scale) == 2 and scale[0] < scale[1]):
                 raise InputFileError(path, f"item {column!r}: scale must be [min, max]")
             scale = (int(scale[0]), int(scale[1]))
+            anchors = entry.get("anchors", default_anchors)
+            if anchors and (not isinstance(anchors, list) or len(anchors) != scale[1] - scale[0] + 1
+                            or not all(isinstance(a, str) and a.strip() for a in anchors)):
+                raise InputFileError(path, f"item {column!r}: anchors must be {scale[1] - scale[0] + 1} texts, one "
+                                           f"per answer {scale[0]}..{scale[1]}")
         elif kind not in ("numeric", "categorical"):
             raise InputFileError(path, f"item {column!r}: kind must be likert, numeric or categorical")
         items[column] = Item(column, str(entry["label"]), str(entry["table"]), scale,
-                             bool(entry.get("reversed", False)), kind)
+                             bool(entry.get("reversed", False)), kind, str(entry.get("prompt", "")),
+                             tuple(anchors) if kind == "likert" else ())
     if not items:
         raise InputFileError(path, "the codebook defines no [items.*]")
     return items

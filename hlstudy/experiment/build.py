@@ -1,0 +1,246 @@
+"""Assemble the rating experiment: every file of the jsPsych 8 folder, as bytes.
+
+The folder (written by ``hlstudy experiment build``)::
+
+    index.html          the page (open it, or host the folder)
+    experiment.js       the procedure (consent, instructions, practice, ratings, questionnaire)
+    config.js           everything study-specific, as one JSON object (texts, characters, items)
+    experiment.css      layout
+    stimuli/            one animation per character and stimuli.json (from `hlstudy stimuli`)
+    jspsych/            jsPsych and its plugins at pinned versions, LICENSE.txt, versions.json
+    experiment.json     what was built: characters, practice, slider, items, versions
+    HOW-TO-RUN.md       running it locally or on JATOS, Pavlovia, Cognition.run; reading the data
+
+The procedure follows the paper's second study: information and consent, instructions, a
+familiarisation block (``phase: practice``, left out by ``cohort add``), every character once
+in the participant's own order (:func:`hlstudy.experiment.order.trial_order`, seeded by the
+participant id), each drawing played once with a slider from "original font" (left) to
+"human writing" (right) that must be moved before Continue, then the codebook's Likert
+items, one page per table, with the codebook's answer labels.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, replace
+from importlib import resources
+
+from hlstudy.characters import parse_character
+from hlstudy.cohorts.questionnaires import LIKERT_TABLES, Item
+from hlstudy.errors import HlstudyError
+from hlstudy.experiment.order import trial_order
+
+DEFAULT_PRACTICE = 2
+DEFAULT_NAME = "hlstudy-rating"
+#: The slider of the paper's raters: left "original font", right "human writing", 0-100.
+SLIDER = {"min": 0, "max": 100, "step": 1, "start": 50, "width_px": 500,
+          "labels": ["original font", "human writing"]}
+#: URL parameters that may carry the participant id, in this order (else JATOS' worker id,
+#: else a random code); the data always call it ``participant``.
+PARTICIPANT_PARAMETERS = ("participant", "PROLIFIC_PID", "workerId", "SONA_ID", "id")
+#: A seed of its own for choosing the familiarisation characters (the same for everyone).
+PRACTICE_SEED = "practice"
+PLACEHOLDER = "["
+
+PREAMBLES = {
+    "influencing_factors": "How much did each of the following influence your judgements of human-likeness?",
+    "collaboration": "How much do you agree with each statement about robots that move in a human-like way?",
+}
+
+
+def data_file_name(name: str, participant: str) -> str:
+    """The CSV a browser downloads for this participant (experiment.js names it the same way:
+    every character but letters, digits, ``.``, ``_`` and ``-`` becomes ``_``).
+
+    >>> data_file_name("hlstudy-rating", "Zoë 3")
+    'hlstudy-rating_Zo__3.csv'
+    """
+    import re
+
+    return f"{name}_{re.sub(r'[^A-Za-z0-9._-]', '_', participant)}.csv"
+
+
+class ExperimentError(HlstudyError):
+    """An experiment that cannot be built from these inputs."""
+
+
+@dataclass(frozen=True)
+class Texts:
+    """What the participant reads (HTML allowed); ``consent`` comes from the lab's template."""
+
+    consent: str
+    instructions: str = ""
+    question: str = "How human-like is this handwriting?"
+    practice_counter: str = "Practice {n} of {total}"
+    rating_counter: str = "Character {n} of {total}"
+    practice_done: str = ""
+    thanks: str = ("<p>Thank you for taking part. Your answers have been saved.</p>"
+                   "<p>You may close this window now.</p>")
+    declined: str = "<p>You chose not to take part; nothing was recorded. You may close this window now.</p>"
+    agree: str = "I agree"
+    decline: str = "I do not agree"
+    start_practice: str = "Start the practice"
+    start_rating: str = "Start"
+    continue_: str = field(default="Continue")
+
+    def as_config(self, n_practice: int, n_characters: int) -> dict[str, str]:
+        """The texts as config.js holds them, the defaults filled in for this design."""
+        instructions = self.instructions or (
+            "<p>In this study a simulated robot draws letters of the Latin alphabet with a marker. The trace is "
+            "thicker and darker where the robot presses harder.</p>"
+            "<p>Watch each drawing: judge both how the robot moves and the character it writes. Then rate it on the "
+            "scale below the drawing, from <em>original font</em> (left: like the typeface the robot was given) to "
+            "<em>human writing</em> (right: as if a person had written it). Move the slider to your rating and "
+            "click Continue. There are no right or wrong answers. Each drawing is played once.</p>"
+            + (f"<p>First, {n_practice} practice drawing{'s' if n_practice != 1 else ''} let you get used to the "
+               "scale; they are not analysed.</p>" if n_practice else ""))
+        practice_done = self.practice_done or (
+            f"<p>The practice is over. Now you will rate {n_characters} characters, one at a time, in random "
+            "order.</p>")
+        out = {k: v for k, v in self.__dict__.items() if k != "continue_"}
+        out.update(instructions=instructions, practice_done=practice_done, **{"continue": self.continue_})
+        return out
+
+
+def default_consent() -> str:
+    """The information and consent template (HTML) that a lab copies and edits."""
+    return resources.files("hlstudy.experiment").joinpath("templates/consent.html").read_text(encoding="utf-8")
+
+
+def _without_comments(html: str) -> str:
+    """HTML without its comments (the template's notes are for the lab, not the data)."""
+    import re
+
+    return re.sub(r"<!--.*?-->\s*", "", html, flags=re.S).strip()
+
+
+def unedited_placeholders(consent_html: str) -> list[str]:
+    """The ``[BRACKETED]`` parts of the template still in a consent text.
+
+    >>> unedited_placeholders("<p>Run by [name of the researcher] at Lab X</p>")
+    ['[name of the researcher]']
+    """
+    import re
+
+    return re.findall(r"\[[^\]\n]{2,80}\]", _without_comments(consent_html))
+
+
+def questionnaire_pages(codebook: dict[str, Item]) -> list[dict]:
+    """The Likert items, one page per table (the paper's Tables III and IV first), each item
+    with its statement and answer labels.
+
+    >>> from hlstudy.paths import ProjectPaths
+    >>> from hlstudy.cohorts.questionnaires import read_codebook
+    >>> pages = questionnaire_pages(read_codebook(ProjectPaths.discover().codebook))
+    >>> [(p["table"], len(p["items"])) for p in pages], pages[0]["items"][0]["anchors"][0]
+    ([('influencing_factors', 4), ('collaboration', 4)], 'Strongly disagree')
+    """
+    likert = [item for item in codebook.values() if item.kind == "likert"]
+    missing = [item.column for item in likert if not item.anchors]
+    if missing:
+        raise ExperimentError(f"the codebook's Likert items {', '.join(missing)} have no answer labels: add "
+                              'anchors = ["...", ...] to each, or one [defaults] anchors list')
+    tables = list(LIKERT_TABLES) + sorted({i.table for i in likert} - set(LIKERT_TABLES))
+    pages = []
+    for table in tables:
+        items = [i for i in likert if i.table == table]
+        if items:
+            pages.append({"table": table,
+                          "preamble": f"<p>{PREAMBLES.get(table, 'How much do you agree with each statement?')}</p>",
+                          "items": [{"item": i.column, "prompt": i.statement, "anchors": list(i.anchors),
+                                     "scale": list(i.scale)} for i in items]})
+    return pages
+
+
+def _template(name: str) -> bytes:
+    return resources.files("hlstudy.experiment").joinpath(f"templates/{name}").read_bytes()
+
+
+def _how_to_run(name: str, n_characters: int, n_practice: int) -> str:
+    return f"""# Running this experiment
+
+Built by hlstudy: {n_characters} characters, {n_practice} practice trial(s), jsPsych at the pinned
+versions in `jspsych/versions.json`.
+
+- **In the lab**: open `index.html?participant=P01` in a browser (or serve the folder:
+  `python -m http.server` and open `http://localhost:8000/?participant=P01`). At the end the browser
+  downloads `{name}_P01.csv`.
+- **JATOS**: import the folder as a study component (`index.html` as its HTML file); JATOS serves
+  `jatos.js`, and the data are stored with the study result. Give each participant
+  `?participant=ID` in the study link, or JATOS' worker id is used.
+- **Pavlovia**: push the folder to a Pavlovia project and add Pavlovia's jsPsych plugin
+  (`<script src="lib/jspsych-pavlovia-....js">` in `index.html`); the experiment then runs
+  its init and finish trials and Pavlovia stores the CSV.
+- **Cognition.run**: upload the files of `stimuli/`, paste `config.js` and then `experiment.js`
+  as the task code (set `"stimulus_folder": ""` in `config.js`); Cognition.run saves jsPsych's data.
+
+The order of the characters depends only on the participant id: the same id always gets
+the same order (`hlstudy.experiment.trial_order(id, characters)` gives it in Python).
+
+Read the data (one CSV per participant, or a JATOS export) with
+
+    hlstudy cohort add DATA --format jspsych --name NEW-COHORT --raw-min {SLIDER["min"]} --raw-max {SLIDER["max"]}
+
+Practice trials are left out, the slider value is the rating, the questionnaire's answers
+go into the cohort's questionnaire.csv. Edit the texts in `config.js` if needed; rebuilding
+will not overwrite a file you changed (unless `--overwrite`).
+"""
+
+
+def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str, Item], jspsych: dict[str, bytes],
+                     *, texts: Texts, practice: int = DEFAULT_PRACTICE, name: str = DEFAULT_NAME,
+                     version: str = "") -> dict[str, bytes]:
+    """Every file of the experiment folder (relative path -> bytes).
+
+    ``stimuli``: file name -> bytes, and ``about`` their description (``stimuli.json`` as
+    :func:`hlstudy.stimuli.stimulus_set` writes it); ``jspsych``: from
+    :func:`hlstudy.experiment.jspsych.jspsych_files`.  The same inputs give the same bytes.
+
+    >>> about = {"format": "gif", "size_px": 8, "fps": 5,
+    ...          "characters": {"A_Uppercase": {"file": "A_Uppercase.gif"}}}
+    >>> files = experiment_files({"A_Uppercase.gif": b"GIF89a"}, about, {}, {"jspsych.js": b""},
+    ...                          texts=Texts(consent="<p>ok</p>"), practice=0)
+    >>> sorted(files)[:4]
+    ['HOW-TO-RUN.md', 'config.js', 'experiment.css', 'experiment.js']
+    """
+    characters = [parse_character(c) for c in about.get("characters", {})]
+    if not characters:
+        raise ExperimentError("the stimulus set describes no character")
+    if not 0 <= practice <= len(characters):
+        raise ExperimentError(f"--practice {practice}: choose 0 to {len(characters)}")
+    for char in characters:
+        if about["characters"][char]["file"] not in stimuli:
+            raise ExperimentError(f"the stimulus of {char} ({about['characters'][char]['file']}) is missing")
+    chosen = trial_order(PRACTICE_SEED, characters)[:practice]
+    texts = replace(texts, consent=_without_comments(texts.consent))
+    pages = questionnaire_pages(codebook) if codebook else []
+    config = {
+        "name": name, "built_with": f"hlstudy {version}".strip(), "format": about["format"],
+        "size_px": int(about["size_px"]), "stimulus_folder": "stimuli/",
+        "stimuli": {c: {"file": about["characters"][c]["file"]} for c in characters},
+        "characters": characters, "practice": chosen, "slider": SLIDER,
+        "participant_parameters": list(PARTICIPANT_PARAMETERS), "file_prefix": f"{name}_",
+        "questionnaire": pages, "texts": texts.as_config(practice, len(characters)),
+    }
+    config_js = ("/* Written by `hlstudy experiment build`: the study's settings and texts (edit here). */\n"
+                 f"window.HLSTUDY_EXPERIMENT = {json.dumps(config, indent=1, ensure_ascii=False)};\n")
+    versions = json.loads(jspsych.get("versions.json", b"[]"))
+    jspsych_version = next((p["version"] for p in versions if p["name"] == "jspsych"), "")
+    described = {"name": name, "built_with": config["built_with"], "characters": characters, "practice": chosen,
+                 "slider": SLIDER, "stimuli": {k: about[k] for k in ("format", "size_px", "fps") if k in about},
+                 "questionnaire_items": [i["item"] for p in pages for i in p["items"]],
+                 "jspsych": versions, "order": "hlstudy.experiment.trial_order(participant, characters)",
+                 "read_with": f"hlstudy cohort add DATA --format jspsych --name NEW-COHORT --raw-min {SLIDER['min']} "
+                              f"--raw-max {SLIDER['max']}"}
+    files = {
+        "index.html": _template("index.html").replace(b"__JSPSYCH_VERSION__", jspsych_version.encode()),
+        "experiment.js": _template("experiment.js"),
+        "experiment.css": _template("experiment.css"),
+        "config.js": config_js.encode("utf-8"),
+        "experiment.json": (json.dumps(described, indent=2) + "\n").encode(),
+        "HOW-TO-RUN.md": _how_to_run(name, len(characters), practice).encode(),
+        "stimuli/stimuli.json": (json.dumps(about, indent=2) + "\n").encode(),
+    }
+    files.update({f"stimuli/{file}": data for file, data in stimuli.items()})
+    files.update({f"jspsych/{file}": data for file, data in jspsych.items()})
+    return dict(sorted(files.items()))

@@ -1,0 +1,189 @@
+/* The rating experiment written by `hlstudy experiment build`: consent, instructions,
+ * familiarisation trials, every character once in this participant's own order with a
+ * slider from "original font" to "human writing", then the questionnaire.  Everything
+ * study-specific (texts, characters, items) is in config.js; the data are jsPsych's CSV,
+ * read by `hlstudy cohort add` without a map file. */
+(function () {
+  "use strict";
+
+  var C = window.HLSTUDY_EXPERIMENT;
+  var query = new URLSearchParams(window.location.search);
+
+  /* The per-participant order: hlstudy/experiment/order.py, step for step (32-bit
+   * FNV-1a of the id's UTF-8 bytes, mulberry32, Fisher-Yates from the end). */
+  function participantSeed(text) {
+    var h = 0x811c9dc5;
+    var bytes = new TextEncoder().encode(text);
+    for (var i = 0; i < bytes.length; i++) {
+      h = Math.imul(h ^ bytes[i], 0x01000193) >>> 0;
+    }
+    return h >>> 0;
+  }
+
+  function mulberry32(seed) {
+    var state = seed >>> 0;
+    return function () {
+      state = (state + 0x6d2b79f5) >>> 0;
+      var t = state;
+      t = Math.imul(t ^ (t >>> 15), t | 1);
+      t ^= t + Math.imul(t ^ (t >>> 7), t | 61);
+      return ((t ^ (t >>> 14)) >>> 0) / 4294967296;
+    };
+  }
+
+  function trialOrder(participant, characters) {
+    var order = characters.slice();
+    var draw = mulberry32(participantSeed(participant));
+    for (var i = order.length - 1; i > 0; i--) {
+      var j = Math.floor(draw() * (i + 1));
+      var kept = order[i];
+      order[i] = order[j];
+      order[j] = kept;
+    }
+    return order;
+  }
+
+  function participantId() {
+    for (var k = 0; k < C.participant_parameters.length; k++) {
+      var value = query.get(C.participant_parameters[k]);
+      if (value) {
+        return { id: value, source: "url:" + C.participant_parameters[k] };
+      }
+    }
+    if (window.jatos && window.jatos.workerId) {
+      return { id: "jatos-" + window.jatos.workerId, source: "jatos" };
+    }
+    var bytes = new Uint8Array(5);
+    window.crypto.getRandomValues(bytes);
+    var hex = Array.prototype.map.call(bytes, function (b) { return ("0" + b.toString(16)).slice(-2); }).join("");
+    return { id: "P-" + hex, source: "random" };
+  }
+
+  function text(html) {
+    return '<div class="hlstudy-text">' + html + "</div>";
+  }
+
+  function run() {
+    var jsPsych = jsPsychModule.initJsPsych();
+    var who = participantId();
+    var order = trialOrder(who.id, C.characters);
+    var showing = 0;
+    var pavlovia = typeof window.jsPsychPavlovia !== "undefined";  /* the lab added Pavlovia's plugin */
+    jsPsych.data.addProperties({
+      participant: who.id,
+      participant_source: who.source,
+      experiment: C.name,
+      built_with: C.built_with,
+      slider_min: C.slider.min,
+      slider_max: C.slider.max
+    });
+
+    function stimulusHtml(character) {
+      showing += 1;
+      /* a new address per showing: the browser starts the drawing again from its first frame */
+      var src = C.stimulus_folder + C.stimuli[character].file + "?showing=" + showing;
+      var size = ' width="' + C.size_px + '" height="' + C.size_px + '"';
+      if (C.format === "gif") {
+        return '<img class="hlstudy-stimulus" src="' + src + '"' + size + ' alt="">';
+      }
+      return '<video class="hlstudy-stimulus" src="' + src + '"' + size + " autoplay muted playsinline></video>";
+    }
+
+    function ratingTrial(character, phase, position, count) {
+      var counter = (phase === "practice" ? C.texts.practice_counter : C.texts.rating_counter)
+        .replace("{n}", position).replace("{total}", count);
+      return {
+        type: jsPsychHtmlSliderResponse,
+        stimulus: function () { return stimulusHtml(character); },
+        labels: C.slider.labels,
+        min: C.slider.min,
+        max: C.slider.max,
+        step: C.slider.step,
+        slider_start: C.slider.start,
+        slider_width: C.slider.width_px,
+        require_movement: true,
+        button_label: C.texts.continue,
+        prompt: '<p class="hlstudy-question">' + C.texts.question + '</p><p class="hlstudy-phase">' + counter + "</p>",
+        data: { phase: phase, character: character, trial_order: position }
+      };
+    }
+
+    function save() {
+      var csv = jsPsych.data.get().csv();
+      if (window.jatos && typeof window.jatos.endStudy === "function") {
+        return window.jatos.endStudy(csv);  /* JATOS stores the CSV with the study result */
+      }
+      if (pavlovia) {
+        return null;  /* Pavlovia's finish trial, next, stores it */
+      }
+      jsPsych.data.get().localSave("csv", C.file_prefix + who.id.replace(/[^A-Za-z0-9._-]/g, "_") + ".csv");
+      return null;
+    }
+
+    var timeline = [];
+    if (pavlovia) {
+      timeline.push({ type: window.jsPsychPavlovia, command: "init", data: { phase: "host" } });
+    }
+    timeline.push({
+      type: jsPsychHtmlButtonResponse,
+      stimulus: text(C.texts.consent),
+      choices: [C.texts.agree, C.texts.decline],
+      data: { phase: "consent" },
+      on_finish: function (data) {
+        if (data.response !== 0) {
+          jsPsych.abortExperiment(text(C.texts.declined));  /* nothing is saved without consent */
+        }
+      }
+    });
+    timeline.push({
+      type: jsPsychHtmlButtonResponse,
+      stimulus: text(C.texts.instructions),
+      choices: [C.practice.length ? C.texts.start_practice : C.texts.start_rating],
+      data: { phase: "instructions" }
+    });
+    if (C.practice.length) {
+      C.practice.forEach(function (character, k) {
+        timeline.push(ratingTrial(character, "practice", k + 1, C.practice.length));
+      });
+      timeline.push({
+        type: jsPsychHtmlButtonResponse,
+        stimulus: text(C.texts.practice_done),
+        choices: [C.texts.start_rating],
+        data: { phase: "instructions" }
+      });
+    }
+    order.forEach(function (character, k) {
+      timeline.push(ratingTrial(character, "rating", k + 1, order.length));
+    });
+    C.questionnaire.forEach(function (page) {
+      timeline.push({
+        type: jsPsychSurveyLikert,
+        preamble: text(page.preamble),
+        questions: page.items.map(function (item) {
+          return { prompt: item.prompt, labels: item.anchors, name: item.item, required: true };
+        }),
+        button_label: C.texts.continue,
+        data: { phase: "questionnaire", table: page.table }
+      });
+    });
+    if (pavlovia) {
+      timeline.push({ type: window.jsPsychPavlovia, command: "finish", participantId: who.id,
+                      data: { phase: "host" } });
+    }
+    timeline.push({
+      type: jsPsychHtmlButtonResponse,
+      on_start: save,
+      stimulus: text(C.texts.thanks),
+      choices: [],
+      data: { phase: "end" }
+    });
+    jsPsych.run(timeline);
+  }
+
+  window.hlstudyTrialOrder = trialOrder;  /* for checking an order in the browser's console */
+  if (window.jatos && typeof window.jatos.onLoad === "function") {
+    window.jatos.onLoad(run);
+  } else {
+    run();
+  }
+})();

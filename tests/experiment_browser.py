@@ -1,0 +1,162 @@
+"""A scripted participant of the built rating experiment, in a real headless Chromium.
+
+Used by ``tests/test_experiment.py`` and ``docs/make_screenshots.py``.  The participant
+answers as a person would: clicks the buttons, moves each slider with the keyboard (Home,
+then one arrow press per step: exact positions, real input events) and ticks the Likert
+options; the browser then downloads the jsPsych CSV as it would for a lab.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import http.server
+import os
+import shutil
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from urllib.parse import urlparse
+
+CHROMIUM = os.environ.get("HLSTUDY_CHROMIUM", "/usr/bin/chromium")
+CHROMEDRIVER = os.environ.get("HLSTUDY_CHROMEDRIVER", "/usr/bin/chromedriver")
+
+
+def browser_missing() -> str | None:
+    """Why no browser test can run here (None if it can)."""
+    try:
+        import selenium  # noqa: F401
+    except ImportError:
+        return "selenium is not installed (pip install -e '.[test]')"
+    for program in (CHROMIUM, CHROMEDRIVER):
+        if not (Path(program).is_file() or shutil.which(program)):
+            return f"{program} is missing (Debian: apt-get install chromium chromium-driver)"
+    return None
+
+
+class _Quiet(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, *args) -> None:  # noqa: D102 - the test's output stays readable
+        pass
+
+
+@contextlib.contextmanager
+def serve(folder: Path) -> Iterator[str]:
+    """The folder on a loopback web server (as a host would serve it); yields its address."""
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(_Quiet, directory=str(folder)))
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{server.server_address[1]}"
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+@contextlib.contextmanager
+def chromium(downloads: Path, width: int = 1100, height: int = 1000):
+    """A headless Chromium that saves downloads into ``downloads`` without asking."""
+    from selenium import webdriver
+
+    downloads.mkdir(parents=True, exist_ok=True)
+    options = webdriver.ChromeOptions()
+    options.binary_location = CHROMIUM
+    for argument in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--disable-gpu",
+                     f"--window-size={width},{height}", "--hide-scrollbars"):
+        options.add_argument(argument)
+    options.add_experimental_option("prefs", {"download.default_directory": str(downloads),
+                                              "download.prompt_for_download": False})
+    driver = webdriver.Chrome(service=webdriver.ChromeService(executable_path=CHROMEDRIVER), options=options)
+    try:
+        driver.execute_cdp_cmd("Browser.setDownloadBehavior", {"behavior": "allow", "downloadPath": str(downloads)})
+        yield driver
+    finally:
+        driver.quit()
+
+
+def _click(driver, wait, text: str) -> None:
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support import expected_conditions as ec
+
+    wait.until(ec.element_to_be_clickable((By.XPATH, f"//button[normalize-space()={text!r}]"))).click()
+
+
+def _shown_character(driver) -> str:
+    from selenium.webdriver.common.by import By
+
+    src = driver.find_element(By.CSS_SELECTOR, ".hlstudy-stimulus").get_attribute("src")
+    return Path(urlparse(src).path).stem
+
+
+def take_part(driver, url: str, participant: str, positions: dict[str, int], answers: dict[str, int], *,
+              practice_position: int = 50, screenshots: dict[str, Path] | None = None,
+              wait_drawing_s: float = 0.0) -> list[str]:
+    """One participant from consent to the end; returns the characters in the order shown.
+
+    ``positions``: slider position (0-100) per character; ``answers``: the Likert answer
+    (1-5) per codebook item; ``screenshots``: ``{"rating": path, "likert": path}`` to save
+    the 5th rating trial (after ``wait_drawing_s`` seconds) and the first questionnaire page.
+    """
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+    from selenium.webdriver.support import expected_conditions as ec
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    wait = WebDriverWait(driver, 30)
+    driver.get(f"{url}/index.html?participant={participant}")
+    _click(driver, wait, "I agree")
+    shown: list[str] = []
+    rated = 0
+    while True:
+        # the next screen is a button page, a slider trial or the questionnaire
+        wait.until(lambda d: d.find_elements(By.CSS_SELECTOR, "#jspsych-html-slider-response-response, "
+                                                              "#jspsych-survey-likert-form, .jspsych-btn"))
+        sliders = driver.find_elements(By.ID, "jspsych-html-slider-response-response")
+        if not sliders:
+            if driver.find_elements(By.ID, "jspsych-survey-likert-form"):
+                break
+            buttons = [b for b in driver.find_elements(By.CSS_SELECTOR, ".jspsych-btn") if b.is_enabled()]
+            old = buttons[0]
+            old.click()
+            wait.until(ec.staleness_of(old))
+            continue
+        slider = sliders[0]
+        character = _shown_character(driver)
+        counter = driver.find_element(By.CSS_SELECTOR, ".hlstudy-phase").text
+        practice = counter.startswith("Practice")
+        value = practice_position if practice else positions[character]
+        next_button = driver.find_element(By.ID, "jspsych-html-slider-response-next")
+        assert not next_button.is_enabled(), "Continue must wait until the slider is moved"
+        slider.send_keys(Keys.HOME + Keys.ARROW_RIGHT * value)
+        if not practice:
+            shown.append(character)
+            rated += 1
+            if screenshots and rated == 5 and "rating" in screenshots:
+                time.sleep(wait_drawing_s)
+                driver.save_screenshot(str(screenshots["rating"]))
+        next_button.click()
+        wait.until(ec.staleness_of(slider))
+    page = 0
+    while driver.find_elements(By.ID, "jspsych-survey-likert-form"):
+        form = driver.find_element(By.ID, "jspsych-survey-likert-form")
+        for options in driver.find_elements(By.CSS_SELECTOR, "ul.jspsych-survey-likert-opts"):
+            item = options.get_attribute("data-name")
+            options.find_element(By.CSS_SELECTOR, f"input[value='{answers[item] - 1}']").click()
+        if screenshots and page == 0 and "likert" in screenshots:
+            driver.save_screenshot(str(screenshots["likert"]))
+        driver.find_element(By.ID, "jspsych-survey-likert-next").click()
+        wait.until(ec.staleness_of(form))
+        page += 1
+        wait.until(lambda d: d.find_elements(By.ID, "jspsych-survey-likert-form") or "Thank you" in d.page_source)
+    return shown
+
+
+def wait_for_download(folder: Path, name: str, timeout_s: float = 30) -> Path:
+    """The downloaded file once the browser has finished writing it."""
+    target = folder / name
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if target.is_file() and not (folder / f"{name}.crdownload").exists():
+            return target
+        time.sleep(0.1)
+    raise AssertionError(f"{target} was not downloaded; the folder holds {sorted(p.name for p in folder.iterdir())}")

@@ -1,0 +1,224 @@
+"""`hlstudy experiment build`: the jsPsych 8 rating experiment, run in a real headless
+Chromium by three scripted participants whose data go through `hlstudy cohort add` and
+`hlstudy report` (issue 17)."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import shutil
+import tarfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from experiment_browser import browser_missing, chromium, serve, take_part, wait_for_download
+
+from hlstudy.characters import CHAR_IDS
+from hlstudy.cli import main
+from hlstudy.cohorts.folders import load_cohort
+from hlstudy.cohorts.questionnaires import read_codebook
+from hlstudy.experiment import trial_order
+from hlstudy.experiment.build import (
+    PRACTICE_SEED,
+    ExperimentError,
+    Texts,
+    data_file_name,
+    default_consent,
+    experiment_files,
+    questionnaire_pages,
+    unedited_placeholders,
+)
+from hlstudy.experiment.jspsych import PACKAGES, JsPsychError, integrity_of, jspsych_files
+
+REPO = Path(__file__).resolve().parents[1]
+PARTICIPANTS = ("P01", "lab-b_07", "Zoë-3")  # an underscore, a hyphen, a non-ASCII letter
+
+
+@pytest.fixture(scope="module")
+def codebook():
+    return read_codebook(REPO / "questionnaires" / "codebook.toml")
+
+
+@pytest.fixture(scope="module")
+def stimuli(tmp_path_factory, dataset_dir) -> Path:
+    """The 52 published trajectories as small GIFs (the stimulus step is tested elsewhere)."""
+    out = tmp_path_factory.mktemp("stimuli")
+    assert main(["--root", str(REPO), "--data-dir", str(dataset_dir), "stimuli", "--out", str(out), "--size", "200",
+                 "--fps", "10"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def experiment(tmp_path_factory, stimuli) -> Path:
+    out = tmp_path_factory.mktemp("experiment")
+    assert main(["--root", str(REPO), "experiment", "build", "--stimuli", str(stimuli), "--out", str(out),
+                 "--practice", "2"]) == 0
+    return out
+
+
+def _positions(k: int) -> dict[str, int]:
+    """Participant k's scripted slider positions: seeded, with both ends of the scale."""
+    values = np.random.default_rng(1700 + k).integers(0, 101, len(CHAR_IDS))
+    values[k], values[k + 10] = 0, 100
+    return dict(zip(CHAR_IDS, values.tolist(), strict=True))
+
+
+def _answers(k: int, codebook) -> dict[str, int]:
+    likert = [c for c, item in codebook.items() if item.kind == "likert"]
+    return {item: 1 + (i + k) % 5 for i, item in enumerate(likert)}
+
+
+# ---------------------------------------------------------------- without a browser
+def test_the_built_folder_holds_page_procedure_stimuli_and_pinned_jspsych(experiment, codebook):
+    for name in ("index.html", "experiment.js", "config.js", "experiment.css", "experiment.json", "HOW-TO-RUN.md",
+                 "stimuli/stimuli.json", "stimuli/A_Uppercase.gif", "jspsych/jspsych.js", "jspsych/LICENSE.txt",
+                 "jspsych/plugin-html-slider-response.js", "jspsych/plugin-survey-likert.js", "jspsych/versions.json"):
+        assert (experiment / name).is_file(), name
+    config = json.loads((experiment / "config.js").read_text().split("= ", 1)[1].rstrip().rstrip(";"))
+    assert config["characters"] == list(CHAR_IDS) and len(config["stimuli"]) == 52
+    assert config["practice"] == trial_order(PRACTICE_SEED, list(CHAR_IDS))[:2]
+    assert config["slider"]["labels"] == ["original font", "human writing"]
+    assert [i["item"] for p in config["questionnaire"] for i in p["items"]] == [
+        c for c, item in codebook.items() if item.kind == "likert"]
+    assert "<!--" not in config["texts"]["consent"]  # the template's notes to the lab stay out of the data
+    licence = (experiment / "jspsych" / "LICENSE.txt").read_text()
+    assert "MIT License" in licence and "jspsych 8.2.3" in licence and "plugin-survey-likert 2.1.0" in licence
+    versions = json.loads((experiment / "jspsych" / "versions.json").read_text())
+    assert [(v["name"], v["version"]) for v in versions] == [(p.name, p.version) for p in PACKAGES]
+    assert b"jsPsych 8.2.3" in (experiment / "index.html").read_bytes()
+
+
+def test_the_same_inputs_build_the_same_bytes(stimuli, codebook):
+    from hlstudy.experiment.stimulus_folder import read_stimulus_folder
+
+    files, about = read_stimulus_folder(stimuli)
+    jspsych = jspsych_files()
+    one = experiment_files(files, about, codebook, jspsych, texts=Texts(consent=default_consent()))
+    two = experiment_files(files, about, codebook, jspsych, texts=Texts(consent=default_consent()))
+    assert one == two
+    with pytest.raises(ExperimentError, match="--practice 53: choose 0 to 52"):
+        experiment_files(files, about, codebook, jspsych, texts=Texts(consent="x"), practice=53)
+    del files["B_Lowercase.gif"]
+    with pytest.raises(ExperimentError, match=r"stimulus of B_Lowercase \(B_Lowercase.gif\) is missing"):
+        experiment_files(files, about, codebook, jspsych, texts=Texts(consent="x"))
+
+
+def test_a_tarball_that_is_not_the_pinned_release_is_refused(tmp_path):
+    from hlstudy.experiment.jspsych import cache_dir
+
+    folder = tmp_path / "tgz"
+    folder.mkdir()
+    for package in PACKAGES:
+        shutil.copy(cache_dir() / package.tarball_name, folder / package.tarball_name)
+    assert set(jspsych_files(source=folder)) >= {"jspsych.js", "plugin-survey-likert.js", "LICENSE.txt"}
+    forged = io.BytesIO()
+    with tarfile.open(fileobj=forged, mode="w:gz") as archive:
+        info = tarfile.TarInfo("package/dist/index.browser.min.js")
+        info.size = 5
+        archive.addfile(info, io.BytesIO(b"evil;"))
+    (folder / PACKAGES[2].tarball_name).write_bytes(forged.getvalue())
+    with pytest.raises(JsPsychError, match=r"is not @jspsych/plugin-html-slider-response 2.1.0: its sha512 "
+                                           rf"integrity is {integrity_of(forged.getvalue())[:20]}"):
+        jspsych_files(source=folder)
+    (folder / PACKAGES[0].tarball_name).unlink()
+    with pytest.raises(JsPsychError, match="jspsych-8.2.3.tgz is missing"):
+        jspsych_files(source=folder)
+
+
+def test_likert_pages_need_answer_labels(tmp_path, codebook):
+    text = (REPO / "questionnaires" / "codebook.toml").read_text()
+    bare = tmp_path / "codebook.toml"
+    bare.write_text(text.replace('anchors = ["Strongly disagree"', 'unused = ["Strongly disagree"'))
+    with pytest.raises(ExperimentError, match="q_position, q_sequence, .* have no answer labels"):
+        questionnaire_pages(read_codebook(bare))
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace('"Agree", "Strongly agree"]', '"Agree"]'))
+    assert main(["--root", str(REPO), "experiment", "build", "--codebook", str(bad), "--out",
+                 str(tmp_path / "x")]) == 2
+    assert not (tmp_path / "x").exists()
+    assert questionnaire_pages(codebook)[1]["items"][3]["prompt"].startswith("Human-like robot motion makes me trust")
+
+
+def test_the_consent_template_is_printed_and_its_placeholders_flagged(tmp_path, capsys, stimuli):
+    assert main(["experiment", "consent"]) == 0
+    template = capsys.readouterr().out
+    assert template == default_consent() and "[ethics committee, reference number]" in template
+    assert "[Title of the study]" in unedited_placeholders(template)
+    edited = tmp_path / "consent.html"
+    edited.write_text("<h2>Robot handwriting</h2><p>Run by Dr A. B., Lab C; ethics ref. 2027-01.</p>")
+    assert unedited_placeholders(edited.read_text()) == []
+    out = tmp_path / "experiment"
+    assert main(["--root", str(REPO), "experiment", "build", "--stimuli", str(stimuli), "--consent", str(edited),
+                 "--out", str(out), "--practice", "0"]) == 0
+    captured = capsys.readouterr()
+    assert "placeholder" not in captured.err and "0 practice trial(s), 8 questionnaire items" in captured.out
+    assert "ethics ref. 2027-01" in (out / "config.js").read_text()
+    assert main(["--root", str(REPO), "experiment", "build", "--stimuli", str(tmp_path), "--out",
+                 str(tmp_path / "y")]) == 2
+    assert "no stimuli.json" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- in a real browser
+@pytest.fixture(scope="module")
+def sessions(experiment, codebook, tmp_path_factory):
+    """Three participants, one browser each, through the whole experiment."""
+    missing = browser_missing()
+    if missing:
+        if os.environ.get("HLSTUDY_REQUIRE_BROWSER"):
+            pytest.fail(f"the browser test must run here (HLSTUDY_REQUIRE_BROWSER): {missing}")
+        pytest.skip(missing)
+    downloads = tmp_path_factory.mktemp("downloads")
+    shown = {}
+    with serve(experiment) as url:
+        for k, participant in enumerate(PARTICIPANTS):
+            with chromium(downloads) as driver:
+                shown[participant] = take_part(driver, url, participant, _positions(k), _answers(k, codebook))
+                body = driver.page_source
+            assert "Thank you for taking part" in body
+    files = [wait_for_download(downloads, data_file_name("hlstudy-rating", p)) for p in PARTICIPANTS]
+    return downloads, files, shown
+
+
+def test_each_participant_sees_every_character_once_in_their_own_seeded_order(sessions):
+    _, files, shown = sessions
+    for participant in PARTICIPANTS:
+        assert shown[participant] == trial_order(participant, list(CHAR_IDS))  # the browser's order = Python's
+    assert len({tuple(order) for order in shown.values()}) == 3
+    data = pd.read_csv(files[0])
+    ratings = data[data["phase"] == "rating"]
+    assert ratings["character"].tolist() == shown["P01"] and ratings["trial_order"].tolist() == list(range(1, 53))
+    assert (data.loc[data["phase"] == "practice", "character"].tolist()
+            == trial_order(PRACTICE_SEED, list(CHAR_IDS))[:2])
+    assert set(data["participant"]) == {"P01"} and (data["rt"][data["phase"] == "rating"] > 0).all()
+
+
+def test_cohort_add_reads_the_saved_csvs_without_a_map_and_the_scores_are_the_slider_positions(
+        sessions, codebook, tmp_path, dataset_dir, capsys):
+    downloads, _, shown = sessions
+    root = tmp_path / "project"
+    (root / "ratings").mkdir(parents=True)
+    shutil.copytree(REPO / "questionnaires", root / "questionnaires")
+    assert main(["--root", str(root), "cohort", "add", str(downloads), "--name", "browser-2027", "--format",
+                 "jspsych", "--raw-min", "0", "--raw-max", "100"]) == 0
+    said = capsys.readouterr().out
+    assert "3 raters, 52 characters, 156 ratings" in said and "6 slider trials excluded: practice" in said
+    cohort = load_cohort(root / "ratings" / "browser-2027")
+    ratings = cohort.ratings.assign(char_id=cohort.ratings["char_id"].astype(str))
+    for k, participant in enumerate(PARTICIPANTS):
+        mine = ratings[ratings["rater"] == participant].set_index("char_id")
+        expected = pd.Series(_positions(k), dtype=float)
+        assert np.array_equal(mine["score"].reindex(expected.index).to_numpy(), expected.to_numpy())
+        assert mine.sort_values("trial").index.tolist() == shown[participant]
+    answers = pd.read_csv(root / "ratings" / "browser-2027" / "questionnaire.csv").set_index("rater")
+    for k, participant in enumerate(PARTICIPANTS):
+        assert answers.loc[participant].to_dict() == _answers(k, codebook)
+
+    out = root / "figures"
+    assert main(["--root", str(root), "--data-dir", str(dataset_dir), "report", "--cohort", "browser-2027",
+                 "--out", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert "Rating cohorts analysed: browser-2027" in report and "FAILED" not in report
+    assert '"n": 156' in (out / "model.json").read_text()

@@ -15,7 +15,8 @@ Analyses
     :func:`describe_ratings`, :func:`describe_questionnaire`, :func:`mixed_model`
     (Gaussian or ordered beta), :func:`fit_rating_model`, :func:`likert_model`, :func:`icc`,
     :func:`trajectory_features`, :func:`stroke_features`, :func:`link_features`, :func:`learn_character`,
-    :func:`learn_characters`, :func:`compare_trajectory`, :func:`power_analysis`
+    :func:`learn_characters`, :func:`compare_trajectory`, :func:`power_analysis`, :func:`trial_order` (the rating
+    experiment's per-participant order)
 Figures
     :func:`boxplot`, :func:`forest_plot` (axes-level, ``ax=``); :func:`demonstration_figure`,
     :func:`generated_figure`, :func:`output_figure`, :func:`likert_figure` (figure-level)
@@ -57,6 +58,7 @@ _API: dict[str, str] = {
     "learn_characters": "hlstudy.learning",
     "compare_trajectory": "hlstudy.learning.compare",
     "power_analysis": "hlstudy.models.power",
+    "trial_order": "hlstudy.experiment.order",
     "boxplot": "hlstudy.figures.scores",
     "forest_plot": "hlstudy.figures.link",
     "demonstration_figure": "hlstudy.figures.trajectories",

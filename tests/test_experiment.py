@@ -111,6 +111,7 @@ def test_a_tarball_that_is_not_the_pinned_release_is_refused(tmp_path):
 
     folder = tmp_path / "tgz"
     folder.mkdir()
+    jspsych_files()  # fetched once into the cache
     for package in PACKAGES:
         shutil.copy(cache_dir() / package.tarball_name, folder / package.tarball_name)
     assert set(jspsych_files(source=folder)) >= {"jspsych.js", "plugin-survey-likert.js", "LICENSE.txt"}

@@ -48,8 +48,23 @@ def mulberry32(seed: int) -> Iterator[float]:
 
 
 def trial_order(participant: str, characters: Sequence[str]) -> list[str]:
-    """``characters`` in the order this participant rates them (Fisher-Yates from the end).
+    """``characters`` in the order this participant rates them in the browser experiment.
 
+    Parameters
+    ----------
+    participant : str
+        The participant id as the experiment got it (``?participant=...``).
+    characters : sequence of str
+        The characters in the experiment's order (``config.js``'s ``characters``).
+
+    Returns
+    -------
+    list of str
+        The same characters, shuffled by Fisher-Yates from the end with mulberry32 seeded
+        by the id's FNV-1a hash (what ``experiment.js`` does).
+
+    Examples
+    --------
     >>> trial_order("P01", ["A", "B", "C", "D"]) == trial_order("P01", ["A", "B", "C", "D"])
     True
     >>> sorted(trial_order("P02", ["A", "B", "C", "D"]))

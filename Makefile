@@ -19,7 +19,7 @@ data: $(STAMP)
 	$(BIN)/hlstudy data fetch
 
 lint: $(STAMP)
-	$(BIN)/ruff check hlstudy tests benchmarks conftest.py
+	$(BIN)/ruff check hlstudy tests benchmarks docs conftest.py
 
 bench: data
 	$(BIN)/python -m pytest benchmarks -o python_files="bench_*.py" --benchmark-only -p no:cacheprovider

@@ -88,11 +88,13 @@ def _shown_character(driver) -> str:
     return Path(urlparse(src).path).stem
 
 
-def take_part(driver, url: str, participant: str, positions: dict[str, int], answers: dict[str, int], *,
+def take_part(driver, url: str, participant: str | None, positions: dict[str, int], answers: dict[str, int], *,
               practice_position: int = 50, screenshots: dict[str, Path] | None = None,
               wait_drawing_s: float = 0.0) -> list[str]:
     """One participant from consent to the end; returns the characters in the order shown.
 
+    ``participant``: the id given in the address (None: none given, as on a host that
+    supplies its own).
     ``positions``: slider position (0-100) per character; ``answers``: the Likert answer
     (1-5) per codebook item; ``screenshots``: ``{"rating": path, "likert": path}`` to save
     the 5th rating trial (after ``wait_drawing_s`` seconds) and the first questionnaire page.
@@ -103,7 +105,7 @@ def take_part(driver, url: str, participant: str, positions: dict[str, int], ans
     from selenium.webdriver.support.ui import WebDriverWait
 
     wait = WebDriverWait(driver, 30)
-    driver.get(f"{url}/index.html?participant={participant}")
+    driver.get(f"{url}/index.html" + (f"?participant={participant}" if participant is not None else ""))
     _click(driver, wait, "I agree")
     shown: list[str] = []
     rated = 0

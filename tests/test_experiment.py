@@ -35,6 +35,9 @@ from hlstudy.experiment.jspsych import PACKAGES, JsPsychError, integrity_of, jsp
 
 REPO = Path(__file__).resolve().parents[1]
 PARTICIPANTS = ("P01", "lab-b_07", "Zoë-3")  # an underscore, a hyphen, a non-ASCII letter
+#: Ids whose order the browser's shuffle gives beside Python's: empty, long, emoji, CJK, spaces.
+MORE_IDS = ("", "0", "P-00ff17", "x" * 500, "🙂 rater", "評価者-12", "PROLIFIC 5f3e2a",
+            *(f"R{k:03d}" for k in range(200)))
 
 
 @pytest.fixture(scope="module")
@@ -166,11 +169,7 @@ def test_the_consent_template_is_printed_and_its_placeholders_flagged(tmp_path, 
 @pytest.fixture(scope="module")
 def sessions(experiment, codebook, tmp_path_factory):
     """Three participants, one browser each, through the whole experiment."""
-    missing = browser_missing()
-    if missing:
-        if os.environ.get("HLSTUDY_REQUIRE_BROWSER"):
-            pytest.fail(f"the browser test must run here (HLSTUDY_REQUIRE_BROWSER): {missing}")
-        pytest.skip(missing)
+    _browser_or_skip()
     downloads = tmp_path_factory.mktemp("downloads")
     shown = {}
     with serve(experiment) as url:
@@ -178,13 +177,58 @@ def sessions(experiment, codebook, tmp_path_factory):
             with chromium(downloads) as driver:
                 shown[participant] = take_part(driver, url, participant, _positions(k), _answers(k, codebook))
                 body = driver.page_source
+                if k == 0:  # the page's own shuffle for many more ids, while it is open
+                    orders = driver.execute_script(
+                        "return arguments[0].map(id => window.hlstudyTrialOrder(id, arguments[1]));",
+                        list(MORE_IDS), list(CHAR_IDS))
             assert "Thank you for taking part" in body
     files = [wait_for_download(downloads, data_file_name("hlstudy-rating", p)) for p in PARTICIPANTS]
-    return downloads, files, shown
+    return downloads, files, shown, dict(zip(MORE_IDS, orders, strict=True))
+
+
+def _browser_or_skip() -> None:
+    missing = browser_missing()
+    if missing:
+        if os.environ.get("HLSTUDY_REQUIRE_BROWSER"):
+            pytest.fail(f"the browser test must run here (HLSTUDY_REQUIRE_BROWSER): {missing}")
+        pytest.skip(missing)
+
+
+def test_a_video_stimulus_plays_once_and_stops_on_the_whole_character(tmp_path, dataset_dir):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    from hlstudy.stimuli import ffmpeg_executable
+
+    _browser_or_skip()
+    if ffmpeg_executable() is None:
+        pytest.skip("no ffmpeg and no imageio-ffmpeg")
+    source = tmp_path / "two"
+    source.mkdir()
+    for name in ("RL_B_Uppercase.csv", "RL_I_Lowercase.csv"):
+        shutil.copy(dataset_dir / "generated" / name, source / name)
+    assert main(["--root", str(REPO), "stimuli", "--from", str(source), "--format", "webm", "--size", "160",
+                 "--fps", "10", "--out", str(tmp_path / "stimuli")]) == 0
+    assert main(["--root", str(REPO), "experiment", "build", "--stimuli", str(tmp_path / "stimuli"), "--practice",
+                 "0", "--out", str(tmp_path / "experiment")]) == 0
+    about = json.loads((tmp_path / "stimuli" / "stimuli.json").read_text())
+    with serve(tmp_path / "experiment") as url, chromium(tmp_path / "downloads") as driver:
+        driver.get(f"{url}/index.html?participant=V1")
+        for label in ("I agree", "Start"):
+            driver.find_element(By.XPATH, f"//button[normalize-space()={label!r}]").click()
+        video = WebDriverWait(driver, 10).until(lambda d: d.find_element(By.CSS_SELECTOR, "video.hlstudy-stimulus"))
+        character = Path(video.get_attribute("src").split("?")[0]).stem
+        WebDriverWait(driver, 15).until(lambda d: d.execute_script("return arguments[0].ended;", video))
+        state = driver.execute_script("const v = arguments[0]; return [v.loop, v.muted, v.currentTime, v.duration,"
+                                      " v.videoWidth];", video)
+    assert state[:2] == [False, True] and state[4] == 160
+    frames = about["characters"][character]["frames"]
+    assert state[2] == pytest.approx(state[3]) and state[3] == pytest.approx(frames / 10, abs=0.11)
 
 
 def test_each_participant_sees_every_character_once_in_their_own_seeded_order(sessions):
-    _, files, shown = sessions
+    _, files, shown, orders = sessions
+    assert all(order == trial_order(id_, list(CHAR_IDS)) for id_, order in orders.items())
     for participant in PARTICIPANTS:
         assert shown[participant] == trial_order(participant, list(CHAR_IDS))  # the browser's order = Python's
     assert len({tuple(order) for order in shown.values()}) == 3
@@ -198,7 +242,7 @@ def test_each_participant_sees_every_character_once_in_their_own_seeded_order(se
 
 def test_cohort_add_reads_the_saved_csvs_without_a_map_and_the_scores_are_the_slider_positions(
         sessions, codebook, tmp_path, dataset_dir, capsys):
-    downloads, _, shown = sessions
+    downloads, _, shown, _ = sessions
     root = tmp_path / "project"
     (root / "ratings").mkdir(parents=True)
     shutil.copytree(REPO / "questionnaires", root / "questionnaires")
@@ -223,3 +267,34 @@ def test_cohort_add_reads_the_saved_csvs_without_a_map_and_the_scores_are_the_sl
     report = (out / "report.md").read_text()
     assert "Rating cohorts analysed: browser-2027" in report and "FAILED" not in report
     assert '"n": 156' in (out / "model.json").read_text()
+
+
+#: JATOS' documented calls, as its jatos.js provides them to a component (onLoad, workerId,
+#: endStudy(resultData)); the result is kept in the page instead of sent to a server.
+JATOS_STUB = """window.jatos = {workerId: 4711, onLoad: function (run) { setTimeout(run, 0); },
+  endStudy: function (resultData) { window.jatosResult = resultData; return Promise.resolve(); }};"""
+
+
+def test_on_jatos_the_result_goes_to_the_study_and_reads_like_a_download(experiment, codebook, tmp_path, capsys):
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    _browser_or_skip()
+    hosted = tmp_path / "jatos-component"
+    shutil.copytree(experiment, hosted)
+    (hosted / "jatos.js").write_text(JATOS_STUB)
+    with serve(hosted) as url, chromium(tmp_path / "downloads") as driver:
+        shown = take_part(driver, url, None, _positions(0), _answers(0, codebook))
+        result = WebDriverWait(driver, 10).until(lambda d: d.execute_script("return window.jatosResult;"))
+    assert not any((tmp_path / "downloads").iterdir())  # nothing downloaded: JATOS keeps it
+    export = tmp_path / "jatos_results.txt"
+    export.write_text(result)
+    root = tmp_path / "project"
+    (root / "ratings").mkdir(parents=True)
+    shutil.copytree(REPO / "questionnaires", root / "questionnaires")
+    assert main(["--root", str(root), "cohort", "add", str(export), "--name", "jatos", "--raw-min", "0",
+                 "--raw-max", "100"]) == 0
+    assert "format: jsPsych data" in capsys.readouterr().out
+    ratings = load_cohort(root / "ratings" / "jatos").ratings
+    assert set(ratings["rater"]) == {"jatos-4711"}
+    assert ratings.sort_values("trial")["char_id"].astype(str).tolist() == shown == trial_order("jatos-4711",
+                                                                                               list(CHAR_IDS))

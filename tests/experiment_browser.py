@@ -17,7 +17,6 @@ import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from urllib.parse import urlparse
 
 CHROMIUM = os.environ.get("HLSTUDY_CHROMIUM", "/usr/bin/chromium")
 CHROMEDRIVER = os.environ.get("HLSTUDY_CHROMEDRIVER", "/usr/bin/chromedriver")
@@ -84,20 +83,29 @@ def _click(driver, wait, text: str) -> None:
 def _shown_character(driver) -> str:
     from selenium.webdriver.common.by import By
 
-    src = driver.find_element(By.CSS_SELECTOR, ".hlstudy-stimulus").get_attribute("src")
-    return Path(urlparse(src).path).stem
+    return Path(driver.find_element(By.CSS_SELECTOR, ".hlstudy-stimulus").get_attribute("data-file")).stem
+
+
+def shown_stimulus_sha256(driver) -> str:
+    """SHA-256 of the bytes the page shows as the current stimulus (read back by the page)."""
+    return driver.execute_async_script("""
+        const done = arguments[arguments.length - 1];
+        const src = document.querySelector(".hlstudy-stimulus").src;
+        fetch(src).then(r => r.arrayBuffer()).then(b => crypto.subtle.digest("SHA-256", b)).then(d =>
+            done(Array.from(new Uint8Array(d)).map(x => x.toString(16).padStart(2, "0")).join("")));""")
 
 
 def take_part(driver, url: str, participant: str | None, positions: dict[str, int], answers: dict[str, int], *,
               practice_position: int = 50, screenshots: dict[str, Path] | None = None,
-              wait_drawing_s: float = 0.0) -> list[str]:
+              wait_drawing_s: float = 0.0, digests: dict[str, str] | None = None) -> list[str]:
     """One participant from consent to the end; returns the characters in the order shown.
 
     ``participant``: the id given in the address (None: none given, as on a host that
     supplies its own).
     ``positions``: slider position (0-100) per character; ``answers``: the Likert answer
     (1-5) per codebook item; ``screenshots``: ``{"rating": path, "likert": path}`` to save
-    the 5th rating trial (after ``wait_drawing_s`` seconds) and the first questionnaire page.
+    the 5th rating trial (after ``wait_drawing_s`` seconds) and the first questionnaire page;
+    ``digests``: filled with the SHA-256 of the bytes each rated stimulus was shown from.
     """
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
@@ -117,8 +125,8 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
         if not sliders:
             if driver.find_elements(By.ID, "jspsych-survey-likert-form"):
                 break
-            buttons = [b for b in driver.find_elements(By.CSS_SELECTOR, ".jspsych-btn") if b.is_enabled()]
-            old = buttons[0]
+            # a button page (its button may wait, e.g. for the stimuli to load)
+            old = wait.until(ec.element_to_be_clickable((By.CSS_SELECTOR, ".jspsych-btn")))
             old.click()
             wait.until(ec.staleness_of(old))
             continue
@@ -132,6 +140,8 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
         slider.send_keys(Keys.HOME + Keys.ARROW_RIGHT * value)
         if not practice:
             shown.append(character)
+            if digests is not None:
+                digests[character] = shown_stimulus_sha256(driver)
             rated += 1
             if screenshots and rated == 5 and "rating" in screenshots:
                 time.sleep(wait_drawing_s)

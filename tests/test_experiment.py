@@ -7,6 +7,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import shutil
 import tarfile
 from pathlib import Path
@@ -56,9 +57,13 @@ def stimuli(tmp_path_factory, dataset_dir) -> Path:
 
 @pytest.fixture(scope="module")
 def experiment(tmp_path_factory, stimuli) -> Path:
+    """Built with a lab's consent text that gives a contact e-mail address (which must not
+    reach the data, or `cohort add` would rightly refuse them as personal)."""
     out = tmp_path_factory.mktemp("experiment")
+    consent = out.parent / "consent.html"
+    consent.write_text("<h2>Robot handwriting</h2><p>Questions: robot.lab@uni.example, +44 20 7946 0958.</p>")
     assert main(["--root", str(REPO), "experiment", "build", "--stimuli", str(stimuli), "--out", str(out),
-                 "--practice", "2"]) == 0
+                 "--practice", "2", "--consent", str(consent)]) == 0
     return out
 
 
@@ -86,7 +91,7 @@ def test_the_built_folder_holds_page_procedure_stimuli_and_pinned_jspsych(experi
     assert config["slider"]["labels"] == ["original font", "human writing"]
     assert [i["item"] for p in config["questionnaire"] for i in p["items"]] == [
         c for c, item in codebook.items() if item.kind == "likert"]
-    assert "<!--" not in config["texts"]["consent"]  # the template's notes to the lab stay out of the data
+    assert "robot.lab@uni.example" in config["texts"]["consent"]
     licence = (experiment / "jspsych" / "LICENSE.txt").read_text()
     assert "MIT License" in licence and "jspsych 8.2.3" in licence and "plugin-survey-likert 2.1.0" in licence
     versions = json.loads((experiment / "jspsych" / "versions.json").read_text())
@@ -102,6 +107,7 @@ def test_the_same_inputs_build_the_same_bytes(stimuli, codebook):
     one = experiment_files(files, about, codebook, jspsych, texts=Texts(consent=default_consent()))
     two = experiment_files(files, about, codebook, jspsych, texts=Texts(consent=default_consent()))
     assert one == two
+    assert b"<!--" not in one["config.js"] and b"[Title of the study]" in one["config.js"]  # notes to the lab left out
     with pytest.raises(ExperimentError, match="--practice 53: choose 0 to 52"):
         experiment_files(files, about, codebook, jspsych, texts=Texts(consent="x"), practice=53)
     del files["B_Lowercase.gif"]
@@ -125,7 +131,7 @@ def test_a_tarball_that_is_not_the_pinned_release_is_refused(tmp_path):
         archive.addfile(info, io.BytesIO(b"evil;"))
     (folder / PACKAGES[2].tarball_name).write_bytes(forged.getvalue())
     with pytest.raises(JsPsychError, match=r"is not @jspsych/plugin-html-slider-response 2.1.0: its sha512 "
-                                           rf"integrity is {integrity_of(forged.getvalue())[:20]}"):
+                                           rf"integrity is {re.escape(integrity_of(forged.getvalue()))}"):
         jspsych_files(source=folder)
     (folder / PACKAGES[0].tarball_name).unlink()
     with pytest.raises(JsPsychError, match="jspsych-8.2.3.tgz is missing"):
@@ -171,11 +177,12 @@ def sessions(experiment, codebook, tmp_path_factory):
     """Three participants, one browser each, through the whole experiment."""
     _browser_or_skip()
     downloads = tmp_path_factory.mktemp("downloads")
-    shown = {}
+    shown, digests = {}, {}
     with serve(experiment) as url:
         for k, participant in enumerate(PARTICIPANTS):
             with chromium(downloads) as driver:
-                shown[participant] = take_part(driver, url, participant, _positions(k), _answers(k, codebook))
+                shown[participant] = take_part(driver, url, participant, _positions(k), _answers(k, codebook),
+                                               digests=digests if k == 0 else None)
                 body = driver.page_source
                 if k == 0:  # the page's own shuffle for many more ids, while it is open
                     orders = driver.execute_script(
@@ -183,7 +190,7 @@ def sessions(experiment, codebook, tmp_path_factory):
                         list(MORE_IDS), list(CHAR_IDS))
             assert "Thank you for taking part" in body
     files = [wait_for_download(downloads, data_file_name("hlstudy-rating", p)) for p in PARTICIPANTS]
-    return downloads, files, shown, dict(zip(MORE_IDS, orders, strict=True))
+    return downloads, files, shown, dict(zip(MORE_IDS, orders, strict=True)), digests
 
 
 def _browser_or_skip() -> None:
@@ -196,6 +203,7 @@ def _browser_or_skip() -> None:
 
 def test_a_video_stimulus_plays_once_and_stops_on_the_whole_character(tmp_path, dataset_dir):
     from selenium.webdriver.common.by import By
+    from selenium.webdriver.support import expected_conditions as ec
     from selenium.webdriver.support.ui import WebDriverWait
 
     from hlstudy.stimuli import ffmpeg_executable
@@ -214,10 +222,11 @@ def test_a_video_stimulus_plays_once_and_stops_on_the_whole_character(tmp_path, 
     about = json.loads((tmp_path / "stimuli" / "stimuli.json").read_text())
     with serve(tmp_path / "experiment") as url, chromium(tmp_path / "downloads") as driver:
         driver.get(f"{url}/index.html?participant=V1")
-        for label in ("I agree", "Start"):
-            driver.find_element(By.XPATH, f"//button[normalize-space()={label!r}]").click()
+        for label in ("I agree", "Start"):  # Start waits until the stimuli are loaded
+            WebDriverWait(driver, 10).until(ec.element_to_be_clickable(
+                (By.XPATH, f"//button[normalize-space()={label!r}]"))).click()
         video = WebDriverWait(driver, 10).until(lambda d: d.find_element(By.CSS_SELECTOR, "video.hlstudy-stimulus"))
-        character = Path(video.get_attribute("src").split("?")[0]).stem
+        character = Path(video.get_attribute("data-file")).stem
         WebDriverWait(driver, 15).until(lambda d: d.execute_script("return arguments[0].ended;", video))
         state = driver.execute_script("const v = arguments[0]; return [v.loop, v.muted, v.currentTime, v.duration,"
                                       " v.videoWidth];", video)
@@ -227,7 +236,7 @@ def test_a_video_stimulus_plays_once_and_stops_on_the_whole_character(tmp_path, 
 
 
 def test_each_participant_sees_every_character_once_in_their_own_seeded_order(sessions):
-    _, files, shown, orders = sessions
+    _, files, shown, orders, _ = sessions
     assert all(order == trial_order(id_, list(CHAR_IDS)) for id_, order in orders.items())
     for participant in PARTICIPANTS:
         assert shown[participant] == trial_order(participant, list(CHAR_IDS))  # the browser's order = Python's
@@ -238,11 +247,25 @@ def test_each_participant_sees_every_character_once_in_their_own_seeded_order(se
     assert (data.loc[data["phase"] == "practice", "character"].tolist()
             == trial_order(PRACTICE_SEED, list(CHAR_IDS))[:2])
     assert set(data["participant"]) == {"P01"} and (data["rt"][data["phase"] == "rating"] > 0).all()
+    assert not data.apply(lambda column: column.astype(str).str.contains("robot.lab@")).any().any()
+
+
+def test_each_drawing_is_shown_from_the_preloaded_bytes_of_its_own_file(sessions, experiment):
+    import hashlib
+
+    *_, digests = sessions
+    assert len(digests) == 52
+    for character, digest in digests.items():
+        assert digest == hashlib.sha256((experiment / "stimuli" / f"{character}.gif").read_bytes()).hexdigest()
+    data = pd.read_csv(sessions[1][0])
+    assert set(data["stimuli_shown"]) == {"preloaded"}
+    rated = data[data["phase"] == "rating"]
+    assert (rated["stimulus"] == "stimuli/" + rated["character"] + ".gif").all()  # the file, not its blob address
 
 
 def test_cohort_add_reads_the_saved_csvs_without_a_map_and_the_scores_are_the_slider_positions(
         sessions, codebook, tmp_path, dataset_dir, capsys):
-    downloads, _, shown, _ = sessions
+    downloads, _, shown, _, _ = sessions
     root = tmp_path / "project"
     (root / "ratings").mkdir(parents=True)
     shutil.copytree(REPO / "questionnaires", root / "questionnaires")

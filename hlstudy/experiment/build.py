@@ -74,6 +74,7 @@ class Texts:
     practice_counter: str = "Practice {n} of {total}"
     rating_counter: str = "Character {n} of {total}"
     practice_done: str = ""
+    loading: str = "Loading the drawings: {n} of {total}"
     thanks: str = ("<p>Thank you for taking part. Your answers have been saved.</p>"
                    "<p>You may close this window now.</p>")
     declined: str = "<p>You chose not to take part; nothing was recorded. You may close this window now.</p>"

@@ -78,15 +78,49 @@
       slider_max: C.slider.max
     });
 
-    function stimulusHtml(character) {
-      showing += 1;
-      /* a new address per showing: the browser starts the drawing again from its first frame */
-      var src = C.stimulus_folder + C.stimuli[character].file + "?showing=" + showing;
-      var size = ' width="' + C.size_px + '" height="' + C.size_px + '"';
-      if (C.format === "gif") {
-        return '<img class="hlstudy-stimulus" src="' + src + '"' + size + ' alt="">';
+    /* Every stimulus is fetched once while the participant reads the instructions, so that a
+     * drawing never waits for the network (a GIF shown while it loads would play slower than
+     * the robot moved).  Each showing gets a fresh object address, so the drawing starts again
+     * from its first frame.  Opened as a file (file://) the browser cannot fetch: the files
+     * are then shown from the folder, with a fresh address per showing too. */
+    var preloaded = {};
+    var shownUrl = null;
+    function preload(onProgress) {
+      var files = C.characters.map(function (c) { return C.stimuli[c].file; });
+      if (window.location.protocol === "file:" || typeof window.fetch !== "function") {
+        return Promise.resolve("from the folder");
       }
-      return '<video class="hlstudy-stimulus" src="' + src + '"' + size + " autoplay muted playsinline></video>";
+      var done = 0;
+      return Promise.all(files.map(function (file) {
+        return fetch(C.stimulus_folder + file).then(function (response) {
+          if (!response.ok) { throw new Error(file + ": HTTP " + response.status); }
+          return response.blob();
+        }).then(function (blob) {
+          preloaded[file] = blob;
+          done += 1;
+          onProgress(done, files.length);
+        });
+      })).then(function () { return "preloaded"; }, function () {
+        preloaded = {};
+        return "from the folder";
+      });
+    }
+
+    function stimulusHtml(character) {
+      var file = C.stimuli[character].file;
+      showing += 1;
+      if (shownUrl) { URL.revokeObjectURL(shownUrl); shownUrl = null; }
+      var src;
+      if (preloaded[file]) {
+        src = shownUrl = URL.createObjectURL(preloaded[file]);
+      } else {
+        src = C.stimulus_folder + file + "?showing=" + showing;
+      }
+      var attributes = ' data-file="' + file + '" width="' + C.size_px + '" height="' + C.size_px + '"';
+      if (C.format === "gif") {
+        return '<img class="hlstudy-stimulus" src="' + src + '"' + attributes + ' alt="">';
+      }
+      return '<video class="hlstudy-stimulus" src="' + src + '"' + attributes + " autoplay muted playsinline></video>";
     }
 
     function ratingTrial(character, phase, position, count) {
@@ -104,7 +138,11 @@
         require_movement: true,
         button_label: C.texts.continue,
         prompt: '<p class="hlstudy-question">' + C.texts.question + '</p><p class="hlstudy-phase">' + counter + "</p>",
-        data: { phase: phase, character: character, trial_order: position }
+        data: { phase: phase, character: character, trial_order: position },
+        on_finish: function (data) {
+          /* the file shown, not the page's one-off address of its bytes */
+          data.stimulus = C.stimulus_folder + C.stimuli[character].file;
+        }
       };
     }
 
@@ -130,16 +168,33 @@
       choices: [C.texts.agree, C.texts.decline],
       data: { phase: "consent" },
       on_finish: function (data) {
+        data.stimulus = "consent";  /* the text (with the lab's contact address) stays out of the data */
         if (data.response !== 0) {
           jsPsych.abortExperiment(text(C.texts.declined));  /* nothing is saved without consent */
         }
       }
     });
+    var loading = null;
     timeline.push({
       type: jsPsychHtmlButtonResponse,
-      stimulus: text(C.texts.instructions),
+      stimulus: text(C.texts.instructions) + '<p id="hlstudy-loading" class="hlstudy-phase"></p>',
       choices: [C.practice.length ? C.texts.start_practice : C.texts.start_rating],
-      data: { phase: "instructions" }
+      data: { phase: "instructions" },
+      on_finish: function (data) { data.stimulus = "instructions"; },
+      on_load: function () {
+        /* the start button waits for the stimuli */
+        var button = document.querySelector(".jspsych-btn");
+        var status = document.getElementById("hlstudy-loading");
+        button.disabled = true;
+        loading = loading || preload(function (done, total) {
+          status.textContent = C.texts.loading.replace("{n}", done).replace("{total}", total);
+        });
+        loading.then(function (how) {
+          jsPsych.data.addProperties({ stimuli_shown: how });
+          status.textContent = "";
+          button.disabled = false;
+        });
+      }
     });
     if (C.practice.length) {
       C.practice.forEach(function (character, k) {
@@ -149,7 +204,8 @@
         type: jsPsychHtmlButtonResponse,
         stimulus: text(C.texts.practice_done),
         choices: [C.texts.start_rating],
-        data: { phase: "instructions" }
+        data: { phase: "instructions" },
+        on_finish: function (data) { data.stimulus = "practice done"; }
       });
     }
     order.forEach(function (character, k) {

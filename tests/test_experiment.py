@@ -321,3 +321,19 @@ def test_on_jatos_the_result_goes_to_the_study_and_reads_like_a_download(experim
     assert set(ratings["rater"]) == {"jatos-4711"}
     assert ratings.sort_values("trial")["char_id"].astype(str).tolist() == shown == trial_order("jatos-4711",
                                                                                                list(CHAR_IDS))
+
+
+def test_declining_consent_ends_the_experiment_and_saves_nothing(experiment, tmp_path):
+    import time
+
+    from selenium.webdriver.common.by import By
+
+    _browser_or_skip()
+    downloads = tmp_path / "downloads"
+    with serve(experiment) as url, chromium(downloads) as driver:
+        driver.get(f"{url}/index.html?participant=NO1")
+        driver.find_element(By.XPATH, "//button[normalize-space()='I do not agree']").click()
+        time.sleep(1.0)  # time for any download to start
+        text = driver.find_element(By.TAG_NAME, "body").text
+        assert "nothing was recorded" in text and not driver.find_elements(By.CSS_SELECTOR, ".hlstudy-stimulus")
+    assert list(downloads.iterdir()) == []

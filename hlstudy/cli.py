@@ -322,8 +322,12 @@ def cmd_experiment_build(args: argparse.Namespace, paths: ProjectPaths) -> int:
         stimuli["legend.png"] = legend_png
     files = experiment_files(stimuli, about, codebook, jspsych, texts=Texts(consent=consent),
                              practice=args.practice, name=args.name, version=__version__)
+    earlier = _built_files(folder)
     for name, data in files.items():
         folder.write_bytes(name, data)
+    stale = [name for name in sorted(earlier - set(files)) if folder.remove(name)]
+    if stale:
+        print(f"removed {len(stale)} file(s) of the earlier build that this one does not have (e.g. {stale[0]})")
     n_characters = len(about["characters"])
     print(f"wrote the experiment into {folder.path}: {n_characters} characters ({about['format'].upper()}), "
           f"{args.practice} practice trial(s), {sum(len(p['items']) for p in questionnaire_pages(codebook))} "
@@ -336,6 +340,15 @@ def cmd_experiment_build(args: argparse.Namespace, paths: ProjectPaths) -> int:
               "hlstudy's template (hlstudy experiment consent > consent.html), edit it, and build with "
               "--consent consent.html", file=sys.stderr)
     return 0
+
+
+def _built_files(folder) -> set[str]:
+    """What the experiment built into this folder before (its experiment.json's list)."""
+    try:
+        listed = json.loads((folder.path / "experiment.json").read_text(encoding="utf-8")).get("files", [])
+    except (OSError, UnicodeDecodeError, ValueError, AttributeError):
+        return set()
+    return {name for name in listed if isinstance(name, str)} if folder.owns("experiment.json") else set()
 
 
 def cmd_experiment_consent(args: argparse.Namespace, paths: ProjectPaths) -> int:

@@ -170,6 +170,25 @@ def test_the_consent_template_is_printed_and_its_placeholders_flagged(tmp_path, 
                  str(tmp_path / "y")]) == 2
     assert "no stimuli.json" in capsys.readouterr().err
 
+    # rebuilt from two characters into the same folder: the other 50 stimuli go, a lab's own file stays
+    two = tmp_path / "two"
+    two.mkdir()
+    about = json.loads((stimuli / "stimuli.json").read_text())
+    about["characters"] = {c: about["characters"][c] for c in ("B_Uppercase", "I_Lowercase")}
+    (two / "stimuli.json").write_text(json.dumps(about))
+    for entry in about["characters"].values():
+        shutil.copy(stimuli / entry["file"], two / entry["file"])
+    (out / "notes-of-the-lab.txt").write_text("keep me")
+    assert main(["--root", str(REPO), "experiment", "build", "--stimuli", str(two), "--consent", str(edited),
+                 "--out", str(out), "--practice", "0"]) == 0
+    assert "removed 50 file(s) of the earlier build" in capsys.readouterr().out
+    assert sorted(p.name for p in (out / "stimuli").iterdir()) == ["B_Uppercase.gif", "I_Lowercase.gif",
+                                                                  "stimuli.json"]
+    assert (out / "notes-of-the-lab.txt").read_text() == "keep me"
+    built = json.loads((out / "experiment.json").read_text())["files"]
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()
+                  and p.name not in (".hlstudy-outputs.json", "notes-of-the-lab.txt")) == built
+
 
 # ---------------------------------------------------------------- in a real browser
 @pytest.fixture(scope="module")

@@ -238,10 +238,12 @@ def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str,
         "experiment.js": _template("experiment.js"),
         "experiment.css": _template("experiment.css"),
         "config.js": config_js.encode("utf-8"),
-        "experiment.json": (json.dumps(described, indent=2) + "\n").encode(),
         "HOW-TO-RUN.md": _how_to_run(name, len(characters), practice).encode(),
         "stimuli/stimuli.json": (json.dumps(about, indent=2) + "\n").encode(),
     }
     files.update({f"stimuli/{file}": data for file, data in stimuli.items()})
     files.update({f"jspsych/{file}": data for file, data in jspsych.items()})
+    # the list lets a rebuild remove what an earlier build wrote and this one does not
+    described["files"] = sorted([*files, "experiment.json"])
+    files["experiment.json"] = (json.dumps(described, indent=2) + "\n").encode()
     return dict(sorted(files.items()))

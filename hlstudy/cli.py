@@ -274,9 +274,12 @@ def cmd_stimuli(args: argparse.Namespace, paths: ProjectPaths) -> int:
     generated = load_generated(Path(args.from_dir) if args.from_dir else paths.generated)
     files, legend_png, about = stimulus_set(generated, fmt=args.format, size_px=args.size, fps=args.fps,
                                             jobs=default_jobs(), progress=sys.stderr.isatty())
-    written = [folder.write_bytes(f"{char}.{args.format}", data) for char, data in files.items()]
-    written.append(folder.write_bytes("legend.png", legend_png))
-    written.append(folder.write_json("stimuli.json", about))
+    earlier = _listed_files(folder, "stimuli.json")
+    for char, data in files.items():
+        folder.write_bytes(about["characters"][char]["file"], data)
+    folder.write_bytes("legend.png", legend_png)
+    folder.write_json("stimuli.json", about)
+    _remove_stale(folder, earlier, set(about["files"]), "stimulus set")
     print(f"wrote {len(files)} stimuli, the force legend and stimuli.json into {folder.path}")
     return 0
 
@@ -322,12 +325,10 @@ def cmd_experiment_build(args: argparse.Namespace, paths: ProjectPaths) -> int:
         stimuli["legend.png"] = legend_png
     files = experiment_files(stimuli, about, codebook, jspsych, texts=Texts(consent=consent),
                              practice=args.practice, name=args.name, version=__version__)
-    earlier = _built_files(folder)
+    earlier = _listed_files(folder, "experiment.json")
     for name, data in files.items():
         folder.write_bytes(name, data)
-    stale = [name for name in sorted(earlier - set(files)) if folder.remove(name)]
-    if stale:
-        print(f"removed {len(stale)} file(s) of the earlier build that this one does not have (e.g. {stale[0]})")
+    _remove_stale(folder, earlier, set(files), "build")
     n_characters = len(about["characters"])
     print(f"wrote the experiment into {folder.path}: {n_characters} characters ({about['format'].upper()}), "
           f"{args.practice} practice trial(s), {sum(len(p['items']) for p in questionnaire_pages(codebook))} "
@@ -342,13 +343,20 @@ def cmd_experiment_build(args: argparse.Namespace, paths: ProjectPaths) -> int:
     return 0
 
 
-def _built_files(folder) -> set[str]:
-    """What the experiment built into this folder before (its experiment.json's list)."""
+def _listed_files(folder, listing: str) -> set[str]:
+    """What an earlier run wrote into this folder, as its own listing (``experiment.json``,
+    ``stimuli.json``: a ``files`` list) says, if hlstudy wrote that listing and nobody changed it."""
     try:
-        listed = json.loads((folder.path / "experiment.json").read_text(encoding="utf-8")).get("files", [])
+        listed = json.loads((folder.path / listing).read_text(encoding="utf-8")).get("files", [])
     except (OSError, UnicodeDecodeError, ValueError, AttributeError):
         return set()
-    return {name for name in listed if isinstance(name, str)} if folder.owns("experiment.json") else set()
+    return {name for name in listed if isinstance(name, str)} if folder.owns(listing) else set()
+
+
+def _remove_stale(folder, earlier: set[str], written: set[str], what: str) -> None:
+    stale = [name for name in sorted(earlier - written) if folder.remove(name)]
+    if stale:
+        print(f"removed {len(stale)} file(s) of the earlier {what} that this one does not have (e.g. {stale[0]})")
 
 
 def cmd_experiment_consent(args: argparse.Namespace, paths: ProjectPaths) -> int:

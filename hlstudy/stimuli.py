@@ -308,4 +308,6 @@ def stimulus_set(generated: pd.DataFrame, *, fmt: str = "gif", size_px: int = DE
              "characters": {c: {"file": f"{c}.{fmt}", "duration_s": float(part["t_s"].max() - part["t_s"].min()),
                                 "frames": frame_count(float(part["t_s"].max() - part["t_s"].min()), fps)}
                             for c, part in parts}}
+    about["files"] = sorted([*(entry["file"] for entry in about["characters"].values()), "legend.png",
+                             "stimuli.json"])
     return {c: b for (c, _), b in zip(parts, blobs, strict=True)}, buffer.getvalue(), about

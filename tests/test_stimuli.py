@@ -124,3 +124,9 @@ def test_stimuli_command_from_a_folder_of_trajectories(tmp_path, capsys, dataset
     manifest = json.loads((out / ".hlstudy-outputs.json").read_text())
     assert {"B_Uppercase.gif", "I_Lowercase.gif", "legend.png", "stimuli.json"} <= set(manifest["files"])
     assert main(["--root", str(REPO), "stimuli", "--from", str(tmp_path / "nowhere"), "--out", str(out)]) == 2
+    (source / "RL_B_Uppercase.csv").unlink()  # one character fewer: its old stimulus is removed
+    assert main(["--root", str(REPO), "stimuli", "--from", str(source), "--out", str(out), "--size", "96",
+                 "--fps", "10"]) == 0
+    assert "removed 1 file(s) of the earlier stimulus set" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir() if p.name != ".hlstudy-outputs.json") == [
+        "I_Lowercase.gif", "legend.png", "stimuli.json"]

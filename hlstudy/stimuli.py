@@ -26,6 +26,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hlstudy.errors import HlstudyError
+
 #: Segment width (pixels at the default size) at the lowest and highest force of the set.
 FORCE_WIDTH_PX = (1.0, 7.0)
 #: Segment opacity at the lowest and highest force of the set.
@@ -34,6 +36,36 @@ DEFAULT_FPS = 25
 DEFAULT_SIZE_PX = 480
 FORMATS = ("gif", "mp4", "webm")
 MARGIN_MM = 3.0
+#: Frame rates a GIF shows in real time: its frame delays are whole hundredths of a second,
+#: and browsers slow delays under 20 ms to 100 ms.
+GIF_FPS = (1, 2, 4, 5, 10, 20, 25, 50)
+
+
+class StimulusError(HlstudyError):
+    """Stimuli that cannot be written as asked (format, size, frame rate, no ffmpeg)."""
+
+
+def check_settings(fmt: str, size_px: int, fps: int) -> None:
+    """Refuse settings whose stimuli would not show the robot's real timing or not encode.
+
+    >>> check_settings("gif", 480, 30)
+    Traceback (most recent call last):
+    ...
+    hlstudy.stimuli.StimulusError: a GIF at 30 fps would not play in real time (its frame delays are whole ...
+    """
+    if fmt not in FORMATS:
+        raise StimulusError(f"unknown stimulus format {fmt!r}: choose one of {', '.join(FORMATS)}")
+    if fmt == "gif" and fps not in GIF_FPS:
+        raise StimulusError(f"a GIF at {fps} fps would not play in real time (its frame delays are whole "
+                            f"hundredths of a second, and browsers slow those under 20 ms): choose --fps from "
+                            f"{', '.join(map(str, GIF_FPS))}, or --format mp4 / webm")
+    if fmt != "gif" and size_px % 2:
+        raise StimulusError(f"{fmt.upper()} needs an even size (its colour planes are half the size): --size "
+                            f"{size_px + 1}")
+    if fmt != "gif" and ffmpeg_executable() is None:
+        raise StimulusError(f"{fmt.upper()} stimuli need ffmpeg: on the PATH (Debian: apt-get install ffmpeg) or "
+                            "from the imageio-ffmpeg wheel (pip install 'hlstudy[video]'); GIF needs nothing more: "
+                            "--format gif")
 
 
 @dataclass(frozen=True)
@@ -206,10 +238,6 @@ def _write_video(drawing: _Drawing, path: Path, n_frames: int, fps: int, fmt: st
     from matplotlib import animation
 
     executable = ffmpeg_executable()
-    if executable is None:
-        raise RuntimeError(f"{fmt.upper()} stimuli need ffmpeg: on the PATH (Debian: apt-get install ffmpeg) or "
-                           "from the imageio-ffmpeg wheel (pip install 'hlstudy[video]'); GIF needs nothing more: "
-                           "--format gif")
     codec = ["-c:v", "libx264", "-crf", "18", "-preset", "medium"] if fmt == "mp4" else \
         ["-c:v", "libvpx-vp9", "-crf", "24", "-b:v", "0", "-row-mt", "0"]
     # one thread and bit-exact muxing: the same input gives the same decoded frames (and bytes)
@@ -235,11 +263,7 @@ def animate(trajectory: pd.DataFrame, path: str | Path, canvas: Canvas, *, fmt: 
     >>> Image.open(out).n_frames == frame_count(float(g["t_s"].max() - g["t_s"].min()), 10)
     True
     """
-    if fmt not in FORMATS:
-        raise ValueError(f"unknown stimulus format {fmt!r}: choose one of {', '.join(FORMATS)}")
-    if fmt != "gif" and size_px % 2:
-        raise ValueError(f"{fmt.upper()} needs an even size (its colour planes are half the size): --size "
-                         f"{size_px + 1}")
+    check_settings(fmt, size_px, fps)
     path = Path(path)
     drawing = _Drawing(trajectory, canvas, size_px)
     n_frames = frame_count(drawing.duration, fps)
@@ -295,6 +319,7 @@ def stimulus_set(generated: pd.DataFrame, *, fmt: str = "gif", size_px: int = DE
 
     from hlstudy.parallel import map_in_order
 
+    check_settings(fmt, size_px, fps)
     canvas = Canvas.of(generated)
     parts = [(str(c), part) for c, part in generated.groupby(generated["char_id"].astype(str), sort=False)]
     blobs = map_in_order(stimulus_bytes, [(part, canvas, fmt, size_px, fps) for _, part in parts], jobs,

@@ -67,12 +67,39 @@ def test_a_gif_plays_once(generated, tmp_path):
 def test_video_formats_need_ffmpeg_and_say_so(generated, tmp_path, monkeypatch):
     import hlstudy.stimuli as stimuli
 
-    monkeypatch.setattr(stimuli, "ffmpeg_executable", lambda: None)
     b = generated[generated["char_id"] == "B_Uppercase"]
-    with pytest.raises(RuntimeError, match="need ffmpeg: on the PATH .* imageio-ffmpeg"):
-        animate(b, tmp_path / "B.mp4", Canvas.of(generated), fmt="mp4")
-    with pytest.raises(ValueError, match="even size"):
+    with pytest.raises(stimuli.StimulusError, match="even size"):
         animate(b, tmp_path / "B.mp4", Canvas.of(generated), fmt="mp4", size_px=161)
+    monkeypatch.setattr(stimuli, "ffmpeg_executable", lambda: None)
+    with pytest.raises(stimuli.StimulusError, match="need ffmpeg: on the PATH .* imageio-ffmpeg"):
+        animate(b, tmp_path / "B.mp4", Canvas.of(generated), fmt="mp4")
+    from hlstudy.cli import main
+
+    assert main(["--root", str(REPO), "stimuli", "--format", "webm", "--out", str(tmp_path / "v")]) == 2
+    assert not (tmp_path / "v").exists()
+
+
+@pytest.mark.parametrize("fps", [3, 30, 60, 100])
+def test_a_gif_is_only_written_at_a_frame_rate_it_plays_in_real_time(generated, tmp_path, fps, capsys):
+    from hlstudy.cli import main
+    from hlstudy.stimuli import GIF_FPS, StimulusError
+
+    assert all(100 % f == 0 and 100 // f >= 2 for f in GIF_FPS)  # whole hundredths, no delay under 20 ms
+    with pytest.raises(StimulusError, match=f"a GIF at {fps} fps would not play in real time"):
+        animate(generated[generated["char_id"] == "B_Uppercase"], tmp_path / "B.gif", Canvas.of(generated), fps=fps)
+    assert main(["--root", str(REPO), "stimuli", "--fps", str(fps), "--out", str(tmp_path / "s")]) == 2
+    assert "choose --fps from 1, 2, 4, 5, 10, 20, 25, 50" in capsys.readouterr().err
+
+
+def test_gif_frame_delays_add_up_to_the_trajectory_s_duration(generated, tmp_path):
+    b = generated[generated["char_id"] == "B_Uppercase"]
+    image = Image.open(animate(b, tmp_path / "B.gif", Canvas.of(generated), size_px=64, fps=20))
+    delays = []
+    for k in range(image.n_frames):
+        image.seek(k)
+        delays.append(image.info["duration"])
+    duration = float(b["t_s"].max() - b["t_s"].min())
+    assert set(delays) == {50} and (len(delays) - 1) * 0.05 == pytest.approx(np.ceil(duration * 20) / 20)
 
 
 def _decoded(path: Path, size: int) -> np.ndarray:

@@ -33,7 +33,7 @@ import pandas as pd
 
 from hlstudy.atomic import commit_folder, folder_lock, remove_leftovers, staging_folder
 from hlstudy.characters import CHAR_IDS, get_character
-from hlstudy.cohorts.normalise import SliderRangeError, normalise_slider
+from hlstudy.cohorts.normalise import SLIDER_LABELS, SliderRangeError, normalise_slider
 from hlstudy.errors import HlstudyError, InputFileError
 from hlstudy.paths import ProjectPaths
 
@@ -63,8 +63,8 @@ class CohortMeta:
     lab: str = ""
     site: str = ""
     date: str = ""
-    left_label: str = "original font"
-    right_label: str = "human writing"
+    left_label: str = SLIDER_LABELS[0]
+    right_label: str = SLIDER_LABELS[1]
     notes: str = ""
     questionnaire: bool = False
     declared_real: str = ""  # why a cohort that resembles simulated data was declared real
@@ -119,8 +119,8 @@ def read_cohort_meta(path: str | Path) -> CohortMeta:
     meta = CohortMeta(
         name=str(doc["name"]), raw_min=raw_min, raw_max=raw_max, simulated=doc["simulated"],
         lab=str(doc.get("lab", "")), site=str(doc.get("site", "")), date=str(doc.get("date", "")),
-        left_label=str(slider.get("left_label", "original font")),
-        right_label=str(slider.get("right_label", "human writing")), notes=str(doc.get("notes", "")),
+        left_label=str(slider.get("left_label", SLIDER_LABELS[0])),
+        right_label=str(slider.get("right_label", SLIDER_LABELS[1])), notes=str(doc.get("notes", "")),
         questionnaire=bool(doc.get("questionnaire", False)), declared_real=str(doc.get("declared_real", "")),
     )
     if not (math.isfinite(meta.raw_min) and math.isfinite(meta.raw_max) and meta.raw_max > meta.raw_min):

@@ -13,6 +13,9 @@ import numpy as np
 
 from hlstudy.errors import plain
 
+#: The slider's end labels in the paper's rating study (left, right).
+SLIDER_LABELS = ("original font", "human writing")
+
 
 class SliderRangeError(ValueError):
     """Raw values outside the slider range; ``positions`` are their 0-based indices."""

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 from importlib import resources
 
 from hlstudy.characters import parse_character
+from hlstudy.cohorts.normalise import SLIDER_LABELS
 from hlstudy.cohorts.questionnaires import LIKERT_TABLES, Item
 from hlstudy.errors import HlstudyError
 from hlstudy.experiment.order import trial_order
@@ -34,7 +35,7 @@ DEFAULT_PRACTICE = 2
 DEFAULT_NAME = "hlstudy-rating"
 #: The slider of the paper's raters: left "original font", right "human writing", 0-100.
 SLIDER = {"min": 0, "max": 100, "step": 1, "start": 50, "width_px": 500,
-          "labels": ["original font", "human writing"]}
+          "labels": list(SLIDER_LABELS)}
 #: URL parameters that may carry the participant id, in this order (else JATOS' worker id,
 #: else a random code); the data always call it ``participant``.
 PARTICIPANT_PARAMETERS = ("participant", "PROLIFIC_PID", "workerId", "SONA_ID", "id")

@@ -356,3 +356,61 @@ def test_declining_consent_ends_the_experiment_and_saves_nothing(experiment, tmp
         text = driver.find_element(By.TAG_NAME, "body").text
         assert "nothing was recorded" in text and not driver.find_elements(By.CSS_SELECTOR, ".hlstudy-stimulus")
     assert list(downloads.iterdir()) == []
+
+
+def test_a_gif_stimulus_plays_once_and_then_shows_the_whole_character(tmp_path, dataset_dir):
+    """Screenshots of the page after the drawing's duration: the still, and still the still
+    a second later (a looping GIF would be drawing the character again)."""
+    import time
+
+    from PIL import Image
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support import expected_conditions as ec
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    import hlstudy as hl
+    from hlstudy.stimuli import Canvas, still
+
+    _browser_or_skip()
+    source = tmp_path / "two"
+    source.mkdir()
+    for name in ("RL_B_Uppercase.csv", "RL_I_Lowercase.csv"):
+        shutil.copy(dataset_dir / "generated" / name, source / name)
+    assert main(["--root", str(REPO), "stimuli", "--from", str(source), "--size", "200", "--fps", "20", "--out",
+                 str(tmp_path / "stimuli")]) == 0
+    assert main(["--root", str(REPO), "experiment", "build", "--stimuli", str(tmp_path / "stimuli"), "--practice",
+                 "0", "--out", str(tmp_path / "experiment")]) == 0
+    about = json.loads((tmp_path / "stimuli" / "stimuli.json").read_text())
+    with serve(tmp_path / "experiment") as url, chromium(tmp_path / "downloads") as driver:
+        driver.get(f"{url}/index.html?participant=G1")
+        for label in ("I agree", "Start"):
+            WebDriverWait(driver, 10).until(ec.element_to_be_clickable(
+                (By.XPATH, f"//button[normalize-space()={label!r}]"))).click()
+        image = WebDriverWait(driver, 10).until(lambda d: d.find_element(By.CSS_SELECTOR, "img.hlstudy-stimulus"))
+        character = Path(image.get_attribute("data-file")).stem
+        time.sleep(about["characters"][character]["duration_s"] + 0.5)
+        shots = []
+        for _ in range(2):
+            png = tmp_path / f"shot{len(shots)}.png"
+            image.screenshot(str(png))
+            shots.append(np.asarray(Image.open(png).convert("L")).astype(int)[1:-1, 1:-1])  # inside the border
+            time.sleep(1.0)
+    generated = hl.load_generated(source)
+    expected = still(generated[generated["char_id"] == character], Canvas.of(generated), 200)[:, :, 0]
+    assert shots[0].shape == expected.shape
+    assert np.array_equal(shots[0], shots[1])
+    assert np.abs(shots[0] - expected).max() <= 2  # the whole character, as rendered (up to colour management)
+
+
+def test_opened_as_a_file_the_experiment_runs_and_downloads_its_csv(experiment, codebook, tmp_path):
+    """The lab's way without a server: index.html opened from the disk (file://), where a
+    page cannot fetch its stimuli first; they are shown from the folder instead."""
+    _browser_or_skip()
+    downloads = tmp_path / "downloads"
+    with chromium(downloads) as driver:
+        shown = take_part(driver, experiment.as_uri(), "F1", _positions(1), _answers(1, codebook))
+    data = pd.read_csv(wait_for_download(downloads, data_file_name("hlstudy-rating", "F1")))
+    rated = data[data["phase"] == "rating"]
+    assert rated["character"].tolist() == shown == trial_order("F1", list(CHAR_IDS))
+    assert rated["response"].astype(int).tolist() == [_positions(1)[c] for c in shown]
+    assert set(data["stimuli_shown"]) == {"from the folder"}

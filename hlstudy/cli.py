@@ -324,7 +324,8 @@ def cmd_experiment_build(args: argparse.Namespace, paths: ProjectPaths) -> int:
         stimuli = {about["characters"][c]["file"]: data for c, data in by_character.items()}
         stimuli["legend.png"] = legend_png
     files = experiment_files(stimuli, about, codebook, jspsych, texts=Texts(consent=consent),
-                             practice=args.practice, name=args.name, version=__version__)
+                             practice=args.practice, name=args.name, wait_for_drawing=args.wait_for_drawing,
+                             version=__version__)
     earlier = _listed_files(folder, "experiment.json")
     for name, data in files.items():
         folder.write_bytes(name, data)
@@ -841,6 +842,9 @@ def _experiment_commands(c: _Commands) -> None:
                    help="information and consent text (HTML; start from `hlstudy experiment consent`)")
     p.add_argument("--practice", type=non_negative_int, default=DEFAULT_PRACTICE, metavar="N",
                    help=f"familiarisation trials before the ratings (default {DEFAULT_PRACTICE}; not analysed)")
+    p.add_argument("--wait-for-drawing", action=argparse.BooleanOptionalAction, default=True,
+                   help="Continue waits until the drawing has played to its end (default) as well as for the "
+                        "slider to be moved")
     p.add_argument("--name", default=DEFAULT_NAME, type=file_name_part,
                    help=f"experiment name, the start of each data file's name (default {DEFAULT_NAME})")
     p.add_argument("--jspsych-from", metavar="DIR", type=output_path,

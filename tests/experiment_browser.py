@@ -146,6 +146,7 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
             if screenshots and rated == 5 and "rating" in screenshots:
                 time.sleep(wait_drawing_s)
                 driver.save_screenshot(str(screenshots["rating"]))
+        wait.until(ec.element_to_be_clickable(next_button))  # and, by default, the drawing's end
         next_button.click()
         wait.until(ec.staleness_of(slider))
     page = 0

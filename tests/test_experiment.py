@@ -62,8 +62,10 @@ def experiment(tmp_path_factory, stimuli) -> Path:
     out = tmp_path_factory.mktemp("experiment")
     consent = out.parent / "consent.html"
     consent.write_text("<h2>Robot handwriting</h2><p>Questions: robot.lab@uni.example, +44 20 7946 0958.</p>")
+    # Continue not held back by the drawings, so that 3 participants take seconds, not minutes
+    # (the default wait is tested on its own below)
     assert main(["--root", str(REPO), "experiment", "build", "--stimuli", str(stimuli), "--out", str(out),
-                 "--practice", "2", "--consent", str(consent)]) == 0
+                 "--practice", "2", "--consent", str(consent), "--no-wait-for-drawing"]) == 0
     return out
 
 
@@ -359,12 +361,14 @@ def test_declining_consent_ends_the_experiment_and_saves_nothing(experiment, tmp
 
 
 def test_a_gif_stimulus_plays_once_and_then_shows_the_whole_character(tmp_path, dataset_dir):
-    """Screenshots of the page after the drawing's duration: the still, and still the still
-    a second later (a looping GIF would be drawing the character again)."""
+    """Continue waits for the drawing's end (the default), even with the slider moved; then
+    screenshots: the still, and still the still a second later (a looping GIF would be
+    drawing the character again)."""
     import time
 
     from PIL import Image
     from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
     from selenium.webdriver.support import expected_conditions as ec
     from selenium.webdriver.support.ui import WebDriverWait
 
@@ -387,8 +391,15 @@ def test_a_gif_stimulus_plays_once_and_then_shows_the_whole_character(tmp_path, 
             WebDriverWait(driver, 10).until(ec.element_to_be_clickable(
                 (By.XPATH, f"//button[normalize-space()={label!r}]"))).click()
         image = WebDriverWait(driver, 10).until(lambda d: d.find_element(By.CSS_SELECTOR, "img.hlstudy-stimulus"))
+        started = time.monotonic()
         character = Path(image.get_attribute("data-file")).stem
-        time.sleep(about["characters"][character]["duration_s"] + 0.5)
+        duration = about["characters"][character]["duration_s"]
+        button = driver.find_element(By.ID, "jspsych-html-slider-response-next")
+        driver.find_element(By.ID, "jspsych-html-slider-response-response").send_keys(Keys.ARROW_RIGHT * 5)
+        assert not button.is_enabled() or time.monotonic() - started >= duration  # moved, still drawing
+        WebDriverWait(driver, duration + 5).until(lambda d: button.is_enabled())
+        assert time.monotonic() - started >= duration - 0.25  # Continue came with the drawing's end
+        time.sleep(0.5)
         shots = []
         for _ in range(2):
             png = tmp_path / f"shot{len(shots)}.png"

@@ -191,12 +191,14 @@ will not overwrite a file you changed (unless `--overwrite`).
 
 def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str, Item], jspsych: dict[str, bytes],
                      *, texts: Texts, practice: int = DEFAULT_PRACTICE, name: str = DEFAULT_NAME,
-                     version: str = "") -> dict[str, bytes]:
+                     wait_for_drawing: bool = True, version: str = "") -> dict[str, bytes]:
     """Every file of the experiment folder (relative path -> bytes).
 
     ``stimuli``: file name -> bytes, and ``about`` their description (``stimuli.json`` as
     :func:`hlstudy.stimuli.stimulus_set` writes it); ``jspsych``: from
-    :func:`hlstudy.experiment.jspsych.jspsych_files`.  The same inputs give the same bytes.
+    :func:`hlstudy.experiment.jspsych.jspsych_files`; ``wait_for_drawing``: Continue waits
+    until the drawing has played to its end (and the slider was moved).  The same inputs
+    give the same bytes.
 
     >>> about = {"format": "gif", "size_px": 8, "fps": 5,
     ...          "characters": {"A_Uppercase": {"file": "A_Uppercase.gif"}}}
@@ -219,7 +221,10 @@ def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str,
     config = {
         "name": name, "built_with": f"hlstudy {version}".strip(), "format": about["format"],
         "size_px": int(about["size_px"]), "stimulus_folder": "stimuli/",
-        "stimuli": {c: {"file": about["characters"][c]["file"]} for c in characters},
+        "stimuli": {c: {"file": about["characters"][c]["file"],
+                        "duration_ms": round(1000 * float(about["characters"][c].get("duration_s", 0.0)))}
+                    for c in characters},
+        "wait_for_drawing": wait_for_drawing,
         "characters": characters, "practice": chosen, "slider": SLIDER,
         "participant_parameters": list(PARTICIPANT_PARAMETERS), "file_prefix": f"{name}_",
         "questionnaire": pages, "texts": texts.as_config(practice, len(characters)),
@@ -229,6 +234,7 @@ def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str,
     versions = json.loads(jspsych.get("versions.json", b"[]"))
     jspsych_version = next((p["version"] for p in versions if p["name"] == "jspsych"), "")
     described = {"name": name, "built_with": config["built_with"], "characters": characters, "practice": chosen,
+                 "wait_for_drawing": wait_for_drawing,
                  "slider": SLIDER, "stimuli": {k: about[k] for k in ("format", "size_px", "fps") if k in about},
                  "questionnaire_items": [i["item"] for p in pages for i in p["items"]],
                  "jspsych": versions, "order": "hlstudy.experiment.trial_order(participant, characters)",

@@ -139,6 +139,20 @@
         button_label: C.texts.continue,
         prompt: '<p class="hlstudy-question">' + C.texts.question + '</p><p class="hlstudy-phase">' + counter + "</p>",
         data: { phase: phase, character: character, trial_order: position },
+        on_load: function () {
+          if (!C.wait_for_drawing) { return; }
+          /* Continue also waits until the drawing has played to its end: the rating is of the
+           * motion and of the whole character.  Runs after the plugin's own handlers. */
+          var slider = document.getElementById("jspsych-html-slider-response-response");
+          var button = document.getElementById("jspsych-html-slider-response-next");
+          var moved = false;
+          var drawn = false;
+          var update = function () { button.disabled = !(moved && drawn); };
+          ["mousedown", "touchstart", "change"].forEach(function (event) {
+            slider.addEventListener(event, function () { moved = true; update(); });
+          });
+          jsPsych.pluginAPI.setTimeout(function () { drawn = true; update(); }, C.stimuli[character].duration_ms);
+        },
         on_finish: function (data) {
           /* the file shown, not the page's one-off address of its bytes */
           data.stimulus = C.stimulus_folder + C.stimuli[character].file;

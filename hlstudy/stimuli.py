@@ -179,7 +179,12 @@ def _rgb(fig) -> np.ndarray:
 
 def ffmpeg_executable() -> str | None:
     """The ffmpeg program the video writers use: ``ffmpeg`` on the PATH, else the binary of
-    the ``imageio-ffmpeg`` wheel (``pip install hlstudy[video]``), else None."""
+    the ``imageio-ffmpeg`` wheel (``pip install hlstudy[video]``), else None.
+
+    >>> found = ffmpeg_executable()
+    >>> found is None or "ffmpeg" in Path(found).name
+    True
+    """
     import shutil
 
     found = shutil.which("ffmpeg")

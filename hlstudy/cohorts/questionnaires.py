@@ -56,7 +56,11 @@ class Item:
 
     @property
     def statement(self) -> str:
-        """What a rater is asked: the prompt, else the label."""
+        """What a rater is asked: the prompt, else the label.
+
+        >>> Item("q", "Trust", "collaboration", (1, 5)).statement
+        'Trust'
+        """
         return self.prompt or self.label
 
 

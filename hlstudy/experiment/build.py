@@ -86,7 +86,11 @@ class Texts:
     continue_: str = field(default="Continue")
 
     def as_config(self, n_practice: int, n_characters: int) -> dict[str, str]:
-        """The texts as config.js holds them, the defaults filled in for this design."""
+        """The texts as config.js holds them, the defaults filled in for this design.
+
+        >>> Texts(consent="<p>ok</p>").as_config(0, 52)["practice_done"][:45]
+        '<p>The practice is over. Now you will rate 52'
+        """
         instructions = self.instructions or (
             "<p>In this study a simulated robot draws letters of the Latin alphabet with a marker. The trace is "
             "thicker and darker where the robot presses harder.</p>"
@@ -105,7 +109,11 @@ class Texts:
 
 
 def default_consent() -> str:
-    """The information and consent template (HTML) that a lab copies and edits."""
+    """The information and consent template (HTML) that a lab copies and edits.
+
+    >>> "[ethics committee, reference number]" in default_consent()
+    True
+    """
     return resources.files("hlstudy.experiment").joinpath("templates/consent.html").read_text(encoding="utf-8")
 
 

@@ -39,7 +39,11 @@ class Package:
 
     @property
     def tarball_name(self) -> str:
-        """``jspsych-8.2.3.tgz``, ``plugin-survey-likert-2.1.0.tgz``: the registry's file name."""
+        """The registry's file name of the tarball.
+
+        >>> [p.tarball_name for p in PACKAGES][:2]
+        ['jspsych-8.2.3.tgz', 'plugin-html-button-response-2.1.0.tgz']
+        """
         return f"{self.name.rsplit('/', 1)[-1]}-{self.version}.tgz"
 
     def url(self, registry: str = DEFAULT_REGISTRY) -> str:
@@ -101,7 +105,11 @@ SOFTWARE.
 
 
 def cache_dir() -> Path:
-    """Where fetched tarballs are kept."""
+    """Where fetched tarballs are kept.
+
+    >>> cache_dir().name
+    'npm'
+    """
     xdg = os.environ.get("XDG_CACHE_HOME")
     base = os.environ.get("HLSTUDY_CACHE") or (Path(xdg) if xdg else Path.home() / ".cache") / "hlstudy"
     return Path(base) / "npm"
@@ -139,7 +147,11 @@ def _download(url: str) -> bytes:
 
 def tarball(package: Package, *, source: Path | None = None, registry: str | None = None) -> bytes:
     """The package's tarball, checked: from ``source`` (a folder of .tgz files), else the
-    cache, else the registry (then cached)."""
+    cache, else the registry (then cached).
+
+    >>> integrity_of(tarball(PACKAGES[0])) == PACKAGES[0].integrity
+    True
+    """
     from hlstudy.atomic import write_bytes_atomic
 
     if source is not None:
@@ -173,7 +185,11 @@ def _extract(package: Package, data: bytes) -> dict[str, bytes]:
 
 def jspsych_files(*, source: Path | None = None, registry: str | None = None) -> dict[str, bytes]:
     """The files of the experiment's ``jspsych/`` folder: the pinned scripts and style
-    sheet, ``LICENSE.txt`` and ``versions.json`` (name, version, integrity, address)."""
+    sheet, ``LICENSE.txt`` and ``versions.json`` (name, version, integrity, address).
+
+    >>> sorted(jspsych_files())[:3]
+    ['LICENSE.txt', 'jspsych.css', 'jspsych.js']
+    """
     files: dict[str, bytes] = {}
     listed = []
     for package in PACKAGES:

@@ -192,7 +192,9 @@ Read the data (one CSV per participant, or a JATOS export) with
     hlstudy cohort add DATA --format jspsych --name NEW-COHORT --raw-min {SLIDER["min"]} --raw-max {SLIDER["max"]}
 
 Practice trials are left out, the slider value is the rating, the questionnaire's answers
-go into the cohort's questionnaire.csv. Edit the texts in `config.js` if needed; rebuilding
+go into the cohort's questionnaire.csv. Ids from a recruitment platform (`?PROLIFIC_PID=...`,
+`?workerId=...`) are personal data: `cohort add` refuses them unless `--drop-personal`, which
+turns them into pseudonyms R001, R002, ... Edit the texts in `config.js` if needed; rebuilding
 will not overwrite a file you changed (unless `--overwrite`).
 """
 

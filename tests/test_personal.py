@@ -95,6 +95,20 @@ def test_personal_rater_ids_become_pseudonyms_in_ratings_and_questionnaire(proje
     assert "@" not in _folder_text(project) and "Email" not in _folder_text(project)
 
 
+def test_a_file_named_after_its_personal_participant_id_is_recorded_under_the_pseudonym(project, tmp_path):
+    """A browser experiment's download carries the participant id in its name (here a
+    Prolific id); the cohort's provenance must not."""
+    prolific = "5f3e2a1b9c8d7e6f5a4b3c2d"
+    frame = _ratings(1).assign(rater=prolific)
+    source = tmp_path / f"hlstudy-rating_{prolific}.csv"
+    frame.to_csv(source, index=False)
+    with pytest.raises(PersonalDataError, match="platform id"):
+        add_cohort(project, source, "web", 0, 100)
+    add_cohort(project, source, "web", 0, 100, drop_personal=True)
+    written = _folder_text(project)
+    assert prolific not in written and '"name": "hlstudy-rating_R001.csv"' in written
+
+
 def test_qualtrics_ids_and_metadata_never_reach_the_folder(project):
     add_cohort(project, FIXTURES / "qualtrics_legacy.tsv", "lab", 0, 1, drop_personal=True, declare_real="test",
                questionnaire_map=FIXTURES / "qualtrics.questionnaire-map.csv")

@@ -110,8 +110,21 @@ def _final_scan(frames: dict[str, pd.DataFrame], texts: dict[str, str]) -> list[
     return found
 
 
-def _provenance_source(export: Export) -> dict:
-    files = [{"name": f.name, "size": f.size, "sha256": f.sha256} for f in export.files]
+def _without_ids(name: str, mapping: dict[str, str] | None) -> str:
+    """A file name with every personal rater id in it replaced by its pseudonym (a jsPsych or
+    PsychoPy file is often named after its participant).
+
+    >>> _without_ids("rating_5f3e2a1b9c8d.csv", {"5f3e2a1b9c8d": "R001"})
+    'rating_R001.csv'
+    """
+    for original in sorted(mapping or {}, key=len, reverse=True):
+        if original:
+            name = name.replace(str(original), mapping[original])
+    return name
+
+
+def _provenance_source(export: Export, mapping: dict[str, str] | None) -> dict:
+    files = [{"name": _without_ids(f.name, mapping), "size": f.size, "sha256": f.sha256} for f in export.files]
     if len(files) == 1:
         return {"kind": "file", **files[0]}
     import hashlib
@@ -197,12 +210,13 @@ def _exclusions(export: Export) -> list[dict]:
 
 
 def _provenance(export: Export, q_export: Export | None, scores: pd.DataFrame, responses: pd.DataFrame | None,
-                n_clipped: int, rater_ids: str, warnings: list[str], flag: tuple[bool, str, str]) -> dict:
+                n_clipped: int, rater_ids: str, warnings: list[str], flag: tuple[bool, str, str],
+                mapping: dict[str, str] | None) -> dict:
     n_raters = int(scores["rater"].nunique())
     provenance = {
         "format_version": FORMAT_VERSION,
         "ratings": {
-            "source": _provenance_source(export), "format": export.format, "description": export.description,
+            "source": _provenance_source(export, mapping), "format": export.format, "description": export.description,
             "rater_ids": rater_ids, "excluded": _exclusions(export),
             "ignored": list(export.ignored) + ([f"{len(export.ignored_files)} files of other kinds"]
                                                if export.ignored_files else []),
@@ -217,7 +231,7 @@ def _provenance(export: Export, q_export: Export | None, scores: pd.DataFrame, r
     if responses is not None:
         origin = q_export or export
         provenance["questionnaire"] = {
-            "source": _provenance_source(origin), "format": origin.format,
+            "source": _provenance_source(origin, mapping), "format": origin.format,
             "items": [c for c in responses.columns if c != "rater"], "raters": len(responses),
             "excluded": _exclusions(origin),
             "personal_data_left_out": _personal_summary(list(q_export.findings) if q_export else []),
@@ -338,7 +352,7 @@ def prepare_cohort(paths: ProjectPaths, source: str | Path, name: str, raw_min: 
 
     rater_ids = ("pseudonyms R001, R002, ... in order of first appearance (the export's ids are personal)"
                  if mapping else export.rater_source)
-    provenance = _provenance(export, q_export, scores, responses, n_clipped, rater_ids, warnings, flag)
+    provenance = _provenance(export, q_export, scores, responses, n_clipped, rater_ids, warnings, flag, mapping)
     old_removed = replace and responses is None and (paths.ratings / name / "questionnaire.csv").is_file()
     lines = _report_lines(export, q_export, provenance, findings, responses, meta, flag[1], fmt == "auto",
                           old_removed)

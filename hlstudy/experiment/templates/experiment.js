@@ -166,7 +166,7 @@
         return window.jatos.endStudy(csv);  /* JATOS stores the CSV with the study result */
       }
       if (pavlovia) {
-        return null;  /* Pavlovia's finish trial, next, stores it */
+        return null;  /* the Pavlovia finish trial just before has stored it */
       }
       jsPsych.data.get().localSave("csv", C.file_prefix + who.id.replace(/[^A-Za-z0-9._-]/g, "_") + ".csv");
       return null;

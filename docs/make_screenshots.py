@@ -39,6 +39,7 @@ def run() -> int:
         answers = {c: 4 for c, item in codebook.items() if item.kind == "likert"}
         with serve(tmp / "experiment") as url, chromium(tmp / "downloads", width=900, height=860) as driver:
             take_part(driver, url, "P01", dict.fromkeys(CHAR_IDS, 73), answers, wait_drawing_s=4.5,
+                      demographics={"age": "34", "gender": "Female"},
                       screenshots={"rating": REPO / "docs" / "rating_trial.png",
                                    "likert": REPO / "docs" / "likert_page.png"})
         if main(["--root", str(REPO), "stimuli", "--out", str(tmp / "small"), "--size", "240"]) != 0:

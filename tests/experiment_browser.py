@@ -97,7 +97,8 @@ def shown_stimulus_sha256(driver) -> str:
 
 def take_part(driver, url: str, participant: str | None, positions: dict[str, int], answers: dict[str, int], *,
               practice_position: int = 50, screenshots: dict[str, Path] | None = None,
-              wait_drawing_s: float = 0.0, digests: dict[str, str] | None = None) -> list[str]:
+              wait_drawing_s: float = 0.0, digests: dict[str, str] | None = None,
+              demographics: dict[str, str] | None = None) -> list[str]:
     """One participant from consent to the end; returns the characters in the order shown.
 
     ``participant``: the id given in the address (None: none given, as on a host that
@@ -105,7 +106,8 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
     ``positions``: slider position (0-100) per character; ``answers``: the Likert answer
     (1-5) per codebook item; ``screenshots``: ``{"rating": path, "likert": path}`` to save
     the 5th rating trial (after ``wait_drawing_s`` seconds) and the first questionnaire page;
-    ``digests``: filled with the SHA-256 of the bytes each rated stimulus was shown from.
+    ``digests``: filled with the SHA-256 of the bytes each rated stimulus was shown from;
+    ``demographics``: what to enter on the demographics form (by field name).
     """
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
@@ -160,7 +162,24 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
         driver.find_element(By.ID, "jspsych-survey-likert-next").click()
         wait.until(ec.staleness_of(form))
         page += 1
-        wait.until(lambda d: d.find_elements(By.ID, "jspsych-survey-likert-form") or "Thank you" in d.page_source)
+        wait.until(lambda d: d.find_elements(By.ID, "jspsych-survey-likert-form")
+                   or d.find_elements(By.ID, "jspsych-survey-html-form") or "Thank you" in d.page_source)
+    if driver.find_elements(By.ID, "jspsych-survey-html-form"):
+        from selenium.webdriver.support.ui import Select
+
+        form = driver.find_element(By.ID, "jspsych-survey-html-form")
+        submit = driver.find_element(By.ID, "jspsych-survey-html-form-next")
+        submit.click()  # nothing filled in: the browser refuses the form (required fields)
+        assert driver.find_elements(By.ID, "jspsych-survey-html-form")
+        for name, value in (demographics or {}).items():
+            field = form.find_element(By.NAME, name)
+            if field.tag_name == "select":
+                Select(field).select_by_visible_text(value)
+            else:
+                field.send_keys(value)
+        submit.click()
+        wait.until(ec.staleness_of(form))
+    wait.until(lambda d: "Thank you" in d.page_source)
     return shown
 
 

@@ -81,6 +81,10 @@ def _answers(k: int, codebook) -> dict[str, int]:
     return {item: 1 + (i + k) % 5 for i, item in enumerate(likert)}
 
 
+def _about_me(k: int) -> dict[str, str]:
+    return {"age": str(21 + 17 * k), "gender": ("Female", "Non-binary", "Prefer not to say")[k]}
+
+
 # ---------------------------------------------------------------- without a browser
 def test_the_built_folder_holds_page_procedure_stimuli_and_pinned_jspsych(experiment, codebook):
     for name in ("index.html", "experiment.js", "config.js", "experiment.css", "experiment.json", "HOW-TO-RUN.md",
@@ -93,6 +97,7 @@ def test_the_built_folder_holds_page_procedure_stimuli_and_pinned_jspsych(experi
     assert config["slider"]["labels"] == ["original font", "human writing"]
     assert [i["item"] for p in config["questionnaire"] for i in p["items"]] == [
         c for c, item in codebook.items() if item.kind == "likert"]
+    assert config["demographics"]["items"] == ["age", "gender"]
     assert "robot.lab@uni.example" in config["texts"]["consent"]
     licence = (experiment / "jspsych" / "LICENSE.txt").read_text()
     assert "MIT License" in licence and "jspsych 8.2.3" in licence and "plugin-survey-likert 2.1.0" in licence
@@ -203,7 +208,7 @@ def sessions(experiment, codebook, tmp_path_factory):
         for k, participant in enumerate(PARTICIPANTS):
             with chromium(downloads) as driver:
                 shown[participant] = take_part(driver, url, participant, _positions(k), _answers(k, codebook),
-                                               digests=digests if k == 0 else None)
+                                               digests=digests if k == 0 else None, demographics=_about_me(k))
                 body = driver.page_source
                 if k == 0:  # the page's own shuffle for many more ids, while it is open
                     orders = driver.execute_script(
@@ -303,7 +308,8 @@ def test_cohort_add_reads_the_saved_csvs_without_a_map_and_the_scores_are_the_sl
         assert mine.sort_values("trial").index.tolist() == shown[participant]
     answers = pd.read_csv(root / "ratings" / "browser-2027" / "questionnaire.csv").set_index("rater")
     for k, participant in enumerate(PARTICIPANTS):
-        assert answers.loc[participant].to_dict() == _answers(k, codebook)
+        expected = {**_answers(k, codebook), "age": 21 + 17 * k, "gender": _about_me(k)["gender"]}
+        assert answers.loc[participant].to_dict() == expected
 
     out = root / "figures"
     assert main(["--root", str(root), "--data-dir", str(dataset_dir), "report", "--cohort", "browser-2027",
@@ -327,7 +333,7 @@ def test_on_jatos_the_result_goes_to_the_study_and_reads_like_a_download(experim
     shutil.copytree(experiment, hosted)
     (hosted / "jatos.js").write_text(JATOS_STUB)
     with serve(hosted) as url, chromium(tmp_path / "downloads") as driver:
-        shown = take_part(driver, url, None, _positions(0), _answers(0, codebook))
+        shown = take_part(driver, url, None, _positions(0), _answers(0, codebook), demographics=_about_me(0))
         result = WebDriverWait(driver, 10).until(lambda d: d.execute_script("return window.jatosResult;"))
     assert not any((tmp_path / "downloads").iterdir())  # nothing downloaded: JATOS keeps it
     export = tmp_path / "jatos_results.txt"
@@ -419,7 +425,8 @@ def test_opened_as_a_file_the_experiment_runs_and_downloads_its_csv(experiment, 
     _browser_or_skip()
     downloads = tmp_path / "downloads"
     with chromium(downloads) as driver:
-        shown = take_part(driver, experiment.as_uri(), "F1", _positions(1), _answers(1, codebook))
+        shown = take_part(driver, experiment.as_uri(), "F1", _positions(1), _answers(1, codebook),
+                          demographics=_about_me(1))
     data = pd.read_csv(wait_for_download(downloads, data_file_name("hlstudy-rating", "F1")))
     rated = data[data["phase"] == "rating"]
     assert rated["character"].tolist() == shown == trial_order("F1", list(CHAR_IDS))

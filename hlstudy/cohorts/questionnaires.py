@@ -53,6 +53,8 @@ class Item:
     kind: str = "likert"
     prompt: str = ""
     anchors: tuple[str, ...] = ()
+    options: tuple[str, ...] = ()  # a categorical item's answers, for the experiment's form
+    range: tuple[float, float] | None = None  # a numeric item's accepted answers, for the form
 
     @property
     def statement(self) -> str:
@@ -95,9 +97,17 @@ def read_codebook(path: str | Path) -> dict[str, Item]:
                                            f"per answer {scale[0]}..{scale[1]}")
         elif kind not in ("numeric", "categorical"):
             raise InputFileError(path, f"item {column!r}: kind must be likert, numeric or categorical")
+        options = entry.get("options", []) if kind == "categorical" else []
+        if not (isinstance(options, list) and all(isinstance(o, str) and o.strip() for o in options)):
+            raise InputFileError(path, f"item {column!r}: options must be a list of texts")
+        bounds = entry.get("range") if kind == "numeric" else None
+        if bounds is not None and not (isinstance(bounds, list) and len(bounds) == 2
+                                       and all(isinstance(b, int | float) for b in bounds) and bounds[0] < bounds[1]):
+            raise InputFileError(path, f"item {column!r}: range must be [min, max]")
         items[column] = Item(column, str(entry["label"]), str(entry["table"]), scale,
                              bool(entry.get("reversed", False)), kind, str(entry.get("prompt", "")),
-                             tuple(anchors) if kind == "likert" else ())
+                             tuple(anchors) if kind == "likert" else (), tuple(options),
+                             (float(bounds[0]), float(bounds[1])) if bounds else None)
     if not items:
         raise InputFileError(path, "the codebook defines no [items.*]")
     return items

@@ -16,7 +16,8 @@ familiarisation block (``phase: practice``, left out by ``cohort add``), every c
 in the participant's own order (:func:`hlstudy.experiment.order.trial_order`, seeded by the
 participant id), each drawing played once with a slider from "original font" (left) to
 "human writing" (right) that must be moved before Continue, then the codebook's Likert
-items, one page per table, with the codebook's answer labels.
+items, one page per table, with the codebook's answer labels, and its demographic items on
+one form.
 """
 
 from __future__ import annotations
@@ -162,6 +163,37 @@ def questionnaire_pages(codebook: dict[str, Item]) -> list[dict]:
     return pages
 
 
+def demographics_form(codebook: dict[str, Item]) -> dict | None:
+    """The demographic items as one form (HTML the browser validates: a number within the
+    item's range, one of its options), or None without such items.
+
+    >>> from hlstudy.paths import ProjectPaths
+    >>> from hlstudy.cohorts.questionnaires import read_codebook
+    >>> form = demographics_form(read_codebook(ProjectPaths.discover().codebook))
+    >>> form["items"], 'type="number" min="16" max="120"' in form["html"], "<option>Non-binary</option>" in form["html"]
+    (['age', 'gender'], True, True)
+    """
+    from html import escape
+
+    items = [i for i in codebook.values() if i.table == "demographics" and i.kind in ("numeric", "categorical")]
+    if not items:
+        return None
+    fields = []
+    for item in items:
+        label = f'<label for="hlstudy-{item.column}">{escape(item.statement)}</label> '
+        name = f'id="hlstudy-{item.column}" name="{escape(item.column)}" required'
+        if item.kind == "numeric":
+            bounds = (f' min="{item.range[0]:g}" max="{item.range[1]:g}"' if item.range else "")
+            fields.append(f'{label}<input type="number"{bounds} step="1" {name}>')
+        elif item.options:
+            choices = "".join(f"<option>{escape(option)}</option>" for option in item.options)
+            fields.append(f'{label}<select {name}><option value="" disabled selected></option>{choices}</select>')
+        else:
+            fields.append(f'{label}<input type="text" {name}>')
+    html = "".join(f'<p class="hlstudy-question">{field}</p>' for field in fields)
+    return {"items": [i.column for i in items], "preamble": "<p>Finally, a little about you.</p>", "html": html}
+
+
 def _template(name: str) -> bytes:
     return resources.files("hlstudy.experiment").joinpath(f"templates/{name}").read_bytes()
 
@@ -237,7 +269,8 @@ def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str,
         "wait_for_drawing": wait_for_drawing,
         "characters": characters, "practice": chosen, "slider": SLIDER,
         "participant_parameters": list(PARTICIPANT_PARAMETERS), "file_prefix": f"{name}_",
-        "questionnaire": pages, "texts": texts.as_config(practice, len(characters)),
+        "questionnaire": pages, "demographics": demographics_form(codebook) if codebook else None,
+        "texts": texts.as_config(practice, len(characters)),
     }
     config_js = ("/* Written by `hlstudy experiment build`: the study's settings and texts (edit here). */\n"
                  f"window.HLSTUDY_EXPERIMENT = {json.dumps(config, indent=1, ensure_ascii=False)};\n")
@@ -246,7 +279,8 @@ def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str,
     described = {"name": name, "built_with": config["built_with"], "characters": characters, "practice": chosen,
                  "wait_for_drawing": wait_for_drawing,
                  "slider": SLIDER, "stimuli": {k: about[k] for k in ("format", "size_px", "fps") if k in about},
-                 "questionnaire_items": [i["item"] for p in pages for i in p["items"]],
+                 "questionnaire_items": [i["item"] for p in pages for i in p["items"]]
+                 + (config["demographics"]["items"] if config["demographics"] else []),
                  "jspsych": versions, "order": "hlstudy.experiment.trial_order(participant, characters)",
                  "read_with": f"hlstudy cohort add DATA --format jspsych --name NEW-COHORT --raw-min {SLIDER['min']} "
                               f"--raw-max {SLIDER['max']}"}

@@ -71,6 +71,8 @@ PACKAGES = (
             "sha512-3EoNsz8LGF0JoyBG/UOsPZbvU31XzwE9G52Vhd7fOupFlSj/sspyEOjBlyveHUZRB5sWDRdN/JHDexSNr+KpiA=="),
     _plugin("survey-likert",
             "sha512-Mq5LKVVwwweCuaYx51z4Be4fWj+7jml8HtiTpC2oYkXfQ1Xqp+fWz+ejnTPYguB2/dPF/dMYL81GoIHAiCDyzQ=="),
+    _plugin("survey-html-form",
+            "sha512-jM9xSaojD7+xqL7yVjn7FUmboH3QAFBAaNOLBSUNJNQpGaJmGRtjrmlPggLp24Bnjd/jkjnThFj+z88Mgr67gQ=="),
 )
 
 #: jsPsych's licence (the MIT text of the jsPsych repository's license.txt); the npm

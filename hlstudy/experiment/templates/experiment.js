@@ -236,6 +236,15 @@
         data: { phase: "questionnaire", table: page.table }
       });
     });
+    if (C.demographics) {
+      timeline.push({
+        type: jsPsychSurveyHtmlForm,
+        preamble: text(C.demographics.preamble),
+        html: C.demographics.html,
+        button_label: C.texts.continue,
+        data: { phase: "questionnaire", table: "demographics" }
+      });
+    }
     if (pavlovia) {
       timeline.push({ type: window.jsPsychPavlovia, command: "finish", participantId: who.id,
                       data: { phase: "host" } });

@@ -327,6 +327,7 @@ def stimulus_set(generated: pd.DataFrame, *, fmt: str = "gif", size_px: int = DE
     check_settings(fmt, size_px, fps)
     canvas = Canvas.of(generated)
     parts = [(str(c), part) for c, part in generated.groupby(generated["char_id"].astype(str), sort=False)]
+    durations = {c: float(part["t_s"].max() - part["t_s"].min()) for c, part in parts}
     blobs = map_in_order(stimulus_bytes, [(part, canvas, fmt, size_px, fps) for _, part in parts], jobs,
                          "stimuli" if progress else None)
     buffer = io.BytesIO()
@@ -335,9 +336,8 @@ def stimulus_set(generated: pd.DataFrame, *, fmt: str = "gif", size_px: int = DE
              "canvas_mm": {"x": list(canvas.xlim), "y": list(canvas.ylim)},
              "force_range_n": list(canvas.force), "width_px": list(FORCE_WIDTH_PX), "opacity": list(FORCE_ALPHA),
              "mapping": "width and opacity linear in the segment's mean force over force_range_n",
-             "characters": {c: {"file": f"{c}.{fmt}", "duration_s": float(part["t_s"].max() - part["t_s"].min()),
-                                "frames": frame_count(float(part["t_s"].max() - part["t_s"].min()), fps)}
-                            for c, part in parts}}
+             "characters": {c: {"file": f"{c}.{fmt}", "duration_s": duration, "frames": frame_count(duration, fps)}
+                            for c, duration in durations.items()}}
     about["files"] = sorted([*(entry["file"] for entry in about["characters"].values()), "legend.png",
                              "stimuli.json"])
     return {c: b for (c, _), b in zip(parts, blobs, strict=True)}, buffer.getvalue(), about

@@ -163,8 +163,10 @@ def tarball(package: Package, *, source: Path | None = None, registry: str | Non
                                f"{', '.join(p.tarball_name for p in PACKAGES)}")
         return _checked(package, path.read_bytes(), str(path))
     cached = cache_dir() / package.tarball_name
-    if cached.is_file() and integrity_of(cached.read_bytes()) == package.integrity:
-        return cached.read_bytes()
+    if cached.is_file():
+        data = cached.read_bytes()
+        if integrity_of(data) == package.integrity:
+            return data
     url = package.url(registry or os.environ.get("HLSTUDY_NPM_REGISTRY") or DEFAULT_REGISTRY)
     data = _checked(package, _download(url), url)
     try:

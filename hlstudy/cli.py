@@ -334,8 +334,9 @@ def cmd_experiment_build(args: argparse.Namespace, paths: ProjectPaths) -> int:
     print(f"wrote the experiment into {folder.path}: {n_characters} characters ({about['format'].upper()}), "
           f"{args.practice} practice trial(s), {sum(len(p['items']) for p in questionnaire_pages(codebook))} "
           "questionnaire items, jsPsych from the npm registry (pinned, integrity checked)")
+    read_with = json.loads(files["experiment.json"])["read_with"]  # the slider range is the build's
     print(f"open {folder.path / 'index.html'}?participant=P01 or host the folder (HOW-TO-RUN.md); read the data "
-          f"with: hlstudy cohort add DATA --format jspsych --name NEW-COHORT --raw-min 0 --raw-max 100")
+          f"with: {read_with}")
     left = unedited_placeholders(consent)
     if left:
         print(f"note: the consent text still has {len(left)} template placeholder(s) such as {left[0]}: copy "

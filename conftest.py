@@ -1,8 +1,16 @@
-"""Shared fixtures: the real dataset (fetched by `make test`) and a scratch project."""
+"""Shared fixtures: the real dataset (fetched by `make test`) and a scratch project.
+
+The tests and the doctests see only what the repository ships: ``$HLSTUDY_ROOT`` points at
+a scratch project holding the shipped cohort and codebook (a lab's own cohorts in the
+checkout's ``ratings/`` stay out of every test) and a link to the dataset.
+"""
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -11,6 +19,20 @@ import pytest
 matplotlib.use("Agg")
 
 REPO = Path(__file__).resolve().parent
+#: What the repository ships of ratings/ and questionnaires/.
+SHIPPED = ("ratings/simulated-paper", "ratings/README.md", "questionnaires")
+
+
+def copy_shipped(root: Path) -> Path:
+    """A project folder at ``root`` with the repository's shipped cohort and codebook only."""
+    for item in SHIPPED:
+        source, target = REPO / item, Path(root) / item
+        if source.is_dir():
+            shutil.copytree(source, target)
+        elif source.is_file():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, target)
+    return Path(root)
 
 
 def _dataset_dir() -> Path | None:
@@ -19,6 +41,21 @@ def _dataset_dir() -> Path | None:
         if candidate and (Path(candidate) / "human").is_dir():
             return Path(candidate)
     return None
+
+
+def _scratch_project() -> None:
+    if os.environ.get("HLSTUDY_ROOT"):  # the user chose a project: keep it
+        return
+    scratch = Path(tempfile.mkdtemp(prefix="hlstudy-tests-"))
+    atexit.register(shutil.rmtree, scratch, ignore_errors=True)
+    project = copy_shipped(scratch / "project")
+    found = _dataset_dir()
+    if found is not None:
+        (project / "demonstrations").symlink_to(found.resolve(), target_is_directory=True)
+    os.environ["HLSTUDY_ROOT"] = str(project)
+
+
+_scratch_project()
 
 
 @pytest.fixture(scope="session")

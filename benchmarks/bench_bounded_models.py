@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hlstudy.analyses.rating_model import fit_rating_model
 from hlstudy.characters import CHARACTERS
-from hlstudy.models import fit_rating_model, mixed_model
+from hlstudy.models import mixed_model
 from hlstudy.models.bounded import compare_models
 from hlstudy.models.ordbeta import expected_value, simulate_ordered_beta
 

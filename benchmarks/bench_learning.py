@@ -1,6 +1,7 @@
 """Learner benchmark: `make bench`. Goal: all 52 characters in < 20 s on this machine (2 cores)."""
 
-from hlstudy.learning import default_jobs, learn_characters
+from hlstudy.learning import learn_characters
+from hlstudy.parallel import default_jobs
 
 
 def test_learn_all_52_characters(benchmark, demonstrations):

@@ -187,6 +187,32 @@ class OutputFolder:
         self._save_manifest()
         return True
 
+    def listed_files(self, listing: str) -> set[str]:
+        """What an earlier run wrote into this folder as its own listing says (``experiment.json``,
+        ``stimuli.json``: a ``files`` list), if hlstudy wrote that listing and nobody changed it."""
+        try:
+            listed = json.loads((self.path / listing).read_text(encoding="utf-8")).get("files", [])
+        except (OSError, UnicodeDecodeError, ValueError, AttributeError):
+            return set()
+        return {name for name in listed if isinstance(name, str)} if self.owns(listing) else set()
+
+    def replace_set(self, files: dict[str, bytes], listing: str) -> list[str]:
+        """Write a set of files whose listing (``files[listing]``, a JSON ``files`` list) names
+        them all, and remove what the earlier set listed and this one does not have (files
+        hlstudy wrote and nobody changed; a lab's own files stay).  Returns the removed names.
+
+        >>> import tempfile
+        >>> folder = OutputFolder(tempfile.mkdtemp())
+        >>> listing = lambda names: json.dumps({"files": names}).encode()
+        >>> _ = folder.replace_set({"a.gif": b"1", "b.gif": b"2", "set.json": listing(["a.gif", "b.gif"])}, "set.json")
+        >>> folder.replace_set({"a.gif": b"1", "set.json": listing(["a.gif"])}, "set.json")
+        ['b.gif']
+        """
+        earlier = self.listed_files(listing)
+        for name, data in files.items():
+            self.write_bytes(name, data)
+        return [name for name in sorted(earlier - set(files)) if self.remove(name)]
+
     def relative(self, path: str | Path) -> str:
         """``path`` relative to the root folder (as the manifest names it)."""
         return Path(path).resolve().relative_to(self.root.resolve()).as_posix()

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import pandas as pd
 
 ATTRS_KEY = "hlstudy"
+#: The word every table, figure and report built on simulated ratings carries.
+SIMULATED_MARK = "SIMULATED"
 
 
 @dataclass(frozen=True)

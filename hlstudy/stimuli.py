@@ -20,6 +20,7 @@ video frames.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from hlstudy.errors import HlstudyError
+from hlstudy.outputs import OutputFolder
 
 #: Segment width (pixels at the default size) at the lowest and highest force of the set.
 FORCE_WIDTH_PX = (1.0, 7.0)
@@ -341,3 +343,16 @@ def stimulus_set(generated: pd.DataFrame, *, fmt: str = "gif", size_px: int = DE
     about["files"] = sorted([*(entry["file"] for entry in about["characters"].values()), "legend.png",
                              "stimuli.json"])
     return {c: b for (c, _), b in zip(parts, blobs, strict=True)}, buffer.getvalue(), about
+
+
+def write_stimuli(generated: pd.DataFrame, folder: OutputFolder, *, fmt: str = "gif", size_px: int = DEFAULT_SIZE_PX,
+                  fps: int = DEFAULT_FPS, jobs: int = 1, progress: bool = False) -> tuple[int, list[str]]:
+    """Write the :func:`stimulus_set` of ``generated`` into ``folder`` (the stimuli, ``legend.png``
+    and ``stimuli.json``), removing what an earlier set there had and this one does not;
+    returns the number of stimuli and the names removed."""
+    by_character, legend_png, about = stimulus_set(generated, fmt=fmt, size_px=size_px, fps=fps, jobs=jobs,
+                                                   progress=progress)
+    files = {about["characters"][char]["file"]: data for char, data in by_character.items()}
+    files["legend.png"] = legend_png
+    files["stimuli.json"] = (json.dumps(folder.mark_json(about), indent=2) + "\n").encode("utf-8")
+    return len(by_character), folder.replace_set(files, "stimuli.json")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
-SIMULATED_MARK = "SIMULATED"
+from hlstudy.provenance import SIMULATED_MARK
 
 
 @dataclass(frozen=True)

@@ -20,11 +20,11 @@ def book(cells):
 NB = {}
 NB["01_dataset_and_tables.ipynb"] = [
 ("md", "# 1. The demonstration dataset and Tables I-II\n\nThe public dataset: 22 demonstrators, 52 character-case combinations, 3,142 trajectories of x, y, force and time at 40 Hz, and the 52 trajectories the GMM+GMR learner generated from them (100 Hz). `make data` (or `hlstudy data fetch`) puts it in `demonstrations/` and checks every SHA-256. The loaders find the project around this notebook."),
-("code", "%matplotlib inline\nimport hlstudy as hl\n\nprint(hl.verify_dataset().describe())\ndemos = hl.load_demonstrations()\ngenerated = hl.load_generated()\ndemos.head()"),
+("code", "%matplotlib inline\nimport hlstudy as hl\n\nprint(hl.verify_dataset().summary())\ndemos = hl.load_demonstrations()\ngenerated = hl.load_generated()\ndemos.head()"),
 ("md", "One row per sample; a trajectory is `(char_id, participant, repetition)`."),
 ("code", "n_traj = demos.groupby([\"char_id\", \"participant\", \"repetition\"], observed=True).ngroups\nassert n_traj == 3142\nn_traj, len(demos), len(generated)"),
 ("md", "## Tables I and II, beside the paper's printed values"),
-("code", "summaries = hl.dataset_summaries(demos, generated)\nt1, t2 = hl.paper_comparisons(summaries).values()\nprint(f\"Table I: {t1['match'].sum()} of {len(t1)} match; Table II: {t2['match'].sum()} of {len(t2)} match\")\nt2[~t2[\"match\"]]"),
+("code", "summaries = hl.dataset_summaries(demos, generated)\nt1, t2 = hl.tables_vs_paper(summaries).values()\nprint(f\"Table I: {t1['match'].sum()} of {len(t1)} match; Table II: {t2['match'].sum()} of {len(t2)} match\")\nt2[~t2[\"match\"]]"),
 ("md", "The Table II values that do not match are the four standard deviations and the mean path length that the published files do not give (REFERENCES.md). The known data quirks are kept and reported:"),
 ("code", "hl.find_time_quirks(demos)"),
 ("md", "## Fig. 3: a recorded trajectory"),
@@ -63,7 +63,7 @@ NB["04_adding_a_cohort.ipynb"] = [
 ("code", "%matplotlib inline\nimport shutil\nimport tempfile\nfrom pathlib import Path\n\nimport numpy as np\nimport pandas as pd\n\nimport hlstudy as hl\n\nrepository = hl.project()  # the project around this notebook\nscratch = Path(tempfile.mkdtemp()) / \"project\"\nfor folder in (\"ratings\", \"questionnaires\"):\n    shutil.copytree(repository.root / folder, scratch / folder)\nscratch"),
 ("md", "The export, as a lab would send it (semicolon-separated, slider 0-100, 12 raters):"),
 ("code", "rng = np.random.default_rng(7)\ncharacters = hl.load_ratings()[\"char_id\"].cat.categories\nscores = (72 + rng.normal(0, 8, (12, 1)) + rng.normal(0, 5, (1, len(characters)))\n          + rng.normal(0, 15, (12, len(characters)))).clip(0, 100).round(1)\nwide = pd.DataFrame(scores, columns=characters).rename_axis(\"char_id\", axis=1)\nwide.insert(0, \"rater\", [f\"B{i:02d}\" for i in range(1, 13)])\nexport = scratch.parent / \"lab-b-export.csv\"\nwide.to_csv(export, sep=\";\", index=False)\nprint(export.read_text()[:300])"),
-("code", "report = hl.add_cohort(scratch, export, \"lab-b\", 0, 100, simulated=True, lab=\"second lab (simulated)\")\nprint(report.describe())"),
+("code", "report = hl.add_cohort(scratch, export, \"lab-b\", 0, 100, simulated=True, metadata=hl.Metadata(lab=\"second lab (simulated)\"))\nprint(report.summary())"),
 ("md", "Both cohorts together: the rating model gains a cohort term (the cohorts' raters are distinct levels of the rater factor, `rater_key` = `cohort/rater`)."),
 ("code", "both = hl.load_ratings(project=scratch)\nprint(both.attrs[\"hlstudy\"], len(both))\nhl.fit_rating_model(both).fixed[[\"estimate\", \"se\", \"df\", \"p\"]]"),
 ("code", "pd.DataFrame({cohort: {\"mean\": d.mean, \"sd\": d.sd, \"share above 50\": d.share_above_50}\n              for cohort, d in ((c, hl.describe_ratings(g)) for c, g in both.groupby(\"cohort\"))})"),
@@ -71,7 +71,7 @@ NB["04_adding_a_cohort.ipynb"] = [
 ]
 NB["05_learner.ipynb"] = [
 ("md", "# 5. The GMM+GMR learner\n\nFrom the human demonstrations of one character to its 100 Hz robot trajectory: 200 arc-length samples per demonstration, the 21 most typical demonstrations, 10 with the modal stroke count, a K = 20 mixture per stroke and Gaussian mixture regression. `hlstudy learn --all` does all 52 (about 9 s on 2 cores)."),
-("code", "%matplotlib inline\nimport hlstudy as hl\n\nlearned = hl.learn_character(hl.load_demonstrations(characters=[\"E_Uppercase\"]))\nlearned.choices()"),
+("code", "%matplotlib inline\nimport hlstudy as hl\n\nlearned = hl.learn_character(hl.load_demonstrations(characters=[\"E_Uppercase\"]))\nlearned.to_dict()"),
 ("code", "learned.trajectory.head()"),
 ("md", "Against the published trajectory of the same character:"),
 ("code", "published = hl.load_generated(characters=[\"E_Uppercase\"])\nhl.compare_trajectory(learned.trajectory, published)"),

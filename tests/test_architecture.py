@@ -1,8 +1,10 @@
 """The layers run one way, read from the source (imports at any depth, including inside
-functions): loaders -> tidy frames -> analyses (pure) -> figures / tables / report.
+functions):
 
-A failure here names the module and what it imports or calls; fix the layering rather than
-the test.
+    ground floor -> data / cohorts -> models -> analyses -> products / figures -> report -> cli
+
+A module imports its own layer and the layers below it, never one above.  A failure here
+names the module and what it imports or calls; fix the layering rather than the test.
 """
 
 from __future__ import annotations
@@ -20,14 +22,23 @@ import hlstudy as hl
 
 PACKAGE = Path(hl.__file__).resolve().parent
 
+#: The layers, lowest first: each a name and the modules (or packages) it holds.
+LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("ground floor", ("hlstudy.errors", "hlstudy.paths", "hlstudy.characters", "hlstudy.hashing", "hlstudy.atomic",
+                      "hlstudy.parallel", "hlstudy.provenance", "hlstudy.paper", "hlstudy.scale", "hlstudy.results")),
+    ("data", ("hlstudy.data", "hlstudy.cohorts")),
+    ("models", ("hlstudy.models", "hlstudy.kinematics", "hlstudy.learning")),
+    ("analyses", ("hlstudy.analyses",)),
+    ("products", ("hlstudy.products", "hlstudy.figures", "hlstudy.tables", "hlstudy.outputs", "hlstudy.stimuli",
+                  "hlstudy.experiment")),
+    ("report", ("hlstudy.report",)),
+    ("cli", ("hlstudy.cli",)),
+)
 #: Modules that compute: frames in, frames (or result objects) out, no files read or written.
-ANALYSES = ("hlstudy.models", "hlstudy.kinematics", "hlstudy.learning", "hlstudy.link",
-            "hlstudy.paper", "hlstudy.cohorts.describe", "hlstudy.data.summary",
-            "hlstudy.provenance")
-#: What an analysis may not import: the output side, and the loaders that read a project.
-NOT_FOR_ANALYSES = ("hlstudy.figures", "hlstudy.outputs", "hlstudy.atomic", "hlstudy.tables",
-                    "hlstudy.report", "hlstudy.cli", "hlstudy.cohorts.folders",
-                    "hlstudy.cohorts.intake", "hlstudy.data.fetch")
+ANALYSES = ("hlstudy.models", "hlstudy.kinematics", "hlstudy.learning", "hlstudy.analyses", "hlstudy.paper",
+            "hlstudy.provenance", "hlstudy.scale", "hlstudy.results")
+#: What an analysis may not import: the loaders that read a project (the output side is above it).
+NOT_FOR_ANALYSES = ("hlstudy.cohorts.folders", "hlstudy.cohorts.intake", "hlstudy.data.fetch")
 #: Calls that read or write files (methods of paths, frames and figures, and builtins).
 FILE_IO = {"open", "read_csv", "read_excel", "read_json", "read_table", "to_csv", "to_excel",
            "to_json", "to_latex", "to_markdown", "read_text", "write_text", "read_bytes",
@@ -82,10 +93,66 @@ def test_the_import_graph_has_no_cycle():
     assert set(order) >= set(MODULES) - {"hlstudy"}
 
 
-def test_only_the_report_and_the_command_line_import_them():
-    wrong = {m: sorted(d for d in deps if _under(d, ("hlstudy.report", "hlstudy.cli")))
-             for m, deps in IMPORTS.items() if not _under(m, ("hlstudy.report", "hlstudy.cli"))}
+def layer_of(module: str) -> int:
+    """The index of the layer that holds ``module``."""
+    for index, (_, members) in enumerate(LAYERS):
+        if _under(module, members):
+            return index
+    raise AssertionError(f"{module} is in no layer: add it to LAYERS (and to README's layout)")
+
+
+def test_every_module_has_a_layer():
+    assert [m for m in MODULES if m != "hlstudy" and not any(_under(m, ms) for _, ms in LAYERS)] == []
+
+
+def test_imports_run_down_the_layers_only():
+    wrong = {m: sorted(f"{d} ({LAYERS[layer_of(d)][0]})" for d in deps if layer_of(d) > layer_of(m))
+             for m, deps in IMPORTS.items() if m != "hlstudy"}
     assert {m: d for m, d in wrong.items() if d} == {}
+
+
+def test_only_the_report_command_imports_the_report():
+    """The CLI computes through the products; its ``report`` handler alone runs the report."""
+    found = []
+    for module, tree in TREES.items():
+        if not _under(module, ("hlstudy.cli",)):
+            continue
+        for function in ast.walk(tree):
+            if not isinstance(function, ast.FunctionDef):
+                continue
+            inner = ast.Module(body=function.body, type_ignores=[])
+            if any(_under(d, ("hlstudy.report",)) for d in _imported(module, inner)):
+                found.append(f"{module}.{function.name}")
+        top = ast.Module(body=[n for n in tree.body if isinstance(n, ast.Import | ast.ImportFrom)], type_ignores=[])
+        if any(_under(d, ("hlstudy.report",)) for d in _imported(module, top)):
+            found.append(module)
+    assert found == ["hlstudy.cli.output.report"]
+
+
+def test_init_files_only_re_export():
+    """``__init__.py``: a docstring, imports and ``__all__`` (the root keeps its lazy ``_API``)."""
+    logic = {}
+    for module, path in MODULES.items():
+        if path.name != "__init__.py" or module == "hlstudy":
+            continue
+        for node in TREES[module].body:
+            allowed = (isinstance(node, ast.Import | ast.ImportFrom)
+                       or (isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant))
+                       or (isinstance(node, ast.Assign) and [getattr(t, "id", "") for t in node.targets] == ["__all__"])
+                       or (isinstance(node, ast.AnnAssign) and getattr(node.target, "id", "") == "__all__"))
+            if not allowed:
+                logic.setdefault(module, []).append(f"line {node.lineno}: {type(node).__name__}")
+    assert logic == {}
+
+
+def test_no_private_name_is_imported_from_another_module():
+    found = []
+    for module, tree in TREES.items():
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("hlstudy"):
+                found += [f"{module}: {node.module}.{a.name}" for a in node.names
+                          if a.name.startswith("_") and not a.name.startswith("__")]
+    assert found == []
 
 
 def test_analyses_import_no_output_and_no_project_loader():
@@ -110,10 +177,11 @@ def test_analyses_read_and_write_no_file():
 
 def test_the_architecture_test_sees_a_violation():
     """The checks above are not vacuous: the parser finds real edges and real calls."""
-    assert "hlstudy.models.crossed" in IMPORTS["hlstudy.models"]
-    assert "hlstudy.figures.scores" in IMPORTS["hlstudy.report.steps.figures"]
+    assert "hlstudy.models.lmm" in IMPORTS["hlstudy.models"]
+    assert "hlstudy.figures.style" in IMPORTS["hlstudy.products.figures"]
     tree = ast.parse("def f(p):\n    from hlstudy.report import run_report\n    p.write_text('x')\n")
-    assert "hlstudy.report" in _imported("hlstudy.link", tree)
+    assert "hlstudy.report" in _imported("hlstudy.analyses.link", tree)
+    assert layer_of("hlstudy.report") > layer_of("hlstudy.analyses.link")  # the edge above breaks the rule
 
 
 @pytest.mark.parametrize("name", [n for n in hl.__all__ if n != "__version__"])
@@ -164,3 +232,129 @@ def test_the_readme_api_example_runs_on_a_users_frame():
     namespace = {"my_ratings": my_ratings, "print": lambda *a, **k: None}
     exec(compile(block, "README.md", "exec"), namespace)  # noqa: S102 - the README's own example
     assert namespace["m"].fixed.loc["caseupper", "df"] == pytest.approx(50.0, abs=1e-3)
+
+
+NEW_PRODUCT = '''"""Mean rating per case (a capability: the command and the report step both call it)."""
+
+from pathlib import Path
+
+import pandas as pd
+
+from hlstudy.analyses.describe import describe_ratings
+from hlstudy.outputs import OutputFolder
+
+
+def write_case_means(ratings: pd.DataFrame, folder: OutputFolder) -> tuple[list[Path], list]:
+    """Write ``case_means.csv``; returns the files and a report section."""
+    table = describe_ratings(ratings).by_case.reset_index()
+    return [folder.write_csv("case_means.csv", table, index=False)], [("table", table)]
+'''
+NEW_COMMAND = '''"""``hlstudy case-means``."""
+
+from hlstudy.cli.options import add_cohort_options, add_output_options, output_folder, print_written, study
+
+COMMANDS = {"case-means": "mean rating per case"}
+
+
+def add_case_means(c):
+    p = c.add("case-means", case_means, "hlstudy case-means --out results/")
+    add_cohort_options(p, json_option=False)
+    add_output_options(p)
+
+
+def case_means(args, paths):
+    from hlstudy.products.case_means import write_case_means
+
+    print_written(write_case_means(study(args, paths).ratings, output_folder(args, paths))[0])
+    return 0
+
+
+PARSERS = {"case-means": add_case_means}
+'''
+NEW_STEP = '''
+
+from hlstudy.products.case_means import write_case_means  # noqa: E402
+from hlstudy.report.context import StepOutput, cohort_inputs  # noqa: E402
+
+
+def _case_means(ctx):
+    files, section = write_case_means(ctx.study().ratings, ctx.folder)
+    return StepOutput(files, section=section)
+
+
+STEPS += (Step("case-means", "mean rating per case", _case_means, cohort_inputs, title="Ratings per case",
+               slot="analyses"),)
+'''
+
+
+def test_a_new_command_and_report_step_touch_three_files(tmp_path, dataset_dir):
+    """A capability (one module), its command (one module, found by the registry) and its
+    report step (an entry in the plan): three files, and both callers write the same table."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    from conftest import copy_shipped
+
+    package = tmp_path / "src" / "hlstudy"
+    shutil.copytree(PACKAGE, package, ignore=shutil.ignore_patterns("__pycache__"))
+    (package / "products" / "case_means.py").write_text(NEW_PRODUCT)
+    (package / "cli" / "case_means.py").write_text(NEW_COMMAND)
+    with (package / "report" / "plan.py").open("a") as plan:
+        plan.write(NEW_STEP)
+    changed = sorted(str(p.relative_to(package)) for p in package.rglob("*.py")
+                     if not (PACKAGE / p.relative_to(package)).is_file()
+                     or (PACKAGE / p.relative_to(package)).read_bytes() != p.read_bytes())
+    assert changed == ["cli/case_means.py", "products/case_means.py", "report/plan.py"]
+
+    project = copy_shipped(tmp_path / "project")
+    (project / "demonstrations").symlink_to(dataset_dir.resolve(), target_is_directory=True)
+    env = {**os.environ, "PYTHONPATH": str(tmp_path / "src"), "MPLBACKEND": "Agg"}
+    run = subprocess.run([sys.executable, "-m", "hlstudy.cli", "--root", str(project), "case-means", "--out",
+                          str(project / "cli-out")], capture_output=True, text=True, env=env, timeout=300,
+                         cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    listed = subprocess.run([sys.executable, "-m", "hlstudy.cli", "--help"], capture_output=True, text=True, env=env,
+                            cwd=tmp_path)
+    assert "case-means" in listed.stdout and "mean rating per case" in listed.stdout
+    script = ("import sys; import hlstudy; assert hlstudy.__file__.startswith(sys.argv[1]), hlstudy.__file__\n"
+              "from hlstudy.paths import ProjectPaths; from hlstudy.report import run_report\n"
+              "from hlstudy.report.plan import STEPS\n"
+              "steps = tuple(s for s in STEPS if s.name == 'case-means')\n"
+              "raise SystemExit(run_report(ProjectPaths.at(sys.argv[2]), ProjectPaths.at(sys.argv[2]).root / 'rep',"
+              " steps=steps, argv=['hlstudy', 'report']))")
+    report = subprocess.run([sys.executable, "-c", script, str(package), str(project)], capture_output=True,
+                            text=True, env=env, timeout=300, cwd=tmp_path)
+    assert report.returncode == 0, report.stderr
+    assert (project / "cli-out" / "case_means.csv").read_bytes() == (project / "rep" / "case_means.csv").read_bytes()
+    assert "Ratings per case" in (project / "rep" / "report.md").read_text()
+
+
+def test_every_result_shares_one_interface():
+    """Models and analyses return :class:`hlstudy.results.Result`: ``to_dict()`` JSON-ready,
+    ``summary()`` text, whichever engine fitted them."""
+    import json
+
+    from hlstudy.analyses.describe import RatingsDescription
+    from hlstudy.analyses.link import LinkResult
+    from hlstudy.analyses.power import PowerResult
+    from hlstudy.analyses.rating_model import ModelResult
+    from hlstudy.cohorts.folders import AddReport
+    from hlstudy.data.fetch import VerifyResult
+    from hlstudy.learning import DemonstrationChoice, LearnedCharacter
+    from hlstudy.models import LikertModel, MixedModel, OrderedBetaModel
+    from hlstudy.results import Result
+
+    classes = (MixedModel, OrderedBetaModel, LikertModel, ModelResult, PowerResult, LinkResult, RatingsDescription,
+               DemonstrationChoice, LearnedCharacter, AddReport, VerifyResult)
+    assert [c.__name__ for c in classes if not issubclass(c, Result) or c.to_dict is Result.to_dict] == []
+    ratings = hl.load_ratings()
+    gaussian = hl.mixed_model(ratings, dv="score", fixed=["case"], groups=("rater_key", "char_id"))
+    ordbeta = hl.mixed_model(ratings, dv="score", fixed=["case"], groups=("rater_key", "char_id"), family="ordbeta")
+    for result in (gaussian, ordbeta, hl.fit_rating_model(ratings), hl.describe_ratings(ratings),
+                   hl.verify_dataset()):
+        text = json.dumps(result.to_dict(), allow_nan=True)
+        assert json.loads(text) and isinstance(result.summary(), str) and result.summary()
+    assert gaussian.to_dict()["fixed"]["caseUppercase"]["df"] == pytest.approx(50.0, abs=1e-3)
+    assert gaussian.to_dict()["simulated"] is True and ordbeta.to_dict()["simulated"] is True

@@ -14,8 +14,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hlstudy import cli
+from conftest import copy_shipped
 from hlstudy.cli import build_parser, main
+from hlstudy.cli import cohort as cli_cohort
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -44,8 +45,7 @@ def test_every_subcommand_has_help_with_an_example():
 def project(tmp_path_factory, dataset_dir) -> Path:
     """A scratch project with its own copy of the dataset (commands here may replace it)."""
     root = tmp_path_factory.mktemp("cli")
-    for folder in ("ratings", "questionnaires"):
-        shutil.copytree(REPO / folder, root / folder)
+    copy_shipped(root)
     shutil.copytree(dataset_dir / "human", root / "demonstrations" / "human")
     shutil.copytree(dataset_dir / "generated", root / "demonstrations" / "generated")
     return root
@@ -67,7 +67,7 @@ def test_interrupt_says_so_and_exits_130(project, capsys, monkeypatch):
     def interrupted(args, paths):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "cmd_cohort_list", interrupted)
+    monkeypatch.setattr(cli_cohort, "list_cohorts", interrupted)
     assert _run(project, "cohort", "list") == 130
     assert "interrupted" in capsys.readouterr().err
 
@@ -97,7 +97,7 @@ def test_unexpected_errors_are_summarised_and_traced_only_with_debug(project, ca
     def broken(args, paths):
         raise RuntimeError("an internal bug\nwith two lines")
 
-    monkeypatch.setattr(cli, "cmd_cohort_list", broken)
+    monkeypatch.setattr(cli_cohort, "list_cohorts", broken)
     assert _run(project, "cohort", "list") == 1
     err = capsys.readouterr().err
     assert err.strip() == ("hlstudy: internal error: RuntimeError: an internal bug with two lines (run with --debug "

@@ -2,15 +2,10 @@ import json
 
 import pytest
 
+from hlstudy.analyses.dataset_summary import table_1_summary, table_2_summary
 from hlstudy.cli import main
-from hlstudy.data.summary import (
-    PAPER_TABLE_1,
-    PAPER_TABLE_1_TEXT,
-    PAPER_TABLE_2,
-    comparison_frame,
-    table_1_summary,
-    table_2_summary,
-)
+from hlstudy.paper import PAPER_TABLE_1, PAPER_TABLE_1_TEXT, PAPER_TABLE_2
+from hlstudy.products.paper import comparison_frame
 
 
 def test_table_1_equals_the_paper_at_printed_precision(demonstrations):

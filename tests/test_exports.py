@@ -17,7 +17,7 @@ import pytest
 
 from hlstudy.cli import main
 from hlstudy.cohorts.folders import load_cohort
-from hlstudy.cohorts.formats import detect_format, read_export
+from hlstudy.cohorts.formats import ReadOptions, detect_format, read_export
 from hlstudy.cohorts.intake import add_cohort
 from hlstudy.errors import InputFileError
 from hlstudy.paths import ProjectPaths
@@ -64,8 +64,10 @@ def test_committed_fixtures_are_the_generators_output(tmp_path):
     ("jspsych_jatos.txt", "jspsych", {}),
 ])
 def test_exports_with_questionnaire_give_the_cohorts_scores_and_answers(project, truth, source, fmt, extra):
-    options = {k: (FIXTURES / v if k.endswith("map") else v) for k, v in extra.items()}
-    report = add_cohort(project, FIXTURES / source, "lab", 0, 1, declare_real="fixture test", **options)
+    maps = {k: FIXTURES / v for k, v in extra.items() if k.endswith("map")}
+    flags = {k: v for k, v in extra.items() if not k.endswith("map")}
+    report = add_cohort(project, FIXTURES / source, "lab", 0, 1, declare_real="fixture test",
+                        reading=ReadOptions(**maps), **flags)
     assert report.format == fmt
     scores, questionnaire, ratings = _added(project, "lab")
     pd.testing.assert_series_equal(scores, truth[0], check_exact=True)
@@ -78,8 +80,9 @@ def test_exports_with_questionnaire_give_the_cohorts_scores_and_answers(project,
 
 def test_qualtrics_excludes_previews_and_unfinished_and_copies_no_metadata(project, truth):
     report = add_cohort(project, FIXTURES / "qualtrics.csv", "lab", 0, 1, drop_personal=True,
-                        questionnaire_map=FIXTURES / "qualtrics.questionnaire-map.csv", declare_real="fixture")
-    text = report.describe()
+                        reading=ReadOptions(questionnaire_map=FIXTURES / "qualtrics.questionnaire-map.csv"),
+                        declare_real="fixture")
+    text = report.summary()
     assert "2 responses excluded: Status Survey Preview" in text
     assert "1 responses excluded: unfinished (Finished = False)" in text
     assert "qualtrics export, 3 header rows (detected)" in text.lower()
@@ -91,9 +94,10 @@ def test_qualtrics_excludes_previews_and_unfinished_and_copies_no_metadata(proje
 
 def test_qualtrics_legacy_two_rows_utf16_tsv_with_response_id_pseudonyms(project, truth):
     report = add_cohort(project, FIXTURES / "qualtrics_legacy.tsv", "lab", 0, 1, drop_personal=True,
-                        questionnaire_map=FIXTURES / "qualtrics.questionnaire-map.csv", declare_real="fixture")
-    assert "2 header rows" in report.describe()
-    assert "pseudonyms R001" in report.describe()
+                        reading=ReadOptions(questionnaire_map=FIXTURES / "qualtrics.questionnaire-map.csv"),
+                        declare_real="fixture")
+    assert "2 header rows" in report.summary()
+    assert "pseudonyms R001" in report.summary()
     scores, questionnaire, _ = _added(project, "lab")
     # ResponseId is personal: raters are R001.. in file order, i.e. R01.. of the cohort.
     renamed = truth[0].rename(index=lambda r: f"R0{r[1:]}" if r.startswith("R") and len(r) == 3 else r, level=0)
@@ -104,9 +108,10 @@ def test_qualtrics_legacy_two_rows_utf16_tsv_with_response_id_pseudonyms(project
 def test_psychopy_folder_with_a_google_forms_questionnaire(project, truth):
     report = add_cohort(project, FIXTURES / "psychopy", "lab", 0, 1, drop_personal=True,
                         questionnaire=FIXTURES / "gforms_questionnaire.csv",
-                        questionnaire_map=FIXTURES / "gforms.questionnaire-map.csv", declare_real="fixture")
+                        reading=ReadOptions(questionnaire_map=FIXTURES / "gforms.questionnaire-map.csv"),
+                        declare_real="fixture")
     assert report.format == "psychopy"
-    text = report.describe()
+    text = report.summary()
     assert "42 trials excluded: practice loop" in text and "42 file(s) of other kinds" in text
     scores, questionnaire, ratings = _added(project, "lab")
     pd.testing.assert_series_equal(scores, truth[0], check_exact=True)
@@ -116,7 +121,7 @@ def test_psychopy_folder_with_a_google_forms_questionnaire(project, truth):
 
 def test_google_forms_linear_scale(project, truth):
     add_cohort(project, FIXTURES / "gforms.csv", "lab", 0, 10, drop_personal=True,
-               questionnaire_map=FIXTURES / "gforms.questionnaire-map.csv")
+               reading=ReadOptions(questionnaire_map=FIXTURES / "gforms.questionnaire-map.csv"))
     scores, questionnaire, ratings = _added(project, "lab")
     expected = (truth[0] / 10).round() * 10  # the 0-10 scale keeps whole numbers
     pd.testing.assert_series_equal(scores, expected, check_exact=False, rtol=0, atol=1e-9)
@@ -138,8 +143,8 @@ def test_excel_long_and_wide_on_a_named_sheet(project, truth, tmp_path, layout):
         pd.DataFrame({"about": ["ratings of the second study"]}).to_excel(writer, sheet_name="README", index=False)
         frame.to_excel(writer, sheet_name="data", index=False)
     with pytest.raises(InputFileError, match="no sheet 'ratings'; sheets: \\['README', 'data'\\]"):
-        add_cohort(project, path, "lab", 0, 1, sheet="ratings")
-    add_cohort(project, path, "lab", 0, 1, sheet="data", declare_real="fixture")
+        add_cohort(project, path, "lab", 0, 1, reading=ReadOptions(sheet="ratings"))
+    add_cohort(project, path, "lab", 0, 1, reading=ReadOptions(sheet="data"), declare_real="fixture")
     scores, answers, _ = _added(project, "lab")
     pd.testing.assert_series_equal(scores, truth[0], check_exact=True)
     if layout == "wide":  # questionnaire columns named like codebook items travel with the ratings
@@ -176,7 +181,7 @@ def test_a_questionnaire_with_unknown_columns_lists_the_codebook(project, tmp_pa
 
 def test_jspsych_practice_and_instructions_are_counted(project):
     report = add_cohort(project, FIXTURES / "jspsych", "lab", 0, 1, declare_real="fixture")
-    text = report.describe()
+    text = report.summary()
     assert "21 slider trials excluded: practice / familiarisation" in text
     assert "ignored: 21 html-button-response trials" in text
     assert "21 files" in text
@@ -202,7 +207,7 @@ def test_map_file_names_stimuli(project, tmp_path):
     mapping = tmp_path / "map.csv"
     pd.DataFrame({"stimulus": [f"stimuli/{v}" for v in coded.values()], "character": list(coded)}).to_csv(
         mapping, index=False)
-    add_cohort(project, source, "lab", 0, 1, character_map=mapping, declare_real="fixture")
+    add_cohort(project, source, "lab", 0, 1, reading=ReadOptions(character_map=mapping), declare_real="fixture")
     assert len(load_cohort(project.ratings / "lab").ratings) == 1092
 
 

@@ -57,7 +57,7 @@ def test_a_large_fit_agrees_with_the_direct_engine():
 def test_the_stacked_em_is_scikit_learns_on_a_real_stroke(monkeypatch):
     from sklearn.mixture import GaussianMixture
 
-    import hlstudy.learning as learning
+    import hlstudy.learning.pipeline as learning
     from hlstudy.learning.gmr import REG_COVAR, TOL, expectation_maximisation, fit_mixture, time_binned_init
 
     seen = []

@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 from scipy.stats import spearmanr
 
+from hlstudy.analyses.link import bootstrap_spearman, link_features, standardise
 from hlstudy.characters import CHAR_IDS, CHARACTERS, char_id_categorical
 from hlstudy.cohorts.simulate import SimulationParameters, simulate_scores
 from hlstudy.kinematics.features import (
@@ -19,9 +20,7 @@ from hlstudy.kinematics.features import (
     generated_feature_table,
     humanlike_distance,
 )
-from hlstudy.link import bootstrap_spearman, link_features, standardise
 from hlstudy.provenance import Provenance, with_provenance
-from hlstudy.report.steps.link import link_json
 
 REPO = Path(__file__).resolve().parents[1]
 ROUND_GENERATED = {"C_Uppercase", "C_Lowercase", "O_Uppercase", "O_Lowercase", "S_Uppercase"}
@@ -136,7 +135,7 @@ def test_link_json_has_the_documented_shape(generated_features):
 
     study = load_study(ProjectPaths.at(REPO))
     result = link_features(study.ratings, generated_features[0], draws=200)
-    payload = json.loads(json.dumps(link_json(result)))
+    payload = json.loads(json.dumps(result.to_dict()))
     assert payload["n_characters"] == 52 and payload["simulated"] is True
     entry = payload["features"]["ldlj"]
     assert set(entry) >= {"estimate", "ci95", "p", "p_fdr", "spearman_rho", "spearman_ci95"}

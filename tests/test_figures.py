@@ -18,7 +18,7 @@ from hlstudy.figures.scores import boxplot, boxplot_figure, cases_figure
 from hlstudy.figures.style import CASE_COLOURS, SIMULATED_TEXT, TEXT_WIDTH_IN
 from hlstudy.figures.trajectories import demonstration_figure, generated_figure, output_figure
 from hlstudy.paths import ProjectPaths
-from hlstudy.report.steps.figures import FIGURES, FigureRequest, render_figure
+from hlstudy.products.figures import FIGURES, FigureRequest, render_figure
 
 REPO = Path(__file__).resolve().parents[1]
 

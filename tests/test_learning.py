@@ -22,7 +22,7 @@ from hlstudy.learning.compare import compare_sets, comparison_summary
 from hlstudy.learning.export import StrokeRegression, assemble_trajectory, trajectory_csv
 from hlstudy.learning.gmr import Mixture, fit_mixture, regress
 from hlstudy.learning.preprocess import stroke_sample_counts
-from hlstudy.report.steps.learner import write_trajectory
+from hlstudy.products.learner import write_trajectory
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -85,27 +85,26 @@ def _plain_selection(frame: pd.DataFrame, n_selected=21):
 @pytest.mark.parametrize("char_id", ["E_Uppercase", "B_Uppercase", "I_Lowercase", "P_Lowercase"])
 def test_selection_matches_a_second_implementation(dataset_dir, char_id):
     frame = read_demonstration_file(dataset_dir / "human" / f"{char_id}.csv")
-    selected, avg, _, _ = choose_demonstrations(frame)
+    choice = choose_demonstrations(frame)
     expected, expected_avg = _plain_selection(frame)
-    assert [(d.participant, d.repetition) for d in selected] == expected
-    assert avg == pytest.approx(expected_avg, rel=1e-12)
+    assert [(d.participant, d.repetition) for d in choice.selected_demos] == expected == choice.selected
+    assert choice.avg_duration_s == pytest.approx(expected_avg, rel=1e-12)
 
 
 def test_the_joined_clock_is_an_option_that_changes_p_lowercase_only(dataset_dir):
     # P_Lowercase holds the three records whose clock resets (participants 4, 10, 14).
     frame = read_demonstration_file(dataset_dir / "human" / "P_Lowercase.csv")
     authors, _ = _plain_selection(frame)
-    joined = [(d.participant, d.repetition) for d in choose_demonstrations(frame, LearnerConfig(clock="joined"))[0]]
+    joined = choose_demonstrations(frame, LearnerConfig(clock="joined")).selected
     assert joined != authors and len(set(joined) & set(authors)) == 20
     e = read_demonstration_file(dataset_dir / "human" / "E_Uppercase.csv")
-    assert [(d.participant, d.repetition) for d in choose_demonstrations(e, LearnerConfig(clock="joined"))[0]] == \
-        _plain_selection(e)[0]
+    assert choose_demonstrations(e, LearnerConfig(clock="joined")).selected == _plain_selection(e)[0]
 
 
 def test_the_learner_runs_on_one_blas_thread_wherever_it_runs(dataset_dir, monkeypatch):
     from threadpoolctl import threadpool_info
 
-    import hlstudy.learning as learning
+    import hlstudy.learning.pipeline as learning
 
     seen = []
     real = learning.fit_mixture
@@ -123,12 +122,12 @@ def test_the_learner_runs_on_one_blas_thread_wherever_it_runs(dataset_dir, monke
 def test_selection_and_training_set_of_uppercase_e(dataset_dir):
     # Pinned from the second implementation above (and the modal stroke count by hand: E has 3).
     frame = read_demonstration_file(dataset_dir / "human" / "E_Uppercase.csv")
-    selected, avg, training, n_strokes = choose_demonstrations(frame)
-    assert [(d.participant, d.repetition) for d in selected[:6]] == [(17, 3), (17, 2), (16, 1), (21, 3), (16, 2),
-                                                                      (21, 2)]
-    assert avg == pytest.approx(4.5381, abs=5e-5)
-    assert n_strokes == 3 and len(training) == 10
-    assert [(d.participant, d.repetition) for d in training] == [(d.participant, d.repetition) for d in selected[:10]]
+    choice = choose_demonstrations(frame)
+    assert choice.selected[:6] == [(17, 3), (17, 2), (16, 1), (21, 3), (16, 2), (21, 2)]
+    assert choice.avg_duration_s == pytest.approx(4.5381, abs=5e-5)
+    assert choice.n_strokes == 3 and len(choice.training) == 10
+    assert choice.training == choice.selected[:10]
+    assert choice.to_dict()["selected"][0] == [17, 3] and choice.char_id == "E_Uppercase"
 
 
 @given(st.lists(st.floats(0.01, 200.0), min_size=1, max_size=6))

@@ -39,7 +39,7 @@ def test_the_shipped_questionnaire_gives_the_reference_fit_and_its_shares():
     questionnaire = hl.load_questionnaires()
     model = hl.likert_model(questionnaire)
     ref = REFERENCE["all"]["laplace"]
-    assert model.reference == "q_position" and model.as_dict()["simulated"] is True
+    assert model.reference == "q_position" and model.to_dict()["simulated"] is True
     assert model.items.loc["itemq_trust", "estimate"] == pytest.approx(ref["items"]["itemq_trust"]["estimate"],
                                                                       abs=1e-3)
     shares = model.predicted_shares()
@@ -88,12 +88,13 @@ def test_likert_cli_json(capsys):
 
 
 def test_tables_iii_and_iv_carry_the_model_contrasts():
+    from hlstudy.analyses.describe import questionnaire_summary
     from hlstudy.cohorts import load_study
     from hlstudy.paths import ProjectPaths
-    from hlstudy.report.steps.ratings import describe_tables
+    from hlstudy.products.ratings import describe_tables
 
     study = load_study(ProjectPaths.discover())
-    tables = {t.name: t for t in describe_tables(study.ratings, study.questionnaire_summary(models=True))}
+    tables = {t.name: t for t in describe_tables(study.ratings, questionnaire_summary(study, models=True))}
     table = tables["questionnaire_table_III"]
     speed = table.values.set_index("item").loc["Speed of motion"]
     assert speed["clmm_log_odds"] == pytest.approx(REFERENCE["III"]["laplace"]["items"]["itemq_speed"]["estimate"],

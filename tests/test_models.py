@@ -7,11 +7,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hlstudy.models import ModelError, fit_rating_model, logit_scores, mixed_model
+from hlstudy.analyses.rating_model import fit_rating_model
+from hlstudy.models import ModelError, logit_scores, mixed_model
 from hlstudy.models.crossed import fit_crossed
 from hlstudy.models.inference import parametric_bootstrap_lrt
 from hlstudy.paths import ProjectPaths
-from hlstudy.report.steps.model import model_json
+from hlstudy.products.model import model_json
 
 R_DIR = Path(__file__).parent / "R"
 REFERENCE = json.loads((R_DIR / "reference.json").read_text())

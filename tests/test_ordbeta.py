@@ -77,7 +77,7 @@ def test_average_marginal_effects_are_expected_score_differences_in_points(fits)
     assert model.ame.loc["x", "estimate"] == pytest.approx(slope, rel=1e-5)
     ame = model.ame.loc["caseUppercase"]
     assert ame.ci_low < ame.estimate < ame.ci_high and ame.se > 0
-    assert set(model.as_dict()) >= {"family", "fixed", "sd", "phi", "cutpoints", "loglik", "n_at_0", "n_at_100", "ame"}
+    assert set(model.to_dict()) >= {"family", "fixed", "sd", "phi", "cutpoints", "loglik", "n_at_0", "n_at_100", "ame"}
 
 
 def test_without_scores_at_the_bounds_the_cutpoints_are_left_out_and_said_so():
@@ -85,7 +85,7 @@ def test_without_scores_at_the_bounds_the_cutpoints_are_left_out_and_said_so():
     model = hl.mixed_model(ratings, dv="score", fixed=["case"], groups=("rater_key", "char_id"), family="ordbeta")
     assert model.n_at_bounds == (0, 0) and model.cutpoints == (-np.inf, np.inf)
     assert any("lower cutpoint is not identified" in n for n in model.notes())
-    assert model.as_dict()["cutpoints"] == [None, None] and model.as_dict()["simulated"] is True
+    assert model.to_dict()["cutpoints"] == [None, None] and model.to_dict()["simulated"] is True
     assert "Average marginal effects" in model.summary()
 
 
@@ -119,7 +119,7 @@ def test_expected_value_is_the_mean_of_the_simulated_scores(eta, k1, gap, phi):
 
 
 def test_the_gaussian_models_conditional_modes_are_lme4s():
-    from hlstudy.models import fit_rating_model
+    from hlstudy.analyses.rating_model import fit_rating_model
 
     data = DATA.rename(columns={"rater": "rater_key", "character": "char_id"})
     fit = fit_rating_model(data).model.fit
@@ -131,7 +131,7 @@ def test_the_gaussian_models_conditional_modes_are_lme4s():
 
 
 def test_the_three_models_compared_in_points(fits):
-    from hlstudy.models import fit_rating_model
+    from hlstudy.analyses.rating_model import fit_rating_model
     from hlstudy.models.bounded import compare_models, implied_scores
 
     data = DATA.rename(columns={"rater": "rater_key", "character": "char_id"})

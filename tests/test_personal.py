@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 
 from hlstudy.characters import CHAR_IDS
 from hlstudy.cohorts.folders import load_cohort
-from hlstudy.cohorts.intake import PersonalDataError, add_cohort
+from hlstudy.cohorts.formats import ReadOptions
+from hlstudy.cohorts.intake import Metadata, PersonalDataError, add_cohort
 from hlstudy.cohorts.personal import personal_kind_of_name, personal_kind_of_value, pseudonyms
 from hlstudy.paths import ProjectPaths
 
@@ -87,7 +88,7 @@ def test_personal_rater_ids_become_pseudonyms_in_ratings_and_questionnaire(proje
     with pytest.raises(PersonalDataError, match="in 'rater' \\(e-mail"):
         add_cohort(project, source, "lab", 0, 100, questionnaire=q)
     report = add_cohort(project, source, "lab", 0, 100, questionnaire=q, drop_personal=True)
-    assert "pseudonyms R001" in report.describe()
+    assert "pseudonyms R001" in report.summary()
     cohort = load_cohort(project.ratings / "lab")
     assert sorted(cohort.ratings["rater"].unique()) == ["R001", "R002", "R003"]  # zoe, adam, kim
     answers = pd.read_csv(project.ratings / "lab" / "questionnaire.csv").set_index("rater")
@@ -111,7 +112,7 @@ def test_a_file_named_after_its_personal_participant_id_is_recorded_under_the_ps
 
 def test_qualtrics_ids_and_metadata_never_reach_the_folder(project):
     add_cohort(project, FIXTURES / "qualtrics_legacy.tsv", "lab", 0, 1, drop_personal=True, declare_real="test",
-               questionnaire_map=FIXTURES / "qualtrics.questionnaire-map.csv")
+               reading=ReadOptions(questionnaire_map=FIXTURES / "qualtrics.questionnaire-map.csv"))
     written = _folder_text(project)
     for needle in ("R_0", "192.0.2", "48.85", "IPAddress", "ResponseId", "LocationLatitude"):
         assert needle not in written, needle
@@ -120,10 +121,10 @@ def test_qualtrics_ids_and_metadata_never_reach_the_folder(project):
 def test_notes_with_personal_data_are_refused_then_redacted(project, tmp_path):
     source = tmp_path / "export.csv"
     _ratings().to_csv(source, index=False)
+    metadata = Metadata(notes="questions to ann@example.org, +33 1 23 45 67 89")
     with pytest.raises(PersonalDataError, match="'--notes'"):
-        add_cohort(project, source, "lab", 0, 100, notes="questions to ann@example.org, +33 1 23 45 67 89")
-    add_cohort(project, source, "lab", 0, 100, notes="questions to ann@example.org, +33 1 23 45 67 89",
-               drop_personal=True)
+        add_cohort(project, source, "lab", 0, 100, metadata=metadata)
+    add_cohort(project, source, "lab", 0, 100, metadata=metadata, drop_personal=True)
     notes = load_cohort(project.ratings / "lab").meta.notes
     assert notes == "questions to [removed], [removed]"
 

@@ -10,7 +10,7 @@ import pytest
 from scipy import stats
 from statsmodels.stats.proportion import proportion_confint
 
-from hlstudy.models.power import Components, simulate_power, wilson_interval
+from hlstudy.analyses.power import Components, simulate_power, wilson_interval
 
 REPO = Path(__file__).resolve().parents[1]
 COMPONENTS = Components(intercept=71.5, case_effect=1.0, sd_rater=12.8, sd_character=4.9, sd_residual=18.1)

@@ -172,7 +172,7 @@ def test_replace_without_questionnaire_removes_the_old_one(project, tmp_path):
     add_cohort(project, source, "lab", 0, 10, questionnaire=q)
     assert load_cohort(project.ratings / "lab").responses.likert.shape[0] == 4
     report = add_cohort(project, source, "lab", 0, 10, replace=True)
-    assert "the previous questionnaire of 'lab' is removed" in report.describe()
+    assert "the previous questionnaire of 'lab' is removed" in report.summary()
     assert load_cohort(project.ratings / "lab").responses is None
     assert not (project.ratings / "lab" / "questionnaire.csv").exists()
 

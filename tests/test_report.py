@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
+from conftest import copy_shipped
 from hlstudy.paths import ProjectPaths
 from hlstudy.report import STEPS, Step, run_report
 
@@ -18,8 +20,7 @@ ARGV = ["hlstudy", "report"]
 @pytest.fixture(scope="module")
 def project(dataset_dir, tmp_path_factory) -> ProjectPaths:
     root = tmp_path_factory.mktemp("project")
-    for folder in ("ratings", "questionnaires"):
-        shutil.copytree(REPO / folder, root / folder)
+    copy_shipped(root)
     return ProjectPaths.at(root, dataset_dir)
 
 
@@ -208,17 +209,53 @@ def test_a_failed_step_leaves_no_number_of_its_own_anywhere(project, tmp_path):
     assert (out / "ratings_overall.csv").is_file() and "| flat | real | used | 3 | 156 |" in text
 
 
-def test_outputs_are_byte_identical_to_the_recorded_ones(first_run):
-    """Every output of the report equals the record (tests/golden/report_outputs.json,
-    written by tests/golden/record_report_outputs.py): restructuring the code changes no byte."""
-    import json
+def _golden():
     import sys
 
     sys.path.insert(0, str(REPO / "tests" / "golden"))
-    from record_report_outputs import RECORD, output_hashes
+    import record_report_outputs
 
-    recorded = json.loads(RECORD.read_text())
-    produced = output_hashes(first_run)
+    return record_report_outputs
+
+
+def test_outputs_hold_the_recorded_values(first_run):
+    """Every output of the report holds the recorded values (tests/golden/report_outputs.json,
+    written by tests/golden/record_report_outputs.py): numbers within 1e-9 relative, text
+    tables and the report's text exactly, figures their size, marks and axis labels.  A newer
+    matplotlib or pandas within the bounds changes bytes, not these."""
+    import json
+
+    golden = _golden()
+    recorded = json.loads(golden.RECORD.read_text())
+    assert golden.differences(recorded, golden.record(first_run)) == []
+
+
+def test_the_golden_record_sees_a_moved_number_a_changed_label_and_a_lost_mark(first_run, tmp_path):
+    golden = _golden()
+    produced = golden.record(first_run)
+    copy = tmp_path / "copy"
+    shutil.copytree(first_run, copy)
+    table = pd.read_csv(copy / "model_fixed_effects.csv")
+    table.loc[1, "estimate"] += 1e-6
+    table.to_csv(copy / "model_fixed_effects.csv", index=False)
+    pdf = (copy / "fig6_boxplot.pdf").read_bytes()
+    (copy / "fig6_boxplot.pdf").write_bytes(pdf.replace(b"/Subject (SIMULATED DATA)", b"/Subject (REAL DATA)     "))
+    found = golden.differences(produced, golden.record(copy))
+    assert any(f.startswith("model_fixed_effects.csv.data.estimate.values[1]") for f in found), found
+    assert any(f.startswith("fig6_boxplot.pdf.subject") for f in found), found
+    keywords = produced["fig6_boxplot.pdf"]["keywords"]
+    assert "Human-likeness score (0-100)" in keywords and produced["fig6_boxplot.png"]["description"] == \
+        "SIMULATED DATA"
+
+
+@pytest.mark.skipif(not os.environ.get("HLSTUDY_GOLDEN_BYTES"), reason="opt-in: HLSTUDY_GOLDEN_BYTES=1 compares bytes")
+def test_outputs_are_byte_identical_to_the_recorded_bytes(first_run):
+    """The refactoring marker: every file's bytes as recorded on this machine (``--bytes``)."""
+    import json
+
+    golden = _golden()
+    recorded = json.loads(golden.BYTES_RECORD.read_text())
+    produced = golden.byte_hashes(first_run)
     assert sorted(produced) == sorted(recorded)
     assert [name for name in recorded if produced[name] != recorded[name]] == []
 

@@ -5,9 +5,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hlstudy.analyses.describe import describe_questionnaire, describe_ratings
 from hlstudy.cli import main
 from hlstudy.cohorts import load_study
-from hlstudy.cohorts.describe import describe_questionnaire, describe_ratings
 from hlstudy.cohorts.simulate import (
     CALIBRATION_TARGETS,
     PAPER_LIKERT,
@@ -39,7 +39,7 @@ def test_committed_cohort_is_the_simulators_output(tmp_path):
 
 def test_calibration_of_the_committed_cohort(committed):
     assert committed.simulated
-    d = describe_ratings(committed.ratings).as_dict()
+    d = describe_ratings(committed.ratings).to_dict()
     assert d["n"] == 1092 and d["n_raters"] == 21
     assert abs(d["mean"] - 71.50) < 2
     assert abs(d["sd"] - 22.56) < 2

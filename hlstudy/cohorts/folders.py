@@ -36,6 +36,7 @@ from hlstudy.characters import CHAR_IDS, get_character
 from hlstudy.cohorts.normalise import SLIDER_LABELS, SliderRangeError, normalise_slider
 from hlstudy.errors import HlstudyError, InputFileError
 from hlstudy.paths import ProjectPaths
+from hlstudy.results import Result
 
 FORMAT_VERSION = 1
 META_FILE = "cohort.toml"
@@ -562,7 +563,7 @@ def _listed(names: list[str], limit: int = 10) -> str:
 
 
 @dataclass(frozen=True)
-class AddReport:
+class AddReport(Result):
     """What ``cohort add`` found and did (printed line by line)."""
 
     name: str
@@ -578,7 +579,15 @@ class AddReport:
     warnings: tuple[str, ...] = ()
     colliding_raters: dict[str, list[str]] = field(default_factory=dict)
 
-    def describe(self) -> str:
+    def to_dict(self) -> dict:
+        """The report as a JSON-ready dict (counts, flags, lines, warnings, files written)."""
+        return {"name": self.name, "format": self.format, "n_raters": self.n_raters,
+                "n_characters": self.n_characters, "n_ratings": self.n_ratings, "n_missing": self.n_missing,
+                "n_clipped": self.n_clipped, "simulated": self.simulated, "written": [str(p) for p in self.written],
+                "lines": list(self.lines), "warnings": list(self.warnings),
+                "colliding_raters": {k: list(v) for k, v in self.colliding_raters.items()}}
+
+    def summary(self) -> str:
         """Human-readable summary, one fact a line."""
         kind = "SIMULATED" if self.simulated else "real"
         out = [f"cohort {self.name!r} ({kind}; {self.format}): {self.n_raters} raters, {self.n_characters} "

@@ -142,7 +142,12 @@ def _personal_summary(findings: list[Finding]) -> dict:
 
 @dataclass(frozen=True)
 class Metadata:
-    """The free texts of a cohort (checked for personal data like every export cell)."""
+    """The free texts of a cohort's ``cohort.toml`` (checked for personal data like every
+    export cell).
+
+    >>> Metadata(lab="a second lab").redacted().lab
+    'a second lab'
+    """
 
     lab: str = ""
     site: str = ""
@@ -281,35 +286,60 @@ def _report_lines(export: Export, q_export: Export | None, provenance: dict, fin
     return lines
 
 
-def prepare_cohort(paths: ProjectPaths, source: str | Path, name: str, raw_min: float, raw_max: float, *,
-                   questionnaire: str | Path | None = None, clip: bool = False, drop_personal: bool = False,
-                   simulated: bool = False, lab: str = "", site: str = "", date: str = "", notes: str = "",
-                   fmt: str = "auto", character_map: str | Path | None = None,
-                   questionnaire_map: str | Path | None = None, sheet: str | None = None,
-                   rater_column: str | None = None, value_column: str | None = None, declare_real: str = "",
-                   replace: bool = False) -> PreparedCohort:
+def _resolved(reading: ReadOptions, codebook: dict) -> ReadOptions:
+    """The options with their map files read (a map given as a path) and the codebook set."""
+    def read(value: object, kind: str, book: dict | None = None) -> object:
+        return read_map(value, kind, book) if isinstance(value, str | Path) else value
+
+    return replaced(reading, role="ratings", codebook=codebook,
+                    character_map=read(reading.character_map, "character"),
+                    questionnaire_map=read(reading.questionnaire_map, "item", codebook))
+
+
+@dataclass(frozen=True)
+class CohortRequest:
+    """Everything ``cohort add`` was asked: the export and its questionnaire, the cohort's
+    name and slider range, how to read the export (:class:`ReadOptions`), the free texts of
+    ``cohort.toml`` (:class:`Metadata`) and the choices (replace, clip, drop personal data,
+    simulated, the reason to add as real data that resemble the simulator's)."""
+
+    source: str | Path
+    name: str
+    raw_min: float
+    raw_max: float
+    questionnaire: str | Path | None = None
+    reading: ReadOptions = ReadOptions()
+    metadata: Metadata = Metadata()
+    replace: bool = False
+    clip: bool = False
+    drop_personal: bool = False
+    simulated: bool = False
+    declare_real: str = ""
+
+
+def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohort:
     """Every check of ``cohort add`` (see the module docstring); raises before writing anything."""
     from hlstudy.cohorts.questionnaires import read_codebook
 
+    source, name, raw_min, raw_max = request.source, request.name, request.raw_min, request.raw_max
+    questionnaire, simulated, declare_real = request.questionnaire, request.simulated, request.declare_real
     # 1. name, range, target
     check_cohort_name(name)
     _check_range(raw_min, raw_max)
     if simulated and declare_real:
         raise CohortError("--simulated and --declare-real contradict each other")
-    _check_target(paths, name, replace)
+    _check_target(paths, name, request.replace)
     # 2. the exports
     codebook = read_codebook(paths.codebook) if paths.codebook.is_file() else {}
-    options = ReadOptions("ratings", read_map(character_map, "character") if character_map else None,
-                          read_map(questionnaire_map, "item", codebook) if questionnaire_map else None,
-                          codebook, rater_column, value_column, sheet)
-    export, q_export = _read_sources(paths, source, questionnaire, codebook, options, fmt)
+    options = _resolved(request.reading, codebook)
+    export, q_export = _read_sources(paths, source, questionnaire, codebook, options, options.format)
     # 3. personal data
-    metadata = Metadata(lab, site, date, notes)
+    metadata = request.metadata
     findings = list(export.findings) + (list(q_export.findings) if q_export else [])
     findings += [f for label, text in metadata.texts().items() for f in scan_text(label, text)]
-    if findings and not drop_personal:
+    if findings and not request.drop_personal:
         raise _personal_error(source, findings)
-    if drop_personal:
+    if request.drop_personal:
         metadata = metadata.redacted()
     mapping = _pseudonymise(export, q_export)
     # 4. ratings
@@ -320,7 +350,7 @@ def prepare_cohort(paths: ProjectPaths, source: str | Path, name: str, raw_min: 
     if mapping:
         ratings = ratings.assign(rater=ratings["rater"].map(mapping))
     slider = CohortMeta(name=name, raw_min=float(raw_min), raw_max=float(raw_max), simulated=simulated)
-    scores, n_clipped = normalise_ratings(ratings, slider, clip=clip)
+    scores, n_clipped = normalise_ratings(ratings, slider, clip=request.clip)
     if scores.empty:
         raise InputFileError(source, "no ratings: every rating cell is empty")
     warnings = rating_warnings(scores, slider)
@@ -353,8 +383,8 @@ def prepare_cohort(paths: ProjectPaths, source: str | Path, name: str, raw_min: 
     rater_ids = ("pseudonyms R001, R002, ... in order of first appearance (the export's ids are personal)"
                  if mapping else export.rater_source)
     provenance = _provenance(export, q_export, scores, responses, n_clipped, rater_ids, warnings, flag, mapping)
-    old_removed = replace and responses is None and (paths.ratings / name / "questionnaire.csv").is_file()
-    lines = _report_lines(export, q_export, provenance, findings, responses, meta, flag[1], fmt == "auto",
+    old_removed = request.replace and responses is None and (paths.ratings / name / "questionnaire.csv").is_file()
+    lines = _report_lines(export, q_export, provenance, findings, responses, meta, flag[1], options.format == "auto",
                           old_removed)
     counts = provenance["ratings"]["counts"]
     report = AddReport(name=name, format=export.format, n_raters=counts["raters"], n_characters=counts["characters"],
@@ -365,12 +395,9 @@ def prepare_cohort(paths: ProjectPaths, source: str | Path, name: str, raw_min: 
 
 
 def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str, raw_min: float, raw_max: float,
-               *, questionnaire: str | Path | None = None, replace: bool = False, clip: bool = False,
-               drop_personal: bool = False, simulated: bool = False, lab: str = "", site: str = "",
-               date: str = "", notes: str = "", fmt: str = "auto", character_map: str | Path | None = None,
-               questionnaire_map: str | Path | None = None, sheet: str | None = None,
-               rater_column: str | None = None, value_column: str | None = None,
-               declare_real: str = "") -> AddReport:
+               *, questionnaire: str | Path | None = None, reading: ReadOptions | None = None,
+               metadata: Metadata | None = None, replace: bool = False, clip: bool = False,
+               drop_personal: bool = False, simulated: bool = False, declare_real: str = "") -> AddReport:
     """Read a rating export (and questionnaire), check everything, then write ``ratings/NAME/``.
 
     Parameters
@@ -387,14 +414,16 @@ def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str
         ``100 (raw - raw_min) / (raw_max - raw_min)``).
     questionnaire : path, optional
         Questionnaire answers in a file of their own.
+    reading : ReadOptions, optional
+        How to read the export when detection is not enough: ``format``, ``character_map``,
+        ``questionnaire_map`` (map files), ``sheet``, ``rater_column``, ``value_column``
+        (see ``ratings/README.md``).
+    metadata : Metadata, optional
+        What ``cohort.toml`` records: ``lab``, ``site``, ``date``, ``notes``.
     replace, clip, drop_personal, simulated, declare_real
         Replace an existing cohort; clip values outside the slider range (counted); leave
         personal data out (pseudonymous rater ids); mark the ratings SIMULATED; the reason
         for adding as real a file that resembles the simulator's output.
-    lab, site, date, notes : str
-        What ``cohort.toml`` records.
-    fmt, character_map, questionnaire_map, sheet, rater_column, value_column
-        How to read the export when detection is not enough (see ``ratings/README.md``).
 
     Returns
     -------
@@ -418,16 +447,14 @@ def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str
     >>> export = project.root / "export.csv"
     >>> _ = export.write_text("rater,character,value\\nP1,A_Uppercase,0.8\\nP1,b_lower,0.2\\n"
     ...                       "P2,A_Uppercase,0.6\\nP2,b_lower,0.5\\n")
-    >>> report = hl.add_cohort(project, export, "lab-b", 0, 1, lab="a second lab")
+    >>> report = hl.add_cohort(project, export, "lab-b", 0, 1, metadata=hl.Metadata(lab="a second lab"))
     >>> report.n_raters, report.n_ratings, hl.load_ratings(project=project)["score"].tolist()
     (2, 4, [80.0, 20.0, 60.0, 50.0])
     """
     paths = ProjectPaths.of(project)
-    prepared = prepare_cohort(
-        paths, source, name, raw_min, raw_max, questionnaire=questionnaire, clip=clip, drop_personal=drop_personal,
-        simulated=simulated, lab=lab, site=site, date=date, notes=notes, fmt=fmt, character_map=character_map,
-        questionnaire_map=questionnaire_map, sheet=sheet, rater_column=rater_column, value_column=value_column,
-        declare_real=declare_real, replace=replace)
+    request = CohortRequest(source, name, raw_min, raw_max, questionnaire, reading or ReadOptions(),
+                            metadata or Metadata(), replace, clip, drop_personal, simulated, declare_real)
+    prepared = prepare_cohort(paths, request)
     written = write_cohort(paths, prepared.meta, prepared.ratings, prepared.responses, prepared.provenance,
-                           replace_existing=replace)
+                           replace_existing=request.replace)
     return replaced(prepared.report, written=tuple(written))

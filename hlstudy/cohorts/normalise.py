@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hlstudy.errors import plain
+from hlstudy.scale import SCORE_MAX, SCORE_MIN
 
 #: The slider's end labels in the paper's rating study (left, right).
 SLIDER_LABELS = ("original font", "human writing")
@@ -54,5 +55,5 @@ def normalise_slider(raw: np.ndarray | list[float], raw_min: float, raw_max: flo
     # Multiply first: (raw - min) * 100 is exact for whole slider steps, so one correctly
     # rounded division gives the score nearest to its true value (a 0-100 slider's 57 stays
     # 57, not 57.00000000000001); the clip keeps a rounding ulp from leaving [0, 100].
-    scores = np.clip((clipped - raw_min) * 100.0 / (raw_max - raw_min), 0.0, 100.0)
+    scores = np.clip((clipped - raw_min) * SCORE_MAX / (raw_max - raw_min), SCORE_MIN, SCORE_MAX)
     return NormalisedScores(scores=scores, n_clipped=int(outside.size))

@@ -46,6 +46,7 @@ from scipy.special import expit
 from hlstudy.characters import CHAR_IDS, CHARACTERS
 from hlstudy.paper import PAPER_DEMOGRAPHICS, PAPER_LIKERT, PAPER_RATINGS
 from hlstudy.paths import ProjectPaths
+from hlstudy.scale import NEUTRAL_SCORE
 
 SIMULATED_COHORT = "simulated-paper"  # the cohort the project ships
 THRESHOLDS = np.array([1.5, 2.5, 3.5, 4.5])
@@ -138,7 +139,7 @@ def cohort_statistics(scores: pd.DataFrame) -> dict[str, float]:
     by_char = scores.groupby("char_id", observed=True)["score"].mean()
     upper = scores["char_id"].astype(str).str.endswith("Uppercase")
     return {
-        "mean": float(s.mean()), "sd": float(s.std(ddof=1)), "share_above_50": float((s > 50).mean()),
+        "mean": float(s.mean()), "sd": float(s.std(ddof=1)), "share_above_50": float((s > NEUTRAL_SCORE).mean()),
         "rater_mean_min": float(by_rater.min()), "rater_mean_max": float(by_rater.max()),
         "character_mean_min": float(by_char.min()), "character_mean_max": float(by_char.max()),
         "case_difference": float(s[upper].mean() - s[~upper].mean()),

@@ -132,25 +132,32 @@ def load_demonstrations(folder: str | Path | None = None, *, characters: list[st
     >>> hl.load_demonstrations(characters=["B_upper"])["char_id"].unique().tolist()
     ['B_Uppercase']
     """
-    folder = Path(folder) if folder is not None else _project_folder("human")
+    folder = Path(folder) if folder is not None else project_folder("human")
     files = list_character_files(folder)
     if characters is not None:
         wanted = {parse_character(c) for c in characters}
         files = [(c, p) for c, p in files if c in wanted]
-        _require_characters(folder, wanted, files)
+        require_characters(folder, wanted, files)
     frame = pd.concat([read_demonstration_file(path) for _, path in files], ignore_index=True)
     frame["char_id"] = char_id_categorical(frame["char_id"].astype(str))
     return with_dataset_provenance(frame, folder)
 
 
-def _project_folder(name: str) -> Path:
+def project_folder(name: str) -> Path:
+    """The discovered project's ``human`` (or ``generated``) dataset folder.
+
+    >>> project_folder("generated").name
+    'generated'
+    """
     from hlstudy.paths import ProjectPaths
 
     paths = ProjectPaths.discover()
     return paths.human if name == "human" else paths.generated
 
 
-def _require_characters(folder: Path, wanted: set[str], files: list[tuple[str, Path]]) -> None:
+def require_characters(folder: Path, wanted: set[str], files: list[tuple[str, Path]]) -> None:
+    """Refuse a dataset folder that has no file for a wanted character (a :class:`DatasetError`
+    naming the folder and the characters)."""
     missing = sorted(wanted - {c for c, _ in files})
     if missing:
         raise DatasetError(f"{folder} has no file for {', '.join(missing)}")

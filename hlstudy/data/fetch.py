@@ -21,6 +21,7 @@ from pathlib import Path
 
 from hlstudy.errors import DatasetError
 from hlstudy.hashing import sha256_file
+from hlstudy.results import Result
 
 SOURCE_REPOSITORY = "kenanalperen/Trajectory-and-Force-Data-for-Handwritten-Alphabet-Generation"
 SOURCE_COMMIT = "4a5506f99fee157ec57cebebd4e38e16cd8b6329"
@@ -66,7 +67,7 @@ def sha256_of(path: Path) -> str:
 
 
 @dataclass(frozen=True)
-class VerifyResult:
+class VerifyResult(Result):
     """Outcome of checking a dataset folder against the manifest."""
 
     missing: tuple[str, ...]
@@ -79,7 +80,12 @@ class VerifyResult:
         """True when every manifest file is present and intact and nothing else is there."""
         return not (self.missing or self.extra or self.altered)
 
-    def describe(self) -> str:
+    def to_dict(self) -> dict:
+        """The outcome as a JSON-ready dict (ok, the files missing, extra and altered, files checked)."""
+        return {"ok": self.ok, "missing": list(self.missing), "extra": list(self.extra),
+                "altered": list(self.altered), "n_checked": self.n_checked}
+
+    def summary(self) -> str:
         """One line per problem, naming the files."""
         lines = []
         for label, names in (("missing", self.missing), ("extra", self.extra),
@@ -101,7 +107,7 @@ def verify_dataset(folder: str | Path | None = None, *, manifest: dict[str, str]
     >>> verify_dataset("/nonexistent").missing[:1]
     ('generated/RL_A_Lowercase.csv',)
     >>> import hlstudy as hl
-    >>> hl.verify_dataset().describe()
+    >>> hl.verify_dataset().summary()
     'all 104 files verified'
     """
     if folder is None:
@@ -163,15 +169,15 @@ def dataset_state(paths, allow_modified: bool = False) -> DatasetState:
     if result.ok:
         return DatasetState()
     if not allow_modified:
-        raise DatasetError(f"{paths.demonstrations} is not the published dataset: {result.describe()}. Run "
+        raise DatasetError(f"{paths.demonstrations} is not the published dataset: {result.summary()}. Run "
                            "`hlstudy data fetch --force` to restore it, or pass --allow-modified-data to analyse "
                            "it anyway (every output then says MODIFIED DATASET)")
-    return DatasetState(True, result.describe())
+    return DatasetState(True, result.summary())
 
 
 def _require_ok(result: VerifyResult, where: str) -> None:
     if not result.ok:
-        raise DatasetError(f"{where}: {result.describe()}")
+        raise DatasetError(f"{where}: {result.summary()}")
 
 
 def _install(staged: Path, destination: Path) -> None:
@@ -262,4 +268,4 @@ def fetch_dataset(
         result = verify_dataset(staging, manifest=manifest)
         _require_ok(result, f"the dataset {origin} does not match the manifest")
         _install(staging, destination)
-    return f"{origin} into {destination}; {result.describe()}"
+    return f"{origin} into {destination}; {result.summary()}"

@@ -27,10 +27,10 @@ import pandas as pd
 from hlstudy.characters import char_id_categorical, get_character, parse_character
 from hlstudy.data.csvfile import read_numeric_csv
 from hlstudy.data.demonstrations import (
-    _project_folder,
-    _require_characters,
     character_from_filename,
     list_character_files,
+    project_folder,
+    require_characters,
     with_dataset_provenance,
 )
 from hlstudy.errors import InputFileError, plain
@@ -114,12 +114,12 @@ def load_generated(folder: str | Path | None = None, *, characters: list[str] | 
     >>> generated["char_id"].nunique(), len(generated)
     (52, 14091)
     """
-    folder = Path(folder) if folder is not None else _project_folder("generated")
+    folder = Path(folder) if folder is not None else project_folder("generated")
     files = list_character_files(folder, GENERATED_PREFIX)
     if characters is not None:
         wanted = {parse_character(c) for c in characters}
         files = [(c, p) for c, p in files if c in wanted]
-        _require_characters(folder, wanted, files)
+        require_characters(folder, wanted, files)
     frame = pd.concat([read_generated_file(path) for _, path in files], ignore_index=True)
     frame["char_id"] = char_id_categorical(frame["char_id"].astype(str))
     return with_dataset_provenance(frame, folder)

@@ -25,11 +25,12 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field, replace
 from importlib import resources
+from pathlib import Path
 
 from hlstudy.characters import parse_character
 from hlstudy.cohorts.normalise import SLIDER_LABELS
 from hlstudy.cohorts.questionnaires import LIKERT_TABLES, Item
-from hlstudy.errors import HlstudyError
+from hlstudy.errors import HlstudyError, InputFileError
 from hlstudy.experiment.order import trial_order
 
 DEFAULT_PRACTICE = 2
@@ -116,6 +117,24 @@ def default_consent() -> str:
     True
     """
     return resources.files("hlstudy.experiment").joinpath("templates/consent.html").read_text(encoding="utf-8")
+
+
+def read_consent(path: str | Path | None) -> str:
+    """The lab's information and consent text (HTML) from ``path``, or the template when None.
+
+    >>> read_consent(None) == default_consent()
+    True
+    """
+    if path is None:
+        return default_consent()
+    path = Path(path)
+    try:
+        consent = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputFileError(path, f"cannot read the consent text: {exc}") from None
+    if not consent.strip():
+        raise InputFileError(path, "the consent text is empty (start from `hlstudy experiment consent`)")
+    return consent
 
 
 def _without_comments(html: str) -> str:

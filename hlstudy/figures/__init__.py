@@ -9,5 +9,5 @@
 * :mod:`~hlstudy.figures.style`: sizes, fonts, colours, the SIMULATED mark, saving.
 
 Nothing here reads a project's files; the registry behind ``hlstudy figure NAME``, which
-loads what each figure needs, is :mod:`hlstudy.report.steps.figures`.
+loads what each figure needs, is :mod:`hlstudy.products.figures`.
 """

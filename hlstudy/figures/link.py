@@ -31,7 +31,7 @@ def forest_plot(table: pd.DataFrame, *, ax: Axes | None = None, simulated: bool 
     Parameters
     ----------
     table : DataFrame
-        :attr:`hlstudy.link.LinkResult.table` (index the feature; ``estimate``,
+        :attr:`hlstudy.analyses.link.LinkResult.table` (index the feature; ``estimate``,
         ``ci95_low``, ``ci95_high``, ``p_fdr``, ``n_characters``).
     ax : matplotlib Axes, optional
         Where to draw (default: a new single-column figure sized to the features).

@@ -15,12 +15,13 @@ from matplotlib.figure import Figure
 
 from hlstudy.figures.style import GREY, TEXT_WIDTH_IN, mark_simulated, paper_style
 from hlstudy.provenance import provenance_of
+from hlstudy.scale import SCORE_BOUNDS
 
 MODEL_COLOURS = {"Gaussian": "#0072B2", "logit squeeze": "#E69F00", "ordered beta": "#009E73"}
 BIN_WIDTH = 5.0
 
 
-def score_bins(scores: np.ndarray, bounds: tuple[float, float] = (0.0, 100.0),
+def score_bins(scores: np.ndarray, bounds: tuple[float, float] = SCORE_BOUNDS,
                width: float = BIN_WIDTH) -> pd.Series:
     """Shares of the scores below the scale, exactly at its lower end, in bins of ``width``
     between, exactly at the upper end, and above it (labels ``< 0``, ``= 0``, ..., ``> 100``).
@@ -39,7 +40,7 @@ def score_bins(scores: np.ndarray, bounds: tuple[float, float] = (0.0, 100.0),
                      index=[f"< {lo:g}", f"= {lo:g}", *labels, f"= {hi:g}", f"> {hi:g}"])
 
 
-def model_fit_figure(implied: pd.DataFrame, *, bounds: tuple[float, float] = (0.0, 100.0),
+def model_fit_figure(implied: pd.DataFrame, *, bounds: tuple[float, float] = SCORE_BOUNDS,
                      simulated: bool | None = None) -> Figure:
     """The observed scores (grey bars) and each model's implied scores (coloured steps), one
     panel per model; the ends of the scale and beyond are bars of their own.

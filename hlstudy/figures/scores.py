@@ -24,8 +24,8 @@ from hlstudy.figures.style import (
     paper_style,
 )
 from hlstudy.provenance import provenance_of
+from hlstudy.scale import NEUTRAL_SCORE
 
-NEUTRAL_SCORE = 50.0
 SCORE_LABEL = "Human-likeness score (0-100)"
 JITTER_SEED = 0  # jitter is cosmetic, but seeded so a figure's bytes do not change
 
@@ -167,7 +167,7 @@ def power_figure(tables: dict[str, pd.DataFrame], simulated: bool = False) -> Fi
     """Power against the number of raters, one line per planned effect, MC 95 % intervals.
 
     ``tables`` maps a label (e.g. ``"case difference 3 points"``) to a
-    :func:`hlstudy.models.power.simulate_power` table.
+    :func:`hlstudy.analyses.power.simulate_power` table.
 
     >>> t = pd.DataFrame({"n_raters": [10, 20], "power": [0.4, 0.8], "ci95_low": [0.3, 0.7], "ci95_high": [0.5, 0.9]})
     >>> power_figure({"effect": t}).axes[0].get_ylabel()

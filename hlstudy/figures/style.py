@@ -17,6 +17,8 @@ from pathlib import Path
 import matplotlib as mpl
 from matplotlib.figure import Figure
 
+from hlstudy.provenance import SIMULATED_MARK
+
 SINGLE_COLUMN_IN = 3.5
 TEXT_WIDTH_IN = 7.16
 
@@ -24,7 +26,7 @@ CASE_COLOURS = {"Uppercase": "#0072B2", "Lowercase": "#D55E00"}  # Okabe-Ito blu
 GREY = "#9E9E9E"
 GENERATED_COLOUR = "#000000"
 FORCE_CMAP = "coolwarm"  # blue = low force, red = high force, as in the paper's Fig. 3
-SIMULATED_TEXT = "SIMULATED DATA"
+SIMULATED_TEXT = f"{SIMULATED_MARK} DATA"
 SIMULATED_GID = "simulated-mark"
 
 PAPER_RC: dict[str, object] = {
@@ -109,6 +111,10 @@ def save_figure(fig: Figure, out, stem: str) -> list[Path]:
     if marks:
         # The marks travel in the files' metadata too, so they survive cropping the image.
         pdf_meta["Subject"] = png_meta["Description"] = "; ".join(marks)
+    labels = figure_labels(fig)
+    if labels:
+        # What the figure shows, readable without rendering it (and checked by the tests).
+        pdf_meta["Keywords"] = " | ".join(labels)
     written = []
     with paper_style():
         for suffix, meta in (("pdf", pdf_meta), ("png", png_meta)):
@@ -116,6 +122,22 @@ def save_figure(fig: Figure, out, stem: str) -> list[Path]:
             fig.savefig(buffer, format=suffix, metadata=meta)
             written.append(folder.write_bytes(f"{stem}.{suffix}", buffer.getvalue()))
     return written
+
+
+def figure_labels(fig: Figure) -> list[str]:
+    """The axis labels and titles of a figure's axes, in drawing order (empty ones left out).
+
+    >>> fig = Figure(); ax = fig.add_subplot(); _ = ax.set_xlabel("Character"); _ = ax.set_ylabel("Score")
+    >>> figure_labels(fig)
+    ['Character', 'Score']
+    """
+    labels = []
+    for ax in fig.axes:
+        z = ax.get_zlabel() if hasattr(ax, "get_zlabel") else ""  # 3-D axes
+        for text in (ax.get_title(), ax.get_xlabel(), ax.get_ylabel(), z):
+            if text.strip():
+                labels.append(" ".join(text.split()))
+    return labels
 
 
 def is_marked_simulated(fig: Figure) -> bool:

@@ -25,16 +25,18 @@ import pandas as pd
 from scipy import special, stats
 
 from hlstudy.models.design import ModelError, design_matrix, factor_levels
-from hlstudy.models.lmm import MixedModel, _check_model_data, group_values
+from hlstudy.models.lmm import MixedModel, check_model_data, group_values
 from hlstudy.models.ordbeta import OrderedBetaFit, expected_value, fit_ordered_beta, simulate_ordered_beta
 from hlstudy.provenance import Provenance, provenance_of
+from hlstudy.results import Result
+from hlstudy.scale import SCORE_BOUNDS
 
 #: Seed of the draws behind the implied-distribution figure.
 IMPLIED_SEED = 20261215
 
 
 @dataclass(frozen=True)
-class OrderedBetaModel:
+class OrderedBetaModel(Result):
     """An ordered beta model with two crossed random intercepts (see :mod:`hlstudy.models.ordbeta`).
 
     Attributes
@@ -100,7 +102,7 @@ class OrderedBetaModel:
             out.append("the optimiser did not report convergence; check the fit")
         return out
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         """The fit as plain numbers (the ``hlstudy model --family ordbeta --json`` document)."""
         def finite(v: float) -> float | None:
             return float(v) if np.isfinite(v) else None
@@ -237,7 +239,7 @@ def _ordbeta_expected(fit: OrderedBetaFit, offset: np.ndarray, width: float) -> 
 
 def ordered_beta_model(data: pd.DataFrame, *, dv: str = "score", fixed: list[str] | tuple[str, ...] = ("case",),
                        groups: tuple[str, str] = ("rater", "character"),
-                       bounds: tuple[float, float] = (0.0, 100.0)) -> OrderedBetaModel:
+                       bounds: tuple[float, float] = SCORE_BOUNDS) -> OrderedBetaModel:
     """Fit ``dv ~ fixed + (1 | groups[0]) + (1 | groups[1])`` as an ordered beta model.
 
     The equivalent R call is ``glmmTMB(score / 100 ~ case + (1 | rater) + (1 | character),
@@ -260,7 +262,7 @@ def ordered_beta_model(data: pd.DataFrame, *, dv: str = "score", fixed: list[str
     -------
     OrderedBetaModel
         ``.fixed`` (logit scale), ``.ame`` (points), ``.sd``, ``.phi``, ``.cutpoints``,
-        ``.loglik``, ``.summary()``, ``.as_dict()``.
+        ``.loglik``, ``.summary()``, ``.to_dict()``.
 
     Examples
     --------
@@ -273,7 +275,7 @@ def ordered_beta_model(data: pd.DataFrame, *, dv: str = "score", fixed: list[str
     0.95
     """
     groups = tuple(groups)
-    _check_model_data(data, dv, groups)
+    check_model_data(data, dv, groups)
     design, y, x, a, b = _prepare(data, dv, list(fixed), groups, bounds)
     fit = fit_ordered_beta(y, x, a, b, list(design.columns))
     se = np.sqrt(np.diag(fit.cov))[:len(fit.names)]
@@ -316,7 +318,7 @@ def compare_models(data: pd.DataFrame, gaussian: MixedModel, logit: MixedModel |
     has point masses, so only the ordered beta model's is given).
 
     >>> import hlstudy as hl
-    >>> from hlstudy.models import fit_rating_model
+    >>> from hlstudy.analyses.rating_model import fit_rating_model
     >>> r = hl.load_ratings()
     >>> res = fit_rating_model(r)
     >>> ob = hl.mixed_model(r, dv="score", fixed=["case"], groups=("rater_key", "char_id"), family="ordbeta")
@@ -357,7 +359,7 @@ def implied_scores(data: pd.DataFrame, gaussian: MixedModel, logit: MixedModel |
     reach its ends; the ordered beta model's pile at them as the data may.
 
     >>> import hlstudy as hl
-    >>> from hlstudy.models import fit_rating_model
+    >>> from hlstudy.analyses.rating_model import fit_rating_model
     >>> r = hl.load_ratings()
     >>> res = fit_rating_model(r)
     >>> ob = hl.mixed_model(r, dv="score", fixed=["case"], groups=("rater_key", "char_id"), family="ordbeta")

@@ -15,6 +15,7 @@ from hlstudy.models.crossed import CrossedFit, fit_crossed
 from hlstudy.models.design import ModelError, design_matrix
 from hlstudy.models.inference import satterthwaite, z_pvalues
 from hlstudy.provenance import Provenance, provenance_of
+from hlstudy.results import Result, json_ready
 
 
 def logit_scores(scores: np.ndarray) -> np.ndarray:
@@ -30,7 +31,7 @@ def logit_scores(scores: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class MixedModel:
+class MixedModel(Result):
     """A linear mixed model with two crossed random intercepts, fitted by
     :func:`mixed_model`.
 
@@ -72,6 +73,19 @@ class MixedModel:
         """The model in lme4 notation."""
         rhs = " + ".join(self.terms) if self.terms else "1"
         return f"{self.dv} ~ {rhs} + " + " + ".join(f"(1 | {g})" for g in self.groups)
+
+    def to_dict(self) -> dict:
+        """The fit as a JSON-ready dict: formula, method, fixed effects (R's term names), variance
+        components, criterion, counts, singular, simulated."""
+        return json_ready({
+            "formula": self.formula, "reml": bool(self.fit.reml),
+            "fixed": {str(name): {k: float(v) for k, v in row.items()} for name, row in self.fixed.iterrows()},
+            "variances": {str(g): {"variance": float(r["variance"]), "sd": float(r["sd"])}
+                          for g, r in self.variances.iterrows()},
+            "criterion": self.criterion, "singular": bool(self.fit.singular), "n": int(self.fit.n),
+            "groups": {g: int(n) for g, n in zip(self.groups, self.fit.levels, strict=True)},
+            "simulated": self.provenance.simulated,
+        })
 
     def summary(self) -> str:
         """The fit as text laid out like lmerTest's ``summary()``."""
@@ -137,7 +151,7 @@ def group_values(data: pd.DataFrame, group: str) -> pd.Series:
     return values
 
 
-def _check_model_data(data: pd.DataFrame, dv: str, groups: tuple[str, ...],
+def check_model_data(data: pd.DataFrame, dv: str, groups: tuple[str, ...],
                       labels: tuple[str, ...] = ("rater", "character")) -> None:
     """Refuse data no crossed model can be fitted to."""
     for column in (dv, *(part.strip() for g in groups for part in str(g).split(":"))):
@@ -211,7 +225,7 @@ def linear_mixed_model(data: pd.DataFrame, *, dv: str = "score", fixed: list[str
     [1.035, 50.0]
     """
     groups = tuple(groups)
-    _check_model_data(data, dv, groups, labels or groups)
+    check_model_data(data, dv, groups, labels or groups)
     for term in fixed:
         for part in str(term).split(":"):
             part = part.strip()

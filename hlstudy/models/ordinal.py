@@ -26,6 +26,7 @@ from hlstudy.models.design import ModelError, design_matrix
 from hlstudy.models.inference import central_hessian
 from hlstudy.models.ordbeta import LOG_SD_FLOOR
 from hlstudy.provenance import Provenance, provenance_of
+from hlstudy.results import Result
 
 
 def _interval_terms(upper: np.ndarray, lower: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -219,7 +220,7 @@ def answer_probabilities(fit: CumulativeLinkFit, eta: np.ndarray, nodes: int = 4
 
 
 @dataclass(frozen=True)
-class LikertModel:
+class LikertModel(Result):
     """A cumulative link mixed model of Likert answers, ``answer ~ item + (1 | rater)``.
 
     Attributes
@@ -263,7 +264,7 @@ class LikertModel:
         return pd.DataFrame(probs, index=pd.Index(list(self.item_levels), name=self.item_column),
                             columns=list(self.fit.levels))
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         """The fit as plain numbers (the ``hlstudy likert --json`` document)."""
         def rows(frame: pd.DataFrame) -> dict:
             return {str(k): {"estimate": float(r.estimate), "se": float(r.se), "p": float(r.p)}
@@ -320,7 +321,7 @@ def likert_model(data: pd.DataFrame, *, answer: str = "answer", item: str = "ite
     -------
     LikertModel
         ``.thresholds``, ``.items``, ``.sd_rater``, ``.loglik``, ``.predicted_shares()``,
-        ``.summary()``, ``.as_dict()``.  Rows without an answer are left out, and a note says
+        ``.summary()``, ``.to_dict()``.  Rows without an answer are left out, and a note says
         how many.
 
     Examples

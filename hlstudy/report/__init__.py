@@ -17,7 +17,7 @@ bytes; timings are printed on the terminal (and measured by ``benchmarks/bench_r
 """
 
 from hlstudy.report.context import ReportContext, RunRecord, Step, StepOutput
+from hlstudy.report.plan import STEPS
 from hlstudy.report.runner import run_report
-from hlstudy.report.steps import STEPS
 
 __all__ = ["STEPS", "ReportContext", "RunRecord", "Step", "StepOutput", "run_report"]

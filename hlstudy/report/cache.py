@@ -49,7 +49,7 @@ def step_fingerprint(step: Step, ctx: ReportContext, code: str) -> str:
     """SHA-256 of the code, the step's name, its settings and every input file (names and bytes).
 
     >>> from hlstudy.paths import ProjectPaths
-    >>> from hlstudy.report.steps import STEPS
+    >>> from hlstudy.report.plan import STEPS
     >>> len(step_fingerprint(STEPS[0], ReportContext(ProjectPaths.at("."), Path("figures"), None), "code"))
     64
     """

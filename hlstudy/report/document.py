@@ -201,7 +201,7 @@ def _dataset_blocks(paths: ProjectPaths) -> list[Block]:
     table = pd.DataFrame(sorted(manifest.items()), columns=["file", "sha256"])
     return [("h2", "Dataset"),
             ("p", f"Source: `{SOURCE_REPOSITORY}` at commit `{SOURCE_COMMIT}`. Verification of the local copy "
-                  f"against the {len(manifest)} SHA-256 checksums of the manifest: {result.describe()}."),
+                  f"against the {len(manifest)} SHA-256 checksums of the manifest: {result.summary()}."),
             ("table", table)]
 
 
@@ -234,9 +234,9 @@ def _selection_lines(ctx) -> list[str]:
 def build_report(ctx: ReportContext, record: RunRecord) -> list[Block]:
     """The report's blocks (see the module docstring): only results of steps that succeeded
     in this run (or were skipped with unchanged inputs)."""
+    from hlstudy.analyses.link import BOOTSTRAP_SEED
+    from hlstudy.analyses.power import POWER_SEED
     from hlstudy.learning.gmr import TOL
-    from hlstudy.link import BOOTSTRAP_SEED
-    from hlstudy.models.power import POWER_SEED
 
     cohort_blocks, simulated = _cohort_blocks(ctx)
     blocks: list[Block] = [("h1", "hlstudy report")]

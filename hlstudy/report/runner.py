@@ -16,7 +16,7 @@ from hlstudy.paths import ProjectPaths
 from hlstudy.report.cache import code_fingerprint, load_cache, outputs_intact, save_cache, step_fingerprint
 from hlstudy.report.context import ReportContext, RunRecord, Step, StepOutput, blocks_from_json, blocks_to_json
 from hlstudy.report.document import write_report
-from hlstudy.report.steps import STEPS
+from hlstudy.report.plan import STEPS
 
 REPORT_FILES = ("report.md", "report.html")
 

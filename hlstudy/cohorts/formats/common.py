@@ -99,15 +99,23 @@ class Interpretation:
 
 @dataclass(frozen=True)
 class ReadOptions:
-    """What the user told ``cohort add`` about an export (all optional)."""
+    """What the user told ``cohort add`` about an export (all optional): its ``format``
+    (``auto``: detected), map files naming what the export calls each character and each
+    questionnaire item (a path, or a map already read), the ``sheet`` of an xlsx file, the
+    rater and value columns.  ``role`` and ``codebook`` are set by the intake.
+
+    >>> ReadOptions(format="qualtrics", sheet="data").format
+    'qualtrics'
+    """
 
     role: str = "ratings"  # "ratings" or "questionnaire"
-    character_map: NameMap | None = None
-    questionnaire_map: NameMap | None = None
+    character_map: NameMap | str | Path | None = None
+    questionnaire_map: NameMap | str | Path | None = None
     codebook: dict | None = None
     rater_column: str | None = None
     value_column: str | None = None
     sheet: str | None = None
+    format: str = "auto"
 
 
 def empty_ratings() -> pd.DataFrame:

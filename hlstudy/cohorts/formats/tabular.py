@@ -233,7 +233,7 @@ def _interpret_wide_with_case(table: RawTable, options: ReadOptions, personal: s
 
 def has_simulated_mark(tables: list[RawTable]) -> bool:
     """True if any table carries hlstudy's ``data = SIMULATED`` column."""
-    from hlstudy.tables import SIMULATED_MARK
+    from hlstudy.provenance import SIMULATED_MARK
 
     for table in tables:
         position = table.position(SIMULATED_MARK_COLUMN)

@@ -4,53 +4,12 @@ features`` writes the same files)."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pandas as pd
 
-from hlstudy.kinematics.derivatives import DEFAULT_WINDOW_S
-from hlstudy.kinematics.features import dictionary_frame, feature_tables, generated_feature_table, powerlaw_summary
-from hlstudy.outputs import OutputFolder
+from hlstudy.kinematics.features import feature_tables
 from hlstudy.parallel import default_jobs
+from hlstudy.products.features import compute_features, write_feature_tables
 from hlstudy.report.context import Block, ReportContext, Step, StepOutput, dataset_inputs
-
-FeatureTables = dict[str, tuple[pd.DataFrame, pd.DataFrame]]  # kind -> (per trajectory, per stroke)
-
-
-def compute_features(demonstrations: pd.DataFrame, generated: pd.DataFrame | None,
-                     window_s: float = DEFAULT_WINDOW_S, human: tuple[pd.DataFrame, pd.DataFrame] | None = None,
-                     include_human: bool = True, progress: bool = False) -> FeatureTables:
-    """``{"generated": ..., "human": ...}`` feature tables (trajectory, stroke).
-
-    The generated table carries the distance to the human demonstrations, so the human
-    features are computed in either case (or taken from ``human``).
-    """
-    human = human or feature_tables(demonstrations, window_s, progress, jobs=default_jobs())
-    tables: FeatureTables = {}
-    if generated is not None:
-        tables["generated"] = generated_feature_table(generated, human[0], window_s)
-    if include_human:
-        tables["human"] = human
-    return tables
-
-
-def write_feature_tables(tables: FeatureTables, folder: OutputFolder,
-                         window_s: float = DEFAULT_WINDOW_S) -> tuple[list[Path], dict]:
-    """Write ``features_<kind>.csv``, ``features_<kind>_strokes.csv``, ``features_dictionary.csv``
-    and ``powerlaw_baseline.json``; returns the files and the baseline summary."""
-    written: list[Path] = []
-    columns: list[str] = []
-    stroke_columns: list[str] = []
-    for kind, (traj, strokes) in tables.items():
-        for name, frame in ((f"features_{kind}.csv", traj), (f"features_{kind}_strokes.csv", strokes)):
-            written.append(folder.write_csv(name, frame, index=False, float_format="%.10g"))
-        columns += [c for c in traj.columns if c not in columns]
-        stroke_columns += [c for c in strokes.columns if c not in stroke_columns]
-    written.append(folder.write_csv("features_dictionary.csv", dictionary_frame(columns, stroke_columns), index=False))
-    baseline = powerlaw_summary({k: v[0] for k, v in tables.items()}, window_s)
-    written.append(folder.write_json("powerlaw_baseline.json", baseline))
-    return written, baseline
-
 
 TITLE = "Two-thirds power law against a noise baseline"
 

@@ -1,177 +1,12 @@
-"""Step ``model``: the crossed mixed model of the ratings (REML, Satterthwaite), its logit
-sensitivity model, the ordered beta model of the bounded slider, the three models'
-conclusions side by side in points with the score distributions they imply
-(``model_fit_distribution``), and the raters' ICC (``hlstudy model`` writes the same tables).
-
-The tables and ``model.json`` name the intercept ``Intercept`` (and keep their column
-order), as every earlier version of them did; :class:`hlstudy.models.MixedModel` itself
-uses R's ``(Intercept)``.
-"""
+"""Step ``model``: the study's rating models (:mod:`hlstudy.products.model` fits them and
+writes their files; ``hlstudy model`` writes the same tables) and their section of the report."""
 
 from __future__ import annotations
 
-import platform
-
-import numpy as np
 import pandas as pd
 
-from hlstudy.figures.models import model_fit_figure
-from hlstudy.figures.style import save_figure
-from hlstudy.models import ModelResult, OrderedBetaModel, fit_rating_model, mixed_model
-from hlstudy.models.bounded import compare_models, implied_scores
-from hlstudy.models.design import INTERCEPT
-from hlstudy.models.reliability import rater_icc
+from hlstudy.products.model import interval, write_study_models
 from hlstudy.report.context import Block, ReportContext, Step, StepOutput, cohort_inputs
-from hlstudy.tables import Table, write_tables
-
-OUTPUT_COLUMNS = {"estimate": "estimate", "se": "se", "df": "df", "t": "t", "p": "p", "p_z": "p_z",
-                  "ci_low": "ci95_low", "ci_high": "ci95_high"}
-
-
-def output_fixed(table: pd.DataFrame) -> pd.DataFrame:
-    """A fixed-effects table as the output files lay it out (``Intercept``; ci95_low, ci95_high).
-
-    >>> t = pd.DataFrame({"estimate": [1.0], "se": [0.5], "df": [9.0], "t": [2.0], "p": [0.07],
-    ...                   "ci_low": [-0.1], "ci_high": [2.1], "p_z": [0.05]}, index=["(Intercept)"])
-    >>> output_fixed(t).reset_index().columns.tolist()
-    ['term', 'estimate', 'se', 'df', 't', 'p', 'p_z', 'ci95_low', 'ci95_high']
-    """
-    out = table[list(OUTPUT_COLUMNS)].rename(columns=OUTPUT_COLUMNS)
-    out.index = ["Intercept" if name == INTERCEPT else name for name in out.index]
-    out.index.name = "term"
-    return out
-
-
-def model_json(result: ModelResult, icc: dict | None) -> dict:
-    """The ``hlstudy model --json`` object."""
-
-    def fixed(table: pd.DataFrame) -> dict:
-        return {name: {"estimate": float(r.estimate), "se": float(r.se), "df": float(r.df), "p": float(r.p),
-                       "p_z": float(r.p_z)} for name, r in output_fixed(table).iterrows()}
-
-    payload = {
-        "formula": result.formula,
-        "fixed": fixed(result.fixed),
-        "variance": result.fit.variances,
-        "icc": icc,
-        "logit_fixed": fixed(result.logit_fixed) if result.logit_model is not None else None,
-        "logit_variance": result.logit_fit.variances if result.logit_model is not None else None,
-        "reml_criterion": result.fit.criterion,
-        "singular": result.fit.singular,
-        "n": result.fit.n,
-        "n_raters": result.fit.levels[0],
-        "n_characters": result.fit.levels[1],
-        "simulated": result.provenance.simulated,
-        "notes": list(result.notes),
-    }
-    if result.bootstrap:
-        payload["bootstrap_lrt"] = result.bootstrap
-    return payload
-
-
-def software_versions() -> str:
-    """``Python x, numpy y, scipy z, pingouin w`` for the methods statement."""
-    import pingouin
-    import scipy
-
-    return f"hlstudy crossed-REML engine; Python {platform.python_version()}, numpy {np.__version__}, " \
-           f"scipy {scipy.__version__}, pingouin {pingouin.__version__}"
-
-
-def model_tables(result: ModelResult, icc: dict | None) -> list[Table]:
-    """The fixed-effects tables (score and logit scale) with the methods statement as notes."""
-    v = result.fit.variances
-    nested = "; and for each character within each cohort" if "character:cohort" in v else ""
-    within = f"character:cohort {v['character:cohort']:.2f}, " if "character:cohort" in v else ""
-    methods = (f"Model: {result.formula}; REML; Satterthwaite df (lmerTest method) for t tests, z-test "
-               f"p shown for comparison; random intercepts for rater and character (crossed{nested}). "
-               f"Variance components: rater {v['rater']:.2f}, character {v['character']:.2f}, {within}"
-               f"residual {v['residual']:.2f}; n = {result.fit.n} ratings, {result.fit.levels[0]} raters, "
-               f"{result.fit.levels[1]} characters{'; SINGULAR FIT' if result.fit.singular else ''}. "
-               f"Software: {software_versions()}.")
-    notes = [methods, *result.notes]
-    if icc:
-        notes.append(f"ICC(2,1) = {icc['ICC2_1']['value']:.3f} [{icc['ICC2_1']['ci95'][0]:.3f}, "
-                     f"{icc['ICC2_1']['ci95'][1]:.3f}], ICC(2,k) = {icc['ICC2_k']['value']:.3f} "
-                     f"[{icc['ICC2_k']['ci95'][0]:.3f}, {icc['ICC2_k']['ci95'][1]:.3f}] ({icc['method_text']}).")
-    cohorts = ", ".join(result.provenance.cohorts)
-    tables = []
-    scales = [("model_fixed_effects", result.fixed, "score points (0-100)")]
-    if result.logit_model is not None:
-        scales.append(("model_fixed_effects_logit", result.logit_fixed, "logit of score/100"))
-    for name, table, scale in scales:
-        values = output_fixed(table)
-        display = pd.DataFrame({
-            "Term": values.index,
-            "Estimate": values["estimate"].map("{:.3f}".format),
-            "SE": values["se"].map("{:.3f}".format),
-            "df": values["df"].map("{:.1f}".format),
-            "t": values["t"].map("{:.2f}".format),
-            "p (Satterthwaite)": values["p"].map("{:.3g}".format),
-            "p (z)": values["p_z"].map("{:.3g}".format),
-            "95% CI": [_interval(lo, hi) for lo, hi in zip(values["ci95_low"], values["ci95_high"], strict=True)],
-        })
-        tables.append(Table(name, f"Crossed mixed model of human-likeness, {scale} ({cohorts}).",
-                            values, display.reset_index(drop=True), result.provenance.simulated, tuple(notes)))
-    return tables
-
-
-def fit_ordered_beta(ratings: pd.DataFrame, result: ModelResult) -> OrderedBetaModel:
-    """The ordered beta model on the Gaussian model's terms, raters and characters (its
-    engine has the two crossed intercepts; a character:cohort intercept is not part of it)."""
-    return mixed_model(ratings, dv="score", fixed=list(result.terms), groups=result.model.groups[:2],
-                       family="ordbeta")
-
-
-def _interval(lo: float, hi: float, digits: int = 2) -> str:
-    return f"[{lo:.{digits}f}, {hi:.{digits}f}]"
-
-
-def ordbeta_tables(model: OrderedBetaModel) -> list[Table]:
-    """The ordered beta model's coefficients (logit scale) with each term's average marginal
-    effect in points, and the fit's notes (cutpoints, piles)."""
-    k1, k2 = model.cutpoints
-    n0, n1 = model.n_at_bounds
-    values = model.fixed.join(model.ame.add_prefix("ame_"), how="left")
-    values.index = ["Intercept" if name == INTERCEPT else name for name in values.index]
-    values.index.name = "term"
-    display = pd.DataFrame({
-        "Term": values.index,
-        "Estimate (logit)": values["estimate"].map("{:.3f}".format),
-        "SE": values["se"].map("{:.3f}".format),
-        "z": values["z"].map("{:.2f}".format),
-        "p": values["p"].map("{:.3g}".format),
-        "AME (points)": values["ame_estimate"].map(lambda v: "" if pd.isna(v) else f"{v:.2f}"),
-        "AME 95% CI": [("" if pd.isna(lo) else _interval(lo, hi)) for lo, hi in
-                       zip(values["ame_ci_low"], values["ame_ci_high"], strict=True)],
-    })
-    notes = (f"Model: {model.formula}; maximum likelihood, Laplace approximation over the crossed random "
-             f"intercepts (glmmTMB's ordbeta family). SD rater {model.sd['rater']:.3f}, character "
-             f"{model.sd['character']:.3f} (logit scale); precision phi {model.phi:.3f}; cutpoints {k1:.3f}, "
-             f"{k2:.3f}; {n0} ratings at 0 and {n1} at 100 of {model.fit.n}; log-likelihood {model.loglik:.2f}. "
-             "AME: the average change in the expected score (0-100) for the term (per unit of a numeric "
-             "term), at the fitted rater and character effects; delta-method 95% CI.", *model.notes())
-    cohorts = ", ".join(model.provenance.cohorts)
-    return [Table("model_ordered_beta", f"Ordered beta mixed model of human-likeness ({cohorts}).", values,
-                  display.reset_index(drop=True), model.provenance.simulated, tuple(notes))]
-
-
-def comparison_table(frame: pd.DataFrame, simulated: bool, cohorts: str) -> Table:
-    """The three models' conclusions on the same terms, in points (:func:`compare_models`)."""
-    values = frame.set_index(["model", "term"])
-    display = pd.DataFrame({
-        "Model": frame["model"], "Term": frame["term"],
-        "Effect (points)": frame["estimate"].map("{:.2f}".format),
-        "95% CI": [_interval(lo, hi) for lo, hi in zip(frame["ci_low"], frame["ci_high"], strict=True)],
-        "p": frame["p"].map("{:.3g}".format),
-    })
-    notes = ("Gaussian: the coefficient (Satterthwaite t). Logit squeeze: the logit model's average marginal "
-             "effect back-transformed to points at the fitted rater and character effects (delta-method CI, "
-             "Satterthwaite p of the coefficient). Ordered beta: its average marginal effect (delta-method CI, "
-             "Wald z p). Figure model_fit_distribution shows which model's implied scores match the data.",)
-    return Table("model_comparison", f"The three rating models' conclusions, in points ({cohorts}).", values,
-                 display, simulated, notes)
-
 
 TITLE = "Crossed mixed model"
 
@@ -190,7 +25,7 @@ def section(payload: dict, comparison: pd.DataFrame | None = None, notes: list[s
         if notes:
             text += " Ordered beta: " + "; ".join(notes) + "."
         shown = comparison.assign(estimate=comparison["estimate"].map("{:.2f}".format),
-                                  ci=[_interval(lo, hi) for lo, hi in zip(comparison["ci_low"], comparison["ci_high"],
+                                  ci=[interval(lo, hi) for lo, hi in zip(comparison["ci_low"], comparison["ci_high"],
                                                                           strict=True)],
                                   p=comparison["p"].map("{:.3g}".format))
         blocks += [("p", text), ("table", shown[["model", "term", "estimate", "ci", "p"]].rename(
@@ -199,28 +34,13 @@ def section(payload: dict, comparison: pd.DataFrame | None = None, notes: list[s
 
 
 def run(ctx: ReportContext) -> StepOutput:
-    """Fit the models and the ICC to the selected cohorts, write the tables, ``model.json``,
-    ``model_ordered_beta.json`` and the ``model_fit_distribution`` figure."""
-    ratings = ctx.study().ratings
-    result = fit_rating_model(ratings)
-    icc = rater_icc(ratings)
-    payload = model_json(result, icc)
-    simulated = result.provenance.simulated
-    if ratings["score"].min() < 0 or ratings["score"].max() > 100:  # stated in the notes by fit_rating_model
-        written = write_tables(model_tables(result, icc), ctx.folder)
-        written.append(ctx.folder.write_json("model.json", payload))
-        return StepOutput(written, notes=["scores outside 0-100: no bounded-scale (ordered beta) model"],
-                          section=section(payload))
-    ordbeta = fit_ordered_beta(ratings, result)
-    comparison = compare_models(ratings, result.model, result.logit_model, ordbeta)
-    tables = [*model_tables(result, icc), *ordbeta_tables(ordbeta),
-              comparison_table(comparison, simulated, ", ".join(result.provenance.cohorts))]
-    written = write_tables(tables, ctx.folder)
-    written.append(ctx.folder.write_json("model.json", payload))
-    written.append(ctx.folder.write_json("model_ordered_beta.json", ordbeta.as_dict()))
-    implied = implied_scores(ratings, result.model, result.logit_model, ordbeta)
-    written += save_figure(model_fit_figure(implied, simulated=simulated), ctx.folder, "model_fit_distribution")
-    return StepOutput(written, section=section(payload, comparison, ordbeta.notes()))
+    """Fit the models and the ICC to the selected cohorts and write their files
+    (:func:`hlstudy.products.model.write_study_models`)."""
+    models = write_study_models(ctx.study().ratings, ctx.folder)
+    if models.comparison is None:
+        return StepOutput(models.written, notes=["scores outside 0-100: no bounded-scale (ordered beta) model"],
+                          section=section(models.payload))
+    return StepOutput(models.written, section=section(models.payload, models.comparison, list(models.notes)))
 
 
 STEP = Step("model", "crossed mixed model with Satterthwaite inference, logit and ordered beta models, ICC", run,

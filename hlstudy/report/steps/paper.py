@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import pandas as pd
 
-from hlstudy.data.summary import dataset_summaries
-from hlstudy.paper import SIMULATED, paper_comparison
+from hlstudy.analyses.dataset_summary import dataset_summaries
+from hlstudy.analyses.describe import questionnaire_summary
+from hlstudy.products.paper import SIMULATED, results_vs_paper
 from hlstudy.report.context import Block, ReportContext, Step, StepOutput, all_inputs
 
 TITLE = "The paper's results, reproduced"
@@ -37,7 +38,7 @@ def run(ctx: ReportContext) -> StepOutput:
     """Compare the dataset tables, the ratings and the questionnaires with the paper."""
     study = ctx.study()
     summaries = dataset_summaries(ctx.demonstrations(), ctx.generated())
-    frame = paper_comparison(summaries, ratings=study.ratings, questionnaire=study.questionnaire_summary())
+    frame = results_vs_paper(summaries, ratings=study.ratings, questionnaire=questionnaire_summary(study))
     return StepOutput([ctx.folder.write_csv("paper_comparison.csv", frame, index=False)], section=section(frame))
 
 

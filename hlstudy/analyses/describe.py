@@ -2,7 +2,7 @@
 
 Pure functions of tidy frames (:func:`hlstudy.load_ratings`, :func:`hlstudy.load_questionnaires`)
 that return small result objects, frames or dicts; tables and reports are written
-elsewhere (:mod:`hlstudy.report.steps.ratings`).
+elsewhere (:mod:`hlstudy.products.ratings`).
 """
 
 from __future__ import annotations
@@ -12,17 +12,17 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from hlstudy.characters import CHAR_IDS, get_character
+from hlstudy.characters import CASES, CHAR_IDS, get_character
 from hlstudy.cohorts.questionnaires import Item
+from hlstudy.cohorts.study import StudyRatings
 from hlstudy.models.ordinal import LikertModel, likert_model
 from hlstudy.provenance import Provenance, provenance_of
-
-NEUTRAL = 50.0
-CASES = ("Uppercase", "Lowercase")
+from hlstudy.results import Result
+from hlstudy.scale import NEUTRAL_SCORE
 
 
 @dataclass(frozen=True)
-class RatingsDescription:
+class RatingsDescription(Result):
     """What :func:`describe_ratings` found.
 
     Attributes
@@ -75,7 +75,7 @@ class RatingsDescription:
         return pd.DataFrame({"char_id": list(chosen), "glyph": self.by_character.loc[chosen, "glyph"].tolist(),
                              "mean": [float(means[c]) for c in chosen]})
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         """Every statistic as plain Python values (the ``hlstudy ratings describe --json`` layout)."""
         def rows(frame: pd.DataFrame, keys: tuple[str, ...]) -> dict:
             return {str(name): {k: (int(r[k]) if k == "n" else float(r[k])) for k in keys}
@@ -117,7 +117,7 @@ def describe_ratings(data: pd.DataFrame, *, score: str = "score", rater: str = "
     -------
     RatingsDescription
         Scalars (``mean``, ``sd``, ``share_above_50``, ...) and frames (``by_rater``,
-        ``by_case``, ``by_character``); ``as_dict()`` for JSON.
+        ``by_case``, ``by_character``); ``to_dict()`` for JSON.
 
     Notes
     -----
@@ -162,7 +162,7 @@ def describe_ratings(data: pd.DataFrame, *, score: str = "score", rater: str = "
     char_frame.index.name = "char_id"
     return RatingsDescription(
         n=int(scores.size), mean=float(scores.mean()), sd=float(scores.std(ddof=1)), median=float(scores.median()),
-        n_above_50=int((scores > NEUTRAL).sum()), share_above_50=float((scores > NEUTRAL).mean()),
+        n_above_50=int((scores > NEUTRAL_SCORE).sum()), share_above_50=float((scores > NEUTRAL_SCORE).mean()),
         by_rater=rater_frame, by_case=case_frame, by_character=char_frame, provenance=provenance_of(data))
 
 
@@ -255,7 +255,7 @@ def describe_questionnaire(likert: pd.DataFrame, codebook: dict[str, Item] | Non
     if "collaboration" in tables:
         out["cronbach_alpha"] = cronbach_alpha(likert, codebook)
     if models:
-        out["item_models"] = {name: {**model.as_dict(), "reference_label": codebook[model.reference].label}
+        out["item_models"] = {name: {**model.to_dict(), "reference_label": codebook[model.reference].label}
                               for name, model in questionnaire_models(likert, codebook).items()}
     return out
 
@@ -356,3 +356,15 @@ def demographics_summary(other: pd.DataFrame, codebook: dict[str, Item]) -> dict
             out[column] = {"label": item.label, "kind": "categorical", "n": int(values.size),
                            "counts": {str(k): int(v) for k, v in sorted(counts.items())}}
     return out
+
+
+def questionnaire_summary(study: StudyRatings, *, models: bool = False) -> dict | None:
+    """:func:`describe_questionnaire` of a study's Likert answers (None when it has none);
+    ``models`` adds the cumulative link mixed models of the items.
+
+    >>> from hlstudy.cohorts import load_study
+    >>> from hlstudy.paths import ProjectPaths
+    >>> questionnaire_summary(load_study(ProjectPaths.discover()))["items"]["Trust"]["n"]
+    21
+    """
+    return describe_questionnaire(study.likert, study.codebook, models=models) if len(study.likert) else None

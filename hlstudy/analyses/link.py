@@ -27,10 +27,13 @@ import numpy as np
 import pandas as pd
 from scipy.stats import rankdata
 
+from hlstudy.analyses.rating_model import fit_rating_model
+from hlstudy.data.covariates import attach_covariates
 from hlstudy.kinematics.features import MOVEMENT_FEATURES
-from hlstudy.models import ModelError, attach_covariates, fit_rating_model, mixed_model
+from hlstudy.models import ModelError, mixed_model
 from hlstudy.parallel import map_in_order
 from hlstudy.provenance import Provenance, provenance_of
+from hlstudy.results import Result
 
 LINK_FEATURES = (*MOVEMENT_FEATURES, "humanlike_distance")
 BOOTSTRAP_DRAWS = 2000
@@ -41,7 +44,7 @@ _NO_LOGIT = pd.Series({"estimate": np.nan, "ci_low": np.nan, "ci_high": np.nan, 
 
 
 @dataclass(frozen=True)
-class LinkResult:
+class LinkResult(Result):
     """What :func:`link_features` found.
 
     Attributes
@@ -80,6 +83,38 @@ class LinkResult:
     def cohorts(self) -> tuple[str, ...]:
         """The cohorts whose ratings were linked."""
         return self.provenance.cohorts
+
+    def to_dict(self) -> dict:
+        """The ``hlstudy link --json`` object (None for a value that is not finite)."""
+        def number(value) -> float | None:
+            return float(value) if value is not None and np.isfinite(value) else None
+
+        features = {}
+        for name, row in self.table.iterrows():
+            features[name] = {
+                "estimate": number(row.get("estimate")),
+                "ci95": [number(row.get("ci95_low")), number(row.get("ci95_high"))],
+                "p": number(row.get("p")),
+                "p_fdr": number(row.get("p_fdr")),
+                "spearman_rho": number(row.get("spearman_rho")),
+                "spearman_ci95": [number(row.get("spearman_ci95_low")), number(row.get("spearman_ci95_high"))],
+                "p_z": number(row.get("p_z")),
+                "estimate_logit": number(row.get("estimate_logit")),
+                "estimate_ordbeta": number(row.get("estimate_ordbeta")),
+                "ordbeta_ci95": [number(row.get("ci95_low_ordbeta")), number(row.get("ci95_high_ordbeta"))],
+                "n_characters": int(row["n_characters"]),
+            }
+        multi = {name: {"estimate": float(r.estimate), "ci95": [float(r.ci95_low), float(r.ci95_high)],
+                        "p": float(r.p), "vif": float(r.vif)} for name, r in self.multi.iterrows()}
+        return {"features": features, "multi_feature_model": multi, "n_characters": self.n_characters,
+                "n_ratings": self.n_ratings, "cohorts": list(self.cohorts), "simulated": self.simulated}
+
+    def summary(self) -> str:
+        """Each feature's effect (points per SD) with its CI, p and BH-adjusted p, as text."""
+        mark = "SIMULATED DATA. " if self.simulated else ""
+        columns = [c for c in ("estimate", "ci95_low", "ci95_high", "p", "p_fdr", "spearman_rho") if c in self.table]
+        return (f"{mark}Features and human-likeness ({self.n_characters} characters, {self.n_ratings} ratings):\n"
+                + self.table[columns].to_string(float_format=lambda v: f"{v:.3g}"))
 
 
 def standardise(values: pd.Series) -> pd.Series:

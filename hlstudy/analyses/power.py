@@ -32,6 +32,7 @@ from hlstudy.models.crossed import fit_crossed
 from hlstudy.models.design import INTERCEPT, ModelError
 from hlstudy.models.inference import satterthwaite
 from hlstudy.provenance import Provenance, provenance_of
+from hlstudy.results import Result
 
 ALPHA = 0.05
 N_SIMS = 200
@@ -56,7 +57,7 @@ class Components:
         :class:`hlstudy.models.ModelResult` (score scale).
 
         >>> from hlstudy.cohorts import load_ratings
-        >>> from hlstudy.models import fit_rating_model
+        >>> from hlstudy.analyses.rating_model import fit_rating_model
         >>> c = Components.from_model(fit_rating_model(load_ratings()))
         >>> round(c.intercept, 2), round(c.case_effect, 2), round(c.sd_residual, 2)
         (71.52, 1.03, 18.1)
@@ -150,7 +151,7 @@ def simulate_power(components: Components, n_raters: list[int], effect: float, k
 
 
 @dataclass(frozen=True)
-class PowerResult:
+class PowerResult(Result):
     """A power analysis with what it was computed from.
 
     Attributes
@@ -183,11 +184,18 @@ class PowerResult:
             return f"case difference {self.effect:g} points"
         return f"{self.feature or 'covariate'}: {self.effect:g} points/SD"
 
-    def as_json(self) -> dict:
+    def to_dict(self) -> dict:
         """The ``hlstudy power --json`` object."""
         return {"kind": self.kind, "effect": self.effect, "feature": self.feature, "alpha": self.alpha,
                 "seed": self.seed, "components": self.components.__dict__, "cohorts": list(self.provenance.cohorts),
                 "simulated": self.simulated, "rows": self.table.to_dict(orient="records")}
+
+    def summary(self) -> str:
+        """The power per rater count as a text table, under what was planned."""
+        mark = "SIMULATED DATA. " if self.simulated else ""
+        head = f"{mark}Power to detect a {self.label} at alpha {self.alpha:g} (seed {self.seed}):"
+        shown = self.table[["n_raters", "n_ratings", "power", "mc_se", "ci95_low", "ci95_high", "n_sims"]]
+        return head + "\n" + shown.to_string(index=False, float_format=lambda v: f"{v:.3f}")
 
 
 def _covariate_values(covariate: pd.Series | np.ndarray | None, feature: str | None) -> np.ndarray | None:
@@ -257,7 +265,7 @@ def power_analysis(ratings: pd.DataFrame, *, n_raters: list[int] | tuple[int, ..
     >>> result.table[["n_raters", "power"]].values.tolist()
     [[10.0, 1.0]]
     """
-    from hlstudy.models import fit_rating_model
+    from hlstudy.analyses.rating_model import fit_rating_model
 
     if kind not in ("case", "feature"):
         raise ModelError(f"kind must be 'case' or 'feature', not {kind!r}")

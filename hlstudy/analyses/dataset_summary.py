@@ -19,33 +19,6 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-# Values printed in the paper (Tables I and II, and the text beside them).
-PAPER_TABLE_1 = {
-    "duration_s": {"mean": 2.802, "std": 1.543, "min": 0.302, "max": 14.674},
-    "data_points": {"mean": 95.5, "std": 49.5, "min": 13, "max": 360},
-    "force_n": {"mean": 1.268, "std": 0.572, "min": 0.100, "max": 5.380},
-    "path_length_mm": {"mean": 65.31, "std": 20.38, "min": 19.91, "max": 128.45},
-}
-PAPER_TABLE_1_TEXT = {
-    "n_trajectories": 3142, "n_participants": 22, "per_character_mean": 60.4,
-    "workspace_x_min": 3.53, "workspace_x_max": 36.11,
-    "workspace_y_min": 0.00, "workspace_y_max": 37.03,
-}
-PAPER_TABLE_2 = {
-    "duration_s": {"mean": 2.702, "std": 0.744, "min": 1.030, "max": 4.390},
-    "data_points": {"mean": 271.0, "std": 74.4, "min": 104, "max": 440},
-    "force_n": {"mean": 1.084, "std": 0.257, "min": 0.000, "max": 1.868},
-    "path_length_mm": {"mean": 63.87, "std": 19.09, "min": 23.77, "max": 113.60},
-    "contact_activation": {"mean": 0.864, "std": 0.159},
-}
-# Printed decimals per metric: (mean, std, min, max).
-DECIMALS = {
-    "duration_s": (3, 3, 3, 3),
-    "data_points": (1, 1, 0, 0),
-    "force_n": (3, 3, 3, 3),
-    "path_length_mm": (2, 2, 2, 2),
-    "contact_activation": (3, 3, None, None),
-}
 LABELS = {
     "duration_s": "Duration (s)",
     "data_points": "Data points",
@@ -139,39 +112,6 @@ def table_2_summary(generated: pd.DataFrame) -> dict:
     }
 
 
-def _printed_decimals(metric: str, stat: str) -> int:
-    if metric in DECIMALS:
-        return DECIMALS[metric][STATS.index(stat)]
-    return 2 if metric.startswith("workspace") else (1 if metric == "per_character_mean" else 0)
-
-
-def comparison_frame(summary: dict, paper: dict, extra_paper: dict | None = None) -> pd.DataFrame:
-    """Paper vs. these files: metric, statistic, value, paper, difference, match.
-
-    ``match`` is True when the value rounded to the paper's printed decimals equals the
-    printed value.
-    """
-    rows = []
-    for metric, stats in paper.items():
-        for stat, printed in stats.items():
-            value = summary[metric][stat]
-            rows.append((metric, stat, value, printed, _printed_decimals(metric, stat)))
-    for key, printed in (extra_paper or {}).items():
-        if key.startswith("workspace_"):
-            axis, end = key.split("_")[1:]
-            value = summary["workspace_mm"][axis][0 if end == "min" else 1]
-            rows.append(("workspace_mm", f"{axis}_{end}", value, printed, 2))
-        else:
-            rows.append((key, "value", summary[key], printed, _printed_decimals(key, "")))
-    frame = pd.DataFrame(rows, columns=["metric", "statistic", "value", "paper", "decimals"])
-    frame["difference"] = frame["value"] - frame["paper"]
-    frame["match"] = [
-        round(v, d) == round(p, d) for v, p, d in zip(frame["value"], frame["paper"],
-                                                      frame["decimals"], strict=True)
-    ]
-    return frame
-
-
 def dataset_summaries(demonstrations: pd.DataFrame, generated: pd.DataFrame) -> dict:
     """Tables I and II: ``{"table1": ..., "table2": ...}`` (unrounded floats).
 
@@ -194,15 +134,3 @@ def dataset_summaries(demonstrations: pd.DataFrame, generated: pd.DataFrame) -> 
     (3142, 2.702)
     """
     return {"table1": table_1_summary(demonstrations), "table2": table_2_summary(generated)}
-
-
-def paper_comparisons(summaries: dict) -> dict[str, pd.DataFrame]:
-    """Tables I and II beside the values the paper prints: :func:`comparison_frame` of each.
-
-    >>> import hlstudy as hl
-    >>> frames = hl.paper_comparisons(hl.dataset_summaries(hl.load_demonstrations(), hl.load_generated()))
-    >>> {name: f"{int(f['match'].sum())} of {len(f)}" for name, f in frames.items()}
-    {'table1': '23 of 23', 'table2': '13 of 18'}
-    """
-    return {"table1": comparison_frame(summaries["table1"], PAPER_TABLE_1, PAPER_TABLE_1_TEXT),
-            "table2": comparison_frame(summaries["table2"], PAPER_TABLE_2)}

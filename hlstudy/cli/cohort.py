@@ -1,0 +1,151 @@
+"""``hlstudy cohort add | list``, ``hlstudy simulate`` and ``hlstudy ratings describe``: rater
+cohorts in, their descriptive results out."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from hlstudy.cli.options import (
+    add_cohort_options,
+    add_output_options,
+    input_path,
+    non_empty,
+    output_folder,
+    print_json,
+    print_written,
+    rater_count,
+    seed_int,
+    study,
+)
+from hlstudy.cli.registry import Commands
+from hlstudy.paths import ProjectPaths
+
+EXPORT_FORMATS = ("auto", "long", "wide", "qualtrics", "jspsych", "psychopy", "gforms")
+
+
+#: The commands of this module and their one-line help (read by :mod:`hlstudy.cli.registry`).
+COMMANDS = {
+    "cohort": "add and list rater cohorts",
+    "simulate": "write a SIMULATED cohort from the calibrated, seeded generative model",
+    "ratings": "descriptive results of the ratings",
+}
+
+
+def add_cohort(c: Commands) -> None:
+    cohort = c.group("cohort", "Add and list rater cohorts (ratings/<cohort>/).",
+                     "hlstudy cohort add export.csv --name lab-b --raw-min 0 --raw-max 100")
+    p = c.add("add", add, "hlstudy cohort add export.csv --name paris-2027 --raw-min 0 --raw-max 1 "
+              "--questionnaire answers.csv", "read a platform's rating export, check it, then write ratings/NAME/ "
+              "(nothing written on error)", cohort)
+    p.add_argument("source", metavar="SRC", type=input_path,
+                   help="rating export: a file (.csv .tsv .txt .json .xlsx) or a folder of per-participant files")
+    p.add_argument("--name", required=True, help="cohort name (folder name: letters, digits, . _ -)")
+    p.add_argument("--raw-min", type=float, required=True, help="slider value at the left end ('original font')")
+    p.add_argument("--raw-max", type=float, required=True, help="slider value at the right end ('human writing')")
+    p.add_argument("--format", default="auto", choices=EXPORT_FORMATS,
+                   help="export format (default auto: detected, and said which)")
+    p.add_argument("--map", metavar="FILE", type=input_path,
+                   help="CSV column,character (or stimulus,character) naming what the export calls each character")
+    p.add_argument("--questionnaire", metavar="FILE", type=input_path, help="questionnaire answers in a separate file")
+    p.add_argument("--questionnaire-map", metavar="FILE", type=input_path,
+                   help="CSV column,item mapping export columns onto the codebook's items")
+    p.add_argument("--sheet", type=non_empty, metavar="NAME", help="sheet of an .xlsx file (default: the first)")
+    p.add_argument("--rater-column", type=non_empty, metavar="COL", help="the column that identifies raters")
+    p.add_argument("--value-column", type=non_empty, metavar="COL", help="the column that holds the slider values")
+    p.add_argument("--replace", action="store_true", help="replace an existing cohort (all of it)")
+    p.add_argument("--clip", action="store_true", help="clip out-of-range values (count reported)")
+    p.add_argument("--drop-personal", action="store_true",
+                   help="leave personal data out (columns and values); personal rater ids become R001, R002, ...")
+    flags = p.add_mutually_exclusive_group()
+    flags.add_argument("--simulated", action="store_true",
+                       help="the file holds simulated ratings (flagged SIMULATED in every output)")
+    flags.add_argument("--declare-real", metavar="REASON",
+                       help="add as real data although it resembles the simulator's output (stated in reports)")
+    for flag in ("lab", "site", "date", "notes"):
+        p.add_argument(f"--{flag}", default="", help=f"cohort.toml {flag}")
+    c.add("list", list_cohorts, "hlstudy cohort list", "list cohorts with counts and whether they are simulated",
+          cohort)
+
+
+def add(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.cohorts.formats import ReadOptions
+    from hlstudy.cohorts.intake import Metadata, add_cohort
+
+    reading = ReadOptions(character_map=args.map, questionnaire_map=args.questionnaire_map, sheet=args.sheet,
+                          rater_column=args.rater_column, value_column=args.value_column, format=args.format)
+    report = add_cohort(paths, args.source, args.name, args.raw_min, args.raw_max, questionnaire=args.questionnaire,
+                        reading=reading, metadata=Metadata(args.lab, args.site, args.date, args.notes),
+                        replace=args.replace, clip=args.clip, drop_personal=args.drop_personal,
+                        simulated=args.simulated, declare_real=args.declare_real or "")
+    print(report.summary())
+    for warning in report.warnings:
+        print(f"hlstudy: warning: {warning}", file=sys.stderr)
+    return 0
+
+
+def list_cohorts(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.cohorts.folders import cohort_overview
+
+    overview, problems = cohort_overview(paths)
+    if overview.empty:
+        print(f"no cohorts under {paths.ratings}")
+    else:
+        overview["simulated"] = overview["simulated"].map({True: "SIMULATED", False: "real"})
+        overview["questionnaire"] = overview["questionnaire"].map({True: "yes", False: "no"})
+        print(overview.to_string(index=False))
+    for problem in problems:
+        print(f"not read: {problem}", file=sys.stderr)
+    return 0
+
+
+def add_simulate(c: Commands) -> None:
+    from hlstudy.cohorts.simulate import SIMULATED_COHORT, SimulationParameters
+
+    simulation = SimulationParameters()
+    p = c.add("simulate", simulate, "hlstudy simulate --name simulated-paper --replace")
+    p.add_argument("--name", default=SIMULATED_COHORT, help=f"cohort name (default: {SIMULATED_COHORT})")
+    p.add_argument("--raters", type=rater_count, default=simulation.n_raters,
+                   help=f"number of raters (2-100000; default {simulation.n_raters})")
+    p.add_argument("--seed", type=seed_int, help="random seed (default: the committed cohort's)")
+    p.add_argument("--replace", action="store_true", help="overwrite an existing cohort")
+
+
+def simulate(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from dataclasses import replace
+
+    from hlstudy.cohorts.simulate import SimulationParameters, write_simulated_cohort
+
+    params = SimulationParameters()
+    params = replace(params, n_raters=args.raters, seed=args.seed if args.seed is not None else params.seed)
+    for path in write_simulated_cohort(paths, args.name, params, replace_existing=args.replace):
+        print(f"wrote {path}")
+    print(f"SIMULATED cohort {args.name!r}: {params.n_raters} raters, seed {params.seed}")
+    return 0
+
+
+def add_ratings(c: Commands) -> None:
+    ratings = c.group("ratings", "Descriptive results of ratings and questionnaires.",
+                      "hlstudy ratings describe --json")
+    p = c.add("describe", describe, "hlstudy ratings describe --cohort simulated-paper --json",
+              "overall, per-rater, per-case, per-character statistics; Tables III and IV", ratings)
+    add_cohort_options(p)
+    add_output_options(p)
+
+
+def describe(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.analyses.describe import questionnaire_summary
+    from hlstudy.products.ratings import describe_json, describe_tables
+    from hlstudy.tables import write_tables
+
+    folder = None if args.json else output_folder(args, paths)  # an unusable --out fails before any work
+    chosen = study(args, paths)
+    questionnaire = questionnaire_summary(chosen)
+    if folder is None:
+        print_json(describe_json(chosen.ratings, questionnaire))
+        return 0
+    print_written(write_tables(describe_tables(chosen.ratings, questionnaire), folder))
+    return 0
+
+
+PARSERS = {"cohort": add_cohort, "simulate": add_simulate, "ratings": add_ratings}

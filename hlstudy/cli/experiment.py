@@ -1,0 +1,114 @@
+"""``hlstudy experiment build | consent``: the browser rating experiment for a new cohort."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from hlstudy.cli.options import (
+    add_dataset_option,
+    add_output_options,
+    dataset,
+    file_name_part,
+    input_path,
+    non_negative_int,
+    output_folder,
+)
+from hlstudy.cli.registry import Commands
+from hlstudy.paths import ProjectPaths
+
+#: The commands of this module and their one-line help (read by :mod:`hlstudy.cli.registry`).
+COMMANDS = {
+    "experiment": "build the browser rating experiment for a new cohort",
+}
+
+
+def add_experiment(c: Commands) -> None:
+    from hlstudy.experiment.build import DEFAULT_NAME, DEFAULT_PRACTICE
+
+    experiment = c.group("experiment", "Build the browser rating experiment (jsPsych 8) whose data `hlstudy cohort "
+                         "add` reads.", "hlstudy experiment build --stimuli stimuli/ --out experiment/")
+    p = c.add("build", build, "hlstudy experiment build --stimuli stimuli/ --out experiment/ --consent consent.html",
+              "write a self-contained jsPsych 8 experiment folder: consent, instructions, practice, every character "
+              "once in a per-participant order with the paper's slider, then the codebook's Likert items", experiment)
+    p.add_argument("--stimuli", metavar="DIR", type=input_path,
+                   help="a folder written by `hlstudy stimuli` (default: make GIFs of the 52 published trajectories)")
+    p.add_argument("--codebook", metavar="FILE", type=input_path,
+                   help="questionnaire codebook with prompts and answer labels (default: questionnaires/codebook.toml)")
+    p.add_argument("--consent", metavar="FILE", type=input_path,
+                   help="information and consent text (HTML; start from `hlstudy experiment consent`)")
+    p.add_argument("--practice", type=non_negative_int, default=DEFAULT_PRACTICE, metavar="N",
+                   help=f"familiarisation trials before the ratings (default {DEFAULT_PRACTICE}; not analysed)")
+    p.add_argument("--wait-for-drawing", action=argparse.BooleanOptionalAction, default=True,
+                   help="Continue waits until the drawing has played to its end (default) as well as for the "
+                        "slider to be moved")
+    p.add_argument("--name", default=DEFAULT_NAME, type=file_name_part,
+                   help=f"experiment name, the start of each data file's name (default {DEFAULT_NAME})")
+    p.add_argument("--jspsych-from", metavar="DIR", type=input_path,
+                   help="folder with the pinned jsPsych .tgz files (default: the npm registry, then a cache)")
+    add_output_options(p, default="ROOT/experiment")
+    add_dataset_option(p)
+    c.add("consent", consent, "hlstudy experiment consent > consent.html",
+          "print the information and consent template to edit", experiment)
+
+
+def build(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy import __version__
+    from hlstudy.cohorts.questionnaires import read_codebook
+    from hlstudy.experiment.build import (
+        Texts,
+        experiment_files,
+        questionnaire_pages,
+        read_consent,
+        unedited_placeholders,
+    )
+    from hlstudy.experiment.jspsych import jspsych_files
+    from hlstudy.experiment.stimulus_folder import read_stimulus_folder
+
+    codebook = read_codebook(Path(args.codebook) if args.codebook else paths.codebook)
+    consent_text = read_consent(args.consent)
+    state = None if args.stimuli else dataset(args, paths)
+    folder = output_folder(args, paths, state, args.out or paths.root / "experiment")
+    jspsych = jspsych_files(source=Path(args.jspsych_from) if args.jspsych_from else None)
+    if args.stimuli:
+        stimuli, about = read_stimulus_folder(args.stimuli)
+    else:
+        from hlstudy.data import load_generated
+        from hlstudy.parallel import default_jobs
+        from hlstudy.stimuli import stimulus_set
+
+        by_character, legend_png, about = stimulus_set(load_generated(paths.generated), jobs=default_jobs(),
+                                                       progress=sys.stderr.isatty())
+        stimuli = {about["characters"][c]["file"]: data for c, data in by_character.items()}
+        stimuli["legend.png"] = legend_png
+    files = experiment_files(stimuli, about, codebook, jspsych, texts=Texts(consent=consent_text),
+                             practice=args.practice, name=args.name, wait_for_drawing=args.wait_for_drawing,
+                             version=__version__)
+    removed = folder.replace_set(files, "experiment.json")
+    if removed:
+        print(f"removed {len(removed)} file(s) of the earlier build that this one does not have (e.g. {removed[0]})")
+    n_characters = len(about["characters"])
+    print(f"wrote the experiment into {folder.path}: {n_characters} characters ({about['format'].upper()}), "
+          f"{args.practice} practice trial(s), {sum(len(p['items']) for p in questionnaire_pages(codebook))} "
+          "questionnaire items, jsPsych from the npm registry (pinned, integrity checked)")
+    read_with = json.loads(files["experiment.json"])["read_with"]  # the slider range is the build's
+    print(f"open {folder.path / 'index.html'}?participant=P01 or host the folder (HOW-TO-RUN.md); read the data "
+          f"with: {read_with}")
+    left = unedited_placeholders(consent_text)
+    if left:
+        print(f"note: the consent text still has {len(left)} template placeholder(s) such as {left[0]}: copy "
+              "hlstudy's template (hlstudy experiment consent > consent.html), edit it, and build with "
+              "--consent consent.html", file=sys.stderr)
+    return 0
+
+
+def consent(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.experiment.build import default_consent
+
+    sys.stdout.write(default_consent())
+    return 0
+
+
+PARSERS = {"experiment": add_experiment}

@@ -1,0 +1,117 @@
+"""The ``hlstudy`` console script: the parser (built lazily from :mod:`~hlstudy.cli.registry`)
+and the one error boundary.
+
+A user error is one line on stderr and exit status 2; Ctrl-C says "interrupted" and exits
+130 (every file is written atomically, so nothing is left half-written); a closed pipe
+(``| head``) exits quietly with 141; an unexpected error prints a one-line summary, exit 1,
+and its traceback only with ``--debug`` (or ``HLSTUDY_DEBUG=1``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+
+from hlstudy.cli.options import EXIT_USER_ERROR, Parser, project_paths
+from hlstudy.cli.registry import COMMANDS, GLOBAL_OPTIONS_WITH_VALUES, Commands, register
+from hlstudy.errors import HlstudyError
+
+EXIT_INTERNAL_ERROR = 1
+EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141
+
+
+def _requested(argv: Sequence[str]) -> str | None:
+    """The command named on the command line (None for ``hlstudy --help`` or a typo)."""
+    skip = False
+    for word in argv:
+        if skip:
+            skip = False
+        elif word in GLOBAL_OPTIONS_WITH_VALUES:
+            skip = True
+        elif not word.startswith("-"):
+            return word if word in COMMANDS else None
+    return None
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser.  With ``argv``, only the command it names gets its options (its
+    module is imported, no other); without, every command does (to document them all).
+
+    >>> sorted(build_parser().parse_args(["data", "verify"]).__dict__)[:3]
+    ['command', 'data_command', 'data_dir']
+    """
+    parser = Parser(prog="hlstudy", description="Analyse a human-likeness study of robot handwriting, end to end.",
+                    epilog="Example: hlstudy data fetch --from ../shared/data/demonstrations && hlstudy report")
+    parser.add_argument("--root", help="project folder (default: $HLSTUDY_ROOT or the cwd)")
+    parser.add_argument("--data-dir", help="dataset folder (default: ROOT/demonstrations)")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an unexpected error "
+                                                             "(also HLSTUDY_DEBUG=1)")
+    commands = Commands(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"))
+    wanted = None if argv is None else _requested(argv)
+    for name in COMMANDS:
+        if argv is None or name == wanted:
+            register(name, commands)
+        else:
+            commands.stub(name)
+    return parser
+
+
+def _subparser(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argparse.ArgumentParser:
+    """The parser of the subcommand that ``args`` came from (for its error message)."""
+    current = parser
+    while True:
+        actions = [a for a in current._actions if isinstance(a, argparse._SubParsersAction)]
+        if not actions or getattr(args, actions[0].dest, None) is None:
+            return current
+        current = actions[0].choices[getattr(args, actions[0].dest)]
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text if len(text) <= 2000 else text[:1997] + "..."
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``hlstudy`` console script (the error boundary of the module docstring).
+
+    >>> main(["cohort", "add", "missing.csv", "--name", "x", "--raw-min", "0", "--raw-max", "1"])
+    2
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv)
+    try:
+        args = parser.parse_args(argv)
+        if getattr(args, "json", False) and getattr(args, "out", None):
+            _subparser(parser, args).error("--json prints the results, --out writes them: choose one")
+    except SystemExit as exit_:  # --help, or a usage error already printed on one line
+        return int(exit_.code or 0)
+    debug = args.debug or os.environ.get("HLSTUDY_DEBUG", "") not in ("", "0")
+    try:
+        return int(args.handler(args, project_paths(args)))
+    except HlstudyError as exc:
+        print(f"hlstudy: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        print("hlstudy: interrupted (every file is written whole or not at all)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # The reader went away (| head): say nothing, and keep Python from complaining at exit.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
+    except OSError as exc:
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        print(f"hlstudy: error: {where}{exc.strerror or _one_line(exc)}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except Exception as exc:  # noqa: BLE001 - the one place that turns a bug into a summary
+        if debug:
+            import traceback
+
+            traceback.print_exc(file=sys.stderr)
+        hint = "" if debug else " (run with --debug for the traceback)"
+        print(f"hlstudy: internal error: {type(exc).__name__}: {_one_line(exc)}{hint}; please report it",
+              file=sys.stderr)
+        return EXIT_INTERNAL_ERROR

@@ -1,0 +1,161 @@
+"""``hlstudy model``, ``hlstudy likert`` and ``hlstudy power``: the models of the ratings and
+the questionnaire, and the power of the next cohort."""
+
+from __future__ import annotations
+
+import argparse
+
+from hlstudy.cli.options import (
+    add_cohort_options,
+    add_dataset_option,
+    add_output_options,
+    dataset,
+    input_path,
+    name_list,
+    non_empty,
+    non_negative_int,
+    output_folder,
+    points,
+    positive_int,
+    print_json,
+    print_written,
+    probability,
+    rater_counts,
+    seed_int,
+    study,
+)
+from hlstudy.cli.registry import Commands
+from hlstudy.errors import HlstudyError
+from hlstudy.paths import ProjectPaths
+
+#: The commands of this module and their one-line help (read by :mod:`hlstudy.cli.registry`).
+COMMANDS = {
+    "model": "crossed mixed model score ~ case + (1|rater) + (1|character), REML, Satterthwaite df",
+    "likert": "cumulative link mixed model of the Likert items, answer ~ item + (1|rater) (ordinal::clmm)",
+    "power": "simulation-based power of the next cohort from the fitted crossed model",
+}
+
+
+def add_model(c: Commands) -> None:
+    from hlstudy.analyses.rating_model import BOOTSTRAP_LRT_SEED
+    from hlstudy.models.mixed import FAMILIES
+
+    p = c.add("model", model, "hlstudy model --covariates features.csv --terms ldlj --json")
+    add_cohort_options(p)
+    add_output_options(p)
+    p.add_argument("--covariates", metavar="FILE", type=input_path,
+                   help="CSV of per-character covariates (a character column)")
+    p.add_argument("--terms", metavar="NAME[,NAME]", type=name_list, help="covariate columns to add as fixed effects")
+    p.add_argument("--interaction", action="store_true", help="add case:cohort")
+    p.add_argument("--char-by-cohort", action=argparse.BooleanOptionalAction, default=None,
+                   help="add (1 | character:cohort) (default: whenever cohort or case:cohort is tested, i.e. "
+                        "with several cohorts)")
+    p.add_argument("--family", choices=FAMILIES, default="gaussian",
+                   help="gaussian (default: REML, Satterthwaite) or ordbeta (ordered beta model of the bounded "
+                        "slider, its piles at 0 and 100; effects also in points)")
+    p.add_argument("--bootstrap", type=non_negative_int, default=0, metavar="N",
+                   help="parametric-bootstrap LRT with N draws")
+    p.add_argument("--seed", type=seed_int, default=BOOTSTRAP_LRT_SEED,
+                   help=f"bootstrap seed (default {BOOTSTRAP_LRT_SEED})")
+
+
+def model(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.analyses.rating_model import default_terms
+    from hlstudy.data.covariates import attach_covariates, read_covariates
+    from hlstudy.products.model import study_model
+    from hlstudy.tables import write_tables
+
+    if args.terms and not args.covariates:
+        raise HlstudyError("--terms names covariate columns: pass them with --covariates FILE")
+    folder = None if args.json else output_folder(args, paths)
+    ratings = study(args, paths).ratings
+    if args.covariates:
+        ratings = attach_covariates(ratings, read_covariates(args.covariates), source=args.covariates)
+    terms = default_terms(ratings, interaction=args.interaction,
+                          covariates=(args.terms or "").split(",") if args.covariates else ())
+    product = study_model(ratings, terms, family=args.family, bootstrap=args.bootstrap, seed=args.seed,
+                          char_by_cohort=args.char_by_cohort)
+    if folder is None:
+        print_json(product.json)
+        return 0
+    print_written(write_tables(product.tables, folder))
+    return 0
+
+
+def add_likert(c: Commands) -> None:
+    p = c.add("likert", likert, "hlstudy likert --table III --json")
+    add_cohort_options(p)
+    p.add_argument("--table", choices=("III", "IV", "all"), default="all",
+                   help="Table III's items (influencing factors), Table IV's (collaboration) or all (default)")
+    p.add_argument("--nagq", type=positive_int, default=1, metavar="N",
+                   help="1: Laplace approximation (default, clmm's); N > 1: adaptive Gauss-Hermite with N nodes")
+
+
+def likert(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.analyses.describe import MODEL_TABLES, questionnaire_model
+
+    chosen = study(args, paths)
+    answers = chosen.likert
+    if not len(answers):
+        raise HlstudyError(f"no questionnaire answers in {', '.join(chosen.cohorts)}: nothing to model")
+    table = MODEL_TABLES[args.table]
+    if table is not None and not (answers["table"] == table).any():
+        raise HlstudyError(f"no answers to the items of Table {args.table} in {', '.join(chosen.cohorts)}")
+    fitted = questionnaire_model(answers, args.table, chosen.codebook or None, nagq=args.nagq)
+    if args.json:
+        print_json({"table": args.table, **fitted.to_dict()})
+    else:
+        print(fitted.summary())
+    return 0
+
+
+def add_power(c: Commands) -> None:
+    from hlstudy.analyses.power import ALPHA, DEFAULT_CASE_DIFFERENCE, DEFAULT_RATERS, N_SIMS, POWER_SEED
+
+    p = c.add("power", power, "hlstudy power --raters 10,21,42 --case-diff 3 --sims 500")
+    add_cohort_options(p)
+    add_output_options(p)
+    add_dataset_option(p)
+    raters = ",".join(str(n) for n in DEFAULT_RATERS)
+    p.add_argument("--raters", type=rater_counts, default=raters, help=f"rater counts to plan for (default {raters})")
+    effect = p.add_mutually_exclusive_group()
+    effect.add_argument("--case-diff", type=points, default=DEFAULT_CASE_DIFFERENCE, metavar="POINTS",
+                        help=f"uppercase - lowercase difference to detect (default {DEFAULT_CASE_DIFFERENCE:g} points)")
+    effect.add_argument("--feature-effect", type=points, metavar="POINTS",
+                        help="per-SD effect of a character feature to detect (points)")
+    p.add_argument("--feature", type=non_empty, metavar="NAME",
+                   help="feature whose values the effect multiplies (default: a seeded normal covariate)")
+    p.add_argument("--sims", type=positive_int, default=N_SIMS,
+                   help=f"simulated cohorts per rater count (default {N_SIMS})")
+    p.add_argument("--alpha", type=probability, default=ALPHA, help=f"significance level (default {ALPHA:g})")
+    p.add_argument("--seed", type=seed_int, default=POWER_SEED, help=f"random seed (default {POWER_SEED})")
+
+
+def power(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    import sys
+
+    from hlstudy.analyses.power import power_analysis
+    from hlstudy.data import load_generated
+    from hlstudy.kinematics.features import FEATURE_DICTIONARY
+    from hlstudy.products.power import feature_covariate, write_power
+
+    if args.feature and args.feature_effect is None:
+        raise HlstudyError("--feature names the feature whose effect --feature-effect POINTS sets: pass both")
+    if args.feature and args.feature not in FEATURE_DICTIONARY:
+        raise HlstudyError(f"unknown feature {args.feature!r}; see features_dictionary.csv")
+    kind, effect = ("feature", args.feature_effect) if args.feature_effect is not None else ("case", args.case_diff)
+    state = dataset(args, paths) if kind == "feature" else None
+    folder = None if args.json else output_folder(args, paths, state)
+    ratings = study(args, paths).ratings
+    covariate = feature_covariate(load_generated(paths.generated), args.feature) if args.feature else None
+    result = power_analysis(ratings, n_raters=args.raters, effect=effect, kind=kind, covariate=covariate,
+                            feature=args.feature, n_sims=args.sims, alpha=args.alpha, seed=args.seed,
+                            progress=sys.stderr.isatty())
+    if folder is None:
+        print_json(result.to_dict(), state)
+        return 0
+    print_written(write_power(result, folder))
+    return 0
+
+
+PARSERS = {"model": add_model, "likert": add_likert, "power": add_power}

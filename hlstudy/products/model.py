@@ -1,0 +1,238 @@
+"""The study's rating models as tables, JSON and a figure (``hlstudy model`` and the report's
+``model`` step): the crossed mixed model (REML, Satterthwaite) with its logit sensitivity
+model and the raters' ICC, the ordered beta model of the bounded slider, the three models'
+conclusions side by side in points.
+
+The tables and ``model.json`` name the intercept ``Intercept`` (and keep their column
+order), as every earlier version of them did; :class:`hlstudy.models.MixedModel` itself
+uses R's ``(Intercept)``.
+"""
+
+from __future__ import annotations
+
+import platform
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from hlstudy.analyses.rating_model import BOOTSTRAP_LRT_SEED, ModelResult, fit_rating_model
+from hlstudy.models import ModelError, OrderedBetaModel, mixed_model
+from hlstudy.models.bounded import compare_models, implied_scores
+from hlstudy.models.design import INTERCEPT
+from hlstudy.models.reliability import rater_icc
+from hlstudy.outputs import OutputFolder
+from hlstudy.results import Result
+from hlstudy.scale import within_score_scale
+from hlstudy.tables import Table, write_tables
+
+OUTPUT_COLUMNS = {"estimate": "estimate", "se": "se", "df": "df", "t": "t", "p": "p", "p_z": "p_z",
+                  "ci_low": "ci95_low", "ci_high": "ci95_high"}
+
+
+def output_fixed(table: pd.DataFrame) -> pd.DataFrame:
+    """A fixed-effects table as the output files lay it out (``Intercept``; ci95_low, ci95_high).
+
+    >>> t = pd.DataFrame({"estimate": [1.0], "se": [0.5], "df": [9.0], "t": [2.0], "p": [0.07],
+    ...                   "ci_low": [-0.1], "ci_high": [2.1], "p_z": [0.05]}, index=["(Intercept)"])
+    >>> output_fixed(t).reset_index().columns.tolist()
+    ['term', 'estimate', 'se', 'df', 't', 'p', 'p_z', 'ci95_low', 'ci95_high']
+    """
+    out = table[list(OUTPUT_COLUMNS)].rename(columns=OUTPUT_COLUMNS)
+    out.index = ["Intercept" if name == INTERCEPT else name for name in out.index]
+    out.index.name = "term"
+    return out
+
+
+def model_json(result: ModelResult, icc: dict | None) -> dict:
+    """The ``hlstudy model --json`` object and ``model.json``: :meth:`ModelResult.to_dict` with
+    the raters' ICC after the variance components."""
+    payload = result.to_dict()
+    keys = list(payload)
+    at = keys.index("variance") + 1
+    return {**{k: payload[k] for k in keys[:at]}, "icc": icc, **{k: payload[k] for k in keys[at:]}}
+
+
+def software_versions() -> str:
+    """``Python x, numpy y, scipy z, pingouin w`` for the methods statement (pingouin's version read
+    from its metadata: importing it would import matplotlib)."""
+    from importlib.metadata import version
+
+    import scipy
+
+    return f"hlstudy crossed-REML engine; Python {platform.python_version()}, numpy {np.__version__}, " \
+           f"scipy {scipy.__version__}, pingouin {version('pingouin')}"
+
+
+def model_tables(result: ModelResult, icc: dict | None) -> list[Table]:
+    """The fixed-effects tables (score and logit scale) with the methods statement as notes."""
+    v = result.fit.variances
+    nested = "; and for each character within each cohort" if "character:cohort" in v else ""
+    within = f"character:cohort {v['character:cohort']:.2f}, " if "character:cohort" in v else ""
+    methods = (f"Model: {result.formula}; REML; Satterthwaite df (lmerTest method) for t tests, z-test "
+               f"p shown for comparison; random intercepts for rater and character (crossed{nested}). "
+               f"Variance components: rater {v['rater']:.2f}, character {v['character']:.2f}, {within}"
+               f"residual {v['residual']:.2f}; n = {result.fit.n} ratings, {result.fit.levels[0]} raters, "
+               f"{result.fit.levels[1]} characters{'; SINGULAR FIT' if result.fit.singular else ''}. "
+               f"Software: {software_versions()}.")
+    notes = [methods, *result.notes]
+    if icc:
+        notes.append(f"ICC(2,1) = {icc['ICC2_1']['value']:.3f} [{icc['ICC2_1']['ci95'][0]:.3f}, "
+                     f"{icc['ICC2_1']['ci95'][1]:.3f}], ICC(2,k) = {icc['ICC2_k']['value']:.3f} "
+                     f"[{icc['ICC2_k']['ci95'][0]:.3f}, {icc['ICC2_k']['ci95'][1]:.3f}] ({icc['method_text']}).")
+    cohorts = ", ".join(result.provenance.cohorts)
+    tables = []
+    scales = [("model_fixed_effects", result.fixed, "score points (0-100)")]
+    if result.logit_model is not None:
+        scales.append(("model_fixed_effects_logit", result.logit_fixed, "logit of score/100"))
+    for name, table, scale in scales:
+        values = output_fixed(table)
+        display = pd.DataFrame({
+            "Term": values.index,
+            "Estimate": values["estimate"].map("{:.3f}".format),
+            "SE": values["se"].map("{:.3f}".format),
+            "df": values["df"].map("{:.1f}".format),
+            "t": values["t"].map("{:.2f}".format),
+            "p (Satterthwaite)": values["p"].map("{:.3g}".format),
+            "p (z)": values["p_z"].map("{:.3g}".format),
+            "95% CI": [interval(lo, hi) for lo, hi in zip(values["ci95_low"], values["ci95_high"], strict=True)],
+        })
+        tables.append(Table(name, f"Crossed mixed model of human-likeness, {scale} ({cohorts}).",
+                            values, display.reset_index(drop=True), result.provenance.simulated, tuple(notes)))
+    return tables
+
+
+def fit_ordered_beta(ratings: pd.DataFrame, result: ModelResult) -> OrderedBetaModel:
+    """The ordered beta model on the Gaussian model's terms, raters and characters (its
+    engine has the two crossed intercepts; a character:cohort intercept is not part of it)."""
+    return mixed_model(ratings, dv="score", fixed=list(result.terms), groups=result.model.groups[:2],
+                       family="ordbeta")
+
+
+def interval(lo: float, hi: float, digits: int = 2) -> str:
+    """A confidence interval as the tables print it.
+
+    >>> interval(-0.5, 2.25)
+    '[-0.50, 2.25]'
+    """
+    return f"[{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def ordbeta_tables(model: OrderedBetaModel) -> list[Table]:
+    """The ordered beta model's coefficients (logit scale) with each term's average marginal
+    effect in points, and the fit's notes (cutpoints, piles)."""
+    k1, k2 = model.cutpoints
+    n0, n1 = model.n_at_bounds
+    values = model.fixed.join(model.ame.add_prefix("ame_"), how="left")
+    values.index = ["Intercept" if name == INTERCEPT else name for name in values.index]
+    values.index.name = "term"
+    display = pd.DataFrame({
+        "Term": values.index,
+        "Estimate (logit)": values["estimate"].map("{:.3f}".format),
+        "SE": values["se"].map("{:.3f}".format),
+        "z": values["z"].map("{:.2f}".format),
+        "p": values["p"].map("{:.3g}".format),
+        "AME (points)": values["ame_estimate"].map(lambda v: "" if pd.isna(v) else f"{v:.2f}"),
+        "AME 95% CI": [("" if pd.isna(lo) else interval(lo, hi)) for lo, hi in
+                       zip(values["ame_ci_low"], values["ame_ci_high"], strict=True)],
+    })
+    notes = (f"Model: {model.formula}; maximum likelihood, Laplace approximation over the crossed random "
+             f"intercepts (glmmTMB's ordbeta family). SD rater {model.sd['rater']:.3f}, character "
+             f"{model.sd['character']:.3f} (logit scale); precision phi {model.phi:.3f}; cutpoints {k1:.3f}, "
+             f"{k2:.3f}; {n0} ratings at 0 and {n1} at 100 of {model.fit.n}; log-likelihood {model.loglik:.2f}. "
+             "AME: the average change in the expected score (0-100) for the term (per unit of a numeric "
+             "term), at the fitted rater and character effects; delta-method 95% CI.", *model.notes())
+    cohorts = ", ".join(model.provenance.cohorts)
+    return [Table("model_ordered_beta", f"Ordered beta mixed model of human-likeness ({cohorts}).", values,
+                  display.reset_index(drop=True), model.provenance.simulated, tuple(notes))]
+
+
+def comparison_table(frame: pd.DataFrame, simulated: bool, cohorts: str) -> Table:
+    """The three models' conclusions on the same terms, in points (:func:`compare_models`)."""
+    values = frame.set_index(["model", "term"])
+    display = pd.DataFrame({
+        "Model": frame["model"], "Term": frame["term"],
+        "Effect (points)": frame["estimate"].map("{:.2f}".format),
+        "95% CI": [interval(lo, hi) for lo, hi in zip(frame["ci_low"], frame["ci_high"], strict=True)],
+        "p": frame["p"].map("{:.3g}".format),
+    })
+    notes = ("Gaussian: the coefficient (Satterthwaite t). Logit squeeze: the logit model's average marginal "
+             "effect back-transformed to points at the fitted rater and character effects (delta-method CI, "
+             "Satterthwaite p of the coefficient). Ordered beta: its average marginal effect (delta-method CI, "
+             "Wald z p). Figure model_fit_distribution shows which model's implied scores match the data.",)
+    return Table("model_comparison", f"The three rating models' conclusions, in points ({cohorts}).", values,
+                 display, simulated, notes)
+
+
+@dataclass(frozen=True)
+class ModelProduct:
+    """One fitted model of the ratings as the ``model`` command gives it: the result (the shared
+    :class:`~hlstudy.results.Result` interface), its JSON object and its tables."""
+
+    result: Result
+    json: dict
+    tables: list[Table]
+
+
+def study_model(ratings: pd.DataFrame, terms: list[str], *, family: str = "gaussian", bootstrap: int = 0,
+                seed: int = BOOTSTRAP_LRT_SEED, char_by_cohort: bool | None = None) -> ModelProduct:
+    """Fit the study's model with ``terms`` in ``family``: ``"gaussian"`` (the crossed REML
+    model, its logit sensitivity model, the raters' ICC; ``bootstrap`` draws of a
+    parametric-bootstrap LRT) or ``"ordbeta"`` (the ordered beta model of the slider).
+
+    >>> from hlstudy.cohorts import load_ratings
+    >>> product = study_model(load_ratings(), ["case"])
+    >>> round(product.json["fixed"]["caseUppercase"]["df"], 3), [t.name for t in product.tables]
+    (50.0, ['model_fixed_effects', 'model_fixed_effects_logit'])
+    """
+    if family == "ordbeta":
+        if bootstrap:
+            raise ModelError("--bootstrap is a test of the Gaussian model: leave it out with --family ordbeta")
+        model = mixed_model(ratings, dv="score", fixed=terms, groups=("rater_key", "char_id"), family="ordbeta")
+        return ModelProduct(model, model.to_dict(), ordbeta_tables(model))
+    if family != "gaussian":
+        mixed_model(ratings, family=family)  # the engine's own message names the families
+    result = fit_rating_model(ratings, terms, bootstrap=bootstrap, seed=seed, char_by_cohort=char_by_cohort)
+    icc = rater_icc(ratings)
+    return ModelProduct(result, model_json(result, icc), model_tables(result, icc))
+
+
+@dataclass(frozen=True)
+class StudyModels:
+    """What :func:`write_study_models` fitted and wrote: the files, ``model.json``'s payload,
+    the three-model comparison (None when scores leave 0-100) and the ordered beta model's notes."""
+
+    written: list[Path]
+    payload: dict
+    comparison: pd.DataFrame | None = None
+    notes: tuple[str, ...] = ()
+
+
+def write_study_models(ratings: pd.DataFrame, folder: OutputFolder) -> StudyModels:
+    """Fit the study's models and the ICC, write their tables, ``model.json``,
+    ``model_ordered_beta.json`` and the ``model_fit_distribution`` figure into ``folder``.
+
+    Scores outside 0-100 (stated in the model's notes) leave the bounded-scale models out.
+    """
+    result = fit_rating_model(ratings)
+    icc = rater_icc(ratings)
+    payload = model_json(result, icc)
+    if not within_score_scale(ratings["score"]):
+        written = write_tables(model_tables(result, icc), folder)
+        written.append(folder.write_json("model.json", payload))
+        return StudyModels(written, payload)
+    from hlstudy.figures.models import model_fit_figure  # matplotlib only where a figure is drawn
+    from hlstudy.figures.style import save_figure
+
+    ordbeta = fit_ordered_beta(ratings, result)
+    comparison = compare_models(ratings, result.model, result.logit_model, ordbeta)
+    simulated = result.provenance.simulated
+    tables = [*model_tables(result, icc), *ordbeta_tables(ordbeta),
+              comparison_table(comparison, simulated, ", ".join(result.provenance.cohorts))]
+    written = write_tables(tables, folder)
+    written.append(folder.write_json("model.json", payload))
+    written.append(folder.write_json("model_ordered_beta.json", ordbeta.to_dict()))
+    implied = implied_scores(ratings, result.model, result.logit_model, ordbeta)
+    written += save_figure(model_fit_figure(implied, simulated=simulated), folder, "model_fit_distribution")
+    return StudyModels(written, payload, comparison, tuple(ordbeta.notes()))

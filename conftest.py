@@ -43,6 +43,11 @@ def _dataset_dir() -> Path | None:
     return None
 
 
+def shipped_root() -> Path:
+    """The scratch project of this test session (the shipped cohort and codebook, the dataset)."""
+    return Path(os.environ["HLSTUDY_ROOT"])
+
+
 def _scratch_project() -> None:
     if os.environ.get("HLSTUDY_ROOT"):  # the user chose a project: keep it
         return

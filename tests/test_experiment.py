@@ -17,6 +17,7 @@ import pandas as pd
 import pytest
 from experiment_browser import browser_missing, chromium, serve, take_part, wait_for_download
 
+from conftest import shipped_root
 from hlstudy.characters import CHAR_IDS
 from hlstudy.cli import main
 from hlstudy.cohorts.folders import load_cohort
@@ -34,6 +35,8 @@ from hlstudy.experiment.build import (
 )
 from hlstudy.experiment.jspsych import PACKAGES, JsPsychError, integrity_of, jspsych_files
 
+SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
+
 REPO = Path(__file__).resolve().parents[1]
 PARTICIPANTS = ("P01", "lab-b_07", "Zoë-3")  # an underscore, a hyphen, a non-ASCII letter
 #: Ids whose order the browser's shuffle gives beside Python's: empty, long, emoji, CJK, spaces.
@@ -50,7 +53,7 @@ def codebook():
 def stimuli(tmp_path_factory, dataset_dir) -> Path:
     """The 52 published trajectories as small GIFs (the stimulus step is tested elsewhere)."""
     out = tmp_path_factory.mktemp("stimuli")
-    assert main(["--root", str(REPO), "--data-dir", str(dataset_dir), "stimuli", "--out", str(out), "--size", "200",
+    assert main(["--root", str(SHIPPED), "--data-dir", str(dataset_dir), "stimuli", "--out", str(out), "--size", "200",
                  "--fps", "10"]) == 0
     return out
 
@@ -64,7 +67,7 @@ def experiment(tmp_path_factory, stimuli) -> Path:
     consent.write_text("<h2>Robot handwriting</h2><p>Questions: robot.lab@uni.example, +44 20 7946 0958.</p>")
     # Continue not held back by the drawings, so that 3 participants take seconds, not minutes
     # (the default wait is tested on its own below)
-    assert main(["--root", str(REPO), "experiment", "build", "--stimuli", str(stimuli), "--out", str(out),
+    assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(stimuli), "--out", str(out),
                  "--practice", "2", "--consent", str(consent), "--no-wait-for-drawing"]) == 0
     return out
 
@@ -153,7 +156,7 @@ def test_likert_pages_need_answer_labels(tmp_path, codebook):
         questionnaire_pages(read_codebook(bare))
     bad = tmp_path / "bad.toml"
     bad.write_text(text.replace('"Agree", "Strongly agree"]', '"Agree"]'))
-    assert main(["--root", str(REPO), "experiment", "build", "--codebook", str(bad), "--out",
+    assert main(["--root", str(SHIPPED), "experiment", "build", "--codebook", str(bad), "--out",
                  str(tmp_path / "x")]) == 2
     assert not (tmp_path / "x").exists()
     assert questionnaire_pages(codebook)[1]["items"][3]["prompt"].startswith("Human-like robot motion makes me trust")
@@ -168,12 +171,12 @@ def test_the_consent_template_is_printed_and_its_placeholders_flagged(tmp_path, 
     edited.write_text("<h2>Robot handwriting</h2><p>Run by Dr A. B., Lab C; ethics ref. 2027-01.</p>")
     assert unedited_placeholders(edited.read_text()) == []
     out = tmp_path / "experiment"
-    assert main(["--root", str(REPO), "experiment", "build", "--stimuli", str(stimuli), "--consent", str(edited),
+    assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(stimuli), "--consent", str(edited),
                  "--out", str(out), "--practice", "0"]) == 0
     captured = capsys.readouterr()
     assert "placeholder" not in captured.err and "0 practice trial(s), 8 questionnaire items" in captured.out
     assert "ethics ref. 2027-01" in (out / "config.js").read_text()
-    assert main(["--root", str(REPO), "experiment", "build", "--stimuli", str(tmp_path), "--out",
+    assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(tmp_path), "--out",
                  str(tmp_path / "y")]) == 2
     assert "no stimuli.json" in capsys.readouterr().err
 
@@ -186,7 +189,7 @@ def test_the_consent_template_is_printed_and_its_placeholders_flagged(tmp_path, 
     for entry in about["characters"].values():
         shutil.copy(stimuli / entry["file"], two / entry["file"])
     (out / "notes-of-the-lab.txt").write_text("keep me")
-    assert main(["--root", str(REPO), "experiment", "build", "--stimuli", str(two), "--consent", str(edited),
+    assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(two), "--consent", str(edited),
                  "--out", str(out), "--practice", "0"]) == 0
     assert "removed 50 file(s) of the earlier build" in capsys.readouterr().out
     assert sorted(p.name for p in (out / "stimuli").iterdir()) == ["B_Uppercase.gif", "I_Lowercase.gif",
@@ -241,9 +244,9 @@ def test_a_video_stimulus_plays_once_and_stops_on_the_whole_character(tmp_path, 
     source.mkdir()
     for name in ("RL_B_Uppercase.csv", "RL_I_Lowercase.csv"):
         shutil.copy(dataset_dir / "generated" / name, source / name)
-    assert main(["--root", str(REPO), "stimuli", "--from", str(source), "--format", "webm", "--size", "160",
+    assert main(["--root", str(SHIPPED), "stimuli", "--from", str(source), "--format", "webm", "--size", "160",
                  "--fps", "10", "--out", str(tmp_path / "stimuli")]) == 0
-    assert main(["--root", str(REPO), "experiment", "build", "--stimuli", str(tmp_path / "stimuli"), "--practice",
+    assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(tmp_path / "stimuli"), "--practice",
                  "0", "--out", str(tmp_path / "experiment")]) == 0
     about = json.loads((tmp_path / "stimuli" / "stimuli.json").read_text())
     with serve(tmp_path / "experiment") as url, chromium(tmp_path / "downloads") as driver:
@@ -386,9 +389,9 @@ def test_a_gif_stimulus_plays_once_and_then_shows_the_whole_character(tmp_path, 
     source.mkdir()
     for name in ("RL_B_Uppercase.csv", "RL_I_Lowercase.csv"):
         shutil.copy(dataset_dir / "generated" / name, source / name)
-    assert main(["--root", str(REPO), "stimuli", "--from", str(source), "--size", "200", "--fps", "20", "--out",
+    assert main(["--root", str(SHIPPED), "stimuli", "--from", str(source), "--size", "200", "--fps", "20", "--out",
                  str(tmp_path / "stimuli")]) == 0
-    assert main(["--root", str(REPO), "experiment", "build", "--stimuli", str(tmp_path / "stimuli"), "--practice",
+    assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(tmp_path / "stimuli"), "--practice",
                  "0", "--out", str(tmp_path / "experiment")]) == 0
     about = json.loads((tmp_path / "stimuli" / "stimuli.json").read_text())
     with serve(tmp_path / "experiment") as url, chromium(tmp_path / "downloads") as driver:

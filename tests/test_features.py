@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 from scipy.stats import spearmanr
 
+from conftest import shipped_root
 from hlstudy.analyses.link import bootstrap_spearman, link_features, standardise
 from hlstudy.characters import CHAR_IDS, CHARACTERS, char_id_categorical
 from hlstudy.cohorts.simulate import SimulationParameters, simulate_scores
@@ -21,6 +22,8 @@ from hlstudy.kinematics.features import (
     humanlike_distance,
 )
 from hlstudy.provenance import Provenance, with_provenance
+
+SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
 
 REPO = Path(__file__).resolve().parents[1]
 ROUND_GENERATED = {"C_Uppercase", "C_Lowercase", "O_Uppercase", "O_Lowercase", "S_Uppercase"}
@@ -133,7 +136,7 @@ def test_link_json_has_the_documented_shape(generated_features):
     from hlstudy.cohorts import load_study
     from hlstudy.paths import ProjectPaths
 
-    study = load_study(ProjectPaths.at(REPO))
+    study = load_study(ProjectPaths.at(SHIPPED))
     result = link_features(study.ratings, generated_features[0], draws=200)
     payload = json.loads(json.dumps(result.to_dict()))
     assert payload["n_characters"] == 52 and payload["simulated"] is True
@@ -170,7 +173,7 @@ def test_bootstrap_spearman_point_estimate_matches_scipy():
 def test_cli_features_and_link(dataset_dir, tmp_path, capsys):
     from hlstudy.cli import main
 
-    base = ["--root", str(REPO), "--data-dir", str(dataset_dir)]
+    base = ["--root", str(SHIPPED), "--data-dir", str(dataset_dir)]
     assert main([*base, "features", "--human", "--out", str(tmp_path)]) == 0
     human = pd.read_csv(tmp_path / "features_human.csv")
     assert len(human) == 3142 and list(human.columns[:3]) == ["char_id", "participant", "repetition"]

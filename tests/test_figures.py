@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 from matplotlib.collections import PathCollection
 
+from conftest import shipped_root
 from hlstudy.characters import CHARACTERS
 from hlstudy.cohorts import load_study
 from hlstudy.figures.likert import answer_shares, likert_figure
@@ -20,12 +21,14 @@ from hlstudy.figures.trajectories import demonstration_figure, generated_figure,
 from hlstudy.paths import ProjectPaths
 from hlstudy.products.figures import FIGURES, FigureRequest, render_figure
 
+SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
+
 REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
 def project(dataset_dir) -> ProjectPaths:
-    return ProjectPaths.at(REPO, dataset_dir)
+    return ProjectPaths.at(SHIPPED, dataset_dir)
 
 
 @pytest.fixture(scope="module")
@@ -180,7 +183,7 @@ def test_cli_lists_and_draws_figures(project, tmp_path, capsys):
     assert main(["figure", "--list"]) == 0
     listed = capsys.readouterr().out
     assert all(name in listed for name in ("boxplot", "demonstration", "generated", "output", "likert", "cases"))
-    assert main(["--root", str(REPO), "--data-dir", str(project.demonstrations), "figure", "demonstration",
+    assert main(["--root", str(SHIPPED), "--data-dir", str(project.demonstrations), "figure", "demonstration",
                  "--char", "B_Uppercase", "--participant", "99", "--out", str(tmp_path)]) == 2
     assert "participant 99" in capsys.readouterr().err
 

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from scipy.interpolate import pchip_interpolate
 from scipy.stats import multivariate_normal
 
+from conftest import shipped_root
 from hlstudy.data.demonstrations import read_demonstration_file
 from hlstudy.data.generated import read_generated_file
 from hlstudy.learning import LearnerConfig, choose_demonstrations, learn_character, learn_characters
@@ -23,6 +24,8 @@ from hlstudy.learning.export import StrokeRegression, assemble_trajectory, traje
 from hlstudy.learning.gmr import Mixture, fit_mixture, regress
 from hlstudy.learning.preprocess import stroke_sample_counts
 from hlstudy.products.learner import write_trajectory
+
+SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -238,7 +241,7 @@ def test_retrained_set_is_within_the_authors_seed_spread(retrained_all, generate
 def test_cli_learn_json_and_a_retrained_set_for_tables(dataset_dir, tmp_path, capsys):
     from hlstudy.cli import main
 
-    base = ["--root", str(REPO), "--data-dir", str(dataset_dir)]
+    base = ["--root", str(SHIPPED), "--data-dir", str(dataset_dir)]
     assert main([*base, "learn", "--char", "E_upper", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)
     assert set(payload) == {"char_id", "selected", "avg_duration_s", "n_strokes", "training"}

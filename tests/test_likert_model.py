@@ -11,7 +11,10 @@ import pandas as pd
 import pytest
 
 import hlstudy as hl
+from conftest import shipped_root
 from hlstudy.models import ModelError
+
+SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
 
 R = Path(__file__).resolve().parent / "R"
 REFERENCE = json.loads((R / "likert.json").read_text())
@@ -74,8 +77,7 @@ def test_the_item_order_sets_the_reference():
 def test_likert_cli_json(capsys):
     from hlstudy.cli import main
 
-    repo = Path(__file__).resolve().parents[1]
-    assert main(["--root", str(repo), "likert", "--table", "III", "--json"]) == 0
+    assert main(["--root", str(SHIPPED), "likert", "--table", "III", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)
     ref = REFERENCE["III"]["laplace"]
     assert set(payload) >= {"thresholds", "items", "sd_rater", "loglik"}
@@ -83,7 +85,7 @@ def test_likert_cli_json(capsys):
     assert payload["items"]["itemq_speed"]["estimate"] == pytest.approx(ref["items"]["itemq_speed"]["estimate"],
                                                                         abs=1e-3)
     assert payload["loglik"] == pytest.approx(ref["loglik"], abs=1e-3) and payload["simulated"] is True
-    assert main(["--root", str(repo), "likert", "--nagq", "10"]) == 0
+    assert main(["--root", str(SHIPPED), "likert", "--nagq", "10"]) == 0
     assert "Adaptive Gauss-Hermite quadrature (10 nodes)" in capsys.readouterr().out
 
 
@@ -93,7 +95,7 @@ def test_tables_iii_and_iv_carry_the_model_contrasts():
     from hlstudy.paths import ProjectPaths
     from hlstudy.products.ratings import describe_tables
 
-    study = load_study(ProjectPaths.discover())
+    study = load_study(ProjectPaths.at(SHIPPED))
     tables = {t.name: t for t in describe_tables(study.ratings, questionnaire_summary(study, models=True))}
     table = tables["questionnaire_table_III"]
     speed = table.values.set_index("item").loc["Speed of motion"]

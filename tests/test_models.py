@@ -7,12 +7,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from conftest import shipped_root
 from hlstudy.analyses.rating_model import fit_rating_model
 from hlstudy.models import ModelError, logit_scores, mixed_model
 from hlstudy.models.crossed import fit_crossed
 from hlstudy.models.inference import parametric_bootstrap_lrt
 from hlstudy.paths import ProjectPaths
 from hlstudy.products.model import model_json
+
+SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
 
 R_DIR = Path(__file__).parent / "R"
 REFERENCE = json.loads((R_DIR / "reference.json").read_text())
@@ -159,12 +162,11 @@ def test_logit_offset():
 def test_model_cli_json_and_tables(tmp_path, capsys):
     from hlstudy.cli import main
 
-    repo = Path(__file__).resolve().parents[1]
     covariates = tmp_path / "cov.csv"
     pd.DataFrame({"character": [c.replace("_Uppercase", "_upper").replace("_Lowercase", "_lower")
                                 for c in __import__("hlstudy.characters").characters.CHAR_IDS],
                   "ldlj": np.linspace(-1, 1, 52)}).to_csv(covariates, index=False)
-    assert main(["--root", str(repo), "model", "--covariates", str(covariates), "--terms", "ldlj", "--json"]) == 0
+    assert main(["--root", str(SHIPPED), "model", "--covariates", str(covariates), "--terms", "ldlj", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)
     assert set(payload["fixed"]) == {"Intercept", "caseUppercase", "ldlj"}
     assert set(payload["fixed"]["ldlj"]) == {"estimate", "se", "df", "p", "p_z"}
@@ -172,7 +174,7 @@ def test_model_cli_json_and_tables(tmp_path, capsys):
     assert {"ICC2_1", "ICC2_k", "method", "method_text"} <= set(payload["icc"])
     assert payload["icc"]["method"] == "anova" and payload["notes"] == []
     assert payload["simulated"] is True and payload["n"] == 1092
-    assert main(["--root", str(repo), "model", "--out", str(tmp_path)]) == 0
+    assert main(["--root", str(SHIPPED), "model", "--out", str(tmp_path)]) == 0
     tex = (tmp_path / "model_fixed_effects.tex").read_text()
     assert "SIMULATED" in tex and "REML" in tex and "Satterthwaite" in tex
 
@@ -181,7 +183,7 @@ def test_model_cli_json_and_tables(tmp_path, capsys):
 def _simulated_ratings():
     from hlstudy.cohorts import load_study
 
-    return load_study(ProjectPaths.at(Path(__file__).resolve().parents[1])).ratings
+    return load_study(ProjectPaths.at(SHIPPED)).ratings
 
 
 @pytest.mark.parametrize("mutate, message", [
@@ -210,19 +212,18 @@ def test_a_features_table_works_as_covariates(tmp_path, generated, capsys):
     from hlstudy.cli import main
     from hlstudy.kinematics.features import feature_tables
 
-    repo = Path(__file__).resolve().parents[1]
     # A features table as users keep it: merged with the registry's letter, case and glyph.
     table = feature_tables(generated)[0].assign(char_id=lambda f: f["char_id"].astype(str))
     table = table.merge(registry_frame().drop(columns="order"), on="char_id")
     path = tmp_path / "features.csv"
     table.to_csv(path, index=False)
     assert {"case", "letter", "glyph"} <= set(table.columns)
-    assert main(["--root", str(repo), "model", "--covariates", str(path), "--terms", "ldlj", "--json"]) == 0
+    assert main(["--root", str(SHIPPED), "model", "--covariates", str(path), "--terms", "ldlj", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)
     assert set(payload["fixed"]) == {"Intercept", "caseUppercase", "ldlj"}
     table.loc[3, "case"] = "Uppercase" if table.loc[3, "case"] == "Lowercase" else "Lowercase"
     table.to_csv(path, index=False)
-    assert main(["--root", str(repo), "model", "--covariates", str(path), "--terms", "ldlj"]) == 2
+    assert main(["--root", str(SHIPPED), "model", "--covariates", str(path), "--terms", "ldlj"]) == 2
     err = capsys.readouterr().err
     assert "row 4, column 'case'" in err and "contradicts the registry" in err
 

@@ -13,9 +13,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import hlstudy as hl
+from conftest import shipped_root
 from hlstudy.models import ModelError
 from hlstudy.models.design import design_matrix
 from hlstudy.models.ordbeta import _Problem, expected_value, simulate_ordered_beta
+
+SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
 
 R = Path(__file__).resolve().parent / "R"
 REFERENCE = json.loads((R / "ordbeta.json").read_text())
@@ -153,8 +156,7 @@ def test_the_three_models_compared_in_points(fits):
 def test_model_cli_ordbeta_json_and_tables(tmp_path, capsys):
     from hlstudy.cli import main
 
-    repo = Path(__file__).resolve().parents[1]
-    assert main(["--root", str(repo), "model", "--family", "ordbeta", "--json"]) == 0
+    assert main(["--root", str(SHIPPED), "model", "--family", "ordbeta", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)
     assert payload["family"] == "ordbeta"
     assert set(payload) >= {"fixed", "sd", "phi", "cutpoints", "loglik", "n_at_0", "n_at_100", "ame"}
@@ -162,8 +164,8 @@ def test_model_cli_ordbeta_json_and_tables(tmp_path, capsys):
     assert set(payload["ame"]["caseUppercase"]) == {"estimate", "ci_low", "ci_high"}
     assert set(payload["sd"]) == {"rater", "character"} and payload["cutpoints"] == [None, None]
     assert payload["simulated"] is True
-    assert main(["--root", str(repo), "model", "--family", "ordbeta", "--out", str(tmp_path)]) == 0
+    assert main(["--root", str(SHIPPED), "model", "--family", "ordbeta", "--out", str(tmp_path)]) == 0
     text = (tmp_path / "model_ordered_beta.md").read_text()
     assert "SIMULATED" in text and "AME (points)" in text and "| Intercept |" in text
-    assert main(["--root", str(repo), "model", "--family", "ordbeta", "--bootstrap", "10", "--json"]) == 2
+    assert main(["--root", str(SHIPPED), "model", "--family", "ordbeta", "--bootstrap", "10", "--json"]) == 2
     assert "--bootstrap is a test of the Gaussian model" in capsys.readouterr().err

@@ -10,7 +10,10 @@ import pytest
 from scipy import stats
 from statsmodels.stats.proportion import proportion_confint
 
+from conftest import shipped_root
 from hlstudy.analyses.power import Components, simulate_power, wilson_interval
+
+SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
 
 REPO = Path(__file__).resolve().parents[1]
 COMPONENTS = Components(intercept=71.5, case_effect=1.0, sd_rater=12.8, sd_character=4.9, sd_residual=18.1)
@@ -58,7 +61,7 @@ def test_wilson_interval_matches_statsmodels(k, n):
 def test_cli_power_json(dataset_dir, capsys):
     from hlstudy.cli import main
 
-    base = ["--root", str(REPO), "--data-dir", str(dataset_dir)]
+    base = ["--root", str(SHIPPED), "--data-dir", str(dataset_dir)]
     assert main([*base, "power", "--raters", "8,16", "--sims", "20", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)
     assert payload["simulated"] is True and [r["n_raters"] for r in payload["rows"]] == [8, 16]

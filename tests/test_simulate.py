@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import shipped_root
 from hlstudy.analyses.describe import describe_questionnaire, describe_ratings
 from hlstudy.cli import main
 from hlstudy.cohorts import load_study
@@ -19,12 +20,14 @@ from hlstudy.cohorts.simulate import (
 )
 from hlstudy.paths import ProjectPaths
 
+SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
+
 REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
 def committed():
-    return load_study(ProjectPaths.at(REPO), ["simulated-paper"])
+    return load_study(ProjectPaths.at(SHIPPED), ["simulated-paper"])
 
 
 def test_committed_cohort_is_the_simulators_output(tmp_path):
@@ -93,7 +96,7 @@ def test_seeded_and_reproducible():
 
 
 def test_describe_json_is_marked_simulated(capsys):
-    assert main(["--root", str(REPO), "ratings", "describe", "--json"]) == 0
+    assert main(["--root", str(SHIPPED), "ratings", "describe", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)
     assert payload["simulated"] is True
     assert payload["n"] == 1092
@@ -103,7 +106,7 @@ def test_describe_json_is_marked_simulated(capsys):
 
 
 def test_describe_tables_say_simulated(tmp_path):
-    assert main(["--root", str(REPO), "ratings", "describe", "--out", str(tmp_path)]) == 0
+    assert main(["--root", str(SHIPPED), "ratings", "describe", "--out", str(tmp_path)]) == 0
     for path in tmp_path.iterdir():
         if path.name.startswith("."):  # hlstudy's record of what it wrote there
             continue

@@ -12,7 +12,10 @@ import pytest
 from PIL import Image
 
 import hlstudy as hl
+from conftest import shipped_root
 from hlstudy.stimuli import Canvas, animate, frame_count, still
+
+SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -75,7 +78,7 @@ def test_video_formats_need_ffmpeg_and_say_so(generated, tmp_path, monkeypatch):
         animate(b, tmp_path / "B.mp4", Canvas.of(generated), fmt="mp4")
     from hlstudy.cli import main
 
-    assert main(["--root", str(REPO), "stimuli", "--format", "webm", "--out", str(tmp_path / "v")]) == 2
+    assert main(["--root", str(SHIPPED), "stimuli", "--format", "webm", "--out", str(tmp_path / "v")]) == 2
     assert not (tmp_path / "v").exists()
 
 
@@ -87,7 +90,7 @@ def test_a_gif_is_only_written_at_a_frame_rate_it_plays_in_real_time(generated, 
     assert all(100 % f == 0 and 100 // f >= 2 for f in GIF_FPS)  # whole hundredths, no delay under 20 ms
     with pytest.raises(StimulusError, match=f"a GIF at {fps} fps would not play in real time"):
         animate(generated[generated["char_id"] == "B_Uppercase"], tmp_path / "B.gif", Canvas.of(generated), fps=fps)
-    assert main(["--root", str(REPO), "stimuli", "--fps", str(fps), "--out", str(tmp_path / "s")]) == 2
+    assert main(["--root", str(SHIPPED), "stimuli", "--fps", str(fps), "--out", str(tmp_path / "s")]) == 2
     assert "choose --fps from 1, 2, 4, 5, 10, 20, 25, 50" in capsys.readouterr().err
 
 
@@ -140,7 +143,7 @@ def test_stimuli_command_from_a_folder_of_trajectories(tmp_path, capsys, dataset
     for name in ("RL_I_Lowercase.csv", "RL_B_Uppercase.csv"):
         shutil.copy(dataset_dir / "generated" / name, source / name)
     out = tmp_path / "stimuli"
-    assert main(["--root", str(REPO), "stimuli", "--from", str(source), "--out", str(out), "--size", "96",
+    assert main(["--root", str(SHIPPED), "stimuli", "--from", str(source), "--out", str(out), "--size", "96",
                  "--fps", "10"]) == 0
     assert "wrote 2 stimuli" in capsys.readouterr().out
     about = json.loads((out / "stimuli.json").read_text())
@@ -150,9 +153,9 @@ def test_stimuli_command_from_a_folder_of_trajectories(tmp_path, capsys, dataset
     assert Image.open(out / "legend.png").size[0] == 96
     manifest = json.loads((out / ".hlstudy-outputs.json").read_text())
     assert {"B_Uppercase.gif", "I_Lowercase.gif", "legend.png", "stimuli.json"} <= set(manifest["files"])
-    assert main(["--root", str(REPO), "stimuli", "--from", str(tmp_path / "nowhere"), "--out", str(out)]) == 2
+    assert main(["--root", str(SHIPPED), "stimuli", "--from", str(tmp_path / "nowhere"), "--out", str(out)]) == 2
     (source / "RL_B_Uppercase.csv").unlink()  # one character fewer: its old stimulus is removed
-    assert main(["--root", str(REPO), "stimuli", "--from", str(source), "--out", str(out), "--size", "96",
+    assert main(["--root", str(SHIPPED), "stimuli", "--from", str(source), "--out", str(out), "--size", "96",
                  "--fps", "10"]) == 0
     assert "removed 1 file(s) of the earlier stimulus set" in capsys.readouterr().out
     assert sorted(p.name for p in out.iterdir() if p.name != ".hlstudy-outputs.json") == [

@@ -14,7 +14,7 @@ failure names the number that moved:
 * JSON: the whole document, numbers within the same tolerances (the ownership manifest:
   the file names it lists, not their hashes);
 * Markdown and LaTeX tables, ``report.md`` and ``report.html``: the text exactly, the
-  "Software" section (the installed versions) cut out;
+  "Software" section and the model tables' software note (the installed versions) cut out;
 * figures: PNG pixel size and its Description (the SIMULATED mark), PDF page count, page
   size, Subject (the mark) and Keywords (the axis labels and titles).
 
@@ -52,8 +52,15 @@ SOFTWARE_SECTION = {
 }
 
 
+def _software() -> str:
+    from hlstudy.products.model import software_versions
+
+    return software_versions()
+
+
 def _text(folder: Path, name: str) -> str:
-    text = (folder / name).read_text(encoding="utf-8")
+    # The model tables' methods note names the installed versions: the same placeholder everywhere.
+    text = (folder / name).read_text(encoding="utf-8").replace(_software(), "<software versions>")
     if name in SOFTWARE_SECTION:
         text, n = SOFTWARE_SECTION[name].subn("", text)
         if n != 1:

@@ -144,7 +144,8 @@ def _interpret_long(table: RawTable, options: ReadOptions, personal: set[tuple[s
     cases = table.values(case) if case is not None else pd.Series([""] * len(spellings))
     # Resolve each distinct (spelling, case) once: a long file repeats 52 names many times.
     pairs = pd.MultiIndex.from_arrays([spellings, cases])
-    codes, distinct = pd.factorize(pairs)
+    # pandas 2.3.0 cannot factorize an empty MultiIndex (a header-only file): nothing to resolve.
+    codes, distinct = pd.factorize(pairs) if len(pairs) else (np.array([], dtype=np.intp), [])
     resolved = []
     for k, (spelling, case_value) in enumerate(distinct):
         target = options.character_map.lookup([spelling]) if options.character_map else None

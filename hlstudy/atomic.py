@@ -58,6 +58,11 @@ def write_bytes_atomic(path: str | Path, data: bytes, sync: bool = True) -> Path
                 handle.flush()
                 os.fsync(handle.fileno())
         os.replace(temporary, path)
+    except OSError as exc:
+        if exc.filename is None or exc.filename == str(temporary):
+            # A write error (the disk full) names the temporary file or none: name the file meant.
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
+        raise
     finally:
         if temporary.exists():
             temporary.unlink()

@@ -59,3 +59,29 @@ def plain(value: object) -> str:
 
 class DatasetError(HlstudyError):
     """The demonstration dataset is missing, incomplete or does not match its manifest."""
+
+
+def os_error_text(exc: OSError) -> str:
+    """An operating-system error as one line that names the file (disk full, permission, a
+    folder in the way) and says what happened.
+
+    >>> os_error_text(OSError(28, "No space left on device", "figures/report.md"))
+    'figures/report.md: No space left on device (the disk is full: free some space and run again)'
+    """
+    import errno
+
+    where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+    text = exc.strerror or " ".join(str(exc).split())
+    hints = {errno.ENOSPC: "the disk is full: free some space and run again",
+             errno.EDQUOT: "the disk quota is used up: free some space and run again",
+             errno.EACCES: "hlstudy may not write there: choose another --out",
+             errno.EROFS: "the file system is read-only: choose another --out"}
+    hint = hints.get(exc.errno or -1)
+    return f"{where}{text}" + (f" ({hint})" if hint else "")
+
+
+def debugging() -> bool:
+    """True when the user asked for tracebacks (``--debug`` sets ``HLSTUDY_DEBUG=1``)."""
+    import os
+
+    return os.environ.get("HLSTUDY_DEBUG", "") not in ("", "0")

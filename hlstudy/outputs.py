@@ -18,15 +18,18 @@ killed between the two steps leaves a file that is still recognised as its own.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
-from collections.abc import Iterable
+import os
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import pandas as pd
 
 from hlstudy.atomic import write_bytes_atomic
 from hlstudy.errors import HlstudyError
+from hlstudy.escaping import to_spreadsheet
 from hlstudy.hashing import sha256_file
 
 MANIFEST = ".hlstudy-outputs.json"
@@ -49,6 +52,24 @@ def _inside(path: Path, folder: Path) -> bool:
     except ValueError:
         return False
     return True
+
+
+@contextlib.contextmanager
+def _locked(folder: Path) -> Iterator[None]:
+    """An exclusive ``flock`` on the folder itself (no lock file among the outputs; a no-op
+    where there is no ``fcntl``)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    handle = os.open(folder, os.O_RDONLY)
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        yield
+    finally:
+        fcntl.flock(handle, fcntl.LOCK_UN)
+        os.close(handle)
 
 
 class OutputFolder:
@@ -109,9 +130,21 @@ class OutputFolder:
             return {}
         return {str(k): v for k, v in data.get("files", {}).items() if isinstance(v, dict)}
 
-    def _save_manifest(self) -> None:
-        payload = {"written_by": "hlstudy", "files": dict(sorted(self._manifest.items()))}
-        write_bytes_atomic(self.root / MANIFEST, (json.dumps(payload, indent=1) + "\n").encode(), sync=False)
+    def _save_manifest(self, changed: str) -> None:
+        """Write this process's entry for ``changed`` into the manifest: read, modified and
+        written under an exclusive lock on the folder, so that two commands writing one folder
+        at once keep each other's entries."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        with _locked(self.root):
+            current = self._read_manifest()
+            if changed in self._manifest:
+                current[changed] = self._manifest[changed]
+            else:
+                current.pop(changed, None)
+            self._manifest.clear()  # in place: the subfolder views share this dict
+            self._manifest.update(current)
+            payload = {"written_by": "hlstudy", "files": dict(sorted(current.items()))}
+            write_bytes_atomic(self.root / MANIFEST, (json.dumps(payload, indent=1) + "\n").encode(), sync=False)
 
     def owns(self, name: str) -> bool:
         """True if ``name`` is absent, or is a file this folder's hlstudy wrote and nobody changed."""
@@ -137,7 +170,7 @@ class OutputFolder:
         target.parent.mkdir(parents=True, exist_ok=True)
         if self._manifest.get(self.prefix + name) != entry:
             self._manifest[self.prefix + name] = entry
-            self._save_manifest()
+            self._save_manifest(self.prefix + name)
         return target, entry["previous"] is not None
 
     # ------------------------------------------------------------ writing
@@ -146,8 +179,8 @@ class OutputFolder:
         target, settle = self._claim(name, data)
         write_bytes_atomic(target, data)
         if settle:  # the old checksum only covered the moment of the write
-            self._manifest[self.prefix + name]["previous"] = None
-            self._save_manifest()
+            self._manifest[self.prefix + name] = {**self._manifest[self.prefix + name], "previous": None}
+            self._save_manifest(self.prefix + name)
         return target
 
     def write_text(self, name: str, text: str) -> Path:
@@ -174,7 +207,7 @@ class OutputFolder:
             frame = frame.copy()
             frame.insert(0, "dataset", MODIFIED_MARK)
         buffer = io.StringIO()
-        frame.to_csv(buffer, lineterminator="\n", **options)
+        to_spreadsheet(frame).to_csv(buffer, lineterminator="\n", **options)  # no cell a spreadsheet runs
         return self.write_text(name, buffer.getvalue())
 
     def remove(self, name: str) -> bool:
@@ -184,7 +217,7 @@ class OutputFolder:
             return False
         target.unlink()
         del self._manifest[self.prefix + name]
-        self._save_manifest()
+        self._save_manifest(self.prefix + name)
         return True
 
     def listed_files(self, listing: str) -> set[str]:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from hlstudy.escaping import latex_text, markdown_cell, markdown_text
 from hlstudy.provenance import SIMULATED_MARK
 
 
@@ -33,10 +34,9 @@ class Table:
 
 
 def _escape_latex(text: str) -> str:
-    for char, repl in (("\\", r"\textbackslash{}"), ("&", r"\&"), ("%", r"\%"), ("_", r"\_"),
-                       ("#", r"\#"), ("$", r"\$")):
-        text = text.replace(char, repl)
-    return text.replace("+-", r"$\pm$").replace("±", r"$\pm$")
+    # Every special character escaped (a rater's or a lab's text stays text), then the +- of
+    # "mean +- SD" as the symbol.
+    return latex_text(text).replace("+-", r"$\pm$").replace("±", r"$\pm$")
 
 
 def render_markdown(table: Table) -> str:
@@ -47,12 +47,12 @@ def render_markdown(table: Table) -> str:
     | a |
     """
     display = table.display.reset_index() if table.display.index.name else table.display
-    header = "| " + " | ".join(str(c) for c in display.columns) + " |"
+    header = "| " + " | ".join(markdown_cell(c) for c in display.columns) + " |"
     rule = "|" + "|".join("---" for _ in display.columns) + "|"
-    body = ["| " + " | ".join(str(v) for v in row) + " |" for row in display.itertuples(index=False)]
-    lines = [f"**{table.full_caption}**", "", header, rule, *body]
+    body = ["| " + " | ".join(markdown_cell(v) for v in row) + " |" for row in display.itertuples(index=False)]
+    lines = [f"**{markdown_text(table.full_caption)}**", "", header, rule, *body]
     if table.notes:
-        lines += ["", *[f"_{note}_" for note in table.notes]]
+        lines += ["", *[f"_{markdown_text(note)}_" for note in table.notes]]
     return "\n".join(lines) + "\n"
 
 

@@ -25,7 +25,8 @@ PACKAGE = Path(hl.__file__).resolve().parent
 #: The layers, lowest first: each a name and the modules (or packages) it holds.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("ground floor", ("hlstudy.errors", "hlstudy.paths", "hlstudy.characters", "hlstudy.hashing", "hlstudy.atomic",
-                      "hlstudy.parallel", "hlstudy.provenance", "hlstudy.paper", "hlstudy.scale", "hlstudy.results")),
+                      "hlstudy.parallel", "hlstudy.provenance", "hlstudy.paper", "hlstudy.scale", "hlstudy.results",
+                      "hlstudy.escaping")),
     ("data", ("hlstudy.data", "hlstudy.cohorts")),
     ("models", ("hlstudy.models", "hlstudy.kinematics", "hlstudy.learning")),
     ("analyses", ("hlstudy.analyses",)),

@@ -225,8 +225,10 @@ def test_the_simulators_output_stays_simulated_whatever_the_route(project, tmp_p
     shipped = _simulated_project(project)
     frame = pd.read_csv(shipped)
     name, raw_max, replace = "copy", 1, False
-    if route == "replace":
-        name, replace = "simulated-paper", True
+    if route == "replace":  # over an earlier copy (the shipped cohort's own name is reserved: test_hostile_inputs)
+        replace = True
+        frame.to_csv(tmp_path / "first.csv", index=False)
+        add_cohort(project, tmp_path / "first.csv", name, 0, raw_max)
     if route == "edited copy":
         frame = frame.drop(columns=["data"])
         frame.loc[frame.index[:300], "raw"] = 0.5

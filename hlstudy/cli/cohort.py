@@ -12,6 +12,7 @@ from hlstudy.cli.options import (
     input_path,
     non_empty,
     output_folder,
+    positive_int,
     print_json,
     print_written,
     rater_count,
@@ -62,6 +63,13 @@ def add_cohort(c: Commands) -> None:
                        help="the file holds simulated ratings (flagged SIMULATED in every output)")
     flags.add_argument("--declare-real", metavar="REASON",
                        help="add as real data although it resembles the simulator's output (stated in reports)")
+    p.add_argument("--invalid-answers", choices=("refuse", "missing"), default="refuse",
+                   help="a demographic answer outside the codebook's range or options: refuse the export (default) "
+                        "or keep it as missing (counted)")
+    p.add_argument("--max-mb", type=positive_int, default=256, metavar="MB",
+                   help="largest file (an .xlsx: unpacked) to read, in MB (default 256)")
+    p.add_argument("--max-cells", type=positive_int, default=5_000_000, metavar="N",
+                   help="most cells of a sheet to read (default 5000000)")
     for flag in ("lab", "site", "date", "notes"):
         p.add_argument(f"--{flag}", default="", help=f"cohort.toml {flag}")
     c.add("list", list_cohorts, "hlstudy cohort list", "list cohorts with counts and whether they are simulated",
@@ -70,14 +78,18 @@ def add_cohort(c: Commands) -> None:
 
 def add(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.cohorts.formats import ReadOptions
+    from hlstudy.cohorts.formats.text import ReadLimits
     from hlstudy.cohorts.intake import Metadata, add_cohort
 
+    limits = ReadLimits(max_bytes=args.max_mb * 2**20, max_cells=args.max_cells)
     reading = ReadOptions(character_map=args.map, questionnaire_map=args.questionnaire_map, sheet=args.sheet,
-                          rater_column=args.rater_column, value_column=args.value_column, format=args.format)
+                          rater_column=args.rater_column, value_column=args.value_column, format=args.format,
+                          limits=limits)
     report = add_cohort(paths, args.source, args.name, args.raw_min, args.raw_max, questionnaire=args.questionnaire,
                         reading=reading, metadata=Metadata(args.lab, args.site, args.date, args.notes),
                         replace=args.replace, clip=args.clip, drop_personal=args.drop_personal,
-                        simulated=args.simulated, declare_real=args.declare_real or "")
+                        simulated=args.simulated, declare_real=args.declare_real or "",
+                        invalid_answers=args.invalid_answers)
     print(report.summary())
     for warning in report.warnings:
         print(f"hlstudy: warning: {warning}", file=sys.stderr)

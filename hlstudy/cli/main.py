@@ -13,10 +13,11 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from hlstudy.cli.options import EXIT_USER_ERROR, Parser, project_paths
 from hlstudy.cli.registry import COMMANDS, GLOBAL_OPTIONS_WITH_VALUES, Commands, register
-from hlstudy.errors import HlstudyError
+from hlstudy.errors import HlstudyError, debugging, os_error_text
 
 EXIT_INTERNAL_ERROR = 1
 EXIT_INTERRUPTED = 130
@@ -69,6 +70,19 @@ def _subparser(parser: argparse.ArgumentParser, args: argparse.Namespace) -> arg
         current = actions[0].choices[getattr(args, actions[0].dest)]
 
 
+def _without_personal_names(exc: BaseException, text: str) -> str:
+    """``text`` with the name of the file it is about replaced when the name is personal (a
+    participant's e-mail or name in a file name is never printed)."""
+    path = getattr(exc, "path", None)
+    if not path:
+        return text
+    from hlstudy.cohorts.personal import redact_name
+
+    name = Path(str(path)).name
+    safe = redact_name(name)
+    return text.replace(name, safe) if safe != name else text
+
+
 def _one_line(exc: BaseException) -> str:
     text = " ".join(str(exc).split())
     return text if len(text) <= 2000 else text[:1997] + "..."
@@ -88,11 +102,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             _subparser(parser, args).error("--json prints the results, --out writes them: choose one")
     except SystemExit as exit_:  # --help, or a usage error already printed on one line
         return int(exit_.code or 0)
-    debug = args.debug or os.environ.get("HLSTUDY_DEBUG", "") not in ("", "0")
+    if args.debug:  # the report's steps, and anything below, ask errors.debugging()
+        os.environ["HLSTUDY_DEBUG"] = "1"
+    debug = debugging()
     try:
         return int(args.handler(args, project_paths(args)))
     except HlstudyError as exc:
-        print(f"hlstudy: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"hlstudy: error: {_without_personal_names(exc, _one_line(exc))}", file=sys.stderr)
         return EXIT_USER_ERROR
     except KeyboardInterrupt:
         print("hlstudy: interrupted (every file is written whole or not at all)", file=sys.stderr)
@@ -103,8 +119,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return EXIT_BROKEN_PIPE
     except OSError as exc:
-        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
-        print(f"hlstudy: error: {where}{exc.strerror or _one_line(exc)}", file=sys.stderr)
+        print(f"hlstudy: error: {os_error_text(exc)}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except RecursionError:  # a crafted input nested beyond any reader's reach
+        print("hlstudy: error: an input is nested too deeply to read", file=sys.stderr)
         return EXIT_USER_ERROR
     except Exception as exc:  # noqa: BLE001 - the one place that turns a bug into a summary
         if debug:

@@ -34,7 +34,9 @@ import pandas as pd
 from hlstudy.atomic import commit_folder, folder_lock, remove_leftovers, staging_folder
 from hlstudy.characters import CHAR_IDS, get_character
 from hlstudy.cohorts.normalise import SLIDER_LABELS, SliderRangeError, normalise_slider
+from hlstudy.cohorts.personal import personal_kind_of_id
 from hlstudy.errors import HlstudyError, InputFileError
+from hlstudy.escaping import from_spreadsheet, to_spreadsheet
 from hlstudy.paths import ProjectPaths
 from hlstudy.results import Result
 
@@ -167,6 +169,8 @@ def read_canonical_ratings(path: Path, meta: CohortMeta) -> pd.DataFrame:
         frame = pd.read_csv(path, dtype=str, keep_default_na=False)
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise InputFileError(path, f"cannot read: {exc}") from None
+    if "rater" in frame.columns:
+        frame["rater"] = from_spreadsheet(frame["rater"])  # written spreadsheet-safe: '=... read back as =...
     columns = [c for c in frame.columns if c != "data"]
     missing = [c for c in ("rater", "char_id", "raw", "score") if c not in columns]
     unknown = [c for c in columns if c not in CANONICAL_COLUMNS]
@@ -435,7 +439,7 @@ def canonical_ratings_csv(ratings: pd.DataFrame, simulated: bool) -> str:
         frame["trial"] = frame["trial"].astype("Int64")
     if simulated:
         frame.insert(0, "data", "SIMULATED")
-    return frame.to_csv(index=False, lineterminator="\n")
+    return to_spreadsheet(frame).to_csv(index=False, lineterminator="\n")
 
 
 def canonical_questionnaire_csv(responses: pd.DataFrame) -> str:
@@ -446,7 +450,7 @@ def canonical_questionnaire_csv(responses: pd.DataFrame) -> str:
             values = frame[column]
             if (values.dropna() == values.dropna().round()).all():
                 frame[column] = values.astype("Int64")
-    return frame.to_csv(index=False, lineterminator="\n")
+    return to_spreadsheet(frame).to_csv(index=False, lineterminator="\n")
 
 
 def write_cohort(paths: ProjectPaths, meta: CohortMeta, ratings: pd.DataFrame, responses: pd.DataFrame | None,
@@ -521,7 +525,9 @@ def refuse_duplicates(ratings: pd.DataFrame) -> None:
     same = ratings[duplicated & (ratings["rater"] == first["rater"]) & (ratings["char_id"] == first["char_id"])]
     rows = ", ".join(f"{r.file} row {r.row}" if r.file != first["file"] else f"row {r.row}"
                      for r in same.itertuples())
-    raise InputFileError(first["file"], f"duplicate rating: rater {first['rater']!r} rated {first['char_id']} more "
+    # A personal id (an e-mail, a name) is never printed: the rows say which rater it is.
+    who = "a rater" if personal_kind_of_id(first["rater"]) else f"rater {first['rater']!r}"
+    raise InputFileError(first["file"], f"duplicate rating: {who} rated {first['char_id']} more "
                                         f"than once ({rows}); {int(duplicated.sum())} duplicated cells in all",
                          row=int(first["row"]), column=str(first["column"]), line=int(first["line"]))
 

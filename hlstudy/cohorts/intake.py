@@ -38,7 +38,15 @@ from hlstudy.cohorts.folders import (
     write_cohort,
 )
 from hlstudy.cohorts.formats import Export, ReadOptions, read_export, read_map
-from hlstudy.cohorts.personal import Finding, pseudonyms, redact_text, scan_text, scan_values
+from hlstudy.cohorts.personal import (
+    Finding,
+    pseudonyms,
+    redact_name,
+    redact_text,
+    scan_file_name,
+    scan_text,
+    scan_values,
+)
 from hlstudy.errors import HlstudyError, InputFileError
 from hlstudy.paths import ProjectPaths
 
@@ -76,6 +84,44 @@ def _check_target(paths: ProjectPaths, name: str, replace: bool) -> None:
         raise CohortError(f"{target} exists and is not a cohort folder; move it away first")
 
 
+def _check_name_for_real_data(paths: ProjectPaths, name: str, simulated: bool) -> None:
+    """The shipped simulated cohort's name is reserved, and real ratings never go where git
+    tracks files (they would be committed with the next ``git commit -a``)."""
+    from hlstudy.cohorts.simulate import SIMULATED_COHORT
+
+    if name == SIMULATED_COHORT:
+        raise CohortError(f"the name {name!r} is reserved for the shipped SIMULATED cohort (`hlstudy simulate` "
+                          "writes it); give your cohort a name of its own")
+    if simulated:
+        return
+    tracked = git_tracked(paths.root, paths.ratings / name)
+    if tracked:
+        raise CohortError(f"git tracks {len(tracked)} file(s) under {paths.ratings / name} (e.g. {tracked[0]}): real "
+                          "ratings there would be committed; choose another name, or `git rm -r --cached` that "
+                          "folder first")
+
+
+def git_tracked(root: Path, folder: Path) -> list[str]:
+    """The files git tracks under ``folder`` when ``root`` is a git work tree (else, or without
+    git, none).
+
+    >>> import tempfile
+    >>> git_tracked(Path(tempfile.mkdtemp()), Path("ratings/x"))
+    []
+    """
+    import shutil
+    import subprocess
+
+    if shutil.which("git") is None:
+        return []
+    try:
+        done = subprocess.run(["git", "-C", str(root), "ls-files", "--", str(folder)], capture_output=True,
+                              text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return []
+    return done.stdout.split() if done.returncode == 0 else []
+
+
 def _personal_error(source: str | Path, findings: list[Finding]) -> PersonalDataError:
     by_name = [f for f in findings if f.by == "name"]
     by_content = [f for f in findings if f.by == "content"]
@@ -86,9 +132,10 @@ def _personal_error(source: str | Path, findings: list[Finding]) -> PersonalData
         parts.append("values that look like personal data: " + ", ".join(
             f"{f.count} in {f.column!r} ({f.kind}" + (f", first at row {f.row}" if f.row else "") + ")"
             for f in by_content))
-    files = sorted({f.file for f in findings})
+    files = sorted({redact_name(f.file) for f in findings})
+    shown = "the export" if scan_file_name(Path(source).name) else str(source)  # never print a personal value
     return PersonalDataError(
-        f"{source}: personal data found, nothing was written ({'; '.join(parts)}; in {', '.join(files)}). "
+        f"{shown}: personal data found, nothing was written ({'; '.join(parts)}; in {', '.join(files)}). "
         "The study promised confidentiality: remove them from the export, or pass --drop-personal to leave them "
         "out (personal rater ids then become pseudonyms R001, R002, ...)")
 
@@ -110,28 +157,15 @@ def _final_scan(frames: dict[str, pd.DataFrame], texts: dict[str, str]) -> list[
     return found
 
 
-def _without_ids(name: str, mapping: dict[str, str] | None) -> str:
-    """A file name with every personal rater id in it replaced by its pseudonym (a jsPsych or
-    PsychoPy file is often named after its participant).
-
-    >>> _without_ids("rating_5f3e2a1b9c8d.csv", {"5f3e2a1b9c8d": "R001"})
-    'rating_R001.csv'
-    """
-    for original in sorted(mapping or {}, key=len, reverse=True):
-        if original:
-            name = name.replace(str(original), mapping[original])
-    return name
-
-
 def _provenance_source(export: Export, mapping: dict[str, str] | None) -> dict:
-    files = [{"name": _without_ids(f.name, mapping), "size": f.size, "sha256": f.sha256} for f in export.files]
+    files = [{"name": redact_name(f.name, mapping), "size": f.size, "sha256": f.sha256} for f in export.files]
     if len(files) == 1:
         return {"kind": "file", **files[0]}
     import hashlib
 
     combined = hashlib.sha256("".join(sorted(f["sha256"] for f in files)).encode()).hexdigest()
     # File names of per-participant files are often participant codes: not kept.
-    return {"kind": "folder", "name": export.source.name, "n_files": len(files),
+    return {"kind": "folder", "name": redact_name(export.source.name, mapping), "n_files": len(files),
             "size": int(sum(f["size"] for f in files)), "sha256_of_sorted_file_hashes": combined}
 
 
@@ -196,12 +230,12 @@ def _simulated_flag(scores: pd.DataFrame, export: Export, paths: ProjectPaths, s
 
 
 def _questionnaire_responses(answers: pd.DataFrame, codebook: dict, raters: set[str],
-                             where: str | Path) -> pd.DataFrame | None:
+                             where: str | Path, invalid: str = "refuse") -> pd.DataFrame | None:
     from hlstudy.cohorts.questionnaires import answers_to_responses
 
     if answers.empty:
         return None
-    responses = answers_to_responses(answers, codebook)
+    responses = answers_to_responses(answers, codebook, invalid=invalid)
     unknown = sorted(set(responses["rater"]) - raters)
     if unknown:
         shown = ", ".join(repr(u) for u in unknown[:10]) + (f" ({len(unknown)} in all)" if len(unknown) > 10 else "")
@@ -315,6 +349,7 @@ class CohortRequest:
     drop_personal: bool = False
     simulated: bool = False
     declare_real: str = ""
+    invalid_answers: str = "refuse"
 
 
 def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohort:
@@ -325,6 +360,7 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
     questionnaire, simulated, declare_real = request.questionnaire, request.simulated, request.declare_real
     # 1. name, range, target
     check_cohort_name(name)
+    _check_name_for_real_data(paths, name, simulated)
     _check_range(raw_min, raw_max)
     if simulated and declare_real:
         raise CohortError("--simulated and --declare-real contradict each other")
@@ -365,7 +401,11 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
             raise InputFileError(questionnaire or source, f"{len(unknown)} questionnaire rater(s) have no ratings "
                                                           "(ids not shown: they are personal)", column="rater")
         answers = answers.assign(rater=answers["rater"].map(mapping))
-    responses = _questionnaire_responses(answers, codebook, set(scores["rater"]), questionnaire or source)
+    responses = _questionnaire_responses(answers, codebook, set(scores["rater"]), questionnaire or source,
+                                         request.invalid_answers)
+    if responses is not None and responses.attrs.get("invalid_answers"):
+        warnings.append(f"{responses.attrs['invalid_answers']} questionnaire answer(s) outside the codebook's range "
+                        "or options kept as missing (--invalid-answers missing)")
     # 6. simulated or real
     flag = _simulated_flag(scores, export, paths, simulated, declare_real)
     meta = CohortMeta(name=name, raw_min=float(raw_min), raw_max=float(raw_max), simulated=flag[0],
@@ -397,7 +437,8 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
 def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str, raw_min: float, raw_max: float,
                *, questionnaire: str | Path | None = None, reading: ReadOptions | None = None,
                metadata: Metadata | None = None, replace: bool = False, clip: bool = False,
-               drop_personal: bool = False, simulated: bool = False, declare_real: str = "") -> AddReport:
+               drop_personal: bool = False, simulated: bool = False, declare_real: str = "",
+               invalid_answers: str = "refuse") -> AddReport:
     """Read a rating export (and questionnaire), check everything, then write ``ratings/NAME/``.
 
     Parameters
@@ -424,6 +465,9 @@ def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str
         Replace an existing cohort; clip values outside the slider range (counted); leave
         personal data out (pseudonymous rater ids); mark the ratings SIMULATED; the reason
         for adding as real a file that resembles the simulator's output.
+    invalid_answers : {"refuse", "missing"}
+        A demographic answer outside the codebook's ``range`` or ``options``: an error
+        (default), or kept as missing and counted.
 
     Returns
     -------
@@ -453,7 +497,8 @@ def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str
     """
     paths = ProjectPaths.of(project)
     request = CohortRequest(source, name, raw_min, raw_max, questionnaire, reading or ReadOptions(),
-                            metadata or Metadata(), replace, clip, drop_personal, simulated, declare_real)
+                            metadata or Metadata(), replace, clip, drop_personal, simulated, declare_real,
+                            invalid_answers)
     prepared = prepare_cohort(paths, request)
     written = write_cohort(paths, prepared.meta, prepared.ratings, prepared.responses, prepared.provenance,
                            replace_existing=request.replace)

@@ -33,27 +33,35 @@ import pandas as pd
 _NAME_RULES: dict[str, tuple[frozenset[str], tuple[str, ...]]] = {
     "e-mail": (frozenset({"email", "emails", "mail", "courriel", "correo", "mailadresse"}),
                ("email", "courriel", "correoelectronico")),
-    "phone": (frozenset({"phone", "telephone", "tel", "telefon", "telefono", "telefone", "mobile", "mobil",
-                         "cell", "cellphone", "handy", "portable", "fax", "whatsapp", "gsm"}),
-              ("phone", "telefon", "telephon", "handynummer", "mobilnummer", "cellphone", "natel")),
+    "phone": (frozenset({"phone", "telephone", "tel", "telefon", "telefono", "telefone", "telefoon", "mobile",
+                         "mobil", "mobiel", "movil", "cell", "cellphone", "celular", "cellulare", "telemovel",
+                         "handy", "portable", "fax", "whatsapp", "gsm"}),
+              ("phone", "telefon", "telefoon", "telephon", "handynummer", "mobilnummer", "cellphone", "natel",
+               "celular", "cellulare", "telemovel")),
     "IP address": (frozenset({"ip", "ipv4", "ipv6", "ipaddr"}), ("ipaddress", "ipaddr")),
-    "postal address": (frozenset({"address", "addresse", "adresse", "adress", "addr", "street", "strasse",
-                                  "rue", "calle", "postcode", "postal", "zip", "zipcode", "plz", "wohnort",
-                                  "domicile", "direccion", "indirizzo"}),
+    "postal address": (frozenset({"address", "addresse", "adresse", "adress", "adres", "addr", "street",
+                                  "strasse", "straat", "rue", "calle", "rua", "postcode", "postal", "zip",
+                                  "zipcode", "plz", "wohnort", "woonplaats", "domicile", "direccion", "indirizzo",
+                                  "endereco", "morada", "anschrift", "cep"}),
                        ("address", "adresse", "strasse", "postcode", "postalcode", "zipcode", "postleitzahl",
-                        "wohnort", "codepostal", "direccion", "indirizzo")),
+                        "wohnort", "woonplaats", "codepostal", "direccion", "indirizzo", "endereco",
+                        "anschrift", "codigopostal")),
     "location": (frozenset({"latitude", "longitude", "lat", "lon", "lng", "gps", "geo", "geolocation",
                             "location", "coordinates", "coords"}),
                  ("latitude", "longitude", "geolocation", "location", "coordinate")),
-    "birth date": (frozenset({"dob", "birth", "birthday", "birthdate", "birthplace", "naissance", "geburt",
-                              "geburtsdatum", "geburtstag", "nacimiento", "nascita"}),
-                   ("birth", "geburt", "naissance", "nacimiento", "nascita")),
+    "birth date": (frozenset({"dob", "birth", "born", "birthday", "birthdate", "birthplace", "naissance",
+                              "geburt", "geburtsdatum", "geburtstag", "nacimiento", "nascita", "nascimento",
+                              "geboren", "geboortedatum", "geboorte"}),
+                   ("birth", "geburt", "naissance", "nacimiento", "nascita", "nascimento", "geboorte",
+                    "dateofborn")),
     "name": (frozenset({"name", "names", "nom", "noms", "nome", "naam", "nombre", "nombres", "surname",
                         "forename", "vorname", "nachname", "prenom", "prenoms", "apellido", "apellidos",
                         "cognome", "familienname", "fullname", "firstname", "lastname", "givenname",
-                        "familyname", "middlename", "username", "nickname", "initials"}),
+                        "familyname", "middlename", "username", "nickname", "initials", "voornaam",
+                        "achternaam", "roepnaam", "tussenvoegsel", "sobrenome", "apelido"}),
              ("firstname", "lastname", "fullname", "surname", "givenname", "familyname", "middlename",
-              "vorname", "nachname", "prenom", "apellido", "cognome", "forename", "username", "nickname")),
+              "vorname", "nachname", "prenom", "apellido", "cognome", "forename", "username", "nickname",
+              "voornaam", "achternaam", "sobrenome", "nomecompleto", "nombrecompleto")),
     "survey recipient": (frozenset({"recipient"}), ("recipient",)),
     "response id": (frozenset({"responseid"}), ("responseid", "recordid")),
     "platform id": (frozenset({"prolific", "mturk", "workerid", "worker"}),
@@ -112,6 +120,14 @@ def personal_kind_of_name(column: str) -> str | None:
 
 # ---------------------------------------------------------------- content
 _EMAIL = re.compile(r"[A-Za-z0-9._%+'-]+@[A-Za-z0-9-]+(?:\.[A-Za-z0-9-]+)*\.[A-Za-z]{2,}")
+# An address with its @ written another way: "ann at example.org", "ann [at] example [dot] org"
+# (anywhere), and ann.smith_example.org (in ids and file names: what the package's own
+# experiment makes of an id with an @ when it names the participant's file).
+_DOT = r"(?:\.|\s*[\[(]\s*dot\s*[\])]\s*)"
+_TLD = r"(?:com|org|net|edu|gov|info|[a-z]{2})\b"
+_EMAIL_AT = re.compile(r"[A-Za-z0-9._%+-]+\s*[\[(]?\s*\bat\b\s*[\])]?\s*[A-Za-z0-9-]{2,}(?:" + _DOT
+                       + r"[A-Za-z0-9-]+)*" + _DOT + _TLD, re.I)
+_EMAIL_UNDERSCORE = re.compile(r"[A-Za-z0-9.%+-]+_[A-Za-z0-9-]{2,}(?:\.[A-Za-z0-9-]+)*\." + _TLD, re.I)
 _PHONE_CANDIDATE = re.compile(r"(?<![\w.,:])(?:\+|00)?\d[\d \t().\-/]{6,}\d(?![\w.,:])")
 _DATE = re.compile(r"^\d{4}[-/.]\d{1,2}[-/.]\d{1,2}|^\d{1,2}[-/.]\d{1,2}[-/.]\d{2,4}(?!\d)")
 _NODE_ID = re.compile(r"^\d+\.\d+(?:-\d+\.\d+)+$")  # jsPsych's internal_node_id
@@ -158,7 +174,7 @@ def personal_kind_of_value(value: str) -> str | None:
     text = str(value).strip()
     if len(text) < 7:
         return None
-    if "@" in text and _EMAIL.search(text):
+    if ("@" in text and _EMAIL.search(text)) or _EMAIL_AT.search(text):
         return "e-mail"
     if _PROLIFIC.match(text) or _MTURK.match(text):
         return "platform id"
@@ -177,6 +193,110 @@ def personal_kind_of_value(value: str) -> str | None:
     return None
 
 
+# Given names common in the languages labs export in: a rater id or a file name holding one
+# beside another capitalised word (John_Smith, "Maria Garcia") names a person.
+GIVEN_NAMES = frozenset("""
+aaron adam adrian agnes ahmed aisha alain alba albert alejandro alessandro alex alexander alexandra alice alicia
+amelia ana andre andrea andreas andrew angela anna anne antoine antonio arthur aurelie barbara beatriz ben benjamin
+bernard bruno camille carla carlos carmen caroline catherine charles charlotte chen chiara chris christian christine
+claire clara claudia daniel daniela david diana diego dimitri dirk elena elisa elisabeth elizabeth ella emily emma
+eric erik eva fabian fatima federico felix fernando francesca francesco francisco frank franz frederic gabriel
+gabriela george georg giovanni giulia giuseppe hannah hans harry helen helena henri henrik hugo ines isabel
+isabella jack jacob jakob james jan jana jane javier jean jennifer jessica joao johan johanna john jonas jorge
+jose joseph juan julia julian julie karin katharina kevin klaus laura lea lena leon lisa lorenzo louis louise
+luca lucas lucia luis luisa lukas maarten manuel marc marco margaret maria marie marina mario mark marta martin
+mary mathieu matteo matthias max maximilian michael michel miguel mohamed mohammed monica nadia natalia nicolas
+niels nina noah olivia oscar pablo paola patricia paul paula pedro peter philippe pierre pieter rafael raphael
+rebecca ricardo richard robert roberto rosa ruth sam samuel sara sarah sebastian sergio simon sofia sophie stefan
+stefano stephanie susan thomas tim tobias tom ursula valentina vincent wei william wolfgang xavier yusuf zoe
+""".split())
+_PERSON = re.compile(r"^[A-ZÀ-Ý][a-zà-ÿ'’]+(?:[ _.-]+[A-ZÀ-Ý][a-zà-ÿ'’]+){1,3}$")
+
+
+def _has_given_name(pieces: list[str]) -> bool:
+    """True if a capitalised given name stands beside another capitalised word."""
+    for k, piece in enumerate(pieces):
+        if fold_column_name(piece)[1] in GIVEN_NAMES and piece[:1].isupper():
+            near = pieces[max(0, k - 1):k] + pieces[k + 1:k + 2]
+            if any(p[:1].isupper() and p.isalpha() for p in near):
+                return True
+    return False
+
+
+def personal_kind_of_id(value: str) -> str | None:
+    """The kind of personal data an identifier (a rater id, a file or folder name) looks like:
+    what :func:`personal_kind_of_value` finds, an e-mail with its ``@`` written ``_``, or a
+    person's name (``First Last``).
+
+    >>> [personal_kind_of_id(v) for v in ("John Smith", "ann.smith_example.org", "P07", "lab-b_07", "Zoë-3")]
+    ['name', 'e-mail', None, None, None]
+    """
+    text = str(value).strip()
+    kind = personal_kind_of_value(text)
+    if kind is not None:
+        return kind
+    if _EMAIL_UNDERSCORE.search(text):
+        return "e-mail"
+    if _PERSON.match(text) or _has_given_name([p for p in re.split(r"[\s_.\-]+", text) if p]):
+        return "name"
+    return None
+
+
+def scan_ids(file: str, label: str, values: Iterable[str]) -> list[Finding]:
+    """A finding for identifiers (rater ids) that look like personal data.
+
+    >>> [f.describe() for f in scan_ids("export.csv", "rater", ["P1", "Maria Garcia", "John Smith"])]
+    ["export.csv: column 'rater' (2 value(s) that look like name, first at row 2)"]
+    """
+    kinds = [personal_kind_of_id(v) for v in values]
+    hits = [(k, i) for i, k in enumerate(kinds) if k is not None]
+    if not hits:
+        return []
+    return [Finding(file, label, hits[0][0], "content", hits[0][1] + 1, len(hits))]
+
+
+def scan_file_name(name: str, label: str = "file name") -> list[Finding]:
+    """Findings for a file or folder name that holds personal data (checked whole and piece by
+    piece, the suffix left out); reported by ``label``, never by the name itself.
+
+    >>> [f.kind for f in scan_file_name("ratings_ann.smith@example.org.csv")]
+    ['e-mail']
+    >>> [f.kind for f in scan_file_name("John_Smith_+44 117 496 0123.csv")], scan_file_name("Ratings_Final.csv")
+    (['name', 'phone'], [])
+    """
+    stem = re.sub(r"\.(csv|tsv|txt|json|xlsx|xls|ods|psydat|log)$", "", str(name), flags=re.I)
+    pieces = [p for p in re.split(r"[\s_\-]+", stem) if p]
+    # Not the First-Last rule of ids: "Ratings_Final" is a file's name, not a person's.
+    kinds = {personal_kind_of_value(stem), "e-mail" if _EMAIL_UNDERSCORE.search(stem) else None}
+    kinds |= {personal_kind_of_value(p) for p in pieces}
+    # A phone number split by the name's separators starts with + or 00 (a date never does).
+    kinds |= {personal_kind_of_value(" ".join(pieces[i:j])) for i in range(len(pieces)) if pieces[i][:1] == "+"
+              or pieces[i][:2] == "00" for j in range(i + 2, min(len(pieces), i + 6) + 1)}
+    if _has_given_name(pieces):
+        kinds.add("name")
+    return [Finding(label, label, kind, "content", None, 1) for kind in sorted(kinds - {None})]
+
+
+def redact_name(name: str, mapping: dict[str, str] | None = None) -> str:
+    """A file or folder name safe to record: each personal id in ``mapping`` (also as the
+    package's experiment writes it in a file name, with ``@`` and other signs as ``_``)
+    replaced by its pseudonym, and anything still personal replaced by ``[removed]``.
+
+    >>> redact_name("hlstudy-rating_ann.smith_example.org.csv", {"ann.smith@example.org": "R001"})
+    'hlstudy-rating_R001.csv'
+    >>> redact_name("John_Smith_+44 117 496 0123.csv")
+    '[removed].csv'
+    """
+    for original in sorted(mapping or {}, key=len, reverse=True):
+        if original:
+            for written in dict.fromkeys((str(original), re.sub(r"[^A-Za-z0-9._-]", "_", str(original)))):
+                name = name.replace(written, mapping[original])
+    if not scan_file_name(name):
+        return name
+    suffix = re.search(r"\.(csv|tsv|txt|json|xlsx|xls|ods|psydat|log)$", name, flags=re.I)
+    return "[removed]" + (suffix.group() if suffix else "")
+
+
 @dataclass(frozen=True)
 class Finding:
     """Personal data found in a source: where (never what)."""
@@ -189,11 +309,13 @@ class Finding:
     count: int = 0
 
     def describe(self) -> str:
-        """``export.csv: column 'Email' (e-mail, by its name)``."""
+        """``export.csv: column 'Email' (e-mail, by its name)`` (a personal file name shown as
+        ``[removed]``)."""
+        file = redact_name(self.file)
         if self.by == "name":
-            return f"{self.file}: column {self.column!r} ({self.kind}, by its name)"
+            return f"{file}: column {self.column!r} ({self.kind}, by its name)"
         where = f", first at row {self.row}" if self.row is not None else ""
-        return f"{self.file}: column {self.column!r} ({self.count} value(s) that look like {self.kind}{where})"
+        return f"{file}: column {self.column!r} ({self.count} value(s) that look like {self.kind}{where})"
 
 
 def scan_column_names(file: str, columns: Iterable[str]) -> list[Finding]:

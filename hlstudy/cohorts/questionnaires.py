@@ -23,6 +23,7 @@ A reversed item is scored ``min + max - answer``.
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +33,7 @@ import pandas as pd
 
 from hlstudy.cohorts.formats.text import parse_number
 from hlstudy.errors import InputFileError
+from hlstudy.escaping import from_spreadsheet
 
 LIKERT_TABLES = ("influencing_factors", "collaboration")
 TABLE_TITLES = {
@@ -55,6 +57,7 @@ class Item:
     anchors: tuple[str, ...] = ()
     options: tuple[str, ...] = ()  # a categorical item's answers, for the experiment's form
     range: tuple[float, float] | None = None  # a numeric item's accepted answers, for the form
+    html: bool = False  # the prompt is HTML the lab wrote (else it is shown as text)
 
     @property
     def statement(self) -> str:
@@ -66,8 +69,45 @@ class Item:
         return self.prompt or self.label
 
 
+#: Every key an item may have, with what its value must be (the codebook's schema).
+ITEM_KEYS = {"label": "a non-empty text", "table": "a non-empty text", "kind": "likert, numeric or categorical",
+             "scale": "[min, max], two whole numbers with min < max", "reversed": "true or false",
+             "prompt": "a text", "anchors": "a list of texts, one per answer", "options": "a list of texts",
+             "range": "[min, max], two finite numbers with min < max", "html": "true or false"}
+KINDS = ("likert", "numeric", "categorical")
+
+
+def _codebook_error(path: Path, key: str, value: object) -> InputFileError:
+    shown = repr(value) if len(repr(value)) <= 60 else repr(value)[:57] + "..."
+    expected = ITEM_KEYS.get(key.rsplit(".", 1)[-1], "a table of [items.NAME] tables")
+    return InputFileError(path, f"{key} must be {expected}, got {shown} (a {type(value).__name__})")
+
+
+def _text(path: Path, key: str, value: object, required: bool = True) -> str:
+    if not isinstance(value, str) or (required and not value.strip()):
+        raise _codebook_error(path, key, value)
+    return value
+
+
+def _flag(path: Path, key: str, value: object) -> bool:
+    if not isinstance(value, bool):  # "false" in quotes is a text, and a text is true: refuse it
+        raise _codebook_error(path, key, value)
+    return value
+
+
+def _pair(path: Path, key: str, value: object, whole: bool) -> tuple[float, float]:
+    kinds = int if whole else int | float
+    if not (isinstance(value, list) and len(value) == 2 and all(isinstance(v, kinds) and not isinstance(v, bool)
+                                                                  and math.isfinite(v) for v in value)
+            and value[0] < value[1]):
+        raise _codebook_error(path, key, value)
+    return value[0], value[1]
+
+
 def read_codebook(path: str | Path) -> dict[str, Item]:
-    """The codebook as ``{column: Item}``, in file order.
+    """The codebook as ``{column: Item}``, in file order, checked against its schema
+    (:data:`ITEM_KEYS`: types, finite scales and ranges, booleans as booleans); an error names
+    the key (``items.q_trust.reversed``).
 
     >>> from hlstudy.paths import ProjectPaths
     >>> list(read_codebook(ProjectPaths.discover().codebook))[:2]
@@ -78,36 +118,52 @@ def read_codebook(path: str | Path) -> dict[str, Item]:
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise InputFileError(path, f"cannot read the codebook: {exc}") from None
+    unknown = sorted(set(doc) - {"defaults", "items"})
+    if unknown:
+        raise InputFileError(path, f"unknown top-level key {unknown[0]!r}: the codebook has [defaults] and [items.*]")
+    defaults = doc.get("defaults", {})
+    if not isinstance(defaults, dict) or set(defaults) - {"anchors"}:
+        raise InputFileError(path, "[defaults] may only hold anchors = [...]")
+    default_anchors = defaults.get("anchors", [])
+    entries = doc.get("items", {})
+    if not isinstance(entries, dict):
+        raise _codebook_error(path, "items", entries)
     items: dict[str, Item] = {}
-    default_anchors = doc.get("defaults", {}).get("anchors", [])
-    for column, entry in doc.get("items", {}).items():
+    for column, entry in entries.items():
+        where = f"items.{column}"
+        if not isinstance(entry, dict):
+            raise InputFileError(path, f"{where} must be a table ([{where}] with label, table, ...), got {entry!r}")
+        extra = sorted(set(entry) - set(ITEM_KEYS))
+        if extra:
+            raise InputFileError(path, f"{where}.{extra[0]}: unknown key; an item has {', '.join(ITEM_KEYS)}")
         for key in ("label", "table"):
             if key not in entry:
                 raise InputFileError(path, f"item {column!r} has no {key!r}")
+        label, table = _text(path, f"{where}.label", entry["label"]), _text(path, f"{where}.table", entry["table"])
         kind = entry.get("kind", "likert")
-        scale = entry.get("scale")
+        if kind not in KINDS:
+            raise _codebook_error(path, f"{where}.kind", kind)
+        reversed_, html = (_flag(path, f"{where}.{k}", entry.get(k, False)) for k in ("reversed", "html"))
+        prompt = _text(path, f"{where}.prompt", entry.get("prompt", ""), required=False)
+        scale, anchors = None, ()
         if kind == "likert":
-            if not (isinstance(scale, list) and len(scale) == 2 and scale[0] < scale[1]):
+            if "scale" not in entry:
                 raise InputFileError(path, f"item {column!r}: scale must be [min, max]")
-            scale = (int(scale[0]), int(scale[1]))
+            low, high = _pair(path, f"{where}.scale", entry["scale"], whole=True)
+            scale = (int(low), int(high))
             anchors = entry.get("anchors", default_anchors)
             if anchors and (not isinstance(anchors, list) or len(anchors) != scale[1] - scale[0] + 1
                             or not all(isinstance(a, str) and a.strip() for a in anchors)):
                 raise InputFileError(path, f"item {column!r}: anchors must be {scale[1] - scale[0] + 1} texts, one "
                                            f"per answer {scale[0]}..{scale[1]}")
-        elif kind not in ("numeric", "categorical"):
-            raise InputFileError(path, f"item {column!r}: kind must be likert, numeric or categorical")
         options = entry.get("options", []) if kind == "categorical" else []
         if not (isinstance(options, list) and all(isinstance(o, str) and o.strip() for o in options)):
             raise InputFileError(path, f"item {column!r}: options must be a list of texts")
-        bounds = entry.get("range") if kind == "numeric" else None
-        if bounds is not None and not (isinstance(bounds, list) and len(bounds) == 2
-                                       and all(isinstance(b, int | float) for b in bounds) and bounds[0] < bounds[1]):
-            raise InputFileError(path, f"item {column!r}: range must be [min, max]")
-        items[column] = Item(column, str(entry["label"]), str(entry["table"]), scale,
-                             bool(entry.get("reversed", False)), kind, str(entry.get("prompt", "")),
+        bounds = _pair(path, f"{where}.range", entry["range"], whole=False) if kind == "numeric" and \
+            entry.get("range") is not None else None
+        items[column] = Item(column, label, table, scale, reversed_, kind, prompt,
                              tuple(anchors) if kind == "likert" else (), tuple(options),
-                             (float(bounds[0]), float(bounds[1])) if bounds else None)
+                             (float(bounds[0]), float(bounds[1])) if bounds else None, html)
     if not items:
         raise InputFileError(path, "the codebook defines no [items.*]")
     return items
@@ -127,14 +183,16 @@ class Responses:
     n_missing: int
 
 
-def answers_to_responses(answers: pd.DataFrame, codebook: dict[str, Item]) -> pd.DataFrame:
+def answers_to_responses(answers: pd.DataFrame, codebook: dict[str, Item], *, invalid: str = "refuse") -> pd.DataFrame:
     """Raw answers (one row per rater and item, as any export reader gives them) as the
     canonical questionnaire: one row per rater, one column per codebook item answered.
 
     Likert answers must be whole numbers on the item's scale (a jsPsych ``survey-likert``
     option index ``i`` is the answer ``scale_min + i``); numeric items must be numbers;
-    categorical answers are kept as text.  An answer given twice is an error.  Every error
-    names the file, row and column of the export.
+    categorical answers are kept as text.  A numeric answer outside the item's ``range`` or a
+    categorical one that is none of its ``options`` (case aside) is an error, or with
+    ``invalid="missing"`` left empty and counted in ``attrs["invalid_answers"]``.  An answer
+    given twice is an error.  Every error names the file, row and column of the export.
 
     >>> book = {"q_trust": Item("q_trust", "Trust", "collaboration", (1, 5))}
     >>> raw = pd.DataFrame({"rater": ["R1"], "item": ["q_trust"], "text": ["2"], "index_based": [True],
@@ -153,6 +211,13 @@ def answers_to_responses(answers: pd.DataFrame, codebook: dict[str, Item]) -> pd
                                             f"(rows {rows})", row=int(first["row"]), column=str(first["column"]))
     raters = list(dict.fromkeys(answers["rater"]))
     columns: dict[str, list] = {}
+    left_out = 0
+
+    def refuse_or_count(r, message: str, where: dict) -> None:
+        nonlocal left_out
+        if invalid != "missing":
+            raise InputFileError(r.file, message + " (--invalid-answers missing keeps it as missing)", **where)
+        left_out += 1
     for column, item in codebook.items():
         mine = answers[answers["item"] == column]
         if mine.empty:
@@ -162,12 +227,22 @@ def answers_to_responses(answers: pd.DataFrame, codebook: dict[str, Item]) -> pd
             where = {"row": int(r.row), "column": str(r.column), "line": int(r.line)}
             text = str(r.text).strip()
             if item.kind == "categorical":
+                allowed = {o.casefold() for o in item.options}
+                if text and allowed and text.casefold() not in allowed:
+                    refuse_or_count(r, f"answer {text[:40]!r} to {column} is none of the codebook's options "
+                                       f"{list(item.options)}", where)
+                    text = ""
                 values[r.rater] = text or None
                 continue
             try:
                 number = parse_number(text, decimal_comma=True)
             except ValueError:
                 raise InputFileError(r.file, f"not a number: {text!r}", **where) from None
+            if item.kind == "numeric" and item.range is not None and not np.isnan(number) and \
+                    not item.range[0] <= number <= item.range[1]:
+                refuse_or_count(r, f"answer {text!r} to {column} is outside the codebook's range "
+                                   f"{item.range[0]:g}-{item.range[1]:g}", where)
+                number = np.nan
             if item.kind == "numeric" or np.isnan(number):
                 values[r.rater] = None if np.isnan(number) else number
                 continue
@@ -183,6 +258,7 @@ def answers_to_responses(answers: pd.DataFrame, codebook: dict[str, Item]) -> pd
     for column, item in codebook.items():
         if column in frame and item.kind == "likert":
             frame[column] = frame[column].astype("Int64")
+    frame.attrs["invalid_answers"] = left_out
     return frame
 
 
@@ -200,6 +276,7 @@ def read_responses(path: str | Path, codebook: dict[str, Item], cohort: str = ""
         raw = pd.read_csv(path, dtype=str, keep_default_na=False)
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise InputFileError(path, f"cannot read: {exc}") from None
+    raw = raw.apply(from_spreadsheet)  # written spreadsheet-safe by cohort add
     if list(raw.columns[:1]) != ["rater"]:
         raise InputFileError(path, "the first column must be 'rater' (a canonical questionnaire file)")
     unknown = [c for c in raw.columns[1:] if c not in codebook]

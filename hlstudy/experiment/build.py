@@ -31,6 +31,7 @@ from hlstudy.characters import parse_character
 from hlstudy.cohorts.normalise import SLIDER_LABELS
 from hlstudy.cohorts.questionnaires import LIKERT_TABLES, Item
 from hlstudy.errors import HlstudyError, InputFileError
+from hlstudy.escaping import html_text
 from hlstudy.experiment.order import trial_order
 
 DEFAULT_PRACTICE = 2
@@ -177,7 +178,10 @@ def questionnaire_pages(codebook: dict[str, Item]) -> list[dict]:
         if items:
             pages.append({"table": table,
                           "preamble": f"<p>{PREAMBLES.get(table, 'How much do you agree with each statement?')}</p>",
-                          "items": [{"item": i.column, "prompt": i.statement, "anchors": list(i.anchors),
+                          # jsPsych shows a prompt and its labels as HTML: a lab's text stays text unless
+                          # its codebook item says html = true.
+                          "items": [{"item": i.column, "prompt": i.statement if i.html else html_text(i.statement),
+                                     "anchors": [a if i.html else html_text(a) for a in i.anchors],
                                      "scale": list(i.scale)} for i in items]})
     return pages
 
@@ -192,20 +196,20 @@ def demographics_form(codebook: dict[str, Item]) -> dict | None:
     >>> form["items"], 'type="number" min="16" max="120"' in form["html"], "<option>Non-binary</option>" in form["html"]
     (['age', 'gender'], True, True)
     """
-    from html import escape
-
     items = [i for i in codebook.values() if i.table == "demographics" and i.kind in ("numeric", "categorical")]
     if not items:
         return None
     fields = []
     for item in items:
-        label = f'<label for="hlstudy-{item.column}">{escape(item.statement)}</label> '
-        name = f'id="hlstudy-{item.column}" name="{escape(item.column)}" required'
+        # Every interpolated value escaped (an item key like 'x" onfocus=...' stays an attribute's text).
+        key, statement = html_text(item.column), item.statement if item.html else html_text(item.statement)
+        label = f'<label for="hlstudy-{key}">{statement}</label> '
+        name = f'id="hlstudy-{key}" name="{key}" required'
         if item.kind == "numeric":
             bounds = (f' min="{item.range[0]:g}" max="{item.range[1]:g}"' if item.range else "")
             fields.append(f'{label}<input type="number"{bounds} step="1" {name}>')
         elif item.options:
-            choices = "".join(f"<option>{escape(option)}</option>" for option in item.options)
+            choices = "".join(f"<option>{html_text(option)}</option>" for option in item.options)
             fields.append(f'{label}<select {name}><option value="" disabled selected></option>{choices}</select>')
         else:
             fields.append(f'{label}<input type="text" {name}>')

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from hlstudy.escaping import markdown_cell, markdown_text
 from hlstudy.hashing import sha256_file
 from hlstudy.paths import ProjectPaths
 from hlstudy.report.cache import files_under
@@ -27,17 +28,15 @@ from hlstudy.report.context import Block, ReportContext, RunRecord
 
 # ---------------------------------------------------------------- renderers
 def _md_table(frame: pd.DataFrame) -> str:
-    def cell(value: object) -> str:
-        return str(value).replace("|", "\\|").replace("\n", " ")
-
-    lines = ["| " + " | ".join(cell(c) for c in frame.columns) + " |",
+    lines = ["| " + " | ".join(markdown_cell(c) for c in frame.columns) + " |",
              "| " + " | ".join("---" for _ in frame.columns) + " |"]
-    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    lines += ["| " + " | ".join(markdown_cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
     return "\n".join(lines)
 
 
 def render_markdown(blocks: list[Block]) -> str:
-    """Markdown text of the blocks.
+    """Markdown text of the blocks; every text as text (HTML special characters as entities,
+    so a rater's answer or a ``--lab`` never becomes markup in a renderer that passes HTML).
 
     >>> render_markdown([("h1", "Title"), ("p", "Text.")])
     '# Title\\n\\nText.\\n'
@@ -45,13 +44,13 @@ def render_markdown(blocks: list[Block]) -> str:
     parts = []
     for kind, value in blocks:
         if kind in ("h1", "h2", "h3"):
-            parts.append("#" * int(kind[1]) + " " + str(value))
+            parts.append("#" * int(kind[1]) + " " + markdown_text(value))
         elif kind == "p":
-            parts.append(str(value))
+            parts.append(markdown_text(value))
         elif kind == "banner":
-            parts.append(f"> **{value}**")
+            parts.append(f"> **{markdown_text(value)}**")
         elif kind == "list":
-            parts.append("\n".join(f"- {item}" for item in value))
+            parts.append("\n".join(f"- {markdown_text(item)}" for item in value))
         elif kind == "table":
             parts.append(_md_table(value))
         elif kind == "image":

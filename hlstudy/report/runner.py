@@ -9,7 +9,7 @@ from pathlib import Path
 
 from hlstudy.cohorts.folders import CohortSelection
 from hlstudy.data.fetch import dataset_state
-from hlstudy.errors import HlstudyError
+from hlstudy.errors import HlstudyError, debugging, os_error_text
 from hlstudy.hashing import sha256_file
 from hlstudy.outputs import project_output_folder
 from hlstudy.paths import ProjectPaths
@@ -89,9 +89,16 @@ def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False
             result = step.run(ctx)
         except Exception as exc:  # noqa: BLE001 - a failing step must not stop the others
             record.failed[step.name] = f"{type(exc).__name__}: {exc}"
+            if isinstance(exc, OSError):
+                # Disk full, a folder in the way: no later step can write either. The user's to fix:
+                # one line with the path at the error boundary (exit 2), no traceback.
+                print(f"    FAILED {step.name}: {os_error_text(exc)}", file=sys.stderr, flush=True)
+                raise
             print(f"    FAILED {step.name}: {exc}", file=sys.stderr, flush=True)
-            if not isinstance(exc, HlstudyError):
+            if not isinstance(exc, HlstudyError) and debugging():
                 traceback.print_exc(file=sys.stderr)
+            elif not isinstance(exc, HlstudyError):
+                print("    (a bug: run with --debug for the traceback, and please report it)", file=sys.stderr)
             continue
         if not isinstance(result, StepOutput):
             result = StepOutput(list(result))

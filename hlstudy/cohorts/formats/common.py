@@ -18,7 +18,8 @@ import pandas as pd
 
 from hlstudy.characters import CharacterError
 from hlstudy.cohorts.formats.naming import IGNORE, AmbiguousName, NameMap, character_named_by
-from hlstudy.cohorts.formats.text import column_key, is_numeric_column
+from hlstudy.cohorts.formats.text import ReadLimits, column_key, is_numeric_column
+from hlstudy.cohorts.personal import Finding
 from hlstudy.errors import InputFileError
 
 RATER_ALIASES = ("rater", "rater_id", "raterid", "participant", "participant_id", "participantid",
@@ -95,6 +96,7 @@ class Interpretation:
     rater_source: str = ""
     rater_columns: set[tuple[str, str]] = field(default_factory=set)  # (file, column) read as rater ids
     raters_from_file_names: bool = False
+    id_findings: list[Finding] = field(default_factory=list)  # rater ids personal by what the export says of them
 
 
 @dataclass(frozen=True)
@@ -116,6 +118,7 @@ class ReadOptions:
     value_column: str | None = None
     sheet: str | None = None
     format: str = "auto"
+    limits: ReadLimits = ReadLimits()
 
 
 def empty_ratings() -> pd.DataFrame:

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -46,7 +47,8 @@ from hlstudy.cohorts.formats.common import (
 )
 from hlstudy.cohorts.formats.naming import IGNORE, AmbiguousName, character_named_by
 from hlstudy.cohorts.formats.tabular import merge
-from hlstudy.cohorts.formats.text import column_key, numbers_or_error, read_text
+from hlstudy.cohorts.formats.text import ReadLimits, column_key, numbers_or_error, read_text
+from hlstudy.cohorts.personal import Finding
 from hlstudy.errors import InputFileError
 
 SLIDER_PLUGINS = frozenset({"html-slider-response", "video-slider-response", "canvas-slider-response",
@@ -72,8 +74,36 @@ def looks_like_json(text: str) -> bool:
     return head.startswith(("[", "{")) and '"trial_type"' in head
 
 
-def _json_chunks(path: Path, text: str) -> list[list[dict]]:
-    decoder = json.JSONDecoder()
+def json_depth(text: str) -> int:
+    """The deepest nesting of arrays and objects in JSON text (brackets in strings left out).
+
+    >>> json_depth('[{"a": [1, "]]]"]}]'), json_depth("3")
+    (3, 0)
+    """
+    depth = deepest = 0
+    for match in re.finditer(r'"(?:\\.|[^"\\])*"|[\[\]{}]', text):
+        token = match.group()
+        if token in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif token in "]}":
+            depth -= 1
+    return deepest
+
+
+def _json_chunks(path: Path, text: str, limits: ReadLimits) -> list[list[dict]]:
+    depth = json_depth(text)
+    if depth > limits.max_json_depth:
+        raise InputFileError(path, f"JSON nested {depth} levels deep, over the limit of {limits.max_json_depth} "
+                                   "(jsPsych data nest 3 or 4)")
+
+    def number(digits: str) -> float | int:
+        if len(digits) > limits.max_number_digits:
+            raise InputFileError(path, f"a number of {len(digits)} characters, over the limit of "
+                                       f"{limits.max_number_digits}")
+        return float(digits) if any(c in digits for c in ".eE") else int(digits)
+
+    decoder = json.JSONDecoder(parse_int=number, parse_float=number)
     chunks: list[list[dict]] = []
     position, end = 0, len(text)
     while True:
@@ -124,11 +154,11 @@ def _table(path: Path, frame: pd.DataFrame, rows: np.ndarray, lines: np.ndarray,
 
 def load(path: Path, options: ReadOptions) -> list[RawTable]:
     """One table per result in the file (one for a single participant)."""
-    text = read_text(path)
+    text = read_text(path, options.limits)
     if not text.strip():
         raise InputFileError(path, "the file is empty")
     if path.suffix.lower() == ".json" or looks_like_json(text):
-        chunks = _json_chunks(path, text)
+        chunks = _json_chunks(path, text, options.limits)
         tables = []
         record = 0
         for k, chunk in enumerate(chunks):
@@ -182,6 +212,27 @@ def _rater(table: RawTable, options: ReadOptions, personal: set[tuple[str, str]]
     return values[0], f"column {table.columns[position]!r}", {(table.file.name, table.columns[position])}, False
 
 
+#: Where the package's own experiment took an id from that a lab chose itself (not a platform's).
+LAB_ID_SOURCES = frozenset({"url:participant", "random", "jatos", ""})
+
+
+def _platform_ids(table: RawTable, rater_columns: set[tuple[str, str]]) -> list[Finding]:
+    """A finding when ``participant_source`` (written by hlstudy's experiment) says the id came
+    from a recruitment platform's URL parameter (``url:PROLIFIC_PID``, ``url:SONA_ID``, ``url:id``):
+    such ids identify a person on that platform, numeric or not."""
+    position = table.position("participant_source")
+    if position is None or not rater_columns:
+        return []
+    sources = table.values(position).str.strip()
+    platform = ~sources.isin(LAB_ID_SOURCES)
+    if not platform.any():
+        return []
+    column = sorted(rater_columns)[0][1]
+    first = int(np.flatnonzero(platform.to_numpy())[0])
+    kind = f"platform id (participant_source {sources.iloc[first]})"
+    return [Finding(table.file.name, column, kind, "content", int(table.rows[first]), int(platform.sum()))]
+
+
 def _practice_rows(table: RawTable) -> np.ndarray:
     practice = np.zeros(len(table.data), dtype=bool)
     for name in PRACTICE_COLUMNS:
@@ -232,7 +283,7 @@ def _interpret(table: RawTable, options: ReadOptions, personal: set[tuple[str, s
     practice = _practice_rows(table)
     sliders = types.isin(SLIDER_PLUGINS).to_numpy()
     out = Interpretation(empty_ratings(), empty_answers(), rater_source=source, rater_columns=rater_columns,
-                         raters_from_file_names=from_stem)
+                         raters_from_file_names=from_stem, id_findings=_platform_ids(table, rater_columns))
     if (sliders & practice).any():
         out.excluded.append(Exclusion(int((sliders & practice).sum()), "slider trials", "practice / familiarisation"))
     rating_index = np.flatnonzero(sliders & ~practice)

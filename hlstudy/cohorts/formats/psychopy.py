@@ -59,7 +59,7 @@ def looks_like(grid: Grid) -> bool:
 
 def load(path: Path, options: ReadOptions) -> list[RawTable]:
     """One file as one table."""
-    return [grid_table(read_grid(path, options.sheet))]
+    return [grid_table(read_grid(path, options.sheet, options.limits))]
 
 
 def interpret(tables: list[RawTable], options: ReadOptions, personal: set[tuple[str, str]]) -> Interpretation:

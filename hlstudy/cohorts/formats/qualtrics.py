@@ -88,7 +88,7 @@ def load(path: Path, options: ReadOptions) -> list[RawTable]:
     """The export as one table, its question texts (row 2) and ImportIds (row 3) set aside."""
     from hlstudy.cohorts.formats.tabular import grid_table
 
-    grid = read_grid(path, options.sheet)
+    grid = read_grid(path, options.sheet, options.limits)
     rows = _header_rows(grid)
     table = grid_table(grid, rows)
     table.detail["header_rows"] = rows

@@ -21,7 +21,7 @@ from hlstudy.cohorts.formats.common import (
     ReadOptions,
 )
 from hlstudy.cohorts.formats.text import SUPPORTED_SUFFIXES, read_grid, read_text
-from hlstudy.cohorts.personal import Finding, scan_column_names, scan_values
+from hlstudy.cohorts.personal import Finding, scan_column_names, scan_file_name, scan_ids, scan_values
 from hlstudy.errors import InputFileError
 from hlstudy.hashing import sha256_file
 
@@ -107,12 +107,12 @@ def detect_format(path: Path, options: ReadOptions | None = None) -> str:
     options = options or ReadOptions()
     suffix = path.suffix.lower()
     if suffix != ".xlsx":
-        text = read_text(path)
+        text = read_text(path, options.limits)
         if jspsych.looks_like_json(text):
             return "jspsych"
         if suffix == ".json":
             raise InputFileError(path, "a .json file is read as jsPsych data, but this one has no trial_type")
-    grid = read_grid(path, options.sheet)
+    grid = read_grid(path, options.sheet, options.limits)
     header = [str(c).strip() for c in grid.cells.iloc[0]]
     if qualtrics.looks_like(grid):
         return "qualtrics"
@@ -174,6 +174,8 @@ def read_export(source: str | Path, options: ReadOptions | None = None, fmt: str
     if fmt != "auto" and fmt not in FORMATS:
         raise InputFileError(source, f"unknown format {fmt!r}; choose auto or one of {', '.join(FORMATS)}")
     files, skipped = source_files(source)
+    if len(files) > 1:
+        options.limits.check_size(Path(source), sum(p.stat().st_size for p in files), "the folder's files together")
     formats = {path: (detect_format(path, options) if fmt == "auto" else fmt) for path in files}
     kinds = sorted(set(formats.values()))
     if len(kinds) > 1:
@@ -193,6 +195,17 @@ def read_export(source: str | Path, options: ReadOptions | None = None, fmt: str
             findings.append(finding)
     if len(ratings):
         ratings["rater"] = ratings["rater"].astype(str).str.strip()
+        if not rater_findings:  # ids that are people's names or e-mails, whatever their column is called
+            found = scan_ids(str(Path(source).name), "rater ids", list(dict.fromkeys(ratings["rater"])))
+            rater_findings += found
+            findings += found
+    rater_findings += interpretation.id_findings  # e.g. jsPsych's participant_source: a platform's URL id
+    findings += interpretation.id_findings
+    # A file or folder named after a participant: found like any other personal value.
+    names = [(f"the name of file {k + 1} of {len(files)}", p.name) for k, p in enumerate(files)]
+    if Path(source).is_dir():
+        names.append(("the folder's name", Path(source).name))
+    findings += [f for label, name in names for f in scan_file_name(name, label)]
     description = f"{FORMAT_TITLES[chosen]}"
     if chosen == "qualtrics":
         description += f", {tables[0].detail.get('header_rows', 1)} header rows"

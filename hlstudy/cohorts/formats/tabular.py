@@ -65,7 +65,7 @@ def grid_table(grid: Grid, header_rows: int = 1) -> RawTable:
 
 def load(path: Path, options: ReadOptions) -> list[RawTable]:
     """A long or wide file as one table."""
-    return [grid_table(read_grid(path, options.sheet))]
+    return [grid_table(read_grid(path, options.sheet, options.limits))]
 
 
 def _find(table: RawTable, aliases: tuple[str, ...], what: str, required: bool, skip: set[int],
@@ -121,6 +121,7 @@ def merge(pieces: list[Interpretation]) -> Interpretation:
         out.ignored += [i for i in p.ignored if i not in out.ignored]
         out.rater_columns |= p.rater_columns
         out.raters_from_file_names |= p.raters_from_file_names
+        out.id_findings += p.id_findings
     out.excluded = [Exclusion(n, what, reason) for (what, reason), n in excluded.items()]
     sources = list(dict.fromkeys(p.rater_source for p in pieces if p.rater_source))
     out.rater_source = "; ".join(sources)

@@ -11,6 +11,7 @@ spreadsheet would show them, so that every platform reader starts from the same 
 
 from __future__ import annotations
 
+import datetime
 import io
 import math
 import re
@@ -122,12 +123,36 @@ def is_numeric_column(values: pd.Series, decimal_comma: bool) -> bool:
     return parse_numbers(text[present], decimal_comma)[1] is None
 
 
-def read_text(path: Path) -> str:
-    """A text file's contents: UTF-8 (BOM optional) or UTF-16/32 with a BOM.
+@dataclass(frozen=True)
+class ReadLimits:
+    """How much of an input hlstudy reads before it stops with an error naming the file and
+    the limit (``cohort add --max-mb``, ``--max-cells`` raise them): bytes of a file (of an
+    ``.xlsx``, unpacked), cells of a sheet, nesting depth of JSON, digits of one number.
+
+    >>> ReadLimits().max_bytes // 2**20, ReadLimits().max_cells
+    (256, 5000000)
+    """
+
+    max_bytes: int = 256 * 2**20
+    max_cells: int = 5_000_000
+    max_json_depth: int = 64
+    max_number_digits: int = 100
+
+    def check_size(self, path: Path, size: int, what: str = "the file") -> None:
+        """Refuse ``size`` bytes over :attr:`max_bytes`."""
+        if size > self.max_bytes:
+            raise InputFileError(path, f"{what} is {size / 2**20:.1f} MB, over the limit of "
+                                       f"{self.max_bytes / 2**20:.0f} MB (raise it with --max-mb)")
+
+
+def read_text(path: Path, limits: ReadLimits = ReadLimits()) -> str:
+    """A text file's contents: UTF-8 (BOM optional) or UTF-16/32 with a BOM, at most
+    ``limits.max_bytes`` long.
 
     Line endings are normalised to ``\\n``.
     """
     try:
+        limits.check_size(path, path.stat().st_size)
         data = path.read_bytes()
     except IsADirectoryError:
         raise InputFileError(path, "is a folder, not a file") from None
@@ -163,18 +188,18 @@ class Grid:
     kind: str  # "text" or "xlsx"
 
 
-def read_grid(path: Path, sheet: str | None = None) -> Grid:
+def read_grid(path: Path, sheet: str | None = None, limits: ReadLimits = ReadLimits()) -> Grid:
     """Read a ``.csv``/``.tsv``/``.txt`` or ``.xlsx`` file into a :class:`Grid`."""
     suffix = path.suffix.lower()
     if suffix in SHEET_SUFFIXES:
-        return _read_xlsx(path, sheet)
+        return _read_xlsx(path, sheet, limits)
     if suffix == ".xls":
         raise InputFileError(path, "old Excel .xls files are not read; save it as .xlsx or CSV")
     if suffix in (".ods", ".numbers"):
         raise InputFileError(path, f"{suffix} spreadsheets are not read; save it as .xlsx or CSV")
     if sheet is not None:
         raise InputFileError(path, "--sheet applies to .xlsx files only")
-    text = read_text(path)
+    text = read_text(path, limits)
     if not text.strip():
         raise InputFileError(path, "the file is empty")
     lines = text.split("\n")
@@ -204,20 +229,46 @@ def _delimiter_name(delimiter: str) -> str:
     return {"\t": "tab", ";": "semicolon", ",": "comma"}.get(delimiter, repr(delimiter))
 
 
-def _read_xlsx(path: Path, sheet: str | None) -> Grid:
+def _read_xlsx(path: Path, sheet: str | None, limits: ReadLimits = ReadLimits()) -> Grid:
+    import zipfile
+
     try:
-        import openpyxl  # noqa: F401  (pandas needs it; a clear error if it is missing)
+        import openpyxl
     except ImportError:  # pragma: no cover - a dependency of hlstudy
         raise InputFileError(path, "reading .xlsx needs openpyxl (pip install openpyxl)") from None
     try:
-        book = pd.ExcelFile(path, engine="openpyxl")
-    except Exception as exc:  # noqa: BLE001 - openpyxl raises many kinds for a broken file
+        limits.check_size(path, path.stat().st_size)
+        with zipfile.ZipFile(path) as archive:  # a small file can unpack to gigabytes
+            limits.check_size(path, sum(member.file_size for member in archive.infolist()), "unpacked, the workbook")
+        book = openpyxl.load_workbook(path, read_only=True, data_only=True, keep_links=False)
+    except InputFileError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - zipfile and openpyxl raise many kinds for a broken file
         raise InputFileError(path, f"not a readable .xlsx file: {exc}") from None
-    with book:
-        if sheet is not None and sheet not in book.sheet_names:
-            raise InputFileError(path, f"no sheet {sheet!r}; sheets: {book.sheet_names}")
-        name = sheet if sheet is not None else book.sheet_names[0]
-        raw = pd.read_excel(book, sheet_name=name, header=None, dtype=object)
+    try:
+        if sheet is not None and sheet not in book.sheetnames:
+            raise InputFileError(path, f"no sheet {sheet!r}; sheets: {book.sheetnames}")
+        name = sheet if sheet is not None else book.sheetnames[0]
+        worksheet = book[name]
+        # The declared used range can reach XFD1048576 (Excel grows it when whole rows are
+        # formatted): read the cells that are there, row by row, counting them.
+        worksheet.reset_dimensions()
+        rows, count = [], 0
+        for row in worksheet.iter_rows(values_only=True):
+            row = list(row)
+            while row and row[-1] is None:
+                row.pop()
+            count += len(row)
+            if count > limits.max_cells:
+                raise InputFileError(path, f"sheet {name!r} has more than {limits.max_cells:,} cells, the limit "
+                                           "(raise it with --max-cells)")
+            rows.append(row)
+    finally:
+        book.close()
+    while rows and not rows[-1]:
+        rows.pop()
+    width = max((len(r) for r in rows), default=0)
+    raw = pd.DataFrame([r + [None] * (width - len(r)) for r in rows], dtype=object)
     cells = raw.map(_excel_cell_text)
     cells.columns = range(cells.shape[1])
     lines = np.arange(1, len(cells) + 1)
@@ -234,6 +285,6 @@ def _excel_cell_text(value: object) -> str:
         return "True" if value else "False"
     if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
         return str(int(value))
-    if isinstance(value, pd.Timestamp):
-        return value.isoformat(sep=" ")
+    if isinstance(value, datetime.datetime | datetime.date):
+        return value.isoformat(sep=" ") if isinstance(value, datetime.datetime) else value.isoformat()
     return str(value).strip() if isinstance(value, str) else str(value)

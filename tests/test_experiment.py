@@ -151,7 +151,7 @@ def test_a_tarball_that_is_not_the_pinned_release_is_refused(tmp_path):
 def test_likert_pages_need_answer_labels(tmp_path, codebook):
     text = (REPO / "questionnaires" / "codebook.toml").read_text()
     bare = tmp_path / "codebook.toml"
-    bare.write_text(text.replace('anchors = ["Strongly disagree"', 'unused = ["Strongly disagree"'))
+    bare.write_text(text.replace('anchors = ["Strongly disagree"', '# anchors = ["Strongly disagree"'))
     with pytest.raises(ExperimentError, match="q_position, q_sequence, .* have no answer labels"):
         questionnaire_pages(read_codebook(bare))
     bad = tmp_path / "bad.toml"

@@ -81,13 +81,14 @@ def to_spreadsheet(frame: pd.DataFrame) -> pd.DataFrame:
     ["'=1+1", 'R2']
     """
     columns = [c for c in frame.columns if frame[c].dtype == object or isinstance(frame[c].dtype, pd.StringDtype)]
-    risky = [c for c in columns if frame[c].map(lambda v: spreadsheet_cell(v) is not v).any()]
+    safe = {c: frame[c].map(spreadsheet_cell) for c in columns}
+    changed = {c: values for c, values in safe.items() if not values.equals(frame[c])}
     names = [spreadsheet_cell(c) if isinstance(c, str) else c for c in frame.columns]
-    if not risky and names == list(frame.columns):
+    if not changed and names == list(frame.columns):
         return frame
     out = frame.copy()
-    for column in risky:
-        out[column] = out[column].map(spreadsheet_cell)
+    for column, values in changed.items():
+        out[column] = values
     out.columns = names
     return out
 

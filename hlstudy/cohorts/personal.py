@@ -210,6 +210,7 @@ niels nina noah olivia oscar pablo paola patricia paul paula pedro peter philipp
 rebecca ricardo richard robert roberto rosa ruth sam samuel sara sarah sebastian sergio simon sofia sophie stefan
 stefano stephanie susan thomas tim tobias tom ursula valentina vincent wei william wolfgang xavier yusuf zoe
 """.split())
+_SUFFIX = re.compile(r"\.(csv|tsv|txt|json|xlsx|xls|ods|psydat|log)$", re.I)  # a data file's, not the name's
 _PERSON = re.compile(r"^[A-ZÀ-Ý][a-zà-ÿ'’]+(?:[ _.-]+[A-ZÀ-Ý][a-zà-ÿ'’]+){1,3}$")
 
 
@@ -264,7 +265,7 @@ def scan_file_name(name: str, label: str = "file name") -> list[Finding]:
     >>> [f.kind for f in scan_file_name("John_Smith_+44 117 496 0123.csv")], scan_file_name("Ratings_Final.csv")
     (['name', 'phone'], [])
     """
-    stem = re.sub(r"\.(csv|tsv|txt|json|xlsx|xls|ods|psydat|log)$", "", str(name), flags=re.I)
+    stem = _SUFFIX.sub("", str(name))
     pieces = [p for p in re.split(r"[\s_\-]+", stem) if p]
     # Not the First-Last rule of ids: "Ratings_Final" is a file's name, not a person's.
     kinds = {personal_kind_of_value(stem), "e-mail" if _EMAIL_UNDERSCORE.search(stem) else None}
@@ -293,7 +294,7 @@ def redact_name(name: str, mapping: dict[str, str] | None = None) -> str:
                 name = name.replace(written, mapping[original])
     if not scan_file_name(name):
         return name
-    suffix = re.search(r"\.(csv|tsv|txt|json|xlsx|xls|ods|psydat|log)$", name, flags=re.I)
+    suffix = _SUFFIX.search(name)
     return "[removed]" + (suffix.group() if suffix else "")
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hlstudy.analyses.rating_model import BOOTSTRAP_LRT_SEED, ModelResult, fit_rating_model
+from hlstudy.analyses.rating_model import BOOTSTRAP_LRT_SEED, ModelResult, default_terms, fit_rating_model
 from hlstudy.models import ModelError, OrderedBetaModel, mixed_model
 from hlstudy.models.bounded import compare_models, implied_scores
 from hlstudy.models.design import INTERCEPT
@@ -215,11 +215,10 @@ def write_study_models(ratings: pd.DataFrame, folder: OutputFolder) -> StudyMode
 
     Scores outside 0-100 (stated in the model's notes) leave the bounded-scale models out.
     """
-    result = fit_rating_model(ratings)
-    icc = rater_icc(ratings)
-    payload = model_json(result, icc)
+    gaussian = study_model(ratings, default_terms(ratings))  # what `hlstudy model` fits and writes
+    result, payload = gaussian.result, gaussian.json
     if not within_score_scale(ratings["score"]):
-        written = write_tables(model_tables(result, icc), folder)
+        written = write_tables(gaussian.tables, folder)
         written.append(folder.write_json("model.json", payload))
         return StudyModels(written, payload)
     from hlstudy.figures.models import model_fit_figure  # matplotlib only where a figure is drawn
@@ -228,7 +227,7 @@ def write_study_models(ratings: pd.DataFrame, folder: OutputFolder) -> StudyMode
     ordbeta = fit_ordered_beta(ratings, result)
     comparison = compare_models(ratings, result.model, result.logit_model, ordbeta)
     simulated = result.provenance.simulated
-    tables = [*model_tables(result, icc), *ordbeta_tables(ordbeta),
+    tables = [*gaussian.tables, *ordbeta_tables(ordbeta),
               comparison_table(comparison, simulated, ", ".join(result.provenance.cohorts))]
     written = write_tables(tables, folder)
     written.append(folder.write_json("model.json", payload))

@@ -15,7 +15,8 @@ Analyses
     :func:`dataset_summaries`, :func:`tables_vs_paper` (Tables I-II beside the paper), :func:`results_vs_paper`
     (every printed result beside the reproduced one),
     :func:`describe_ratings`, :func:`describe_questionnaire`, :func:`mixed_model`
-    (Gaussian or ordered beta), :func:`fit_rating_model`, :func:`likert_model`, :func:`icc`,
+    (Gaussian or ordered beta), :func:`lmer` (any lme4 formula), :func:`likelihood_ratio`,
+    :func:`fit_rating_model`, :func:`likert_model`, :func:`icc`,
     :func:`trajectory_features`, :func:`stroke_features`, :func:`link_features`, :func:`learn_character`,
     :func:`learn_characters`, :func:`compare_trajectory`, :func:`power_analysis`, :func:`trial_order` (the rating
     experiment's per-participant order)
@@ -52,6 +53,8 @@ _API: dict[str, str] = {
     "describe_ratings": "hlstudy.analyses.describe",
     "describe_questionnaire": "hlstudy.analyses.describe",
     "mixed_model": "hlstudy.models.mixed",
+    "lmer": "hlstudy.models.lmer",
+    "likelihood_ratio": "hlstudy.models.lmer",
     "fit_rating_model": "hlstudy.analyses.rating_model",
     "likert_model": "hlstudy.models.ordinal",
     "icc": "hlstudy.models.reliability",

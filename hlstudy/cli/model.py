@@ -30,7 +30,8 @@ from hlstudy.paths import ProjectPaths
 
 #: The commands of this module and their one-line help (read by :mod:`hlstudy.cli.registry`).
 COMMANDS = {
-    "model": "crossed mixed model score ~ case + (1|rater) + (1|character), REML, Satterthwaite df",
+    "model": "mixed model of the ratings (score ~ case + (1|rater) + (1|character), or any lme4 --formula), "
+             "REML, Satterthwaite df",
     "likert": "cumulative link mixed model of the Likert items, answer ~ item + (1|rater) (ordinal::clmm)",
     "power": "simulation-based power of the next cohort from the fitted crossed model",
 }
@@ -57,6 +58,58 @@ def add_model(c: Commands) -> None:
                    help="parametric-bootstrap LRT with N draws")
     p.add_argument("--seed", type=seed_int, default=BOOTSTRAP_LRT_SEED,
                    help=f"bootstrap seed (default {BOOTSTRAP_LRT_SEED})")
+    own = p.add_argument_group("a model of your own (lme4's formula language)")
+    own.add_argument("--formula", type=non_empty, metavar="FORMULA",
+                     help="e.g. \"score ~ case + (1 + case | rater) + (1 | character)\"; on the cohorts the columns "
+                          "are score, case, cohort, rater (unique across cohorts), character, letter, trial and "
+                          "any --covariates")
+    own.add_argument("--data", metavar="FILE", type=input_path,
+                     help="fit --formula to this CSV/TSV instead of the cohorts (empty cells and NA are missing)")
+    method = own.add_mutually_exclusive_group()
+    method.add_argument("--reml", dest="reml", action="store_true", default=True, help="REML (default)")
+    method.add_argument("--ml", dest="reml", action="store_false", help="maximum likelihood")
+
+
+def formula_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    """``model --formula``: the user's lme4 formula on the cohorts or on ``--data FILE``."""
+    import sys
+    from pathlib import Path
+
+    from hlstudy.products.formula_model import formula_model as fit_formula
+    from hlstudy.tables import write_tables
+
+    clashes = [flag for flag, used in (("--terms", args.terms), ("--interaction", args.interaction),
+                                       ("--char-by-cohort", args.char_by_cohort is not None),
+                                       ("--family ordbeta", args.family != "gaussian"),
+                                       ("--bootstrap", args.bootstrap)) if used]
+    if clashes:
+        raise HlstudyError(f"--formula says the whole model: leave out {', '.join(clashes)}")
+    if args.data:
+        if args.cohort or args.covariates:
+            raise HlstudyError("--data fits a table of your own: leave out --cohort and --covariates")
+        from hlstudy.data.model_data import read_model_data
+
+        data, source = read_model_data(args.data), Path(args.data).name
+    else:
+        from hlstudy.analyses.random_structure import model_data
+        from hlstudy.data.covariates import attach_covariates, read_covariates
+
+        chosen = study(args, paths)
+        ratings = chosen.ratings
+        if args.covariates:
+            ratings = attach_covariates(ratings, read_covariates(args.covariates), source=args.covariates)
+        data, source = model_data(ratings), ", ".join(chosen.cohorts)
+    folder = output_folder(args, paths) if args.out else None
+    product = fit_formula(data, args.formula, reml=args.reml, source=source)
+    for note in product.result.notes():
+        print(f"note: {note}", file=sys.stderr)
+    if args.json:
+        print_json(product.json)
+    else:
+        print(product.result.summary())
+    if folder is not None:
+        print_written(write_tables(product.tables, folder))
+    return 0
 
 
 def model(args: argparse.Namespace, paths: ProjectPaths) -> int:
@@ -65,6 +118,10 @@ def model(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.products.model import study_model
     from hlstudy.tables import write_tables
 
+    if args.formula:
+        return formula_model(args, paths)
+    if args.data:
+        raise HlstudyError("--data is the table a --formula is fitted to: pass the formula too")
     if args.terms and not args.covariates:
         raise HlstudyError("--terms names covariate columns: pass them with --covariates FILE")
     folder = None if args.json else output_folder(args, paths)

@@ -1,7 +1,9 @@
 """Mixed-effects model engines: frames in, fitted result objects out (no file read or written).
 
 - :mod:`~hlstudy.models.mixed`: :func:`mixed_model`, the entry point by response family;
-- :mod:`~hlstudy.models.lmm`: the linear mixed model's result (:class:`MixedModel`);
+- :mod:`~hlstudy.models.lmer`: :func:`lmer`, any linear mixed model in lme4's formula language
+  (:mod:`~hlstudy.models.formula` parses it, :mod:`~hlstudy.models.pls` is its engine);
+- :mod:`~hlstudy.models.lmm`: the crossed-intercept model's result (:class:`MixedModel`);
 - :mod:`~hlstudy.models.crossed`: the crossed random-intercept REML engine;
 - :mod:`~hlstudy.models.inference`: Satterthwaite df, parametric bootstrap;
 - :mod:`~hlstudy.models.design`: design matrices with R's term names;
@@ -14,9 +16,10 @@ The study's own use of them (its terms, its sensitivity models, power) is :mod:`
 
 from hlstudy.models.bounded import OrderedBetaModel
 from hlstudy.models.design import ModelError
+from hlstudy.models.lmer import LikelihoodRatio, LinearMixedFit, likelihood_ratio, lmer
 from hlstudy.models.lmm import MixedModel, logit_scores
 from hlstudy.models.mixed import FAMILIES, mixed_model
 from hlstudy.models.ordinal import LikertModel, likert_model
 
-__all__ = ["FAMILIES", "LikertModel", "MixedModel", "ModelError", "OrderedBetaModel", "likert_model",
-           "logit_scores", "mixed_model"]
+__all__ = ["FAMILIES", "LikelihoodRatio", "LikertModel", "LinearMixedFit", "MixedModel", "ModelError",
+           "OrderedBetaModel", "likelihood_ratio", "likert_model", "lmer", "logit_scores", "mixed_model"]

@@ -85,3 +85,77 @@ def design_matrix(frame: pd.DataFrame, terms: list[str] | tuple[str, ...],
     if constant:
         raise ModelError(f"term(s) {constant} do not vary in these data; drop them from the model")
     return design
+
+
+def is_factor(values: pd.Series) -> bool:
+    """Whether a column enters a model as a factor (text, boolean, categorical) rather than as
+    numbers.
+
+    >>> is_factor(pd.Series(["a", "b"])), is_factor(pd.Series([1.5, 2.0])), is_factor(pd.Series([True]))
+    (True, False, True)
+    """
+    return not _is_numeric(values)
+
+
+def _factor_text(values: pd.Series) -> np.ndarray:
+    if pd.api.types.is_bool_dtype(values):
+        return np.where(values.to_numpy(dtype=bool), "TRUE", "FALSE")   # R's logical levels
+    return values.astype(str).to_numpy()
+
+
+def model_levels(frame: pd.DataFrame, variables: list[str] | tuple[str, ...]) -> dict[str, list[str]]:
+    """Each factor column's levels (:func:`factor_levels`; booleans as R's ``FALSE``, ``TRUE``).
+
+    >>> model_levels(pd.DataFrame({"case": ["upper", "lower"], "x": [1.0, 2.0]}), ["case", "x"])
+    {'case': ['lower', 'upper']}
+    """
+    out = {}
+    for name in variables:
+        values = frame[name]
+        if is_factor(values):
+            if pd.api.types.is_bool_dtype(values):
+                out[name] = [v for v in ("FALSE", "TRUE") if v in set(_factor_text(values))]
+            else:
+                out[name] = [str(v) for v in factor_levels(values)]
+    return out
+
+
+def model_matrix(frame: pd.DataFrame, terms: tuple[tuple[str, ...], ...], intercept: bool,
+                 levels: dict[str, list[str]]) -> pd.DataFrame:
+    """R's ``model.matrix`` for ``terms`` (each a tuple of column names; R's order).
+
+    A numeric column enters as it is; a factor (``levels[name]``) in treatment contrasts when
+    the term without it is in the model (the intercept being the empty term), else as one
+    indicator per level - R's rule, so ``~ 0 + case`` gives ``caselower``, ``caseupper`` and
+    ``~ case`` gives ``(Intercept)``, ``caseupper``.  In an interaction the first variable's
+    columns vary fastest (``ax:bu``, ``ay:bu``, ``ax:bv``, ...), as in R.
+
+    >>> df = pd.DataFrame({"case": ["upper", "lower", "upper"], "x": [0.5, -1.0, 2.0]})
+    >>> lv = model_levels(df, ["case"])
+    >>> model_matrix(df, (("case",), ("x",), ("case", "x")), True, lv).columns.tolist()
+    ['(Intercept)', 'caseupper', 'x', 'caseupper:x']
+    >>> model_matrix(df, (("case",), ("case", "x")), True, lv).columns.tolist()  # a slope per level
+    ['(Intercept)', 'caseupper', 'caselower:x', 'caseupper:x']
+    >>> model_matrix(df, (("case",),), False, lv).columns.tolist()
+    ['caselower', 'caseupper']
+    """
+    present = {frozenset(t) for t in terms}
+    if intercept:
+        present.add(frozenset())
+    columns: dict[str, np.ndarray] = {INTERCEPT: np.ones(len(frame))} if intercept else {}
+    for term in terms:
+        coded: dict[str, np.ndarray] = {"": np.ones(len(frame))}
+        for name in term:
+            values = frame[name]
+            if name in levels:
+                text = _factor_text(values)
+                contrasts = frozenset(term) - {name} in present
+                used = levels[name][1:] if contrasts else levels[name]
+                parts = {f"{name}{level}": (text == level).astype(float) for level in used}
+            else:
+                parts = {name: values.to_numpy(dtype=float)}
+            # the earlier variables vary fastest: loop over the new variable's columns outside
+            coded = {(f"{left}:{sub}" if left else sub): left_values * right
+                     for sub, right in parts.items() for left, left_values in coded.items()}
+        columns.update(coded)
+    return pd.DataFrame(columns, index=frame.index)

@@ -120,3 +120,99 @@ def parametric_bootstrap_lrt(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.
         exceed += lr_star >= lr - 1e-9
     return {"lr": float(lr), "p_boot": float((1 + exceed) / (n_boot + 1)),
             "p_chi2": float(stats.chi2.sf(max(lr, 0.0), len(drop))), "n_boot": int(n_boot), "seed": int(seed)}
+
+
+#: numDeriv's default steps (Gilbert & Varadhan, R package numDeriv), as lmerTest uses them:
+#: a relative step ``d``, an absolute one ``eps`` where |x| < ``ZERO_TOL``, ``R`` halvings.
+HESSIAN_STEP, JACOBIAN_STEP, ABSOLUTE_STEP, ZERO_TOL, RICHARDSON_R = 0.1, 1e-4, 1e-4, (2.220446e-16 / 7e-7) ** 0.5, 4
+
+
+def _first_steps(x: np.ndarray, d: float) -> np.ndarray:
+    return np.abs(d * x) + ABSOLUTE_STEP * (np.abs(x) < ZERO_TOL)
+
+
+def _extrapolate(values: list) -> np.ndarray:
+    """Richardson extrapolation of central differences at steps h, h/2, h/4, ..."""
+    a = [np.asarray(v, dtype=float) for v in values]
+    for m in range(1, len(a)):
+        a = [(a[k + 1] * 4.0**m - a[k]) / (4.0**m - 1) for k in range(len(a) - 1)]
+    return a[0]
+
+
+def richardson_hessian(f: Callable[[np.ndarray], float], x: np.ndarray) -> np.ndarray:
+    """The Hessian of ``f`` at ``x`` by Richardson-extrapolated central differences (numDeriv's
+    ``hessian``: first step 10 % of each coordinate, 1e-4 at zero, four halvings).
+
+    >>> richardson_hessian(lambda v: v[0] ** 2 * v[1] + np.exp(v[1]), np.array([1.0, 0.0])).round(5).tolist()
+    [[0.0, 2.0], [2.0, 1.0]]
+    """
+    x = np.asarray(x, dtype=float)
+    n, f0 = len(x), f(x)
+    h0 = _first_steps(x, HESSIAN_STEP)
+    diag = np.zeros(n)
+    for i in range(n):
+        e = np.eye(n)[i]
+        estimates = [(f(x + e * h0[i] / 2**r) - 2 * f0 + f(x - e * h0[i] / 2**r)) / (h0[i] / 2**r) ** 2
+                     for r in range(RICHARDSON_R)]
+        diag[i] = _extrapolate(estimates)
+    hess = np.diag(diag)
+    for i in range(n):
+        for j in range(i):
+            estimates = []
+            for r in range(RICHARDSON_R):
+                h = h0 / 2**r
+                step = np.eye(n)[i] * h[i] + np.eye(n)[j] * h[j]
+                estimates.append((f(x + step) - 2 * f0 + f(x - step) - diag[i] * h[i] ** 2 - diag[j] * h[j] ** 2)
+                                 / (2 * h[i] * h[j]))
+            hess[i, j] = hess[j, i] = _extrapolate(estimates)
+    return hess
+
+
+def richardson_jacobian(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np.ndarray:
+    """The Jacobian (outputs x inputs) of ``f`` at ``x`` by Richardson-extrapolated central
+    differences (numDeriv's ``jacobian``: first step 1e-4 of each coordinate, 1e-4 at zero).
+
+    >>> richardson_jacobian(lambda v: np.array([v[0] * v[1], v[1] ** 3]), np.array([2.0, 1.0])).round(8).tolist()
+    [[1.0, 2.0], [0.0, 3.0]]
+    """
+    x = np.asarray(x, dtype=float)
+    h0 = _first_steps(x, JACOBIAN_STEP)
+    columns = []
+    for i in range(len(x)):
+        e = np.eye(len(x))[i]
+        columns.append(_extrapolate([(np.ravel(f(x + e * h0[i] / 2**r)) - np.ravel(f(x - e * h0[i] / 2**r)))
+                                     / (2 * h0[i] / 2**r) for r in range(RICHARDSON_R)]))
+    return np.column_stack(columns)
+
+
+def varpar_covariance(hessian: np.ndarray, tol: float = 1e-8) -> tuple[np.ndarray, int]:
+    """lmerTest's asymptotic covariance of the variance parameters, 2 H^+ (H^+ the
+    Moore-Penrose inverse over the eigenvalues above ``tol``), and how many eigenvalues were at
+    or below it (a boundary fit, or one that has not converged).
+
+    >>> varpar_covariance(np.array([[4.0, 0.0], [0.0, 0.0]]))
+    (array([[0.5, 0. ],
+           [0. , 0. ]]), 1)
+    """
+    values, vectors = np.linalg.eigh((hessian + hessian.T) / 2)
+    keep = values > tol
+    inverse = (vectors[:, keep] / values[keep]) @ vectors[:, keep].T
+    return 2.0 * inverse, int((~keep).sum())
+
+
+def satterthwaite_df(contrasts: np.ndarray, cov_beta: np.ndarray, jacobian: np.ndarray,
+                     cov_varpar: np.ndarray) -> np.ndarray:
+    """Satterthwaite's df of each contrast (a row of ``contrasts``): 2 V^2 / (g' A g) with
+    V = l' C l, g = dV/dvarpar (``jacobian``: p*p x k, d vec(C) / d varpar) and A =
+    ``cov_varpar`` (lmerTest's ``contest1D``).
+
+    >>> satterthwaite_df(np.eye(1), np.array([[2.0]]), np.array([[1.0]]), np.array([[0.5]])).tolist()
+    [16.0]
+    """
+    p = cov_beta.shape[0]
+    jac = jacobian.reshape(p, p, -1)
+    var = np.einsum("ci,ij,cj->c", contrasts, cov_beta, contrasts)
+    grad = np.einsum("ci,ijk,cj->ck", contrasts, jac, contrasts)
+    denom = np.einsum("ck,kl,cl->c", grad, cov_varpar, grad)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(denom > 0, 2.0 * var**2 / denom, np.inf)

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hlstudy.analyses.random_structure import RULE_TEXT, RandomStructure, choose_random_structure
 from hlstudy.analyses.rating_model import BOOTSTRAP_LRT_SEED, ModelResult, default_terms, fit_rating_model
 from hlstudy.models import ModelError, OrderedBetaModel, mixed_model
 from hlstudy.models.bounded import compare_models, implied_scores
@@ -207,31 +208,58 @@ class StudyModels:
     payload: dict
     comparison: pd.DataFrame | None = None
     notes: tuple[str, ...] = ()
+    structure: RandomStructure | None = None
+
+
+def random_structure_table(choice: RandomStructure, simulated: bool, cohorts: str) -> Table:
+    """The intercepts-only and the maximal (by-rater case slopes) models side by side: fit checks,
+    criteria, the case effect's test, which one is reported and why."""
+    values = choice.table
+    display = pd.DataFrame({
+        "Model": values.index, "Formula": values["formula"],
+        "Singular": values["singular"].map({True: "yes", False: "no"}),
+        "ML deviance": values["ml_deviance"].map("{:.2f}".format), "AIC": values["aic"].map("{:.1f}".format),
+        "Case effect": values["case_estimate"].map("{:.3f}".format), "SE": values["case_se"].map("{:.3f}".format),
+        "df": values["case_df"].map("{:.1f}".format), "p": values["case_p"].map("{:.3g}".format),
+        "Reported": values["chosen"].map({True: "yes", False: ""})}).reset_index(drop=True)
+    t = choice.test
+    notes = (f"Likelihood ratio on ML refits: chi2({t.df}) = {t.chisq:.3f}, p = {t.p:.3g} (a variance tested on "
+             "its boundary: conservative).", f"Rule: {RULE_TEXT}.", f"Reported: the {choice.chosen} model, because "
+             f"{choice.reason}.")
+    return Table("model_random_structure", f"Random-effects structure of the rating model ({cohorts}).", values,
+                 display, simulated, notes)
 
 
 def write_study_models(ratings: pd.DataFrame, folder: OutputFolder) -> StudyModels:
     """Fit the study's models and the ICC, write their tables, ``model.json``,
-    ``model_ordered_beta.json`` and the ``model_fit_distribution`` figure into ``folder``.
+    ``model_ordered_beta.json``, ``model_random_structure.json`` (intercepts-only beside by-rater
+    case slopes, :mod:`hlstudy.analyses.random_structure`) and the ``model_fit_distribution``
+    figure into ``folder``.
 
     Scores outside 0-100 (stated in the model's notes) leave the bounded-scale models out.
     """
     gaussian = study_model(ratings, default_terms(ratings))  # what `hlstudy model` fits and writes
     result, payload = gaussian.result, gaussian.json
+    structure = choose_random_structure(ratings, tuple(result.terms))
+    simulated = result.provenance.simulated
+    cohorts = ", ".join(result.provenance.cohorts)
+    structure_json = {"simulated": simulated, **structure.to_dict()}
     if not within_score_scale(ratings["score"]):
-        written = write_tables(gaussian.tables, folder)
+        written = write_tables([*gaussian.tables, random_structure_table(structure, simulated, cohorts)], folder)
         written.append(folder.write_json("model.json", payload))
-        return StudyModels(written, payload)
+        written.append(folder.write_json("model_random_structure.json", structure_json))
+        return StudyModels(written, payload, structure=structure)
     from hlstudy.figures.models import model_fit_figure  # matplotlib only where a figure is drawn
     from hlstudy.figures.style import save_figure
 
     ordbeta = fit_ordered_beta(ratings, result)
     comparison = compare_models(ratings, result.model, result.logit_model, ordbeta)
-    simulated = result.provenance.simulated
     tables = [*gaussian.tables, *ordbeta_tables(ordbeta),
-              comparison_table(comparison, simulated, ", ".join(result.provenance.cohorts))]
+              comparison_table(comparison, simulated, cohorts), random_structure_table(structure, simulated, cohorts)]
     written = write_tables(tables, folder)
     written.append(folder.write_json("model.json", payload))
     written.append(folder.write_json("model_ordered_beta.json", ordbeta.to_dict()))
+    written.append(folder.write_json("model_random_structure.json", structure_json))
     implied = implied_scores(ratings, result.model, result.logit_model, ordbeta)
     written += save_figure(model_fit_figure(implied, simulated=simulated), folder, "model_fit_distribution")
-    return StudyModels(written, payload, comparison, tuple(ordbeta.notes()))
+    return StudyModels(written, payload, comparison, tuple(ordbeta.notes()), structure)

@@ -5,14 +5,34 @@ from __future__ import annotations
 
 import pandas as pd
 
+from hlstudy.analyses.random_structure import RULE_TEXT, RandomStructure
 from hlstudy.products.model import interval, write_study_models
 from hlstudy.report.context import Block, ReportContext, Step, StepOutput, cohort_inputs
 
 TITLE = "Crossed mixed model"
 
 
-def section(payload: dict, comparison: pd.DataFrame | None = None, notes: list[str] | None = None) -> list[Block]:
-    """The report's model section, from :func:`model_json` (and the three-model comparison)."""
+def structure_blocks(structure: RandomStructure) -> list[Block]:
+    """The random-effects structure paragraph: both models' case test, the reported one and why."""
+    table = structure.table
+    rows = pd.DataFrame({
+        "model": table.index, "formula": table["formula"],
+        "singular": table["singular"].map({True: "yes", False: "no"}),
+        "case effect": table["case_estimate"].map("{:.3f}".format), "SE": table["case_se"].map("{:.3f}".format),
+        "df": table["case_df"].map("{:.1f}".format), "p": table["case_p"].map("{:.3g}".format),
+        "reported": table["chosen"].map({True: "yes", False: ""})})
+    t = structure.test
+    text = (f"Random-effects structure (model_random_structure): case varies within raters, so the maximal model "
+            f"adds by-rater case slopes. Likelihood ratio on ML refits: chi2({t.df}) = {t.chisq:.2f}, "
+            f"p = {t.p:.3g}. Reported: the {structure.chosen} model, because {structure.reason}. "
+            f"Rule: {RULE_TEXT}.")
+    return [("p", text), ("table", rows.reset_index(drop=True))]
+
+
+def section(payload: dict, comparison: pd.DataFrame | None = None, notes: list[str] | None = None,
+            structure: RandomStructure | None = None) -> list[Block]:
+    """The report's model section, from :func:`model_json` (the three-model comparison and the
+    random-effects structure where fitted)."""
     rows = [{"term": k, "estimate": f"{v['estimate']:.3f}", "SE": f"{v['se']:.3f}", "df": f"{v['df']:.1f}",
              "p (Satterthwaite)": f"{v['p']:.3g}", "p (z)": f"{v['p_z']:.3g}"} for k, v in payload["fixed"].items()]
     variance = ", ".join(f"{k} {v:.2f}" for k, v in payload["variance"].items())
@@ -30,6 +50,8 @@ def section(payload: dict, comparison: pd.DataFrame | None = None, notes: list[s
                                   p=comparison["p"].map("{:.3g}".format))
         blocks += [("p", text), ("table", shown[["model", "term", "estimate", "ci", "p"]].rename(
             columns={"estimate": "effect (points)", "ci": "95% CI"}))]
+    if structure is not None:
+        blocks += structure_blocks(structure)
     return blocks
 
 
@@ -39,10 +61,12 @@ def run(ctx: ReportContext) -> StepOutput:
     models = write_study_models(ctx.study().ratings, ctx.folder)
     if models.comparison is None:
         return StepOutput(models.written, notes=["scores outside 0-100: no bounded-scale (ordered beta) model"],
-                          section=section(models.payload))
-    return StepOutput(models.written, section=section(models.payload, models.comparison, list(models.notes)))
+                          section=section(models.payload, structure=models.structure))
+    return StepOutput(models.written, section=section(models.payload, models.comparison, list(models.notes),
+                                                      models.structure))
 
 
-STEP = Step("model", "crossed mixed model with Satterthwaite inference, logit and ordered beta models, ICC", run,
+STEP = Step("model", "crossed mixed model with Satterthwaite inference, by-rater slopes beside it, logit and "
+                     "ordered beta models, ICC", run,
             cohort_inputs,
             title=TITLE, slot="analyses")

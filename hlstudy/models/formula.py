@@ -1,0 +1,309 @@
+"""lme4's model formulas, parsed: ``Reaction ~ Days + (Days | Subject)``.
+
+The language is R's (``?formula``) with lme4's random-effect terms (``?lme4::lmer``):
+
+* fixed part: ``+``, ``-``, ``*`` (``a*b`` = ``a + b + a:b``), ``:``, ``/`` (``a/b`` =
+  ``a + a:b``), ``^`` on a sum (``(a+b+c)^2``: interactions up to order 2), ``1`` / ``0`` /
+  ``-1`` for the intercept, parentheses, and back-quoted names (```my score```);
+* random terms, at the top level of the right-hand side: ``(expr | g)`` with correlated
+  effects, ``(expr || g)`` with uncorrelated ones (one term per column of ``expr``),
+  ``g`` a column, an interaction ``a:b`` or a nesting ``a/b`` (= ``(expr | a) + (expr | b:a)``, lme4's names).
+
+Terms come out as R orders them: by degree (main effects, then two-way interactions, ...),
+within a degree in the order they were written, and the variables of an interaction in the
+order they first appear in the formula (R's ``terms()``).  A syntax error names the
+position: ``formula error at character 14 of 'y ~ x + (1 | )' (just after 'y ~ x + (1 |'):
+expected the grouping column's name after '|'``.
+
+Function calls (``log(x)``, ``I(x^2)``, ``poly``) are not part of it: make the column first.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from hlstudy.models.design import ModelError
+
+Term = tuple[str, ...]   # the variables of one term, in formula order; () is the intercept
+
+_TOKEN = re.compile(r"\s*(?:(?P<name>[A-Za-z.][A-Za-z0-9._]*)|`(?P<quoted>[^`]+)`|(?P<number>\d+(?:\.\d*)?)"
+                    r"|(?P<op>\|\||[~+\-*/:^()|]))")
+
+
+@dataclass(frozen=True)
+class RandomTerm:
+    """One random-effect term ``(expr | group)`` after expansion: its model terms, whether it has
+    an intercept, and its grouping variables (several: their interaction, ``a:b``)."""
+
+    terms: tuple[Term, ...]
+    intercept: bool
+    group: tuple[str, ...]
+
+    @property
+    def group_name(self) -> str:
+        """The grouping factor as lme4 names it (``Subject``, ``batch:cask``)."""
+        return ":".join(self.group)
+
+    @property
+    def label(self) -> str:
+        """The term in lme4's notation, e.g. ``(1 + Days | Subject)``."""
+        parts = (["1"] if self.intercept else ["0"]) + [":".join(t) for t in self.terms]
+        return f"({' + '.join(parts)} | {self.group_name})"
+
+
+@dataclass(frozen=True)
+class Formula:
+    """A parsed lme4 formula: response, fixed terms (R's order), intercept, random terms."""
+
+    text: str
+    response: str
+    fixed: tuple[Term, ...]
+    intercept: bool
+    random: tuple[RandomTerm, ...]
+
+    @property
+    def variables(self) -> tuple[str, ...]:
+        """Every column the formula uses, response first, each once."""
+        seen: dict[str, None] = {self.response: None}
+        for term in self.fixed:
+            seen.update(dict.fromkeys(term))
+        for r in self.random:
+            for term in r.terms:
+                seen.update(dict.fromkeys(term))
+            seen.update(dict.fromkeys(r.group))
+        return tuple(seen)
+
+    @property
+    def fixed_labels(self) -> tuple[str, ...]:
+        """R's term labels of the fixed part (``case``, ``case:feat``)."""
+        return tuple(":".join(t) for t in self.fixed)
+
+
+@dataclass
+class _Value:
+    """What an expression denotes: its terms (in order), its intercept (None: not said), and,
+    for a parenthesised ``expr | g``, the random terms it makes."""
+
+    terms: list[frozenset[str]]
+    intercept: bool | None = None
+    random: list[RandomTerm] | None = None
+    start: int = 0
+
+
+class _Parser:
+    def __init__(self, text: str) -> None:
+        self.text = text
+        self.tokens: list[tuple[str, str, int]] = []
+        pos = 0
+        while pos < len(text):
+            if text[pos:].strip() == "":
+                break
+            m = _TOKEN.match(text, pos)
+            if m is None:
+                at = pos + len(text[pos:]) - len(text[pos:].lstrip())
+                self.fail(at, f"unexpected {text[at]!r}")
+            kind = m.lastgroup
+            value = m.group(kind)
+            start = m.start(kind) - (1 if kind == "quoted" else 0)
+            if kind == "quoted":
+                kind = "name"
+            if kind == "name" and m.end() < len(text) and text[m.end():].lstrip().startswith("("):
+                self.fail(start, f"function calls such as {value}(...) are not supported: make a column of "
+                                 "the transformed values and use its name")
+            self.tokens.append((kind, value, start))
+            pos = m.end()
+        self.i = 0
+        self.order: dict[str, int] = {}
+
+    def fail(self, at: int, message: str) -> None:
+        where = f"just after {self.text[:at].rstrip()!r}" if self.text[:at].strip() else "at its start"
+        raise ModelError(f"formula error at character {at + 1} of {self.text!r} ({where}): {message}")
+
+    def peek(self) -> tuple[str, str, int]:
+        return self.tokens[self.i] if self.i < len(self.tokens) else ("end", "", len(self.text.rstrip()))
+
+    def take(self, op: str | None = None) -> tuple[str, str, int]:
+        token = self.peek()
+        if op is not None and token[1] != op:
+            self.fail(token[2], f"expected {op!r}" + (" here" if token[0] != "end" else ", found the end"))
+        self.i += 1
+        return token
+
+    # grammar, lowest precedence first: bar < sum < product (* /) < interaction (:) < power (^) < atom
+    def formula(self) -> Formula:
+        kind, name, at = self.peek()
+        if kind != "name":
+            self.fail(at, "expected the response's column name before '~'")
+        self.take()
+        self.order.setdefault(name, len(self.order))
+        self.take("~")
+        value = self.sum(top=True)
+        kind, _, at = self.peek()
+        if kind != "end":
+            self.fail(at, "unexpected text (a '|' belongs inside parentheses: (1 | g))")
+        if not value.terms and value.intercept is False and not value.random:
+            self.fail(len(self.text) - 1, "the model has no terms")
+        return Formula(self.text, name, self.ordered(value.terms), value.intercept is not False,
+                       tuple(value.random or ()))
+
+    def ordered(self, terms: list[frozenset[str]]) -> tuple[Term, ...]:
+        unique = list(dict.fromkeys(t for t in terms if t))
+        by_degree = sorted(unique, key=len)   # stable: written order within a degree
+        return tuple(tuple(sorted(t, key=self.order.__getitem__)) for t in by_degree)
+
+    def sum(self, top: bool = False) -> _Value:
+        left = self.product()
+        self.check_random(left, top)
+        while self.peek()[1] in ("+", "-"):
+            _, op, at = self.take()
+            right = self.product()
+            self.check_random(right, top)
+            if op == "-":
+                if right.random:
+                    self.fail(at, "a random-effect term cannot be subtracted")
+                removed = set(right.terms)
+                left.terms = [t for t in left.terms if t not in removed]
+                if right.intercept is not None:   # "- 1" removes the intercept, "- 0" puts it back
+                    left.intercept = not right.intercept
+            else:
+                left.terms += right.terms
+                if right.intercept is not None:   # the later of "0 + ..." and "... + 1" wins, as in R
+                    left.intercept = right.intercept
+                if right.random:
+                    left.random = (left.random or []) + right.random
+        return left
+
+    def check_random(self, value: _Value, top: bool) -> None:
+        if value.random and not top:
+            self.fail(value.start, "a random-effect term (expr | g) may only be added to the formula's right-hand "
+                                   "side, not nested in another term")
+
+    def product(self) -> _Value:
+        left = self.interaction()
+        while self.peek()[1] in ("*", "/"):
+            _, op, at = self.take()
+            right = self.interaction()
+            for side in (left, right):
+                if side.random:
+                    self.fail(at, f"a random-effect term cannot be combined with {op!r}")
+            if op == "*":
+                crossed = [a | b for a in left.terms for b in right.terms]
+                left = _Value(left.terms + right.terms + crossed, left.intercept, start=left.start)
+            else:
+                whole = frozenset().union(*left.terms) if left.terms else frozenset()
+                left = _Value(left.terms + [whole | b for b in right.terms], left.intercept, start=left.start)
+        return left
+
+    def interaction(self) -> _Value:
+        left = self.power()
+        while self.peek()[1] == ":":
+            _, _, at = self.take()
+            right = self.power()
+            if left.random or right.random:
+                self.fail(at, "a random-effect term cannot be part of an interaction")
+            left = _Value([a | b for a in left.terms for b in right.terms], start=left.start)
+        return left
+
+    def power(self) -> _Value:
+        base = self.atom()
+        if self.peek()[1] == "^":
+            _, _, at = self.take()
+            kind, number, where = self.take()
+            if kind != "number" or not number.isdigit() or int(number) < 1:
+                self.fail(where, "expected a whole number after '^'")
+            if base.random:
+                self.fail(at, "a random-effect term cannot be raised to a power")
+            result = list(base.terms)
+            for _ in range(int(number) - 1):
+                result = result + [a | b for a in result for b in base.terms]
+            base = _Value(result, base.intercept, start=base.start)
+        return base
+
+    def atom(self) -> _Value:
+        kind, value, at = self.take()
+        if kind == "name":
+            self.order.setdefault(value, len(self.order))
+            return _Value([frozenset([value])], start=at)
+        if kind == "number":
+            if value not in ("0", "1"):
+                self.fail(at, f"a number in a formula is 0 or 1 (the intercept), not {value}")
+            return _Value([], intercept=value == "1", start=at)
+        if value == "-":
+            inner = self.atom()
+            if inner.random:
+                self.fail(at, "a random-effect term cannot be negated")
+            return _Value([], intercept=not inner.intercept if inner.intercept is not None else None, start=at) \
+                if not inner.terms else self.fail(at, "'-' removes terms: write a - b")
+        if value == "(":
+            inner = self.sum()
+            _, bar, bar_at = self.peek()
+            if bar in ("|", "||"):
+                self.take()
+                group = self.grouping()
+                self.take(")")
+                return _Value([], random=self.random_terms(inner, group, bar == "||", bar_at), start=at)
+            self.take(")")
+            inner.start = at
+            return inner
+        if kind == "end":
+            self.fail(at, "the formula ends where a term is expected")
+        self.fail(at, f"expected a term, found {value!r}")
+        raise AssertionError  # pragma: no cover - fail always raises
+
+    def grouping(self) -> list[tuple[str, ...]]:
+        """``g``, ``a:b`` or ``a/b/c``: the grouping factors the term is repeated for."""
+        parts: list[list[str]] = [[]]
+        while True:
+            kind, value, at = self.take()
+            if kind != "name":
+                self.fail(at, "expected the grouping column's name after '|'")
+            self.order.setdefault(value, len(self.order))
+            parts[-1].append(value)
+            op = self.peek()[1]
+            if op == ":":
+                self.take()
+            elif op == "/":
+                self.take()
+                parts.append([])
+            else:
+                break
+        # a/b/c: a, b:a, c:b:a - each level nested in the ones before, named innermost first (lme4's)
+        out: list[tuple[str, ...]] = []
+        prefix: list[str] = []
+        for part in parts:
+            prefix = part + prefix
+            out.append(tuple(prefix))
+        return out
+
+    def random_terms(self, inner: _Value, groups: list[tuple[str, ...]], uncorrelated: bool,
+                     at: int) -> list[RandomTerm]:
+        if inner.random:
+            self.fail(at, "random-effect terms cannot be nested in one another")
+        terms = self.ordered(inner.terms)
+        intercept = inner.intercept is not False
+        if not terms and not intercept:
+            self.fail(at, "the random-effect term has no columns: (0 | g)")
+        out = []
+        for group in groups:
+            if uncorrelated:
+                # lme4's (x || g): (1 | g) + (0 + x | g) + ..., one independent term per column
+                out += ([RandomTerm((), True, group)] if intercept else [])
+                out += [RandomTerm((t,), False, group) for t in terms]
+            else:
+                out.append(RandomTerm(terms, intercept, group))
+        return out
+
+
+def parse_formula(text: str) -> Formula:
+    """Parse an lme4 model formula.
+
+    >>> f = parse_formula("Reaction ~ Days + (Days | Subject)")
+    >>> f.response, f.fixed_labels, f.random[0].label
+    ('Reaction', ('Days',), '(1 + Days | Subject)')
+    >>> [r.label for r in parse_formula("y ~ a*b + (1 | g/h)").random], parse_formula("y ~ a*b").fixed_labels
+    (['(1 | g)', '(1 | h:g)'], ('a', 'b', 'a:b'))
+    """
+    if not isinstance(text, str) or "~" not in text:
+        raise ModelError(f"a model formula reads 'response ~ terms', e.g. 'score ~ case + (1 | rater)'; got {text!r}")
+    return _Parser(text).formula()

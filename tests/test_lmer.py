@@ -1,0 +1,293 @@
+"""hl.lmer against lme4 1.1 / lmerTest 3.1 (tests/R/lmer.R wrote tests/R/lmer.json) on lme4's own
+data sets and on seeded study-design cohorts, its formula language, its bad inputs, invariants."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import hlstudy as hl
+from conftest import shipped_root
+from hlstudy.cli.main import main
+from hlstudy.models import ModelError
+from hlstudy.models.formula import parse_formula
+
+SHIPPED = shipped_root()
+R_DIR = Path(__file__).parent / "R"
+REFERENCE = json.loads((R_DIR / "lmer.json").read_text())["cases"]
+FILES = {**{name: R_DIR / "lme4_data" / name for name in ("sleepstudy.csv", "Penicillin.csv", "Pastes.csv")},
+         "data_slopes.csv": R_DIR / "data_slopes.csv", "data_singular.csv": R_DIR / "data_singular.csv"}
+
+
+def _read(name: str) -> pd.DataFrame:
+    data = pd.read_csv(FILES[name])
+    if "Subject" in data:
+        data["Subject"] = data["Subject"].astype(str)   # a factor in R
+    if "feat" in data:
+        data["feat2"] = 2 * data["feat"]                # aliased with feat (lmer.R does the same)
+    return data
+
+
+_FITS: dict[str, hl.models.LinearMixedFit] = {}
+
+
+def _fit(name: str):
+    if name not in _FITS:
+        case = REFERENCE[name]
+        _FITS[name] = hl.lmer(case["formula"], _read(case["file"]), reml=case["reml"])
+    return _FITS[name]
+
+
+@pytest.mark.parametrize("name", list(REFERENCE))
+def test_agrees_with_lme4_and_lmertest(name):
+    ref, fit = REFERENCE[name], _fit(name)
+    assert list(fit.fixed.index) == list(ref["fixed"])   # R's names and order; aliased columns dropped
+    for term, expected in ref["fixed"].items():
+        row = fit.fixed.loc[term]
+        assert row["estimate"] == pytest.approx(expected["estimate"], rel=1e-5, abs=1e-8)
+        assert row["se"] == pytest.approx(expected["se"], rel=1e-5)
+        assert row["df"] == pytest.approx(expected["df"], rel=1e-3)
+        assert row["p"] == pytest.approx(expected["p"], rel=1e-3)
+    vc, rvc = fit.varcorr, pd.DataFrame(ref["varcorr"])
+    assert list(vc["grp"]) == list(rvc["grp"])
+    assert [v if isinstance(v, str) else "" for v in vc["var1"]] == list(rvc["var1"])
+    assert [v if isinstance(v, str) else "" for v in vc["var2"]] == list(rvc["var2"])
+    variance = rvc["var2"] == ""
+    np.testing.assert_allclose(vc.loc[variance, "vcov"], rvc.loc[variance, "vcov"], rtol=1e-5, atol=1e-8)
+    np.testing.assert_allclose(vc.loc[~variance, "sdcor"], rvc.loc[~variance, "sdcor"], atol=1e-5)  # correlations
+    assert fit.criterion == pytest.approx(ref["criterion"], abs=1e-6)
+    assert fit.loglik == pytest.approx(ref["loglik"], abs=1e-6)
+    assert fit.aic == pytest.approx(ref["aic"], abs=1e-6)
+    assert fit.bic == pytest.approx(ref["bic"], abs=1e-6)
+    assert fit.sigma == pytest.approx(ref["sigma"], rel=1e-5)
+    assert fit.nobs == ref["nobs"]
+    assert fit.ngroups == ref["ngroups"]
+    assert fit.singular is ref["singular"]
+    assert fit.converged
+
+
+@pytest.mark.parametrize("name", [n for n, c in REFERENCE.items() if "ranef" in c])
+def test_conditional_modes_fitted_values_and_predictions_agree_with_lme4(name):
+    ref, fit = REFERENCE[name], _fit(name)
+    mine = fit.ranef.set_index(["grpvar", "term", "grp"])
+    theirs = pd.DataFrame(ref["ranef"]).set_index(["grpvar", "term", "grp"])
+    assert sorted(mine.index) == sorted(theirs.index)
+    mine = mine.loc[theirs.index]
+    scale = np.abs(theirs["condval"]).max()
+    np.testing.assert_allclose(mine["condval"], theirs["condval"], atol=1e-5 * scale)
+    np.testing.assert_allclose(mine["condsd"], theirs["condsd"], rtol=1e-5)
+    np.testing.assert_allclose(fit.fitted[:10], ref["fitted_head"], rtol=1e-7)
+    data = _read(ref["file"]).head(6)
+    np.testing.assert_allclose(fit.predict(data, re_form="NA"), ref["predict_population"], rtol=1e-7)
+    np.testing.assert_allclose(fit.predict(data), ref["predict_conditional"], rtol=1e-7)
+    assert np.allclose(fit.fitted + fit.residuals, fit.model.y)
+
+
+def test_the_issue_s_cases_penicillin_by_ml_and_sleepstudy_with_one_grouping_factor():
+    """Penicillin by ML: lmerTest's df 6.69 and p 1.8e-8 (the old engine said df = inf, p = 5e-209)."""
+    ml = _fit("penicillin_ml")
+    assert ml.fixed.loc["(Intercept)", "df"] == pytest.approx(6.69, abs=0.01)
+    assert ml.fixed.loc["(Intercept)", "p"] == pytest.approx(1.8e-8, rel=0.05)
+    assert "maximum likelihood" in ml.summary() and "Satterthwaite" in ml.summary()
+    one = _fit("sleep_intercept")
+    assert one.ngroups == {"Subject": 18}
+
+
+def test_intercepts_only_formula_equals_the_crossed_engine():
+    ratings = hl.load_ratings(project=SHIPPED)
+    crossed = hl.mixed_model(ratings, dv="score", fixed=["case"], groups=("rater_key", "char_id"))
+    general = hl.lmer("score ~ case + (1 | rater_key) + (1 | char_id)", ratings)
+    assert general.criterion == pytest.approx(crossed.criterion, abs=1e-8)
+    np.testing.assert_allclose(general.fixed["estimate"], crossed.fixed["estimate"], rtol=1e-9)
+    np.testing.assert_allclose(general.fixed["se"], crossed.fixed["se"], rtol=1e-6)
+    np.testing.assert_allclose(general.fixed["df"], crossed.fixed["df"], rtol=1e-4)
+    variances = general.varcorr.set_index("grp")["vcov"]
+    assert variances["rater_key"] == pytest.approx(crossed.variances.loc["rater_key", "variance"], rel=1e-6)
+    assert general.to_dict()["simulated"] is True
+    assert "SIMULATED" in general.summary()
+
+
+def test_many_raters_share_cross_products_and_give_the_direct_answer():
+    """A balanced design with 400 raters sums the raters by shared cross-product; the direct
+    computation (the same design with one cell missing somewhere breaks the sharing for no one
+    else) and the shared one agree on the criterion at the same theta."""
+    from hlstudy.models.pls import System, solve
+
+    rng = np.random.default_rng(5)
+    raters, chars = 400, 12
+    data = pd.DataFrame({"rater": np.repeat(np.arange(raters), chars).astype(str),
+                         "character": np.tile(np.arange(chars), raters).astype(str)})
+    data["case"] = np.where(data["character"].astype(int) % 2, "upper", "lower")
+    slope = rng.normal(0, 3, raters)
+    data["score"] = 50 + rng.normal(0, 8, raters)[data["rater"].astype(int)] + \
+        slope[data["rater"].astype(int)] * (data["case"] == "upper") + rng.normal(0, 10, len(data))
+    fit = hl.lmer("score ~ case + (1 + case | rater) + (1 | character)", data)
+    system = System.build(fit.model.y, fit.model.x.to_numpy(), [g.block for g in fit.model.factors])
+    assert system.shared is not None and len(system.shared.sizes) == 1
+    shared = solve(system, fit.theta)
+    direct = solve(system, fit.theta, effects=True)   # effects: the level-by-level path
+    assert shared.pwrss == pytest.approx(direct.pwrss, rel=1e-10)
+    assert shared.logdet_random == pytest.approx(direct.logdet_random, rel=1e-10)
+    np.testing.assert_allclose(shared.beta, direct.beta, rtol=1e-10)
+
+
+# --- the formula language --------------------------------------------------------------------
+
+@pytest.mark.parametrize("formula, fixed, intercept, random", [
+    ("y ~ x + (x | g)", ("x",), True, ["(1 + x | g)"]),
+    ("y ~ a * b + (1 | g)", ("a", "b", "a:b"), True, ["(1 | g)"]),
+    ("y ~ 0 + a + (0 + a | g)", ("a",), False, ["(0 + a | g)"]),
+    ("y ~ a - 1 + (a || g)", ("a",), False, ["(1 | g)", "(0 + a | g)"]),
+    ("y ~ 1 + (1 | a/b)", (), True, ["(1 | a)", "(1 | b:a)"]),
+    ("y ~ (a + b + c)^2 + (1 | g:h)", ("a", "b", "c", "a:b", "a:c", "b:c"), True, ["(1 | g:h)"]),
+    ("y ~ a/b + (1|g)", ("a", "a:b"), True, ["(1 | g)"]),
+    ("`my score` ~ `a b` + (1 | g)", ("a b",), True, ["(1 | g)"]),
+])
+def test_formulas_expand_as_lme4_expands_them(formula, fixed, intercept, random):
+    f = parse_formula(formula)
+    assert f.fixed_labels == fixed and f.intercept is intercept and [r.label for r in f.random] == random
+
+
+@pytest.mark.parametrize("formula, position, words", [
+    ("y ~ x + (1 | )", 14, "grouping column"),
+    ("y ~ log(x) + (1 | g)", 5, "function calls"),
+    ("y ~ x + ", 8, "ends where a term"),
+    ("y ~ (1 | g):x", 12, "interaction"),
+    ("y ~ x | g", 7, "inside parentheses"),
+    ("y ~ x + (1 | g", 15, "expected ')'"),
+    ("y ~ 2 + (1 | g)", 5, "0 or 1"),
+    ("y x + (1 | g)", 1, "'response ~ terms'"),
+])
+def test_a_formula_error_names_its_position(formula, position, words):
+    with pytest.raises(ModelError) as err:
+        parse_formula(formula)
+    assert words in str(err.value)
+    if "response ~" not in words:
+        assert f"character {position} " in str(err.value)
+
+
+def test_factor_coding_follows_r():
+    data = _read("data_slopes.csv")
+    m = hl.lmer("score ~ case * feat + (1 | rater)", data)
+    assert list(m.fixed.index) == ["(Intercept)", "caseUppercase", "feat", "caseUppercase:feat"]
+    data["case"] = pd.Categorical(data["case"], categories=["Uppercase", "Lowercase"], ordered=True)
+    m = hl.lmer("score ~ case + (1 | rater)", data)
+    assert list(m.fixed.index) == ["(Intercept)", "caseLowercase"]
+
+
+# --- bad inputs: a clear ModelError, never a raw one ------------------------------------------
+
+def test_missing_values_in_any_used_column_are_dropped_counted_and_said():
+    data = _read("sleepstudy.csv")
+    data.loc[[0, 5], "Subject"] = np.nan
+    data.loc[7, "Reaction"] = np.nan
+    data["unused"] = np.nan   # not in the formula: never drops a row
+    fit = hl.lmer("Reaction ~ Days + (Days | Subject)", data)
+    assert fit.nobs == 177 and fit.model.dropped_rows == 3
+    assert "3 observation(s) deleted due to missingness" in fit.summary()
+    assert fit.to_dict()["dropped_rows"] == 3
+
+
+def test_rank_deficient_fixed_part_drops_the_aliased_column_with_a_note():
+    fit = _fit("study_rank_deficient")
+    assert "feat2" not in fit.fixed.index and fit.model.aliased == ("feat2",)
+    assert any("rank deficient so dropping 1" in n and "feat2" in n for n in fit.notes())
+
+
+@pytest.mark.parametrize("change, formula, words", [
+    (lambda d: d.assign(Reaction=d["Reaction"].astype(str) + " ms"), "Reaction ~ Days + (1 | Subject)",
+     "not numeric"),
+    (lambda d: d.assign(one="a"), "Reaction ~ Days + (1 | one)", "has 1 level"),
+    (lambda d: d, "Reaction ~ Days + (1 | nosuch)", "'nosuch': no such column"),
+    (lambda d: d.groupby("Subject").head(2), "Reaction ~ Days + (Days | Subject)",
+     "36 random effects for 36 observations"),
+    (lambda d: d.assign(row=np.arange(len(d)).astype(str)), "Reaction ~ Days + (1 | row)", "levels for 180"),
+    (lambda d: d.assign(Reaction=np.nan), "Reaction ~ Days + (1 | Subject)", "no row has a value"),
+    (lambda d: d, "Reaction ~ Days", "no random-effect term"),
+])
+def test_bad_inputs_give_a_clear_model_error(change, formula, words):
+    with pytest.raises(ModelError) as err:
+        hl.lmer(formula, change(_read("sleepstudy.csv")))
+    assert words in str(err.value)
+
+
+def test_a_singular_fit_is_flagged_in_summary_json_and_notes():
+    fit = _fit("study_singular")
+    assert fit.singular and fit.to_dict()["singular"] is True
+    assert "boundary (singular) fit" in fit.summary()
+
+
+# --- invariants ---------------------------------------------------------------------------------
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(shift=st.floats(-1e3, 1e3), scale=st.floats(0.05, 20.0), seed=st.integers(0, 2**16))
+def test_shifting_scaling_and_reordering_the_response_change_only_what_they_should(shift, scale, seed):
+    base = _fit("sleep_slopes")
+    data = _read("sleepstudy.csv").sample(frac=1.0, random_state=seed)
+    data["Reaction"] = shift + scale * data["Reaction"]
+    fit = hl.lmer("Reaction ~ Days + (Days | Subject)", data)
+    assert fit.fixed.loc["(Intercept)", "estimate"] == pytest.approx(
+        shift + scale * base.fixed.loc["(Intercept)", "estimate"], rel=1e-6, abs=1e-6 * scale)
+    assert fit.fixed.loc["Days", "estimate"] == pytest.approx(scale * base.fixed.loc["Days", "estimate"], rel=1e-6)
+    np.testing.assert_allclose(fit.varcorr["vcov"].iloc[:2], scale**2 * base.varcorr["vcov"].iloc[:2], rtol=1e-4)
+    np.testing.assert_allclose(fit.fixed["df"], base.fixed["df"], rtol=1e-3)
+    # the REML criterion moves by 2 (n - p) log(scale) only
+    assert fit.criterion == pytest.approx(base.criterion + 2 * (180 - 2) * np.log(scale), abs=1e-5)
+
+
+# --- the CLI and the report ----------------------------------------------------------------------
+
+def test_cli_fits_a_formula_to_any_csv(capsys):
+    assert main(["--root", str(SHIPPED), "model", "--formula", "diameter ~ 1 + (1 | plate) + (1 | sample)",
+                 "--data", str(FILES["Penicillin.csv"]), "--ml", "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    ref = REFERENCE["penicillin_ml"]
+    assert payload["method"] == "ML" and payload["source"] == "Penicillin.csv"
+    assert payload["fixed"]["(Intercept)"]["df"] == pytest.approx(ref["fixed"]["(Intercept)"]["df"], rel=1e-3)
+    assert payload["criterion"] == pytest.approx(ref["criterion"], abs=1e-6)
+
+
+def test_cli_fits_the_maximal_model_to_the_cohorts_and_writes_its_tables(capsys, tmp_path):
+    out = tmp_path / "out"
+    assert main(["--root", str(SHIPPED), "model", "--formula",
+                 "score ~ case + (1 + case | rater) + (1 | character)", "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "Satterthwaite" in captured.out and "boundary (singular) fit" in captured.err
+    assert (out / "lmer_fixed_effects.csv").is_file() and (out / "lmer_varcorr.csv").is_file()
+    assert "SIMULATED" in (out / "lmer_fixed_effects.md").read_text()
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--formula", "score ~ case + (1 | )"], "formula error at character"),
+    (["--formula", "score ~ case + (1 | rater)", "--terms", "x"], "leave out --terms"),
+    (["--data", "x.csv"], "pass the formula too"),
+    (["--formula", "score ~ case + (1 | nosuch)"], "no such column"),
+])
+def test_cli_bad_formulas_and_options_exit_2_and_write_nothing(capsys, tmp_path, args, words):
+    out = tmp_path / "out"
+    assert main(["--root", str(SHIPPED), "model", *args, "--out", str(out)]) == 2
+    assert words in capsys.readouterr().err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_cli_data_file_with_a_typo_in_a_number_column_names_row_and_column(capsys, tmp_path):
+    path = tmp_path / "d.csv"
+    lines = ["y,x,g"] + [f"{i},{i % 7},g{i % 4}" for i in range(40)]
+    lines[12] = "11,7 pts,g3"
+    path.write_text("\n".join(lines) + "\n")
+    assert main(["--root", str(SHIPPED), "model", "--formula", "y ~ x + (1 | g)", "--data", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "row 12" in err and "column 'x'" in err and "'7 pts'" in err
+
+
+def test_the_report_s_random_structure_rule_on_the_shipped_cohort():
+    from hlstudy.analyses.random_structure import choose_random_structure
+
+    choice = choose_random_structure(hl.load_ratings(project=SHIPPED))
+    assert choice.maximal.singular and choice.chosen == "intercepts-only" and "singular" in choice.reason
+    assert choice.test.df == 2 and 0 <= choice.test.p <= 1
+    assert choice.table.loc["maximal", "case_se"] > choice.table.loc["intercepts-only", "case_se"]

@@ -3,7 +3,10 @@
 
 Rows: the crossed REML fit and fit + Satterthwaite df on 104,000 and 1,040,000 seeded ratings
 (2,000 and 20,000 raters x 52 characters) beside lme4 / lmerTest through ``Rscript`` (when R
-with lme4 and lmerTest is installed; otherwise the row says the reference was not run), then
+with lme4 and lmerTest is installed; otherwise the row says the reference was not run);
+``hl.lmer`` with by-rater case slopes, ``score ~ case + (1 + case | rater) + (1 | character)``,
+and with intercepts only, on about as many ratings with 5 % of the cells missing
+(benchmarks/study_design.py) beside ``lmerTest::lmer`` + ``summary()``; then
 the learner on all 52 characters, the human features command and the whole report (no
 reference tool exists for those; the authors' MATLAB learner took 252-279 s under Octave,
 REFERENCES.md).  ``--quick`` leaves out the 1,040,000-rating rows and the report.
@@ -82,6 +85,40 @@ def _model_rows(n_raters: int, rounds: int) -> list[tuple[str, float | None, str
             (f"fit + Satterthwaite, {n}", ref and ref["satterthwaite"], "lmerTest", both_time, "<= 0.1 x lmerTest")]
 
 
+LMER_SCRIPT = r"""
+suppressPackageStartupMessages({library(lme4); library(lmerTest)})
+d <- read.csv(commandArgs(TRUE)[1]); d$rater <- factor(d$rater); d$character <- factor(d$character)
+f <- as.formula(commandArgs(TRUE)[2])
+t <- system.time({m <- lmerTest::lmer(f, data = d, REML = TRUE); s <- summary(m, ddf = "Satterthwaite")})
+cat(sprintf('{"time": %.4f, "criterion": %.8f}\n', t[["elapsed"]], REMLcrit(m)))
+"""
+
+
+def _lmer_rows(n_raters: int, rounds: int) -> list[tuple[str, float | None, str, float, str]]:
+    import hlstudy as hl
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from study_design import slope_ratings
+
+    frame = slope_ratings(n_raters)
+    rows = []
+    for label, formula in (("slopes", "score ~ case + (1 + case | rater) + (1 | character)"),
+                           ("intercepts", "score ~ case + (1 | rater) + (1 | character)")):
+        ours = _best_of(lambda f=formula: hl.lmer(f, frame), rounds)
+        ref = None
+        if shutil.which("Rscript") is not None:
+            with tempfile.TemporaryDirectory() as tmp:
+                data, script = Path(tmp) / "d.csv", Path(tmp) / "t.R"
+                frame.to_csv(data, index=False)
+                script.write_text(LMER_SCRIPT)
+                run = subprocess.run(["Rscript", str(script), str(data), formula], capture_output=True, text=True,
+                                     check=False)
+            if run.returncode == 0:
+                ref = json.loads(run.stdout.strip().splitlines()[-1])["time"]
+        rows.append((f"hl.lmer {label}, {len(frame):,}", ref, "lmerTest", ours, "<= 0.1 x lmerTest"))
+    return rows
+
+
 def _command_time(argv: list[str], rounds: int = 1) -> float:
     return _best_of(lambda: subprocess.run(argv, check=True, capture_output=True), rounds)
 
@@ -91,9 +128,9 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true", help="leave out the 1,040,000-rating rows and the report")
     args = parser.parse_args()
     hl = str(REPO / ".venv" / "bin" / "hlstudy")
-    rows = _model_rows(2000, 3)
+    rows = _model_rows(2000, 3) + _lmer_rows(2000, 3)
     if not args.quick:
-        rows += _model_rows(20000, 1)
+        rows += _model_rows(20000, 1) + _lmer_rows(20000, 1)
     with tempfile.TemporaryDirectory() as tmp:
         rows.append(("hlstudy learn --all (52 characters)", None, "authors' MATLAB under Octave: 252-279 s",
                      _command_time([hl, "learn", "--all", "--out", str(Path(tmp) / "learned")]), "<= 5 s"))

@@ -215,6 +215,21 @@ def test_bad_inputs_give_a_clear_model_error(change, formula, words):
     assert words in str(err.value)
 
 
+def test_the_crossed_path_names_rows_with_an_empty_grouping_column():
+    data = _read("data_singular.csv")
+    data.loc[[3, 9], "rater"] = np.nan
+    with pytest.raises(ModelError, match=r"'rater' is empty in 2 row\(s\) \(3, 9\)"):
+        hl.mixed_model(data, groups=("rater", "character"))
+
+
+def test_two_huge_crossed_factors_are_refused_before_the_engine_would_take_hours():
+    rng = np.random.default_rng(2)
+    data = pd.DataFrame({"y": rng.normal(size=20000), "a": rng.integers(0, 3100, 20000).astype(str),
+                         "b": rng.integers(0, 3200, 20000).astype(str)})
+    with pytest.raises(ModelError, match="sparse Cholesky"):
+        hl.lmer("y ~ 1 + (1 | a) + (1 | b)", data)
+
+
 def test_a_singular_fit_is_flagged_in_summary_json_and_notes():
     fit = _fit("study_singular")
     assert fit.singular and fit.to_dict()["singular"] is True
@@ -291,3 +306,18 @@ def test_the_report_s_random_structure_rule_on_the_shipped_cohort():
     assert choice.maximal.singular and choice.chosen == "intercepts-only" and "singular" in choice.reason
     assert choice.test.df == 2 and 0 <= choice.test.p <= 1
     assert choice.table.loc["maximal", "case_se"] > choice.table.loc["intercepts-only", "case_se"]
+
+
+@pytest.mark.parametrize("name, dv, fixed, groups", [
+    ("penicillin_ml", "diameter", [], ("plate", "sample")),
+    ("penicillin", "diameter", [], ("plate", "sample")),
+    ("study_singular", "score", ["case"], ("rater", "character")),
+])
+def test_the_crossed_intercept_engine_gives_lmertest_s_df_for_ml_and_singular_fits(name, dv, fixed, groups):
+    """hl.mixed_model (the report's fast path) uses the same Satterthwaite procedure as hl.lmer."""
+    ref = REFERENCE[name]
+    m = hl.mixed_model(_read(ref["file"]), dv=dv, fixed=fixed, groups=groups, reml=ref["reml"])
+    for term, expected in ref["fixed"].items():
+        assert m.fixed.loc[term, "df"] == pytest.approx(expected["df"], rel=1e-3)
+        assert m.fixed.loc[term, "p"] == pytest.approx(expected["p"], rel=1e-3)
+    assert m.fit.singular is ref["singular"]

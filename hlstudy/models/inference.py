@@ -9,8 +9,8 @@ asymptotic covariance of their REML estimates (H the Hessian of the REML devianc
 
     df_j = 2 C_jj^2 / (g_j' A g_j),   g_j = d C_jj / d varpar,
 
-with H and g by central differences.  Variance parameters at the boundary (a singular fit)
-are held fixed.
+with H and g by numDeriv's Richardson extrapolation and H inverted over its eigenvalues above
+1e-8 (a parameter on its boundary, a singular fit, included as lmerTest includes it).
 """
 
 from __future__ import annotations
@@ -48,36 +48,22 @@ def central_hessian(f: Callable[[np.ndarray], float], x: np.ndarray, steps: np.n
 
 
 def satterthwaite(fit: CrossedFit) -> tuple[np.ndarray, np.ndarray]:
-    """Satterthwaite df and t-test p-values, one per fixed effect (REML fits only).
+    """Satterthwaite df and t-test p-values, one per fixed effect, for REML and ML fits alike
+    (lmerTest's method: :func:`richardson_hessian` of the deviance in (theta, sigma), its
+    Moore-Penrose inverse, :func:`richardson_jacobian` of Cov(beta); :func:`satterthwaite_df`).
 
     >>> import hlstudy as hl
     >>> df, p = satterthwaite(hl.mixed_model(hl.load_ratings(), groups=("rater_key", "char_id")).fit)
     >>> df.round(2).tolist()
     [26.04, 50.0]
     """
-    if not fit.reml:
-        raise ValueError("Satterthwaite degrees of freedom need a REML fit")
-    full = _varpar(fit)
-    free = np.flatnonzero(np.concatenate([fit.theta >= 1e-4, [True]]))
-    x0 = full[free]
-    steps = np.maximum(np.abs(x0), 1e-2) * 1e-4
-
-    def embed(x: np.ndarray) -> np.ndarray:
-        v = full.copy()
-        v[free] = x
-        return v
-
-    hess = central_hessian(lambda x: deviance(fit.data, embed(x), reml=True), x0, steps)
-    a_cov = 2.0 * np.linalg.inv(hess)
-    base = np.diag(_cov_beta(fit, full))
-    grads = np.zeros((len(free), fit.data.p))
-    for k in range(len(free)):
-        e = np.zeros(len(free))
-        e[k] = steps[k]
-        grads[k] = (np.diag(_cov_beta(fit, embed(x0 + e))) - np.diag(_cov_beta(fit, embed(x0 - e)))) / (2 * steps[k])
-    denom = np.einsum("kj,kl,lj->j", grads, a_cov, grads)
-    df = 2.0 * base**2 / denom
-    t = fit.beta / np.sqrt(base)
+    varpar = _varpar(fit)
+    hessian = richardson_hessian(lambda v: deviance(fit.data, v, reml=fit.reml), varpar)
+    cov_varpar, _ = varpar_covariance(hessian)
+    jacobian = richardson_jacobian(lambda v: _cov_beta(fit, v), varpar)
+    cov_beta = _cov_beta(fit, varpar)
+    df = satterthwaite_df(np.eye(fit.data.p), cov_beta, jacobian, cov_varpar)
+    t = fit.beta / np.sqrt(np.diag(cov_beta))
     return df, 2.0 * stats.t.sf(np.abs(t), df)
 
 

@@ -46,6 +46,9 @@ from hlstudy.results import Result, json_ready
 SINGULAR_TOL = 1e-4
 #: lme4's ``check.conv.grad`` tolerance on the gradient of the criterion at the optimum.
 GRADIENT_TOL = 2e-3
+#: Random effects outside the largest grouping factor the engine factors densely (k^3 per
+#: evaluation): 3,000 take about a second; beyond that a sparse Cholesky is the right tool.
+MAX_DENSE_EFFECTS = 3000
 #: R's ``qr`` tolerance for a fixed-effect column that adds nothing to the ones before it.
 RANK_TOL = 1e-7
 
@@ -237,6 +240,11 @@ def model_frame(formula: str | Formula, data: pd.DataFrame) -> ModelFrame:
         columns = tuple(c for r, _ in members for c in r[3].columns)
         factors.append(GroupFactor(group, labels, columns, tuple(offsets),
                                    Block(codes.astype(np.int64), len(labels), z_all, template)))
+    sizes = sorted((g.block.levels * g.block.q for g in factors), reverse=True)
+    if sum(sizes[1:]) > MAX_DENSE_EFFECTS:
+        raise ModelError(f"{f.text!r} has {sum(sizes[1:]):,} random effects outside its largest grouping factor; "
+                         f"hlstudy's engine factors those densely and stops at {MAX_DENSE_EFFECTS:,} (it would take "
+                         "minutes per evaluation): lme4's sparse Cholesky is the tool for this design")
     return ModelFrame(f, frame, y, x, levels, tuple(layout), tuple(factors), at, int(incomplete.sum()), aliased)
 
 

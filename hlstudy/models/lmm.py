@@ -122,10 +122,7 @@ def _fixed_table(fit: CrossedFit) -> pd.DataFrame:
     from scipy import stats
 
     table = fit.fixed_frame()
-    if fit.reml:
-        df, p = satterthwaite(fit)
-    else:  # lmerTest's ML df need the ML Hessian; the normal approximation is stated instead
-        df, p = np.full(len(table), np.inf), z_pvalues(fit)
+    df, p = satterthwaite(fit)   # lmerTest's, from the REML or the ML deviance
     table["df"] = df
     table["t"] = table["estimate"] / table["se"]
     table["p"] = p
@@ -159,6 +156,12 @@ def check_model_data(data: pd.DataFrame, dv: str, groups: tuple[str, ...],
             raise ModelError(f"no column {column!r} in the data (columns: {list(data.columns)})")
     if data.empty:
         raise ModelError("no ratings to model")
+    for column in dict.fromkeys(part.strip() for g in groups for part in str(g).split(":")):
+        empty = data[column].isna().to_numpy()
+        if empty.any():
+            rows = ", ".join(str(r) for r in data.index[empty][:5]) + (", ..." if empty.sum() > 5 else "")
+            raise ModelError(f"the grouping column {column!r} is empty in {int(empty.sum())} row(s) ({rows}): "
+                             "drop them first, or fit with hl.lmer, which drops incomplete rows and says so")
     scores = pd.to_numeric(data[dv], errors="coerce").to_numpy(dtype=float)
     if not np.isfinite(scores).all():
         raise ModelError(f"some values of {dv!r} are missing or not finite; drop them first")

@@ -104,7 +104,7 @@ def test_intercepts_only_formula_equals_the_crossed_engine():
     assert general.criterion == pytest.approx(crossed.criterion, abs=1e-8)
     np.testing.assert_allclose(general.fixed["estimate"], crossed.fixed["estimate"], rtol=1e-9)
     np.testing.assert_allclose(general.fixed["se"], crossed.fixed["se"], rtol=1e-6)
-    np.testing.assert_allclose(general.fixed["df"], crossed.fixed["df"], rtol=1e-4)
+    np.testing.assert_allclose(general.fixed["df"], crossed.fixed["df"], rtol=1e-5)
     variances = general.varcorr.set_index("grp")["vcov"]
     assert variances["rater_key"] == pytest.approx(crossed.variances.loc["rater_key", "variance"], rel=1e-6)
     assert general.to_dict()["simulated"] is True
@@ -321,3 +321,29 @@ def test_the_crossed_intercept_engine_gives_lmertest_s_df_for_ml_and_singular_fi
         assert m.fixed.loc[term, "df"] == pytest.approx(expected["df"], rel=1e-3)
         assert m.fixed.loc[term, "p"] == pytest.approx(expected["p"], rel=1e-3)
     assert m.fit.singular is ref["singular"]
+
+
+def test_the_readme_lmer_example_runs():
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    block = readme.split("## The Python API", 1)[1].split("```python\n")[2].split("```", 1)[0]
+    assert "hl.lmer(" in block
+    ratings = hl.load_ratings(project=SHIPPED)
+    data = pd.DataFrame({"rater": ratings["rater_key"], "character": ratings["char_id"].astype(str),
+                         "case": ratings["case"], "score": ratings["score"]})
+    namespace = {"hl": hl, "data": data, "new": data.head(3).assign(rater="a new rater")}
+    exec(compile(block, "README.md", "exec"), namespace)  # noqa: S102 - the README's own example
+    assert namespace["fit"].singular
+
+
+def test_predict_gives_a_new_level_no_random_effect_and_refuses_an_unseen_fixed_level():
+    fit = _fit("study_slopes")
+    data = _read("data_slopes.csv").dropna().head(4)
+    new = data.assign(rater="a new rater")
+    population = fit.predict(new, re_form="NA")
+    characters = fit.ranef.query("grpvar == 'character'").set_index("grp")["condval"]
+    np.testing.assert_allclose(fit.predict(new), population + characters.loc[new["character"]].to_numpy())
+    np.testing.assert_allclose(fit.predict(new, re_form="~ (1 | character)"), fit.predict(new))
+    with pytest.raises(ModelError, match="not a random term"):
+        fit.predict(new, re_form="~ (1 | nosuch)")
+    with pytest.raises(ModelError, match="was not fitted to"):
+        fit.predict(data.assign(case="Titlecase"))

@@ -38,7 +38,7 @@ from hlstudy.models.inference import (
     satterthwaite_df,
     varpar_covariance,
 )
-from hlstudy.models.pls import Block, Solution, System, solve
+from hlstudy.models.pls import Block, Solution, System, first_block, solve
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import Result, json_ready
 
@@ -511,8 +511,7 @@ class LinearMixedFit(Result):
 
     def _modes(self) -> list[np.ndarray]:
         """Conditional modes b (levels x q) of each grouping factor, in ``model.factors`` order."""
-        system_first = max(range(len(self.model.factors)),
-                           key=lambda i: self.model.factors[i].block.levels * self.model.factors[i].block.q)
+        system_first = first_block([g.block for g in self.model.factors])
         out, at = [], 0
         u_dense = self.solution.u_dense
         for i, g in enumerate(self.model.factors):
@@ -527,8 +526,7 @@ class LinearMixedFit(Result):
         return out
 
     def _mode_variances(self) -> list[np.ndarray]:
-        first = max(range(len(self.model.factors)),
-                    key=lambda i: self.model.factors[i].block.levels * self.model.factors[i].block.q)
+        first = first_block([g.block for g in self.model.factors])
         out, at = [], 0
         for i, g in enumerate(self.model.factors):
             lam = g.block.factor(self.theta)

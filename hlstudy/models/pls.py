@@ -65,6 +65,18 @@ class Block:
         return out
 
 
+def first_block(blocks: list[Block] | tuple[Block, ...]) -> int:
+    """Which block is eliminated level by level: the one with the most random effects (the first
+    of equals).
+
+    >>> b = lambda levels: Block(np.zeros(2, int), levels, np.ones((2, 1)), np.zeros((1, 1), int))
+    >>> first_block([b(52), b(2000)])
+    1
+    """
+    sizes = [b.levels * b.q for b in blocks]
+    return sizes.index(max(sizes))
+
+
 @dataclass(frozen=True)
 class SharedLevels:
     """Sums over the first block's levels that share one q x q cross-product Z_l'Z_l."""
@@ -130,7 +142,7 @@ class System:
         """From the response, the fixed-effects design and the blocks (any order: the one with
         the most random effects is eliminated first)."""
         n, p = x.shape
-        first_at = int(np.argmax([b.levels * b.q for b in blocks]))
+        first_at = first_block(blocks)
         first = blocks[first_at]
         dense = tuple(b for i, b in enumerate(blocks) if i != first_at)
         offsets, at = [], 0

@@ -211,23 +211,27 @@ class StudyModels:
     structure: RandomStructure | None = None
 
 
-def random_structure_table(choice: RandomStructure, simulated: bool, cohorts: str) -> Table:
-    """The intercepts-only and the maximal (by-rater case slopes) models side by side: fit checks,
-    criteria, the case effect's test, which one is reported and why."""
+def random_structure_display(choice: RandomStructure) -> pd.DataFrame:
+    """:attr:`RandomStructure.table` as printed text, one row per model."""
     values = choice.table
-    display = pd.DataFrame({
+    return pd.DataFrame({
         "Model": values.index, "Formula": values["formula"],
         "Singular": values["singular"].map({True: "yes", False: "no"}),
         "ML deviance": values["ml_deviance"].map("{:.2f}".format), "AIC": values["aic"].map("{:.1f}".format),
         "Case effect": values["case_estimate"].map("{:.3f}".format), "SE": values["case_se"].map("{:.3f}".format),
         "df": values["case_df"].map("{:.1f}".format), "p": values["case_p"].map("{:.3g}".format),
         "Reported": values["chosen"].map({True: "yes", False: ""})}).reset_index(drop=True)
+
+
+def random_structure_table(choice: RandomStructure, simulated: bool, cohorts: str) -> Table:
+    """The intercepts-only and the maximal (by-rater case slopes) models side by side: fit checks,
+    criteria, the case effect's test, which one is reported and why."""
     t = choice.test
     notes = (f"Likelihood ratio on ML refits: chi2({t.df}) = {t.chisq:.3f}, p = {t.p:.3g} (a variance tested on "
              "its boundary: conservative).", f"Rule: {RULE_TEXT}.", f"Reported: the {choice.chosen} model, because "
              f"{choice.reason}.")
-    return Table("model_random_structure", f"Random-effects structure of the rating model ({cohorts}).", values,
-                 display, simulated, notes)
+    return Table("model_random_structure", f"Random-effects structure of the rating model ({cohorts}).",
+                 choice.table, random_structure_display(choice), simulated, notes)
 
 
 def write_study_models(ratings: pd.DataFrame, folder: OutputFolder) -> StudyModels:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pandas as pd
 
 from hlstudy.analyses.random_structure import RULE_TEXT, RandomStructure
-from hlstudy.products.model import interval, write_study_models
+from hlstudy.products.model import interval, random_structure_display, write_study_models
 from hlstudy.report.context import Block, ReportContext, Step, StepOutput, cohort_inputs
 
 TITLE = "Crossed mixed model"
@@ -14,19 +14,12 @@ TITLE = "Crossed mixed model"
 
 def structure_blocks(structure: RandomStructure) -> list[Block]:
     """The random-effects structure paragraph: both models' case test, the reported one and why."""
-    table = structure.table
-    rows = pd.DataFrame({
-        "model": table.index, "formula": table["formula"],
-        "singular": table["singular"].map({True: "yes", False: "no"}),
-        "case effect": table["case_estimate"].map("{:.3f}".format), "SE": table["case_se"].map("{:.3f}".format),
-        "df": table["case_df"].map("{:.1f}".format), "p": table["case_p"].map("{:.3g}".format),
-        "reported": table["chosen"].map({True: "yes", False: ""})})
     t = structure.test
     text = (f"Random-effects structure (model_random_structure): case varies within raters, so the maximal model "
             f"adds by-rater case slopes. Likelihood ratio on ML refits: chi2({t.df}) = {t.chisq:.2f}, "
             f"p = {t.p:.3g}. Reported: the {structure.chosen} model, because {structure.reason}. "
             f"Rule: {RULE_TEXT}.")
-    return [("p", text), ("table", rows.reset_index(drop=True))]
+    return [("p", text), ("table", random_structure_display(structure))]
 
 
 def section(payload: dict, comparison: pd.DataFrame | None = None, notes: list[str] | None = None,

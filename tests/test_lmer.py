@@ -347,3 +347,12 @@ def test_predict_gives_a_new_level_no_random_effect_and_refuses_an_unseen_fixed_
         fit.predict(new, re_form="~ (1 | nosuch)")
     with pytest.raises(ModelError, match="was not fitted to"):
         fit.predict(data.assign(case="Titlecase"))
+
+
+def test_cli_never_writes_a_personal_file_name_as_the_source(capsys, tmp_path):
+    path = tmp_path / "jane.doe@example.org.csv"
+    path.write_bytes(FILES["sleepstudy.csv"].read_bytes())
+    assert main(["--root", str(SHIPPED), "model", "--formula", "Reaction ~ Days + (1 | Subject)",
+                 "--data", str(path), "--json"]) == 0
+    out = capsys.readouterr().out
+    assert "jane" not in out and json.loads(out)["source"] == "[removed].csv"

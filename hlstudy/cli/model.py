@@ -87,9 +87,11 @@ def formula_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
     if args.data:
         if args.cohort or args.covariates:
             raise HlstudyError("--data fits a table of your own: leave out --cohort and --covariates")
+        from hlstudy.cohorts.personal import redact_name
         from hlstudy.data.model_data import read_model_data
 
-        data, source = read_model_data(args.data), Path(args.data).name
+        # a file named after a person (an export named by a participant's e-mail) is not written out
+        data, source = read_model_data(args.data), redact_name(Path(args.data).name)
     else:
         from hlstudy.analyses.random_structure import model_data
         from hlstudy.data.covariates import attach_covariates, read_covariates

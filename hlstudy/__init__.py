@@ -16,6 +16,7 @@ Analyses
     (every printed result beside the reproduced one),
     :func:`describe_ratings`, :func:`describe_questionnaire`, :func:`mixed_model`
     (Gaussian or ordered beta), :func:`lmer` (any lme4 formula), :func:`likelihood_ratio`,
+    :func:`anova` (type III F tests), :func:`compare` (nested fits), :func:`r2` (Nakagawa's R²),
     :func:`fit_rating_model`, :func:`likert_model`, :func:`icc`,
     :func:`trajectory_features`, :func:`stroke_features`, :func:`link_features`, :func:`learn_character`,
     :func:`learn_characters`, :func:`compare_trajectory`, :func:`power_analysis`, :func:`trial_order` (the rating
@@ -54,7 +55,10 @@ _API: dict[str, str] = {
     "describe_questionnaire": "hlstudy.analyses.describe",
     "mixed_model": "hlstudy.models.mixed",
     "lmer": "hlstudy.models.lmer",
-    "likelihood_ratio": "hlstudy.models.lmer",
+    "likelihood_ratio": "hlstudy.models.anova",
+    "anova": "hlstudy.models.anova",
+    "compare": "hlstudy.models.anova",
+    "r2": "hlstudy.models.r2",
     "fit_rating_model": "hlstudy.analyses.rating_model",
     "likert_model": "hlstudy.models.ordinal",
     "icc": "hlstudy.models.reliability",

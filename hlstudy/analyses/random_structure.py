@@ -27,8 +27,9 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from hlstudy.models.anova import LikelihoodRatio, likelihood_ratio
 from hlstudy.models.design import ModelError
-from hlstudy.models.lmer import LikelihoodRatio, LinearMixedFit, likelihood_ratio, lmer
+from hlstudy.models.lmer import LinearMixedFit, lmer
 from hlstudy.results import Result, json_ready
 
 #: Matuschek et al.'s (2017) alpha for keeping a random-effect term by likelihood ratio.
@@ -118,7 +119,7 @@ def choose_random_structure(ratings: pd.DataFrame, fixed: tuple[str, ...] = ("ca
         raise ModelError("the maximal model has by-rater case slopes: the ratings need both cases")
     small, large = study_formulas(tuple(fixed))
     intercepts, maximal = lmer(small, data), lmer(large, data)
-    test = likelihood_ratio(intercepts, maximal, data)
+    test = likelihood_ratio(intercepts, maximal)
     if maximal.singular:
         chosen, reason = "intercepts-only", ("the maximal model's fit is singular (" + _boundary(maximal) +
                                         "): the data do not support by-rater case slopes")

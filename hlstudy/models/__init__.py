@@ -3,6 +3,8 @@
 - :mod:`~hlstudy.models.mixed`: :func:`mixed_model`, the entry point by response family;
 - :mod:`~hlstudy.models.lmer`: :func:`lmer`, any linear mixed model in lme4's formula language
   (:mod:`~hlstudy.models.formula` parses it, :mod:`~hlstudy.models.pls` is its engine);
+- :mod:`~hlstudy.models.anova`: F tests of a fit's terms, likelihood-ratio comparisons of fits;
+- :mod:`~hlstudy.models.r2`: Nakagawa's marginal and conditional R²;
 - :mod:`~hlstudy.models.lmm`: the crossed-intercept model's result (:class:`MixedModel`);
 - :mod:`~hlstudy.models.crossed`: the crossed random-intercept REML engine;
 - :mod:`~hlstudy.models.inference`: Satterthwaite df, parametric bootstrap;
@@ -14,12 +16,15 @@
 The study's own use of them (its terms, its sensitivity models, power) is :mod:`hlstudy.analyses`.
 """
 
+from hlstudy.models.anova import AnovaTable, Comparison, LikelihoodRatio, anova, compare, likelihood_ratio
 from hlstudy.models.bounded import OrderedBetaModel
 from hlstudy.models.design import ModelError
-from hlstudy.models.lmer import LikelihoodRatio, LinearMixedFit, likelihood_ratio, lmer
+from hlstudy.models.lmer import LinearMixedFit, lmer
 from hlstudy.models.lmm import MixedModel, logit_scores
 from hlstudy.models.mixed import FAMILIES, mixed_model
 from hlstudy.models.ordinal import LikertModel, likert_model
+from hlstudy.models.r2 import r2
 
-__all__ = ["FAMILIES", "LikelihoodRatio", "LikertModel", "LinearMixedFit", "MixedModel", "ModelError",
-           "OrderedBetaModel", "likelihood_ratio", "likert_model", "lmer", "logit_scores", "mixed_model"]
+__all__ = ["FAMILIES", "AnovaTable", "Comparison", "LikelihoodRatio", "LikertModel", "LinearMixedFit", "MixedModel",
+           "ModelError", "OrderedBetaModel", "anova", "compare", "likelihood_ratio", "likert_model", "lmer",
+           "logit_scores", "mixed_model", "r2"]

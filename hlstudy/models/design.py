@@ -121,14 +121,15 @@ def model_levels(frame: pd.DataFrame, variables: list[str] | tuple[str, ...]) ->
 
 
 def model_matrix(frame: pd.DataFrame, terms: tuple[tuple[str, ...], ...], intercept: bool,
-                 levels: dict[str, list[str]]) -> pd.DataFrame:
+                 levels: dict[str, list[str]], present: tuple[tuple[str, ...], ...] | None = None) -> pd.DataFrame:
     """R's ``model.matrix`` for ``terms`` (each a tuple of column names; R's order).
 
     A numeric column enters as it is; a factor (``levels[name]``) in treatment contrasts when
     the term without it is in the model (the intercept being the empty term), else as one
     indicator per level - R's rule, so ``~ 0 + case`` gives ``caselower``, ``caseupper`` and
     ``~ case`` gives ``(Intercept)``, ``caseupper``.  In an interaction the first variable's
-    columns vary fastest (``ax:bu``, ``ay:bu``, ``ax:bv``, ...), as in R.
+    columns vary fastest (``ax:bu``, ``ay:bu``, ``ax:bv``, ...), as in R.  ``present``: code
+    ``terms`` as part of a model with these terms (only their columns are returned, no intercept).
 
     >>> df = pd.DataFrame({"case": ["upper", "lower", "upper"], "x": [0.5, -1.0, 2.0]})
     >>> lv = model_levels(df, ["case"])
@@ -139,17 +140,17 @@ def model_matrix(frame: pd.DataFrame, terms: tuple[tuple[str, ...], ...], interc
     >>> model_matrix(df, (("case",),), False, lv).columns.tolist()
     ['caselower', 'caseupper']
     """
-    present = {frozenset(t) for t in terms}
+    in_model = {frozenset(t) for t in (terms if present is None else present)}
     if intercept:
-        present.add(frozenset())
-    columns: dict[str, np.ndarray] = {INTERCEPT: np.ones(len(frame))} if intercept else {}
+        in_model.add(frozenset())
+    columns: dict[str, np.ndarray] = {INTERCEPT: np.ones(len(frame))} if intercept and present is None else {}
     for term in terms:
         coded: dict[str, np.ndarray] = {"": np.ones(len(frame))}
         for name in term:
             values = frame[name]
             if name in levels:
                 text = _factor_text(values)
-                contrasts = frozenset(term) - {name} in present
+                contrasts = frozenset(term) - {name} in in_model
                 used = levels[name][1:] if contrasts else levels[name]
                 parts = {f"{name}{level}": (text == level).astype(float) for level in used}
             else:

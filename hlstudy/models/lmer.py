@@ -25,6 +25,7 @@ Brockhoff & Christensen (2017), J Stat Softw 82(13).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -41,6 +42,9 @@ from hlstudy.models.inference import (
 from hlstudy.models.pls import Block, Solution, System, first_block, solve
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import Result, json_ready
+
+if TYPE_CHECKING:
+    from hlstudy.models.anova import AnovaTable
 
 #: lme4's ``isSingular`` tolerance: a theta with lower bound 0 below it is on the boundary.
 SINGULAR_TOL = 1e-4
@@ -96,6 +100,7 @@ class ModelFrame:
     n_theta: int
     dropped_rows: int
     aliased: tuple[str, ...]
+    assign: tuple[str, ...] = ()   # the term (R's label; "(Intercept)") of each column of x
 
     @property
     def lower(self) -> np.ndarray:
@@ -190,6 +195,9 @@ def model_frame(formula: str | Formula, data: pd.DataFrame) -> ModelFrame:
                 raise ModelError(f"the factor {name!r} has one level only ({levels[name][0]!r}) in the rows used: "
                                  "contrasts need at least 2; drop it from the formula")
     x_full = model_matrix(frame, f.fixed, f.intercept, levels)
+    assign_full = (["(Intercept)"] if f.intercept else []) + [
+        ":".join(term) for term in f.fixed for _ in model_matrix(frame, (term,), f.intercept, levels,
+                                                                 present=f.fixed).columns]
     kept = _independent_columns(x_full.to_numpy())
     aliased = tuple(c for j, c in enumerate(x_full.columns) if j not in kept)
     x = x_full.iloc[:, kept]
@@ -245,7 +253,8 @@ def model_frame(formula: str | Formula, data: pd.DataFrame) -> ModelFrame:
         raise ModelError(f"{f.text!r} has {sum(sizes[1:]):,} random effects outside its largest grouping factor; "
                          f"hlstudy's engine factors those densely and stops at {MAX_DENSE_EFFECTS:,} (it would take "
                          "minutes per evaluation): lme4's sparse Cholesky is the tool for this design")
-    return ModelFrame(f, frame, y, x, levels, tuple(layout), tuple(factors), at, int(incomplete.sum()), aliased)
+    return ModelFrame(f, frame, y, x, levels, tuple(layout), tuple(factors), at, int(incomplete.sum()), aliased,
+                      tuple(assign_full[j] for j in kept))
 
 
 def _criterion(s: Solution, n: int, p: int, reml: bool) -> float:
@@ -384,7 +393,7 @@ def lmer(formula: str, data: pd.DataFrame, *, reml: bool = True) -> LinearMixedF
     return LinearMixedFit(
         model=mf, reml=reml, theta=theta, sigma=sigma, beta=sol.beta, cov_beta=cov_beta, df=df,
         criterion=float(criterion), solution=sol, gradient=gradient, hessian=hessian, flat_directions=flat,
-        evaluations=evaluations, provenance=provenance_of(data))
+        evaluations=evaluations, provenance=provenance_of(data), jacobian=jacobian, cov_varpar=cov_varpar)
 
 
 @dataclass(frozen=True)
@@ -419,6 +428,15 @@ class LinearMixedFit(Result):
     flat_directions: int = 0
     evaluations: int = 0
     provenance: Provenance = Provenance()
+    jacobian: np.ndarray = field(default=None, repr=False)     # d vec Cov(beta) / d (theta, sigma)
+    cov_varpar: np.ndarray = field(default=None, repr=False)   # lmerTest's 2 H^+
+
+    def anova(self, type: int = 3) -> AnovaTable:  # noqa: A002 - R's argument name
+        """F tests of the fixed terms with Satterthwaite's df (lmerTest's ``anova(m, type = 3)``);
+        see :func:`hlstudy.models.anova.anova`."""
+        from hlstudy.models.anova import anova
+
+        return anova(self, type=type)
 
     # --- counts and criteria -------------------------------------------------------------
     @property
@@ -707,46 +725,3 @@ def _p_text(p: float) -> str:
 
 def _stars(p: float) -> str:
     return "***" if p < 0.001 else "**" if p < 0.01 else "*" if p < 0.05 else "." if p < 0.1 else ""
-
-
-@dataclass(frozen=True)
-class LikelihoodRatio(Result):
-    """A likelihood-ratio test of two nested models fitted by ML (lme4's ``anova``)."""
-
-    smaller: str
-    larger: str
-    deviance_smaller: float
-    deviance_larger: float
-    df: int
-    chisq: float
-    p: float
-
-    def to_dict(self) -> dict:
-        """The test as a JSON-ready dict."""
-        return json_ready(dict(self.__dict__))
-
-
-def likelihood_ratio(smaller: LinearMixedFit, larger: LinearMixedFit, data: pd.DataFrame) -> LikelihoodRatio:
-    """Compare two nested fits by a likelihood ratio on ML refits (as lme4's ``anova`` refits REML
-    fits); a variance tested on its boundary makes the chi-square p conservative.
-
-    >>> import hlstudy as hl
-    >>> r = hl.load_ratings()
-    >>> a = hl.lmer("score ~ case + (1 | rater_key) + (1 | char_id)", r)
-    >>> b = hl.lmer("score ~ case + (1 + case | rater_key) + (1 | char_id)", r)
-    >>> likelihood_ratio(a, b, r).df
-    2
-    """
-    fits = [f if not f.reml else lmer(f.formula, data, reml=False) for f in (smaller, larger)]
-    if fits[0].nobs != fits[1].nobs:
-        raise ModelError(f"the two models use different rows ({fits[0].nobs} and {fits[1].nobs}): drop the "
-                         "incomplete rows first so both are fitted to the same data")
-    df = fits[1].n_parameters - fits[0].n_parameters
-    if df <= 0:
-        raise ModelError(f"{larger.formula!r} has no more parameters than {smaller.formula!r}: not nested")
-    chisq = max(fits[0].criterion - fits[1].criterion, 0.0)
-    return LikelihoodRatio(smaller.formula, larger.formula, fits[0].criterion, fits[1].criterion, int(df),
-                           float(chisq), float(stats.chi2.sf(chisq, df)))
-
-
-

@@ -3,7 +3,7 @@ writes the reference values).  Run from the repository root:
 ``.venv/bin/python tests/R/make_lmer_data.py``
 
 - data_slopes.csv: 30 raters x 52 characters, by-rater intercepts and case slopes (correlated),
-  character intercepts and a numeric character feature; 8 % of the cells missing at random
+  character intercepts, a numeric character feature and a three-level one (kind); 8 % of the cells missing at random
   and 5 scores left empty (NA), as real cohorts have them.
 - data_singular.csv: 12 raters x 52 characters with no rater variance at all: the fit of
   ``(1 | rater)`` is on its boundary (lme4: "boundary (singular) fit").
@@ -40,7 +40,11 @@ def main() -> None:
                      + rng.normal(0, 15.0, len(data))).round(3)
     data = data.loc[rng.random(len(data)) > 0.08].reset_index(drop=True)
     data.loc[rng.choice(len(data), 5, replace=False), "score"] = np.nan
-    data[["rater", "character", "case", "feat", "score"]].to_csv(HERE / "data_slopes.csv", index=False)
+    # a three-level character factor for the F tests (its own generator: the columns above stay as they were)
+    kinds = dict(zip(sorted(data["character"].unique()),
+                     np.random.default_rng(SEED + 1).choice(["loop", "line", "mixed"], 52), strict=True))
+    data["kind"] = data["character"].map(kinds)
+    data[["rater", "character", "case", "feat", "kind", "score"]].to_csv(HERE / "data_slopes.csv", index=False)
 
     data = _design(rng, 12)
     char = rng.normal(0, 6.0, 52)

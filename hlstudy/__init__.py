@@ -17,13 +17,15 @@ Analyses
     :func:`describe_ratings`, :func:`describe_questionnaire`, :func:`mixed_model`
     (Gaussian or ordered beta), :func:`lmer` (any lme4 formula), :func:`likelihood_ratio`,
     :func:`anova` (type III F tests), :func:`compare` (nested fits), :func:`r2` (Nakagawa's R²),
+    :func:`emmeans` (marginal means and contrasts),
     :func:`fit_rating_model`, :func:`likert_model`, :func:`icc`,
     :func:`trajectory_features`, :func:`stroke_features`, :func:`link_features`, :func:`learn_character`,
     :func:`learn_characters`, :func:`compare_trajectory`, :func:`power_analysis`, :func:`trial_order` (the rating
     experiment's per-participant order)
 Figures
     :func:`boxplot`, :func:`forest_plot` (axes-level, ``ax=``); :func:`demonstration_figure`,
-    :func:`generated_figure`, :func:`output_figure`, :func:`likert_figure` (figure-level)
+    :func:`generated_figure`, :func:`output_figure`, :func:`likert_figure`, :func:`diagnostics_figure`
+    (figure-level)
 
 Examples
 --------
@@ -59,6 +61,7 @@ _API: dict[str, str] = {
     "anova": "hlstudy.models.anova",
     "compare": "hlstudy.models.anova",
     "r2": "hlstudy.models.r2",
+    "emmeans": "hlstudy.models.emmeans",
     "fit_rating_model": "hlstudy.analyses.rating_model",
     "likert_model": "hlstudy.models.ordinal",
     "icc": "hlstudy.models.reliability",
@@ -76,6 +79,7 @@ _API: dict[str, str] = {
     "generated_figure": "hlstudy.figures.trajectories",
     "output_figure": "hlstudy.figures.trajectories",
     "likert_figure": "hlstudy.figures.likert",
+    "diagnostics_figure": "hlstudy.figures.diagnostics",
     "Provenance": "hlstudy.provenance",
     "provenance_of": "hlstudy.provenance",
 }

@@ -116,3 +116,12 @@ def write_tables(tables: list[Table], folder) -> list[Path]:
 
     out = OutputFolder.of(folder)
     return [path for table in tables for path in write_table(table, out)]
+
+
+def interval(lo: float, hi: float, digits: int = 2) -> str:
+    """A confidence interval as the tables print it.
+
+    >>> interval(-0.5, 2.25)
+    '[-0.50, 2.25]'
+    """
+    return f"[{lo:.{digits}f}, {hi:.{digits}f}]"

@@ -1,4 +1,4 @@
-"""ICC(2,1) and ICC(2,k) against psych (tests/R/icc.R), with and without missing cells."""
+"""The six ICCs against psych (tests/R/icc.R), with and without missing cells; bad inputs."""
 
 from __future__ import annotations
 
@@ -45,16 +45,26 @@ def test_missing_cells_use_reml_components_as_psych_lmer(incomplete):
     icc = rater_icc(incomplete, rater="rater", target="character")
     ref = REFERENCE["missing"]
     assert icc["method"] == "reml" and icc["n_missing_cells"] == REFERENCE["n_dropped"] == 163
-    # lme4 and hlstudy's engine agree on REML variance components to about 1e-6.
-    assert icc["ICC2_1"]["value"] == pytest.approx(ref["ICC2"], rel=1e-4)
-    assert icc["ICC2_k"]["value"] == pytest.approx(ref["ICC2k"], rel=1e-4)
-    # The bootstrap interval: seeded, around the estimate, near psych's approximate F interval.
-    low, high = icc["ICC2_1"]["ci95"]
-    assert low < icc["ICC2_1"]["value"] < high
-    assert abs(low - ref["ICC2_low"]) < 0.01 and abs(high - ref["ICC2_high"]) < 0.01
-    assert "parametric bootstrap" in icc["method_text"] and "163 of 1092 cells missing" in icc["method_text"]
-    again = rater_icc(incomplete, rater="rater", target="character")
-    assert again["ICC2_1"]["ci95"] == icc["ICC2_1"]["ci95"]
+    assert icc["ICC2_1"]["value"] == pytest.approx(ref["ICC2"], rel=1e-5)
+    assert icc["ICC2_k"]["value"] == pytest.approx(ref["ICC2k"], rel=1e-5)
+    np.testing.assert_allclose(icc["ICC2_1"]["ci95"], [ref["ICC2_low"], ref["ICC2_high"]], rtol=1e-4)
+    assert "psych's lmer=TRUE" in icc["method_text"] and "163 of 1092 cells missing" in icc["method_text"]
+
+
+@pytest.mark.parametrize("data, key, method, rtol", [("complete", "complete_forms", "anova", 1e-6),
+                                                     ("incomplete", "missing_forms", "lmer", 1e-4)])
+def test_all_six_forms_and_their_bounds_agree_with_psych(request, data, key, method, rtol):
+    table = icc(request.getfixturevalue(data), targets="character", raters="rater").set_index("Type")
+    ref = REFERENCE[key]
+    assert list(table.index) == list(ref) == ["ICC1", "ICC2", "ICC3", "ICC1k", "ICC2k", "ICC3k"]
+    assert (table["method"] == method).all()
+    for form, expected in ref.items():
+        row = table.loc[form]
+        assert row["ICC"] == pytest.approx(expected["ICC"], rel=rtol)
+        assert row["F"] == pytest.approx(expected["F"], rel=rtol)
+        assert (row["df1"], row["df2"]) == (expected["df1"], expected["df2"])
+        assert row["pval"] == pytest.approx(expected["p"], rel=rtol * 100, abs=1e-12)
+        np.testing.assert_allclose(row["CI95"], [expected["low"], expected["high"]], rtol=rtol)
 
 
 def test_three_missing_cells_keep_all_52_characters(complete):
@@ -65,25 +75,16 @@ def test_three_missing_cells_keep_all_52_characters(complete):
     assert icc["ICC2_1"]["value"] == pytest.approx(REFERENCE["complete"]["ICC2"], rel=0.02)
 
 
-def test_icc_is_laid_out_like_pingouin_and_agrees_with_it(complete):
+def test_pingouin_s_forms_are_psych_s_under_other_names(complete):
     ours = icc(complete, targets="character", raters="rater", ratings="score").set_index("Type")
     theirs = pg.intraclass_corr(complete, targets="character", raters="rater", ratings="score").set_index("Type")
-    assert list(ours.index) == ["ICC(A,1)", "ICC(A,k)"]
-    assert list(theirs.columns) == list(ours.columns[:-1]) and ours.columns[-1] == "method"
-    for kind in ours.index:
+    names = {"ICC1": "ICC(1,1)", "ICC2": "ICC(A,1)", "ICC3": "ICC(C,1)", "ICC1k": "ICC(1,k)", "ICC2k": "ICC(A,k)",
+             "ICC3k": "ICC(C,k)"}
+    for form, theirs_name in names.items():
         for column in ("ICC", "F", "pval"):
-            assert ours.loc[kind, column] == pytest.approx(theirs.loc[kind, column], rel=1e-9)
-        assert (ours.loc[kind, "df1"], ours.loc[kind, "df2"]) == (theirs.loc[kind, "df1"], theirs.loc[kind, "df2"])
+            assert ours.loc[form, column] == pytest.approx(theirs.loc[theirs_name, column], rel=1e-9)
         # pingouin rounds its interval to two decimals; ours is psych's, unrounded
-        np.testing.assert_allclose(np.round(ours.loc[kind, "CI95"], 2), theirs.loc[kind, "CI95"])
-    ref = REFERENCE["complete"]
-    np.testing.assert_allclose(ours.loc["ICC(A,1)", "CI95"], [ref["ICC2_low"], ref["ICC2_high"]], rtol=1e-9)
-
-
-def test_icc_with_missing_cells_has_no_f_test(incomplete):
-    table = icc(incomplete, targets="character", raters="rater")
-    assert (table["method"] == "reml").all() and table["F"].isna().all() and table["df1"].isna().all()
-    assert table.loc[0, "ICC"] == pytest.approx(REFERENCE["missing"]["ICC2"], rel=1e-4)
+        np.testing.assert_allclose(np.round(ours.loc[form, "CI95"], 2), theirs.loc[theirs_name, "CI95"], atol=0.011)
 
 
 @pytest.mark.parametrize("frame, message", [
@@ -94,3 +95,13 @@ def test_icc_with_missing_cells_has_no_f_test(incomplete):
 def test_degenerate_ratings_are_a_clear_error(frame, message):
     with pytest.raises(ReliabilityError, match=message):
         rater_icc(frame)
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d.drop(columns="score"), "no column 'score'"),
+    (lambda d: d.assign(score=d["score"].astype(str).where(d.index != 7, "n/a")), "holds text: 'n/a' in row 7"),
+    (lambda d: pd.concat([d, d.iloc[[3]]]), "was rated 2 times by rater"),
+])
+def test_bad_rating_tables_name_the_problem(complete, change, message):
+    with pytest.raises(ReliabilityError, match=message):
+        icc(change(complete), targets="character", raters="rater")

@@ -65,6 +65,9 @@ def add_model(c: Commands) -> None:
                           "any --covariates")
     own.add_argument("--data", metavar="FILE", type=input_path,
                      help="fit --formula to this CSV/TSV instead of the cohorts (empty cells and NA are missing)")
+    own.add_argument("--ddf", choices=("satterthwaite", "kenward-roger"), default="satterthwaite",
+                     help="df of the t and F tests: Satterthwaite (default, lmerTest's) or Kenward-Roger (pbkrtest's "
+                          "adjusted SEs; REML, at most 5,000 observations)")
     method = own.add_mutually_exclusive_group()
     method.add_argument("--reml", dest="reml", action="store_true", default=True, help="REML (default)")
     method.add_argument("--ml", dest="reml", action="store_false", help="maximum likelihood")
@@ -102,13 +105,18 @@ def formula_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
             ratings = attach_covariates(ratings, read_covariates(args.covariates), source=args.covariates)
         data, source = model_data(ratings), ", ".join(chosen.cohorts)
     folder = output_folder(args, paths) if args.out else None
-    product = fit_formula(data, args.formula, reml=args.reml, source=source)
+    product = fit_formula(data, args.formula, reml=args.reml, source=source, ddf=args.ddf)
     for note in product.result.notes():
         print(f"note: {note}", file=sys.stderr)
     if args.json:
         print_json(product.json)
     else:
-        print(product.result.summary())
+        print(product.result.summary(args.ddf))
+        print()
+        print(product.tables[1].full_caption)
+        print(product.tables[1].display.to_string(index=False))
+        r2 = product.json["r2"]
+        print(f"\nR2 (Nakagawa): marginal {r2['marginal']:.4f}, conditional {r2['conditional']:.4f}")
     if folder is not None:
         print_written(write_tables(product.tables, folder))
     return 0
@@ -124,6 +132,8 @@ def model(args: argparse.Namespace, paths: ProjectPaths) -> int:
         return formula_model(args, paths)
     if args.data:
         raise HlstudyError("--data is the table a --formula is fitted to: pass the formula too")
+    if args.ddf != "satterthwaite" or not args.reml:
+        raise HlstudyError("--ddf and --ml are options of a --formula model: pass the formula too")
     if args.terms and not args.covariates:
         raise HlstudyError("--terms names covariate columns: pass them with --covariates FILE")
     folder = None if args.json else output_folder(args, paths)

@@ -5,13 +5,15 @@
   (:mod:`~hlstudy.models.formula` parses it, :mod:`~hlstudy.models.pls` is its engine);
 - :mod:`~hlstudy.models.anova`: F tests of a fit's terms, likelihood-ratio comparisons of fits;
 - :mod:`~hlstudy.models.r2`: Nakagawa's marginal and conditional R²;
+- :mod:`~hlstudy.models.kenward_roger`: pbkrtest's adjusted covariance and df;
+- :mod:`~hlstudy.models.emmeans`: estimated marginal means and their contrasts;
 - :mod:`~hlstudy.models.lmm`: the crossed-intercept model's result (:class:`MixedModel`);
 - :mod:`~hlstudy.models.crossed`: the crossed random-intercept REML engine;
 - :mod:`~hlstudy.models.inference`: Satterthwaite df, parametric bootstrap;
 - :mod:`~hlstudy.models.design`: design matrices with R's term names;
 - :mod:`~hlstudy.models.bounded`, :mod:`~hlstudy.models.ordbeta`: the ordered beta model;
 - :mod:`~hlstudy.models.ordinal`: the cumulative link mixed model of Likert items;
-- :mod:`~hlstudy.models.reliability`: intraclass correlations.
+- :mod:`~hlstudy.models.reliability`: the six intraclass correlations (psych's).
 
 The study's own use of them (its terms, its sensitivity models, power) is :mod:`hlstudy.analyses`.
 """

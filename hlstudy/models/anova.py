@@ -28,6 +28,7 @@ from scipy import stats
 
 from hlstudy.models.design import INTERCEPT, ModelError, model_matrix
 from hlstudy.models.inference import satterthwaite_df
+from hlstudy.models.kenward_roger import kr_test
 from hlstudy.models.lmer import LinearMixedFit, lmer
 from hlstudy.results import Result, json_ready
 
@@ -172,17 +173,19 @@ class AnovaTable(Result):
     type: int
     table: pd.DataFrame
     simulated: bool = False
+    ddf: str = "satterthwaite"
 
     def to_dict(self) -> dict:
         """The table as a JSON-ready dict."""
-        return json_ready({"formula": self.formula, "type": self.type, "ddf": "Satterthwaite",
+        return json_ready({"formula": self.formula, "type": self.type, "ddf": self.ddf,
                            "terms": {str(k): {c: float(v) for c, v in row.items()}
                                      for k, row in self.table.iterrows()}, "simulated": self.simulated})
 
     def summary(self) -> str:
         """The table laid out like lmerTest's ``anova()``."""
         roman = {1: "I", 2: "II", 3: "III"}[self.type]
-        lines = [f"Type {roman} Analysis of Variance Table with Satterthwaite's method"]
+        method = "Satterthwaite's" if self.ddf == "satterthwaite" else "Kenward-Roger's"
+        lines = [f"Type {roman} Analysis of Variance Table with {method} method"]
         if self.simulated:
             lines.insert(0, "SIMULATED DATA")
         width = max([4, *(len(str(t)) for t in self.table.index)])
@@ -194,8 +197,9 @@ class AnovaTable(Result):
         return "\n".join(lines)
 
 
-def anova(fit: LinearMixedFit, *, type: int = 3) -> AnovaTable:  # noqa: A002 - R's argument name
-    """Type III (or type I) F tests of ``fit``'s fixed terms with Satterthwaite's df.
+def anova(fit: LinearMixedFit, *, type: int = 3, ddf: str = "satterthwaite") -> AnovaTable:  # noqa: A002
+    """Type III (or type I) F tests of ``fit``'s fixed terms with Satterthwaite's df, or with
+    ``ddf="kenward-roger"`` pbkrtest's scaled F and df (lmerTest's ``anova(m, ddf = "Kenward-Roger")``).
 
     >>> import pandas as pd, hlstudy as hl
     >>> d = pd.read_csv("tests/R/data_slopes.csv")
@@ -206,10 +210,24 @@ def anova(fit: LinearMixedFit, *, type: int = 3) -> AnovaTable:  # noqa: A002 - 
     if type not in (1, 3):
         raise ModelError(f"anova type {type!r}: hlstudy computes type 3 (lmerTest's default) and type 1 tests")
     contrasts = type3_contrasts(fit) if type == 3 else type1_contrasts(fit)
-    rows = {term: f_test(fit, contrast) for term, contrast in contrasts.items()}
-    table = pd.DataFrame.from_dict(rows, orient="index")[["sum_sq", "mean_sq", "num_df", "den_df", "F", "p"]]
+    if ddf == "satterthwaite":
+        rows = {term: f_test(fit, contrast) for term, contrast in contrasts.items()}
+    elif ddf == "kenward-roger":
+        kr = fit.kenward_roger()
+        rows = {}
+        for term, contrast in contrasts.items():
+            test = kr_test(kr, contrast, fit.beta)
+            mean_sq = test["F_unscaled"] * fit.sigma**2
+            rows[term] = {"sum_sq": mean_sq * test["num_df"], "mean_sq": mean_sq, "num_df": test["num_df"],
+                          "den_df": test["den_df"], "F": test["F"],
+                          "p": float(stats.f.sf(test["F"], test["num_df"], test["den_df"]))}
+    else:
+        raise ModelError(f"unknown ddf {ddf!r}: choose 'satterthwaite' or 'kenward-roger'")
+    columns = ["sum_sq", "mean_sq", "num_df", "den_df", "F", "p"]
+    table = pd.DataFrame.from_dict(rows, orient="index", columns=columns) if rows else \
+        pd.DataFrame(columns=columns).astype({"num_df": int})
     table.index.name = "term"
-    return AnovaTable(fit.formula, type, table, fit.provenance.simulated)
+    return AnovaTable(fit.formula, type, table, fit.provenance.simulated, ddf)
 
 
 @dataclass(frozen=True)
@@ -234,10 +252,16 @@ def _nested(small: LinearMixedFit, large: LinearMixedFit) -> bool:
     return fixed and random and small.model.formula.response == large.model.formula.response
 
 
-def compare(*fits: LinearMixedFit, data: pd.DataFrame | None = None) -> Comparison:
+def compare(*fits: LinearMixedFit, data: pd.DataFrame | None = None, method: str = "lrt",
+            n_boot: int = 1000, seed: int = 1) -> Comparison:
     """Likelihood-ratio tests of nested fits, as lme4's ``anova(m0, m1, ...)``: REML fits refitted
     by ML (on ``data``, default: each fit's own rows), models ordered by their number of
     parameters, each tested against the one before (chi-square on the difference in parameters).
+
+    ``method="bootstrap"`` (two fits): the p of a parametric bootstrap instead (pbkrtest's
+    ``PBmodcomp``): ``n_boot`` responses simulated from the smaller ML fit (seeded), both models
+    refitted to each, p = (1 + #{LR* >= LR}) / (n_boot + 1) - for a variance tested on its
+    boundary, where the chi-square p is conservative.
 
     >>> import pandas as pd, hlstudy as hl
     >>> d = pd.read_csv("tests/R/lme4_data/sleepstudy.csv")
@@ -251,7 +275,8 @@ def compare(*fits: LinearMixedFit, data: pd.DataFrame | None = None) -> Comparis
         raise ModelError(f"the fits use different numbers of observations ({', '.join(str(f.nobs) for f in fits)}): "
                          "models were not all fitted to the same data; drop the incomplete rows first")
     refitted = any(f.reml for f in fits)
-    ml = [lmer(f.formula, f.model.frame if data is None else data, reml=False) if f.reml else f for f in fits]
+    ml = [lmer(f.formula, f.model.frame if data is None else data, reml=False, inference=False) if f.reml else f
+          for f in fits]
     order = sorted(range(len(ml)), key=lambda i: ml[i].n_parameters)
     ml = [ml[i] for i in order]
     for small, large in zip(ml, ml[1:], strict=False):
@@ -268,7 +293,29 @@ def compare(*fits: LinearMixedFit, data: pd.DataFrame | None = None) -> Comparis
     table = pd.DataFrame({"npar": npar.astype(int), "AIC": [f.aic for f in ml], "BIC": [f.bic for f in ml],
                           "logLik": loglik, "deviance": [f.criterion for f in ml], "Chisq": chisq, "Df": df,
                           "p": p}, index=pd.Index([f.formula for f in ml], name="model"))
+    if method == "bootstrap":
+        if len(ml) != 2:
+            raise ModelError("the parametric bootstrap compares two fits: pass the smaller and the larger")
+        table["p_boot"] = [np.nan, _bootstrap_p(ml[0], ml[1], float(chisq[1]), n_boot, seed)]
+        table.attrs.update(n_boot=int(n_boot), seed=int(seed))
+    elif method != "lrt":
+        raise ModelError(f"unknown method {method!r}: choose 'lrt' or 'bootstrap'")
     return Comparison(table, refitted)
+
+
+def _bootstrap_p(small: LinearMixedFit, large: LinearMixedFit, observed: float, n_boot: int, seed: int) -> float:
+    if small.model.frame.index.tolist() != large.model.frame.index.tolist():
+        raise ModelError("the two fits use different rows: drop the incomplete rows first")
+    rng = np.random.default_rng(seed)
+    response = small.model.formula.response
+    frame = large.model.frame.copy()
+    exceed = 0
+    for _ in range(n_boot):
+        frame[response] = small.simulate(rng)
+        lr = 2 * (lmer(large.formula, frame, reml=False, inference=False).loglik
+                  - lmer(small.formula, frame, reml=False, inference=False).loglik)
+        exceed += lr >= observed - 1e-9
+    return float((1 + exceed) / (n_boot + 1))
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,6 @@ Brockhoff & Christensen (2017), J Stat Softw 82(13).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -39,12 +38,11 @@ from hlstudy.models.inference import (
     satterthwaite_df,
     varpar_covariance,
 )
+from hlstudy.models.kenward_roger import MAX_OBSERVATIONS as KR_MAX_OBSERVATIONS
+from hlstudy.models.kenward_roger import KenwardRoger, kenward_roger, kr_test
 from hlstudy.models.pls import Block, Solution, System, first_block, solve
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import Result, json_ready
-
-if TYPE_CHECKING:
-    from hlstudy.models.anova import AnovaTable
 
 #: lme4's ``isSingular`` tolerance: a theta with lower bound 0 below it is on the boundary.
 SINGULAR_TOL = 1e-4
@@ -336,7 +334,7 @@ def _simplex(x: np.ndarray, lower: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def lmer(formula: str, data: pd.DataFrame, *, reml: bool = True) -> LinearMixedFit:
+def lmer(formula: str, data: pd.DataFrame, *, reml: bool = True, inference: bool = True) -> LinearMixedFit:
     """Fit a linear mixed model written in lme4's formula language (R: ``lmerTest::lmer``).
 
     Parameters
@@ -352,6 +350,9 @@ def lmer(formula: str, data: pd.DataFrame, *, reml: bool = True) -> LinearMixedF
         (levels sorted, or an ordered Categorical's order).
     reml : bool
         REML (default) or maximum likelihood.
+    inference : bool
+        False leaves out Satterthwaite's df (NaN; the derivatives of the deviance are most of a
+        small fit's time): for the refits of a simulation or a bootstrap.
 
     Returns
     -------
@@ -385,11 +386,15 @@ def lmer(formula: str, data: pd.DataFrame, *, reml: bool = True) -> LinearMixedF
     sigma = float(np.sqrt(sol.pwrss / (n - p if reml else n)))
     gradient = _central_gradient(ev.criterion, theta, lower)
     varpar = np.append(theta, sigma)
-    hessian = richardson_hessian(ev.deviance, varpar)
-    cov_varpar, flat = varpar_covariance(hessian)
-    jacobian = richardson_jacobian(ev.cov_beta, varpar)
     cov_beta = sigma**2 * sol.rx_inv
-    df = satterthwaite_df(np.eye(p), cov_beta, jacobian, cov_varpar)
+    if inference:
+        hessian = richardson_hessian(ev.deviance, varpar)
+        cov_varpar, flat = varpar_covariance(hessian)
+        jacobian = richardson_jacobian(ev.cov_beta, varpar)
+        df = satterthwaite_df(np.eye(p), cov_beta, jacobian, cov_varpar)
+    else:
+        hessian = cov_varpar = jacobian = None
+        flat, df = 0, np.full(p, np.nan)
     return LinearMixedFit(
         model=mf, reml=reml, theta=theta, sigma=sigma, beta=sol.beta, cov_beta=cov_beta, df=df,
         criterion=float(criterion), solution=sol, gradient=gradient, hessian=hessian, flat_directions=flat,
@@ -430,13 +435,6 @@ class LinearMixedFit(Result):
     provenance: Provenance = Provenance()
     jacobian: np.ndarray = field(default=None, repr=False)     # d vec Cov(beta) / d (theta, sigma)
     cov_varpar: np.ndarray = field(default=None, repr=False)   # lmerTest's 2 H^+
-
-    def anova(self, type: int = 3) -> AnovaTable:  # noqa: A002 - R's argument name
-        """F tests of the fixed terms with Satterthwaite's df (lmerTest's ``anova(m, type = 3)``);
-        see :func:`hlstudy.models.anova.anova`."""
-        from hlstudy.models.anova import anova
-
-        return anova(self, type=type)
 
     # --- counts and criteria -------------------------------------------------------------
     @property
@@ -494,13 +492,50 @@ class LinearMixedFit(Result):
     @property
     def fixed(self) -> pd.DataFrame:
         """Fixed effects with Satterthwaite t tests (lmerTest's ``summary``) and 95 % CIs."""
-        se = np.sqrt(np.diag(self.cov_beta))
+        return self.fixed_effects()
+
+    def fixed_effects(self, ddf: str = "satterthwaite") -> pd.DataFrame:
+        """Fixed effects with t tests and 95 % CIs: ``ddf="satterthwaite"`` (lmerTest's default) or
+        ``"kenward-roger"`` (pbkrtest's adjusted covariance, so the SEs change too, and its df;
+        REML fits of at most 5,000 observations, :mod:`hlstudy.models.kenward_roger`)."""
+        if ddf == "satterthwaite":
+            se, df = np.sqrt(np.diag(self.cov_beta)), self.df
+        elif ddf == "kenward-roger":
+            kr = self.kenward_roger()
+            se = np.sqrt(np.diag(kr.phi_a))
+            df = np.array([kr_test(kr, row, self.beta)["den_df"] for row in np.eye(len(self.beta))])
+        else:
+            raise ModelError(f"unknown ddf {ddf!r}: choose 'satterthwaite' or 'kenward-roger'")
         t = self.beta / se
-        half = stats.t.ppf(0.975, self.df) * se
-        return pd.DataFrame({"estimate": self.beta, "se": se, "df": self.df, "t": t,
-                             "p": 2 * stats.t.sf(np.abs(t), self.df),
+        half = stats.t.ppf(0.975, df) * se
+        return pd.DataFrame({"estimate": self.beta, "se": se, "df": df, "t": t,
+                             "p": 2 * stats.t.sf(np.abs(t), df),
                              "ci_low": self.beta - half, "ci_high": self.beta + half},
                             index=pd.Index(self.model.x.columns, name="term"))
+
+    def kenward_roger(self) -> KenwardRoger:
+        """pbkrtest's adjusted covariance of the fixed effects and the parts of its df
+        (:mod:`hlstudy.models.kenward_roger`; REML fits of at most 5,000 observations)."""
+        if not self.reml:
+            raise ModelError("Kenward-Roger's method is defined for REML fits: fit with reml=True (or use "
+                             "Satterthwaite's df, which lmerTest gives for ML fits too)")
+        if self.nobs > KR_MAX_OBSERVATIONS:
+            raise ModelError(f"Kenward-Roger's method works with {self.nobs} x {self.nobs} matrices (as pbkrtest "
+                             f"does) and stops at {KR_MAX_OBSERVATIONS:,} observations: use Satterthwaite's df")
+        matrices, gamma = [], []
+        for term in self.model.layout:
+            factor = next(g for g in self.model.factors if g.name == term.term.group_name)
+            start = dict((id(t), s) for t, s in factor.terms)[id(term.term)]
+            z = factor.block.z[:, start:start + len(term.columns)]
+            same = factor.block.codes[:, None] == factor.block.codes[None, :]
+            cov = self.term_covariance(term)
+            for i, j in term.positions:   # dV / d(covariance i, j) of the term, then the residual's
+                outer = np.outer(z[:, i], z[:, j])
+                matrices.append(same * (outer if i == j else outer + outer.T))
+                gamma.append(cov[i, j])
+        matrices.append(np.eye(self.nobs))
+        gamma.append(self.sigma**2)
+        return kenward_roger(self.model.x.to_numpy(dtype=float), self.cov_beta, matrices, np.array(gamma))
 
     def term_covariance(self, term: TermLayout) -> np.ndarray:
         """sigma^2 Lambda Lambda' of one random term (its columns' covariance matrix)."""
@@ -637,6 +672,15 @@ class LinearMixedFit(Result):
             chosen[names.index(term.group_name)].add((term.terms, term.intercept))
         return chosen
 
+    def simulate(self, rng: np.random.Generator) -> np.ndarray:
+        """One response drawn from the fitted model (lme4's ``simulate``): X beta, random effects
+        from their fitted covariances, residuals from the fitted sigma, for the rows fitted."""
+        y = self.model.x.to_numpy(dtype=float) @ self.beta
+        for g in self.model.factors:
+            b = self.sigma * rng.standard_normal((g.block.levels, g.block.q)) @ g.block.factor(self.theta).T
+            y = y + (g.block.z * b[g.block.codes]).sum(axis=1)
+        return y + rng.normal(0.0, self.sigma, len(y))
+
     # --- reporting -------------------------------------------------------------------------
     def notes(self) -> list[str]:
         """What a reader must know about this fit: dropped rows and columns, a singular fit, a
@@ -674,10 +718,11 @@ class LinearMixedFit(Result):
             "notes": self.notes(), "simulated": self.provenance.simulated,
         })
 
-    def summary(self) -> str:
-        """The fit as text, laid out like lmerTest's ``summary()``."""
+    def summary(self, ddf: str = "satterthwaite") -> str:
+        """The fit as text, laid out like lmerTest's ``summary()`` (``ddf``: see :meth:`fixed_effects`)."""
         method = "REML" if self.reml else "maximum likelihood"
-        lines = [f"Linear mixed model fit by {method}. t-tests use Satterthwaite's method [lmerModLmerTest]",
+        tests = "Satterthwaite's" if ddf == "satterthwaite" else "Kenward-Roger's"
+        lines = [f"Linear mixed model fit by {method}. t-tests use {tests} method [lmerModLmerTest]",
                  f"Formula: {self.formula}", ""]
         if self.provenance.simulated:
             lines[1:1] = ["SIMULATED DATA: these ratings come from hlstudy's simulator, not from raters"]
@@ -707,7 +752,7 @@ class LinearMixedFit(Result):
         groups = ", ".join(f"{g}, {n}" for g, n in self.ngroups.items())
         lines.append(f"Number of obs: {self.nobs}, groups:  {groups}")
         lines += ["", "Fixed effects:"]
-        fixed = self.fixed
+        fixed = self.fixed_effects(ddf)
         term_width = max(len(str(t)) for t in fixed.index)
         lines.append(f"{'':<{term_width}} {'Estimate':>10} {'Std. Error':>10} {'df':>9} {'t value':>8} "
                      f"{'Pr(>|t|)':>9}")

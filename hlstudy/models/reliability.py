@@ -1,20 +1,22 @@
-"""Inter-rater reliability of the human-likeness ratings: ICC(2,1) and ICC(2,k).
+"""Inter-rater reliability of the ratings: Shrout & Fleiss's (1979) six intraclass correlations,
+with psych's names (``psych::ICC``): ICC1 (one-way random), ICC2 (two-way random, absolute
+agreement), ICC3 (two-way mixed, consistency), each for one rater and for the mean of k
+raters (ICC1k, ICC2k, ICC3k); McGraw & Wong (1996) call ICC2 ``ICC(A,1)``, pingouin does too.
 
-Characters are the targets, raters the judges (Shrout & Fleiss 1979; McGraw & Wong 1996:
-two-way random effects, absolute agreement; pingouin's ``ICC(A,1)``, ``ICC(A,k)``).
+Characters are the targets, raters the judges.  The forms come from mean squares: targets MSB,
+raters MSJ, residual MSE, within targets MSW:
 
-* **Complete data** (every rater rated every character): the two-way ANOVA mean squares
-  (targets MSB, raters MSJ, residual MSE) give ICC(2,1) = (MSB - MSE) / (MSB + (k - 1) MSE
-  + k (MSJ - MSE) / n) and ICC(2,k) = (MSB - MSE) / (MSB + (MSJ - MSE) / n), with the
-  F-based 95 % confidence intervals of McGraw & Wong (1996, Table 7), unrounded (pingouin
-  rounds them to two decimals).  ``tests/R/icc.R`` checks both against ``psych::ICC``.
-* **Missing cells**: the variance components of the crossed REML model ``score ~ 1 +
-  (1|character) + (1|rater)`` (psych's ``ICC(lmer = TRUE)`` definition): ICC(2,1) =
-  s_c^2 / (s_c^2 + s_r^2 + s_e^2), ICC(2,k) = s_c^2 / (s_c^2 + (s_r^2 + s_e^2) / k); the
-  ANOVA F intervals do not hold without a complete table, so the 95 % interval is a seeded
-  parametric bootstrap (percentile; the cohort's missing pattern kept in every draw).
+* **complete data** (every rater rated every character): the two-way ANOVA's mean squares
+  (psych's ``lmer = FALSE``);
+* **missing cells**: the REML variance components of ``score ~ 1 + (1 | target) + (1 | rater)``
+  turned into mean squares as psych's ``lmer = TRUE`` turns them (MSB = k s_t^2 + s_e^2,
+  MSJ = n s_r^2 + s_e^2, MSW = s_r^2 + s_e^2, MSE = s_e^2), n and k the numbers of targets
+  and raters.
 
-Every result says which method it used.
+The F tests and the 95 % bounds are psych's: F-based for ICC1 and ICC3 (and their k forms),
+McGraw & Wong's Satterthwaite-type F for ICC2 (stepped up by Spearman-Brown for ICC2k).
+``tests/R/icc.R`` checks all six and their bounds against ``psych::ICC``.  A target rated twice
+by one rater is an error naming the cell (never averaged).
 """
 
 from __future__ import annotations
@@ -36,9 +38,38 @@ class ReliabilityError(HlstudyError):
 
 def rating_matrix(ratings: pd.DataFrame, targets: str = "char_id", raters: str = "rater_key",
                   scores: str = "score") -> pd.DataFrame:
-    """Targets x raters table of scores (NaN where a rater did not rate a target)."""
-    frame = ratings.assign(**{targets: ratings[targets].astype(str), raters: ratings[raters].astype(str)})
-    return frame.pivot_table(index=targets, columns=raters, values=scores, aggfunc="mean", sort=True)
+    """Targets x raters table of scores (NaN where a rater did not rate a target).
+
+    A missing column, a score that is not a number and a cell rated twice are
+    :class:`ReliabilityError`\\ s naming them.
+
+    >>> rating_matrix(pd.DataFrame({"char_id": ["A", "A", "B"], "rater_key": ["r1", "r2", "r1"],
+    ...                             "score": [1.0, 2.0, 3.0]})).to_numpy().tolist()
+    [[1.0, 2.0], [3.0, nan]]
+    """
+    absent = [c for c in (targets, raters, scores) if c not in ratings.columns]
+    if absent:
+        raise ReliabilityError(f"no column {', '.join(map(repr, absent))} in the ratings (columns: "
+                               f"{', '.join(map(str, ratings.columns))})")
+    values = ratings[scores]
+    if not pd.api.types.is_numeric_dtype(values) or pd.api.types.is_bool_dtype(values):
+        numbers = pd.to_numeric(values, errors="coerce")
+        bad = numbers.isna() & values.notna()
+        if bad.any():
+            row = int(np.flatnonzero(bad.to_numpy())[0])
+            raise ReliabilityError(f"the score column {scores!r} holds text: {values.iloc[row]!r} in row "
+                                   f"{ratings.index[row]}")
+        values = numbers
+    frame = pd.DataFrame({"target": ratings[targets].astype(str), "rater": ratings[raters].astype(str),
+                          "score": values.astype(float)}).dropna(subset=["score"])
+    twice = frame.duplicated(["target", "rater"], keep=False)
+    if twice.any():
+        first = frame.loc[twice].iloc[0]
+        times = int(((frame["target"] == first["target"]) & (frame["rater"] == first["rater"])).sum())
+        raise ReliabilityError(f"{targets} {first['target']!r} was rated {times} times by {raters} "
+                               f"{first['rater']!r} ({int(twice.sum())} ratings in such cells): an ICC needs one "
+                               "rating per cell; keep one, or average them yourself and say so")
+    return frame.pivot(index="target", columns="rater", values="score").sort_index().sort_index(axis=1)
 
 
 def anova_mean_squares(matrix: np.ndarray) -> tuple[float, float, float]:
@@ -55,55 +86,74 @@ def anova_mean_squares(matrix: np.ndarray) -> tuple[float, float, float]:
     return float(ss_b / (n - 1)), float(ss_j / (k - 1)), float(ss_e / ((n - 1) * (k - 1)))
 
 
-def icc_from_mean_squares(msb: float, msj: float, mse: float, n: int, k: int) -> tuple[float, float]:
-    """ICC(2,1) and ICC(2,k) from the mean squares (Shrout & Fleiss 1979)."""
-    icc1 = (msb - mse) / (msb + (k - 1) * mse + k * (msj - mse) / n)
-    icck = (msb - mse) / (msb + (msj - mse) / n)
-    return float(icc1), float(icck)
+FORMS = ("ICC1", "ICC2", "ICC3", "ICC1k", "ICC2k", "ICC3k")
+DESCRIPTIONS = {"ICC1": "Single raters absolute", "ICC2": "Single random raters", "ICC3": "Single fixed raters",
+                "ICC1k": "Average raters absolute", "ICC2k": "Average random raters",
+                "ICC3k": "Average fixed raters"}
 
 
-def f_interval(msb: float, msj: float, mse: float, n: int, k: int, alpha: float = ALPHA
-               ) -> tuple[tuple[float, float], tuple[float, float]]:
-    """McGraw & Wong's (1996) F-based intervals of ICC(A,1) and ICC(A,k) (as ``psych::ICC``).
+def mean_squares(values: np.ndarray) -> tuple[dict[str, float], str]:
+    """(MSB, MSJ, MSE, MSW) of a targets x raters matrix and how they were found: the ANOVA's
+    (complete) or psych's from the REML variance components (``lmer``, missing cells)."""
+    n, k = values.shape
+    if not np.isnan(values).any():
+        msb, msj, mse = anova_mean_squares(values)
+        msw = ((k - 1) * msj + (n - 1) * (k - 1) * mse) / (n * (k - 1))
+        return {"MSB": msb, "MSJ": msj, "MSE": mse, "MSW": msw}, "anova"
+    from hlstudy.models.lmer import lmer
 
-    The degrees of freedom v of the approximating F follow Satterthwaite; the ICC(A,k)
-    bounds are the ICC(A,1) bounds stepped up by Spearman-Brown.
+    target, rater = np.nonzero(~np.isnan(values))
+    frame = pd.DataFrame({"y": values[target, rater], "target": target, "rater": rater})
+    vc = lmer("y ~ 1 + (1 | target) + (1 | rater)", frame).varcorr.set_index("grp")["vcov"]
+    s_t, s_r, s_e = float(vc["target"]), float(vc["rater"]), float(vc["Residual"])
+    return {"MSB": k * s_t + s_e, "MSJ": n * s_r + s_e, "MSE": s_e, "MSW": s_e + s_r}, "lmer"
+
+
+def icc_forms(values: np.ndarray, alpha: float = ALPHA) -> pd.DataFrame:
+    """The six Shrout & Fleiss ICCs of a targets x raters matrix (NaN: not rated), psych's values,
+    F tests and bounds (module docstring); one row per form.
+
+    >>> m = np.array([[9.0, 2, 5, 8], [6, 1, 3, 2], [8, 4, 6, 8], [7, 1, 2, 6], [10, 5, 6, 9], [6, 2, 4, 7]])
+    >>> icc_forms(m)["ICC"].round(2).tolist()   # Shrout & Fleiss's (1979) Table 2 example
+    [0.17, 0.29, 0.71, 0.44, 0.62, 0.91]
     """
-    icc1, _ = icc_from_mean_squares(msb, msj, mse, n, k)
+    n, k = values.shape
+    ms, method = mean_squares(values)
+    msb, msj, mse, msw = ms["MSB"], ms["MSJ"], ms["MSE"], ms["MSW"]
+    icc = {"ICC1": (msb - msw) / (msb + (k - 1) * msw),
+           "ICC2": (msb - mse) / (msb + (k - 1) * mse + k * (msj - mse) / n),
+           "ICC3": (msb - mse) / (msb + (k - 1) * mse),
+           "ICC1k": (msb - msw) / msb, "ICC2k": (msb - mse) / (msb + (msj - mse) / n), "ICC3k": (msb - mse) / msb}
+    f1, df1n, df1d = msb / msw, n - 1, n * (k - 1)
+    f2, df2n, df2d = msb / mse, n - 1, (n - 1) * (k - 1)
+    q = 1 - alpha / 2
+    f1_low, f1_high = f1 / stats.f.ppf(q, df1n, df1d), f1 * stats.f.ppf(q, df1d, df1n)
+    f3_low, f3_high = f2 / stats.f.ppf(q, df2n, df2d), f2 * stats.f.ppf(q, df2d, df2n)
     fj = msj / mse
-    vn = (k - 1) * (n - 1) * (k * icc1 * fj + n * (1 + (k - 1) * icc1) - k * icc1) ** 2
-    vd = (n - 1) * k ** 2 * icc1 ** 2 * fj ** 2 + (n * (1 + (k - 1) * icc1) - k * icc1) ** 2
+    r2 = icc["ICC2"]
+    vn = (k - 1) * (n - 1) * (k * r2 * fj + n * (1 + (k - 1) * r2) - k * r2) ** 2
+    vd = (n - 1) * k**2 * r2**2 * fj**2 + (n * (1 + (k - 1) * r2) - k * r2) ** 2
     v = vn / vd
-    f_low = stats.f.ppf(1 - alpha / 2, n - 1, v)
-    f_high = stats.f.ppf(1 - alpha / 2, v, n - 1)
-    low = n * (msb - f_low * mse) / (f_low * (k * msj + (k * n - k - n) * mse) + n * msb)
-    high = n * (f_high * msb - mse) / (k * msj + (k * n - k - n) * mse + n * f_high * msb)
-    def step_up(r: float) -> float:  # Spearman-Brown
-        return float(r * k / (1 + r * (k - 1)))
-
-    return (float(low), float(high)), (step_up(low), step_up(high))
-
-
-def _variance_components(scores: np.ndarray, target: np.ndarray, rater: np.ndarray,
-                         start: tuple[float, float, float] | None = None) -> tuple[float, float, float]:
-    """(target, rater, residual) variances of ``score ~ 1 + (1|target) + (1|rater)`` by REML;
-    a bootstrap refit starts at the fitted components (``start``) with one optimiser."""
-    from hlstudy.models.crossed import fit_crossed
-
-    starts = None if start is None else [np.sqrt(np.array([start[1], start[0]]) / start[2])]
-    fit = fit_crossed(scores, np.ones((len(scores), 1)), rater, target, ["Intercept"],
-                      factor_names=("rater", "target"), starts=starts, confirm=start is None)
-    v = fit.variances
-    return v["target"], v["rater"], v["residual"]
+    fu, fl = stats.f.ppf(q, n - 1, v), stats.f.ppf(q, v, n - 1)
+    low2 = n * (msb - fu * mse) / (fu * (k * msj + (k * n - k - n) * mse) + n * msb)
+    high2 = n * (fl * msb - mse) / (k * msj + (k * n - k - n) * mse + n * fl * msb)
+    bounds = {"ICC1": ((f1_low - 1) / (f1_low + k - 1), (f1_high - 1) / (f1_high + k - 1)),
+              "ICC2": (low2, high2),
+              "ICC3": ((f3_low - 1) / (f3_low + k - 1), (f3_high - 1) / (f3_high + k - 1)),
+              "ICC1k": (1 - 1 / f1_low, 1 - 1 / f1_high),
+              "ICC2k": (low2 * k / (1 + low2 * (k - 1)), high2 * k / (1 + high2 * (k - 1))),
+              "ICC3k": (1 - 1 / f3_low, 1 - 1 / f3_high)}
+    one_way = {"F": f1, "df1": df1n, "df2": df1d, "pval": float(stats.f.sf(f1, df1n, df1d))}
+    two_way = {"F": f2, "df1": df2n, "df2": df2d, "pval": float(stats.f.sf(f2, df2n, df2d))}
+    rows = [{"Type": form, "Description": DESCRIPTIONS[form], "ICC": float(icc[form]),
+             **(one_way if form.startswith("ICC1") else two_way),
+             "CI95": np.array([float(b) for b in bounds[form]]), "method": method} for form in FORMS]
+    return pd.DataFrame(rows)
 
 
-def _icc_from_components(s_t: float, s_r: float, s_e: float, k: int) -> tuple[float, float]:
-    return s_t / (s_t + s_r + s_e), s_t / (s_t + (s_r + s_e) / k)
-
-
-def rater_icc(ratings: pd.DataFrame, rater: str = "rater_key", target: str = "char_id", score: str = "score",
-              draws: int = BOOTSTRAP_DRAWS, seed: int = BOOTSTRAP_SEED) -> dict:
-    """ICC(2,1) and ICC(2,k) with 95 % intervals and the method used (module docstring).
+def rater_icc(ratings: pd.DataFrame, rater: str = "rater_key", target: str = "char_id", score: str = "score") -> dict:
+    """ICC(2,1) and ICC(2,k) (psych's ICC2, ICC2k) with their 95 % bounds and the method used, as
+    the model outputs report them.
 
     >>> from hlstudy.cohorts import load_study; from hlstudy.paths import ProjectPaths
     >>> icc = rater_icc(load_study(ProjectPaths.discover()).ratings)
@@ -118,82 +168,47 @@ def rater_icc(ratings: pd.DataFrame, rater: str = "rater_key", target: str = "ch
     missing = int(np.isnan(values).sum())
     if np.nanstd(values) == 0:
         raise ReliabilityError("every rating is the same value: agreement is undefined (no variance)")
+    if missing == 0 and anova_mean_squares(values)[2] <= 0:
+        raise ReliabilityError("the ratings have no residual variance: every rater's scores differ from "
+                               "another's by a constant")
+    table = icc_forms(values).set_index("Type")
     out = {"n_targets": n, "n_raters": k, "n_missing_cells": missing}
     if missing == 0:
-        msb, msj, mse = anova_mean_squares(values)
-        if mse <= 0:
-            raise ReliabilityError("the ratings have no residual variance: every rater's scores differ from "
-                                   "another's by a constant")
-        icc1, icck = icc_from_mean_squares(msb, msj, mse, n, k)
-        ci1, cik = f_interval(msb, msj, mse, n, k)
         out.update(method="anova", method_text="two-way ANOVA mean squares (complete data); F-based 95% CI "
                                                "(McGraw & Wong 1996)")
     else:
-        frame = ratings.dropna(subset=[score])
-        t_codes = pd.factorize(frame[target].astype(str), sort=True)[0]
-        r_codes = pd.factorize(frame[rater].astype(str), sort=True)[0]
-        y = frame[score].to_numpy(float)
-        s_t, s_r, s_e = _variance_components(y, t_codes, r_codes)
-        icc1, icck = _icc_from_components(s_t, s_r, s_e, k)
-        ci1, cik = _bootstrap_interval(y, t_codes, r_codes, (s_t, s_r, s_e), k, draws, seed)
-        out.update(method="reml", method_text=f"crossed REML variance components ({missing} of {n * k} cells "
-                                              f"missing; psych lmer=TRUE); parametric bootstrap 95% CI "
-                                              f"({draws} draws, seed {seed})", bootstrap_draws=draws,
-                   bootstrap_seed=seed)
-    out["ICC2_1"] = {"value": icc1, "ci95": list(ci1)}
-    out["ICC2_k"] = {"value": icck, "ci95": list(cik)}
+        out.update(method="reml", method_text=f"mean squares from the crossed REML variance components ({missing} "
+                                              f"of {n * k} cells missing; psych's lmer=TRUE); F-based 95% CI "
+                                              "(McGraw & Wong 1996)")
+    out["ICC2_1"] = {"value": float(table.loc["ICC2", "ICC"]), "ci95": table.loc["ICC2", "CI95"].tolist()}
+    out["ICC2_k"] = {"value": float(table.loc["ICC2k", "ICC"]), "ci95": table.loc["ICC2k", "CI95"].tolist()}
     return out
 
 
-def _bootstrap_interval(y: np.ndarray, target: np.ndarray, rater: np.ndarray, components: tuple[float, float, float],
-                        k: int, draws: int, seed: int) -> tuple[tuple[float, float], tuple[float, float]]:
-    """Percentile interval of the ICCs over cohorts simulated from the fitted variance
-    components, each with the observed (target, rater) cells."""
-    import warnings
-
-    s_t, s_r, s_e = components
-    rng = np.random.default_rng(seed)
-    n_t, n_r = int(target.max()) + 1, int(rater.max()) + 1
-    mean = float(y.mean())
-    results = np.empty((draws, 2))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # a draw at the boundary is a valid draw
-        for d in range(draws):
-            sim = (mean + rng.normal(0, np.sqrt(s_t), n_t)[target] + rng.normal(0, np.sqrt(s_r), n_r)[rater]
-                   + rng.normal(0, np.sqrt(s_e), len(y)))
-            results[d] = _icc_from_components(*_variance_components(sim, target, rater, components), k)
-    low, high = np.percentile(results, [2.5, 97.5], axis=0)
-    return (float(low[0]), float(high[0])), (float(low[1]), float(high[1]))
-
-
-def icc(data: pd.DataFrame, *, targets: str = "char_id", raters: str = "rater_key", ratings: str = "score",
-        draws: int = BOOTSTRAP_DRAWS, seed: int = BOOTSTRAP_SEED) -> pd.DataFrame:
-    """Two-way random-effects, absolute-agreement ICCs of long-format ratings, laid out like
-    pingouin's ``intraclass_corr``.
+def icc(data: pd.DataFrame, *, targets: str = "char_id", raters: str = "rater_key", ratings: str = "score"
+        ) -> pd.DataFrame:
+    """All six intraclass correlations of long-format ratings, psych's values with pingouin's
+    layout (``intraclass_corr``).
 
     Parameters
     ----------
     data : DataFrame
-        One row per rating.
+        One row per rating (one per target and rater).
     targets, raters, ratings : str
         The columns of the rated things (characters), the raters and the scores.
-    draws, seed : int
-        Parametric-bootstrap draws and seed of the interval when some cells are missing.
 
     Returns
     -------
     DataFrame
-        Two rows, ``ICC(A,1)`` (one rater: Shrout & Fleiss's ICC(2,1)) and ``ICC(A,k)``
-        (the mean of the k raters: ICC(2,k)), with pingouin's columns ``Type``, ``ICC``,
-        ``F``, ``df1``, ``df2``, ``pval``, ``CI95`` (an array ``[low, high]``, unrounded)
-        and ``method`` (``anova`` or ``reml``, see Notes).
+        Six rows, ``Type`` ICC1, ICC2, ICC3, ICC1k, ICC2k, ICC3k (psych's names; ICC2 is
+        McGraw & Wong's ICC(A,1)), with ``Description``, ``ICC``, ``F``, ``df1``, ``df2``, ``pval``,
+        ``CI95`` (an array ``[low, high]``, unrounded) and ``method`` (``anova``: complete data;
+        ``lmer``: missing cells, psych's ``lmer = TRUE``).
 
-    Notes
-    -----
-    Complete data: ANOVA mean squares and McGraw & Wong's F intervals (as ``psych::ICC``
-    and pingouin).  Missing cells: crossed REML variance components (``psych::ICC(lmer =
-    TRUE)``) with a seeded parametric-bootstrap interval; F, df and p are NaN, since the
-    F test needs a complete table.  Unlike pingouin, a target with a missing cell is kept.
+    Raises
+    ------
+    ReliabilityError
+        A missing column, text scores, a cell rated twice, fewer than 2 targets or raters.
 
     References
     ----------
@@ -203,22 +218,14 @@ def icc(data: pd.DataFrame, *, targets: str = "char_id", raters: str = "rater_ke
     --------
     >>> import hlstudy as hl
     >>> table = hl.icc(hl.load_ratings())
-    >>> table[["Type", "ICC", "df1", "df2", "method"]].round(4).values.tolist()
-    [['ICC(A,1)', 0.0449, 51, 1020, 'anova'], ['ICC(A,k)', 0.4966, 51, 1020, 'anova']]
+    >>> table[["Type", "ICC", "df1", "df2"]].round(4).values.tolist()[:2]
+    [['ICC1', 0.0302, 51, 1040], ['ICC2', 0.0449, 51, 1020]]
     """
-    result = rater_icc(data, raters, targets, ratings, draws, seed)
-    matrix = rating_matrix(data, targets, raters, ratings).to_numpy(float)
+    matrix = rating_matrix(data, targets, raters, ratings)
     n, k = matrix.shape
-    if result["method"] == "anova":
-        msb, _, mse = anova_mean_squares(matrix)
-        f_value, df1, df2 = msb / mse, n - 1, (n - 1) * (k - 1)
-        p_value = float(stats.f.sf(f_value, df1, df2))
-    else:  # no F test without a complete table
-        f_value, df1, df2, p_value = float("nan"), pd.NA, pd.NA, float("nan")
-    rows = [{"Type": label, "ICC": result[key]["value"], "F": f_value, "df1": df1, "df2": df2, "pval": p_value,
-             "CI95": np.array(result[key]["ci95"]), "method": result["method"]}
-            for key, label in (("ICC2_1", "ICC(A,1)"), ("ICC2_k", "ICC(A,k)"))]
-    table = pd.DataFrame(rows)
-    if result["method"] != "anova":
-        table[["df1", "df2"]] = table[["df1", "df2"]].astype("Int64")
-    return table
+    if n < 2 or k < 2:
+        raise ReliabilityError(f"an ICC needs at least 2 targets and 2 raters; these ratings have {n} and {k}")
+    values = matrix.to_numpy(float)
+    if np.nanstd(values) == 0:
+        raise ReliabilityError("every rating is the same value: agreement is undefined (no variance)")
+    return icc_forms(values)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import platform
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -26,7 +27,10 @@ from hlstudy.models.reliability import rater_icc
 from hlstudy.outputs import OutputFolder
 from hlstudy.results import Result
 from hlstudy.scale import within_score_scale
-from hlstudy.tables import Table, write_tables
+from hlstudy.tables import Table, interval, write_tables
+
+if TYPE_CHECKING:
+    from hlstudy.products.results_section import ResultsSection
 
 OUTPUT_COLUMNS = {"estimate": "estimate", "se": "se", "df": "df", "t": "t", "p": "p", "p_z": "p_z",
                   "ci_low": "ci95_low", "ci_high": "ci95_high"}
@@ -109,15 +113,6 @@ def fit_ordered_beta(ratings: pd.DataFrame, result: ModelResult) -> OrderedBetaM
     engine has the two crossed intercepts; a character:cohort intercept is not part of it)."""
     return mixed_model(ratings, dv="score", fixed=list(result.terms), groups=result.model.groups[:2],
                        family="ordbeta")
-
-
-def interval(lo: float, hi: float, digits: int = 2) -> str:
-    """A confidence interval as the tables print it.
-
-    >>> interval(-0.5, 2.25)
-    '[-0.50, 2.25]'
-    """
-    return f"[{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
 def ordbeta_tables(model: OrderedBetaModel) -> list[Table]:
@@ -209,6 +204,7 @@ class StudyModels:
     comparison: pd.DataFrame | None = None
     notes: tuple[str, ...] = ()
     structure: RandomStructure | None = None
+    results: ResultsSection | None = None
 
 
 def random_structure_display(choice: RandomStructure) -> pd.DataFrame:
@@ -248,11 +244,14 @@ def write_study_models(ratings: pd.DataFrame, folder: OutputFolder) -> StudyMode
     simulated = result.provenance.simulated
     cohorts = ", ".join(result.provenance.cohorts)
     structure_json = {"simulated": simulated, **structure.to_dict()}
+    from hlstudy.products.results_section import write_results_section
+
+    results = write_results_section(ratings, structure, folder)
     if not within_score_scale(ratings["score"]):
         written = write_tables([*gaussian.tables, random_structure_table(structure, simulated, cohorts)], folder)
         written.append(folder.write_json("model.json", payload))
         written.append(folder.write_json("model_random_structure.json", structure_json))
-        return StudyModels(written, payload, structure=structure)
+        return StudyModels(written + results.written, payload, structure=structure, results=results)
     from hlstudy.figures.models import model_fit_figure  # matplotlib only where a figure is drawn
     from hlstudy.figures.style import save_figure
 
@@ -266,4 +265,4 @@ def write_study_models(ratings: pd.DataFrame, folder: OutputFolder) -> StudyMode
     written.append(folder.write_json("model_random_structure.json", structure_json))
     implied = implied_scores(ratings, result.model, result.logit_model, ordbeta)
     written += save_figure(model_fit_figure(implied, simulated=simulated), folder, "model_fit_distribution")
-    return StudyModels(written, payload, comparison, tuple(ordbeta.notes()), structure)
+    return StudyModels(written + results.written, payload, comparison, tuple(ordbeta.notes()), structure, results)

@@ -1,4 +1,5 @@
-# Reference ICCs for tests/test_reliability.py, from psych (Debian's r-cran-psych).
+# Reference ICCs for tests/test_reliability.py, from psych (Debian's r-cran-psych): ICC2 and ICC2k,
+# and all six forms with their F tests and bounds.
 # Run from the repository root:  Rscript tests/R/icc.R   (writes tests/R/icc.json)
 # Complete data: psych::ICC(lmer = FALSE), the ANOVA estimates and F-based intervals (McGraw & Wong 1996).
 # Missing cells: psych::ICC(lmer = TRUE), whose estimates come from lme4's REML variance
@@ -7,6 +8,12 @@ suppressPackageStartupMessages(library(psych))
 wide <- function(d) {
   m <- tapply(d$score, list(d$character, d$rater), mean)
   as.data.frame(m)
+}
+forms <- function(res) {
+  r <- res$results
+  lapply(setNames(seq_len(nrow(r)), r$type), function(i)
+    list(ICC = r[i, "ICC"], F = r[i, "F"], df1 = r[i, "df1"], df2 = r[i, "df2"], p = r[i, "p"],
+         low = r[i, "lower bound"], high = r[i, "upper bound"]))
 }
 pick <- function(res) {
   r <- res$results
@@ -24,10 +31,13 @@ out <- list(
                   lme4 = as.character(packageVersion("lme4"))),
   complete = pick(ICC(complete, lmer = FALSE)),
   missing = pick(ICC(incomplete, lmer = TRUE)),
+  complete_forms = forms(ICC(complete, lmer = FALSE)),
+  missing_forms = forms(ICC(incomplete, lmer = TRUE)),
   n_dropped = length(holes)
 )
 to_json <- function(x, indent = 0) {
   pad <- strrep("  ", indent)
+  if (is.list(x) && length(x) == 0) return("{}")
   if (is.list(x)) {
     keys <- names(x)
     items <- vapply(seq_along(x), function(i) paste0(pad, "  \"", keys[i], "\": ", to_json(x[[i]], indent + 1)), "")

@@ -6,8 +6,10 @@ from __future__ import annotations
 import pandas as pd
 
 from hlstudy.analyses.random_structure import RULE_TEXT, RandomStructure
-from hlstudy.products.model import interval, random_structure_display, write_study_models
+from hlstudy.products.model import random_structure_display, write_study_models
+from hlstudy.products.results_section import ResultsSection
 from hlstudy.report.context import Block, ReportContext, Step, StepOutput, cohort_inputs
+from hlstudy.tables import interval
 
 TITLE = "Crossed mixed model"
 
@@ -23,7 +25,7 @@ def structure_blocks(structure: RandomStructure) -> list[Block]:
 
 
 def section(payload: dict, comparison: pd.DataFrame | None = None, notes: list[str] | None = None,
-            structure: RandomStructure | None = None) -> list[Block]:
+            structure: RandomStructure | None = None, results: ResultsSection | None = None) -> list[Block]:
     """The report's model section, from :func:`model_json` (the three-model comparison and the
     random-effects structure where fitted)."""
     rows = [{"term": k, "estimate": f"{v['estimate']:.3f}", "SE": f"{v['se']:.3f}", "df": f"{v['df']:.1f}",
@@ -45,6 +47,12 @@ def section(payload: dict, comparison: pd.DataFrame | None = None, notes: list[s
             columns={"estimate": "effect (points)", "ci": "95% CI"}))]
     if structure is not None:
         blocks += structure_blocks(structure)
+    if results is not None:
+        blocks += [("p", "Results paragraph (APA style; every number is in model_f_tests, model_marginal_means, "
+                         "model_icc or the tables above; diagnostics: model_diagnostics): " + results.paragraph),
+                   ("p", "The same models in R (a data frame `ratings` with the columns the formulas name, `rater` "
+                         "unique across cohorts; `wide`: characters x raters):"),
+                   ("list", [f"`{call}`" for call in results.calls])]
     return blocks
 
 
@@ -54,9 +62,9 @@ def run(ctx: ReportContext) -> StepOutput:
     models = write_study_models(ctx.study().ratings, ctx.folder)
     if models.comparison is None:
         return StepOutput(models.written, notes=["scores outside 0-100: no bounded-scale (ordered beta) model"],
-                          section=section(models.payload, structure=models.structure))
+                          section=section(models.payload, structure=models.structure, results=models.results))
     return StepOutput(models.written, section=section(models.payload, models.comparison, list(models.notes),
-                                                      models.structure))
+                                                      models.structure, models.results))
 
 
 STEP = Step("model", "crossed mixed model with Satterthwaite inference, by-rater slopes beside it, logit and "

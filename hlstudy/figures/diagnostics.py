@@ -1,0 +1,76 @@
+"""Diagnostics of a linear mixed model fit (what performance's ``check_model`` and lattice's
+``dotplot(ranef(m, condVar = TRUE))`` show): residuals against fitted values, a normal Q-Q
+plot of the residuals and of each random effect's conditional modes, and a caterpillar plot
+of every grouping factor's modes with their 95 % intervals (1.96 conditional SDs).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+from scipy import stats
+
+from hlstudy.figures.style import GREY, TEXT_WIDTH_IN, mark_simulated, paper_style
+
+BLUE = "#0072B2"
+#: A caterpillar plot shows at most this many levels (the largest factor's extremes and middle).
+MAX_LEVELS = 60
+
+
+def _qq(ax, values: np.ndarray, title: str) -> None:
+    values = np.sort(np.asarray(values, dtype=float))
+    theoretical = stats.norm.ppf((np.arange(1, len(values) + 1) - 0.5) / len(values))
+    ax.scatter(theoretical, values, s=6, color=BLUE, linewidths=0)
+    slope, intercept = np.std(values, ddof=1) if len(values) > 1 else 1.0, float(np.mean(values))
+    line = np.array([theoretical.min(), theoretical.max()])
+    ax.plot(line, intercept + slope * line, color=GREY, lw=0.8)
+    ax.set(title=title, xlabel="normal quantile", ylabel="sample quantile")
+
+
+def diagnostics_figure(fit, *, simulated: bool | None = None) -> Figure:
+    """Residuals vs fitted, Q-Q plots of the residuals and of each random effect, and a caterpillar
+    plot per grouping factor, for a :class:`hlstudy.models.lmer.LinearMixedFit`.
+
+    Examples
+    --------
+    >>> import pandas as pd, hlstudy as hl
+    >>> d = pd.read_csv("tests/R/lme4_data/sleepstudy.csv")
+    >>> fig = diagnostics_figure(hl.lmer("Reaction ~ Days + (Days | Subject)", d))
+    >>> [ax.get_title() for ax in fig.axes][:3]
+    ['Residuals vs fitted', 'Residuals', 'Subject: (Intercept)']
+    """
+    simulated = fit.provenance.simulated if simulated is None else bool(simulated)
+    ranef = fit.ranef
+    effects = list(ranef.groupby(["grpvar", "term"], sort=False).groups)
+    factors = list(dict.fromkeys(ranef["grpvar"]))
+    panels = 2 + len(effects) + len(factors)
+    columns = min(3, panels)
+    rows = int(np.ceil(panels / columns))
+    with paper_style():
+        fig = Figure(figsize=(TEXT_WIDTH_IN, 2.1 * rows), layout="constrained")
+        axes = fig.subplots(rows, columns, squeeze=False).ravel()
+        ax = axes[0]
+        ax.scatter(fit.fitted, fit.residuals, s=4, color=BLUE, alpha=0.5, linewidths=0)
+        ax.axhline(0, color=GREY, lw=0.8)
+        ax.set(title="Residuals vs fitted", xlabel="fitted value", ylabel="residual")
+        _qq(axes[1], fit.residuals, "Residuals")
+        for ax, (group, term) in zip(axes[2:], effects, strict=False):
+            _qq(ax, ranef.loc[(ranef["grpvar"] == group) & (ranef["term"] == term), "condval"], f"{group}: {term}")
+        for ax, group in zip(axes[2 + len(effects):], factors, strict=False):
+            part = ranef[(ranef["grpvar"] == group) & (ranef["term"] == ranef.loc[ranef["grpvar"] == group,
+                                                                                   "term"].iloc[0])]
+            part = part.sort_values("condval")
+            if len(part) > MAX_LEVELS:   # the extremes and the middle, said in the title
+                keep = np.unique(np.r_[0:20, len(part) // 2 - 10:len(part) // 2 + 10, len(part) - 20:len(part)])
+                part = part.iloc[keep]
+            y = np.arange(len(part))
+            ax.errorbar(part["condval"], y, xerr=1.96 * part["condsd"], fmt="o", ms=2, color=BLUE, ecolor=GREY,
+                        elinewidth=0.6)
+            ax.axvline(0, color=GREY, lw=0.8)
+            shown = "" if len(part) == fit.ngroups.get(group, len(part)) else f" ({len(part)} of {fit.ngroups[group]})"
+            ax.set(title=f"{group}: modes{shown}", xlabel=f"{part['term'].iloc[0]} (95% interval)",
+                   ylabel="level (sorted)", yticks=[])
+        for ax in axes[panels:]:
+            ax.set_visible(False)
+        mark_simulated(fig, simulated)
+    return fig

@@ -38,7 +38,7 @@ def test_f_tests_agree_with_lmertest(case):
 
 def test_a_one_df_f_test_is_the_squared_t_test_of_the_summary():
     fit = hl.lmer("score ~ case + feat + (1 + case | rater) + (1 | character)", _read("data_slopes.csv"))
-    table, fixed = hl.anova(fit).table, fit.fixed
+    table, fixed = fit.anova().table, fit.fixed   # the method form of hl.anova
     for term, column in (("case", "caseUppercase"), ("feat", "feat")):
         assert table.loc[term, "F"] == pytest.approx(fixed.loc[column, "t"] ** 2, rel=1e-12)
         assert table.loc[term, "den_df"] == pytest.approx(fixed.loc[column, "df"], rel=1e-12)

@@ -88,3 +88,11 @@ def test_diagnostics_figure_has_a_panel_per_effect_and_the_simulated_mark():
     assert titles[:2] == ["Residuals vs fitted", "Residuals"]
     assert {"character: (Intercept)", "rater_id: (Intercept)", "rater_id: caseUppercase"} <= set(titles)
     assert "rater_id: modes" in titles and is_marked_simulated(fig)
+
+
+def test_kenward_roger_on_lme4_s_sleepstudy():
+    data = pd.read_csv(R_DIR / "lme4_data" / "sleepstudy.csv").astype({"Subject": str})
+    table = hl.lmer("Reaction ~ Days + (Days | Subject)", data).fixed_effects(ddf="kenward-roger")
+    for term, expected in REFERENCE["kr_sleep"].items():
+        assert table.loc[term, "se"] == pytest.approx(expected["se"], rel=1e-5)
+        assert table.loc[term, "df"] == pytest.approx(expected["df"], rel=1e-3)

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from hlstudy.models.anova import LikelihoodRatio, likelihood_ratio
+from hlstudy.models.comparison import LikelihoodRatio, likelihood_ratio
 from hlstudy.models.design import ModelError
 from hlstudy.models.lmer import LinearMixedFit, lmer
 from hlstudy.results import Result, json_ready

@@ -3,7 +3,8 @@
 - :mod:`~hlstudy.models.mixed`: :func:`mixed_model`, the entry point by response family;
 - :mod:`~hlstudy.models.lmer`: :func:`lmer`, any linear mixed model in lme4's formula language
   (:mod:`~hlstudy.models.formula` parses it, :mod:`~hlstudy.models.pls` is its engine);
-- :mod:`~hlstudy.models.anova`: F tests of a fit's terms, likelihood-ratio comparisons of fits;
+- :mod:`~hlstudy.models.anova`: F tests of a fit's terms;
+- :mod:`~hlstudy.models.comparison`: likelihood-ratio (and bootstrap) comparisons of fits;
 - :mod:`~hlstudy.models.r2`: Nakagawa's marginal and conditional R²;
 - :mod:`~hlstudy.models.kenward_roger`: pbkrtest's adjusted covariance and df;
 - :mod:`~hlstudy.models.emmeans`: estimated marginal means and their contrasts;
@@ -18,8 +19,9 @@
 The study's own use of them (its terms, its sensitivity models, power) is :mod:`hlstudy.analyses`.
 """
 
-from hlstudy.models.anova import AnovaTable, Comparison, LikelihoodRatio, anova, compare, likelihood_ratio
+from hlstudy.models.anova import AnovaTable, anova
 from hlstudy.models.bounded import OrderedBetaModel
+from hlstudy.models.comparison import Comparison, LikelihoodRatio, compare, likelihood_ratio
 from hlstudy.models.design import ModelError
 from hlstudy.models.lmer import LinearMixedFit, lmer
 from hlstudy.models.lmm import MixedModel, logit_scores

@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize, stats
 
+from hlstudy.models.anova import AnovaTable, anova
 from hlstudy.models.design import ModelError, is_factor, model_levels, model_matrix
 from hlstudy.models.formula import Formula, RandomTerm, parse_formula
 from hlstudy.models.inference import (
@@ -512,6 +513,10 @@ class LinearMixedFit(Result):
                              "p": 2 * stats.t.sf(np.abs(t), df),
                              "ci_low": self.beta - half, "ci_high": self.beta + half},
                             index=pd.Index(self.model.x.columns, name="term"))
+
+    def anova(self, type: int = 3, ddf: str = "satterthwaite") -> AnovaTable:  # noqa: A002 - R's name
+        """F tests of the fixed terms (lmerTest's ``anova(m, type = 3)``), as :func:`hlstudy.models.anova.anova`."""
+        return anova(self, type=type, ddf=ddf)
 
     def kenward_roger(self) -> KenwardRoger:
         """pbkrtest's adjusted covariance of the fixed effects and the parts of its df

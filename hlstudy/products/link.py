@@ -41,7 +41,10 @@ def link_tables(result: LinkResult) -> list:
              f"per-character mean score; CI from {result.draws} bootstrap draws resampling raters and "
              f"characters. {result.n_ratings} ratings, {result.n_characters} characters. Ordered beta: the "
              "same terms in the ordered beta model of the bounded slider; its average marginal effect of one SD "
-             "in points with a delta-method 95% CI (a sensitivity analysis).",)
+             "in points with a delta-method 95% CI (a sensitivity analysis).",
+             "In R, per feature: lmerTest::lmer(score ~ case + scale(feature) + (1 | rater) + (1 | character), "
+             "data = ratings, REML = TRUE); p.adjust(p, \"BH\"); glmmTMB::glmmTMB(score / 100 ~ case + "
+             "scale(feature) + (1 | rater) + (1 | character), family = glmmTMB::ordbeta(), data = ratings).")
     tables = [Table("link_features", "Trajectory features and human-likeness", t.reset_index(), display,
                     result.simulated, notes)]
     if len(result.multi):

@@ -74,6 +74,8 @@ def _questionnaire_tables(questionnaire: dict, who: str, simulated: bool) -> lis
                      f"({model['approximation']}), the log odds of a "
                      f"higher answer than the reference item {model['reference_label']} (SE), Wald p; rater SD "
                      f"{model['sd_rater']:.2f}, n = {model['n']} answers of {model['n_raters']} raters.",
+                     "In R: ordinal::clmm(factor(answer, ordered = TRUE) ~ item + (1 | rater), data = answers, "
+                     f"link = \"logit\", nAGQ = {model.get('nagq', 1)}), item's first level the reference.",
                      *model["notes"])
         tables.append(Table(f"questionnaire_table_{number}", f"{TABLE_TITLES[table]} (Table {number}; {who}).",
                             values, display, simulated, notes))

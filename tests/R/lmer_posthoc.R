@@ -5,6 +5,7 @@
 # Writes tests/R/lmer_posthoc.json. R is never needed by the package or CI.
 suppressPackageStartupMessages({library(lme4); library(lmerTest); library(emmeans); library(jsonlite)})
 slopes <- read.csv("tests/R/data_slopes.csv", stringsAsFactors = TRUE)
+sleep <- read.csv("tests/R/lme4_data/sleepstudy.csv"); sleep$Subject <- factor(sleep$Subject)
 ctrl <- lmerControl(optimizer = "bobyqa", optCtrl = list(rhobeg = 2e-3, rhoend = 2e-10))
 m <- lmerTest::lmer(score ~ case * kind + feat + (1 + case | rater) + (1 | character), data = slopes, control = ctrl)
 coefs <- function(s) lapply(setNames(seq_len(nrow(s)), rownames(s)), function(i)
@@ -26,6 +27,8 @@ out <- list(
   formula = "score ~ case * kind + feat + (1 + case | rater) + (1 | character)",
   kr_fixed = coefs(summary(m, ddf = "Kenward-Roger")$coefficients),
   kr_anova = ftable(anova(m, type = 3, ddf = "Kenward-Roger")),
+  kr_sleep = coefs(summary(lmerTest::lmer(Reaction ~ Days + (Days | Subject), data = sleep, control = ctrl),
+                           ddf = "Kenward-Roger")$coefficients),
   emmeans = list(
     emm("case", NULL, "satterthwaite", "tukey"),
     emm("kind", NULL, "satterthwaite", "tukey"),

@@ -21,7 +21,9 @@ def section(payload: dict) -> list[Block]:
     rows = [{"feature": name, "points per SD": f"{v['estimate']:.2f}",
              "95% CI": f"[{v['ci95'][0]:.2f}, {v['ci95'][1]:.2f}]", "p": f"{v['p']:.3g}",
              "p (BH)": f"{v['p_fdr']:.3g}", "Spearman rho": f"{v['spearman_rho']:.2f}"} for name, v in ranked]
-    return [("table", pd.DataFrame(rows)), ("image", ("link_forest.png", "forest plot of feature effects"))]
+    return [("table", pd.DataFrame(rows)), ("image", ("link_forest.png", "forest plot of feature effects")),
+            ("p", "In R, per feature: `lmerTest::lmer(score ~ case + scale(feature) + (1 | rater) + (1 | character), "
+                  "data = ratings, REML = TRUE)`, then `p.adjust(p, \"BH\")` across features.")]
 
 
 def run(ctx: ReportContext) -> StepOutput:

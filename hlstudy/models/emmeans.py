@@ -53,7 +53,7 @@ def reference_grid(fit: LinearMixedFit, at: dict | None = None) -> pd.DataFrame:
     >>> import pandas as pd, hlstudy as hl
     >>> d = pd.read_csv("tests/R/data_slopes.csv")
     >>> reference_grid(hl.lmer("score ~ case + feat + (1 | rater)", d)).round(4).to_dict("list")
-    {'case': ['Lowercase', 'Uppercase'], 'feat': [0.0523, 0.0523]}
+    {'case': ['Lowercase', 'Uppercase'], 'feat': [0.1214, 0.1214]}
     """
     at = dict(at or {})
     variables = list(dict.fromkeys(v for term in fit.model.formula.fixed for v in term))

@@ -25,6 +25,7 @@ Brockhoff & Christensen (2017), J Stat Softw 82(13).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
@@ -518,9 +519,17 @@ class LinearMixedFit(Result):
         """F tests of the fixed terms (lmerTest's ``anova(m, type = 3)``), as :func:`hlstudy.models.anova.anova`."""
         return anova(self, type=type, ddf=ddf)
 
+    @cached_property
+    def _kenward_roger(self) -> KenwardRoger:
+        return self._compute_kenward_roger()
+
     def kenward_roger(self) -> KenwardRoger:
         """pbkrtest's adjusted covariance of the fixed effects and the parts of its df
-        (:mod:`hlstudy.models.kenward_roger`; REML fits of at most 5,000 observations)."""
+        (:mod:`hlstudy.models.kenward_roger`; REML fits of at most 5,000 observations), computed
+        once per fit."""
+        return self._kenward_roger
+
+    def _compute_kenward_roger(self) -> KenwardRoger:
         if not self.reml:
             raise ModelError("Kenward-Roger's method is defined for REML fits: fit with reml=True (or use "
                              "Satterthwaite's df, which lmerTest gives for ML fits too)")

@@ -50,6 +50,8 @@ def section(payload: dict, comparison: pd.DataFrame | None = None, notes: list[s
     if results is not None:
         blocks += [("p", "Results paragraph (APA style; every number is in model_f_tests, model_marginal_means, "
                          "model_icc or the tables above; diagnostics: model_diagnostics): " + results.paragraph),
+                   ("image", ("model_diagnostics.png", "diagnostics of the reported model: residuals, Q-Q plots, "
+                                                        "conditional modes with 95% intervals")),
                    ("p", "The same models in R (a data frame `ratings` with the columns the formulas name, `rater` "
                          "unique across cohorts; `wide`: characters x raters):"),
                    ("list", [f"`{call}`" for call in results.calls])]

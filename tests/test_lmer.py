@@ -208,6 +208,13 @@ def test_rank_deficient_fixed_part_drops_the_aliased_column_with_a_note():
     (lambda d: d.assign(row=np.arange(len(d)).astype(str)), "Reaction ~ Days + (1 | row)", "levels for 180"),
     (lambda d: d.assign(Reaction=np.nan), "Reaction ~ Days + (1 | Subject)", "no row has a value"),
     (lambda d: d, "Reaction ~ Days", "no random-effect term"),
+    (lambda d: d.assign(Reaction=5.0), "Reaction ~ Days + (1 | Subject)", "every value of the response"),
+    (lambda d: d.assign(Reaction=d["Subject"].astype(float)), "Reaction ~ Days + (1 | Subject)",
+     "constant within every level of 'Subject'"),
+    (lambda d: d.assign(Days=d["Days"].where(d.index != 3, np.inf)), "Reaction ~ Days + (1 | Subject)",
+     "'Days' has infinite values in row(s) [3]"),
+    (lambda d: pd.concat([d, d[["Days"]]], axis=1), "Reaction ~ Days + (1 | Subject)",
+     "more than one column named 'Days'"),
 ])
 def test_bad_inputs_give_a_clear_model_error(change, formula, words):
     with pytest.raises(ModelError) as err:
@@ -219,6 +226,13 @@ def test_the_crossed_path_names_rows_with_an_empty_grouping_column():
     data = _read("data_singular.csv")
     data.loc[[3, 9], "rater"] = np.nan
     with pytest.raises(ModelError, match=r"'rater' is empty in 2 row\(s\) \(3, 9\)"):
+        hl.mixed_model(data, groups=("rater", "character"))
+
+
+def test_the_crossed_path_refuses_a_response_that_a_grouping_factor_explains_whole():
+    data = _read("data_singular.csv")
+    data["score"] = data["rater"].str[1:].astype(float)
+    with pytest.raises(ModelError, match="nothing is left for the residual"):
         hl.mixed_model(data, groups=("rater", "character"))
 
 

@@ -168,6 +168,9 @@ def model_frame(formula: str | Formula, data: pd.DataFrame) -> ModelFrame:
     f = formula if isinstance(formula, Formula) else parse_formula(formula)
     if not isinstance(data, pd.DataFrame):
         raise ModelError(f"the data must be a pandas DataFrame, not {type(data).__name__}")
+    repeated = sorted({str(c) for c in data.columns[data.columns.duplicated()]})
+    if repeated:
+        raise ModelError(f"the data have more than one column named {', '.join(map(repr, repeated))}: rename them")
     missing = [v for v in f.variables if v not in data.columns]
     if missing:
         raise ModelError(f"{f.text!r} uses {', '.join(map(repr, missing))}: no such column in the data "
@@ -185,6 +188,13 @@ def model_frame(formula: str | Formula, data: pd.DataFrame) -> ModelFrame:
     if not np.isfinite(y).all():
         raise ModelError(f"the response {f.response!r} has infinite values in row(s) "
                          f"{list(frame.index[~np.isfinite(y)][:5])}")
+    if np.ptp(y) == 0:
+        raise ModelError(f"every value of the response {f.response!r} is {y[0]:g}: there is no variation to model")
+    for name in f.variables[1:]:
+        values = frame[name]
+        if not is_factor(values) and not np.isfinite(values.to_numpy(dtype=float)).all():
+            rows = list(frame.index[~np.isfinite(values.to_numpy(dtype=float))][:5])
+            raise ModelError(f"the column {name!r} has infinite values in row(s) {rows}: a model needs finite numbers")
     groups = {g for r in f.random for g in r.group}
     used = [v for v in f.variables[1:] if v not in groups or any(v in t for r in f.random for t in r.terms)
             or any(v in t for t in f.fixed)]
@@ -215,6 +225,10 @@ def model_frame(formula: str | Formula, data: pd.DataFrame) -> ModelFrame:
             raise ModelError(f"the grouping factor {term.group_name!r} of {term.label} has {len(labels)} levels for "
                              f"{n} observations: each level needs more than one, or the random effect cannot be "
                              "told from the residual")
+        if pd.Series(y).groupby(codes).nunique().max() <= 1:
+            raise ModelError(f"the response {f.response!r} is constant within every level of {term.group_name!r}: "
+                             "nothing is left for the residual variance (lme4 fits it with a residual SD near 0 and "
+                             "warnings); model the level means without this grouping, or check the data")
         z = model_matrix(frame, term.terms, term.intercept, levels)
         if len(labels) * z.shape[1] >= n:
             raise ModelError(f"{term.label} has {len(labels) * z.shape[1]} random effects for {n} observations: "

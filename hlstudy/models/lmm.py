@@ -172,6 +172,10 @@ def check_model_data(data: pd.DataFrame, dv: str, groups: tuple[str, ...],
         if levels < 2:
             raise ModelError(f"{levels} {what}: a crossed model needs at least 2 {what}s (column {column!r}) to "
                              "separate their variance from the residual")
+    for column, what in zip(groups, labels, strict=True):
+        if pd.Series(scores).groupby(group_values(data, column).to_numpy()).nunique().max() <= 1:
+            raise ModelError(f"every {what}'s scores are all the same value (column {column!r}): nothing is left for "
+                             "the residual variance; check the data")
 
 
 def linear_mixed_model(data: pd.DataFrame, *, dv: str = "score", fixed: list[str] | tuple[str, ...] = ("case",),

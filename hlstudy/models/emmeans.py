@@ -21,8 +21,6 @@ import pandas as pd
 from scipy import stats
 
 from hlstudy.models.design import ModelError, model_matrix
-from hlstudy.models.inference import satterthwaite_df
-from hlstudy.models.kenward_roger import kr_test
 from hlstudy.models.lmer import LinearMixedFit
 from hlstudy.results import Result, json_ready
 
@@ -76,10 +74,10 @@ def reference_grid(fit: LinearMixedFit, at: dict | None = None) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=list(values))
 
 
-def _df_of(fit: LinearMixedFit, rows: np.ndarray, ddf: str, kr=None) -> np.ndarray:
-    if ddf == "satterthwaite":
-        return satterthwaite_df(rows, fit.cov_beta, fit.jacobian, fit.cov_varpar)
-    return np.array([kr_test(kr, row, fit.beta)["den_df"] for row in rows])
+def _linear(fit: LinearMixedFit, rows: np.ndarray, cov: np.ndarray, ddf: str
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Estimate, SE and df of each linear function l'beta (a row of ``rows``)."""
+    return rows @ fit.beta, np.sqrt(np.einsum("ci,ij,cj->c", rows, cov, rows)), fit.contrast_df(rows, ddf)
 
 
 def _adjusted(p_raw: np.ndarray, t: np.ndarray, df: np.ndarray, n_means: int, adjust: str) -> np.ndarray:
@@ -122,19 +120,12 @@ def emmeans(fit: LinearMixedFit, specs: str | list[str], *, by: str | list[str] 
     grid = reference_grid(fit, at)
     x = model_matrix(grid, fit.model.formula.fixed, fit.model.formula.intercept, fit.model.levels)
     x = x[list(fit.model.x.columns)].to_numpy(dtype=float)
-    kr = None
-    if ddf == "kenward-roger":
-        kr = fit.kenward_roger()
-    elif ddf != "satterthwaite":
-        raise ModelError(f"unknown ddf {ddf!r}: choose 'satterthwaite' or 'kenward-roger'")
-    cov = fit.cov_beta if kr is None else kr.phi_a
+    cov = fit.covariance(ddf)
     keys = grid[by + specs].astype(str).agg("\x1f".join, axis=1) if by + specs else pd.Series("", index=grid.index)
     cells = list(dict.fromkeys(keys))
     rows = np.array([x[(keys == cell).to_numpy()].mean(axis=0) for cell in cells])
     labels = pd.DataFrame([c.split("\x1f") for c in cells], columns=by + specs)
-    estimate = rows @ fit.beta
-    se = np.sqrt(np.einsum("ci,ij,cj->c", rows, cov, rows))
-    df = _df_of(fit, rows, ddf, kr)
+    estimate, se, df = _linear(fit, rows, cov, ddf)
     half = stats.t.ppf(0.5 + level / 2, df) * se
     means = labels[specs + by].assign(emmean=estimate, se=se, df=df, ci_low=estimate - half, ci_high=estimate + half)
     contrasts = pd.DataFrame(columns=["contrast", *by, "estimate", "se", "df", "t", "p"])
@@ -146,9 +137,7 @@ def emmeans(fit: LinearMixedFit, specs: str | list[str], *, by: str | list[str] 
             if not pairs:
                 continue
             diff = np.array([rows[i] - rows[j] for i, j in pairs])
-            est = diff @ fit.beta
-            c_se = np.sqrt(np.einsum("ci,ij,cj->c", diff, cov, diff))
-            c_df = _df_of(fit, diff, ddf, kr)
+            est, c_se, c_df = _linear(fit, diff, cov, ddf)
             t = est / c_se
             p = _adjusted(2 * stats.t.sf(np.abs(t), c_df), t, c_df, len(index), adjust)
             name = [" ".join(labels.loc[i, specs]) + " - " + " ".join(labels.loc[j, specs]) for i, j in pairs]

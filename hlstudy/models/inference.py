@@ -58,9 +58,8 @@ def satterthwaite(fit: CrossedFit) -> tuple[np.ndarray, np.ndarray]:
     [26.04, 50.0]
     """
     varpar = _varpar(fit)
-    hessian = richardson_hessian(lambda v: deviance(fit.data, v, reml=fit.reml), varpar)
-    cov_varpar, _ = varpar_covariance(hessian)
-    jacobian = richardson_jacobian(lambda v: _cov_beta(fit, v), varpar)
+    _, cov_varpar, _, jacobian = varpar_inference(lambda v: deviance(fit.data, v, reml=fit.reml),
+                                                  lambda v: _cov_beta(fit, v), varpar)
     cov_beta = _cov_beta(fit, varpar)
     df = satterthwaite_df(np.eye(fit.data.p), cov_beta, jacobian, cov_varpar)
     t = fit.beta / np.sqrt(np.diag(cov_beta))
@@ -184,6 +183,22 @@ def varpar_covariance(hessian: np.ndarray, tol: float = 1e-8) -> tuple[np.ndarra
     keep = values > tol
     inverse = (vectors[:, keep] / values[keep]) @ vectors[:, keep].T
     return 2.0 * inverse, int((~keep).sum())
+
+
+def varpar_inference(deviance: Callable[[np.ndarray], float], cov_beta: Callable[[np.ndarray], np.ndarray],
+                     varpar: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+    """What lmerTest keeps for Satterthwaite's df at the optimum ``varpar`` = (theta, sigma): the
+    Hessian of ``deviance``, the covariance of varpar (:func:`varpar_covariance`), how many of
+    its eigenvalues were flat, and the Jacobian of ``cov_beta`` (p*p x k).
+
+    >>> h, cov, flat, jac = varpar_inference(lambda v: float(v @ v), lambda v: np.array([[v[0] ** 2]]),
+    ...                                      np.array([1.0]))
+    >>> round(float(cov[0, 0]), 6), round(float(jac[0, 0]), 6)
+    (1.0, 2.0)
+    """
+    hessian = richardson_hessian(deviance, varpar)
+    cov_varpar, flat = varpar_covariance(hessian)
+    return hessian, cov_varpar, flat, richardson_jacobian(cov_beta, varpar)
 
 
 def satterthwaite_df(contrasts: np.ndarray, cov_beta: np.ndarray, jacobian: np.ndarray,

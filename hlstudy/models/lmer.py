@@ -32,15 +32,12 @@ import pandas as pd
 from scipy import optimize, stats
 
 from hlstudy.models.anova import AnovaTable, anova
-from hlstudy.models.design import ModelError, is_factor, model_levels, model_matrix
+from hlstudy.models.design import INTERCEPT, ModelError, is_factor, model_levels, model_matrix
 from hlstudy.models.formula import Formula, RandomTerm, parse_formula
 from hlstudy.models.inference import (
-    richardson_hessian,
-    richardson_jacobian,
     satterthwaite_df,
-    varpar_covariance,
+    varpar_inference,
 )
-from hlstudy.models.kenward_roger import MAX_OBSERVATIONS as KR_MAX_OBSERVATIONS
 from hlstudy.models.kenward_roger import KenwardRoger, kenward_roger, kr_test
 from hlstudy.models.pls import Block, Solution, System, first_block, solve
 from hlstudy.provenance import Provenance, provenance_of
@@ -204,10 +201,12 @@ def model_frame(formula: str | Formula, data: pd.DataFrame) -> ModelFrame:
             if name in levels and len(levels[name]) < 2:
                 raise ModelError(f"the factor {name!r} has one level only ({levels[name][0]!r}) in the rows used: "
                                  "contrasts need at least 2; drop it from the formula")
-    x_full = model_matrix(frame, f.fixed, f.intercept, levels)
-    assign_full = (["(Intercept)"] if f.intercept else []) + [
-        ":".join(term) for term in f.fixed for _ in model_matrix(frame, (term,), f.intercept, levels,
-                                                                 present=f.fixed).columns]
+    # each term's columns coded as part of the whole model, so that each column's term is known
+    parts = [model_matrix(frame, (term,), f.intercept, levels, present=f.fixed) for term in f.fixed]
+    columns = ([pd.DataFrame({INTERCEPT: np.ones(len(frame))}, index=frame.index)] if f.intercept else []) + parts
+    x_full = pd.concat(columns, axis=1) if columns else pd.DataFrame(index=frame.index)
+    assign_full = ([INTERCEPT] if f.intercept else []) + [
+        ":".join(term) for term, part in zip(f.fixed, parts, strict=True) for _ in part.columns]
     kept = _independent_columns(x_full.to_numpy())
     aliased = tuple(c for j, c in enumerate(x_full.columns) if j not in kept)
     x = x_full.iloc[:, kept]
@@ -313,7 +312,7 @@ class _Evaluator:
         return float(varpar[-1]) ** 2 * self.solution(varpar[:-1]).rx_inv
 
 
-def _central_gradient(f, x: np.ndarray, lower: np.ndarray) -> np.ndarray:
+def _central_gradient(f, x: np.ndarray) -> np.ndarray:
     h = 1e-6 * np.maximum(np.abs(x), 1e-2)
     g = np.empty(len(x))
     for i in range(len(x)):
@@ -329,18 +328,18 @@ def _optimise(ev: _Evaluator, lower: np.ndarray, start: np.ndarray) -> tuple[np.
     bounds = [(None if not np.isfinite(lo) else lo, None) for lo in lower]
     before = len(ev.cache)
     first = optimize.minimize(ev.criterion, start, method="L-BFGS-B", bounds=bounds,
-                              jac=lambda t: _central_gradient(ev.criterion, t, lower),
+                              jac=lambda t: _central_gradient(ev.criterion, t),
                               options={"ftol": 1e-15, "gtol": 1e-9, "maxiter": 2000})
     x1 = np.maximum(first.x, lower)
     polish = optimize.minimize(ev.criterion, x1, method="Nelder-Mead", bounds=bounds,
                                options={"xatol": 1e-9, "fatol": 1e-11, "maxiter": 400 * len(start),
-                                        "initial_simplex": _simplex(x1, lower)})
+                                        "initial_simplex": _simplex(x1)})
     best = min([(ev.criterion(x1), x1), (float(polish.fun), np.maximum(polish.x, lower))], key=lambda r: r[0])
     return best[1], best[0], len(ev.cache) - before
 
 
-def _simplex(x: np.ndarray, lower: np.ndarray) -> np.ndarray:
-    """A small simplex about ``x`` inside the bounds."""
+def _simplex(x: np.ndarray) -> np.ndarray:
+    """A small simplex about ``x``, each vertex a step up one coordinate (inside the bounds)."""
     step = 1e-3 * np.maximum(np.abs(x), 1e-2)
     out = [x]
     for i in range(len(x)):
@@ -396,17 +395,14 @@ def lmer(formula: str, data: pd.DataFrame, *, reml: bool = True, inference: bool
     lower = mf.lower
     start = np.where(lower == 0, 1.0, 0.0)
     theta, criterion, evaluations = _optimise(ev, lower, start)
-    theta = np.where((lower == 0) & (theta < 0), 0.0, theta)
     sol = solve(system, theta, effects=True)
     n, p = system.n, system.p
     sigma = float(np.sqrt(sol.pwrss / (n - p if reml else n)))
-    gradient = _central_gradient(ev.criterion, theta, lower)
+    gradient = _central_gradient(ev.criterion, theta)
     varpar = np.append(theta, sigma)
     cov_beta = sigma**2 * sol.rx_inv
     if inference:
-        hessian = richardson_hessian(ev.deviance, varpar)
-        cov_varpar, flat = varpar_covariance(hessian)
-        jacobian = richardson_jacobian(ev.cov_beta, varpar)
+        hessian, cov_varpar, flat, jacobian = varpar_inference(ev.deviance, ev.cov_beta, varpar)
         df = satterthwaite_df(np.eye(p), cov_beta, jacobian, cov_varpar)
     else:
         hessian = cov_varpar = jacobian = None
@@ -514,14 +510,8 @@ class LinearMixedFit(Result):
         """Fixed effects with t tests and 95 % CIs: ``ddf="satterthwaite"`` (lmerTest's default) or
         ``"kenward-roger"`` (pbkrtest's adjusted covariance, so the SEs change too, and its df;
         REML fits of at most 5,000 observations, :mod:`hlstudy.models.kenward_roger`)."""
-        if ddf == "satterthwaite":
-            se, df = np.sqrt(np.diag(self.cov_beta)), self.df
-        elif ddf == "kenward-roger":
-            kr = self.kenward_roger()
-            se = np.sqrt(np.diag(kr.phi_a))
-            df = np.array([kr_test(kr, row, self.beta)["den_df"] for row in np.eye(len(self.beta))])
-        else:
-            raise ModelError(f"unknown ddf {ddf!r}: choose 'satterthwaite' or 'kenward-roger'")
+        se = np.sqrt(np.diag(self.covariance(ddf)))
+        df = self.df if ddf == "satterthwaite" else self.contrast_df(np.eye(len(self.beta)), ddf)
         t = self.beta / se
         half = stats.t.ppf(0.975, df) * se
         return pd.DataFrame({"estimate": self.beta, "se": se, "df": df, "t": t,
@@ -533,9 +523,22 @@ class LinearMixedFit(Result):
         """F tests of the fixed terms (lmerTest's ``anova(m, type = 3)``), as :func:`hlstudy.models.anova.anova`."""
         return anova(self, type=type, ddf=ddf)
 
-    @cached_property
-    def _kenward_roger(self) -> KenwardRoger:
-        return self._compute_kenward_roger()
+    def covariance(self, ddf: str = "satterthwaite") -> np.ndarray:
+        """Cov(beta): the fit's (``"satterthwaite"``) or pbkrtest's adjusted one (``"kenward-roger"``)."""
+        if ddf == "satterthwaite":
+            return self.cov_beta
+        if ddf == "kenward-roger":
+            return self.kenward_roger().phi_a
+        raise ModelError(f"unknown ddf {ddf!r}: choose 'satterthwaite' or 'kenward-roger'")
+
+    def contrast_df(self, contrasts: np.ndarray, ddf: str = "satterthwaite") -> np.ndarray:
+        """The df of each linear function l'beta (a row of ``contrasts``) by ``ddf``'s method."""
+        if ddf == "satterthwaite":
+            return satterthwaite_df(contrasts, self.cov_beta, self.jacobian, self.cov_varpar)
+        if ddf != "kenward-roger":
+            raise ModelError(f"unknown ddf {ddf!r}: choose 'satterthwaite' or 'kenward-roger'")
+        kr = self.kenward_roger()
+        return np.array([kr_test(kr, row, self.beta)["den_df"] for row in contrasts])
 
     def kenward_roger(self) -> KenwardRoger:
         """pbkrtest's adjusted covariance of the fixed effects and the parts of its df
@@ -543,13 +546,11 @@ class LinearMixedFit(Result):
         once per fit."""
         return self._kenward_roger
 
-    def _compute_kenward_roger(self) -> KenwardRoger:
+    @cached_property
+    def _kenward_roger(self) -> KenwardRoger:
         if not self.reml:
             raise ModelError("Kenward-Roger's method is defined for REML fits: fit with reml=True (or use "
                              "Satterthwaite's df, which lmerTest gives for ML fits too)")
-        if self.nobs > KR_MAX_OBSERVATIONS:
-            raise ModelError(f"Kenward-Roger's method works with {self.nobs} x {self.nobs} matrices (as pbkrtest "
-                             f"does) and stops at {KR_MAX_OBSERVATIONS:,} observations: use Satterthwaite's df")
         matrices, gamma = [], []
         for term in self.model.layout:
             factor = next(g for g in self.model.factors if g.name == term.term.group_name)
@@ -590,35 +591,38 @@ class LinearMixedFit(Result):
         rows.append(("Residual", None, None, self.sigma**2, self.sigma))
         return pd.DataFrame(rows, columns=["grp", "var1", "var2", "vcov", "sdcor"])
 
-    def _modes(self) -> list[np.ndarray]:
-        """Conditional modes b (levels x q) of each grouping factor, in ``model.factors`` order."""
-        system_first = first_block([g.block for g in self.model.factors])
-        out, at = [], 0
-        u_dense = self.solution.u_dense
-        for i, g in enumerate(self.model.factors):
-            lam = g.block.factor(self.theta)
-            if i == system_first:
-                u = self.solution.u_first
-            else:
-                size = g.block.levels * g.block.q
-                u = u_dense[at:at + size].reshape(g.block.levels, g.block.q)
-                at += size
-            out.append(u @ lam.T)
-        return out
-
-    def _mode_variances(self) -> list[np.ndarray]:
+    def _dense_offsets(self) -> list[int | None]:
+        """Where each grouping factor's spherical effects start in ``solution.u_dense`` (None for the
+        block the engine eliminated level by level, whose effects are ``solution.u_first``)."""
         first = first_block([g.block for g in self.model.factors])
         out, at = [], 0
         for i, g in enumerate(self.model.factors):
-            lam = g.block.factor(self.theta)
-            q, n_levels = g.block.q, g.block.levels
-            if i == first:
+            out.append(None if i == first else at)
+            at += 0 if i == first else g.block.levels * g.block.q
+        return out
+
+    def _modes(self) -> list[np.ndarray]:
+        """Conditional modes b (levels x q) of each grouping factor, in ``model.factors`` order."""
+        out = []
+        for g, at in zip(self.model.factors, self._dense_offsets(), strict=True):
+            n_levels, q = g.block.levels, g.block.q
+            u = (self.solution.u_first if at is None
+                 else self.solution.u_dense[at:at + n_levels * q].reshape(n_levels, q))
+            out.append(u @ g.block.factor(self.theta).T)
+        return out
+
+    def _mode_variances(self) -> list[np.ndarray]:
+        """Conditional covariances (levels x q x q) of each grouping factor's modes."""
+        out = []
+        for g, at in zip(self.model.factors, self._dense_offsets(), strict=True):
+            n_levels, q = g.block.levels, g.block.q
+            if at is None:
                 var_u = self.solution.var_first
             else:
-                size = n_levels * q
-                full = self.solution.var_dense[at:at + size, at:at + size]
-                var_u = np.stack([full[i * q:(i + 1) * q, i * q:(i + 1) * q] for i in range(n_levels)])
-                at += size
+                full = self.solution.var_dense
+                var_u = np.stack([full[at + level * q:at + (level + 1) * q, at + level * q:at + (level + 1) * q]
+                                  for level in range(n_levels)])
+            lam = g.block.factor(self.theta)
             out.append(self.sigma**2 * np.einsum("ab,lbc,dc->lad", lam, var_u, lam))
         return out
 

@@ -267,7 +267,7 @@ def solve(system: System, theta: np.ndarray, effects: bool = False) -> Solution:
                pwrss=float(max(pwrss, 1e-300)), beta=sol[kr:], rx_inv=rx_inv)
     if not effects:
         return Solution(**out)
-    scaled = e_flat @ (t[:, None] * np.eye(k) if diagonal else t)          # (L1 q1, k): E_l T
+    scaled = e_flat * t if diagonal else e_flat @ t          # (L1 q1, k): E_l T
     n1 = system.first.levels
     resid = (e - scaled @ sol).reshape(n1, q1, 1)
     upper = np.swapaxes(chol1, 1, 2)

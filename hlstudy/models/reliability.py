@@ -160,14 +160,9 @@ def rater_icc(ratings: pd.DataFrame, rater: str = "rater_key", target: str = "ch
     >>> icc["method"], round(icc["ICC2_1"]["value"], 4)
     ('anova', 0.0449)
     """
-    matrix = rating_matrix(ratings, target, rater, score)
-    n, k = matrix.shape
-    if n < 2 or k < 2:
-        raise ReliabilityError(f"an ICC needs at least 2 characters and 2 raters; these ratings have {n} and {k}")
-    values = matrix.to_numpy(float)
+    values = _rated_values(ratings, target, rater, score)
+    n, k = values.shape
     missing = int(np.isnan(values).sum())
-    if np.nanstd(values) == 0:
-        raise ReliabilityError("every rating is the same value: agreement is undefined (no variance)")
     if missing == 0 and anova_mean_squares(values)[2] <= 0:
         raise ReliabilityError("the ratings have no residual variance: every rater's scores differ from "
                                "another's by a constant")
@@ -221,11 +216,15 @@ def icc(data: pd.DataFrame, *, targets: str = "char_id", raters: str = "rater_ke
     >>> table[["Type", "ICC", "df1", "df2"]].round(4).values.tolist()[:2]
     [['ICC1', 0.0302, 51, 1040], ['ICC2', 0.0449, 51, 1020]]
     """
-    matrix = rating_matrix(data, targets, raters, ratings)
-    n, k = matrix.shape
+    return icc_forms(_rated_values(data, targets, raters, ratings))
+
+
+def _rated_values(ratings: pd.DataFrame, targets: str, raters: str, scores: str) -> np.ndarray:
+    """The targets x raters matrix as numbers, refused when no ICC can come of it."""
+    values = rating_matrix(ratings, targets, raters, scores).to_numpy(float)
+    n, k = values.shape
     if n < 2 or k < 2:
         raise ReliabilityError(f"an ICC needs at least 2 targets and 2 raters; these ratings have {n} and {k}")
-    values = matrix.to_numpy(float)
     if np.nanstd(values) == 0:
         raise ReliabilityError("every rating is the same value: agreement is undefined (no variance)")
-    return icc_forms(values)
+    return values

@@ -14,14 +14,14 @@ from hlstudy.products.model import ModelProduct
 from hlstudy.tables import Table, interval
 
 
-def lmer_tables(fit: LinearMixedFit, source: str, ddf: str = "satterthwaite", f_tests: AnovaTable | None = None
-                ) -> list[Table]:
+def lmer_tables(fit: LinearMixedFit, source: str, ddf: str = "satterthwaite", f_tests: AnovaTable | None = None,
+                shares: dict[str, float] | None = None) -> list[Table]:
     """The fixed effects, the F tests and the variance components of ``fit`` as tables (named
     ``lmer_fixed_effects``, ``lmer_anova``, ``lmer_varcorr``), the fit's notes (dropped rows, a
     singular fit) and R² under them."""
     method = "REML" if fit.reml else "maximum likelihood"
     groups = ", ".join(f"{n} {g}" for g, n in fit.ngroups.items())
-    shares = r2(fit)
+    shares = shares or r2(fit)
     df_name = "Satterthwaite df (lmerTest's method)" if ddf == "satterthwaite" else \
         "Kenward-Roger adjusted SEs and df (pbkrtest's method)"
     notes = (f"Model: {fit.formula}; {method}; {df_name}; n = {fit.nobs} observations ({groups}); "
@@ -65,8 +65,8 @@ def formula_model(data: pd.DataFrame, formula: str, *, reml: bool = True, source
     (50.0, ['lmer_fixed_effects', 'lmer_anova', 'lmer_varcorr'])
     """
     fit = lmer(formula, data, reml=reml)
-    f_tests = anova(fit, ddf=ddf)
+    f_tests, shares = anova(fit, ddf=ddf), r2(fit)
     payload = {"source": source, **fit.to_dict(), "ddf": ddf,
                "fixed": {str(k): {c: float(v) for c, v in row.items()} for k, row in fit.fixed_effects(ddf).iterrows()},
-               "anova": f_tests.to_dict()["terms"], "r2": r2(fit)}
-    return ModelProduct(fit, payload, lmer_tables(fit, source, ddf, f_tests))
+               "anova": f_tests.to_dict()["terms"], "r2": shares}
+    return ModelProduct(fit, payload, lmer_tables(fit, source, ddf, f_tests, shares))

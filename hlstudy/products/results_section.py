@@ -66,7 +66,8 @@ def write_results_section(ratings: pd.DataFrame, structure: RandomStructure, fol
     fit = structure.reported
     simulated = fit.provenance.simulated
     cohorts = ", ".join(fit.provenance.cohorts) or "ratings"
-    f_tests = anova(fit).table
+    f_test_result = anova(fit)
+    f_tests = f_test_result.table
     means = emmeans(fit, "case", pairwise=True)
     shares = r2(fit)
     forms = icc(ratings, targets="char_id", raters="rater_key", ratings="score")
@@ -114,7 +115,7 @@ def write_results_section(ratings: pd.DataFrame, structure: RandomStructure, fol
     written = write_tables(tables, folder)
     written += save_figure(diagnostics_figure(fit, simulated=simulated), folder, "model_diagnostics")
     payload = {"simulated": simulated, "model": fit.formula, "chosen": structure.chosen, "paragraph": paragraph,
-               "r_calls": calls, "r2": shares, "f_tests": anova(fit).to_dict()["terms"],
+               "r_calls": calls, "r2": shares, "f_tests": f_test_result.to_dict()["terms"],
                "marginal_means": means.to_dict()}
     written.append(folder.write_json("model_results.json", payload))
     return ResultsSection(written, paragraph, calls, payload)

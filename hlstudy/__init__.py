@@ -15,7 +15,8 @@ Analyses
     :func:`dataset_summaries`, :func:`tables_vs_paper` (Tables I-II beside the paper), :func:`results_vs_paper`
     (every printed result beside the reproduced one),
     :func:`describe_ratings`, :func:`describe_questionnaire`, :func:`mixed_model`
-    (Gaussian or ordered beta), :func:`lmer` (any lme4 formula), :func:`likelihood_ratio`,
+    (Gaussian or ordered beta), :func:`lmer` (any lme4 formula), :func:`clmm` (ordinal answers, any
+    formula), :func:`ordbeta` (a bounded slider, any formula), :func:`likelihood_ratio`,
     :func:`anova` (type III F tests), :func:`compare` (nested fits), :func:`r2` (Nakagawa's R²),
     :func:`emmeans` (marginal means and contrasts),
     :func:`fit_rating_model`, :func:`likert_model`, :func:`icc`,
@@ -64,6 +65,8 @@ _API: dict[str, str] = {
     "emmeans": "hlstudy.models.emmeans",
     "fit_rating_model": "hlstudy.analyses.rating_model",
     "likert_model": "hlstudy.models.ordinal",
+    "clmm": "hlstudy.models.clmm",
+    "ordbeta": "hlstudy.models.ordbeta",
     "icc": "hlstudy.models.reliability",
     "trajectory_features": "hlstudy.kinematics.features",
     "stroke_features": "hlstudy.kinematics.features",

@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 from matplotlib.collections import PathCollection
 
+import hlstudy as hl
 from conftest import shipped_root
 from hlstudy.characters import CHARACTERS
 from hlstudy.cohorts import load_study
@@ -136,14 +137,27 @@ def test_likert_bars_are_shares_centred_on_neutral(study):
     assert [t.get_text() for t in factors.get_yticklabels()] == [
         "Geometric positioning", "Trajectory sequence", "Applied force", "Speed of motion"]
     assert len(collaboration.get_yticklabels()) == 4
-    bars = [p for p in factors.patches]
+    bars = [p for p in factors.patches if p.get_gid().startswith("answer:")]
     assert len(bars) == 5 * 4
     shares = answer_shares(study.likert, ["q_position"]) * 100
     # the top row is the first item; its segments span its answer shares, neutral split at 0
-    top_row = sorted((b for b in bars if abs(b.get_y() + b.get_height() / 2 - 3) < 1e-9), key=lambda b: b.get_x())
+    top_row = sorted((b for b in bars if abs(b.get_y() + b.get_height() / 2 - 3.12) < 1e-9), key=lambda b: b.get_x())
     np.testing.assert_allclose([b.get_width() for b in top_row], shares.loc["q_position"].to_numpy())
     neutral = top_row[2]
     assert neutral.get_x() == pytest.approx(-neutral.get_width() / 2)
+    # under it, the model's predicted shares for a new rater (answer ~ item + (1 | rater))
+    predicted = sorted((p for p in factors.patches if p.get_gid().startswith("predicted:")
+                        and abs(p.get_y() + p.get_height() / 2 - 2.7) < 1e-9), key=lambda b: b.get_x())
+    items = ["q_position", "q_sequence", "q_force", "q_speed"]
+    rows = study.likert[study.likert["item"].isin(items)]
+    model = hl.likert_model(rows.assign(rater_key=rows["cohort"] + "/" + rows["rater"]),
+                            answer="score", rater="rater_key", items=items)
+    np.testing.assert_allclose([b.get_width() for b in predicted],
+                               model.predicted_shares().loc["q_position"].to_numpy() * 100, rtol=1e-12)
+    assert sum(b.get_width() for b in predicted) == pytest.approx(100.0)
+    assert any("model" in t.get_text() for t in fig.legends[0].get_texts())
+    assert not [p for p in likert_figure(study.likert, study.codebook, predicted=False).axes[0].patches
+                if p.get_gid().startswith("predicted:")]
     assert _simulated_mark(fig)
 
 

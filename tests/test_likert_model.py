@@ -56,7 +56,7 @@ def test_missing_answers_are_left_out_with_a_note_and_bad_ones_refused():
     data = DATA[TABLES["III"]].copy()
     data.loc[data.index[:3], "answer"] = np.nan
     model = hl.likert_model(data)
-    assert model.notes == ("3 row(s) without an answer are left out",) and model.fit.n == 81
+    assert model.notes == ("3 row(s) without an answer are left out",) and model.fit.nobs == 81
     data = data.astype({"answer": object})
     data.loc[data.index[5], "answer"] = "often"
     with pytest.raises(ModelError, match=r"answer 'often' \(row 6, column 'answer'\) is not a number"):

@@ -15,8 +15,7 @@ from hypothesis import strategies as st
 import hlstudy as hl
 from conftest import shipped_root
 from hlstudy.models import ModelError
-from hlstudy.models.design import design_matrix
-from hlstudy.models.ordbeta import _Problem, expected_value, simulate_ordered_beta
+from hlstudy.models.ordbeta import expected_value, simulate_ordered_beta
 
 SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
 
@@ -36,31 +35,39 @@ def test_agrees_with_glmmtmb(fits, key):
     model, ref = fits[key], REFERENCE[key]
     assert list(model.fixed.index) == list(ref["fixed"])
     for term, values in ref["fixed"].items():
-        assert model.fixed.loc[term, "estimate"] == pytest.approx(values["estimate"], abs=1e-3)
-        assert model.fixed.loc[term, "se"] == pytest.approx(values["se"], rel=1e-2)
-        assert model.fixed.loc[term, "p"] == pytest.approx(values["p"], rel=2e-2, abs=1e-6)
-    assert model.cutpoints == pytest.approx(tuple(ref["cutpoints"]), abs=1e-3)
+        assert model.fixed.loc[term, "estimate"] == pytest.approx(values["estimate"], abs=1e-4)
+        assert model.fixed.loc[term, "se"] == pytest.approx(values["se"], rel=1e-3)
+        assert model.fixed.loc[term, "p"] == pytest.approx(values["p"], rel=1e-2, abs=1e-8)
+    assert model.cutpoints == pytest.approx(tuple(ref["cutpoints"]), abs=1e-4)
     se = np.sqrt(np.diag(model.fit.cov))[-2:]
-    assert se == pytest.approx(ref["cutpoints_se"], rel=1e-2)
-    assert model.sd["rater"] == pytest.approx(ref["sd"]["rater"], rel=1e-2)
-    assert model.sd["character"] == pytest.approx(ref["sd"]["character"], rel=1e-2)
-    assert model.phi == pytest.approx(ref["phi"], rel=1e-2)
-    assert model.loglik == pytest.approx(ref["loglik"], abs=1e-3)
+    assert se == pytest.approx(ref["cutpoints_se"], rel=1e-3)
+    assert model.sd["rater"] == pytest.approx(ref["sd"]["rater"], rel=1e-3)
+    assert model.sd["character"] == pytest.approx(ref["sd"]["character"], rel=1e-3)
+    assert model.phi == pytest.approx(ref["phi"], rel=1e-3)
+    assert model.loglik == pytest.approx(ref["loglik"], abs=1e-4)
     assert model.n_at_bounds == (int((DATA.score == 0).sum()), int((DATA.score == 100).sum())) == (49, 361)
 
 
-def test_the_laplace_gradient_is_exact():
-    x = design_matrix(DATA, ["case", "x"]).to_numpy()
-    a, b = pd.factorize(DATA["rater"])[0], pd.factorize(DATA["character"])[0]
-    problem = _Problem(DATA["score"].to_numpy() / 100, x, a, b)
-    theta = np.array([0.8, 0.3, 0.2, np.log(0.6), np.log(0.5), np.log(3.0), -2.0, 1.8])
-    _, gradient = problem.objective(theta)
-    numeric = np.empty_like(theta)
-    for i in range(len(theta)):
-        step = np.zeros_like(theta)
+@pytest.mark.parametrize("formula", ["score ~ case + x + (1 | rater) + (1 | character)",
+                                     "score ~ case + x + (1 + x | rater) + (1 | character)"])
+def test_the_laplace_gradient_is_exact(formula):
+    """The engine's gradient (implicit derivative of the modes, third-derivative term of the log
+    determinant) against central differences of its own likelihood, at a point away from the optimum."""
+    from hlstudy.models.laplace import LaplaceProblem
+    from hlstudy.models.lmer import model_frame
+    from hlstudy.models.ordbeta import OrderedBetaFamily
+
+    mf = model_frame(formula, DATA, gaussian=False)
+    family = OrderedBetaFamily(DATA["score"].to_numpy() / 100)
+    problem = LaplaceProblem(mf.x.to_numpy(), [g.block for g in mf.factors], family, mf.n_theta)
+    theta = np.full(mf.n_theta, 0.4)
+    params = np.concatenate([[0.8, 0.3, 0.2], theta, [np.log(3.0), -2.0, 1.8]])
+    _, gradient = problem.gradient(params)
+    numeric = np.empty_like(params)
+    for i in range(len(params)):
+        step = np.zeros_like(params)
         step[i] = 1e-5
-        numeric[i] = (problem.objective(theta + step, gradient=False)
-                      - problem.objective(theta - step, gradient=False)) / 2e-5
+        numeric[i] = (problem.loglik(params + step) - problem.loglik(params - step)) / 2e-5
     assert gradient == pytest.approx(numeric, rel=1e-5, abs=1e-4)
 
 

@@ -4,6 +4,7 @@ the questionnaire, and the power of the next cohort."""
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from hlstudy.cli.options import (
     add_cohort_options,
@@ -15,6 +16,7 @@ from hlstudy.cli.options import (
     non_empty,
     non_negative_int,
     output_folder,
+    output_path,
     points,
     positive_int,
     print_json,
@@ -28,11 +30,15 @@ from hlstudy.cli.registry import Commands
 from hlstudy.errors import HlstudyError
 from hlstudy.paths import ProjectPaths
 
+if TYPE_CHECKING:
+    import pandas as pd
+
 #: The commands of this module and their one-line help (read by :mod:`hlstudy.cli.registry`).
 COMMANDS = {
     "model": "mixed model of the ratings (score ~ case + (1|rater) + (1|character), or any lme4 --formula), "
              "REML, Satterthwaite df",
-    "likert": "cumulative link mixed model of the Likert items, answer ~ item + (1|rater) (ordinal::clmm)",
+    "likert": "cumulative link mixed model of the Likert items, answer ~ item + (1|rater), or any clmm --formula "
+              "(ordinal::clmm)",
     "power": "simulation-based power of the next cohort from the fitted crossed model",
 }
 
@@ -65,6 +71,8 @@ def add_model(c: Commands) -> None:
                           "any --covariates")
     own.add_argument("--data", metavar="FILE", type=input_path,
                      help="fit --formula to this CSV/TSV instead of the cohorts (empty cells and NA are missing)")
+    own.add_argument("--bounds", type=score_bounds, default=None, metavar="LO,HI",
+                     help="--family ordbeta: the scale's ends (default 0,100); 0,1 for proportions")
     own.add_argument("--ddf", choices=("satterthwaite", "kenward-roger"), default="satterthwaite",
                      help="df of the t and F tests: Satterthwaite (default, lmerTest's) or Kenward-Roger (pbkrtest's "
                           "adjusted SEs; REML, at most 5,000 observations)")
@@ -73,37 +81,89 @@ def add_model(c: Commands) -> None:
     method.add_argument("--ml", dest="reml", action="store_false", help="maximum likelihood")
 
 
-def formula_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
-    """``model --formula``: the user's lme4 formula on the cohorts or on ``--data FILE``."""
-    import sys
+def score_bounds(text: str) -> tuple[float, float]:
+    """argparse type: ``LO,HI``, two finite numbers with LO < HI."""
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        lo, hi = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: two numbers, LO,HI (e.g. 0,100)") from None
+    if not (lo < hi) or not all(map(lambda v: abs(v) < float("inf"), (lo, hi))):
+        raise argparse.ArgumentTypeError(f"{text!r}: LO must be below HI, both finite")
+    return lo, hi
+
+
+def own_data(args: argparse.Namespace, paths: ProjectPaths, cohort_data) -> tuple:
+    """A ``--formula``'s data: ``--data FILE`` (its name redacted where it names a person) or the
+    cohorts' frame ``cohort_data(chosen)`` builds, and the source to name in captions."""
     from pathlib import Path
 
-    from hlstudy.products.formula_model import formula_model as fit_formula
-    from hlstudy.tables import write_tables
-
-    clashes = [flag for flag, used in (("--terms", args.terms), ("--interaction", args.interaction),
-                                       ("--char-by-cohort", args.char_by_cohort is not None),
-                                       ("--family ordbeta", args.family != "gaussian"),
-                                       ("--bootstrap", args.bootstrap)) if used]
-    if clashes:
-        raise HlstudyError(f"--formula says the whole model: leave out {', '.join(clashes)}")
     if args.data:
-        if args.cohort or args.covariates:
+        if args.cohort or getattr(args, "covariates", None):
             raise HlstudyError("--data fits a table of your own: leave out --cohort and --covariates")
         from hlstudy.cohorts.personal import redact_name
         from hlstudy.data.model_data import read_model_data
 
         # a file named after a person (an export named by a participant's e-mail) is not written out
-        data, source = read_model_data(args.data), redact_name(Path(args.data).name)
+        return read_model_data(args.data), redact_name(Path(args.data).name)
+    chosen = study(args, paths)
+    return cohort_data(chosen), ", ".join(chosen.cohorts)
+
+
+def report_formula_model(args: argparse.Namespace, paths: ProjectPaths, product) -> None:
+    """Notes on stderr; the JSON, or the summary and the tables, on stdout; tables under --out."""
+    import sys
+
+    from hlstudy.tables import write_tables
+
+    folder = output_folder(args, paths) if args.out else None
+    for note in product.result.notes():
+        print(f"note: {note}", file=sys.stderr)
+    if args.json:
+        print_json(product.json)
     else:
+        print(product.result.summary())
+        for table in product.tables:
+            print()
+            print(table.full_caption)
+            print(table.display.to_string(index=False))
+    if folder is not None:
+        print_written(write_tables(product.tables, folder))
+
+
+def formula_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    """``model --formula``: the user's lme4 formula on the cohorts or on ``--data FILE``."""
+    import sys
+
+    from hlstudy.products.formula_model import formula_model as fit_formula
+    from hlstudy.products.formula_model import ordbeta_formula_model
+    from hlstudy.tables import write_tables
+
+    clashes = [flag for flag, used in (("--terms", args.terms), ("--interaction", args.interaction),
+                                       ("--char-by-cohort", args.char_by_cohort is not None),
+                                       ("--bootstrap", args.bootstrap)) if used]
+    if args.family == "ordbeta":
+        clashes += [flag for flag, used in (("--ddf", args.ddf != "satterthwaite"), ("--ml", not args.reml))
+                    if used]
+    elif args.bounds is not None:
+        clashes.append("--bounds (an option of --family ordbeta)")
+    if clashes:
+        raise HlstudyError(f"--formula says the whole model: leave out {', '.join(clashes)}")
+
+    def cohort_data(chosen):
         from hlstudy.analyses.random_structure import model_data
         from hlstudy.data.covariates import attach_covariates, read_covariates
 
-        chosen = study(args, paths)
         ratings = chosen.ratings
         if args.covariates:
             ratings = attach_covariates(ratings, read_covariates(args.covariates), source=args.covariates)
-        data, source = model_data(ratings), ", ".join(chosen.cohorts)
+        return model_data(ratings)
+
+    data, source = own_data(args, paths, cohort_data)
+    if args.family == "ordbeta":
+        report_formula_model(args, paths, ordbeta_formula_model(data, args.formula, source=source,
+                                                                bounds=args.bounds or (0.0, 100.0)))
+        return 0
     folder = output_folder(args, paths) if args.out else None
     product = fit_formula(data, args.formula, reml=args.reml, source=source, ddf=args.ddf)
     for note in product.result.notes():
@@ -132,6 +192,8 @@ def model(args: argparse.Namespace, paths: ProjectPaths) -> int:
         return formula_model(args, paths)
     if args.data:
         raise HlstudyError("--data is the table a --formula is fitted to: pass the formula too")
+    if args.bounds is not None:
+        raise HlstudyError("--bounds is an option of a --formula model with --family ordbeta: pass the formula too")
     if args.ddf != "satterthwaite" or not args.reml:
         raise HlstudyError("--ddf and --ml are options of a --formula model: pass the formula too")
     if args.terms and not args.covariates:
@@ -152,27 +214,83 @@ def model(args: argparse.Namespace, paths: ProjectPaths) -> int:
 
 
 def add_likert(c: Commands) -> None:
+    from hlstudy.models.clmm import LINKS, THRESHOLDS
+
     p = c.add("likert", likert, "hlstudy likert --table III --json")
     add_cohort_options(p)
-    p.add_argument("--table", choices=("III", "IV", "all"), default="all",
+    p.add_argument("--table", choices=("III", "IV", "all"), default=None,
                    help="Table III's items (influencing factors), Table IV's (collaboration) or all (default)")
     p.add_argument("--nagq", type=positive_int, default=1, metavar="N",
                    help="1: Laplace approximation (default, clmm's); N > 1: adaptive Gauss-Hermite with N nodes")
+    own = p.add_argument_group("a model of your own (ordinal::clmm's formula language)")
+    own.add_argument("--formula", type=non_empty, metavar="FORMULA",
+                     help="e.g. \"answer ~ item + (1 | rater)\"; on the cohorts the columns are answer (1-5), item "
+                          "(codebook order; the first is the reference), table, cohort and rater (unique across "
+                          "cohorts)")
+    own.add_argument("--data", metavar="FILE", type=input_path,
+                     help="fit --formula to this CSV/TSV instead of the cohorts' answers")
+    own.add_argument("--link", choices=LINKS, default="logit", help="the cumulative link (default logit)")
+    own.add_argument("--threshold", choices=THRESHOLDS, default="flexible",
+                     help="the thresholds' structure (default flexible)")
+    p.add_argument("--out", metavar="DIR", type=output_path,
+                   help="with --formula: also write the tables (CSV, Markdown, LaTeX) to DIR")
+    p.add_argument("--overwrite", action="store_true", help="replace files already in --out")
+
+
+def likert_answers(chosen, table: str | None) -> pd.DataFrame:
+    """The cohorts' Likert answers as a formula sees them: ``answer``, ``item`` (ordered by the
+    codebook), ``table``, ``cohort`` and ``rater`` (unique across cohorts)."""
+    import pandas as pd
+
+    from hlstudy.analyses.describe import MODEL_TABLES
+
+    answers = chosen.likert
+    if table is not None and MODEL_TABLES[table] is not None:
+        answers = answers[answers["table"] == MODEL_TABLES[table]]
+    order = [c for c, item in (chosen.codebook or {}).items() if item.kind == "likert"] or \
+        list(dict.fromkeys(answers["item"]))
+    present = [i for i in order if i in set(answers["item"])]
+    out = pd.DataFrame({"answer": answers["score"].to_numpy(),
+                        "item": pd.Categorical(answers["item"], categories=present, ordered=True),
+                        "table": answers["table"].to_numpy(), "cohort": answers["cohort"].astype(str).to_numpy(),
+                        "rater": (answers["cohort"].astype(str) + "/" + answers["rater"].astype(str)).to_numpy()})
+    out.attrs = dict(answers.attrs)
+    return out
 
 
 def likert(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.analyses.describe import MODEL_TABLES, questionnaire_model
 
+    if args.formula:
+        from hlstudy.products.formula_model import clmm_formula_model
+
+        if args.data and args.table:
+            raise HlstudyError("--table chooses among the cohorts' items: leave it out with --data")
+
+        def cohort_data(chosen):
+            if not len(chosen.likert):
+                raise HlstudyError(f"no questionnaire answers in {', '.join(chosen.cohorts)}: nothing to model")
+            return likert_answers(chosen, args.table)
+
+        data, source = own_data(args, paths, cohort_data)
+        report_formula_model(args, paths, clmm_formula_model(data, args.formula, source=source, link=args.link,
+                                                             threshold=args.threshold, nagq=args.nagq))
+        return 0
+    for flag, used in (("--data", args.data), ("--out", args.out), ("--link", args.link != "logit"),
+                       ("--threshold", args.threshold != "flexible")):
+        if used:
+            raise HlstudyError(f"{flag} is an option of a --formula model: pass the formula too")
     chosen = study(args, paths)
     answers = chosen.likert
     if not len(answers):
         raise HlstudyError(f"no questionnaire answers in {', '.join(chosen.cohorts)}: nothing to model")
-    table = MODEL_TABLES[args.table]
+    table_name = args.table or "all"
+    table = MODEL_TABLES[table_name]
     if table is not None and not (answers["table"] == table).any():
-        raise HlstudyError(f"no answers to the items of Table {args.table} in {', '.join(chosen.cohorts)}")
-    fitted = questionnaire_model(answers, args.table, chosen.codebook or None, nagq=args.nagq)
+        raise HlstudyError(f"no answers to the items of Table {table_name} in {', '.join(chosen.cohorts)}")
+    fitted = questionnaire_model(answers, table_name, chosen.codebook or None, nagq=args.nagq)
     if args.json:
-        print_json({"table": args.table, **fitted.to_dict()})
+        print_json({"table": table_name, **fitted.to_dict()})
     else:
         print(fitted.summary())
     return 0

@@ -3,6 +3,9 @@
 Each row is one item; the segments are the shares of raters giving each answer, with the
 neutral answer split evenly across zero, so agreement extends to the right and
 disagreement to the left.  The item mean +- SD is printed at the right end of each bar.
+Under each observed bar a thin bar draws the shares the table's cumulative link mixed model
+(``answer ~ item + (1 | rater)``, :func:`hlstudy.likert_model`) predicts for a new rater, so
+the fit can be judged by eye.
 """
 
 from __future__ import annotations
@@ -14,6 +17,8 @@ from matplotlib.patches import Patch
 
 from hlstudy.cohorts.questionnaires import LIKERT_TABLES, TABLE_TITLES, Item
 from hlstudy.figures.style import SINGLE_COLUMN_IN, mark_simulated, paper_style
+from hlstudy.models.design import ModelError
+from hlstudy.models.ordinal import likert_model
 from hlstudy.provenance import provenance_of
 
 # ColorBrewer RdBu (5 classes), colour-blind safe; the neutral answer is light grey.
@@ -36,8 +41,32 @@ def answer_shares(likert: pd.DataFrame, items: list[str], scale: tuple[int, int]
     return pd.DataFrame.from_dict(rows, orient="index", columns=answers).astype(float)
 
 
-def likert_figure(likert: pd.DataFrame, codebook: dict[str, Item], *, simulated: bool | None = None) -> Figure:
-    """One panel per Likert table (factors, collaboration) of diverging stacked bars.
+def predicted_answer_shares(likert: pd.DataFrame, items: list[str]) -> pd.DataFrame | None:
+    """The shares (0-1) of each answer the model ``answer ~ item + (1 | rater)`` predicts for a
+    new rater, one row per item (None where the model cannot be fitted: one rater, one answer).
+
+    >>> import hlstudy as hl
+    >>> q = hl.load_questionnaires()
+    >>> shares = predicted_answer_shares(q, ["q_prefer_humanlike", "q_trust"])
+    >>> shares.index.tolist(), bool(np.allclose(shares.sum(axis=1), 1))
+    (['q_prefer_humanlike', 'q_trust'], True)
+    """
+    rows = likert[likert["item"].isin(items)]
+    raters = (rows["cohort"].astype(str) + "/" + rows["rater"].astype(str)) if "cohort" in rows else rows["rater"]
+    try:
+        model = likert_model(rows.assign(rater_key=raters), answer="score", item="item", rater="rater_key",
+                             items=[i for i in items if i in set(rows["item"])])
+    except ModelError:
+        return None
+    shares = model.predicted_shares()
+    shares.columns = [int(float(c)) for c in shares.columns]
+    return shares.reindex(index=items, columns=range(1, 6), fill_value=0.0)
+
+
+def likert_figure(likert: pd.DataFrame, codebook: dict[str, Item], *, simulated: bool | None = None,
+                  predicted: bool = True) -> Figure:
+    """One panel per Likert table (factors, collaboration) of diverging stacked bars; with
+    ``predicted``, a thin bar under each of the model's predicted shares.
 
     ``simulated`` stamps SIMULATED DATA (default: the answers' provenance).
 
@@ -61,14 +90,19 @@ def likert_figure(likert: pd.DataFrame, codebook: dict[str, Item], *, simulated:
             if scale != (1, 5):
                 raise ValueError(f"the diverging bars need 1-5 items; {items[0]} has scale {scale}")
             shares = answer_shares(likert, items, scale) * 100
-            neutral = shares[3].to_numpy()
-            left = -(shares[1] + shares[2]).to_numpy() - neutral / 2
+            model_shares = predicted_answer_shares(likert, items) if predicted else None
             rows = np.arange(len(items))[::-1]
-            for answer, colour in zip(shares.columns, ANSWER_COLOURS, strict=True):
-                width = shares[answer].to_numpy()
-                ax.barh(rows, width, left=left, height=0.7, color=colour, edgecolor="white", linewidth=0.4,
-                        gid=f"answer:{answer}")
-                left = left + width
+            bars = [(shares, rows + (0.12 if model_shares is not None else 0.0),
+                     0.5 if model_shares is not None else 0.7, "answer", 1.0)]
+            if model_shares is not None:
+                bars.append((model_shares * 100, rows - 0.3, 0.2, "predicted", 0.75))
+            for values, at, height, kind, alpha in bars:
+                left = -(values[1] + values[2]).to_numpy() - values[3].to_numpy() / 2
+                for answer, colour in zip(values.columns, ANSWER_COLOURS, strict=True):
+                    width = values[answer].to_numpy()
+                    ax.barh(at, width, left=left, height=height, color=colour, edgecolor="white", linewidth=0.4,
+                            alpha=alpha, gid=f"{kind}:{answer}")
+                    left = left + width
             for row, item in zip(rows, items, strict=True):
                 scores = likert.loc[likert["item"] == item, "score"].dropna()
                 ax.text(101, row, f"{scores.mean():.2f} ± {scores.std(ddof=1):.2f}", va="center",
@@ -83,8 +117,10 @@ def likert_figure(likert: pd.DataFrame, codebook: dict[str, Item], *, simulated:
         ticks = np.arange(-100, 101, 50)
         axes[-1].set_xticks(ticks, [f"{abs(t)}" for t in ticks])
         axes[-1].set_xlabel("Share of raters (%)   disagree | agree")
-        fig.legend(handles=[Patch(color=c, label=f"{k} {lab}") for k, (c, lab)
-                            in enumerate(zip(ANSWER_COLOURS, ANSWER_LABELS, strict=True), start=1)],
-                   loc="outside lower center", ncols=3, frameon=False, fontsize=6.5)
+        handles = [Patch(color=c, label=f"{k} {lab}") for k, (c, lab)
+                   in enumerate(zip(ANSWER_COLOURS, ANSWER_LABELS, strict=True), start=1)]
+        if predicted:
+            handles.append(Patch(facecolor="0.55", alpha=0.75, label="thin bar: model (new rater)"))
+        fig.legend(handles=handles, loc="outside lower center", ncols=3, frameon=False, fontsize=6.5)
         mark_simulated(fig, provenance_of(likert).simulated if simulated is None else simulated)
     return fig

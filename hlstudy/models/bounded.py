@@ -25,6 +25,7 @@ import pandas as pd
 from scipy import special, stats
 
 from hlstudy.models.design import ModelError, design_matrix, factor_levels
+from hlstudy.models.glmm import average_effects
 from hlstudy.models.lmm import MixedModel, check_model_data, group_values
 from hlstudy.models.ordbeta import OrderedBetaFit, expected_value, fit_ordered_beta, simulate_ordered_beta
 from hlstudy.provenance import Provenance, provenance_of
@@ -189,37 +190,6 @@ def counterfactual_designs(data: pd.DataFrame, terms: list[str], columns: list[s
             h = 1e-4 * (float(np.std(x)) or 1.0)
             out[term] = (coded(data.assign(**{term: x + h})), coded(data.assign(**{term: x - h})), 2 * h)
     return out
-
-
-def average_effects(designs: dict, params: np.ndarray, cov: np.ndarray,
-                    expected: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> pd.DataFrame:
-    """Average marginal effects with delta-method 95 % intervals.
-
-    ``designs`` maps a coefficient to (design at the contrast's value, design at the
-    reference, divisor) (:func:`counterfactual_designs`); ``expected(params, design)`` gives
-    each row's expected score; ``cov`` is the covariance of ``params``.
-
-    >>> designs = {"x": (np.array([[1.0, 1.0]]), np.array([[1.0, 0.0]]), 1.0)}
-    >>> average_effects(designs, np.array([0.0, 2.0]), np.eye(2) * 0.01, lambda b, x: x @ b).round(3).values.tolist()
-    [[2.0, 0.1, 1.804, 2.196]]
-    """
-    rows = {}
-    for name, (up, down, divisor) in designs.items():
-        def effect(values: np.ndarray, up=up, down=down, divisor=divisor) -> float:
-            return float(np.mean(expected(values, up) - expected(values, down)) / divisor)
-
-        estimate = effect(params)
-        grad = np.empty(len(params))
-        for i in range(len(params)):
-            e = np.zeros(len(params))
-            e[i] = 1e-6 * max(1.0, abs(params[i]))
-            grad[i] = (effect(params + e) - effect(params - e)) / (2 * e[i])
-        se = float(np.sqrt(grad @ cov @ grad)) if np.all(np.isfinite(cov)) else float("nan")
-        rows[name] = {"estimate": estimate, "se": se, "ci_low": estimate - 1.959964 * se,
-                      "ci_high": estimate + 1.959964 * se}
-    frame = pd.DataFrame.from_dict(rows, orient="index", columns=["estimate", "se", "ci_low", "ci_high"])
-    frame.index.name = "term"
-    return frame
 
 
 def _ordbeta_expected(fit: OrderedBetaFit, offset: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray,

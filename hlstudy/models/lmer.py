@@ -154,8 +154,12 @@ def _unique_names(names: list[str]) -> list[str]:
     return out
 
 
-def model_frame(formula: str | Formula, data: pd.DataFrame) -> ModelFrame:
+def model_frame(formula: str | Formula, data: pd.DataFrame, *, gaussian: bool = True) -> ModelFrame:
     """The rows, response, fixed design and random-effect layout :func:`lmer` fits.
+
+    ``gaussian=False`` (the Laplace-fitted families, :mod:`hlstudy.models.glmm`) leaves the
+    response to the family (``y`` is NaN; the response is ``frame[formula.response]``) and
+    skips the checks that only a residual variance needs.
 
     >>> d = pd.DataFrame({"y": [1.0, 2, 3, 4, 5, 7], "x": [0, 1, 2, 0, 1, None], "g": list("aabbcc")})
     >>> mf = model_frame("y ~ x + (1 | g)", d)
@@ -178,15 +182,18 @@ def model_frame(formula: str | Formula, data: pd.DataFrame) -> ModelFrame:
     if frame.empty:
         raise ModelError(f"no row has a value in every column {f.text!r} uses")
     response = frame[f.response]
-    if is_factor(response):
+    if not gaussian:
+        y = np.full(len(frame), np.nan)
+    elif is_factor(response):
         raise ModelError(f"the response {f.response!r} is not numeric (dtype {response.dtype}); "
                          "a linear mixed model needs numbers")
-    y = response.to_numpy(dtype=float)
-    if not np.isfinite(y).all():
-        raise ModelError(f"the response {f.response!r} has infinite values in row(s) "
-                         f"{list(frame.index[~np.isfinite(y)][:5])}")
-    if np.ptp(y) == 0:
-        raise ModelError(f"every value of the response {f.response!r} is {y[0]:g}: there is no variation to model")
+    if gaussian:
+        y = response.to_numpy(dtype=float)
+        if not np.isfinite(y).all():
+            raise ModelError(f"the response {f.response!r} has infinite values in row(s) "
+                             f"{list(frame.index[~np.isfinite(y)][:5])}")
+        if np.ptp(y) == 0:
+            raise ModelError(f"every value of the response {f.response!r} is {y[0]:g}: there is no variation to model")
     for name in f.variables[1:]:
         values = frame[name]
         if not is_factor(values) and not np.isfinite(values.to_numpy(dtype=float)).all():
@@ -224,12 +231,12 @@ def model_frame(formula: str | Formula, data: pd.DataFrame) -> ModelFrame:
             raise ModelError(f"the grouping factor {term.group_name!r} of {term.label} has {len(labels)} levels for "
                              f"{n} observations: each level needs more than one, or the random effect cannot be "
                              "told from the residual")
-        if pd.Series(y).groupby(codes).nunique().max() <= 1:
+        if gaussian and pd.Series(y).groupby(codes).nunique().max() <= 1:
             raise ModelError(f"the response {f.response!r} is constant within every level of {term.group_name!r}: "
                              "nothing is left for the residual variance (lme4 fits it with a residual SD near 0 and "
                              "warnings); model the level means without this grouping, or check the data")
         z = model_matrix(frame, term.terms, term.intercept, levels)
-        if len(labels) * z.shape[1] >= n:
+        if gaussian and len(labels) * z.shape[1] >= n:
             raise ModelError(f"{term.label} has {len(labels) * z.shape[1]} random effects for {n} observations: "
                              "the variance parameters and the residual variance cannot be told apart; simplify it")
         raw.append((term, codes, labels, z))

@@ -1,8 +1,9 @@
-"""Ordered beta regression with two crossed random intercepts (Kubinec 2022), fitted by
-maximum likelihood with the Laplace approximation, as glmmTMB's ``ordbeta`` family does.
+"""The ordered beta mixed model (Kubinec 2023) as glmmTMB's ``ordbeta`` family fits it:
+:func:`ordbeta` for any lme4-style random part, :func:`fit_ordered_beta` for the study's two
+crossed random intercepts (``hl.mixed_model(..., family="ordbeta")``).
 
-    y = score / 100 in [0, 1];   eta = X beta + a[rater] + b[character],
-    a ~ N(0, s_a^2),  b ~ N(0, s_b^2),  F the logistic function, cutpoints k1 < k2:
+    y = (score - lo) / (hi - lo) in [0, 1];   eta = X beta + Z b,   b ~ N(0, Sigma),
+    F the logistic function, cutpoints k1 < k2:
     P(y = 0) = 1 - F(eta - k1),   P(y = 1) = F(eta - k2),
     p(y) = [F(eta - k1) - F(eta - k2)] Beta(y; mu phi, (1 - mu) phi),  mu = F(eta), 0 < y < 1.
 
@@ -11,14 +12,10 @@ distributed with the same linear predictor.  When no rating lies at 0 (or at 100
 (upper) cutpoint is not identified: it is left out (``k1 = -inf``, ``k2 = +inf``) and the
 fit says so, rather than reporting a cutpoint that ran off to infinity.
 
-The random effects are integrated out by the Laplace approximation: an inner Newton solve
-for their modes (the rater block of the Hessian is diagonal, so it is eliminated and only a
-characters-sized Schur complement is factorised, whatever the number of raters), and an
-outer L-BFGS over (beta, log s_a, log s_b, log phi, cutpoints) with the exact gradient of the
-Laplace objective (the mode's implicit derivative and the log-determinant's third-derivative
-term, as TMB's automatic differentiation computes it).  Standard errors come from the
-Hessian of that objective (central differences of the exact gradient), as glmmTMB's
-``sdreport`` does.  ``tests/R/ordbeta.R`` checks all of it against glmmTMB 1.1.5.
+The random effects are integrated out by the Laplace approximation of
+:mod:`hlstudy.models.laplace` (exact gradient, SEs from the Hessian as glmmTMB's
+``sdreport``); this module gives it the observation model (:class:`OrderedBetaFamily`).
+``tests/R/ordbeta.R`` checks it against glmmTMB 1.1.5.
 
 Reference: Kubinec, R. (2023). Ordered beta regression: a parsimonious, well-fitting model
 for continuous data with lower and upper bounds. Political Analysis 31(4), 519-536.
@@ -27,114 +24,183 @@ for continuous data with lower and upper bounds. Political Analysis 31(4), 519-5
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
-from scipy import linalg, optimize, special
+import pandas as pd
+from scipy import special
 
-from hlstudy.models.design import ModelError
-
-#: The lower bound of log s (a variance this small is a singular fit, as lme4 calls it).
-LOG_SD_FLOOR = -12.0
+from hlstudy.models.design import INTERCEPT, ModelError, is_factor
+from hlstudy.models.formula import parse_formula
+from hlstudy.models.glmm import average_effects, fixed_design, standard_errors, standard_notes, varcorr, wald_table
+from hlstudy.models.laplace import LaplaceFit, Terms, fit_laplace
+from hlstudy.models.lmer import ModelFrame, model_frame
+from hlstudy.models.pls import Block
+from hlstudy.provenance import Provenance, provenance_of
+from hlstudy.results import Result, json_ready
+from hlstudy.scale import SCORE_BOUNDS
 
 
 @dataclass(frozen=True)
 class _Observations:
-    """The response split into its three kinds, with the per-observation constants."""
+    """The response split into its three kinds (row indices), with the middle values' logs."""
 
     y: np.ndarray
     zero: np.ndarray
     one: np.ndarray
     mid: np.ndarray
-    log_y: np.ndarray
-    log_1my: np.ndarray
+    log_y: np.ndarray      # log y of the middle values
+    log_1my: np.ndarray    # log(1 - y) of the middle values
 
     @classmethod
     def of(cls, y: np.ndarray) -> _Observations:
-        zero, one = y == 0.0, y == 1.0
-        mid = ~(zero | one)
-        inner = np.where(mid, y, 0.5)
-        return cls(y, zero, one, mid, np.log(inner), np.log1p(-inner))
+        zero, one = np.flatnonzero(y == 0.0), np.flatnonzero(y == 1.0)
+        mid = np.flatnonzero((y != 0.0) & (y != 1.0))
+        return cls(y, zero, one, mid, np.log(y[mid]), np.log1p(-y[mid]))
 
 
 def _logistic_terms(x: np.ndarray) -> tuple[np.ndarray, ...]:
-    """F, f = F', f' and f'' of the logistic function at x."""
+    """F, f = F', f' of the logistic function at x."""
     big = special.expit(x)
     f = big * (1 - big)
-    return big, f, f * (1 - 2 * big), f * (1 - 6 * big + 6 * big ** 2)
+    return big, f, f * (1 - 2 * big)
+
+
+#: Shifts before the asymptotic series of the polygamma functions (x + 6 >= 6: error < 1e-11).
+_POLYGAMMA_SHIFT = 6
+
+
+def trigamma(x: np.ndarray) -> np.ndarray:
+    """psi'(x) for x > 0: six steps of the recurrence psi'(x) = psi'(x + 1) + 1/x^2, then the
+    asymptotic series (relative error below 1e-11; scipy's ``polygamma(1, x)`` is ~10x slower).
+
+    >>> bool(np.allclose(trigamma(np.array([1e-3, 0.5, 7.0, 300.0])), special.polygamma(1, [1e-3, 0.5, 7.0, 300.0]),
+    ...                  rtol=1e-11))
+    True
+    """
+    out = np.zeros_like(x)
+    z = x.copy()
+    for _ in range(_POLYGAMMA_SHIFT):
+        out += 1.0 / (z * z)
+        z += 1.0
+    w = 1.0 / (z * z)
+    return out + 1.0 / z + w / 2 + w / z * (1.0 / 6 + w * (-1.0 / 30 + w * (1.0 / 42 + w * (-1.0 / 30 + w * 5.0 / 66))))
+
+
+def tetragamma(x: np.ndarray) -> np.ndarray:
+    """psi''(x) for x > 0, as :func:`trigamma` (psi''(x) = psi''(x + 1) - 2/x^3).
+
+    >>> bool(np.allclose(tetragamma(np.array([1e-3, 0.5, 7.0, 300.0])), special.polygamma(2, [1e-3, 0.5, 7.0, 300.0]),
+    ...                  rtol=1e-10))
+    True
+    """
+    out = np.zeros_like(x)
+    z = x.copy()
+    for _ in range(_POLYGAMMA_SHIFT):
+        out -= 2.0 / (z * z * z)
+        z += 1.0
+    w = 1.0 / (z * z)
+    return out - w - w / z - w * w * (0.5 + w * (-1.0 / 6 + w * (1.0 / 6 + w * (-3.0 / 10 + w * 5.0 / 6))))
+
+
+_TERM_NAMES = ("ll", "d1", "d2", "d3", "ll_k1", "d1_k1", "d2_k1", "ll_k2", "d1_k2", "d2_k2", "ll_lphi", "d1_lphi",
+               "d2_lphi")
 
 
 def observation_terms(eta: np.ndarray, obs: _Observations, k1: float, k2: float, log_phi: float,
-                      derivatives: bool = True) -> dict[str, np.ndarray]:
+                      order: int = 2) -> dict[str, np.ndarray]:
     """Per observation: the log-likelihood ``ll``, its first three derivatives in eta
     (``d1``, ``d2``, ``d3``) and, for the outer gradient, the derivatives of ``ll``, ``d1``
-    and ``d2`` in k1, k2 and log phi (``*_k1``, ``*_k2``, ``*_lphi``).
+    and ``d2`` in k1, k2 and log phi (``*_k1``, ``*_k2``, ``*_lphi``).  ``order`` 0 computes
+    ``ll`` alone, 1 also ``d1`` and ``d2`` (the inner Newton solve), 2 everything.
 
     >>> obs = _Observations.of(np.array([0.0, 0.4, 1.0]))
     >>> t = observation_terms(np.array([0.5, 0.5, 0.5]), obs, -2.0, 2.5, np.log(5.0))
     >>> bool(np.isclose(np.exp(t["ll"][0]) + np.exp(t["ll"][2]), 1 - special.expit(2.5) + special.expit(-2.0)))
     True
     """
-    n = len(eta)
-    zero, one, mid = obs.zero, obs.one, obs.mid
-    out = {name: np.zeros(n) for name in ("ll", "d1", "d2", "d3", "ll_k1", "d1_k1", "d2_k1", "ll_k2", "d1_k2",
-                                          "d2_k2", "ll_lphi", "d1_lphi", "d2_lphi")}
+    names = _TERM_NAMES[:1] if order == 0 else _TERM_NAMES[:3] if order == 1 else _TERM_NAMES
+    out = {name: np.zeros(len(eta)) for name in names}
+    full = order == 2
     has_k1, has_k2 = np.isfinite(k1), np.isfinite(k2)
-    # The lower cut: P(y = 0) = 1 - F(eta - k1), and the F(eta - k1) factor of the middle.
+    # the piles: P(y = 0) = 1 - F(eta - k1), P(y = 1) = F(eta - k2)
+    if has_k1 and len(obs.zero):
+        a = eta[obs.zero] - k1
+        out["ll"][obs.zero] = -np.logaddexp(0.0, a)
+        if order:
+            big, f, f1 = _logistic_terms(a)
+            out["d1"][obs.zero], out["d2"][obs.zero] = -big, -f
+            if full:
+                out["d3"][obs.zero] = -f1
+                out["ll_k1"][obs.zero], out["d1_k1"][obs.zero], out["d2_k1"][obs.zero] = big, f, f1
+    if has_k2 and len(obs.one):
+        b = eta[obs.one] - k2
+        out["ll"][obs.one] = -np.logaddexp(0.0, -b)
+        if order:
+            big, f, f1 = _logistic_terms(b)
+            out["d1"][obs.one], out["d2"][obs.one] = 1 - big, -f
+            if full:
+                out["d3"][obs.one] = -f1
+                out["ll_k2"][obs.one], out["d1_k2"][obs.one], out["d2_k2"][obs.one] = -(1 - big), f, f1
+    mid = obs.mid
+    if not len(mid):
+        return out
+    e = eta[mid]
+    # the middle: [F(eta - k1) - F(eta - k2)] Beta(y; mu phi, (1 - mu) phi)
+    ll = np.zeros(len(mid))
+    d1, d2, d3 = (np.zeros(len(mid)) for _ in range(3)) if order else (None, None, None)
     if has_k1:
-        a = eta - k1
-        big_a, f_a, f1_a, f2_a = _logistic_terms(a)
-        out["ll"][zero] = -np.logaddexp(0.0, a[zero])
-        out["d1"][zero], out["d2"][zero], out["d3"][zero] = -big_a[zero], -f_a[zero], -f1_a[zero]
-        out["ll_k1"][zero], out["d1_k1"][zero], out["d2_k1"][zero] = big_a[zero], f_a[zero], f1_a[zero]
-        out["ll"][mid] += -np.logaddexp(0.0, -a[mid])
-        out["d1"][mid] += 1 - big_a[mid]
-        out["d2"][mid] -= f_a[mid]
-        out["d3"][mid] -= f1_a[mid]
-        out["ll_k1"][mid] -= 1 - big_a[mid]
-        out["d1_k1"][mid] += f_a[mid]
-        out["d2_k1"][mid] += f1_a[mid]
+        a = e - k1
+        ll -= np.logaddexp(0.0, -a)
+        if order:
+            big, f, f1 = _logistic_terms(a)
+            d1 += 1 - big
+            d2 -= f
+            if full:
+                d3 -= f1
+                out["ll_k1"][mid], out["d1_k1"][mid], out["d2_k1"][mid] = -(1 - big), f, f1
     if has_k2:
-        b = eta - k2
-        big_b, f_b, f1_b, f2_b = _logistic_terms(b)
-        out["ll"][one] = -np.logaddexp(0.0, -b[one])
-        out["d1"][one], out["d2"][one], out["d3"][one] = 1 - big_b[one], -f_b[one], -f1_b[one]
-        out["ll_k2"][one], out["d1_k2"][one], out["d2_k2"][one] = -(1 - big_b[one]), f_b[one], f1_b[one]
-        out["ll"][mid] += -np.logaddexp(0.0, b[mid])
-        out["d1"][mid] -= big_b[mid]
-        out["d2"][mid] -= f_b[mid]
-        out["d3"][mid] -= f1_b[mid]
-        out["ll_k2"][mid] += big_b[mid]
-        out["d1_k2"][mid] += f_b[mid]
-        out["d2_k2"][mid] += f1_b[mid]
+        b = e - k2
+        ll -= np.logaddexp(0.0, b)
+        if order:
+            big, f, f1 = _logistic_terms(b)
+            d1 -= big
+            d2 -= f
+            if full:
+                d3 -= f1
+                out["ll_k2"][mid], out["d1_k2"][mid], out["d2_k2"][mid] = big, f, f1
     if has_k1 and has_k2:
         # F(a) - F(b) = F(a) (1 - F(b)) (1 - exp(-(k2 - k1))): stable on the log scale.
         gap = k2 - k1
-        out["ll"][mid] += np.log(-np.expm1(-gap))
-        ratio = 1.0 / np.expm1(gap)
-        out["ll_k1"][mid] -= ratio
-        out["ll_k2"][mid] += ratio
-    # The beta density of the values between the piles.
+        ll += np.log(-np.expm1(-gap))
+        if full:
+            ratio = 1.0 / np.expm1(gap)
+            out["ll_k1"][mid] -= ratio
+            out["ll_k2"][mid] += ratio
     phi = np.exp(log_phi)
-    e = eta[mid]
     mu = special.expit(e)
     m = mu * (1 - mu)
     p, q = mu * phi, (1 - mu) * phi
-    log_y, log_1my = obs.log_y[mid], obs.log_1my[mid]
-    out["ll"][mid] += (special.gammaln(phi) - special.gammaln(p) - special.gammaln(q)
-                       + (p - 1) * log_y + (q - 1) * log_1my)
-    if not derivatives:
+    log_y, log_1my = obs.log_y, obs.log_1my
+    ll += (special.gammaln(phi) - special.gammaln(p) - special.gammaln(q) + (p - 1) * log_y + (q - 1) * log_1my)
+    out["ll"][mid] = ll
+    if order == 0:
         return out
-    dev = (log_y - log_1my) - (special.digamma(p) - special.digamma(q))
-    t1 = special.polygamma(1, p) + special.polygamma(1, q)
-    t1_diff = special.polygamma(1, p) * mu - special.polygamma(1, q) * (1 - mu)
-    psi2_p, psi2_q = special.polygamma(2, p), special.polygamma(2, q)
-    m1, m2 = m * (1 - 2 * mu), m * (1 - 6 * mu + 6 * mu ** 2)
-    out["d1"][mid] += phi * m * dev
-    out["d2"][mid] += phi * m1 * dev - phi ** 2 * m ** 2 * t1
-    out["d3"][mid] += phi * m2 * dev - 3 * phi ** 2 * m * m1 * t1 - phi ** 3 * m ** 3 * (psi2_p - psi2_q)
+    digamma_p, digamma_q = special.digamma(p), special.digamma(q)
+    dev = (log_y - log_1my) - (digamma_p - digamma_q)
+    trigamma_p, trigamma_q = trigamma(p), trigamma(q)
+    t1 = trigamma_p + trigamma_q
+    m1 = m * (1 - 2 * mu)
+    out["d1"][mid] = d1 + phi * m * dev
+    out["d2"][mid] = d2 + phi * m1 * dev - phi ** 2 * m ** 2 * t1
+    if order == 1:
+        return out
+    t1_diff = trigamma_p * mu - trigamma_q * (1 - mu)
+    psi2_p, psi2_q = tetragamma(p), tetragamma(q)
+    m2 = m * (1 - 6 * mu + 6 * mu ** 2)
+    out["d3"][mid] = d3 + phi * m2 * dev - 3 * phi ** 2 * m * m1 * t1 - phi ** 3 * m ** 3 * (psi2_p - psi2_q)
     # d/d phi, then times phi for log phi.
-    ll_phi = (special.digamma(phi) - mu * special.digamma(p) - (1 - mu) * special.digamma(q)
-              + mu * log_y + (1 - mu) * log_1my)
+    ll_phi = special.digamma(phi) - mu * digamma_p - (1 - mu) * digamma_q + mu * log_y + (1 - mu) * log_1my
     d1_phi = m * dev - phi * m * t1_diff
     d2_phi = (m1 * dev - phi * m1 * t1_diff - 2 * phi * m ** 2 * t1
               - phi ** 2 * m ** 2 * (mu * psi2_p + (1 - mu) * psi2_q))
@@ -142,154 +208,6 @@ def observation_terms(eta: np.ndarray, obs: _Observations, k1: float, k2: float,
     out["d1_lphi"][mid] = phi * d1_phi
     out["d2_lphi"][mid] = phi * d2_phi
     return out
-
-
-@dataclass(frozen=True)
-class _Hessian:
-    """The negative Hessian of the joint log density in the random effects, factorised:
-    diagonal rater block ``da``, cross block ``c``, Schur complement ``s`` (Cholesky)."""
-
-    da: np.ndarray
-    c: np.ndarray
-    chol: tuple
-    logdet: float
-
-    @classmethod
-    def build(cls, w: np.ndarray, a: np.ndarray, b: np.ndarray, n_a: int, n_b: int,
-              prec_a: float, prec_b: float) -> _Hessian | None:
-        da = np.bincount(a, weights=w, minlength=n_a) + prec_a
-        db = np.bincount(b, weights=w, minlength=n_b) + prec_b
-        c = np.bincount(a * n_b + b, weights=w, minlength=n_a * n_b).reshape(n_a, n_b)
-        if np.any(da <= 0):
-            return None
-        s = np.diag(db) - c.T @ (c / da[:, None])
-        try:
-            chol = linalg.cho_factor(s, lower=True, check_finite=False)
-        except linalg.LinAlgError:
-            return None
-        logdet = float(np.log(da).sum() + 2 * np.log(np.diag(chol[0])).sum())
-        return cls(da, c, chol, logdet)
-
-    def solve(self, ga: np.ndarray, gb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """H^-1 [ga; gb] (ga, gb may be matrices with one column per right-hand side)."""
-        da = self.da if ga.ndim == 1 else self.da[:, None]
-        xb = linalg.cho_solve(self.chol, gb - self.c.T @ (ga / da), check_finite=False)
-        return (ga - self.c @ xb) / da, xb
-
-    def inverse_parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """diag of the rater block of H^-1, the character block, and the cross block."""
-        g = self.c / self.da[:, None]
-        s_inv = linalg.cho_solve(self.chol, np.eye(len(self.chol[0])), check_finite=False)
-        gs = g @ s_inv
-        return 1.0 / self.da + np.einsum("ij,ij->i", gs, g), s_inv, -gs
-
-
-class _Problem:
-    """The Laplace objective of one data set, with the modes of the last evaluation kept as
-    the next inner solve's start."""
-
-    def __init__(self, y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
-        self.obs = _Observations.of(y)
-        self.x, self.a, self.b = x, a, b
-        self.n_a, self.n_b = int(a.max()) + 1, int(b.max()) + 1
-        self.has_k1, self.has_k2 = bool(self.obs.zero.any()), bool(self.obs.one.any())
-        self.p = x.shape[1]
-        self.modes = (np.zeros(self.n_a), np.zeros(self.n_b))
-
-    def unpack(self, theta: np.ndarray) -> tuple[np.ndarray, float, float, float, float, float]:
-        """beta, log s_a, log s_b, log phi, k1, k2 from the natural parameter vector."""
-        p = self.p
-        beta, lsa, lsb, lphi = theta[:p], theta[p], theta[p + 1], theta[p + 2]
-        rest = list(theta[p + 3:])
-        k1 = rest.pop(0) if self.has_k1 else -np.inf
-        k2 = rest.pop(0) if self.has_k2 else np.inf
-        return beta, lsa, lsb, lphi, k1, k2
-
-    def modes_at(self, beta: np.ndarray, lsa: float, lsb: float, lphi: float, k1: float, k2: float,
-                 tol: float = 1e-10, max_iter: int = 100):
-        """The random-effect modes (Newton with step halving), the terms and the Hessian there."""
-        prec_a, prec_b = np.exp(-2 * lsa), np.exp(-2 * lsb)
-        fixed = self.x @ beta
-        u, v = (m.copy() for m in self.modes)
-
-        def joint(u, v, derivatives=True):
-            # A trial step far out (mu rounding to 0 or 1) gives NaN: it is rejected as worse below.
-            with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-                terms = observation_terms(fixed + u[self.a] + v[self.b], self.obs, k1, k2, lphi, derivatives)
-                value = float(terms["ll"].sum() - 0.5 * prec_a * u @ u - 0.5 * prec_b * v @ v)
-            return (value if np.isfinite(value) else -np.inf), terms
-
-        value, terms = joint(u, v)
-        for _ in range(max_iter):
-            ga = np.bincount(self.a, weights=terms["d1"], minlength=self.n_a) - prec_a * u
-            gb = np.bincount(self.b, weights=terms["d1"], minlength=self.n_b) - prec_b * v
-            w = -terms["d2"]
-            hess = _Hessian.build(w, self.a, self.b, self.n_a, self.n_b, prec_a, prec_b)
-            if hess is None:  # not concave here: a gradient step with the prior's curvature
-                hess = _Hessian.build(np.maximum(w, 0.0), self.a, self.b, self.n_a, self.n_b, prec_a, prec_b)
-            step_a, step_b = hess.solve(ga, gb)
-            decrement = float(ga @ step_a + gb @ step_b)
-            if decrement < tol:
-                break
-            t = 1.0
-            while True:
-                new_value, new_terms = joint(u + t * step_a, v + t * step_b)
-                if new_value >= value - 1e-12 * abs(value) or t < 1e-8:
-                    break
-                t /= 2
-            u, v, value, terms = u + t * step_a, v + t * step_b, new_value, new_terms
-        hess = _Hessian.build(-terms["d2"], self.a, self.b, self.n_a, self.n_b, prec_a, prec_b)
-        if hess is None:
-            raise ModelError("the ordered beta model's random-effect modes are not a maximum here")
-        self.modes = (u, v)
-        return u, v, value, terms, hess
-
-    def objective(self, theta: np.ndarray, gradient: bool = True):
-        """Minus the Laplace log-likelihood and (optionally) its exact gradient."""
-        beta, lsa, lsb, lphi, k1, k2 = self.unpack(theta)
-        u, v, value, terms, hess = self.modes_at(beta, lsa, lsb, lphi, k1, k2)
-        loglik = value - self.n_a * lsa - self.n_b * lsb - 0.5 * hess.logdet
-        if not np.isfinite(loglik):  # a trial point the optimiser will step back from
-            self.modes = (np.zeros(self.n_a), np.zeros(self.n_b))
-            return np.inf if not gradient else (np.inf, np.zeros(len(theta)))
-        if not gradient:
-            return -loglik
-        a, b, x = self.a, self.b, self.x
-        prec_a, prec_b = np.exp(-2 * lsa), np.exp(-2 * lsb)
-        inv_a, inv_b, inv_ab = hess.inverse_parts()
-        s = inv_a[a] + np.diag(inv_b)[b] + 2 * inv_ab[a, b]   # z_i' H^-1 z_i
-        w3 = -terms["d3"]                                       # dw/deta, w = -d2
-        w = -terms["d2"]
-
-        def through_modes(ra: np.ndarray, rb: np.ndarray) -> np.ndarray:
-            """z_i' H^-1 [ra; rb]: how eta moves with the modes."""
-            ma, mb = hess.solve(ra, rb)
-            return ma[a] + mb[b]
-
-        grad = []
-        # beta: d eta / d beta = x - Z H^-1 Z'(w x)
-        wx = w[:, None] * x
-        ra = np.column_stack([np.bincount(a, weights=wx[:, j], minlength=self.n_a) for j in range(self.p)])
-        rb = np.column_stack([np.bincount(b, weights=wx[:, j], minlength=self.n_b) for j in range(self.p)])
-        deta = x - through_modes(ra, rb)
-        grad.extend(terms["d1"] @ x - 0.5 * (s * w3) @ deta)
-        # log s_a, log s_b: the prior's terms
-        for level, prec, modes, inv_diag, n_levels in ((0, prec_a, u, inv_a, self.n_a),
-                                                       (1, prec_b, v, np.diag(inv_b), self.n_b)):
-            rhs = 2 * prec * modes
-            zeros = np.zeros(self.n_b if level == 0 else self.n_a)
-            deta = through_modes(rhs, zeros) if level == 0 else through_modes(zeros, rhs)
-            direct = prec * modes @ modes - n_levels
-            grad.append(direct - 0.5 * ((s * w3) @ deta - 2 * prec * inv_diag.sum()))
-        # log phi and the cutpoints: observation-level parameters
-        names = ["lphi"] + (["k1"] if self.has_k1 else []) + (["k2"] if self.has_k2 else [])
-        for name in names:
-            d1 = terms[f"d1_{name}"]
-            deta = through_modes(np.bincount(a, weights=d1, minlength=self.n_a),
-                                 np.bincount(b, weights=d1, minlength=self.n_b))
-            dw = -terms[f"d2_{name}"] + w3 * deta
-            grad.append(terms[f"ll_{name}"].sum() - 0.5 * s @ dw)
-        return -loglik, -np.asarray(grad, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -336,26 +254,78 @@ class OrderedBetaFit:
         return k1, k2
 
 
-def _starts(y: np.ndarray, x: np.ndarray, has_k1: bool, has_k2: bool) -> np.ndarray:
-    """A start from the data's moments: the intercept at the middle values' mean logit."""
-    mid = y[(y > 0) & (y < 1)]
-    mean = float(np.clip(mid.mean() if len(mid) else 0.5, 0.02, 0.98))
-    var = float(mid.var()) if len(mid) > 1 else mean * (1 - mean) / 3
-    phi = max(mean * (1 - mean) / max(var, 1e-6) - 1, 0.5)
-    beta, _, _, _ = np.linalg.lstsq(x, np.full(len(y), special.logit(mean)), rcond=None)
-    cuts = []
-    if has_k1:
-        cuts.append(special.logit(mean) - special.logit(1 - np.clip(np.mean(y == 0), 1e-3, 0.5)))
-    if has_k2:
-        cuts.append(special.logit(mean) - special.logit(np.clip(np.mean(y == 1), 1e-3, 0.5)))
-    return np.concatenate([beta, [np.log(0.5), np.log(0.5), np.log(phi)], cuts])
+class OrderedBetaFamily:
+    """The ordered beta observation model for :func:`hlstudy.models.laplace.fit_laplace`: its
+    parameters psi are (log phi, then the identified cutpoints k1, k2); the optimiser sees
+    (log phi, k1, log(k2 - k1)) so that the cutpoints stay ordered."""
+
+    def __init__(self, y: np.ndarray) -> None:
+        self.obs = _Observations.of(np.asarray(y, dtype=float))
+        self.has_k1, self.has_k2 = bool(len(self.obs.zero)), bool(len(self.obs.one))
+        self.names = ("lphi",) + (("k1",) if self.has_k1 else ()) + (("k2",) if self.has_k2 else ())
+        self.n_params = len(self.names)
+
+    def cutpoints(self, psi: np.ndarray) -> tuple[float, float]:
+        """(k1, k2) from psi, infinite where not identified."""
+        rest = list(psi[1:])
+        k1 = float(rest.pop(0)) if self.has_k1 else -np.inf
+        k2 = float(rest.pop(0)) if self.has_k2 else np.inf
+        return k1, k2
+
+    def terms(self, eta: np.ndarray, psi: np.ndarray, order: int = 2) -> Terms:
+        k1, k2 = self.cutpoints(psi)
+        t = observation_terms(eta, self.obs, k1, k2, float(psi[0]), order)
+        if order < 2:
+            return Terms(t["ll"], t["d1"], t["d2"])
+        return Terms(t["ll"], t["d1"], t["d2"], t["d3"], *(np.column_stack([t[f"{kind}_{n}"] for n in self.names])
+                                                         for kind in ("ll", "d1", "d2")))
+
+    @property
+    def _both(self) -> bool:
+        return self.has_k1 and self.has_k2
+
+    def to_internal(self, psi: np.ndarray) -> np.ndarray:
+        z = np.asarray(psi, dtype=float).copy()
+        if self._both:
+            z[2] = np.log(max(psi[2] - psi[1], 1e-8))
+        return z
+
+    def to_natural(self, z: np.ndarray) -> np.ndarray:
+        psi = np.asarray(z, dtype=float).copy()
+        if self._both:
+            psi[2] = z[1] + np.exp(z[2])
+        return psi
+
+    def jacobian(self, z: np.ndarray) -> np.ndarray:
+        jac = np.eye(len(z))
+        if self._both:
+            jac[2, 1], jac[2, 2] = 1.0, np.exp(z[2])
+        return jac
+
+    def internal_bounds(self) -> list[tuple[float | None, float | None]]:
+        return [(-10.0, 15.0)] + [(None, None)] * (self.n_params - 1)
+
+    def start(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(beta, psi) from the data's moments: the intercept at the middle values' mean logit."""
+        y = self.obs.y
+        mid = y[self.obs.mid]
+        mean = float(np.clip(mid.mean() if len(mid) else 0.5, 0.02, 0.98))
+        var = float(mid.var()) if len(mid) > 1 else mean * (1 - mean) / 3
+        phi = max(mean * (1 - mean) / max(var, 1e-6) - 1, 0.5)
+        beta, _, _, _ = np.linalg.lstsq(x, np.full(len(y), special.logit(mean)), rcond=None)
+        cuts = []
+        if self.has_k1:
+            cuts.append(special.logit(mean) - special.logit(1 - np.clip(len(self.obs.zero) / len(y), 1e-3, 0.5)))
+        if self.has_k2:
+            cuts.append(special.logit(mean) - special.logit(np.clip(len(self.obs.one) / len(y), 1e-3, 0.5)))
+        return beta, np.array([np.log(phi), *cuts])
 
 
 def fit_ordered_beta(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray,
                      names: list[str]) -> OrderedBetaFit:
     """Fit the ordered beta model with crossed random intercepts to y in [0, 1].
 
-    ``a`` and ``b`` are integer codes 0..levels-1 (``a`` the factor with more levels).
+    ``a`` and ``b`` are integer codes 0..levels-1.
 
     >>> rng = np.random.default_rng(1)
     >>> a, b = np.repeat(np.arange(8), 10), np.tile(np.arange(10), 8)
@@ -367,74 +337,24 @@ def fit_ordered_beta(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray,
     >>> round(float(fit.beta[0]), 2)
     0.51
     """
-    from threadpoolctl import threadpool_limits
-
     y = np.asarray(y, dtype=float)
     if np.any(~np.isfinite(y)) or y.min() < 0 or y.max() > 1:
         raise ModelError("the ordered beta model needs every response within its bounds")
-    # The matrices are characters-sized: a threaded BLAS only adds its start-up cost (x100).
-    with threadpool_limits(1):
-        return _fit(y, np.asarray(x, dtype=float), np.asarray(a), np.asarray(b), names)
-
-
-def _fit(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, names: list[str]) -> OrderedBetaFit:
-    problem = _Problem(y, x, a, b)
+    x = np.asarray(x, dtype=float)
+    family = OrderedBetaFamily(y)
+    blocks = [Block(np.asarray(codes, dtype=np.int64), int(np.max(codes)) + 1, np.ones((len(y), 1)),
+                    np.array([[i]])) for i, codes in enumerate((a, b))]
+    beta0, psi0 = family.start(x)
+    fit = fit_laplace(x, blocks, 2, family, psi0, beta0)
     p = x.shape[1]
-    start = _starts(y, problem.x, problem.has_k1, problem.has_k2)
-    cut_at = p + 3
-    both = problem.has_k1 and problem.has_k2
-
-    # The optimiser works with k2 = k1 + exp(gap) so that the cutpoints stay ordered.
-    def to_natural(z: np.ndarray) -> np.ndarray:
-        if not both:
-            return z
-        theta = z.copy()
-        theta[cut_at + 1] = z[cut_at] + np.exp(z[cut_at + 1])
-        return theta
-
-    def to_internal(theta: np.ndarray) -> np.ndarray:
-        if not both:
-            return theta
-        z = theta.copy()
-        z[cut_at + 1] = np.log(max(theta[cut_at + 1] - theta[cut_at], 1e-8))
-        return z
-
-    def internal_objective(z: np.ndarray):
-        theta = to_natural(z)
-        value, grad = problem.objective(theta)
-        if both:
-            grad = grad.copy()
-            grad[cut_at] += grad[cut_at + 1]
-            grad[cut_at + 1] *= np.exp(z[cut_at + 1])
-        return value, grad
-
-    bounds = [(None, None)] * p + [(LOG_SD_FLOOR, 5.0), (LOG_SD_FLOOR, 5.0), (-10.0, 15.0)]
-    bounds += [(None, None)] * (len(start) - cut_at)
-    result = optimize.minimize(internal_objective, to_internal(start), jac=True, method="L-BFGS-B",
-                               bounds=bounds, options={"maxiter": 1000, "ftol": 1e-15, "gtol": 1e-9})
-    theta = to_natural(result.x)
-    loglik = -problem.objective(theta, gradient=False)
-    modes = problem.modes
-    at_bound = np.zeros(len(theta), dtype=bool)
-    at_bound[p:p + 2] = theta[p:p + 2] <= LOG_SD_FLOOR + 1e-6
-    free = np.flatnonzero(~at_bound)
-    steps = 1e-5 * np.maximum(1.0, np.abs(theta[free]))
-    hess = np.zeros((len(free), len(free)))
-    for j, (i, h) in enumerate(zip(free, steps, strict=True)):
-        up, down = theta.copy(), theta.copy()
-        up[i] += h
-        down[i] -= h
-        hess[:, j] = (problem.objective(up)[1][free] - problem.objective(down)[1][free]) / (2 * h)
-    hess = (hess + hess.T) / 2
-    cov = np.full((len(theta), len(theta)), np.nan)
-    try:
-        cov[np.ix_(free, free)] = linalg.inv(hess)
-    except linalg.LinAlgError:
-        pass
-    problem.modes = modes
-    return OrderedBetaFit(tuple(names), theta, cov, float(loglik), modes, len(y), int(problem.obs.zero.sum()),
-                          int(problem.obs.one.sum()), problem.has_k1, problem.has_k2,
-                          (problem.n_a, problem.n_b), bool(result.success), int(result.nit), bool(at_bound.any()))
+    sd = fit.theta
+    with np.errstate(divide="ignore"):
+        theta = np.concatenate([fit.beta, np.log(sd), fit.psi])
+        scale = np.concatenate([np.ones(p), 1.0 / sd, np.ones(len(fit.psi))])   # d log sd = d sd / sd
+    cov = fit.cov * np.outer(scale, scale)
+    return OrderedBetaFit(tuple(names), theta, cov, fit.loglik, (fit.modes[0][:, 0], fit.modes[1][:, 0]), len(y),
+                          len(family.obs.zero), len(family.obs.one), family.has_k1, family.has_k2,
+                          (blocks[0].levels, blocks[1].levels), fit.converged, fit.iterations, fit.singular)
 
 
 def expected_value(eta: np.ndarray, k1: float, k2: float) -> np.ndarray:
@@ -461,3 +381,233 @@ def simulate_ordered_beta(eta: np.ndarray, k1: float, k2: float, phi: float, rng
     mu = special.expit(eta)
     middle = rng.beta(mu * phi, (1 - mu) * phi)
     return np.where(u < p0, 0.0, np.where(u < p0 + p1, 1.0, middle))
+
+
+@dataclass(frozen=True)
+class OrderedBetaMixedFit(Result):
+    """A fitted ordered beta mixed model (:func:`ordbeta`), as glmmTMB's ``ordbeta`` family fits it.
+
+    Attributes
+    ----------
+    fixed : DataFrame
+        Per coefficient (R's names), logit scale: ``estimate``, ``se``, ``z``, ``p`` (Wald, as
+        glmmTMB's summary), ``estimable``.
+    ame : DataFrame
+        Per main-effect coefficient: the average marginal effect on the score scale (points;
+        per unit of a numeric term) with ``se``, ``ci_low``, ``ci_high`` (delta method).
+    """
+
+    model: ModelFrame
+    fit: LaplaceFit
+    bounds: tuple[float, float]
+    has_k1: bool
+    has_k2: bool
+    n_at_bounds: tuple[int, int]
+    ame: pd.DataFrame
+    provenance: Provenance = Provenance()
+
+    @property
+    def formula(self) -> str:
+        return self.model.formula.text
+
+    @cached_property
+    def fixed(self) -> pd.DataFrame:
+        se = standard_errors(self.fit.cov)[:len(self.fit.beta)]
+        return wald_table(list(self.model.x.columns), self.fit.beta, se,
+                          check=np.array([c != INTERCEPT for c in self.model.x.columns]))
+
+    @cached_property
+    def varcorr(self) -> pd.DataFrame:
+        """The random effects' variances, SDs and correlations (logit scale; ``VarCorr``)."""
+        return varcorr(self.model, self.fit.theta)
+
+    @property
+    def phi(self) -> float:
+        """The beta part's precision (glmmTMB's ``sigma``)."""
+        return float(np.exp(self.fit.psi[0]))
+
+    @property
+    def cutpoints(self) -> tuple[float, float]:
+        """glmmTMB's two cutpoints (psi); -inf / +inf where no score lies at that bound."""
+        rest = list(self.fit.psi[1:])
+        return (float(rest.pop(0)) if self.has_k1 else -np.inf, float(rest.pop(0)) if self.has_k2 else np.inf)
+
+    @property
+    def loglik(self) -> float:
+        """The Laplace log-likelihood (glmmTMB's ``logLik``)."""
+        return self.fit.loglik
+
+    @property
+    def n_parameters(self) -> int:
+        return len(self.fit.beta) + len(self.fit.theta) + len(self.fit.psi)
+
+    @property
+    def aic(self) -> float:
+        return -2 * self.loglik + 2 * self.n_parameters
+
+    @property
+    def nobs(self) -> int:
+        return self.fit.n
+
+    @property
+    def ngroups(self) -> dict[str, int]:
+        return {g.name: g.block.levels for g in self.model.factors}
+
+    def notes(self) -> list[str]:
+        lo, hi = self.bounds
+        out = standard_notes(self.model, self.fit, self.fixed, "scores")
+        if not self.has_k1:
+            out.append(f"no score at {lo:g}: the lower cutpoint is not identified and is left out (P = 0)")
+        if not self.has_k2:
+            out.append(f"no score at {hi:g}: the upper cutpoint is not identified and is left out (P = 0)")
+        return out
+
+    def to_dict(self) -> dict:
+        """The fit as a JSON-ready dict (a coefficient not estimable has null estimate and SE)."""
+        return json_ready({
+            "family": "ordbeta", "formula": self.formula, "bounds": list(self.bounds),
+            "fixed": {str(k): {"estimate": r.estimate, "se": r.se, "z": r.z, "p": r.p, "estimable": r.estimable}
+                      for k, r in self.fixed.iterrows()},
+            "varcorr": [{"grp": r.grp, "var1": r.var1, "var2": r.var2, "vcov": r.vcov, "sdcor": r.sdcor}
+                        for r in self.varcorr.itertuples()],
+            "phi": self.phi, "cutpoints": [k if np.isfinite(k) else None for k in self.cutpoints],
+            "loglik": self.loglik, "aic": self.aic, "nobs": self.nobs, "ngroups": self.ngroups,
+            "n_at_lower": self.n_at_bounds[0], "n_at_upper": self.n_at_bounds[1],
+            "dropped_rows": self.model.dropped_rows, "singular": self.fit.singular,
+            "ame": {str(t): {"estimate": r.estimate, "se": r.se, "ci_low": r.ci_low, "ci_high": r.ci_high}
+                    for t, r in self.ame.iterrows()},
+            "notes": self.notes(), "simulated": self.provenance.simulated,
+        })
+
+    def summary(self) -> str:
+        """The fit as text laid out like glmmTMB's ``summary()``, with the AMEs in points."""
+        k1, k2 = self.cutpoints
+        lines = [" Family: ordbeta  ( logit )", f"Formula: {self.formula}", "",
+                 f"     AIC   logLik\n {self.aic:8.1f} {self.loglik:8.1f}", "", "Random effects:",
+                 f" {'Groups':<12} {'Name':<14} {'Variance':>9} {'Std.Dev.':>9} Corr"]
+        if self.provenance.simulated:
+            lines.insert(0, "SIMULATED DATA: these ratings come from hlstudy's simulator, not from raters")
+        for r in self.varcorr.itertuples():
+            if pd.isna(r.var2):
+                lines.append(f" {r.grp:<12} {r.var1:<14} {r.vcov:>9.4f} {r.sdcor:>9.4f}")
+            else:
+                lines.append(f" {'':<12} {r.var1 + ' x ' + r.var2:<34} {r.sdcor:>6.2f}")
+        lines += [f"Number of obs: {self.nobs}, groups: " + "; ".join(f"{k}, {v}" for k, v in self.ngroups.items()),
+                  "", f"Dispersion parameter for ordbeta family (): {self.phi:.3g}", "",
+                  f"Cutpoints: {k1:.4f}, {k2:.4f}  (scores at the bounds: {self.n_at_bounds[0]} at the lower, "
+                  f"{self.n_at_bounds[1]} at the upper)", "", "Conditional model:",
+                  f"{'':<16}{'Estimate':>10} {'Std. Error':>11} {'z value':>8} {'Pr(>|z|)':>9}"]
+        for name, r in self.fixed.iterrows():
+            lines.append(f"{str(name):<16}" + (f"{r.estimate:>10.4f} {r.se:>11.4f} {r.z:>8.2f} {r.p:>9.3g}"
+                                               if r.estimable else f"{'not estimable':>30}"))
+        lines += ["", "Average marginal effects on the score scale (points, 95 % CI):"]
+        for name, r in self.ame.iterrows():
+            lines.append(f"{str(name):<16}{r.estimate:>10.3f}  [{r.ci_low:.3f}, {r.ci_high:.3f}]")
+        lines += [f"Note: {n}" for n in self.notes()]
+        return "\n".join(lines)
+
+
+def bounded_response(values: pd.Series, name: str, bounds: tuple[float, float]) -> np.ndarray:
+    """The response rescaled to [0, 1], refused with the reason where it does not fit the bounds.
+
+    >>> bounded_response(pd.Series([0.0, 50, 100]), "score", (0, 100)).tolist()
+    [0.0, 0.5, 1.0]
+    """
+    lo, hi = (float(v) for v in bounds)
+    if not hi > lo:
+        raise ModelError(f"bounds {tuple(bounds)}: the upper bound must exceed the lower")
+    if is_factor(values):
+        raise ModelError(f"the response {name!r} is not numeric (dtype {values.dtype}); the ordered beta model "
+                         "needs scores between the bounds")
+    y = values.to_numpy(dtype=float)
+    bad = np.flatnonzero(~np.isfinite(y) | (y < lo) | (y > hi))
+    if len(bad):
+        i = int(bad[0])
+        raise ModelError(f"{len(bad)} value(s) of {name!r} lie outside the bounds {lo:g}-{hi:g} (first: row "
+                         f"{values.index[i]}, {y[i]:g}); the ordered beta model needs every score within them")
+    if (lo, hi) == SCORE_BOUNDS and y.max() <= 1.0 and y.min() >= 0.0:
+        raise ModelError(f"every value of {name!r} lies within 0-1 while the bounds are 0-100: these look like "
+                         "proportions; pass bounds=(0, 1) (or rescale the scores to 0-100)")
+    if np.ptp(y) == 0:
+        raise ModelError(f"every value of the response {name!r} is {y[0]:g}: there is no variation to model")
+    return (y - lo) / (hi - lo)
+
+
+def ordbeta(formula: str, data: pd.DataFrame, *, bounds: tuple[float, float] = SCORE_BOUNDS) -> OrderedBetaMixedFit:
+    """Fit an ordered beta mixed model with lme4-style random terms (glmmTMB's ``ordbeta`` family).
+
+    The equivalent R call is ``glmmTMB(y ~ ..., family = ordbeta, data)`` with ``y`` the score
+    rescaled to 0-1 by the bounds.
+
+    Parameters
+    ----------
+    formula : str
+        ``score ~ fixed terms + (1 + x | subject) + (1 | item)``: R's formula language;
+        random intercepts and (correlated or ``||`` uncorrelated) slopes, crossed or nested.
+    data : DataFrame
+        One row per score; a row with a missing value in a column the formula uses is left
+        out and counted.
+    bounds : (float, float)
+        The scale's ends (default 0-100), where scores pile up.
+
+    Returns
+    -------
+    OrderedBetaMixedFit
+        ``.fixed``, ``.varcorr``, ``.phi``, ``.cutpoints``, ``.loglik``, ``.nobs``, ``.ame``
+        (points), ``.summary()``, ``.to_dict()``, ``.notes()``.
+
+    Examples
+    --------
+    >>> import hlstudy as hl
+    >>> m = hl.ordbeta("score ~ case + (1 | rater_key) + (1 | char_id)", hl.load_ratings())
+    >>> m.fixed.index.tolist(), m.cutpoints
+    (['(Intercept)', 'caseUppercase'], (-inf, inf))
+    """
+    f = parse_formula(formula)
+    model = model_frame(f, data, gaussian=False)
+    y = bounded_response(model.frame[f.response], f.response, bounds)
+    x = model.x.to_numpy(dtype=float)
+    family = OrderedBetaFamily(y)
+    beta0, psi0 = family.start(x)
+    blocks = [g.block for g in model.factors]
+    fit = fit_laplace(x, blocks, model.n_theta, family, psi0, beta0)
+    width = float(bounds[1]) - float(bounds[0])
+    ame = _formula_ames(model, fit, family, width)
+    return OrderedBetaMixedFit(model, fit, (float(bounds[0]), float(bounds[1])), family.has_k1, family.has_k2,
+                               (len(family.obs.zero), len(family.obs.one)), ame, provenance_of(data))
+
+
+def _formula_ames(model: ModelFrame, fit: LaplaceFit, family: OrderedBetaFamily, width: float) -> pd.DataFrame:
+    """AMEs in points of each main-effect term's coefficients at the fitted random effects."""
+    frame = model.frame
+    offset = np.zeros(len(frame))
+    for g, modes in zip(model.factors, fit.modes, strict=True):
+        offset += (g.block.z * modes[g.block.codes]).sum(axis=1)
+    p, nt = len(fit.beta), len(fit.theta)
+    index = np.r_[np.arange(p), p + nt + 1 + np.arange(len(fit.psi) - 1)]
+    params, cov = np.concatenate([fit.beta, fit.psi[1:]]), fit.cov[np.ix_(index, index)]
+
+    def expected(values: np.ndarray, design: np.ndarray) -> np.ndarray:
+        rest = list(values[p:])
+        k1 = rest.pop(0) if family.has_k1 else -np.inf
+        k2 = rest.pop(0) if family.has_k2 else np.inf
+        return width * expected_value(design @ values[:p] + offset, k1, k2)
+
+    designs = {}
+    for term in (t for t in model.formula.fixed if len(t) == 1):
+        name = term[0]
+        if name in model.levels:
+            reference = model.levels[name][0]
+            for level in model.levels[name][1:]:
+                column = f"{name}{level}"
+                if column in model.x.columns:
+                    designs[column] = (fixed_design(model, frame.assign(**{name: level})),
+                                       fixed_design(model, frame.assign(**{name: reference})), 1.0)
+        else:
+            values = frame[name].to_numpy(dtype=float)
+            h = 1e-4 * (float(np.std(values)) or 1.0)
+            designs[name] = (fixed_design(model, frame.assign(**{name: values + h})),
+                             fixed_design(model, frame.assign(**{name: values - h})), 2 * h)
+    if np.any(~np.isfinite(cov)):
+        cov = np.where(np.isfinite(cov), cov, np.nan)
+    return average_effects(designs, params, cov, expected)

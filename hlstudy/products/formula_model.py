@@ -1,14 +1,19 @@
-"""A model the user writes (``hlstudy model --formula ...``): any lme4 formula fitted by
-:func:`hlstudy.models.lmer.lmer` to the cohorts' ratings or to a table of the user's, as
-JSON and as three tables (fixed effects with Satterthwaite or Kenward-Roger t tests, the type
-III F tests, the variance components), with Nakagawa's R² in the notes."""
+"""A model the user writes (``hlstudy model --formula ...``, ``hlstudy likert --formula ...``):
+any lme4 formula fitted to the cohorts' ratings or answers or to a table of the user's, as JSON
+and tables: :func:`formula_model` (:func:`hlstudy.lmer`: fixed effects with Satterthwaite or
+Kenward-Roger t tests, the type III F tests, the variance components, Nakagawa's R² in the
+notes), :func:`ordbeta_formula_model` (:func:`hlstudy.ordbeta`: fixed effects, AMEs in points,
+random effects) and :func:`clmm_formula_model` (:func:`hlstudy.clmm`: thresholds and
+coefficients, random effects).  A coefficient that cannot be estimated reads "not estimable"."""
 
 from __future__ import annotations
 
 import pandas as pd
 
 from hlstudy.models.anova import AnovaTable, anova
+from hlstudy.models.clmm import clmm
 from hlstudy.models.lmer import LinearMixedFit, lmer
+from hlstudy.models.ordbeta import ordbeta
 from hlstudy.models.r2 import r2
 from hlstudy.products.model import ModelProduct
 from hlstudy.tables import Table, interval
@@ -40,10 +45,7 @@ def lmer_tables(fit: LinearMixedFit, source: str, ddf: str = "satterthwaite", f_
         "num df": f_tests.table["num_df"].map("{:d}".format), "den df": f_tests.table["den_df"].map("{:.1f}".format),
         "p": f_tests.table["p"].map("{:.3g}".format)})
     vc = fit.varcorr
-    vc_display = pd.DataFrame({
-        "Group": vc["grp"], "Name": vc["var1"].fillna(""), "With": vc["var2"].fillna(""),
-        "Variance / covariance": vc["vcov"].map("{:.3f}".format),
-        "SD / correlation": vc["sdcor"].map(lambda v: "NaN" if pd.isna(v) else f"{v:.3f}")})
+    vc_display = varcorr_display(vc)
     simulated = fit.provenance.simulated
     return [Table("lmer_fixed_effects", f"Linear mixed model {fit.formula}: fixed effects ({source}).", fixed,
                   display.reset_index(drop=True), simulated, notes),
@@ -70,3 +72,88 @@ def formula_model(data: pd.DataFrame, formula: str, *, reml: bool = True, source
                "fixed": {str(k): {c: float(v) for c, v in row.items()} for k, row in fit.fixed_effects(ddf).iterrows()},
                "anova": f_tests.to_dict()["terms"], "r2": shares}
     return ModelProduct(fit, payload, lmer_tables(fit, source, ddf, f_tests, shares))
+
+
+NOT_ESTIMABLE = "not estimable"
+
+
+def wald_display(table: pd.DataFrame) -> pd.DataFrame:
+    """A Wald table (:func:`hlstudy.models.glmm.wald_table`) as printed cells: a coefficient that
+    cannot be estimated reads "not estimable" in its estimate cell, the rest of its row empty."""
+    rows = []
+    for term, r in table.iterrows():
+        if not r.estimable:
+            rows.append({"Term": term, "Estimate": NOT_ESTIMABLE, "SE": "", "z": "", "p": "", "95% CI": ""})
+            continue
+        rows.append({"Term": term, "Estimate": f"{r.estimate:.3f}", "SE": f"{r.se:.3f}", "z": f"{r.z:.2f}",
+                     "p": f"{r.p:.3g}", "95% CI": interval(r.estimate - 1.959964 * r.se, r.estimate + 1.959964 * r.se)})
+    return pd.DataFrame(rows)
+
+
+def varcorr_display(vc: pd.DataFrame) -> pd.DataFrame:
+    """Variance components as printed cells."""
+    return pd.DataFrame({
+        "Group": vc["grp"], "Name": vc["var1"].fillna(""), "With": vc["var2"].fillna(""),
+        "Variance / covariance": vc["vcov"].map("{:.3f}".format),
+        "SD / correlation": vc["sdcor"].map(lambda v: "NaN" if pd.isna(v) else f"{v:.3f}")})
+
+
+def ordbeta_formula_model(data: pd.DataFrame, formula: str, *, source: str = "data",
+                          bounds: tuple[float, float] = (0.0, 100.0)) -> ModelProduct:
+    """Fit ``formula`` as an ordered beta mixed model (:func:`hlstudy.ordbeta`); its JSON and three
+    tables (``ordbeta_fixed_effects``, ``ordbeta_ame``, ``ordbeta_varcorr``).
+
+    >>> from hlstudy.analyses.random_structure import model_data
+    >>> from hlstudy.cohorts import load_ratings
+    >>> product = ordbeta_formula_model(model_data(load_ratings()), "score ~ case + (1 | rater) + (1 | character)")
+    >>> [t.name for t in product.tables]
+    ['ordbeta_fixed_effects', 'ordbeta_ame', 'ordbeta_varcorr']
+    """
+    fit = ordbeta(formula, data, bounds=bounds)
+    lo, hi = fit.bounds
+    k1, k2 = fit.cutpoints
+    groups = ", ".join(f"{n} {g}" for g, n in fit.ngroups.items())
+    notes = (f"Model: {fit.formula}, family ordered beta (glmmTMB's ordbeta), bounds {lo:g}-{hi:g}; Laplace "
+             f"approximation; n = {fit.nobs} ({groups}); {fit.n_at_bounds[0]} score(s) at {lo:g}, "
+             f"{fit.n_at_bounds[1]} at {hi:g}; phi {fit.phi:.3f}; cutpoints {k1:.3f}, {k2:.3f}; logLik "
+             f"{fit.loglik:.3f}. Coefficients on the logit scale, Wald z tests; AMEs in points at the fitted "
+             "random effects (delta-method 95% CI).", *fit.notes())
+    ame = fit.ame
+    ame_display = pd.DataFrame({
+        "Term": ame.index, "AME (points)": ame["estimate"].map("{:.3f}".format),
+        "SE": ame["se"].map("{:.3f}".format),
+        "95% CI": [interval(lo_, hi_) for lo_, hi_ in zip(ame["ci_low"], ame["ci_high"], strict=True)]})
+    simulated = fit.provenance.simulated
+    vc = fit.varcorr
+    tables = [Table("ordbeta_fixed_effects", f"Ordered beta mixed model {fit.formula}: fixed effects ({source}).",
+                    fit.fixed, wald_display(fit.fixed), simulated, notes),
+              Table("ordbeta_ame", f"Ordered beta mixed model {fit.formula}: average marginal effects ({source}).",
+                    ame, ame_display.reset_index(drop=True), simulated, notes),
+              Table("ordbeta_varcorr", f"Ordered beta mixed model {fit.formula}: random effects ({source}).",
+                    vc.set_index(["grp", "var1", "var2"]), varcorr_display(vc), simulated, notes)]
+    return ModelProduct(fit, {"source": source, **fit.to_dict()}, tables)
+
+
+def clmm_formula_model(data: pd.DataFrame, formula: str, *, source: str = "data", link: str = "logit",
+                       threshold: str = "flexible", nagq: int = 1) -> ModelProduct:
+    """Fit ``formula`` as a cumulative link mixed model (:func:`hlstudy.clmm`); its JSON and two
+    tables (``clmm_coefficients``, ``clmm_varcorr``).
+
+    >>> from hlstudy.cohorts import load_questionnaires
+    >>> product = clmm_formula_model(load_questionnaires(), "score ~ item + (1 | rater)")
+    >>> [t.name for t in product.tables]
+    ['clmm_coefficients', 'clmm_varcorr']
+    """
+    fit = clmm(formula, data, link=link, threshold=threshold, nagq=nagq)
+    groups = ", ".join(f"{n} {g}" for g, n in fit.ngroups.items())
+    approximation = "Laplace approximation" if nagq <= 1 else f"adaptive Gauss-Hermite quadrature, {nagq} nodes"
+    notes = (f"Model: {fit.formula}, cumulative {link} link, {threshold} thresholds (ordinal::clmm); "
+             f"{approximation}; n = {fit.nobs} ({groups}); logLik {fit.loglik:.3f}, AIC {fit.aic:.2f}. "
+             "A positive coefficient means higher answers; Wald z tests.", *fit.notes())
+    simulated = fit.provenance.simulated
+    vc = fit.varcorr
+    return ModelProduct(fit, {"source": source, **fit.to_dict()}, [
+        Table("clmm_coefficients", f"Cumulative link mixed model {fit.formula}: thresholds and coefficients "
+              f"({source}).", fit.coefficients, wald_display(fit.coefficients), simulated, notes),
+        Table("clmm_varcorr", f"Cumulative link mixed model {fit.formula}: random effects ({source}).",
+              vc.set_index(["grp", "var1", "var2"]), varcorr_display(vc), simulated, notes)])

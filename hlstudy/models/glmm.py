@@ -1,0 +1,168 @@
+"""What the formula models fitted by the Laplace engine share (:func:`hlstudy.clmm`,
+:func:`hlstudy.ordbeta`): the random-effect covariances in R's ``VarCorr`` layout, the Wald
+table with the terms that cannot be estimated marked as such, the notes a reader needs, and
+the linear predictor of new data.
+
+A coefficient is *not estimable* when the likelihood keeps rising as it runs off to infinity
+(complete or quasi-complete separation: e.g. every answer of one group in the top category):
+the optimiser then stops somewhere far out with a huge or non-finite standard error.  Such a
+coefficient is reported as +-inf with SE, z and p missing, and a note names it, rather than a
+large number that looks like a finding.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from hlstudy.models.design import ModelError, model_matrix
+from hlstudy.models.laplace import LaplaceFit
+from hlstudy.models.lmer import ModelFrame, TermLayout
+
+#: On the logit scale an estimate beyond this (an odds ratio above 22,000) with an SE larger
+#: than itself is a coefficient running off to infinity (separation), not a finding.
+SEPARATION_ESTIMATE = 10.0
+
+
+def term_covariance(term: TermLayout, theta: np.ndarray) -> np.ndarray:
+    """Lambda Lambda' of one random term (its columns' covariance matrix).
+
+    >>> from hlstudy.models.lmer import model_frame
+    >>> d = pd.DataFrame({"y": [1.0, 2, 3, 4, 5, 7], "g": list("aabbcc")})
+    >>> term_covariance(model_frame("y ~ 1 + (1 | g)", d).layout[0], np.array([0.5])).tolist()
+    [[0.25]]
+    """
+    q = len(term.columns)
+    lam = np.zeros((q, q))
+    for value, (i, j) in zip(theta[term.theta], term.positions, strict=True):
+        lam[i, j] = value
+    return lam @ lam.T
+
+
+def varcorr(model: ModelFrame, theta: np.ndarray) -> pd.DataFrame:
+    """R's ``as.data.frame(VarCorr(m))`` without a residual row: per term its variances, then its
+    covariances (``sdcor``: SDs and correlations)."""
+    rows = []
+    for term in model.layout:
+        cov = term_covariance(term, theta)
+        sd = np.sqrt(np.diag(cov))
+        for i, name in enumerate(term.columns):
+            rows.append((term.name, name, None, cov[i, i], sd[i]))
+        for i in range(len(term.columns)):
+            for j in range(i + 1, len(term.columns)):
+                corr = cov[i, j] / (sd[i] * sd[j]) if sd[i] > 0 and sd[j] > 0 else np.nan
+                rows.append((term.name, term.columns[i], term.columns[j], cov[i, j], corr))
+    return pd.DataFrame(rows, columns=["grp", "var1", "var2", "vcov", "sdcor"])
+
+
+def standard_errors(cov: np.ndarray) -> np.ndarray:
+    """sqrt(diag(cov)), NaN where the variance is not a positive number (a non-positive Hessian).
+
+    >>> standard_errors(np.diag([4.0, -1.0, np.nan])).tolist()
+    [2.0, nan, nan]
+    """
+    diag = np.diag(cov)
+    return np.sqrt(np.where(np.isfinite(diag) & (diag >= 0), diag, np.nan))
+
+
+def wald_table(names: list[str], estimates: np.ndarray, se: np.ndarray, *, check: np.ndarray | None = None
+               ) -> pd.DataFrame:
+    """``estimate``, ``se``, ``z``, ``p`` (two-sided Wald) and ``estimable`` per coefficient;
+    where ``check`` is True, a coefficient running off to infinity is reported as +-inf with SE,
+    z and p missing.
+
+    >>> wald_table(["a", "b"], np.array([1.0, 25.0]), np.array([0.5, 900.0])).round(3).values.tolist()
+    [[1.0, 0.5, 2.0, 0.046, True], [inf, nan, nan, nan, False]]
+    """
+    estimates, se = np.asarray(estimates, dtype=float), np.asarray(se, dtype=float)
+    check = np.ones(len(names), dtype=bool) if check is None else np.asarray(check, dtype=bool)
+    runaway = check & ((np.abs(estimates) > SEPARATION_ESTIMATE) & (~np.isfinite(se) | (se > np.abs(estimates))))
+    estimable = ~runaway & np.isfinite(se)
+    est = np.where(runaway, np.sign(estimates) * np.inf, estimates)
+    se_out = np.where(estimable, se, np.nan)
+    z = est / se_out
+    return pd.DataFrame({"estimate": est, "se": se_out, "z": z, "p": 2 * stats.norm.sf(np.abs(z)),
+                         "estimable": estimable}, index=pd.Index(list(names), name="term"))
+
+
+def standard_notes(model: ModelFrame, fit: LaplaceFit, table: pd.DataFrame, response: str) -> list[str]:
+    """Dropped rows and columns, coefficients not estimable, a zero variance, a doubtful optimum."""
+    out = []
+    if model.dropped_rows:
+        out.append(f"{model.dropped_rows} observation(s) with a missing value in a column the formula uses were "
+                   "left out (R's na.omit)")
+    if model.aliased:
+        out.append(f"fixed-effect model matrix is rank deficient so dropping {len(model.aliased)} column(s): "
+                   f"{', '.join(model.aliased)}")
+    for name, row in table.iterrows():
+        if not row.estimable:
+            out.append(f"{name} is not estimable: " + (
+                f"its estimate runs off to {'+' if row.estimate > 0 else '-'}infinity (complete or quasi-complete "
+                f"separation: some group's {response} sit all at one end); drop or merge that group"
+                if np.isinf(row.estimate) else "its standard error is not finite (a flat or non-positive Hessian)"))
+    if fit.singular:
+        out.append("boundary (singular) fit: a random-effect SD is zero or a correlation is +-1; simplify the "
+                   "random effects")
+    if not np.isfinite(fit.gradient) or fit.gradient > 1e-3:
+        out.append(f"the log-likelihood's gradient at the optimum is {fit.gradient:.2g}: the optimum is doubtful")
+    return out
+
+
+def fixed_design(model: ModelFrame, data: pd.DataFrame) -> np.ndarray:
+    """The fixed-effect design of new data with the fit's coding (an unseen factor level is an
+    error), columns as fitted."""
+    fixed_vars = {v for t in model.formula.fixed for v in t}
+    missing = [v for v in fixed_vars if v not in data.columns]
+    if missing:
+        raise ModelError(f"newdata has no column {', '.join(map(repr, missing))} (used by the fixed effects)")
+    for name in fixed_vars & set(model.levels):
+        unseen = set(data[name].dropna().astype(str)) - set(model.levels[name])
+        if unseen:
+            raise ModelError(f"newdata's {name!r} has level(s) {sorted(unseen)} the model was not fitted to")
+    x = model_matrix(data, model.formula.fixed, model.formula.intercept, model.levels)
+    return x.reindex(columns=list(model.x.columns), fill_value=0.0).to_numpy(dtype=float)
+
+
+def random_intercept_variance(model: ModelFrame, theta: np.ndarray) -> float:
+    """The summed variance of the random intercepts (what a new member of every group adds to
+    eta); an error for slopes, whose contribution depends on the row."""
+    total = 0.0
+    for term in model.layout:
+        if term.columns != ("(Intercept)",):
+            raise ModelError(f"{term.term.label} has slopes: averaging over the random effects needs intercepts only")
+        total += float(term_covariance(term, theta)[0, 0])
+    return total
+
+
+def average_effects(designs: dict, params: np.ndarray, cov: np.ndarray,
+                    expected: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> pd.DataFrame:
+    """Average marginal effects with delta-method 95 % intervals.
+
+    ``designs`` maps a coefficient to (design at the contrast's value, design at the
+    reference, divisor) (:func:`counterfactual_designs`); ``expected(params, design)`` gives
+    each row's expected score; ``cov`` is the covariance of ``params``.
+
+    >>> designs = {"x": (np.array([[1.0, 1.0]]), np.array([[1.0, 0.0]]), 1.0)}
+    >>> average_effects(designs, np.array([0.0, 2.0]), np.eye(2) * 0.01, lambda b, x: x @ b).round(3).values.tolist()
+    [[2.0, 0.1, 1.804, 2.196]]
+    """
+    rows = {}
+    for name, (up, down, divisor) in designs.items():
+        def effect(values: np.ndarray, up=up, down=down, divisor=divisor) -> float:
+            return float(np.mean(expected(values, up) - expected(values, down)) / divisor)
+
+        estimate = effect(params)
+        grad = np.empty(len(params))
+        for i in range(len(params)):
+            e = np.zeros(len(params))
+            e[i] = 1e-6 * max(1.0, abs(params[i]))
+            grad[i] = (effect(params + e) - effect(params - e)) / (2 * e[i])
+        se = float(np.sqrt(grad @ cov @ grad)) if np.all(np.isfinite(cov)) else float("nan")
+        rows[name] = {"estimate": estimate, "se": se, "ci_low": estimate - 1.959964 * se,
+                      "ci_high": estimate + 1.959964 * se}
+    frame = pd.DataFrame.from_dict(rows, orient="index", columns=["estimate", "se", "ci_low", "ci_high"])
+    frame.index.name = "term"
+    return frame

@@ -109,7 +109,8 @@ class _Factor:
 
     def __init__(self, a: np.ndarray, c: np.ndarray, d: np.ndarray) -> None:
         self.k, self.q, self.r = a.shape[0], a.shape[1], d.shape[0]
-        chol_a = np.sqrt(a) if self.q == 1 else np.linalg.cholesky(a)
+        with np.errstate(invalid="ignore"):   # a negative level block is caught below as not positive definite
+            chol_a = np.sqrt(a) if self.q == 1 else np.linalg.cholesky(a)
         if not np.all(np.isfinite(chol_a)):
             raise np.linalg.LinAlgError("a level's block is not positive definite")
         self.a_inv = 1.0 / a if self.q == 1 else np.linalg.inv(a)
@@ -453,7 +454,7 @@ def fit_laplace(x: np.ndarray, blocks: list[Block], n_theta: int, family: Family
             laplace = fit_laplace(x, blocks, n_theta, family, psi_start, beta_start, theta_start=theta_start)
             return _quadrature_fit(problem, laplace, nagq)
         result = optimize.minimize(objective, z0, jac=True, method="L-BFGS-B", bounds=bounds,
-                                   options={"maxiter": 2000, "maxfun": 4000, "ftol": 1e-13, "gtol": 1e-7})
+                                   options={"maxiter": 2000, "maxfun": 4000, "ftol": 1e-10, "gtol": 1e-5})
         params = natural(result.x)
         boundary, free = _boundary(problem, params)
         hess, grad = _hessian(problem, params, free)

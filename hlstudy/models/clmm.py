@@ -37,11 +37,11 @@ from scipy import special
 from hlstudy.models.design import INTERCEPT, ModelError, is_factor
 from hlstudy.models.formula import parse_formula
 from hlstudy.models.glmm import (
+    LaplaceResult,
     fixed_design,
     random_intercept_variance,
     standard_errors,
     standard_notes,
-    varcorr,
     wald_table,
 )
 from hlstudy.models.laplace import LaplaceFit, Terms, fit_laplace
@@ -232,7 +232,7 @@ def _ordinal_response(values: pd.Series, name: str) -> tuple[np.ndarray, tuple[s
 
 
 @dataclass(frozen=True)
-class CumulativeLinkMixedFit(Result):
+class CumulativeLinkMixedFit(LaplaceResult, Result):
     """A fitted cumulative link mixed model (:func:`clmm`).
 
     Attributes
@@ -251,10 +251,6 @@ class CumulativeLinkMixedFit(Result):
     jac: np.ndarray
     unused_levels: tuple[str, ...] = ()
     provenance: Provenance = Provenance()
-
-    @property
-    def formula(self) -> str:
-        return self.model.formula.text
 
     @property
     def fixed_names(self) -> list[str]:
@@ -288,32 +284,6 @@ class CumulativeLinkMixedFit(Result):
     def fixed(self) -> pd.DataFrame:
         """The fixed effects' rows of :attr:`coefficients` (log cumulative odds of a higher answer)."""
         return self.coefficients.iloc[len(self.threshold_names):]
-
-    @cached_property
-    def varcorr(self) -> pd.DataFrame:
-        """The random effects' variances, SDs and correlations (``VarCorr``)."""
-        return varcorr(self.model, self.fit.theta)
-
-    @property
-    def loglik(self) -> float:
-        """clmm's ``logLik``: the Laplace (or adaptive Gauss-Hermite) log-likelihood."""
-        return self.fit.loglik
-
-    @property
-    def n_parameters(self) -> int:
-        return len(self.fit.psi) + len(self.fit.beta) + len(self.fit.theta)
-
-    @property
-    def aic(self) -> float:
-        return -2 * self.loglik + 2 * self.n_parameters
-
-    @property
-    def nobs(self) -> int:
-        return self.fit.n
-
-    @property
-    def ngroups(self) -> dict[str, int]:
-        return {g.name: g.block.levels for g in self.model.factors}
 
     def predict(self, newdata: pd.DataFrame | None = None, type: str = "prob",  # noqa: A002 - R's name
                 random: str = "zero") -> pd.DataFrame | pd.Series:

@@ -13,6 +13,7 @@ large number that looks like a finding.
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
@@ -20,7 +21,7 @@ from scipy import stats
 
 from hlstudy.models.design import ModelError, model_matrix
 from hlstudy.models.laplace import LaplaceFit
-from hlstudy.models.lmer import ModelFrame, TermLayout
+from hlstudy.models.lmer import ModelFrame, TermLayout, varcorr_frame
 
 #: On the logit scale an estimate beyond this (an odds ratio above 22,000) with an SE larger
 #: than itself is a coefficient running off to infinity (separation), not a finding.
@@ -45,17 +46,45 @@ def term_covariance(term: TermLayout, theta: np.ndarray) -> np.ndarray:
 def varcorr(model: ModelFrame, theta: np.ndarray) -> pd.DataFrame:
     """R's ``as.data.frame(VarCorr(m))`` without a residual row: per term its variances, then its
     covariances (``sdcor``: SDs and correlations)."""
-    rows = []
-    for term in model.layout:
-        cov = term_covariance(term, theta)
-        sd = np.sqrt(np.diag(cov))
-        for i, name in enumerate(term.columns):
-            rows.append((term.name, name, None, cov[i, i], sd[i]))
-        for i in range(len(term.columns)):
-            for j in range(i + 1, len(term.columns)):
-                corr = cov[i, j] / (sd[i] * sd[j]) if sd[i] > 0 and sd[j] > 0 else np.nan
-                rows.append((term.name, term.columns[i], term.columns[j], cov[i, j], corr))
-    return pd.DataFrame(rows, columns=["grp", "var1", "var2", "vcov", "sdcor"])
+    return varcorr_frame(model.layout, lambda term: term_covariance(term, theta))
+
+
+class LaplaceResult:
+    """What a formula model fitted by the Laplace engine reports alike (``model``: its
+    :class:`~hlstudy.models.lmer.ModelFrame`; ``fit``: its :class:`~hlstudy.models.laplace.LaplaceFit`)."""
+
+    model: ModelFrame
+    fit: LaplaceFit
+
+    @property
+    def formula(self) -> str:
+        return self.model.formula.text
+
+    @property
+    def loglik(self) -> float:
+        """The Laplace (or adaptive Gauss-Hermite) log-likelihood (R's ``logLik``)."""
+        return self.fit.loglik
+
+    @property
+    def n_parameters(self) -> int:
+        return len(self.fit.beta) + len(self.fit.theta) + len(self.fit.psi)
+
+    @property
+    def aic(self) -> float:
+        return -2 * self.loglik + 2 * self.n_parameters
+
+    @property
+    def nobs(self) -> int:
+        return self.fit.n
+
+    @property
+    def ngroups(self) -> dict[str, int]:
+        return {g.name: g.block.levels for g in self.model.factors}
+
+    @cached_property
+    def varcorr(self) -> pd.DataFrame:
+        """The random effects' variances, SDs and correlations (``VarCorr``; the model's scale)."""
+        return varcorr(self.model, self.fit.theta)
 
 
 def standard_errors(cov: np.ndarray) -> np.ndarray:

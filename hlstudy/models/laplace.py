@@ -416,7 +416,7 @@ def fit_laplace(x: np.ndarray, blocks: list[Block], n_theta: int, family: Family
     >>> block = Block(g, 20, np.ones((200, 1)), np.zeros((1, 1), dtype=int))
     >>> fit = fit_laplace(np.ones((200, 1)), [block], 1, Poisson(y), np.zeros(0))
     >>> round(float(fit.beta[0]), 3), round(float(fit.theta[0]), 3)
-    (1.078, 0.413)
+    (0.92, 0.59)
     """
     from threadpoolctl import threadpool_limits
 

@@ -110,6 +110,30 @@ class ModelFrame:
         return out
 
 
+def varcorr_frame(layout: tuple[TermLayout, ...], covariance, residual_sd: float | None = None) -> pd.DataFrame:
+    """R's ``as.data.frame(VarCorr(m))`` from each term's covariance matrix (``covariance(term)``):
+    per term its variances, then its covariances (``sdcor``: SDs and correlations), then the
+    residual when there is one.
+
+    >>> d = pd.DataFrame({"y": [1.0, 2, 3, 4, 5, 7], "g": list("aabbcc")})
+    >>> varcorr_frame(model_frame("y ~ 1 + (1 | g)", d).layout, lambda t: np.eye(1) * 4.0, 1.0).sdcor.tolist()
+    [2.0, 1.0]
+    """
+    rows = []
+    for term in layout:
+        cov = covariance(term)
+        sd = np.sqrt(np.diag(cov))
+        for i, name in enumerate(term.columns):
+            rows.append((term.name, name, None, cov[i, i], sd[i]))
+        for i in range(len(term.columns)):
+            for j in range(i + 1, len(term.columns)):
+                corr = cov[i, j] / (sd[i] * sd[j]) if sd[i] > 0 and sd[j] > 0 else np.nan
+                rows.append((term.name, term.columns[i], term.columns[j], cov[i, j], corr))
+    if residual_sd is not None:
+        rows.append(("Residual", None, None, residual_sd**2, residual_sd))
+    return pd.DataFrame(rows, columns=["grp", "var1", "var2", "vcov", "sdcor"])
+
+
 def _group_codes(frame: pd.DataFrame, group: tuple[str, ...]) -> tuple[np.ndarray, tuple[str, ...]]:
     """Each row's level of a grouping factor (an interaction ``a:b`` of several columns), levels
     sorted as R's ``factor`` sorts them (numbers as numbers)."""
@@ -585,18 +609,7 @@ class LinearMixedFit(Result):
     def varcorr(self) -> pd.DataFrame:
         """R's ``as.data.frame(VarCorr(m))``: per term its variances, then its covariances
         (``sdcor``: SDs and correlations), then the residual."""
-        rows = []
-        for term in self.model.layout:
-            cov = self.term_covariance(term)
-            sd = np.sqrt(np.diag(cov))
-            for i, name in enumerate(term.columns):
-                rows.append((term.name, name, None, cov[i, i], sd[i]))
-            for i in range(len(term.columns)):
-                for j in range(i + 1, len(term.columns)):
-                    corr = cov[i, j] / (sd[i] * sd[j]) if sd[i] > 0 and sd[j] > 0 else np.nan
-                    rows.append((term.name, term.columns[i], term.columns[j], cov[i, j], corr))
-        rows.append(("Residual", None, None, self.sigma**2, self.sigma))
-        return pd.DataFrame(rows, columns=["grp", "var1", "var2", "vcov", "sdcor"])
+        return varcorr_frame(self.model.layout, self.term_covariance, residual_sd=self.sigma)
 
     def _dense_offsets(self) -> list[int | None]:
         """Where each grouping factor's spherical effects start in ``solution.u_dense`` (None for the

@@ -32,7 +32,14 @@ from scipy import special
 
 from hlstudy.models.design import INTERCEPT, ModelError, is_factor
 from hlstudy.models.formula import parse_formula
-from hlstudy.models.glmm import average_effects, fixed_design, standard_errors, standard_notes, varcorr, wald_table
+from hlstudy.models.glmm import (
+    LaplaceResult,
+    average_effects,
+    fixed_design,
+    standard_errors,
+    standard_notes,
+    wald_table,
+)
 from hlstudy.models.laplace import LaplaceFit, Terms, fit_laplace
 from hlstudy.models.lmer import ModelFrame, model_frame
 from hlstudy.models.pls import Block
@@ -384,7 +391,7 @@ def simulate_ordered_beta(eta: np.ndarray, k1: float, k2: float, phi: float, rng
 
 
 @dataclass(frozen=True)
-class OrderedBetaMixedFit(Result):
+class OrderedBetaMixedFit(LaplaceResult, Result):
     """A fitted ordered beta mixed model (:func:`ordbeta`), as glmmTMB's ``ordbeta`` family fits it.
 
     Attributes
@@ -406,20 +413,11 @@ class OrderedBetaMixedFit(Result):
     ame: pd.DataFrame
     provenance: Provenance = Provenance()
 
-    @property
-    def formula(self) -> str:
-        return self.model.formula.text
-
     @cached_property
     def fixed(self) -> pd.DataFrame:
         se = standard_errors(self.fit.cov)[:len(self.fit.beta)]
         return wald_table(list(self.model.x.columns), self.fit.beta, se,
                           check=np.array([c != INTERCEPT for c in self.model.x.columns]))
-
-    @cached_property
-    def varcorr(self) -> pd.DataFrame:
-        """The random effects' variances, SDs and correlations (logit scale; ``VarCorr``)."""
-        return varcorr(self.model, self.fit.theta)
 
     @property
     def phi(self) -> float:
@@ -431,27 +429,6 @@ class OrderedBetaMixedFit(Result):
         """glmmTMB's two cutpoints (psi); -inf / +inf where no score lies at that bound."""
         rest = list(self.fit.psi[1:])
         return (float(rest.pop(0)) if self.has_k1 else -np.inf, float(rest.pop(0)) if self.has_k2 else np.inf)
-
-    @property
-    def loglik(self) -> float:
-        """The Laplace log-likelihood (glmmTMB's ``logLik``)."""
-        return self.fit.loglik
-
-    @property
-    def n_parameters(self) -> int:
-        return len(self.fit.beta) + len(self.fit.theta) + len(self.fit.psi)
-
-    @property
-    def aic(self) -> float:
-        return -2 * self.loglik + 2 * self.n_parameters
-
-    @property
-    def nobs(self) -> int:
-        return self.fit.n
-
-    @property
-    def ngroups(self) -> dict[str, int]:
-        return {g.name: g.block.levels for g in self.model.factors}
 
     def notes(self) -> list[str]:
         lo, hi = self.bounds

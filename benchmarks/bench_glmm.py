@@ -7,32 +7,19 @@ import json
 import sys
 from pathlib import Path
 
-import pandas as pd
 import pytest
 
 import hlstudy as hl
 
 R = Path(__file__).resolve().parents[1] / "tests" / "R"
 sys.path.insert(0, str(R))
-from make_glmm_data import slope_cohort  # noqa: E402 - the test data's own generator
+from make_glmm_data import slope_cohort, soup, wine  # noqa: E402 - the test data's own generator and loaders
 
 CLMM = json.loads((R / "clmm.json").read_text())
 
 
-def _wine() -> pd.DataFrame:
-    d = pd.read_csv(R / "ordinal_data" / "wine.csv", dtype={"judge": str, "bottle": str})
-    d["rating"] = pd.Categorical(d["rating"], categories=[1, 2, 3, 4, 5], ordered=True)
-    return d
-
-
-def _soup() -> pd.DataFrame:
-    d = pd.read_csv(R / "ordinal_data" / "soup.csv", dtype={"RESP": str, "PRODID": str, "DAY": str})
-    d["SURENESS"] = pd.Categorical(d["SURENESS"], categories=[1, 2, 3, 4, 5, 6], ordered=True)
-    return d
-
-
-CASES = {"wine_laplace": (_wine, {}), "wine_agq": (_wine, {"nagq": 10}), "wine_crossed": (_wine, {}),
-         "soup_crossed": (_soup, {}), "soup_nested": (_soup, {}), "soup_slope": (_soup, {})}
+CASES = {"wine_laplace": (wine, {}), "wine_agq": (wine, {"nagq": 10}), "wine_crossed": (wine, {}),
+         "soup_crossed": (soup, {}), "soup_nested": (soup, {}), "soup_slope": (soup, {})}
 
 
 @pytest.mark.parametrize("key", list(CASES))

@@ -5,6 +5,7 @@ ordbeta_slopes.json), their bad inputs, separation, and the commands that fit th
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,19 +21,8 @@ CLMM = json.loads((R / "clmm.json").read_text())
 ORDBETA = json.loads((R / "ordbeta_slopes.json").read_text())
 SLOPES = pd.read_csv(R / "data_ordbeta_slopes.csv")
 SHIPPED = shipped_root()
-
-
-def wine() -> pd.DataFrame:
-    d = pd.read_csv(R / "ordinal_data" / "wine.csv", dtype={"judge": str, "bottle": str})
-    d["rating"] = pd.Categorical(d["rating"], categories=[1, 2, 3, 4, 5], ordered=True)
-    return d
-
-
-def soup() -> pd.DataFrame:
-    d = pd.read_csv(R / "ordinal_data" / "soup.csv", dtype={"RESP": str, "PRODID": str, "DAY": str})
-    d["SURENESS"] = pd.Categorical(d["SURENESS"], categories=[1, 2, 3, 4, 5, 6], ordered=True)
-    return d
-
+sys.path.insert(0, str(R))
+from make_glmm_data import soup, wine  # noqa: E402 - ordinal's data sets as tests/R/clmm.R reads them
 
 CLMM_CASES = {
     "wine_laplace": ("rating ~ temp + contact + (1 | judge)", wine, {}),

@@ -38,14 +38,13 @@ from hlstudy.models.design import INTERCEPT, ModelError, is_factor
 from hlstudy.models.formula import parse_formula
 from hlstudy.models.glmm import (
     LaplaceResult,
-    fixed_design,
     random_intercept_variance,
     standard_errors,
     standard_notes,
     wald_table,
 )
 from hlstudy.models.laplace import LaplaceFit, Terms, fit_laplace
-from hlstudy.models.lmer import ModelFrame, model_frame
+from hlstudy.models.lmer import ModelFrame, fixed_design, model_frame
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import Result, json_ready
 
@@ -422,10 +421,6 @@ def clmm(formula: str, data: pd.DataFrame, *, link: str = "logit", threshold: st
     keep = [j for j, c in enumerate(model.x.columns) if c != INTERCEPT]
     x = model.x.to_numpy(dtype=float)[:, keep]
     blocks = [g.block for g in model.factors]
-    # lme4-style terms with one grouping factor each; quadrature needs exactly one scalar term
-    if nagq > 1 and not (len(blocks) == 1 and blocks[0].q == 1):
-        raise ModelError("adaptive Gauss-Hermite quadrature (nagq > 1) needs a single random intercept term, as in "
-                         "clmm; use nagq=1 (the Laplace approximation)")
     fit = fit_laplace(x, blocks, model.n_theta, family, family.start(), nagq=nagq)
     jac, names, _ = threshold_structure(len(levels), threshold)
     if threshold == "flexible":

@@ -19,28 +19,13 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from hlstudy.models.design import ModelError, model_matrix
+from hlstudy.models.design import ModelError
 from hlstudy.models.laplace import LaplaceFit
-from hlstudy.models.lmer import ModelFrame, TermLayout, varcorr_frame
+from hlstudy.models.lmer import ModelFrame, term_covariance, varcorr_frame
 
 #: On the logit scale an estimate beyond this (an odds ratio above 22,000) with an SE larger
 #: than itself is a coefficient running off to infinity (separation), not a finding.
 SEPARATION_ESTIMATE = 10.0
-
-
-def term_covariance(term: TermLayout, theta: np.ndarray) -> np.ndarray:
-    """Lambda Lambda' of one random term (its columns' covariance matrix).
-
-    >>> from hlstudy.models.lmer import model_frame
-    >>> d = pd.DataFrame({"y": [1.0, 2, 3, 4, 5, 7], "g": list("aabbcc")})
-    >>> term_covariance(model_frame("y ~ 1 + (1 | g)", d).layout[0], np.array([0.5])).tolist()
-    [[0.25]]
-    """
-    q = len(term.columns)
-    lam = np.zeros((q, q))
-    for value, (i, j) in zip(theta[term.theta], term.positions, strict=True):
-        lam[i, j] = value
-    return lam @ lam.T
 
 
 def varcorr(model: ModelFrame, theta: np.ndarray) -> pd.DataFrame:
@@ -138,21 +123,6 @@ def standard_notes(model: ModelFrame, fit: LaplaceFit, table: pd.DataFrame, resp
     if not np.isfinite(fit.gradient) or fit.gradient > 1e-3:
         out.append(f"the log-likelihood's gradient at the optimum is {fit.gradient:.2g}: the optimum is doubtful")
     return out
-
-
-def fixed_design(model: ModelFrame, data: pd.DataFrame) -> np.ndarray:
-    """The fixed-effect design of new data with the fit's coding (an unseen factor level is an
-    error), columns as fitted."""
-    fixed_vars = {v for t in model.formula.fixed for v in t}
-    missing = [v for v in fixed_vars if v not in data.columns]
-    if missing:
-        raise ModelError(f"newdata has no column {', '.join(map(repr, missing))} (used by the fixed effects)")
-    for name in fixed_vars & set(model.levels):
-        unseen = set(data[name].dropna().astype(str)) - set(model.levels[name])
-        if unseen:
-            raise ModelError(f"newdata's {name!r} has level(s) {sorted(unseen)} the model was not fitted to")
-    x = model_matrix(data, model.formula.fixed, model.formula.intercept, model.levels)
-    return x.reindex(columns=list(model.x.columns), fill_value=0.0).to_numpy(dtype=float)
 
 
 def random_intercept_variance(model: ModelFrame, theta: np.ndarray) -> float:

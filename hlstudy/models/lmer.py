@@ -110,6 +110,36 @@ class ModelFrame:
         return out
 
 
+def term_covariance(term: TermLayout, theta: np.ndarray) -> np.ndarray:
+    """Lambda Lambda' of one random term at ``theta`` (its columns' covariance, relative to sigma^2
+    for a linear model, absolute for a model without a residual scale).
+
+    >>> d = pd.DataFrame({"y": [1.0, 2, 3, 4, 5, 7], "g": list("aabbcc")})
+    >>> term_covariance(model_frame("y ~ 1 + (1 | g)", d).layout[0], np.array([0.5])).tolist()
+    [[0.25]]
+    """
+    q = len(term.columns)
+    lam = np.zeros((q, q))
+    for value, (i, j) in zip(theta[term.theta], term.positions, strict=True):
+        lam[i, j] = value
+    return lam @ lam.T
+
+
+def fixed_design(model: ModelFrame, data: pd.DataFrame) -> np.ndarray:
+    """The fixed-effect design of new data with the fit's coding, columns as fitted (a missing
+    column or an unseen factor level is an error)."""
+    fixed_vars = {v for t in model.formula.fixed for v in t}
+    missing = [v for v in fixed_vars if v not in data.columns]
+    if missing:
+        raise ModelError(f"newdata has no column {', '.join(map(repr, missing))} (used by the fixed effects)")
+    for name in fixed_vars & set(model.levels):
+        unseen = set(data[name].dropna().astype(str)) - set(model.levels[name])
+        if unseen:
+            raise ModelError(f"newdata's {name!r} has level(s) {sorted(unseen)} the model was not fitted to")
+    x = model_matrix(data, model.formula.fixed, model.formula.intercept, model.levels)
+    return x.reindex(columns=list(model.x.columns), fill_value=0.0).to_numpy(dtype=float)
+
+
 def varcorr_frame(layout: tuple[TermLayout, ...], covariance, residual_sd: float | None = None) -> pd.DataFrame:
     """R's ``as.data.frame(VarCorr(m))`` from each term's covariance matrix (``covariance(term)``):
     per term its variances, then its covariances (``sdcor``: SDs and correlations), then the
@@ -599,11 +629,7 @@ class LinearMixedFit(Result):
 
     def term_covariance(self, term: TermLayout) -> np.ndarray:
         """sigma^2 Lambda Lambda' of one random term (its columns' covariance matrix)."""
-        q = len(term.columns)
-        lam = np.zeros((q, q))
-        for value, (i, j) in zip(self.theta[term.theta], term.positions, strict=True):
-            lam[i, j] = value
-        return self.sigma**2 * lam @ lam.T
+        return self.sigma**2 * term_covariance(term, self.theta)
 
     @property
     def varcorr(self) -> pd.DataFrame:
@@ -679,16 +705,7 @@ class LinearMixedFit(Result):
         ``allow.new.levels = TRUE``); a fixed factor's unseen level is an error.
         """
         data = self.model.frame if newdata is None else newdata
-        fixed_vars = {v for t in self.model.formula.fixed for v in t}
-        missing = [v for v in fixed_vars if v not in data.columns]
-        if missing:
-            raise ModelError(f"newdata has no column {', '.join(map(repr, missing))} (used by the fixed effects)")
-        for name in fixed_vars & set(self.model.levels):
-            unseen = set(data[name].dropna().astype(str)) - set(self.model.levels[name])
-            if unseen:
-                raise ModelError(f"newdata's {name!r} has level(s) {sorted(unseen)} the model was not fitted to")
-        x = model_matrix(data, self.model.formula.fixed, self.model.formula.intercept, self.model.levels)
-        out = x[list(self.model.x.columns)].to_numpy(dtype=float) @ self.beta
+        out = fixed_design(self.model, data) @ self.beta
         for g, modes, chosen in zip(self.model.factors, self._modes(), self._terms_in(re_form), strict=True):
             if not chosen:
                 continue

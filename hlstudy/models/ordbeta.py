@@ -35,13 +35,12 @@ from hlstudy.models.formula import parse_formula
 from hlstudy.models.glmm import (
     LaplaceResult,
     average_effects,
-    fixed_design,
     standard_errors,
     standard_notes,
     wald_table,
 )
 from hlstudy.models.laplace import LaplaceFit, Terms, fit_laplace
-from hlstudy.models.lmer import ModelFrame, model_frame
+from hlstudy.models.lmer import ModelFrame, fixed_design, model_frame
 from hlstudy.models.pls import Block
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import Result, json_ready

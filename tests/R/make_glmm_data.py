@@ -15,6 +15,21 @@ from hlstudy.models.ordbeta import simulate_ordered_beta
 
 SEED = 20261219
 OUT = Path(__file__).resolve().parent / "data_ordbeta_slopes.csv"
+ORDINAL_DATA = Path(__file__).resolve().parent / "ordinal_data"
+
+
+def wine() -> pd.DataFrame:
+    """ordinal's ``wine`` as clmm.R reads it: ``rating`` ordered 1-5, judge and bottle as text."""
+    d = pd.read_csv(ORDINAL_DATA / "wine.csv", dtype={"judge": str, "bottle": str})
+    d["rating"] = pd.Categorical(d["rating"], categories=[1, 2, 3, 4, 5], ordered=True)
+    return d
+
+
+def soup() -> pd.DataFrame:
+    """ordinal's ``soup`` as clmm.R reads it: ``SURENESS`` ordered 1-6, ids as text."""
+    d = pd.read_csv(ORDINAL_DATA / "soup.csv", dtype={"RESP": str, "PRODID": str, "DAY": str})
+    d["SURENESS"] = pd.Categorical(d["SURENESS"], categories=[1, 2, 3, 4, 5, 6], ordered=True)
+    return d
 
 
 def slope_cohort(n_raters: int, seed: int = SEED) -> pd.DataFrame:

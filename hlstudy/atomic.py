@@ -23,6 +23,8 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 
+from hlstudy.errors import HlstudyError
+
 STAGING_PREFIX = ".hlstudy-staging-"
 TRASH_PREFIX = ".hlstudy-trash-"
 LOCK_NAME = ".hlstudy.lock"
@@ -197,3 +199,62 @@ def folder_lock(parent: str | Path) -> Iterator[None]:
             yield
         finally:
             fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+
+
+class BusyError(HlstudyError):
+    """Another hlstudy process holds the lock (its pid and start in the message)."""
+
+
+@contextlib.contextmanager
+def exclusive_run(lock_file: str | Path, what: str) -> Iterator[None]:
+    """Hold ``lock_file`` for a whole run, or raise :class:`BusyError` at once if another
+    process holds it (a second ``hlstudy report`` on the same folder refuses, never
+    interleaves).  The file records the holder's pid and start time for that message; the
+    lock itself is the ``flock``, released by the kernel when the holder dies.
+
+    >>> import tempfile; lock = Path(tempfile.mkdtemp()) / ".lock"
+    >>> with exclusive_run(lock, "the report folder"):
+    ...     pass
+    """
+    import time
+
+    lock_file = Path(lock_file)
+    lock_file.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    handle = open(lock_file, "a+")  # noqa: SIM115 - held open for the whole run
+    try:
+        try:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "another process"
+            raise BusyError(f"{what} is being written by {holder}; wait for it to finish, or write elsewhere "
+                            "with --out DIR") from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"hlstudy (pid {os.getpid()}, started {time.strftime('%Y-%m-%d %H:%M:%S')})\n")
+        handle.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+    finally:
+        handle.close()
+
+
+def staged_copy(target: str | Path) -> Path:
+    """A hidden staging folder beside ``target`` holding a copy of its files (empty when
+    ``target`` does not exist), to build the next state in before :func:`commit_folder`.
+
+    Real copies, not hard links: a writer that rewrote a file in place would otherwise change
+    the old folder too.
+    """
+    target = Path(target)
+    staged = staging_folder(target.parent, target.name)
+    if target.is_dir():
+        shutil.copytree(target, staged, symlinks=True, dirs_exist_ok=True)
+    return staged

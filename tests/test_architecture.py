@@ -26,7 +26,7 @@ PACKAGE = Path(hl.__file__).resolve().parent
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("ground floor", ("hlstudy.errors", "hlstudy.paths", "hlstudy.characters", "hlstudy.hashing", "hlstudy.atomic",
                       "hlstudy.parallel", "hlstudy.provenance", "hlstudy.paper", "hlstudy.scale", "hlstudy.results",
-                      "hlstudy.escaping")),
+                      "hlstudy.escaping", "hlstudy.library_warnings")),
     ("data", ("hlstudy.data", "hlstudy.cohorts")),
     ("models", ("hlstudy.models", "hlstudy.kinematics", "hlstudy.learning")),
     ("analyses", ("hlstudy.analyses",)),

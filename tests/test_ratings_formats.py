@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from hlstudy.characters import CHAR_IDS
 from hlstudy.cli import main
+from hlstudy.cohorts.duplicates import DuplicateCohortError
 from hlstudy.cohorts.folders import (
     CohortError,
     CohortMeta,
@@ -155,7 +156,9 @@ def test_add_list_replace_and_collisions(project, tmp_path):
     assert load_cohort(project.ratings / "lab-a").meta.raw_max == 10
     with pytest.raises(CohortError, match="already exists"):
         add_cohort(project, source, "lab-a", 0, 10)
-    report_b = add_cohort(project, source, "lab-b", 0, 10)
+    # The same ids with other ratings (a second lab's P1): kept apart and reported, not a duplicate.
+    other = _export(tmp_path, frame.assign(value=10 - frame["value"]), "other.csv")
+    report_b = add_cohort(project, other, "lab-b", 0, 10)
     assert report_b.colliding_raters == {"lab-a": ["P1", "P2", "P3"]}
     again = add_cohort(project, _export(tmp_path, _long_frame(), "full.csv"), "lab-a", 0, 10, replace=True)
     assert again.n_missing == 0
@@ -228,7 +231,7 @@ def test_the_simulators_output_stays_simulated_whatever_the_route(project, tmp_p
     if route == "replace":  # over an earlier copy (the shipped cohort's own name is reserved: test_hostile_inputs)
         replace = True
         frame.to_csv(tmp_path / "first.csv", index=False)
-        add_cohort(project, tmp_path / "first.csv", name, 0, raw_max)
+        add_cohort(project, tmp_path / "first.csv", name, 0, raw_max, allow_duplicate=True)
     if route == "edited copy":
         frame = frame.drop(columns=["data"])
         frame.loc[frame.index[:300], "raw"] = 0.5
@@ -239,10 +242,14 @@ def test_the_simulators_output_stays_simulated_whatever_the_route(project, tmp_p
         raw_max = 100
     source = tmp_path / "again.csv"
     frame.to_csv(source, index=False)
-    report = add_cohort(project, source, name, 0, raw_max, replace=replace)
+    # The same ratings again are refused as a duplicate of the shipped cohort; allowed, they stay SIMULATED.
+    with pytest.raises(DuplicateCohortError, match="cohort 'simulated-paper' already holds"):
+        add_cohort(project, source, name, 0, raw_max, replace=replace)
+    report = add_cohort(project, source, name, 0, raw_max, replace=replace, allow_duplicate=True)
     assert report.simulated, route
     assert load_cohort(project.ratings / name).meta.simulated
-    real = add_cohort(project, source, "declared", 0, raw_max, declare_real="re-entered by hand from paper forms")
+    real = add_cohort(project, source, "declared", 0, raw_max, declare_real="re-entered by hand from paper forms",
+                      allow_duplicate=True)
     meta = load_cohort(project.ratings / "declared").meta
     assert not real.simulated and "re-entered by hand" in meta.declared_real
 
@@ -275,7 +282,8 @@ def test_broken_and_half_written_folders_are_reported_not_read(project, tmp_path
     overview, problems = cohort_overview(project)
     assert overview["cohort"].tolist() == ["good"]
     assert problems == ["ratings/no-ratings: no ratings.csv", "ratings/notes: not a cohort folder (no cohort.toml)"]
-    add_cohort(project, _export(tmp_path, _long_frame()), "another", 0, 10)
+    add_cohort(project, _export(tmp_path, _long_frame().assign(value=lambda f: 10 - f["value"]), "b.csv"), "another",
+               0, 10)
     assert select_cohorts(project).names == ("another", "good")
 
 
@@ -283,8 +291,8 @@ def test_broken_and_half_written_folders_are_reported_not_read(project, tmp_path
     (["{missing}", "--name", "lab", "--raw-min", "0", "--raw-max", "10"], "no such file or folder"),
     (["{empty}", "--name", "lab", "--raw-min", "0", "--raw-max", "10"], "the folder holds no rating files"),
     (["{src}", "--name", "lab", "--raw-min", "1", "--raw-max", "1"], "must be greater than --raw-min"),
-    (["{src}", "--name", "lab", "--raw-min", "nan", "--raw-max", "10"], "--raw-min must be a finite number"),
-    (["{src}", "--name", "lab", "--raw-min", "0", "--raw-max", "inf"], "--raw-max must be a finite number"),
+    (["{src}", "--name", "lab", "--raw-min", "nan", "--raw-max", "10"], "argument --raw-min: must be a finite number"),
+    (["{src}", "--name", "lab", "--raw-min", "0", "--raw-max", "inf"], "argument --raw-max: must be a finite number"),
     (["{src}", "--name", "x" * 300, "--raw-min", "0", "--raw-max", "10"], "is not allowed"),
     (["{src}", "--name", "a\tb", "--raw-min", "0", "--raw-max", "10"], "is not allowed"),
     (["{src}", "--name", "a\nb", "--raw-min", "0", "--raw-max", "10"], "is not allowed"),

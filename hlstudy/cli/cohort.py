@@ -9,13 +9,16 @@ import sys
 from hlstudy.cli.options import (
     add_cohort_options,
     add_output_options,
+    finite_float,
     input_path,
     non_empty,
-    output_folder,
+    non_negative_int,
     positive_int,
     print_json,
+    print_tables,
     print_written,
     rater_count,
+    requested_folder,
     seed_int,
     study,
 )
@@ -27,14 +30,14 @@ EXPORT_FORMATS = ("auto", "long", "wide", "qualtrics", "jspsych", "psychopy", "g
 
 #: The commands of this module and their one-line help (read by :mod:`hlstudy.cli.registry`).
 COMMANDS = {
-    "cohort": "add and list rater cohorts",
+    "cohort": "add, list, remove and rename rater cohorts",
     "simulate": "write a SIMULATED cohort from the calibrated, seeded generative model",
     "ratings": "descriptive results of the ratings",
 }
 
 
 def add_cohort(c: Commands) -> None:
-    cohort = c.group("cohort", "Add and list rater cohorts (ratings/<cohort>/).",
+    cohort = c.group("cohort", "Add, list, remove and rename rater cohorts (ratings/<cohort>/).",
                      "hlstudy cohort add export.csv --name lab-b --raw-min 0 --raw-max 100")
     p = c.add("add", add, "hlstudy cohort add export.csv --name paris-2027 --raw-min 0 --raw-max 1 "
               "--questionnaire answers.csv", "read a platform's rating export, check it, then write ratings/NAME/ "
@@ -42,8 +45,16 @@ def add_cohort(c: Commands) -> None:
     p.add_argument("source", metavar="SRC", type=input_path,
                    help="rating export: a file (.csv .tsv .txt .json .xlsx) or a folder of per-participant files")
     p.add_argument("--name", required=True, help="cohort name (folder name: letters, digits, . _ -)")
-    p.add_argument("--raw-min", type=float, required=True, help="slider value at the left end ('original font')")
-    p.add_argument("--raw-max", type=float, required=True, help="slider value at the right end ('human writing')")
+    p.add_argument("--raw-min", type=finite_float,
+                   help="slider value at the left end ('original font'); needed unless the export records the "
+                        "range (jsPsych slider_min/slider_max, PsychoPy ticks), which wins")
+    p.add_argument("--raw-max", type=finite_float, help="slider value at the right end ('human writing')")
+    p.add_argument("--allow-duplicate", action="store_true",
+                   help="add although another cohort holds the same export or the same raters' ratings "
+                        "(refused by default: they would be counted twice)")
+    p.add_argument("--min-trials", type=non_negative_int, default=0, metavar="N",
+                   help="leave out raters with fewer than N ratings (default 0: keep all; incomplete raters are "
+                        "named either way)")
     p.add_argument("--format", default="auto", choices=EXPORT_FORMATS,
                    help="export format (default auto: detected, and said which)")
     p.add_argument("--map", metavar="FILE", type=input_path,
@@ -74,6 +85,27 @@ def add_cohort(c: Commands) -> None:
         p.add_argument(f"--{flag}", default="", help=f"cohort.toml {flag}")
     c.add("list", list_cohorts, "hlstudy cohort list", "list cohorts with counts and whether they are simulated",
           cohort)
+    p = c.add("remove", remove, "hlstudy cohort remove lab-c-2072",
+              "remove a cohort folder (in one step; asks nothing, prints what it removed)", cohort)
+    p.add_argument("name", metavar="NAME", help="the cohort to remove")
+    p = c.add("rename", rename, "hlstudy cohort rename lab-c-2072 lab-c-2027",
+              "rename a cohort (its folder and its cohort.toml, in one step)", cohort)
+    p.add_argument("name", metavar="NAME", help="the cohort's name now")
+    p.add_argument("new_name", metavar="NEW", help="its new name")
+
+
+def remove(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.cohorts.manage import remove_cohort
+
+    print(remove_cohort(paths, args.name).summary())
+    return 0
+
+
+def rename(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.cohorts.manage import rename_cohort
+
+    print(rename_cohort(paths, args.name, args.new_name).summary())
+    return 0
 
 
 def add(args: argparse.Namespace, paths: ProjectPaths) -> int:
@@ -89,7 +121,8 @@ def add(args: argparse.Namespace, paths: ProjectPaths) -> int:
                         reading=reading, metadata=Metadata(args.lab, args.site, args.date, args.notes),
                         replace=args.replace, clip=args.clip, drop_personal=args.drop_personal,
                         simulated=args.simulated, declare_real=args.declare_real or "",
-                        invalid_answers=args.invalid_answers)
+                        invalid_answers=args.invalid_answers, allow_duplicate=args.allow_duplicate,
+                        min_trials=args.min_trials)
     print(report.summary())
     for warning in report.warnings:
         print(f"hlstudy: warning: {warning}", file=sys.stderr)
@@ -150,13 +183,17 @@ def describe(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.products.ratings import describe_json, describe_tables
     from hlstudy.tables import write_tables
 
-    folder = None if args.json else output_folder(args, paths)  # an unusable --out fails before any work
+    folder = requested_folder(args, paths)  # an unusable --out fails before any work
     chosen = study(args, paths)
     questionnaire = questionnaire_summary(chosen)
-    if folder is None:
+    if args.json:
         print_json(describe_json(chosen.ratings, questionnaire))
         return 0
-    print_written(write_tables(describe_tables(chosen.ratings, questionnaire), folder))
+    tables = describe_tables(chosen.ratings, questionnaire)
+    if folder is None:
+        print_tables(tables)
+        return 0
+    print_written(write_tables(tables, folder))
     return 0
 
 

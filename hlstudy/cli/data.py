@@ -11,9 +11,10 @@ from hlstudy.cli.options import (
     add_output_options,
     dataset,
     input_path,
-    output_folder,
     print_json,
+    print_tables,
     print_written,
+    requested_folder,
 )
 from hlstudy.cli.registry import Commands
 from hlstudy.paths import ProjectPaths
@@ -79,11 +80,14 @@ def tables(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.tables import write_tables
 
     state = dataset(args, paths)
-    folder = None if args.json else output_folder(args, paths, state)
+    folder = requested_folder(args, paths, state)
     generated = load_generated(Path(args.generated) if args.generated else paths.generated)
     summaries = dataset_summaries(load_demonstrations(paths.human), generated)
-    if folder is None:
+    if args.json:
         print_json(summaries, state)
+        return 0
+    if folder is None:
+        print_tables(dataset_tables(summaries))
         return 0
     print_written(write_tables(dataset_tables(summaries), folder))
     return 0

@@ -18,6 +18,7 @@ from pathlib import Path
 from hlstudy.cli.options import EXIT_USER_ERROR, Parser, project_paths
 from hlstudy.cli.registry import COMMANDS, GLOBAL_OPTIONS_WITH_VALUES, Commands, register
 from hlstudy.errors import HlstudyError, debugging, os_error_text
+from hlstudy.library_warnings import collected_warnings, warning_notes
 
 EXIT_INTERNAL_ERROR = 1
 EXIT_INTERRUPTED = 130
@@ -106,7 +107,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.environ["HLSTUDY_DEBUG"] = "1"
     debug = debugging()
     try:
-        return int(args.handler(args, project_paths(args)))
+        if debug:
+            return int(args.handler(args, project_paths(args)))
+        with collected_warnings() as caught:
+            try:
+                return int(args.handler(args, project_paths(args)))
+            finally:
+                for note in warning_notes(caught):
+                    print(f"hlstudy: note: {note}", file=sys.stderr)
     except HlstudyError as exc:
         print(f"hlstudy: error: {_without_personal_names(exc, _one_line(exc))}", file=sys.stderr)
         return EXIT_USER_ERROR

@@ -20,9 +20,11 @@ from hlstudy.cli.options import (
     points,
     positive_int,
     print_json,
+    print_tables,
     print_written,
     probability,
     rater_counts,
+    requested_folder,
     seed_int,
     study,
 )
@@ -123,10 +125,8 @@ def report_formula_model(args: argparse.Namespace, paths: ProjectPaths, product)
         print_json(product.json)
     else:
         print(product.result.summary())
-        for table in product.tables:
-            print()
-            print(table.full_caption)
-            print(table.display.to_string(index=False))
+        print()
+        print_tables(product.tables)
     if folder is not None:
         print_written(write_tables(product.tables, folder))
 
@@ -198,7 +198,7 @@ def model(args: argparse.Namespace, paths: ProjectPaths) -> int:
         raise HlstudyError("--ddf and --ml are options of a --formula model: pass the formula too")
     if args.terms and not args.covariates:
         raise HlstudyError("--terms names covariate columns: pass them with --covariates FILE")
-    folder = None if args.json else output_folder(args, paths)
+    folder = requested_folder(args, paths)
     ratings = study(args, paths).ratings
     if args.covariates:
         ratings = attach_covariates(ratings, read_covariates(args.covariates), source=args.covariates)
@@ -206,8 +206,11 @@ def model(args: argparse.Namespace, paths: ProjectPaths) -> int:
                           covariates=(args.terms or "").split(",") if args.covariates else ())
     product = study_model(ratings, terms, family=args.family, bootstrap=args.bootstrap, seed=args.seed,
                           char_by_cohort=args.char_by_cohort)
-    if folder is None:
+    if args.json:
         print_json(product.json)
+        return 0
+    if folder is None:
+        print_tables(product.tables)
         return 0
     print_written(write_tables(product.tables, folder))
     return 0
@@ -324,7 +327,7 @@ def power(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.analyses.power import power_analysis
     from hlstudy.data import load_generated
     from hlstudy.kinematics.features import FEATURE_DICTIONARY
-    from hlstudy.products.power import feature_covariate, write_power
+    from hlstudy.products.power import feature_covariate, power_tables, write_power
 
     if args.feature and args.feature_effect is None:
         raise HlstudyError("--feature names the feature whose effect --feature-effect POINTS sets: pass both")
@@ -332,14 +335,18 @@ def power(args: argparse.Namespace, paths: ProjectPaths) -> int:
         raise HlstudyError(f"unknown feature {args.feature!r}; see features_dictionary.csv")
     kind, effect = ("feature", args.feature_effect) if args.feature_effect is not None else ("case", args.case_diff)
     state = dataset(args, paths) if kind == "feature" else None
-    folder = None if args.json else output_folder(args, paths, state)
+    folder = requested_folder(args, paths, state)
     ratings = study(args, paths).ratings
     covariate = feature_covariate(load_generated(paths.generated), args.feature) if args.feature else None
     result = power_analysis(ratings, n_raters=args.raters, effect=effect, kind=kind, covariate=covariate,
                             feature=args.feature, n_sims=args.sims, alpha=args.alpha, seed=args.seed,
                             progress=sys.stderr.isatty())
-    if folder is None:
+    if args.json:
         print_json(result.to_dict(), state)
+        return 0
+    if folder is None:
+        print_tables(power_tables(result.table, result.components, result.effect, result.kind, result.alpha,
+                                  result.seed, result.simulated))
         return 0
     print_written(write_power(result, folder))
     return 0

@@ -49,6 +49,25 @@ def output_folder(args: argparse.Namespace, paths: ProjectPaths, state=None, out
                                  modified_dataset=bool(state and state.modified))
 
 
+def requested_folder(args: argparse.Namespace, paths: ProjectPaths, state=None):
+    """The ``--out`` folder when one was given, else None: a single command prints its tables
+    and writes files only where ``--out`` says (the report's ``figures/`` is the report's)."""
+    if getattr(args, "json", False) or not args.out:
+        return None
+    return output_folder(args, paths, state)
+
+
+def print_tables(tables: list) -> None:
+    """Each table's caption (SIMULATED-marked where it is) and its display, on stdout."""
+    for k, table in enumerate(tables):
+        if k:
+            print()
+        print(table.full_caption)
+        print(table.display.to_string(index=False))
+        for note in table.notes:
+            print(f"  {note}")
+
+
 def study(args: argparse.Namespace, paths: ProjectPaths):
     """The cohorts ``--cohort`` / ``--allow-mixed`` choose, loaded."""
     from hlstudy.cohorts.study import load_study
@@ -209,11 +228,12 @@ def add_cohort_options(p: argparse.ArgumentParser, json_option: bool = True) -> 
         p.add_argument("--json", action="store_true", help="print the results as JSON")
 
 
-def add_output_options(p: argparse.ArgumentParser, default: str = "ROOT/figures") -> None:
-    """``--out`` and ``--overwrite``."""
+def add_output_options(p: argparse.ArgumentParser, default: str | None = None) -> None:
+    """``--out`` and ``--overwrite`` (``default`` None: without ``--out`` the command prints)."""
+    where = (f"default: {default}" if default else "without it the tables are printed, no file is written")
     p.add_argument("--out", metavar="DIR", type=output_path,
-                   help=f"output folder (default: {default}; never inside ratings/, questionnaires/ or "
-                        "demonstrations/)")
+                   help=f"write the tables and figures to this folder ({where}; never inside ratings/, "
+                        "questionnaires/ or demonstrations/)")
     p.add_argument("--overwrite", action="store_true", help="replace files there that hlstudy did not write")
 
 

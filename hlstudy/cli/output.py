@@ -40,7 +40,7 @@ def add_figure(c: Commands) -> None:
                    help=f"demonstration figure: participant (default {FIG3_PARTICIPANT}, as Fig. 3)")
     p.add_argument("--repetition", type=positive_int, default=FIG3_REPETITION,
                    help=f"demonstration figure: repetition (default {FIG3_REPETITION}, as Fig. 3)")
-    add_output_options(p)
+    add_output_options(p, default="none: required")
     add_dataset_option(p)
 
 
@@ -63,6 +63,9 @@ def figure(args: argparse.Namespace, paths: ProjectPaths) -> int:
     if args.name not in FIGURES:
         raise HlstudyError(f"unknown figure {args.name!r}; choose one of {', '.join(FIGURES)}")
     state = dataset(args, paths) if FIGURES[args.name].reads_dataset else None
+    if not args.out:
+        raise HlstudyError(f"name the folder for the figure with --out DIR (e.g. --out figures/{args.name}/): "
+                           "figures/ itself holds the report's outputs, written by `hlstudy report` only")
     folder = output_folder(args, paths, state)
     request = FigureRequest(char_id=args.char, cohorts=args.cohort, participant=args.participant,
                             repetition=args.repetition, allow_mixed=args.allow_mixed)
@@ -72,7 +75,7 @@ def figure(args: argparse.Namespace, paths: ProjectPaths) -> int:
 
 def add_report(c: Commands) -> None:
     p = c.add("report", report, "hlstudy report --force")
-    add_output_options(p)
+    add_output_options(p, default="ROOT/figures, replaced as a whole")
     add_dataset_option(p)
     p.add_argument("--force", action="store_true", help="redo every step")
     p.add_argument("--cohort", action="append", type=non_empty, metavar="NAME",

@@ -18,7 +18,9 @@ from hlstudy.cli.options import (
     output_folder,
     positive_int,
     print_json,
+    print_tables,
     print_written,
+    requested_folder,
     seed_int,
     study,
     window_seconds,
@@ -59,10 +61,14 @@ def features(args: argparse.Namespace, paths: ProjectPaths) -> int:
     if args.human and args.generated_dir:
         raise HlstudyError("--generated-dir names generated trajectories; --human computes the human ones")
     state = dataset(args, paths)
-    folder = output_folder(args, paths, state)
+    folder = requested_folder(args, paths, state)
     generated = None if args.human else load_generated(Path(args.generated_dir or paths.generated))
     tables = compute_features(load_demonstrations(paths.human), generated, args.window, include_human=args.human,
                               progress=sys.stderr.isatty())
+    if folder is None:  # the per-trajectory table as CSV on stdout (pipe it, or pass --out DIR for every file)
+        for traj, _strokes in tables.values():
+            sys.stdout.write(traj.to_csv(index=False, float_format="%.10g"))
+        return 0
     written, _ = write_feature_tables(tables, folder, args.window)
     print_written(written)
     return 0
@@ -87,12 +93,17 @@ def link(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.products.link import link_ratings, write_link_outputs
 
     state = dataset(args, paths)
-    folder = None if args.json else output_folder(args, paths, state)
+    folder = requested_folder(args, paths, state)
     ratings = study(args, paths).ratings
     generated = load_generated(Path(args.generated_dir or paths.generated))  # a bad folder fails before any work
     result = link_ratings(ratings, generated, load_demonstrations(paths.human), draws=args.draws, jobs=default_jobs())
-    if folder is None:
+    if args.json:
         print_json(result.to_dict(), state)
+        return 0
+    if folder is None:
+        from hlstudy.products.link import link_tables
+
+        print_tables(link_tables(result))
         return 0
     print_written(write_link_outputs(result, folder)[0])
     return 0

@@ -42,6 +42,7 @@ from hlstudy.results import Result
 
 FORMAT_VERSION = 1
 META_FILE = "cohort.toml"
+PENDING_META = ".cohort.toml.pending"  # a rename's new cohort.toml (see hlstudy.cohorts.manage)
 RATINGS_FILE = "ratings.csv"
 QUESTIONNAIRE_FILE = "questionnaire.csv"
 PROVENANCE_FILE = "provenance.json"
@@ -101,6 +102,14 @@ def read_cohort_meta(path: str | Path) -> CohortMeta:
     True
     """
     path = Path(path)
+    pending = path.with_name(PENDING_META)
+    if path.name == META_FILE and pending.is_file():
+        # A rename killed after its folder moved: the pending metadata names this folder and is the real one.
+        try:
+            if tomllib.loads(pending.read_text(encoding="utf-8")).get("name") == path.parent.name:
+                path = pending
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+            pass
     try:
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:

@@ -23,6 +23,7 @@ from pathlib import Path
 import pandas as pd
 
 from hlstudy.characters import CHAR_IDS
+from hlstudy.cohorts.duplicates import compare_with_cohorts, refuse_duplicate_data
 from hlstudy.cohorts.folders import (
     CANONICAL_COLUMNS,
     FORMAT_VERSION,
@@ -30,8 +31,6 @@ from hlstudy.cohorts.folders import (
     CohortError,
     CohortMeta,
     check_cohort_name,
-    cohort_names,
-    load_cohort,
     normalise_ratings,
     rating_warnings,
     refuse_duplicates,
@@ -84,7 +83,7 @@ def _check_target(paths: ProjectPaths, name: str, replace: bool) -> None:
         raise CohortError(f"{target} exists and is not a cohort folder; move it away first")
 
 
-def _check_name_for_real_data(paths: ProjectPaths, name: str, simulated: bool) -> None:
+def check_name_for_real_data(paths: ProjectPaths, name: str, simulated: bool) -> None:
     """The shipped simulated cohort's name is reserved, and real ratings never go where git
     tracks files (they would be committed with the next ``git commit -a``)."""
     from hlstudy.cohorts.simulate import SIMULATED_COHORT
@@ -278,20 +277,6 @@ def _provenance(export: Export, q_export: Export | None, scores: pd.DataFrame, r
     return provenance
 
 
-def _collisions(paths: ProjectPaths, name: str, raters: set[str], codebook: dict) -> dict[str, list[str]]:
-    collisions: dict[str, list[str]] = {}
-    for other in cohort_names(paths):
-        if other == name:
-            continue
-        try:
-            theirs = set(load_cohort(paths.ratings / other, codebook).ratings["rater"])
-        except HlstudyError:
-            continue  # reported by cohort list; not this command's business
-        if raters & theirs:
-            collisions[other] = sorted(raters & theirs)
-    return collisions
-
-
 def _report_lines(export: Export, q_export: Export | None, provenance: dict, findings: list[Finding],
                   responses: pd.DataFrame | None, meta: CohortMeta, why: str, detected: bool,
                   old_questionnaire_removed: bool) -> list[str]:
@@ -320,6 +305,65 @@ def _report_lines(export: Export, q_export: Export | None, provenance: dict, fin
     return lines
 
 
+def slider_range(export: Export, raw_min: float | None, raw_max: float | None) -> tuple[float, float, str]:
+    """The slider range to normalise with, and the line that says where it came from.
+
+    The export's own declaration (jsPsych's ``slider_min``/``slider_max``, PsychoPy's
+    ``ticks``) wins: a given range that disagrees is refused with both named.
+    """
+    declared = export.declared_range
+    if declared is None:
+        if raw_min is None:
+            raise CohortError(f"{export.source}: the export does not record the slider's range; give it with "
+                              "--raw-min (value at 'original font') and --raw-max (value at 'human writing')")
+        given = f"slider range [{raw_min:g}, {raw_max:g}]: as given (--raw-min/--raw-max)"
+        return float(raw_min), float(raw_max), given
+    low, high = declared
+    if raw_min is not None and (float(raw_min), float(raw_max)) != (low, high):
+        raise CohortError(f"--raw-min {raw_min:g} --raw-max {raw_max:g} disagrees with the slider range the export "
+                          f"records, [{low:g}, {high:g}] ({export.declared_by}); nothing was written. Leave out "
+                          "--raw-min/--raw-max to use the recorded range")
+    how = "as given, and as the export records" if raw_min is not None else "as the export records"
+    return low, high, f"slider range [{low:g}, {high:g}]: {how} ({export.declared_by})"
+
+
+def _keep_complete_enough(scores: pd.DataFrame, min_trials: int, source: str | Path
+                          ) -> tuple[pd.DataFrame, list[str]]:
+    """The ratings of raters with at least ``min_trials`` ratings, and the raters left out."""
+    if min_trials <= 0:
+        return scores, []
+    counts = scores.groupby("rater", sort=False)["char_id"].size()
+    left_out = sorted(str(r) for r in counts.index[counts < min_trials])
+    if len(left_out) == len(counts):
+        raise InputFileError(source, f"every rater has fewer than --min-trials {min_trials} ratings "
+                                     f"(most: {int(counts.max())}); nothing was written")
+    return scores[~scores["rater"].astype(str).isin(left_out)].reset_index(drop=True), left_out
+
+
+def incomplete_raters(scores: pd.DataFrame, responses: pd.DataFrame | None, left_out: list[str],
+                      min_trials: int, limit: int = 20) -> list[str]:
+    """Lines naming each rater with fewer than 52 ratings (id, ratings present, questionnaire
+    or not), and those left out by ``--min-trials``.
+
+    >>> scores = pd.DataFrame({"rater": ["P1"] * 52 + ["P2"] * 26, "char_id": list(CHAR_IDS) + list(CHAR_IDS[:26])})
+    >>> incomplete_raters(scores, None, [], 0)
+    ['incomplete raters (kept; --min-trials N leaves out raters below N): P2 26/52 trials, no questionnaire']
+    """
+    lines = []
+    answered = set(responses["rater"].astype(str)) if responses is not None else set()
+    counts = scores.groupby("rater", sort=False)["char_id"].size()
+    short = [(str(r), int(n)) for r, n in counts.items() if n < len(CHAR_IDS)]
+    if short:
+        shown = ", ".join(f"{r} {n}/{len(CHAR_IDS)} trials, "
+                          + ("questionnaire" if r in answered else "no questionnaire") for r, n in short[:limit])
+        more = f", ... ({len(short)} in all)" if len(short) > limit else ""
+        lines.append(f"incomplete raters (kept; --min-trials N leaves out raters below N): {shown}{more}")
+    if left_out:
+        lines.append(f"left out with fewer than --min-trials {min_trials} ratings: {len(left_out)} rater(s) "
+                     f"({', '.join(left_out[:limit])}{', ...' if len(left_out) > limit else ''})")
+    return lines
+
+
 def _resolved(reading: ReadOptions, codebook: dict) -> ReadOptions:
     """The options with their map files read (a map given as a path) and the codebook set."""
     def read(value: object, kind: str, book: dict | None = None) -> object:
@@ -333,14 +377,16 @@ def _resolved(reading: ReadOptions, codebook: dict) -> ReadOptions:
 @dataclass(frozen=True)
 class CohortRequest:
     """Everything ``cohort add`` was asked: the export and its questionnaire, the cohort's
-    name and slider range, how to read the export (:class:`ReadOptions`), the free texts of
-    ``cohort.toml`` (:class:`Metadata`) and the choices (replace, clip, drop personal data,
-    simulated, the reason to add as real data that resemble the simulator's)."""
+    name and slider range (None: the range the export declares), how to read the export
+    (:class:`ReadOptions`), the free texts of ``cohort.toml`` (:class:`Metadata`) and the
+    choices (replace, clip, drop personal data, simulated, the reason to add as real data
+    that resemble the simulator's, adding data another cohort holds, the fewest trials a
+    rater needs to be kept)."""
 
     source: str | Path
     name: str
-    raw_min: float
-    raw_max: float
+    raw_min: float | None = None
+    raw_max: float | None = None
     questionnaire: str | Path | None = None
     reading: ReadOptions = ReadOptions()
     metadata: Metadata = Metadata()
@@ -350,6 +396,8 @@ class CohortRequest:
     simulated: bool = False
     declare_real: str = ""
     invalid_answers: str = "refuse"
+    allow_duplicate: bool = False
+    min_trials: int = 0
 
 
 def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohort:
@@ -360,8 +408,13 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
     questionnaire, simulated, declare_real = request.questionnaire, request.simulated, request.declare_real
     # 1. name, range, target
     check_cohort_name(name)
-    _check_name_for_real_data(paths, name, simulated)
-    _check_range(raw_min, raw_max)
+    check_name_for_real_data(paths, name, simulated)
+    if (raw_min is None) != (raw_max is None):
+        raise CohortError("give both --raw-min and --raw-max, or neither (then the export must record the range)")
+    if raw_min is not None:
+        _check_range(raw_min, raw_max)
+    if request.min_trials < 0 or request.min_trials > len(CHAR_IDS):
+        raise CohortError(f"--min-trials must be between 0 and {len(CHAR_IDS)}, got {request.min_trials}")
     if simulated and declare_real:
         raise CohortError("--simulated and --declare-real contradict each other")
     _check_target(paths, name, request.replace)
@@ -385,6 +438,7 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
     refuse_duplicates(ratings)
     if mapping:
         ratings = ratings.assign(rater=ratings["rater"].map(mapping))
+    raw_min, raw_max, range_line = slider_range(export, raw_min, raw_max)
     slider = CohortMeta(name=name, raw_min=float(raw_min), raw_max=float(raw_max), simulated=simulated)
     scores, n_clipped = normalise_ratings(ratings, slider, clip=request.clip)
     if scores.empty:
@@ -393,8 +447,18 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
     no_rating = sorted(set(ratings["rater"]) - set(scores["rater"]))
     if no_rating:
         warnings.append(f"raters without a single rating, left out: {', '.join(map(str, no_rating[:10]))}")
+    scores, left_out = _keep_complete_enough(scores, request.min_trials, source)
+    comparison = compare_with_cohorts(paths, name, scores, [{"sha256": f.sha256} for f in export.files])
+    if not request.allow_duplicate:
+        refuse_duplicate_data(comparison, name, int(scores["rater"].nunique()))
+    for overlap in comparison.duplicates:
+        warnings.append(f"{overlap.describe(int(scores['rater'].nunique()))}; added anyway (--allow-duplicate): "
+                        "do not analyse the two cohorts together")
     # 5. questionnaire
     answers = export.answers if len(export.answers) else (q_export.answers if q_export else export.answers)
+    if len(answers) and left_out:
+        answers = answers[~answers["rater"].astype(str).map(mapping or {}).fillna(answers["rater"].astype(str))
+                          .isin(left_out)]
     if len(answers) and mapping:
         unknown = set(answers["rater"]) - set(mapping)
         if unknown:
@@ -423,22 +487,27 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
     rater_ids = ("pseudonyms R001, R002, ... in order of first appearance (the export's ids are personal)"
                  if mapping else export.rater_source)
     provenance = _provenance(export, q_export, scores, responses, n_clipped, rater_ids, warnings, flag, mapping)
+    provenance["ratings"]["slider_range"] = range_line
+    provenance["ratings"]["left_out_below_min_trials"] = {"min_trials": request.min_trials, "raters": len(left_out)}
+    if comparison.duplicates:
+        provenance["duplicates_allowed"] = [o.cohort for o in comparison.duplicates]
     old_removed = request.replace and responses is None and (paths.ratings / name / "questionnaire.csv").is_file()
-    lines = _report_lines(export, q_export, provenance, findings, responses, meta, flag[1], options.format == "auto",
-                          old_removed)
+    lines = [range_line] + _report_lines(export, q_export, provenance, findings, responses, meta, flag[1],
+                                         options.format == "auto", old_removed)
+    lines += incomplete_raters(scores, responses, left_out, request.min_trials)
     counts = provenance["ratings"]["counts"]
     report = AddReport(name=name, format=export.format, n_raters=counts["raters"], n_characters=counts["characters"],
                        n_ratings=counts["ratings"], n_missing=counts["missing"], n_clipped=n_clipped,
                        simulated=meta.simulated, written=(), lines=tuple(lines), warnings=tuple(warnings),
-                       colliding_raters=_collisions(paths, name, set(scores["rater"]), codebook))
+                       colliding_raters=comparison.colliding_ids)
     return PreparedCohort(meta, canonical, responses, provenance, report)
 
 
-def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str, raw_min: float, raw_max: float,
-               *, questionnaire: str | Path | None = None, reading: ReadOptions | None = None,
-               metadata: Metadata | None = None, replace: bool = False, clip: bool = False,
-               drop_personal: bool = False, simulated: bool = False, declare_real: str = "",
-               invalid_answers: str = "refuse") -> AddReport:
+def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str, raw_min: float | None = None,
+               raw_max: float | None = None, *, questionnaire: str | Path | None = None,
+               reading: ReadOptions | None = None, metadata: Metadata | None = None, replace: bool = False,
+               clip: bool = False, drop_personal: bool = False, simulated: bool = False, declare_real: str = "",
+               invalid_answers: str = "refuse", allow_duplicate: bool = False, min_trials: int = 0) -> AddReport:
     """Read a rating export (and questionnaire), check everything, then write ``ratings/NAME/``.
 
     Parameters
@@ -450,9 +519,11 @@ def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str
         Google Forms, or a plain long / wide table) or a folder of per-participant files.
     name : str
         The cohort's name (its folder).
-    raw_min, raw_max : float
+    raw_min, raw_max : float, optional
         The slider's values at "original font" and "human writing" (scores are
-        ``100 (raw - raw_min) / (raw_max - raw_min)``).
+        ``100 (raw - raw_min) / (raw_max - raw_min)``).  Leave them out when the export
+        records the range (jsPsych's ``slider_min``/``slider_max``, PsychoPy's ``ticks``);
+        given, they must agree with it.
     questionnaire : path, optional
         Questionnaire answers in a file of their own.
     reading : ReadOptions, optional
@@ -468,6 +539,12 @@ def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str
     invalid_answers : {"refuse", "missing"}
         A demographic answer outside the codebook's ``range`` or ``options``: an error
         (default), or kept as missing and counted.
+    allow_duplicate : bool
+        Add although an existing cohort holds the same export or the same raters' ratings
+        (refused by default: every analysis would count them twice).
+    min_trials : int
+        Leave out raters with fewer ratings than this (default 0: keep all; the summary
+        names every incomplete rater either way).
 
     Returns
     -------
@@ -498,7 +575,7 @@ def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str
     paths = ProjectPaths.of(project)
     request = CohortRequest(source, name, raw_min, raw_max, questionnaire, reading or ReadOptions(),
                             metadata or Metadata(), replace, clip, drop_personal, simulated, declare_real,
-                            invalid_answers)
+                            invalid_answers, allow_duplicate, min_trials)
     prepared = prepare_cohort(paths, request)
     written = write_cohort(paths, prepared.meta, prepared.ratings, prepared.responses, prepared.provenance,
                            replace_existing=request.replace)

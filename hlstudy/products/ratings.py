@@ -41,6 +41,21 @@ def _item_contrast(model: dict, item: str) -> tuple[float, float, float]:
     return (np.nan, np.nan, np.nan) if row is None else (row["estimate"], row["se"], row["p"])
 
 
+def _contrast_cell(contrast: tuple[float, float, float]) -> str:
+    """``1.23 (0.45)``; ``reference`` for the reference item; ``not estimable`` where the
+    estimate or its SE is not finite (separation: the model's note says which and why).
+
+    >>> _contrast_cell((float("-inf"), float("nan"), float("nan"))), _contrast_cell((0.5, 0.25, 0.04))
+    ('not estimable', '0.50 (0.25)')
+    """
+    estimate, se, _ = contrast
+    if np.isnan(estimate) and np.isnan(se):
+        return "reference"
+    if not (np.isfinite(estimate) and np.isfinite(se)):
+        return "not estimable"
+    return f"{estimate:.2f} ({se:.2f})"
+
+
 def _questionnaire_tables(questionnaire: dict, who: str, simulated: bool) -> list[Table]:
     tables = []
     for table, number in zip(LIKERT_TABLES, ("III", "IV"), strict=True):
@@ -67,9 +82,8 @@ def _questionnaire_tables(questionnaire: dict, who: str, simulated: bool) -> lis
             values["clmm_log_odds"] = [c[0] for c in contrasts]
             values["clmm_se"] = [c[1] for c in contrasts]
             values["clmm_p"] = [c[2] for c in contrasts]
-            display[f"vs {model['reference_label']} (log odds)"] = [
-                "reference" if np.isnan(c[0]) else f"{c[0]:.2f} ({c[1]:.2f})" for c in contrasts]
-            display["p (clmm)"] = ["--" if np.isnan(c[2]) else f"{c[2]:.3g}" for c in contrasts]
+            display[f"vs {model['reference_label']} (log odds)"] = [_contrast_cell(c) for c in contrasts]
+            display["p (clmm)"] = ["--" if not np.isfinite(c[2]) else f"{c[2]:.3g}" for c in contrasts]
             notes = (f"Model-based contrasts (cumulative link mixed model, as ordinal::clmm): {model['model']} "
                      f"({model['approximation']}), the log odds of a "
                      f"higher answer than the reference item {model['reference_label']} (SE), Wald p; rater SD "

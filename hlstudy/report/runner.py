@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+import shutil
 import sys
 import time
 import traceback
 from pathlib import Path
 
+from hlstudy.atomic import commit_folder, exclusive_run, remove_leftovers, staged_copy
 from hlstudy.cohorts.folders import CohortSelection
 from hlstudy.data.fetch import dataset_state
 from hlstudy.errors import HlstudyError, debugging, os_error_text
 from hlstudy.hashing import sha256_file
-from hlstudy.outputs import project_output_folder
+from hlstudy.library_warnings import collected_warnings, warning_notes
+from hlstudy.outputs import OutputError, project_output_folder
 from hlstudy.paths import ProjectPaths
 from hlstudy.report.cache import code_fingerprint, load_cache, outputs_intact, save_cache, step_fingerprint
 from hlstudy.report.context import ReportContext, RunRecord, Step, StepOutput, blocks_from_json, blocks_to_json
@@ -38,6 +41,18 @@ def _kept(entry: dict, step: Step, fingerprint: str, out: Path, force: bool) -> 
             and outputs_intact(entry, out))
 
 
+def _report_folder(paths: ProjectPaths, out: Path) -> Path:
+    """The folder the report replaces as a whole: never the project, nor one holding its inputs."""
+    out = out.resolve() if out.is_symlink() else out.absolute()
+    protected = [paths.root, paths.ratings, paths.questionnaires, paths.demonstrations, Path.home()]
+    for folder in protected:
+        folder = folder.absolute()
+        if out == folder or folder.is_relative_to(out):
+            raise OutputError(f"{out} holds {folder.name or folder}: the report replaces its output folder as a "
+                              "whole, so --out must be a folder of its own (e.g. figures/ or results/)")
+    return out
+
+
 def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False,
                steps: tuple[Step, ...] = STEPS, argv: list[str] | None = None, cohorts: list[str] | None = None,
                allow_mixed: bool = False, overwrite: bool = False, allow_modified_data: bool = False) -> int:
@@ -49,14 +64,36 @@ def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False
     no step of this run owns - those of a step that failed now, or of earlier runs - are
     removed; files hlstudy did not write are never touched.
 
+    The run builds its outputs in a hidden copy of the folder and swaps it in at the end
+    (one ``renameat2`` exchange), so after a kill the folder is wholly the old run or wholly
+    the new one; a second report on the same folder meanwhile refuses (a lock).
+
     >>> import tempfile
     >>> from hlstudy.report.steps import ratings
     >>> run_report(ProjectPaths.discover(), Path(tempfile.mkdtemp()), steps=(ratings.STEP,), argv=["doctest"])
     [1/1] ratings: ...
     0
     """
-    out = Path(out) if out else paths.figures
-    dataset = dataset_state(paths, allow_modified_data)
+    target = _report_folder(paths, Path(out) if out else paths.figures)
+    dataset = dataset_state(paths, allow_modified_data)  # a changed dataset is refused before anything is staged
+    lock = target.parent / f".{target.name}.hlstudy-report.lock"
+    with exclusive_run(lock, f"{target} (another `hlstudy report`)"):
+        remove_leftovers(target.parent)
+        staged = staged_copy(target)
+        try:
+            code = _run_staged(paths, staged, target, dataset, force, steps, argv, cohorts, allow_mixed, overwrite)
+            commit_folder(staged, target)
+        finally:
+            if staged.exists():
+                shutil.rmtree(staged, ignore_errors=True)
+    if code == 0:
+        print(f"report: all {len(steps)} steps done; outputs in {target}")
+    return code
+
+
+def _run_staged(paths: ProjectPaths, out: Path, target: Path, dataset, force: bool, steps: tuple[Step, ...],
+                argv: list[str] | None, cohorts: list[str] | None, allow_mixed: bool, overwrite: bool) -> int:
+    """The report's steps writing into ``out`` (the staged copy of ``target``)."""
     previous = load_cache(out)  # what earlier runs wrote: kept even with --force, to clean up
     adopted = {name: digest for entry in previous.values() for name, digest in entry.get("outputs", {}).items()}
     folder = project_output_folder(paths, out, overwrite=overwrite, modified_dataset=dataset.modified,
@@ -86,7 +123,8 @@ def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False
                 record.skipped.add(step.name)
                 print(f"    skipped: inputs unchanged ({len(entry['outputs'])} files up to date)", flush=True)
                 continue
-            result = step.run(ctx)
+            with collected_warnings() as caught:
+                result = step.run(ctx)
         except Exception as exc:  # noqa: BLE001 - a failing step must not stop the others
             record.failed[step.name] = f"{type(exc).__name__}: {exc}"
             if isinstance(exc, OSError):
@@ -102,6 +140,7 @@ def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False
             continue
         if not isinstance(result, StepOutput):
             result = StepOutput(list(result))
+        result.notes = list(result.notes) + warning_notes(caught)
         names = sorted({folder.relative(p) for p in result.files})
         cache[step.name] = {"fingerprint": fingerprint, "outputs": {n: sha256_file(out / n) for n in names},
                             "notes": result.notes, "section": blocks_to_json(result.section)}
@@ -120,9 +159,8 @@ def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False
         print(f"removed {len(removed)} output(s) that no step of this run owns (e.g. {removed[0]})", flush=True)
     save_cache(out, cache)
     for path in write_report(ctx, record):
-        print(f"wrote {path}")
+        print(f"wrote {target / Path(path).relative_to(out)}")
     if record.failed:
         print(f"report: {len(record.failed)} step(s) failed: {', '.join(record.failed)}", file=sys.stderr)
         return 1
-    print(f"report: all {len(steps)} steps done; outputs in {out}")
     return 0

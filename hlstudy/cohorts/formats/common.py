@@ -97,6 +97,7 @@ class Interpretation:
     rater_columns: set[tuple[str, str]] = field(default_factory=set)  # (file, column) read as rater ids
     raters_from_file_names: bool = False
     id_findings: list[Finding] = field(default_factory=list)  # rater ids personal by what the export says of them
+    declared_ranges: dict[tuple[float, float], str] = field(default_factory=dict)  # slider (min, max) -> where
 
 
 @dataclass(frozen=True)
@@ -267,6 +268,36 @@ def unmapped_error(file: Path, names: list[str], options: ReadOptions) -> InputF
         hint = f"map them with --questionnaire-map FILE (column,item; the codebook's items: {items}; or ignore)"
     return InputFileError(file, f"columns with numbers that name no character and no questionnaire item: "
                                 f"{shown}; {hint}", column=names[0])
+
+
+def declared_ranges(table: RawTable, index: np.ndarray, low: int, high: int, what: str
+                    ) -> dict[tuple[float, float], str]:
+    """The slider ranges that the rating rows ``index`` record in columns ``low``/``high``
+    (``{(min, max): "file row N (what)"}``; blank cells declare nothing).
+
+    A cell that is not a number is an error naming file, row and column.
+    """
+    found: dict[tuple[float, float], str] = {}
+    lows, highs = table.values(low).iloc[index], table.values(high).iloc[index]
+    for k, (a, b) in enumerate(zip(lows, highs, strict=True)):
+        if not a and not b:
+            continue
+        try:
+            pair = (float(a.replace(",", ".") if table.decimal_comma else a),
+                    float(b.replace(",", ".") if table.decimal_comma else b))
+        except ValueError:
+            raise table.error(f"the slider range this row records is not a pair of numbers ({a!r}, {b!r})",
+                              low if not _is_number(a) else high, int(index[k])) from None
+        found.setdefault(pair, f"{table.file.name} row {int(table.rows[index[k]])}: {what}")
+    return found
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def is_practice(value: str) -> bool:

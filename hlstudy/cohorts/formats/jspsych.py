@@ -9,7 +9,9 @@ CSV blocks each with its own header line, or one JSON array per result).
 * Slider trials (``html-slider-response``, ``video-slider-response``,
   ``canvas-slider-response``, ``image-slider-response``, ``audio-slider-response``) are
   ratings: ``response`` is the slider value, ``rt`` the response time (ms), the order of
-  the participant's slider trials the trial order.  The character comes from a
+  the participant's slider trials the trial order.  ``slider_min``/``slider_max`` data
+  (hlstudy's experiment records them) declare the slider's range, which then wins over
+  ``--raw-min``/``--raw-max``.  The character comes from a
   ``character`` data column, else from ``stimulus`` (an HTML string or a JSON list of
   file names), else ``--map``.
 * Trials marked as practice (a ``phase``/``task``/``block`` data value such as
@@ -39,6 +41,7 @@ from hlstudy.cohorts.formats.common import (
     Interpretation,
     RawTable,
     ReadOptions,
+    declared_ranges,
     empty_answers,
     empty_ratings,
     find_rater_column,
@@ -289,6 +292,9 @@ def _interpret(table: RawTable, options: ReadOptions, personal: set[tuple[str, s
     rating_index = np.flatnonzero(sliders & ~practice)
     if options.role == "ratings" and rating_index.size:
         out.ratings = _ratings(table, options, rating_index, rater)
+        low, high = table.position("slider_min"), table.position("slider_max")
+        if low is not None and high is not None:
+            out.declared_ranges = declared_ranges(table, rating_index, low, high, "slider_min/slider_max")
     survey = types.isin(SURVEY_PLUGINS).to_numpy() & ~practice
     answers, ignored_questions = _answers(table, options, np.flatnonzero(survey), rater)
     out.answers = answers

@@ -151,7 +151,7 @@ def _interpret(table: RawTable, options: ReadOptions, personal: set[tuple[str, s
     ratings = ratings_frame(table, rows, np.full(len(rows), rater, dtype=object), char_ids, raw,
                             table.columns[value], np.arange(1, len(rows) + 1, dtype=float), None, rt_ms)
     out = Interpretation(ratings, empty_answers(), rater_source=source, rater_columns=rater_columns,
-                         raters_from_file_names=from_stem)
+                         raters_from_file_names=from_stem, declared_ranges=_ticks(table, value, rows))
     excluded = int((shown & practice).sum())
     if excluded:
         out.excluded.append(Exclusion(excluded, "trials", "practice loop"))
@@ -159,6 +159,26 @@ def _interpret(table: RawTable, options: ReadOptions, personal: set[tuple[str, s
     if other:
         out.counted["rows without a stimulus (other routines)"] = other
     return out
+
+
+def _ticks(table: RawTable, value: int, rows: np.ndarray) -> dict[tuple[float, float], str]:
+    """The slider range a ``<slider>.ticks`` (or ``ticks``) column records, e.g. ``(0, 100)``
+    or ``[1, 2, 3, 4, 5]``: its first and last tick."""
+    prefix = table.columns[value][: -len("response")]
+    position = table.position(prefix + "ticks")
+    position = table.position("ticks") if position is None else position
+    if position is None:
+        return {}
+    found: dict[tuple[float, float], str] = {}
+    for k, text in enumerate(table.values(position).iloc[rows]):
+        if not text:
+            continue
+        numbers = re.findall(r"-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?", text)
+        if len(numbers) < 2:
+            raise table.error(f"the slider's ticks {text!r} are not a list of numbers", position, int(rows[k]))
+        pair = (float(numbers[0]), float(numbers[-1]))
+        found.setdefault(pair, f"{table.file.name} row {int(table.rows[rows[k]])}: {table.columns[position]}")
+    return found
 
 
 def _value_column(table: RawTable, options: ReadOptions, rows: np.ndarray) -> int:

@@ -66,6 +66,8 @@ class Export:
     rater_findings: tuple[Finding, ...]
     simulated_mark: bool = False
     ignored_files: tuple[str, ...] = field(default_factory=tuple)
+    declared_range: tuple[float, float] | None = None  # the slider's (min, max) as the export records it
+    declared_by: str = ""  # where: "export.csv row 1: slider_min/slider_max"
 
     @property
     def personal_raters(self) -> bool:
@@ -206,6 +208,15 @@ def read_export(source: str | Path, options: ReadOptions | None = None, fmt: str
     if Path(source).is_dir():
         names.append(("the folder's name", Path(source).name))
     findings += [f for label, name in names for f in scan_file_name(name, label)]
+    ranges = interpretation.declared_ranges
+    if len(ranges) > 1:
+        said = "; ".join(f"[{lo:g}, {hi:g}] in {where}" for (lo, hi), where in list(ranges.items())[:3])
+        raise InputFileError(source, f"the export records different slider ranges ({said}); one cohort has one "
+                                     "slider: add each range as a cohort of its own")
+    declared = next(iter(ranges), None)
+    if declared is not None and not declared[1] > declared[0]:
+        raise InputFileError(source, f"the export records a slider range [{declared[0]:g}, {declared[1]:g}] whose "
+                                     f"maximum is not above its minimum ({ranges[declared]})")
     description = f"{FORMAT_TITLES[chosen]}"
     if chosen == "qualtrics":
         description += f", {tables[0].detail.get('header_rows', 1)} header rows"
@@ -221,5 +232,6 @@ def read_export(source: str | Path, options: ReadOptions | None = None, fmt: str
         ignored=tuple(interpretation.ignored) + tuple(f"{n} {what}" for what, n in interpretation.counted.items()),
         rater_source=interpretation.rater_source, findings=tuple(findings), rater_findings=tuple(rater_findings),
         simulated_mark=tabular.has_simulated_mark(tables), ignored_files=tuple(skipped),
+        declared_range=declared, declared_by=ranges.get(declared, "") if declared else "",
     )
 

@@ -122,6 +122,8 @@ def merge(pieces: list[Interpretation]) -> Interpretation:
         out.rater_columns |= p.rater_columns
         out.raters_from_file_names |= p.raters_from_file_names
         out.id_findings += p.id_findings
+        for pair, where in p.declared_ranges.items():
+            out.declared_ranges.setdefault(pair, where)
     out.excluded = [Exclusion(n, what, reason) for (what, reason), n in excluded.items()]
     sources = list(dict.fromkeys(p.rater_source for p in pieces if p.rater_source))
     out.rater_source = "; ".join(sources)

@@ -1,0 +1,214 @@
+"""Issue 26's cohort cases: data added twice refused, cohorts removed and renamed in one step,
+the export's own slider range winning, incomplete raters named (each failed on the main
+before the issue: a second copy was accepted, ``--raw-max 200`` halved every score, a rater
+with 26 of 52 trials went unnamed)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from hlstudy.characters import CHAR_IDS
+from hlstudy.cli import main
+from hlstudy.cohorts.duplicates import DuplicateCohortError
+from hlstudy.cohorts.folders import PENDING_META, CohortError, cohort_names, load_cohort, read_cohort_meta
+from hlstudy.cohorts.intake import add_cohort
+from hlstudy.cohorts.manage import remove_cohort, rename_cohort
+from hlstudy.cohorts.study import load_ratings
+from hlstudy.paths import ProjectPaths
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def jspsych_csv(who: str, n: int, seed: int = 3, delimiter: str = ",", slider_max: int = 100,
+                decimal: str = ".") -> str:
+    """One participant's jsPsych CSV as hlstudy's experiment saves it (slider_min/slider_max recorded)."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for k, char in enumerate(CHAR_IDS[:n]):
+        value = round(float(rng.uniform(0, slider_max)), 1)
+        rows.append({"rt": 2500 + k, "stimulus": f'<img src="stimuli/RL_{char}.gif">',
+                     "response": str(value).replace(".", decimal), "trial_type": "html-slider-response",
+                     "trial_index": k + 1, "phase": "main", "character": char, "participant": who,
+                     "slider_min": 0, "slider_max": slider_max})
+    return pd.DataFrame(rows).to_csv(index=False, sep=delimiter)
+
+
+def jspsych_folder(folder: Path, trials: dict[str, int], **options) -> Path:
+    """A folder of per-participant jsPsych files (what the experiment's data folder holds)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for k, (who, n) in enumerate(trials.items()):
+        (folder / f"{who}.csv").write_text(jspsych_csv(who, n, seed=3 + k, **options))
+    return folder
+
+
+@pytest.fixture
+def project(tmp_path):
+    (tmp_path / "p" / "questionnaires").mkdir(parents=True)
+    shutil.copy(REPO / "questionnaires" / "codebook.toml", tmp_path / "p" / "questionnaires" / "codebook.toml")
+    return ProjectPaths.at(tmp_path / "p")
+
+
+@pytest.fixture
+def export(tmp_path):
+    return jspsych_folder(tmp_path / "lab-c-2027", {"P01": 52, "P02": 52})
+
+
+# ---------------------------------------------------------------- duplicates
+def test_the_same_export_under_a_mistyped_name_is_refused(project, export):
+    add_cohort(project, export, "lab-c-2027")
+    with pytest.raises(DuplicateCohortError, match=r"cohort 'lab-c-2027' already holds the same export .*"
+                                                   r"identical ratings for 2 of 2 raters"):
+        add_cohort(project, export, "lab-c-2072")
+    assert "lab-c-2072" not in cohort_names(project)
+    ratings = load_ratings(["lab-c-2027"], project=project)
+    assert ratings.groupby("char_id", observed=True).size().eq(2).all()
+
+
+def test_the_same_ratings_re_exported_with_other_ids_are_refused(project, export, tmp_path):
+    add_cohort(project, export, "lab-c-2027")
+    again = tmp_path / "re-export"
+    again.mkdir()
+    for old, new in (("P01", "subject-1"), ("P02", "subject-2")):
+        frame = pd.read_csv(export / f"{old}.csv").assign(participant=new)
+        frame.to_csv(again / f"{new}.csv", index=False)
+    with pytest.raises(DuplicateCohortError, match=r"subject-1 = P01, subject-2 = P02"):
+        add_cohort(project, again, "lab-c-bis")
+
+
+def test_allow_duplicate_adds_and_says_so(project, export):
+    add_cohort(project, export, "lab-c-2027")
+    report = add_cohort(project, export, "lab-c-reanalysis", allow_duplicate=True)
+    assert any("added anyway (--allow-duplicate)" in w for w in report.warnings)
+    provenance = json.loads((project.ratings / "lab-c-reanalysis" / "provenance.json").read_text())
+    assert provenance["duplicates_allowed"] == ["lab-c-2027"]
+
+
+def test_cli_refuses_a_duplicate_in_one_line(project, export, capsys):
+    assert main(["--root", str(project.root), "cohort", "add", str(export), "--name", "lab-c-2027"]) == 0
+    capsys.readouterr()
+    code = main(["--root", str(project.root), "cohort", "add", str(export), "--name", "lab-c-2072"])
+    err = capsys.readouterr().err
+    assert code == 2 and "already holds the same export" in err and "Traceback" not in err
+    assert "--allow-duplicate" in err and "cohort remove" in err
+
+
+# ---------------------------------------------------------------- remove and rename
+def test_remove_prints_what_it_removed_and_leaves_nothing(project, export, capsys):
+    add_cohort(project, export, "lab-c-2072")
+    assert main(["--root", str(project.root), "cohort", "remove", "lab-c-2072"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("removed cohort 'lab-c-2072' (real): 2 raters, 104 ratings; files ")
+    assert not (project.ratings / "lab-c-2072").exists()
+    assert not [p for p in project.ratings.iterdir() if p.name.startswith(".hlstudy-")]
+    assert main(["--root", str(project.root), "cohort", "remove", "lab-c-2072"]) == 2
+    assert "no cohort 'lab-c-2072'" in capsys.readouterr().err
+
+
+def test_rename_moves_folder_and_metadata_together(project, export, capsys):
+    add_cohort(project, export, "lab-c-2072")
+    assert main(["--root", str(project.root), "cohort", "rename", "lab-c-2072", "lab-c-2027"]) == 0
+    assert "renamed cohort 'lab-c-2072' to 'lab-c-2027'" in capsys.readouterr().out
+    assert cohort_names(project) == ["lab-c-2027"]
+    cohort = load_cohort(project.ratings / "lab-c-2027")
+    assert cohort.meta.name == "lab-c-2027" and not (project.ratings / "lab-c-2027" / PENDING_META).exists()
+    add_cohort(project, _other(project), "lab-d")
+    with pytest.raises(CohortError, match="already exists"):
+        rename_cohort(project, "lab-c-2027", "lab-d")
+    with pytest.raises(CohortError, match="reserved"):
+        rename_cohort(project, "lab-c-2027", "simulated-paper")
+
+
+def _other(project):
+    path = project.root / "Q01.csv"
+    path.write_text(jspsych_csv("Q01", 52, seed=11))
+    return path
+
+
+def test_a_rename_killed_midway_leaves_the_old_cohort_or_the_new(project, export):
+    add_cohort(project, export, "lab-c-2072")
+    old = project.ratings / "lab-c-2072"
+    meta = read_cohort_meta(old / "cohort.toml")
+    from dataclasses import replace
+
+    # Killed after the pending metadata was written, before the folder moved: the old cohort.
+    (old / PENDING_META).write_text(replace(meta, name="lab-c-2027").to_toml())
+    assert cohort_names(project) == ["lab-c-2072"] and load_cohort(old).meta.name == "lab-c-2072"
+    # Killed after the folder moved, before the metadata replaced cohort.toml: the new cohort.
+    new = project.ratings / "lab-c-2027"
+    old.rename(new)
+    assert cohort_names(project) == ["lab-c-2027"] and load_cohort(new).meta.name == "lab-c-2027"
+    assert len(load_ratings(["lab-c-2027"], project=project)) == 104
+
+
+def test_remove_of_a_damaged_cohort_still_works(project, export):
+    add_cohort(project, export, "lab-c-2072")
+    (project.ratings / "lab-c-2072" / "ratings.csv").write_text("garbage\n")
+    assert remove_cohort(project, "lab-c-2072").n_ratings == 0
+    assert cohort_names(project) == []
+
+
+# ---------------------------------------------------------------- the export's own slider range
+def test_a_range_that_disagrees_with_the_export_is_refused(project, export):
+    with pytest.raises(CohortError, match=r"--raw-min 0 --raw-max 200 disagrees with the slider range the export "
+                                          r"records, \[0, 100\] \(P01.csv row 1: slider_min/slider_max\)"):
+        add_cohort(project, export, "lab-c", 0, 200)
+    assert cohort_names(project) == []
+
+
+def test_without_a_range_the_declared_one_is_used_and_said(project, export):
+    report = add_cohort(project, export, "lab-c")
+    assert "slider range [0, 100]: as the export records (P01.csv row 1: slider_min/slider_max)" \
+        in report.summary()
+    raw = pd.concat([pd.read_csv(f) for f in sorted(export.iterdir())])["response"].to_numpy()
+    scores = load_ratings(["lab-c"], project=project)["score"].to_numpy()
+    np.testing.assert_allclose(np.sort(scores), np.sort(raw), atol=1e-12)  # 0-100 slider: score = value
+    agreeing = add_cohort(project, _other(project), "lab-d", 0, 100)
+    assert "as given, and as the export records" in agreeing.summary()
+
+
+def test_no_range_anywhere_is_a_clear_error(project, tmp_path):
+    path = tmp_path / "long.csv"
+    path.write_text("rater,char_id,value\n" + "".join(f"P1,{c},{k}\n" for k, c in enumerate(CHAR_IDS)))
+    with pytest.raises(CohortError, match="does not record the slider's range; give it with --raw-min"):
+        add_cohort(project, path, "lab")
+
+
+def test_an_export_with_two_declared_ranges_is_refused(project, export, tmp_path):
+    frame = pd.read_csv(export / "P02.csv")
+    frame.loc[frame.index[5:], "slider_max"] = 10
+    frame.to_csv(export / "P02.csv", index=False)
+    with pytest.raises(Exception, match=r"different slider ranges \(\[0, 100\] in P01.csv row 1: slider_min/"
+                                        r"slider_max; \[0, 10\] in P02.csv row 6"):
+        add_cohort(project, export, "lab")
+
+
+def test_psychopy_ticks_declare_the_range(project, tmp_path):
+    rows = ["participant,stimulus,trials.thisN,slider.response,slider.rt,slider.ticks"]
+    rows += [f"P7,movies/RL_{c}.mp4,{k},{k % 7 + 1},1.5,\"(1, 7)\"" for k, c in enumerate(CHAR_IDS)]
+    path = tmp_path / "P7_rating_2027.csv"
+    path.write_text("\n".join(rows) + "\n")
+    with pytest.raises(CohortError, match=r"records, \[1, 7\]"):
+        add_cohort(project, path, "lab", 0, 100)
+    report = add_cohort(project, path, "lab")
+    assert "slider range [1, 7]" in report.summary()
+    assert load_ratings(["lab"], project=project)["score"].min() == 0
+
+
+# ---------------------------------------------------------------- incomplete raters
+def test_incomplete_raters_are_named_and_min_trials_leaves_them_out(project, tmp_path):
+    path = jspsych_folder(tmp_path / "two", {"P01": 52, "P02": 26})
+    report = add_cohort(project, path, "lab")
+    assert "incomplete raters (kept; --min-trials N leaves out raters below N): P02 26/52 trials, no questionnaire" \
+        in report.summary()
+    strict = add_cohort(project, path, "lab", replace=True, min_trials=40)
+    assert strict.n_raters == 1 and strict.n_missing == 0
+    assert "left out with fewer than --min-trials 40 ratings: 1 rater(s) (P02)" in strict.summary()
+    assert set(load_ratings(["lab"], project=project)["rater"]) == {"P01"}
+    with pytest.raises(Exception, match="every rater has fewer than --min-trials 53|--min-trials must be between"):
+        add_cohort(project, path, "lab", replace=True, min_trials=53)

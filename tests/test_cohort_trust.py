@@ -5,6 +5,7 @@ with 26 of 52 trials went unnamed)."""
 
 from __future__ import annotations
 
+import io
 import json
 import shutil
 from pathlib import Path
@@ -212,3 +213,42 @@ def test_incomplete_raters_are_named_and_min_trials_leaves_them_out(project, tmp
     assert set(load_ratings(["lab"], project=project)["rater"]) == {"P01"}
     with pytest.raises(Exception, match="every rater has fewer than --min-trials 53|--min-trials must be between"):
         add_cohort(project, path, "lab", replace=True, min_trials=53)
+
+
+# ---------------------------------------------------------------- delimiters, encodings, decimal marks, xlsx
+def test_a_semicolon_jspsych_csv_with_decimal_commas_is_read(project, tmp_path):
+    folder = jspsych_folder(tmp_path / "semi", {"P01": 52, "P02": 52}, delimiter=";", decimal=",")
+    plain = jspsych_folder(tmp_path / "plain", {"P01": 52, "P02": 52})
+    semi = add_cohort(project, folder, "semi")
+    assert semi.n_ratings == 104 and semi.format == "jspsych"
+    expected = pd.concat([pd.read_csv(f) for f in sorted(plain.iterdir())])["response"].to_numpy()
+    got = load_ratings(["semi"], project=project).sort_values(["rater", "trial"])["raw"].to_numpy()
+    np.testing.assert_array_equal(got, expected)
+
+
+def test_a_windows_1252_export_is_read_and_said(project, tmp_path):
+    path = tmp_path / "P01.csv"
+    text = jspsych_csv("P01", 52).replace("main", "Hauptteil-ä")
+    path.write_bytes(text.encode("cp1252"))
+    report = add_cohort(project, path, "lab")
+    assert "format: jsPsych data, Windows-1252 (not UTF-8) text (detected)" in report.summary()
+
+
+def test_an_unreadable_jspsych_csv_names_delimiter_and_encoding(project, tmp_path):
+    path = tmp_path / "P01.csv"
+    lines = jspsych_csv("P01", 52).splitlines()
+    lines[30] = lines[30] + ',"unclosed'
+    lines[31] = 'a,b,c,d,e,f,g,h,i,j,k,l,m,n,o,p,q'
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(Exception, match=r"read as UTF-8, comma-separated \(sniffed from the header line\)"):
+        add_cohort(project, path, "lab")
+
+
+def test_a_jspsych_xlsx_is_read(project, tmp_path):
+    frame = pd.read_csv(io.StringIO(jspsych_csv("P01", 52)))
+    path = tmp_path / "P01.xlsx"
+    frame.to_excel(path, index=False)
+    report = add_cohort(project, path, "lab")
+    assert report.format == "jspsych" and report.n_ratings == 52
+    np.testing.assert_allclose(np.sort(load_ratings(["lab"], project=project)["raw"].to_numpy()),
+                               np.sort(frame["response"].to_numpy()))

@@ -50,7 +50,17 @@ from hlstudy.cohorts.formats.common import (
 )
 from hlstudy.cohorts.formats.naming import IGNORE, AmbiguousName, character_named_by
 from hlstudy.cohorts.formats.tabular import merge
-from hlstudy.cohorts.formats.text import ReadLimits, column_key, numbers_or_error, read_text
+from hlstudy.cohorts.formats.text import (
+    SHEET_SUFFIXES,
+    ReadLimits,
+    column_key,
+    csv_errors,
+    numbers_or_error,
+    read_grid,
+    read_text_detected,
+    reading_as,
+    sniff_delimiter,
+)
 from hlstudy.cohorts.personal import Finding
 from hlstudy.errors import InputFileError
 
@@ -147,17 +157,25 @@ def _cell(value: object) -> str:
     return str(value)
 
 
-def _table(path: Path, frame: pd.DataFrame, rows: np.ndarray, lines: np.ndarray, chunk: int) -> RawTable:
+def _table(path: Path, frame: pd.DataFrame, rows: np.ndarray, lines: np.ndarray, chunk: int,
+           decimal_comma: bool = False, encoding: str = "utf-8") -> RawTable:
     columns = [str(c) for c in frame.columns]
     data = frame.astype(str)
     data.columns = range(data.shape[1])
-    return RawTable(path, columns, data.reset_index(drop=True), rows, lines, False, [[] for _ in columns],
-                    {"chunk": chunk})
+    return RawTable(path, columns, data.reset_index(drop=True), rows, lines, decimal_comma, [[] for _ in columns],
+                    {"chunk": chunk, "encoding": encoding})
 
 
 def load(path: Path, options: ReadOptions) -> list[RawTable]:
-    """One table per result in the file (one for a single participant)."""
-    text = read_text(path, options.limits)
+    """One table per result in the file (one for a single participant); a sheet of an
+    ``.xlsx`` (jsPsych data opened and saved in Excel) is one result."""
+    if path.suffix.lower() in SHEET_SUFFIXES:
+        from hlstudy.cohorts.formats.tabular import grid_table
+
+        table = grid_table(read_grid(path, options.sheet, options.limits))
+        table.detail["chunk"] = 0
+        return [table]
+    text, encoding = read_text_detected(path, options.limits)
     if not text.strip():
         raise InputFileError(path, "the file is empty")
     if path.suffix.lower() == ".json" or looks_like_json(text):
@@ -174,20 +192,21 @@ def load(path: Path, options: ReadOptions) -> list[RawTable]:
         return tables
     lines = text.split("\n")
     header = lines[0]
+    delimiter = sniff_delimiter(header)
     starts = [i for i, line in enumerate(lines) if line == header]
     tables = []
     for k, start in enumerate(starts):
         stop = starts[k + 1] if k + 1 < len(starts) else len(lines)
         block = "\n".join(lines[start:stop])
         try:
-            frame = pd.read_csv(io.StringIO(block), dtype=str, keep_default_na=False)
-        except pd.errors.ParserError as exc:
-            raise InputFileError(path, f"not a readable jsPsych CSV (result {k + 1}, from line {start + 1}): "
-                                       f"{exc}") from None
+            frame = pd.read_csv(io.StringIO(block), sep=delimiter, dtype=str, keep_default_na=False)
+        except (pd.errors.ParserError, csv_errors()) as exc:
+            raise InputFileError(path, f"not a readable jsPsych CSV (result {k + 1}, from line {start + 1}; "
+                                       f"{reading_as(encoding, delimiter)}): {exc}") from None
         # Data rows of this block sit on the lines after its header (quoted newlines aside).
         spans = frame.apply(lambda col: col.str.count("\n")).sum(axis=1).to_numpy() + 1
         file_lines = start + 2 + np.concatenate([[0], np.cumsum(spans[:-1])]).astype(int)
-        tables.append(_table(path, frame, np.arange(1, len(frame) + 1), file_lines, k))
+        tables.append(_table(path, frame, np.arange(1, len(frame) + 1), file_lines, k, delimiter != ",", encoding))
     return tables
 
 
@@ -316,13 +335,13 @@ def _ratings(table: RawTable, options: ReadOptions, index: np.ndarray, rater: st
     response = table.position("response")
     if response is None:
         raise InputFileError(table.file, "no response column: the slider values are missing")
-    raw = numbers_or_error(table.file, table.values(response).iloc[index], "response", False,
+    raw = numbers_or_error(table.file, table.values(response).iloc[index], "response", table.decimal_comma,
                            table.rows[index], table.lines[index])
     rt = table.position("rt")
-    rt_ms = (numbers_or_error(table.file, table.values(rt).iloc[index], "rt", False, table.rows[index],
+    rt_ms = (numbers_or_error(table.file, table.values(rt).iloc[index], "rt", table.decimal_comma, table.rows[index],
                               table.lines[index]) if rt is not None else None)
     order = table.position("trial_index")
-    positions = (numbers_or_error(table.file, table.values(order).iloc[index], "trial_index", False,
+    positions = (numbers_or_error(table.file, table.values(order).iloc[index], "trial_index", table.decimal_comma,
                                   table.rows[index], table.lines[index]) if order is not None
                  else np.arange(len(index), dtype=float))
     trial = pd.Series(positions).rank(method="first").to_numpy()

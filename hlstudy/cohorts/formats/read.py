@@ -20,7 +20,7 @@ from hlstudy.cohorts.formats.common import (
     RawTable,
     ReadOptions,
 )
-from hlstudy.cohorts.formats.text import SUPPORTED_SUFFIXES, read_grid, read_text
+from hlstudy.cohorts.formats.text import ENCODING_NAMES, SUPPORTED_SUFFIXES, read_grid, read_text
 from hlstudy.cohorts.personal import Finding, scan_column_names, scan_file_name, scan_ids, scan_values
 from hlstudy.errors import InputFileError
 from hlstudy.hashing import sha256_file
@@ -220,6 +220,9 @@ def read_export(source: str | Path, options: ReadOptions | None = None, fmt: str
     description = f"{FORMAT_TITLES[chosen]}"
     if chosen == "qualtrics":
         description += f", {tables[0].detail.get('header_rows', 1)} header rows"
+    unusual = sorted({t.detail.get("encoding", "utf-8") for t in tables} - {"utf-8", "utf-8-sig", "utf-16", "utf-32"})
+    if unusual:
+        description += ", " + " and ".join(ENCODING_NAMES.get(e, e) for e in unusual) + " text"
     if len(files) > 1:
         description += f", {len(files)} files"
     elif chosen == "jspsych" and len(tables) > 1:

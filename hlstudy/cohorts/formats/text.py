@@ -4,8 +4,9 @@ Nothing here interprets a layout; it only turns a file into rows of strings exac
 spreadsheet would show them, so that every platform reader starts from the same place.
 
 * Text files (``.csv``, ``.tsv``, ``.txt``): UTF-8 (with or without a byte order mark),
-  UTF-16 with a byte order mark (Qualtrics' TSV export), delimiter ``,`` ``;`` or tab
-  sniffed from the first line; with ``;`` or tab, decimal commas are read as numbers.
+  UTF-16 with a byte order mark (Qualtrics' TSV export), else Windows-1252 (said); delimiter
+  ``,`` ``;`` or tab sniffed from the first line; with ``;`` or tab, decimal commas are read
+  as numbers.  A file that cannot be read is named with how it was read.
 * Excel ``.xlsx`` (first sheet or a named one), through pandas + openpyxl.
 """
 
@@ -145,11 +146,26 @@ class ReadLimits:
                                        f"{self.max_bytes / 2**20:.0f} MB (raise it with --max-mb)")
 
 
+ENCODING_NAMES = {"utf-8": "UTF-8", "utf-8-sig": "UTF-8", "utf-16": "UTF-16", "utf-32": "UTF-32",
+                  "cp1252": "Windows-1252 (not UTF-8)"}
+
+
 def read_text(path: Path, limits: ReadLimits = ReadLimits()) -> str:
-    """A text file's contents: UTF-8 (BOM optional) or UTF-16/32 with a BOM, at most
-    ``limits.max_bytes`` long.
+    """A text file's contents (see :func:`read_text_detected`)."""
+    return read_text_detected(path, limits)[0]
+
+
+def read_text_detected(path: Path, limits: ReadLimits = ReadLimits()) -> tuple[str, str]:
+    """A text file's contents and its encoding: UTF-8 (BOM optional), UTF-16/32 with a BOM,
+    or, when the bytes are not UTF-8, Windows-1252 (what Excel on Windows saves as "CSV" in
+    Western Europe; said in the export's description), at most ``limits.max_bytes`` long.
 
     Line endings are normalised to ``\\n``.
+
+    >>> import tempfile; p = Path(tempfile.mkdtemp()) / "x.csv"
+    >>> _ = p.write_bytes("rater;Qualität\\n".encode("cp1252"))
+    >>> read_text_detected(p)
+    ('rater;Qualität\\n', 'cp1252')
     """
     try:
         limits.check_size(path, path.stat().st_size)
@@ -166,9 +182,15 @@ def read_text(path: Path, limits: ReadLimits = ReadLimits()) -> str:
     try:
         text = data.decode(encoding)
     except UnicodeDecodeError as exc:
-        raise InputFileError(path, f"not UTF-8 text ({exc.reason} at byte {exc.start}); export the file "
-                                   "as UTF-8 CSV") from None
-    return text.replace("\r\n", "\n").replace("\r", "\n")
+        if encoding != "utf-8":
+            raise InputFileError(path, f"not {ENCODING_NAMES[encoding]} text although it starts with that byte order "
+                                       f"mark ({exc.reason} at byte {exc.start})") from None
+        try:
+            text, encoding = data.decode("cp1252"), "cp1252"
+        except UnicodeDecodeError:
+            raise InputFileError(path, f"neither UTF-8 nor Windows-1252 text ({exc.reason} at byte {exc.start}); "
+                                       "export the file as UTF-8 CSV") from None
+    return text.replace("\r\n", "\n").replace("\r", "\n"), encoding
 
 
 @dataclass(frozen=True)
@@ -186,6 +208,7 @@ class Grid:
     delimiter: str | None
     decimal_comma: bool
     kind: str  # "text" or "xlsx"
+    encoding: str = "utf-8"
 
 
 def read_grid(path: Path, sheet: str | None = None, limits: ReadLimits = ReadLimits()) -> Grid:
@@ -199,7 +222,7 @@ def read_grid(path: Path, sheet: str | None = None, limits: ReadLimits = ReadLim
         raise InputFileError(path, f"{suffix} spreadsheets are not read; save it as .xlsx or CSV")
     if sheet is not None:
         raise InputFileError(path, "--sheet applies to .xlsx files only")
-    text = read_text(path, limits)
+    text, encoding = read_text_detected(path, limits)
     if not text.strip():
         raise InputFileError(path, "the file is empty")
     lines = text.split("\n")
@@ -209,14 +232,25 @@ def read_grid(path: Path, sheet: str | None = None, limits: ReadLimits = ReadLim
         cells = pd.read_csv(io.StringIO(text), sep=delimiter, header=None, dtype=str, keep_default_na=False,
                             skip_blank_lines=False, quotechar='"')
     except (pd.errors.ParserError, csv_errors()) as exc:
-        raise InputFileError(path, f"not a readable {_delimiter_name(delimiter)}-separated file: {exc}") from None
+        raise InputFileError(path, f"not a readable file ({reading_as(encoding, delimiter)}): {exc}") from None
     # pandas keeps blank lines as rows of empty cells; drop them but remember the line numbers.
     # With quoted newlines a row can span lines: count the newlines inside each row's cells.
     spans = cells.apply(lambda col: col.str.count("\n")).sum(axis=1).to_numpy() + 1
     line_numbers = np.cumsum(np.concatenate([[1], spans[:-1]]))
     blank = (cells == "").all(axis=1).to_numpy()
     cells = cells[~blank].reset_index(drop=True)
-    return Grid(path, cells, line_numbers[~blank], delimiter, delimiter != ",", "text")
+    return Grid(path, cells, line_numbers[~blank], delimiter, delimiter != ",", "text", encoding)
+
+
+def reading_as(encoding: str, delimiter: str) -> str:
+    """How a text file was read, for messages.
+
+    >>> reading_as("utf-8", ",")
+    'read as UTF-8, comma-separated (sniffed from the header line), decimal point'
+    """
+    decimal = "decimal comma or point" if delimiter != "," else "decimal point"
+    return (f"read as {ENCODING_NAMES.get(encoding, encoding)}, {_delimiter_name(delimiter)}-separated (sniffed "
+            f"from the header line), {decimal}")
 
 
 def csv_errors() -> type[Exception]:

@@ -98,7 +98,7 @@ def shown_stimulus_sha256(driver) -> str:
 def take_part(driver, url: str, participant: str | None, positions: dict[str, int], answers: dict[str, int], *,
               practice_position: int = 50, screenshots: dict[str, Path] | None = None,
               wait_drawing_s: float = 0.0, digests: dict[str, str] | None = None,
-              demographics: dict[str, str] | None = None) -> list[str]:
+              demographics: dict[str, str] | None = None, on_screen=None) -> list[str]:
     """One participant from consent to the end; returns the characters in the order shown.
 
     ``participant``: the id given in the address (None: none given, as on a host that
@@ -107,7 +107,9 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
     (1-5) per codebook item; ``screenshots``: ``{"rating": path, "likert": path}`` to save
     the 5th rating trial (after ``wait_drawing_s`` seconds) and the first questionnaire page;
     ``digests``: filled with the SHA-256 of the bytes each rated stimulus was shown from;
-    ``demographics``: what to enter on the demographics form (by field name).
+    ``demographics``: what to enter on the demographics form (by field name);
+    ``on_screen(driver, kind, button_selector)``: called on each screen as it appears (kind
+    ``button``, ``rating``, ``likert``, ``form``), before anything is clicked.
     """
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
@@ -129,6 +131,8 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
                 break
             # a button page (its button may wait, e.g. for the stimuli to load)
             old = wait.until(ec.element_to_be_clickable((By.CSS_SELECTOR, ".jspsych-btn")))
+            if on_screen:
+                on_screen(driver, "button", ".jspsych-btn")
             old.click()
             wait.until(ec.staleness_of(old))
             continue
@@ -139,6 +143,8 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
         value = practice_position if practice else positions[character]
         next_button = driver.find_element(By.ID, "jspsych-html-slider-response-next")
         assert not next_button.is_enabled(), "Continue must wait until the slider is moved"
+        if on_screen:
+            on_screen(driver, "rating", "#jspsych-html-slider-response-next")
         slider.send_keys(Keys.HOME + Keys.ARROW_RIGHT * value)
         if not practice:
             shown.append(character)
@@ -157,6 +163,8 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
         for options in driver.find_elements(By.CSS_SELECTOR, "ul.jspsych-survey-likert-opts"):
             item = options.get_attribute("data-name")
             options.find_element(By.CSS_SELECTOR, f"input[value='{answers[item] - 1}']").click()
+        if on_screen:
+            on_screen(driver, "likert", "#jspsych-survey-likert-next")
         if screenshots and page == 0 and "likert" in screenshots:
             driver.save_screenshot(str(screenshots["likert"]))
         driver.find_element(By.ID, "jspsych-survey-likert-next").click()
@@ -169,6 +177,8 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
 
         form = driver.find_element(By.ID, "jspsych-survey-html-form")
         submit = driver.find_element(By.ID, "jspsych-survey-html-form-next")
+        if on_screen:
+            on_screen(driver, "form", "#jspsych-survey-html-form-next")
         submit.click()  # nothing filled in: the browser refuses the form (required fields)
         assert driver.find_elements(By.ID, "jspsych-survey-html-form")
         for name, value in (demographics or {}).items():

@@ -9,6 +9,7 @@ import json
 import os
 import re
 import shutil
+import sys
 import tarfile
 from pathlib import Path
 
@@ -435,3 +436,68 @@ def test_opened_as_a_file_the_experiment_runs_and_downloads_its_csv(experiment, 
     assert rated["character"].tolist() == shown == trial_order("F1", list(CHAR_IDS))
     assert rated["response"].astype(int).tolist() == [_positions(1)[c] for c in shown]
     assert set(data["stimuli_shown"]) == {"from the folder"}
+
+
+def test_every_screen_fits_a_1366_by_650_laptop_and_continue_says_what_it_waits_for(experiment, codebook,
+                                                                                      tmp_path):
+    """At the default stimulus size (480 px), waiting for each drawing (shortened to 0.4 s)."""
+    _browser_or_skip()
+    site = tmp_path / "site"
+    shutil.copytree(experiment, site)
+    config = site / "config.js"
+    head, body = config.read_text(encoding="utf-8").split("window.HLSTUDY_EXPERIMENT = ", 1)
+    settings = json.loads(body.rstrip().rstrip(";"))
+    settings.update(size_px=480, wait_for_drawing=True)
+    for stimulus in settings["stimuli"].values():
+        stimulus["duration_ms"] = 400
+    config.write_text(head + "window.HLSTUDY_EXPERIMENT = " + json.dumps(settings) + ";\n", encoding="utf-8")
+    seen: list[tuple[str, float, float, float, str]] = []
+
+    def measure(driver, kind, button):
+        bottom, height, scroll = driver.execute_script(
+            "const b = document.querySelector(arguments[0]).getBoundingClientRect();"
+            "return [b.bottom, window.innerHeight, document.documentElement.scrollHeight];", button)
+        hint = driver.execute_script("const h = document.getElementById('hlstudy-hint');"
+                                     "return h ? h.textContent : '';")
+        seen.append((kind, bottom, height, scroll, hint))
+
+    with serve(site) as url, chromium(tmp_path / "downloads", 1366, 650) as driver:
+        driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
+                               {"width": 1366, "height": 650, "deviceScaleFactor": 1, "mobile": False})
+        take_part(driver, url, "P09", _positions(0), _answers(0, codebook), demographics=_about_me(0),
+                  on_screen=measure)
+    kinds = {k for k, *_ in seen}
+    assert {"rating", "likert", "form"} <= kinds
+    too_low = [(k, round(b), h) for k, b, h, _, _ in seen if b > h]
+    scrolls = [(k, s, h) for k, _, h, s, _ in seen if s > h]
+    assert too_low == [] and scrolls == [], (too_low[:3], scrolls[:3])
+    hints = {hint for kind, *_, hint in seen if kind == "rating"}
+    assert hints == {"Continue waits until the drawing has finished playing."}, hints
+
+
+def test_the_likert_preambles_ask_what_the_anchors_answer(codebook):
+    pages = questionnaire_pages(codebook)
+    for page in pages:
+        anchors = {a for item in page["items"] for a in item["anchors"]}
+        if "Strongly agree" in anchors:
+            assert "agree" in page["preamble"].lower(), page["preamble"]
+    assert "what influenced your judgements" in pages[0]["preamble"]
+
+
+def test_the_build_prints_a_command_that_runs_as_printed(stimuli, tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(sys, "argv", [str(REPO / ".venv" / "bin" / "hlstudy")])
+    monkeypatch.chdir(REPO)
+    assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(stimuli), "--out",
+                 str(tmp_path / "e"), "--practice", "0", "--consent", str(_consent(tmp_path))]) == 0
+    out = capsys.readouterr().out
+    command = out.split("read the data with: ")[1].split("  (DATA")[0]
+    program = command.split()[0]
+    assert program in (".venv/bin/hlstudy", "hlstudy") and "--raw-min" not in command
+    if program != "hlstudy":
+        assert (REPO / program).is_file()
+
+
+def _consent(tmp_path):
+    path = tmp_path / "consent.html"
+    path.write_text("<h2>Robot handwriting</h2><p>Questions: ask the lab.</p>")
+    return path

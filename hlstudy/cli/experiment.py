@@ -13,6 +13,7 @@ from hlstudy.cli.options import (
     dataset,
     file_name_part,
     input_path,
+    invoked_command,
     non_negative_int,
     output_folder,
 )
@@ -93,9 +94,9 @@ def build(args: argparse.Namespace, paths: ProjectPaths) -> int:
     print(f"wrote the experiment into {folder.path}: {n_characters} characters ({about['format'].upper()}), "
           f"{args.practice} practice trial(s), {sum(len(p['items']) for p in questionnaire_pages(codebook))} "
           "questionnaire items, jsPsych from the npm registry (pinned, integrity checked)")
-    read_with = json.loads(files["experiment.json"])["read_with"]  # the slider range is the build's
+    read_with = json.loads(files["experiment.json"])["read_with"].replace("hlstudy", invoked_command(), 1)
     print(f"open {folder.path / 'index.html'}?participant=P01 or host the folder (HOW-TO-RUN.md); read the data "
-          f"with: {read_with}")
+          f"with: {read_with}  (DATA: the folder of the participants' CSV files; NEW-COHORT: a name of yours)")
     left = unedited_placeholders(consent_text)
     if left:
         print(f"note: the consent text still has {len(left)} template placeholder(s) such as {left[0]}: copy "

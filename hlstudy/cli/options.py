@@ -68,6 +68,29 @@ def print_tables(tables: list) -> None:
             print(f"  {note}")
 
 
+def invoked_command(argv0: str | None = None) -> str:
+    """How to run hlstudy again exactly as it was run now, for a printed next command:
+    ``hlstudy`` when that is on PATH, else the script's path (``.venv/bin/hlstudy`` from the
+    project folder), else ``python -m hlstudy.cli``.
+
+    >>> invoked_command("/nowhere/python-or-pytest").endswith(" -m hlstudy.cli")
+    True
+    """
+    import shutil
+
+    script = Path(argv0 if argv0 is not None else sys.argv[0])
+    if script.name != "hlstudy":
+        return f"{sys.executable} -m hlstudy.cli"
+    on_path = shutil.which("hlstudy")
+    if on_path and Path(on_path).resolve() == script.resolve():
+        return "hlstudy"
+    try:
+        shown = str(script.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(script.resolve())
+    return shown if "/" in shown else f"./{shown}"
+
+
 def study(args: argparse.Namespace, paths: ProjectPaths):
     """The cohorts ``--cohort`` / ``--allow-mixed`` choose, loaded."""
     from hlstudy.cohorts.study import load_study

@@ -58,6 +58,7 @@ class Item:
     options: tuple[str, ...] = ()  # a categorical item's answers, for the experiment's form
     range: tuple[float, float] | None = None  # a numeric item's accepted answers, for the form
     html: bool = False  # the prompt is HTML the lab wrote (else it is shown as text)
+    preamble: str = ""  # the question above the item's table's page ([tables.<table>] preamble)
 
     @property
     def statement(self) -> str:
@@ -104,6 +105,18 @@ def _pair(path: Path, key: str, value: object, whole: bool) -> tuple[float, floa
     return value[0], value[1]
 
 
+def _preambles(path: Path, tables: object) -> dict[str, str]:
+    """``[tables.<table>] preamble = "..."``: the question shown above a table's items."""
+    if not isinstance(tables, dict):
+        raise _codebook_error(path, "tables", tables)
+    found = {}
+    for table, entry in tables.items():
+        if not isinstance(entry, dict) or set(entry) - {"preamble"}:
+            raise InputFileError(path, f"[tables.{table}] may only hold preamble = \"...\"")
+        found[table] = _text(path, f"tables.{table}.preamble", entry.get("preamble", ""), required=False)
+    return found
+
+
 def read_codebook(path: str | Path) -> dict[str, Item]:
     """The codebook as ``{column: Item}``, in file order, checked against its schema
     (:data:`ITEM_KEYS`: types, finite scales and ranges, booleans as booleans); an error names
@@ -118,9 +131,11 @@ def read_codebook(path: str | Path) -> dict[str, Item]:
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise InputFileError(path, f"cannot read the codebook: {exc}") from None
-    unknown = sorted(set(doc) - {"defaults", "items"})
+    unknown = sorted(set(doc) - {"defaults", "items", "tables"})
     if unknown:
-        raise InputFileError(path, f"unknown top-level key {unknown[0]!r}: the codebook has [defaults] and [items.*]")
+        raise InputFileError(path, f"unknown top-level key {unknown[0]!r}: the codebook has [defaults], [tables.*] "
+                                   "and [items.*]")
+    preambles = _preambles(path, doc.get("tables", {}))
     defaults = doc.get("defaults", {})
     if not isinstance(defaults, dict) or set(defaults) - {"anchors"}:
         raise InputFileError(path, "[defaults] may only hold anchors = [...]")
@@ -163,7 +178,11 @@ def read_codebook(path: str | Path) -> dict[str, Item]:
             entry.get("range") is not None else None
         items[column] = Item(column, label, table, scale, reversed_, kind, prompt,
                              tuple(anchors) if kind == "likert" else (), tuple(options),
-                             (float(bounds[0]), float(bounds[1])) if bounds else None, html)
+                             (float(bounds[0]), float(bounds[1])) if bounds else None, html,
+                             preambles.get(table, ""))
+    orphans = sorted(set(preambles) - {i.table for i in items.values()})
+    if orphans:
+        raise InputFileError(path, f"tables.{orphans[0]}: no item has table = {orphans[0]!r}")
     if not items:
         raise InputFileError(path, "the codebook defines no [items.*]")
     return items

@@ -46,10 +46,9 @@ PARTICIPANT_PARAMETERS = ("participant", "PROLIFIC_PID", "workerId", "SONA_ID", 
 PRACTICE_SEED = "practice"
 PLACEHOLDER = "["
 
-PREAMBLES = {
-    "influencing_factors": "How much did each of the following influence your judgements of human-likeness?",
-    "collaboration": "How much do you agree with each statement about robots that move in a human-like way?",
-}
+#: Above a table's page when its codebook gives no ``[tables.<table>] preamble``: a question the
+#: agree/disagree anchors answer.
+DEFAULT_PREAMBLE = "How much do you agree with each statement?"
 
 
 def data_file_name(name: str, participant: str) -> str:
@@ -87,6 +86,8 @@ class Texts:
     start_practice: str = "Start the practice"
     start_rating: str = "Start"
     continue_: str = field(default="Continue")
+    wait_drawing: str = "Continue waits until the drawing has finished playing."
+    wait_slider: str = "Move the slider to your rating to continue."
 
     def as_config(self, n_practice: int, n_characters: int) -> dict[str, str]:
         """The texts as config.js holds them, the defaults filled in for this design.
@@ -177,7 +178,7 @@ def questionnaire_pages(codebook: dict[str, Item]) -> list[dict]:
         items = [i for i in likert if i.table == table]
         if items:
             pages.append({"table": table,
-                          "preamble": f"<p>{PREAMBLES.get(table, 'How much do you agree with each statement?')}</p>",
+                          "preamble": f"<p>{html_text(items[0].preamble or DEFAULT_PREAMBLE)}</p>",
                           # jsPsych shows a prompt and its labels as HTML: a lab's text stays text unless
                           # its codebook item says html = true.
                           "items": [{"item": i.column, "prompt": i.statement if i.html else html_text(i.statement),
@@ -244,7 +245,11 @@ the same order (`hlstudy.experiment.trial_order(id, characters)` gives it in Pyt
 
 Read the data (one CSV per participant, or a JATOS export) with
 
-    hlstudy cohort add DATA --format jspsych --name NEW-COHORT --raw-min {SLIDER["min"]} --raw-max {SLIDER["max"]}
+    hlstudy cohort add DATA --format jspsych --name NEW-COHORT
+
+(DATA: the folder of the participants' CSV files; NEW-COHORT: a name of yours; the slider's
+range is recorded in the data, so no --raw-min/--raw-max is needed; where hlstudy is not on
+your PATH, run it as `.venv/bin/hlstudy` from the project folder).
 
 Practice trials are left out, the slider value is the rating, the questionnaire's answers
 go into the cohort's questionnaire.csv. Ids from a recruitment platform (`?PROLIFIC_PID=...`,
@@ -305,8 +310,7 @@ def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str,
                  "questionnaire_items": [i["item"] for p in pages for i in p["items"]]
                  + (config["demographics"]["items"] if config["demographics"] else []),
                  "jspsych": versions, "order": "hlstudy.experiment.trial_order(participant, characters)",
-                 "read_with": f"hlstudy cohort add DATA --format jspsych --name NEW-COHORT --raw-min {SLIDER['min']} "
-                              f"--raw-max {SLIDER['max']}"}
+                 "read_with": "hlstudy cohort add DATA --format jspsych --name NEW-COHORT"}
     files = {
         "index.html": _template("index.html").replace(b"__JSPSYCH_VERSION__", jspsych_version.encode()),
         "experiment.js": _template("experiment.js"),

@@ -140,18 +140,31 @@
         prompt: '<p class="hlstudy-question">' + C.texts.question + '</p><p class="hlstudy-phase">' + counter + "</p>",
         data: { phase: phase, character: character, trial_order: position },
         on_load: function () {
-          if (!C.wait_for_drawing) { return; }
-          /* Continue also waits until the drawing has played to its end: the rating is of the
-           * motion and of the whole character.  Runs after the plugin's own handlers. */
+          /* Continue waits until the slider has been moved and, unless the build said
+           * --no-wait-for-drawing, until the drawing has played to its end (the rating is of the
+           * motion and of the whole character); a hint under it says what it waits for.
+           * Runs after the plugin's own handlers. */
           var slider = document.getElementById("jspsych-html-slider-response-response");
           var button = document.getElementById("jspsych-html-slider-response-next");
+          var hint = document.createElement("p");
+          hint.id = "hlstudy-hint";
+          hint.className = "hlstudy-hint";
+          hint.setAttribute("aria-live", "polite");
+          button.parentNode.insertBefore(hint, button.nextSibling);
           var moved = false;
-          var drawn = false;
-          var update = function () { button.disabled = !(moved && drawn); };
-          ["mousedown", "touchstart", "change"].forEach(function (event) {
+          var drawn = !C.wait_for_drawing;
+          var update = function () {
+            button.disabled = !(moved && drawn);
+            hint.textContent = !drawn ? C.texts.wait_drawing : (!moved ? C.texts.wait_slider : "");
+            button.title = hint.textContent;
+          };
+          ["mousedown", "touchstart", "change", "input"].forEach(function (event) {
             slider.addEventListener(event, function () { moved = true; update(); });
           });
-          jsPsych.pluginAPI.setTimeout(function () { drawn = true; update(); }, C.stimuli[character].duration_ms);
+          update();
+          if (!drawn) {
+            jsPsych.pluginAPI.setTimeout(function () { drawn = true; update(); }, C.stimuli[character].duration_ms);
+          }
         },
         on_finish: function (data) {
           /* the file shown, not the page's one-off address of its bytes */

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import itertools
 from pathlib import Path
 
 import matplotlib.colors as mcolors
@@ -210,3 +211,92 @@ def test_generated_figure_of_the_registry_shows_the_learners_training_set_and_tu
     assert len(_by_gid(fig, "reference:")) == 3
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert labels == ["generated", "published", "training (10 demos)", "GMR ±2 SD"]
+
+
+# ---------------------------------------------------------------- readable: text apart, markers explained
+@pytest.mark.parametrize("name", list(FIGURES))
+def test_every_registry_figure_keeps_its_texts_apart_and_explains_its_markers(name, project):
+    from figure_checks import assert_readable
+
+    for _, fig in FIGURES[name].build(project, FigureRequest()):
+        assert_readable(fig)
+
+
+@pytest.fixture(scope="module")
+def link_result(study, generated, demonstrations):
+    from hlstudy.products.link import link_ratings
+
+    return link_ratings(study.ratings, generated, demonstrations, draws=50)
+
+
+def test_the_forest_plot_legend_names_filled_and_open_markers(link_result):
+    from figure_checks import assert_readable, markers_without_legend
+
+    from hlstudy.figures.link import forest_figure
+
+    fig = forest_figure(link_result.table, simulated=True)
+    assert markers_without_legend(fig) == []
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert labels == ["p (BH) < 0.05", "p (BH) ≥ 0.05"]
+    assert_readable(fig)
+
+
+def test_the_link_scatter_keeps_tied_glyphs_readable(link_result):
+    from figure_checks import assert_readable
+
+    from hlstudy.figures.link import scatter_figure
+
+    features = list(link_result.table.index[:3])
+    if "contact_share" in link_result.per_character.columns and "contact_share" not in features:
+        features[-1] = "contact_share"
+    fig = scatter_figure(link_result.per_character, features, link_result.table, simulated=True)
+    assert_readable(fig)
+    from figure_checks import renderer_of
+
+    renderer = renderer_of(fig)
+    for ax in fig.axes:
+        boxes = [t.get_window_extent(renderer) for t in ax.texts if str(t.get_gid()).startswith("glyph:")]
+        areas = []
+        for a, b in itertools.combinations(boxes, 2):
+            w = min(a.x1, b.x1) - max(a.x0, b.x0)
+            h = min(a.y1, b.y1) - max(a.y0, b.y0)
+            if w > 0 and h > 0:
+                areas.append(w * h / min(a.width * a.height, b.width * b.height))
+        assert max(areas, default=0) < 0.35, (ax.get_xlabel(), sorted(areas)[-3:])
+
+
+def test_the_model_fit_figure_ticks_keep_apart():
+    from figure_checks import overlapping_texts
+
+    from hlstudy.figures.models import model_fit_figure
+
+    rng = np.random.default_rng(1)
+    scores = np.clip(rng.normal(70, 25, 1000), 0, 100)
+    frame = pd.DataFrame({"model": ["observed"] * 1000 + ["Gaussian"] * 1000 + ["ordered beta"] * 1000,
+                          "score": np.r_[scores, rng.normal(70, 25, 1000), scores]})
+    fig = model_fit_figure(frame, simulated=False)
+    assert overlapping_texts(fig) == []
+    assert [t.get_text() for t in fig.axes[0].get_xticklabels()][-2:] == ["100", ">100"]
+
+
+def test_a_likert_label_never_touches_a_full_bar(study):
+    from hlstudy.figures.likert import likert_figure
+
+    likert = study.likert.copy()
+    likert.loc[likert["item"] == "q_trust", "score"] = 5  # every rater agrees strongly: a bar to 100 %
+    fig = likert_figure(likert, study.codebook, simulated=True)
+    from figure_checks import renderer_of
+
+    renderer = renderer_of(fig)
+    ax = fig.axes[-1]
+    bar_right = max(p.get_window_extent(renderer).x1 for p in ax.patches)
+    label_left = min(t.get_window_extent(renderer).x0 for t in ax.texts if str(t.get_gid()).startswith("mean:"))
+    assert label_left - bar_right >= 3  # pixels at 100 dpi
+
+
+def test_the_readme_names_the_colours_the_figures_draw():
+    from hlstudy.figures.style import CASE_COLOURS
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert CASE_COLOURS == {"Uppercase": "#0072B2", "Lowercase": "#D55E00"}
+    assert "lowercase red" not in readme and "lowercase vermillion" in readme

@@ -105,8 +105,10 @@ def likert_figure(likert: pd.DataFrame, codebook: dict[str, Item], *, simulated:
                     left = left + width
             for row, item in zip(rows, items, strict=True):
                 scores = likert.loc[likert["item"] == item, "score"].dropna()
-                ax.text(101, row, f"{scores.mean():.2f} ± {scores.std(ddof=1):.2f}", va="center",
-                        ha="left", fontsize=6.5)
+                # 4 points right of the axes, so that a bar reaching 100 % never touches its label
+                ax.annotate(f"{scores.mean():.2f} ± {scores.std(ddof=1):.2f}", xy=(1, row),
+                            xycoords=("axes fraction", "data"), xytext=(4, 0), textcoords="offset points",
+                            va="center", ha="left", fontsize=6.5, gid=f"mean:{item}")
             ax.set_yticks(rows, [codebook[i].label for i in items])
             ax.axvline(0, color="0.2", linewidth=0.6)
             ax.set_xlim(-100, 100)

@@ -57,9 +57,10 @@ def forest_plot(table: pd.DataFrame, *, ax: Axes | None = None, simulated: bool 
         rows = np.arange(len(t))
         ax.hlines(rows, t["ci95_low"], t["ci95_high"], color="0.25", linewidth=0.8, gid="ci")
         significant = (t["p_fdr"] < SIGNIFICANT_FDR).to_numpy()
-        ax.scatter(t["estimate"][significant], rows[significant], s=16, color="black", zorder=3, gid="significant")
+        ax.scatter(t["estimate"][significant], rows[significant], s=16, color="black", zorder=3, gid="significant",
+                   label=f"p (BH) < {SIGNIFICANT_FDR:g}")
         ax.scatter(t["estimate"][~significant], rows[~significant], s=16, facecolors="white", edgecolors="black",
-                   linewidths=0.8, zorder=3, gid="not-significant")
+                   linewidths=0.8, zorder=3, gid="not-significant", label=f"p (BH) ≥ {SIGNIFICANT_FDR:g}")
         ax.axvline(0, color="0.5", linewidth=0.6, linestyle="--")
         labels = [name if int(n) == int(t["n_characters"].max()) else f"{name} (n = {int(n)})"
                   for name, n in zip(t.index, t["n_characters"], strict=True)]
@@ -68,6 +69,8 @@ def forest_plot(table: pd.DataFrame, *, ax: Axes | None = None, simulated: bool 
         ax.set_xlabel("Score change per SD of the feature (points, 95% CI)")
         ax.tick_params(axis="y", length=0)
         ax.spines["left"].set_visible(False)
+        ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncols=2,
+                  frameon=False, fontsize=6.5, handletextpad=0.3, borderaxespad=0.2)
         mark_simulated(ax.figure, simulated)
     return ax
 
@@ -75,6 +78,30 @@ def forest_plot(table: pd.DataFrame, *, ax: Axes | None = None, simulated: bool 
 def forest_figure(table: pd.DataFrame, simulated: bool = False) -> Figure:
     """:func:`forest_plot` on a figure of its own (the report's ``link_forest``)."""
     return forest_plot(table, simulated=simulated).figure
+
+
+def swarm_positions(x: np.ndarray, y: np.ndarray, glyph_x: float, glyph_y: float) -> np.ndarray:
+    """x positions at which glyphs of size ``glyph_x`` by ``glyph_y`` (data units) do not
+    touch: each point, in order of y, keeps its x unless a glyph already placed there is
+    closer than ``glyph_y`` in y and ``glyph_x`` in x; then it moves to the nearest free
+    offset (+1, -1, +2, ... glyph widths).  Points whose glyphs do not touch stay put.
+
+    >>> swarm_positions(np.array([1.0, 1.0, 1.0, 0.0]), np.array([50.0, 50.5, 51.0, 50.0]), 0.1, 1.0).round(2)
+    array([1. , 1.1, 1. , 0. ])
+    """
+    placed_x: list[float] = []
+    placed_y: list[float] = []
+    out = x.astype(float).copy()
+    for i in np.argsort(y, kind="stable"):
+        for k in (0, 1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6, -6):
+            candidate = x[i] + k * glyph_x
+            if all(abs(candidate - px) >= glyph_x * 0.999 or abs(y[i] - py) >= glyph_y
+                   for px, py in zip(placed_x, placed_y, strict=True)):
+                break
+        out[i] = candidate
+        placed_x.append(candidate)
+        placed_y.append(float(y[i]))
+    return out
 
 
 def scatter_figure(per_character: pd.DataFrame, features: list[str], table: pd.DataFrame,
@@ -87,19 +114,30 @@ def scatter_figure(per_character: pd.DataFrame, features: list[str], table: pd.D
         width = SINGLE_COLUMN_IN if len(features) == 1 else TEXT_WIDTH_IN
         fig = Figure(figsize=(width, 2.4), layout="constrained")
         axes = fig.subplots(1, len(features), sharey=True, squeeze=False)[0]
+        low, high = per_character["mean_score"].min(), per_character["mean_score"].max()
+        y_range = (high - low) + 4
         for ax, name in zip(axes, features, strict=True):
             data = per_character[[name, "mean_score"]].dropna()
-            for char_id, (x, y) in data.iterrows():
+            span = float(data[name].max() - data[name].min()) or 1.0
+            # Characters with equal or close values (a contact share of exactly 1) would stack into one unreadable
+            # column: glyphs that would touch move sideways, as in a beeswarm (the caption says so).
+            panel_in = (width - 0.5) / len(features)
+            x_shown = swarm_positions(data[name].to_numpy(float), data["mean_score"].to_numpy(float),
+                                      glyph_x=span * 1.12 * 0.075 / panel_in, glyph_y=y_range * 0.085 / 1.7)
+            for (char_id, (_, y)), shown in zip(data.iterrows(), x_shown, strict=True):
                 c = get_character(str(char_id))
-                ax.text(x, y, c.glyph, ha="center", va="center", fontsize=7, color=CASE_COLOURS[c.case],
+                ax.text(shown, y, c.glyph, ha="center", va="center", fontsize=7, color=CASE_COLOURS[c.case],
                         gid=f"glyph:{char_id}")
-            pad_x = 0.06 * (data[name].max() - data[name].min() or 1.0)
+            moved = int(np.sum(x_shown != data[name].to_numpy(float)))
+            pad_x = 0.06 * span + float(np.max(np.abs(x_shown - data[name].to_numpy(float)), initial=0.0))
             ax.set_xlim(data[name].min() - pad_x, data[name].max() + pad_x)
+            if moved:
+                ax.text(0.02, 0.02, f"{moved} glyphs moved sideways so that none overlap", transform=ax.transAxes,
+                        fontsize=5.5, color="0.4", gid="swarm-note")
             ax.set_xlabel(feature_label(name))
             row = table.loc[name]
             ax.set_title(f"Spearman ρ = {row['spearman_rho']:.2f} [{row['spearman_ci95_low']:.2f}, "
                          f"{row['spearman_ci95_high']:.2f}]", fontsize=7)
-        low, high = per_character["mean_score"].min(), per_character["mean_score"].max()
         axes[0].set_ylim(low - 2, high + 2)
         axes[0].set_ylabel("Mean score of the character")
         mark_simulated(fig, simulated)

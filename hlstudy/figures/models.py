@@ -70,7 +70,8 @@ def model_fit_figure(implied: pd.DataFrame, *, bounds: tuple[float, float] = SCO
         axes = fig.subplots(1, len(models), sharey=True, squeeze=False)[0]
         # the ends and beyond stand apart from the bins between, so the piles read as piles
         inner = len(observed) - 4
-        x = np.concatenate([[-5.0, -2.0], np.arange(inner) + 0.5, [inner + 1.0, inner + 4.0]])
+        # the bars past the ends sit far enough out that "100" and ">100" keep apart at 7 pt
+        x = np.concatenate([[-8.0, -2.0], np.arange(inner) + 0.5, [inner + 1.0, inner + 7.0]])
         ticks = {x[0]: observed.index[0].replace(" ", ""), x[1]: f"{bounds[0]:g}",
                  inner / 2: f"{(bounds[0] + bounds[1]) / 2:g}", x[-2]: f"{bounds[1]:g}",
                  x[-1]: observed.index[-1].replace(" ", "")}

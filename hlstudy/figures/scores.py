@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from scipy.stats import gaussian_kde
 
@@ -64,7 +65,7 @@ def boxplot(data: pd.DataFrame, *, score: str = "score", character: str = "char_
 
     Notes
     -----
-    Uppercase boxes are blue and lowercase red (Okabe-Ito); the dashed line marks the
+    Uppercase boxes are blue and lowercase vermillion (Okabe-Ito); the dashed line marks the
     neutral 50.  A character without ratings keeps its slot, so the x axis always has 52.
     Boxes without fliers: every rating is drawn as a point (jitter seeded, so the image's
     bytes do not change between runs).
@@ -155,6 +156,10 @@ def cases_figure(ratings: pd.DataFrame, simulated: bool | None = None) -> Figure
                 ax.annotate(f"M = {mean:.1f}\nn = {len(values)}", (pos + 0.28, mean), fontsize=6.5,
                             va="center", ha="left")
         _neutral_line(ax)
+        # the points and the diamond say different things: the legend says which
+        ax.legend(handles=[Line2D([], [], marker="o", linestyle="", markersize=2.5, color="0.45", label="a rating"),
+                           Line2D([], [], marker="D", linestyle="", markersize=3, color="black", label="mean")],
+                  loc="lower left", frameon=False, fontsize=6.5, handletextpad=0.2)
         ax.set_xticks(range(len(CASE_COLOURS)), list(CASE_COLOURS))
         ax.set_xlim(-0.6, len(CASE_COLOURS) - 0.1)
         ax.set_ylim(-2, 102)

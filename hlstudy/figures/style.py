@@ -4,7 +4,7 @@ Sizes follow the IEEE two-column layout the paper uses: a single column is 3.5 i
 full text width 7.16 in.  Text is 8 pt STIX (a Times-like serif that ships with
 matplotlib, so a figure looks the same on every machine).  Colours come from the
 Okabe-Ito palette, which stays distinguishable with the common colour-vision deficiencies
-while keeping the paper's coding (uppercase blue, lowercase red).  PDFs embed TrueType
+while keeping the paper's coding (uppercase blue, lowercase a vermillion red).  PDFs embed TrueType
 fonts (``pdf.fonttype = 42``) so journals accept them and text stays editable.
 """
 

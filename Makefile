@@ -12,8 +12,12 @@ STAMP := $(VENV)/.installed
 report: data
 	$(BIN)/hlstudy report
 
+# Two workers (the CI machine's cores); each test file stays on one worker, so that a file's
+# module fixtures (a whole report run) are computed once.  TEST_WORKERS=0 runs in one process.
+TEST_WORKERS ?= 2
+
 test: data
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
 
 data: $(STAMP)
 	$(BIN)/hlstudy data fetch

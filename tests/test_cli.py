@@ -310,3 +310,29 @@ def test_random_bad_arguments_never_give_a_traceback(project, bad_files, capsys,
     assert "internal error" not in captured.err, (argv, captured.err)
     assert code == 2, (argv, code, captured.err[-300:])
     assert len(captured.err.strip().splitlines()) >= 1
+
+
+# ---------------------------------------------------------------- single commands print; files only under --out
+@pytest.mark.parametrize("argv, printed", [
+    (["ratings", "describe"], "Mean Likert ratings (1-5) for factors influencing human-likeness (Table III"),
+    (["tables"], "Table I"),
+])
+def test_a_single_command_prints_its_tables_and_writes_nothing_without_out(project, capsys, argv, printed):
+    figures = project / "figures"
+    before = sorted(p.name for p in figures.iterdir()) if figures.is_dir() else []
+    assert _run(project, *argv) == 0
+    out = capsys.readouterr().out
+    assert printed in out and "wrote " not in out
+    assert (sorted(p.name for p in figures.iterdir()) if figures.is_dir() else []) == before
+
+
+def test_with_out_the_tables_are_written_there_only(project, tmp_path, capsys):
+    assert _run(project, "ratings", "describe", "--out", str(tmp_path / "mine")) == 0
+    assert "wrote " in capsys.readouterr().out
+    assert (tmp_path / "mine" / "questionnaire_table_III.csv").is_file()
+
+
+def test_figure_asks_for_its_folder(project, capsys):
+    assert _run(project, "figure", "boxplot") == 2
+    err = capsys.readouterr().err
+    assert "--out DIR" in err and "written by `hlstudy report` only" in err

@@ -84,3 +84,21 @@ def generated(dataset_dir):
     from hlstudy.data import load_generated
 
     return load_generated(dataset_dir / "generated")
+
+
+def pytest_configure(config) -> None:
+    """Under ``make test``'s two workers each worker gets its own CPU: the report's own worker
+    pools and BLAS then size themselves to one CPU instead of every worker using them all
+    (four processes on two cores ran slower than one)."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1") or 1)
+    if not worker.startswith("gw") or count < 2 or not hasattr(os, "sched_setaffinity"):
+        return
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) < count:
+        return
+    share = set(cpus[int(worker[2:]) % count::count])
+    os.sched_setaffinity(0, share)
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(len(share))

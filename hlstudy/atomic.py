@@ -30,7 +30,7 @@ TRASH_PREFIX = ".hlstudy-trash-"
 LOCK_NAME = ".hlstudy.lock"
 
 
-def _fsync_directory(folder: Path) -> None:
+def fsync_directory(folder: Path) -> None:
     if os.name != "posix":
         return
     fd = os.open(folder, os.O_RDONLY)
@@ -69,7 +69,7 @@ def write_bytes_atomic(path: str | Path, data: bytes, sync: bool = True) -> Path
         if temporary.exists():
             temporary.unlink()
     if sync:
-        _fsync_directory(path.parent)
+        fsync_directory(path.parent)
     return path
 
 
@@ -127,10 +127,10 @@ def commit_folder(staged: Path, target: Path) -> None:
         if path.is_file():
             with open(path, "rb") as handle:
                 os.fsync(handle.fileno())
-    _fsync_directory(staged)
+    fsync_directory(staged)
     if not target.exists() and not target.is_symlink():
         os.rename(staged, target)
-        _fsync_directory(target.parent)
+        fsync_directory(target.parent)
         return
     if exchange_paths(staged, target):
         old = staged  # after the swap the staging name holds the old folder
@@ -138,7 +138,7 @@ def commit_folder(staged: Path, target: Path) -> None:
         old = target.with_name(f"{TRASH_PREFIX}{target.name}-{os.getpid()}-{secrets.token_hex(4)}")
         os.rename(target, old)
         os.rename(staged, target)
-    _fsync_directory(target.parent)
+    fsync_directory(target.parent)
     shutil.rmtree(old, ignore_errors=True)
 
 

@@ -23,8 +23,8 @@ def warning_notes(caught: list[warnings.WarningMessage]) -> list[str]:
     ...     warnings.simplefilter("always")
     ...     for _ in range(3):
     ...         warnings.warn("invalid value encountered in divide", RuntimeWarning)
-    >>> warning_notes(caught)
-    ['a library warned (RuntimeWarning from library_warnings, 3 times): invalid value encountered in divide']
+    >>> warning_notes(caught)  # doctest: +ELLIPSIS
+    ['a library warned (RuntimeWarning from ..., 3 times): invalid value encountered in divide']
     """
     counts: dict[tuple[str, str, str], int] = {}
     for item in caught:

@@ -196,8 +196,14 @@ def test_every_public_name_resolves_documented_and_keyword_only(name):
         params = list(inspect.signature(value).parameters.values())
         # The data are positional; of the optional arguments only the one that picks the data
         # (a folder, the cohorts, the characters, a title) may be: the rest are keyword-only.
-        optional = [p.name for p in params if p.kind == p.POSITIONAL_OR_KEYWORD and p.default is not p.empty]
+        optional = [p.name for p in params if p.kind == p.POSITIONAL_OR_KEYWORD and p.default is not p.empty
+                    and p.name not in DATA_LIKE_OPTIONS.get(name, ())]
         assert len(optional) <= 1, f"hl.{name}: options must be keyword-only ({optional})"
+
+
+#: Optional arguments that describe the data themselves and stay positional: add_cohort's slider
+#: range (given for most exports, read from the export when it records one).
+DATA_LIKE_OPTIONS = {"add_cohort": ("raw_min", "raw_max")}
 
 
 def test_the_namespace_is_flat_lazy_and_versioned():

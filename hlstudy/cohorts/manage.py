@@ -21,7 +21,7 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-from hlstudy.atomic import TRASH_PREFIX, _fsync_directory, folder_lock, remove_leftovers, write_text_atomic
+from hlstudy.atomic import TRASH_PREFIX, folder_lock, fsync_directory, remove_leftovers, write_text_atomic
 from hlstudy.cohorts.folders import (
     META_FILE,
     PENDING_META,
@@ -101,7 +101,7 @@ def remove_cohort(project: str | Path | ProjectPaths, name: str) -> CohortChange
         folder, change = _existing(paths, name)
         trash = paths.ratings / f"{TRASH_PREFIX}{name}-{os.getpid()}-{secrets.token_hex(4)}"
         os.rename(folder, trash)
-        _fsync_directory(paths.ratings)
+        fsync_directory(paths.ratings)
         shutil.rmtree(trash, ignore_errors=True)
     return CohortChange("removed", name, "", change.simulated, change.n_raters, change.n_ratings, change.files)
 
@@ -134,8 +134,8 @@ def rename_cohort(project: str | Path | ProjectPaths, name: str, new_name: str) 
 
         write_text_atomic(folder / PENDING_META, replace(meta, name=new_name).to_toml())
         os.rename(folder, target)
-        _fsync_directory(paths.ratings)
+        fsync_directory(paths.ratings)
         os.replace(target / PENDING_META, target / META_FILE)
-        _fsync_directory(target)
+        fsync_directory(target)
     return CohortChange("renamed", name, new_name, change.simulated, change.n_raters, change.n_ratings,
                         change.files)

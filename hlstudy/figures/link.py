@@ -123,7 +123,7 @@ def scatter_figure(per_character: pd.DataFrame, features: list[str], table: pd.D
             # column: glyphs that would touch move sideways, as in a beeswarm (the caption says so).
             panel_in = (width - 0.5) / len(features)
             x_shown = swarm_positions(data[name].to_numpy(float), data["mean_score"].to_numpy(float),
-                                      glyph_x=span * 1.12 * 0.075 / panel_in, glyph_y=y_range * 0.085 / 1.7)
+                                      glyph_x=span * 1.12 * 0.085 / panel_in, glyph_y=y_range * 0.095 / 1.7)
             for (char_id, (_, y)), shown in zip(data.iterrows(), x_shown, strict=True):
                 c = get_character(str(char_id))
                 ax.text(shown, y, c.glyph, ha="center", va="center", fontsize=7, color=CASE_COLOURS[c.case],

@@ -44,12 +44,18 @@ def _kept(entry: dict, step: Step, fingerprint: str, out: Path, force: bool) -> 
 def _report_folder(paths: ProjectPaths, out: Path) -> Path:
     """The folder the report replaces as a whole: never the project, nor one holding its inputs."""
     out = out.resolve() if out.is_symlink() else out.absolute()
-    protected = [paths.root, paths.ratings, paths.questionnaires, paths.demonstrations, Path.home()]
-    for folder in protected:
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out} is a file, not a folder: the report writes a folder of outputs; give --out a "
+                          "folder's name")
+    for folder in (paths.ratings, paths.questionnaires, paths.demonstrations):
         folder = folder.absolute()
-        if out == folder or folder.is_relative_to(out):
-            raise OutputError(f"{out} holds {folder.name or folder}: the report replaces its output folder as a "
-                              "whole, so --out must be a folder of its own (e.g. figures/ or results/)")
+        if out.is_relative_to(folder) or folder.is_relative_to(out):
+            raise OutputError(f"{out} holds the project's inputs ({folder.name}/): the report replaces its output "
+                              "folder as a whole, so --out must be a folder of its own (e.g. figures/ or results/)")
+    for folder in (paths.root, Path.home()):
+        if folder.absolute().is_relative_to(out):
+            raise OutputError(f"{out} holds the project's inputs (it holds {folder.absolute()}): the report replaces "
+                              "its output folder as a whole, so --out must be a folder of its own (e.g. figures/)")
     return out
 
 

@@ -55,6 +55,12 @@ def overlapping_texts(fig, pad_px: float = 0.5) -> list[tuple[str, str]]:
     return [(a, b) for (a, box_a), (b, box_b) in combinations(boxes, 2) if box_a.overlaps(box_b)]
 
 
+def _filled(collection: PathCollection) -> bool:
+    """True if a scatter's markers are filled (not white or transparent inside)."""
+    faces = collection.get_facecolors()
+    return bool(len(faces)) and not all(tuple(f) in ((1, 1, 1, 1), (0, 0, 0, 0)) for f in faces)
+
+
 def _marker_styles(ax) -> set[tuple[str, bool]]:
     styles = set()
     for line in ax.get_lines():
@@ -63,9 +69,7 @@ def _marker_styles(ax) -> set[tuple[str, bool]]:
             styles.add((str(marker), line.get_markerfacecolor() not in ("none", "white", (1, 1, 1, 1))))
     for collection in ax.collections:
         if isinstance(collection, PathCollection) and collection.get_visible() and len(collection.get_offsets()):
-            faces = collection.get_facecolors()
-            filled = bool(len(faces)) and not all(tuple(f) in ((1, 1, 1, 1), (0, 0, 0, 0)) for f in faces)
-            styles.add(("o", filled))  # a scatter's points: circles
+            styles.add(("o", _filled(collection)))  # a scatter's points: circles
     return styles
 
 
@@ -77,9 +81,7 @@ def _legend_styles(fig) -> set[tuple[str, bool]]:
             if isinstance(handle, Line2D):
                 styles.add((str(handle.get_marker()), handle.get_markerfacecolor() not in ("none", "white")))
             elif isinstance(handle, PathCollection):
-                faces = handle.get_facecolors()
-                styles.add(("o", bool(len(faces)) and not all(tuple(f) in ((1, 1, 1, 1), (0, 0, 0, 0))
-                                                             for f in faces)))
+                styles.add(("o", _filled(handle)))
     return styles
 
 

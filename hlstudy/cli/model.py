@@ -15,7 +15,6 @@ from hlstudy.cli.options import (
     name_list,
     non_empty,
     non_negative_int,
-    output_folder,
     output_path,
     points,
     positive_int,
@@ -118,7 +117,7 @@ def report_formula_model(args: argparse.Namespace, paths: ProjectPaths, product)
 
     from hlstudy.tables import write_tables
 
-    folder = output_folder(args, paths) if args.out else None
+    folder = requested_folder(args, paths)
     for note in product.result.notes():
         print(f"note: {note}", file=sys.stderr)
     if args.json:
@@ -164,7 +163,7 @@ def formula_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
         report_formula_model(args, paths, ordbeta_formula_model(data, args.formula, source=source,
                                                                 bounds=args.bounds or (0.0, 100.0)))
         return 0
-    folder = output_folder(args, paths) if args.out else None
+    folder = requested_folder(args, paths)
     product = fit_formula(data, args.formula, reml=args.reml, source=source, ddf=args.ddf)
     for note in product.result.notes():
         print(f"note: {note}", file=sys.stderr)

@@ -23,7 +23,7 @@ from pathlib import Path
 import pandas as pd
 
 from hlstudy.characters import CHAR_IDS
-from hlstudy.cohorts.duplicates import compare_with_cohorts, refuse_duplicate_data
+from hlstudy.cohorts.duplicates import compare_with_cohorts, refuse_duplicate_data, source_hash
 from hlstudy.cohorts.folders import (
     CANONICAL_COLUMNS,
     FORMAT_VERSION,
@@ -160,9 +160,7 @@ def _provenance_source(export: Export, mapping: dict[str, str] | None) -> dict:
     files = [{"name": redact_name(f.name, mapping), "size": f.size, "sha256": f.sha256} for f in export.files]
     if len(files) == 1:
         return {"kind": "file", **files[0]}
-    import hashlib
-
-    combined = hashlib.sha256("".join(sorted(f["sha256"] for f in files)).encode()).hexdigest()
+    combined = source_hash(files)
     # File names of per-participant files are often participant codes: not kept.
     return {"kind": "folder", "name": redact_name(export.source.name, mapping), "n_files": len(files),
             "size": int(sum(f["size"] for f in files)), "sha256_of_sorted_file_hashes": combined}
@@ -448,7 +446,7 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
     if no_rating:
         warnings.append(f"raters without a single rating, left out: {', '.join(map(str, no_rating[:10]))}")
     scores, left_out = _keep_complete_enough(scores, request.min_trials, source)
-    comparison = compare_with_cohorts(paths, name, scores, [{"sha256": f.sha256} for f in export.files])
+    comparison = compare_with_cohorts(paths, name, scores, [{"sha256": f.sha256} for f in export.files], codebook)
     if not request.allow_duplicate:
         refuse_duplicate_data(comparison, name, int(scores["rater"].nunique()))
     for overlap in comparison.duplicates:
@@ -457,8 +455,8 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
     # 5. questionnaire
     answers = export.answers if len(export.answers) else (q_export.answers if q_export else export.answers)
     if len(answers) and left_out:
-        answers = answers[~answers["rater"].astype(str).map(mapping or {}).fillna(answers["rater"].astype(str))
-                          .isin(left_out)]
+        ids = answers["rater"].astype(str)
+        answers = answers[~(ids.map(mapping) if mapping else ids).isin(left_out)]
     if len(answers) and mapping:
         unknown = set(answers["rater"]) - set(mapping)
         if unknown:

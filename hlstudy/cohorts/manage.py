@@ -18,7 +18,7 @@ from __future__ import annotations
 import os
 import secrets
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from hlstudy.atomic import TRASH_PREFIX, folder_lock, fsync_directory, remove_leftovers, write_text_atomic
@@ -130,8 +130,6 @@ def rename_cohort(project: str | Path | ProjectPaths, name: str, new_name: str) 
                               "or choose another name")
         check_name_for_real_data(paths, new_name, change.simulated)
         meta = read_cohort_meta(folder / META_FILE)
-        from dataclasses import replace
-
         write_text_atomic(folder / PENDING_META, replace(meta, name=new_name).to_toml())
         os.rename(folder, target)
         fsync_directory(paths.ratings)

@@ -18,7 +18,7 @@ import pandas as pd
 
 from hlstudy.characters import CharacterError
 from hlstudy.cohorts.formats.naming import IGNORE, AmbiguousName, NameMap, character_named_by
-from hlstudy.cohorts.formats.text import ReadLimits, column_key, is_numeric_column
+from hlstudy.cohorts.formats.text import ReadLimits, column_key, is_numeric_column, numbers_or_error
 from hlstudy.cohorts.personal import Finding
 from hlstudy.errors import InputFileError
 
@@ -275,29 +275,21 @@ def declared_ranges(table: RawTable, index: np.ndarray, low: int, high: int, wha
     """The slider ranges that the rating rows ``index`` record in columns ``low``/``high``
     (``{(min, max): "file row N (what)"}``; blank cells declare nothing).
 
-    A cell that is not a number is an error naming file, row and column.
+    A cell that is not a number, or a row with one end only, is an error naming file, row and
+    column.
     """
     found: dict[tuple[float, float], str] = {}
-    lows, highs = table.values(low).iloc[index], table.values(high).iloc[index]
+    rows, lines = table.rows[index], table.lines[index]
+    lows, highs = (numbers_or_error(table.file, table.values(p).iloc[index], table.columns[p], table.decimal_comma,
+                                    rows, lines) for p in (low, high))
     for k, (a, b) in enumerate(zip(lows, highs, strict=True)):
-        if not a and not b:
+        if np.isnan(a) and np.isnan(b):
             continue
-        try:
-            pair = (float(a.replace(",", ".") if table.decimal_comma else a),
-                    float(b.replace(",", ".") if table.decimal_comma else b))
-        except ValueError:
-            raise table.error(f"the slider range this row records is not a pair of numbers ({a!r}, {b!r})",
-                              low if not _is_number(a) else high, int(index[k])) from None
-        found.setdefault(pair, f"{table.file.name} row {int(table.rows[index[k]])}: {what}")
+        if np.isnan(a) or np.isnan(b):
+            raise table.error("the slider range this row records has only one end", low if np.isnan(a) else high,
+                              int(index[k]))
+        found.setdefault((float(a), float(b)), f"{table.file.name} row {int(rows[k])}: {what}")
     return found
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def is_practice(value: str) -> bool:

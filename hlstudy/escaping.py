@@ -99,5 +99,10 @@ def from_spreadsheet(values: pd.Series) -> pd.Series:
     >>> from_spreadsheet(pd.Series(["'=1+1", "'x", "R2"])).tolist()
     ['=1+1', "'x", 'R2']
     """
+    try:
+        if "'" not in "".join(values.to_numpy(dtype=object)):  # the common case: nothing was marked
+            return values
+    except TypeError:  # a cell that is not text: the checks below say what it is
+        pass
     marked = values.str.startswith("'") & values.str[1:2].isin(list(FORMULA_START))
     return values.where(~marked, values.str[1:])

@@ -9,6 +9,8 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import hlstudy as hl
 from hlstudy.models.crossed import GROUPED_MIN_RATERS, CrossedData, fit_crossed, profiled_deviance, solve
@@ -90,3 +92,28 @@ def test_link_in_workers_is_the_serial_link():
     serial = hl.link_features(ratings, features, names=names, draws=100, ordbeta=False)
     parallel = hl.link_features(ratings, features, names=names, draws=100, ordbeta=False, jobs=2)
     pd.testing.assert_frame_equal(serial.table, parallel.table, check_exact=True)
+
+
+_CELL = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.integers(-10 ** 6, 10 ** 6).map(str),
+    st.sampled_from(["", " ", "nan", "NA", "n/a", "inf", "-inf", "1e400", "1_000", "0x1f", "1,5", "٣", "+.5", "3.",
+                     "\t7 ", "1e-400", "− 2", "1e", ".", "--1", "\u00a01"]),
+    st.text(alphabet="0123456789.,eE+-_ x", max_size=8),
+)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(cells=st.lists(_CELL, min_size=1, max_size=12), decimal_comma=st.booleans())
+def test_the_plain_number_fast_path_gives_the_cell_by_cell_result(cells, decimal_comma, monkeypatch):
+    from hlstudy.cohorts.formats import text
+
+    values = pd.Series(cells, dtype=object)
+    fast = text.parse_numbers(values, decimal_comma)
+    with monkeypatch.context() as m:
+        m.setattr(text, "_plain_numbers", lambda _values: None)
+        slow = text.parse_numbers(values, decimal_comma)
+    assert fast[1] == slow[1]
+    np.testing.assert_array_equal(fast[0], slow[0])
+    if fast[1] is None:  # where the file is accepted, bit for bit the same floats
+        assert fast[0].tobytes() == slow[0].tobytes()

@@ -171,12 +171,27 @@ def test_model_cli_json_and_tables(tmp_path, capsys):
     assert set(payload["fixed"]) == {"Intercept", "caseUppercase", "ldlj"}
     assert set(payload["fixed"]["ldlj"]) == {"estimate", "se", "df", "p", "p_z"}
     assert set(payload["variance"]) == {"rater", "character", "residual"}
-    assert {"ICC2_1", "ICC2_k", "method", "method_text"} <= set(payload["icc"])
-    assert payload["icc"]["method"] == "anova" and payload["notes"] == []
+    # the one model asked for: no sensitivity model, no ICC
+    assert payload["icc"] is None and payload["logit_fixed"] is None and "ordered_beta" not in payload
+    assert payload["notes"] == []
     assert payload["simulated"] is True and payload["n"] == 1092
+    assert main(["--root", str(SHIPPED), "model", "--covariates", str(covariates), "--terms", "ldlj", "--json",
+                 "--sensitivity"]) == 0
+    full = json.loads(capsys.readouterr().out)
+    assert full["fixed"] == payload["fixed"] and full["variance"] == payload["variance"]
+    assert {"ICC2_1", "ICC2_k", "method", "method_text"} <= set(full["icc"])
+    assert full["icc"]["method"] == "anova" and set(full["logit_fixed"]) == set(payload["fixed"])
+    assert {"caseUppercase", "ldlj"} <= set(full["ordered_beta"]["ame"])
+    assert {row["model"] for row in full["comparison"]} == {"Gaussian", "logit squeeze", "ordered beta"}
     assert main(["--root", str(SHIPPED), "model", "--out", str(tmp_path)]) == 0
     tex = (tmp_path / "model_fixed_effects.tex").read_text()
     assert "SIMULATED" in tex and "REML" in tex and "Satterthwaite" in tex
+    assert not (tmp_path / "model_fixed_effects_logit.csv").exists()
+    assert main(["--root", str(SHIPPED), "model", "--out", str(tmp_path / "all"), "--sensitivity"]) == 0
+    assert {"model_fixed_effects_logit.csv", "model_ordered_beta.csv", "model_comparison.csv"} <= {
+        p.name for p in (tmp_path / "all").iterdir()}
+    assert main(["--root", str(SHIPPED), "model", "--family", "ordbeta", "--sensitivity"]) == 2
+    assert "leave out --family" in capsys.readouterr().err
 
 
 # ---------------------------------------------------------------- messy data

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,12 @@ from scipy import stats
 from statsmodels.stats.proportion import proportion_confint
 
 from conftest import shipped_root
-from hlstudy.analyses.power import Components, simulate_power, wilson_interval
+from hlstudy.analyses.power import POWER_SEED, Components, simulate_power, simulated_cohorts, wilson_interval
+from hlstudy.characters import CHARACTERS
+from hlstudy.models.balanced import fit_balanced_crossed
+from hlstudy.models.crossed import fit_at, fit_crossed
+from hlstudy.models.design import ModelError
+from hlstudy.models.inference import satterthwaite
 
 SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
 
@@ -30,10 +36,10 @@ def _analytic_case_power(c: Components, raters: int, effect: float, alpha: float
 
 @pytest.mark.parametrize("raters, effect", [(10, 4.0), (30, 3.0)])
 def test_simulated_power_agrees_with_the_analytic_power(raters, effect):
-    table = simulate_power(COMPONENTS, [raters], effect, n_sims=300, seed=11)
+    table = simulate_power(COMPONENTS, [raters], effect, n_sims=4000, seed=11)
     row = table.iloc[0]
     expected = _analytic_case_power(COMPONENTS, raters, effect)
-    assert abs(row["power"] - expected) < 3.5 * np.sqrt(expected * (1 - expected) / 300)
+    assert abs(row["power"] - expected) < 3.5 * np.sqrt(expected * (1 - expected) / 4000)
     assert row["median_df"] == pytest.approx(50, abs=0.5)
     assert row["mean_estimate"] == pytest.approx(effect, abs=0.6)
 
@@ -67,3 +73,70 @@ def test_cli_power_json(dataset_dir, capsys):
     assert payload["simulated"] is True and [r["n_raters"] for r in payload["rows"]] == [8, 16]
     assert all(0 <= r["power"] <= 1 for r in payload["rows"])
     assert main([*base, "power", "--raters", "1", "--sims", "2"]) == 2
+
+
+CASE = np.array([1.0 if c.case == "Uppercase" else 0.0 for c in CHARACTERS])
+NEAR_BOUNDARY = Components(intercept=71.5, case_effect=1.0, sd_rater=0.5, sd_character=0.5, sd_residual=18.1)
+
+
+@pytest.mark.parametrize("components, kind", [(COMPONENTS, "case"), (COMPONENTS, "feature"), (NEAR_BOUNDARY, "case")])
+def test_the_closed_form_agrees_with_the_general_engine_on_every_cohort_of_a_seed(components, kind):
+    # The power analysis's closed form against fit_crossed + satterthwaite, cohort by cohort: the
+    # same decisions at 0.05 (the engine fitted as the power analysis used to fit it), the engine
+    # never finding a better REML criterion, and the engine's own estimates at the closed-form
+    # optimum equal to 1e-8.  NEAR_BOUNDARY puts about half the cohorts' variances at zero.
+    covariate = np.random.default_rng(3).standard_normal(52)
+    columns = [np.ones(52), CASE] + ([(covariate - covariate.mean()) / covariate.std(ddof=1)] if kind == "feature"
+                                     else [])
+    design = np.column_stack(columns)
+    beta = np.array([components.intercept, 3.0, 2.0][: design.shape[1]])
+    boundary = 0
+    for raters in (3, 10, 21):
+        cohorts = simulated_cohorts(components, design @ beta, raters, 12, POWER_SEED)
+        closed = fit_balanced_crossed(cohorts, design)
+        a, b = np.repeat(np.arange(raters), 52), np.tile(np.arange(52), raters)
+        x = np.tile(design, (raters, 1))
+        names = [f"b{j}" for j in range(design.shape[1])]
+        start = [np.array([components.sd_rater, components.sd_character]) / components.sd_residual]
+        for k, scores in enumerate(cohorts):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                engine = fit_crossed(scores.ravel(), x, a, b, names, starts=start)
+                _, p_engine = satterthwaite(engine)
+            np.testing.assert_array_equal(closed.p_values[k] < 0.05, p_engine < 0.05)
+            theta = np.sqrt(np.array([closed.var_rater[k], closed.var_character[k]]) / closed.var_residual[k])
+            at_optimum = fit_at(engine.data, theta, names)
+            assert at_optimum.criterion <= engine.criterion + 1e-9
+            np.testing.assert_allclose(closed.beta[k], engine.beta, rtol=0, atol=1e-8)
+            variances = at_optimum.variances
+            np.testing.assert_allclose([closed.var_rater[k], closed.var_character[k], closed.var_residual[k]],
+                                       [variances["rater"], variances["character"], variances["residual"]],
+                                       rtol=0, atol=1e-8 * closed.var_residual[k])
+            np.testing.assert_allclose(closed.se[k], at_optimum.se, rtol=1e-8)
+            df_engine, _ = satterthwaite(at_optimum)
+            # The engine's df are numerical (Richardson steps in theta): 1e-7 inside, looser where a
+            # variance is at or near zero and the deviance's curvature in its theta vanishes.
+            smallest = min(closed.var_rater[k], closed.var_character[k]) / closed.var_residual[k]
+            np.testing.assert_allclose(closed.df[k], df_engine, rtol=1e-7 if smallest > 0.01 else 1e-4)
+            boundary += smallest == 0
+    assert (boundary > 10) == (components is NEAR_BOUNDARY)
+
+
+def test_the_closed_form_has_the_textbook_df_and_refuses_what_it_cannot_fit():
+    cohorts = simulated_cohorts(COMPONENTS, np.full(52, 70.0), 21, 50, 1)
+    fit = fit_balanced_crossed(cohorts, np.column_stack([np.ones(52), CASE]))
+    inside = (fit.var_character > 0) & (fit.var_rater > 0)
+    assert inside.all()
+    np.testing.assert_allclose(fit.df[:, 1], 50.0)  # c - p: a between-character contrast
+    # the ANOVA estimators, by hand for one cohort
+    y = cohorts[0]
+    ms_error = np.sum((y - y.mean(1, keepdims=True) - y.mean(0) + y.mean()) ** 2) / (20 * 51)
+    ms_rater = 52 * np.sum((y.mean(1) - y.mean()) ** 2) / 20
+    assert fit.var_residual[0] == pytest.approx(ms_error, rel=1e-12)
+    assert fit.var_rater[0] == pytest.approx((ms_rater - ms_error) / 52, rel=1e-12)
+    with pytest.raises(ModelError, match="no missing value"):
+        fit_balanced_crossed(np.where(np.eye(21, 52, dtype=bool), np.nan, cohorts[0]), np.ones((52, 1)))
+    with pytest.raises(ModelError, match="intercept"):
+        fit_balanced_crossed(cohorts[0], CASE[:, None])
+    with pytest.raises(ModelError, match="at least 2 raters"):
+        fit_balanced_crossed(cohorts[0][:1], np.ones((52, 1)))

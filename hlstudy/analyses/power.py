@@ -2,8 +2,11 @@
 
 From a fitted rating model we take the intercept, the case effect and the three variance
 components (rater, character, residual).  For each number of raters, ``n_sims`` cohorts
-of that size rate all 52 characters; each is fitted with the package's REML engine and the
-effect of interest is tested with the Satterthwaite t test at ``alpha``.  Power is the
+of that size rate all 52 characters; each is fitted by REML and the effect of interest is
+tested with the Satterthwaite t test at ``alpha``.  The cohorts are complete and balanced,
+where REML and Satterthwaite's df have closed forms (:mod:`hlstudy.models.balanced`; the
+general engine agrees on every cohort of a seed, tests/test_power.py), so a cohort costs
+microseconds rather than an optimiser run.  Power is the
 share of significant tests, with its Monte-Carlo standard error ``sqrt(p (1 - p) / n)``
 and a Wilson 95 % interval.
 
@@ -13,24 +16,21 @@ Scores are simulated on the model's own (unbounded) scale, as power analyses of 
 usually do (Kumle, Vo & Draschkow 2021, Behav Res Methods; the ``simr`` approach).
 
 Each rater count has its own random stream, ``default_rng([seed, n_raters])``, so adding a
-count to the list leaves the others unchanged.  Run time: about 20 ms per simulated
-cohort of 21 raters (1,092 ratings) on this machine, so 3 counts x 200 cohorts take
-about 15 s.
+count to the list leaves the others unchanged.  Run time: 3 counts x 200 cohorts of up to
+42 raters take about 0.1 s.
 """
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import special
 
 from hlstudy.characters import CHAR_IDS, CHARACTERS
-from hlstudy.models.crossed import fit_crossed
+from hlstudy.models.balanced import fit_balanced_crossed
 from hlstudy.models.design import INTERCEPT, ModelError
-from hlstudy.models.inference import satterthwaite
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import Result
 
@@ -76,11 +76,34 @@ def wilson_interval(successes: int, n: int, level: float = 0.95) -> tuple[float,
     >>> [round(v, 4) for v in wilson_interval(8, 10)]
     [0.4902, 0.9433]
     """
-    z = stats.norm.ppf(0.5 + level / 2)
+    z = special.ndtri(0.5 + level / 2)  # stats.norm.ppf, without importing scipy.stats
     p = successes / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
     return float(centre - half), float(centre + half)
+
+
+def simulated_cohorts(components: Components, char_means: np.ndarray, n_raters: int, n_sims: int,
+                      seed: int = POWER_SEED) -> np.ndarray:
+    """``n_sims`` complete cohorts of ``n_raters`` raters, shape ``(n_sims, n_raters, 52)`` (score
+    points): ``char_means`` (the fixed part per character) plus a rater, a character and a
+    residual draw, from the stream ``default_rng([seed, n_raters])`` (per cohort: the raters',
+    then the characters', then the residuals' standard normals).
+
+    >>> c = Components(72.0, 1.0, 15.0, 6.0, 18.0)
+    >>> simulated_cohorts(c, np.full(52, 72.0), 10, 3).shape
+    (3, 10, 52)
+    """
+    rng = np.random.default_rng([seed, n_raters])
+    n_chars = len(char_means)
+    cohorts = np.empty((n_sims, n_raters, n_chars))
+    for k in range(n_sims):
+        rater = rng.standard_normal(n_raters)
+        character = rng.standard_normal(n_chars)
+        residual = rng.standard_normal(n_raters * n_chars).reshape(n_raters, n_chars)
+        cohorts[k] = (char_means + components.sd_rater * rater[:, None] + components.sd_character * character
+                      + components.sd_residual * residual)
+    return cohorts
 
 
 def simulate_power(components: Components, n_raters: list[int], effect: float, kind: str = "case",
@@ -112,7 +135,6 @@ def simulate_power(components: Components, n_raters: list[int], effect: float, k
     tested = 1 if kind == "case" else 2
     beta = np.array([components.intercept, effect if kind == "case" else components.case_effect]
                     + ([effect] if kind == "feature" else []))
-    start = [np.array([components.sd_rater, components.sd_character]) / components.sd_residual]
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -120,31 +142,17 @@ def simulate_power(components: Components, n_raters: list[int], effect: float, k
         bar = tqdm(total=len(n_raters) * n_sims, desc="power", unit="cohort")
     rows = []
     for raters in n_raters:
-        rng = np.random.default_rng([seed, raters])
-        a = np.repeat(np.arange(raters), n_chars)
-        b = np.tile(np.arange(n_chars), raters)
-        x = np.tile(char_design, (raters, 1))
-        mean = x @ beta
-        significant, estimates, dfs = 0, [], []
-        for _ in range(n_sims):
-            y = (mean + components.sd_rater * rng.standard_normal(raters)[a]
-                 + components.sd_character * rng.standard_normal(n_chars)[b]
-                 + components.sd_residual * rng.standard_normal(raters * n_chars))
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                fit = fit_crossed(y, x, a, b, [f"b{j}" for j in range(x.shape[1])], starts=start)
-                df, p = satterthwaite(fit)
-            significant += bool(p[tested] < alpha)
-            estimates.append(fit.beta[tested])
-            dfs.append(df[tested])
-            if bar is not None:
-                bar.update()
+        fit = fit_balanced_crossed(simulated_cohorts(components, char_design @ beta, raters, n_sims, seed),
+                                   char_design)
+        significant = int(np.sum(fit.p_values[:, tested] < alpha))
         power = significant / n_sims
         low, high = wilson_interval(significant, n_sims)
         rows.append({"n_raters": raters, "n_ratings": raters * n_chars, "power": power,
                      "mc_se": float(np.sqrt(power * (1 - power) / n_sims)), "ci95_low": low, "ci95_high": high,
-                     "n_sims": n_sims, "mean_estimate": float(np.mean(estimates)),
-                     "median_df": float(np.median(dfs))})
+                     "n_sims": n_sims, "mean_estimate": float(np.mean(fit.beta[:, tested])),
+                     "median_df": float(np.median(fit.df[:, tested]))})
+        if bar is not None:
+            bar.update(n_sims)
     if bar is not None:
         bar.close()
     return pd.DataFrame(rows)

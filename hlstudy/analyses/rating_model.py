@@ -126,7 +126,7 @@ def _reduced_terms(ratings: pd.DataFrame, terms: list[str]) -> tuple[list[str], 
 def fit_rating_model(ratings: pd.DataFrame, terms: list[str] | None = None, *, rater: str = "rater_key",
                      character: str = "char_id", score: str = "score", bootstrap: int = 0,
                      seed: int = BOOTSTRAP_LRT_SEED, bootstrap_terms: list[str] | None = None,
-                     char_by_cohort: bool | None = None) -> ModelResult:
+                     char_by_cohort: bool | None = None, sensitivity: bool = True) -> ModelResult:
     """The study's model: ``score ~ case [+ cohort] [+ covariates] + (1|rater) + (1|character)
     [+ (1|character:cohort)]`` by REML with Satterthwaite inference, the same model on the
     logit scale, and (with ``bootstrap`` draws) a parametric-bootstrap likelihood-ratio test
@@ -136,7 +136,8 @@ def fit_rating_model(ratings: pd.DataFrame, terms: list[str] | None = None, *, r
     case only gives a stated reduced model without ``case``.  ``char_by_cohort`` adds the
     characters-within-cohorts intercept; by default it is there whenever ``cohort`` or
     ``case:cohort`` is tested, because without it a character-by-cohort variance makes those
-    tests anti-conservative (their df would be those of the residual).
+    tests anti-conservative (their df would be those of the residual).  ``sensitivity=False``
+    leaves the logit-scale model out (``logit_model`` None): the score model alone.
 
     >>> from hlstudy.cohorts.study import load_ratings
     >>> res = fit_rating_model(load_ratings())
@@ -158,7 +159,9 @@ def fit_rating_model(ratings: pd.DataFrame, terms: list[str] | None = None, *, r
     model = linear_mixed_model(ratings, dv=score, fixed=terms, groups=groups, labels=labels)
     values = ratings[score].to_numpy(dtype=float)
     logit = None
-    if not within_score_scale(values):
+    if not sensitivity:
+        pass
+    elif not within_score_scale(values):
         notes.append(f"scores outside 0-100 ({values.min():g} to {values.max():g}): the logit-scale sensitivity "
                      "model is left out")
     else:

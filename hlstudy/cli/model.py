@@ -61,6 +61,10 @@ def add_model(c: Commands) -> None:
     p.add_argument("--family", choices=FAMILIES, default="gaussian",
                    help="gaussian (default: REML, Satterthwaite) or ordbeta (ordered beta model of the bounded "
                         "slider, its piles at 0 and 100; effects also in points)")
+    p.add_argument("--sensitivity", action="store_true",
+                   help="also the sensitivity analyses the report has: the logit-scale model, the ordered beta model "
+                        "(scores within 0-100), their comparison in points, and the raters' ICC (default: the one "
+                        "model asked for)")
     p.add_argument("--bootstrap", type=non_negative_int, default=0, metavar="N",
                    help="parametric-bootstrap LRT with N draws")
     p.add_argument("--seed", type=seed_int, default=BOOTSTRAP_LRT_SEED,
@@ -140,7 +144,7 @@ def formula_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
 
     clashes = [flag for flag, used in (("--terms", args.terms), ("--interaction", args.interaction),
                                        ("--char-by-cohort", args.char_by_cohort is not None),
-                                       ("--bootstrap", args.bootstrap)) if used]
+                                       ("--bootstrap", args.bootstrap), ("--sensitivity", args.sensitivity)) if used]
     if args.family == "ordbeta":
         clashes += [flag for flag, used in (("--ddf", args.ddf != "satterthwaite"), ("--ml", not args.reml))
                     if used]
@@ -203,15 +207,25 @@ def model(args: argparse.Namespace, paths: ProjectPaths) -> int:
         ratings = attach_covariates(ratings, read_covariates(args.covariates), source=args.covariates)
     terms = default_terms(ratings, interaction=args.interaction,
                           covariates=(args.terms or "").split(",") if args.covariates else ())
+    if args.sensitivity and args.family != "gaussian":
+        raise HlstudyError("--sensitivity adds the logit and ordered beta models beside the Gaussian one: leave out "
+                           "--family")
     product = study_model(ratings, terms, family=args.family, bootstrap=args.bootstrap, seed=args.seed,
-                          char_by_cohort=args.char_by_cohort)
+                          char_by_cohort=args.char_by_cohort, sensitivity=args.sensitivity)
+    payload, tables = product.json, list(product.tables)
+    if args.sensitivity and product.result.logit_model is not None:  # None: scores outside 0-100 (said in notes)
+        from hlstudy.products.model import bounded_sensitivity
+
+        ordbeta, comparison, bounded_tables = bounded_sensitivity(ratings, product)
+        payload = {**payload, "ordered_beta": ordbeta.to_dict(), "comparison": comparison.to_dict(orient="records")}
+        tables += bounded_tables
     if args.json:
-        print_json(product.json)
+        print_json(payload)
         return 0
     if folder is None:
-        print_tables(product.tables)
+        print_tables(tables)
         return 0
-    print_written(write_tables(product.tables, folder))
+    print_written(write_tables(tables, folder))
     return 0
 
 

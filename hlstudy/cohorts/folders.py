@@ -167,9 +167,24 @@ class Cohort:
         return int(self.ratings["rater"].nunique())
 
 
-def _registry_columns(char_ids: pd.Series) -> tuple[list[str], list[str]]:
+def _registry_columns(char_ids: pd.Series) -> tuple[pd.Series, pd.Series]:
     registry = {c: get_character(c) for c in CHAR_IDS}
-    return [registry[c].letter for c in char_ids], [registry[c].case for c in char_ids]
+    return (char_ids.map({c: ch.letter for c, ch in registry.items()}),
+            char_ids.map({c: ch.case for c, ch in registry.items()}))
+
+
+def stripped_ids(values: pd.Series) -> pd.Series:
+    """``values.str.strip()`` of a text column whose values repeat (ids on every row), stripped
+    once per distinct value.
+
+    >>> stripped_ids(pd.Series([" R1", "R2 ", " R1"])).tolist()
+    ['R1', 'R2', 'R1']
+    """
+    codes, uniques = pd.factorize(values)
+    if (codes < 0).any():  # a missing cell: the plain way keeps it missing
+        return values.str.strip()
+    return pd.Series(pd.Series(uniques, dtype=values.dtype).str.strip().to_numpy()[codes], index=values.index,
+                     dtype=values.dtype, name=values.name)
 
 
 def read_canonical_ratings(path: Path, meta: CohortMeta) -> pd.DataFrame:
@@ -198,8 +213,9 @@ def read_canonical_ratings(path: Path, meta: CohortMeta) -> pd.DataFrame:
     if bad_ids.any():
         i = int(np.flatnonzero(bad_ids.to_numpy())[0])
         raise InputFileError(path, f"unknown character id {frame['char_id'].iloc[i]!r}", row=i + 1, column="char_id")
-    if (frame["rater"].str.strip() == "").any():
-        i = int(np.flatnonzero((frame["rater"].str.strip() == "").to_numpy())[0])
+    raters = stripped_ids(frame["rater"])
+    if (raters == "").any():
+        i = int(np.flatnonzero((raters == "").to_numpy())[0])
         raise InputFileError(path, "empty rater id", row=i + 1, column="rater")
     from hlstudy.cohorts.formats.text import numbers_or_error
 
@@ -227,7 +243,7 @@ def read_canonical_ratings(path: Path, meta: CohortMeta) -> pd.DataFrame:
         i = int(np.flatnonzero(duplicated.to_numpy())[0])
         raise InputFileError(path, "duplicate (rater, char_id)", row=i + 1, column="char_id")
     letters, cases = _registry_columns(frame["char_id"])
-    ratings = pd.DataFrame({"cohort": meta.name, "rater": frame["rater"].str.strip(),
+    ratings = pd.DataFrame({"cohort": meta.name, "rater": raters,
                             "char_id": pd.Categorical(frame["char_id"], categories=list(CHAR_IDS), ordered=True),
                             "letter": letters, "case": cases, "raw": raw, "score": scores})
     for extra in ("trial", "rt_ms"):
@@ -263,7 +279,7 @@ def load_cohort(folder: str | Path, codebook: dict | None = None) -> Cohort:
         if codebook is None:
             codebook = read_codebook(folder.parent.parent / "questionnaires" / "codebook.toml")
         responses = read_responses(path, codebook, cohort=meta.name)
-        unknown = sorted(set(responses.other["rater"]) - set(ratings["rater"]))
+        unknown = sorted(set(responses.other["rater"].unique()) - set(ratings["rater"].unique()))
         if unknown:
             raise InputFileError(path, f"questionnaire raters without ratings: {unknown[:10]}", column="rater")
     provenance = {}

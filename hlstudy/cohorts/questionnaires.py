@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hlstudy.cohorts.formats.text import parse_number
+from hlstudy.cohorts.formats.text import numbers_or_error
 from hlstudy.errors import InputFileError
 from hlstudy.escaping import from_spreadsheet
 
@@ -312,13 +312,7 @@ def read_responses(path: str | Path, codebook: dict[str, Item], cohort: str = ""
         if item.kind == "categorical":
             other[column] = raw[column].str.strip().replace("", np.nan)
             continue
-        values = []
-        for i, cell in enumerate(raw[column]):
-            try:
-                values.append(parse_number(cell, decimal_comma=False))
-            except ValueError:
-                raise InputFileError(path, f"not a number: {cell!r}", row=i + 1, column=column) from None
-        values = np.asarray(values)
+        values = numbers_or_error(path, raw[column], column, decimal_comma=False)
         if item.kind == "numeric":
             other[column] = values
             continue

@@ -24,7 +24,7 @@ from typing import Any, Protocol
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import special  # F tails without importing scipy.stats
 
 from hlstudy.models.design import INTERCEPT, ModelError, model_matrix
 from hlstudy.models.inference import satterthwaite_df
@@ -179,7 +179,7 @@ def f_test(fit: MixedFit, contrast: np.ndarray) -> dict[str, float]:
     den = fstat_df(nu)
     mean_sq = f_value * fit.sigma**2
     return {"sum_sq": mean_sq * q, "mean_sq": mean_sq, "num_df": q, "den_df": den, "F": f_value,
-            "p": float(stats.f.sf(f_value, q, den))}
+            "p": float(special.fdtrc(q, den, f_value))}
 
 
 @dataclass(frozen=True)
@@ -238,7 +238,7 @@ def anova(fit: MixedFit, *, type: int = 3, ddf: str = "satterthwaite") -> AnovaT
             mean_sq = test["F_unscaled"] * fit.sigma**2
             rows[term] = {"sum_sq": mean_sq * test["num_df"], "mean_sq": mean_sq, "num_df": test["num_df"],
                           "den_df": test["den_df"], "F": test["F"],
-                          "p": float(stats.f.sf(test["F"], test["num_df"], test["den_df"]))}
+                          "p": float(special.fdtrc(test["num_df"], test["den_df"], test["F"]))}
     else:
         raise ModelError(f"unknown ddf {ddf!r}: choose 'satterthwaite' or 'kenward-roger'")
     columns = ["sum_sq", "mean_sq", "num_df", "den_df", "F", "p"]

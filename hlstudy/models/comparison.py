@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import special  # chi2 tails without importing scipy.stats
 
 from hlstudy.models.design import ModelError
 from hlstudy.models.lmer import LinearMixedFit, lmer
@@ -74,7 +74,7 @@ def compare(*fits: LinearMixedFit, data: pd.DataFrame | None = None, method: str
     chisq = np.concatenate([[np.nan], 2 * np.maximum(0, np.diff(loglik))])
     df = np.concatenate([[np.nan], np.diff(npar)])
     with np.errstate(invalid="ignore"):
-        p = np.where(np.isnan(df), np.nan, stats.chi2.sf(chisq, np.where(np.isnan(df), 1, df)))
+        p = np.where(np.isnan(df), np.nan, special.chdtrc(np.where(np.isnan(df), 1, df), chisq))
     table = pd.DataFrame({"npar": npar.astype(int), "AIC": [f.aic for f in ml], "BIC": [f.bic for f in ml],
                           "logLik": loglik, "deviance": [f.criterion for f in ml], "Chisq": chisq, "Df": df,
                           "p": p}, index=pd.Index([f.formula for f in ml], name="model"))

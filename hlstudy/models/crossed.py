@@ -143,12 +143,12 @@ class Solution:
     logdet_fixed: float    # log |R_X|^2
     pwrss: float           # penalised weighted residual sum of squares r^2
     beta: np.ndarray
-    rx_inv: np.ndarray     # (R_X' R_X)^-1 = Cov(beta) / sigma^2
+    rx_inv: np.ndarray | None  # (R_X' R_X)^-1 = Cov(beta) / sigma^2; None when not asked for
     b_a: np.ndarray | None  # spherical random effects (u = theta * b); None when not asked for
     b_b: np.ndarray
 
 
-def _solve_grouped(data: CrossedData, theta: np.ndarray, effects: bool) -> Solution:
+def _solve_grouped(data: CrossedData, theta: np.ndarray, effects: bool, covariance: bool = True) -> Solution:
     """:func:`solve` from the rater groups: the same algebra, the rater sums precomputed.
 
     With scale = (theta_b per dense level, 1 per fixed effect), the system is
@@ -168,7 +168,7 @@ def _solve_grouped(data: CrossedData, theta: np.ndarray, effects: bool) -> Solut
     sol, _ = _potrs(chol, base - ta2 * scale * summed_v)
     diag = np.log(np.diag(chol))
     pwrss = data.yty - ta2 * (inv_d @ groups.y2 - (scale * sol) @ summed_v) - sol @ base
-    rx_inv, _ = _potrs(chol[data.n_b:, data.n_b:], np.eye(data.p))
+    rx_inv = _potrs(chol[data.n_b:, data.n_b:], np.eye(data.p))[0] if covariance else None
     b_a = None
     if effects:
         tb = scale[:data.n_b]
@@ -192,45 +192,50 @@ def _potrs(chol: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, int]:
     return out, int(info)
 
 
-def solve(data: CrossedData, theta: np.ndarray, effects: bool = True) -> Solution:
+def solve(data: CrossedData, theta: np.ndarray, effects: bool = True, covariance: bool = True) -> Solution:
     """The penalised least-squares solution at ``theta`` (Bates et al. 2015, sec. 3.2-3.4).
 
     ``effects=False`` may leave the per-rater modes ``b_a`` out (None) where they cost more
-    than the criterion (with the rater groups)."""
+    than the criterion (with the rater groups); ``covariance=False`` leaves ``rx_inv`` out
+    (None): the criterion needs neither, and an optimiser evaluates it hundreds of times."""
     if data.rater_groups is not None:
-        return _solve_grouped(data, theta, effects)
+        return _solve_grouped(data, theta, effects, covariance)
     ta = float(theta[0])
     tb = np.asarray(theta[1:], dtype=float)[data.b_factor]   # relative SD of each dense level
     d_a = ta * ta * data.count_a + 1.0                       # diagonal block of factor a
     # rows of the blocks coupling factor a with (dense factors, fixed effects)
     couple = np.hstack([(ta * tb)[None, :] * data.count_ab, ta * data.za_x])  # (n_a, n_b + p)
     rhs_a = ta * data.za_y
-    top = np.block([
-        [np.outer(tb, tb) * data.zb_zb + np.eye(data.n_b), tb[:, None] * data.zb_x],
-        [(tb[:, None] * data.zb_x).T, data.xtx],
-    ])
+    n_b = data.n_b
+    top = np.empty((n_b + data.p, n_b + data.p))  # [tb tb' Zb'Zb + I, tb Zb'X; (tb Zb'X)', X'X]
+    top[:n_b, :n_b] = np.outer(tb, tb) * data.zb_zb + np.eye(n_b)
+    top[:n_b, n_b:] = tb[:, None] * data.zb_x
+    top[n_b:, :n_b] = top[:n_b, n_b:].T
+    top[n_b:, n_b:] = data.xtx
     scaled = couple / d_a[:, None]
     schur = top - couple.T @ scaled
-    rhs = np.concatenate([tb * data.zb_y, data.xty]) - scaled.T @ rhs_a
-    chol = linalg.cholesky(schur, lower=True, check_finite=False)
+    base = np.concatenate([tb * data.zb_y, data.xty])
+    rhs = base - scaled.T @ rhs_a
+    chol, info = _potrf(schur)  # what scipy's cholesky calls, without its wrapper's checks
+    if info:
+        raise linalg.LinAlgError("the penalised system is not positive definite here")
     diag = np.log(np.diag(chol))
-    sol = linalg.cho_solve((chol, True), rhs, check_finite=False)
+    sol, _ = _potrs(chol, rhs)
     b_a = (rhs_a - couple @ sol) / d_a
-    pwrss = data.yty - b_a @ rhs_a - sol @ np.concatenate([tb * data.zb_y, data.xty])
+    pwrss = data.yty - b_a @ rhs_a - sol @ base
     # Cov(beta)/sigma^2 is the inverse of the Schur complement of the fixed block.
-    l_xx = chol[data.n_b:, data.n_b:]
-    rx_inv = linalg.cho_solve((l_xx, True), np.eye(data.p), check_finite=False)
+    rx_inv = _potrs(chol[n_b:, n_b:], np.eye(data.p))[0] if covariance else None
     return Solution(
-        logdet_random=float(np.log(d_a).sum() + 2 * diag[:data.n_b].sum()),
-        logdet_fixed=float(2 * diag[data.n_b:].sum()),
-        pwrss=float(max(pwrss, 1e-300)), beta=sol[data.n_b:], rx_inv=rx_inv,
-        b_a=b_a, b_b=sol[:data.n_b],
+        logdet_random=float(np.log(d_a).sum() + 2 * diag[:n_b].sum()),
+        logdet_fixed=float(2 * diag[n_b:].sum()),
+        pwrss=float(max(pwrss, 1e-300)), beta=sol[n_b:], rx_inv=rx_inv,
+        b_a=b_a, b_b=sol[:n_b],
     )
 
 
 def profiled_deviance(data: CrossedData, theta: np.ndarray, reml: bool = True) -> float:
     """lme4's profiled deviance (REML criterion when ``reml``) at ``theta``."""
-    s = solve(data, theta, effects=False)
+    s = solve(data, theta, effects=False, covariance=False)
     if reml:
         dof = data.n - data.p
         return s.logdet_random + s.logdet_fixed + dof * (1 + np.log(2 * np.pi * s.pwrss / dof))
@@ -239,7 +244,7 @@ def profiled_deviance(data: CrossedData, theta: np.ndarray, reml: bool = True) -
 
 def deviance(data: CrossedData, varpar: np.ndarray, reml: bool = True) -> float:
     """The (not profiled) deviance in lmerTest's parameters ``(theta_a, theta_b..., sigma)``."""
-    s = solve(data, varpar[:-1], effects=False)
+    s = solve(data, varpar[:-1], effects=False, covariance=False)
     sigma2 = float(varpar[-1]) ** 2
     dof = data.n - data.p if reml else data.n
     extra = s.logdet_fixed if reml else 0.0
@@ -343,12 +348,31 @@ def fit_crossed(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray | lis
         warnings.warn(f"only one of {2 * len(starts)} optimiser runs reached the best "
                       f"{'REML' if reml else 'ML'} criterion (spread {spread:.3g}); check the fit",
                       RuntimeWarning, stacklevel=2)
+    return fit_at(data, theta, names, factor_names, reml, criterion, spread, n_agree)
+
+
+def fit_at(data: CrossedData, theta: np.ndarray, names: list[str],
+           factor_names: tuple[str, ...] = ("rater", "character"), reml: bool = True, criterion: float | None = None,
+           spread: float = 0.0, n_agree: int = 1) -> CrossedFit:
+    """The fit at given relative SDs ``theta`` (fixed effects, sigma, random effects by
+    :func:`solve`): what :func:`fit_crossed` returns at its optimum, and a way to evaluate the
+    engine at a known optimum (a closed-form one, :mod:`hlstudy.models.balanced`).
+
+    >>> rng = np.random.default_rng(0); a = np.repeat(np.arange(30), 10); b = np.tile(np.arange(10), 30)
+    >>> y = 5 + rng.normal(size=30)[a] + rng.normal(size=10)[b] + rng.normal(size=300)
+    >>> fit = fit_crossed(y, np.ones((300, 1)), a, b, ["Intercept"])
+    >>> abs(fit_at(fit.data, fit.theta, ["Intercept"]).sigma - fit.sigma) < 1e-12
+    True
+    """
+    theta = np.asarray(theta, dtype=float)
+    if criterion is None:
+        criterion = profiled_deviance(data, theta, reml)
     s = solve(data, theta)
     dof = data.n - data.p if reml else data.n
     sigma2 = s.pwrss / dof
     return CrossedFit(
         names=tuple(names), beta=s.beta, cov_beta=sigma2 * s.rx_inv, theta=theta,
-        sigma=float(np.sqrt(sigma2)), criterion=criterion, reml=reml, n=data.n,
+        sigma=float(np.sqrt(sigma2)), criterion=float(criterion), reml=reml, n=data.n,
         levels=(data.n_a, *data.dense_levels), factor_names=tuple(factor_names),
         singular=bool(np.any(theta < 1e-4)), optimiser_spread=float(spread), optimiser_agree=int(n_agree),
         data=data,

@@ -18,7 +18,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy import stats
+from scipy import special  # the t, normal and chi2 tails without importing scipy.stats (1-2 s)
 
 from hlstudy.models.crossed import CrossedFit, deviance, fit_crossed, solve
 
@@ -63,12 +63,12 @@ def satterthwaite(fit: CrossedFit) -> tuple[np.ndarray, np.ndarray]:
     cov_beta = _cov_beta(fit, varpar)
     df = satterthwaite_df(np.eye(fit.data.p), cov_beta, jacobian, cov_varpar)
     t = fit.beta / np.sqrt(np.diag(cov_beta))
-    return df, 2.0 * stats.t.sf(np.abs(t), df)
+    return df, 2.0 * special.stdtr(df, -np.abs(t))
 
 
 def z_pvalues(fit: CrossedFit) -> np.ndarray:
     """Wald z-test p-values (what statsmodels MixedLM reports): anti-conservative here."""
-    return 2.0 * stats.norm.sf(np.abs(fit.beta / fit.se))
+    return 2.0 * special.ndtr(-np.abs(fit.beta / fit.se))
 
 
 def parametric_bootstrap_lrt(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray | list[np.ndarray],
@@ -104,7 +104,7 @@ def parametric_bootstrap_lrt(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.
                                  reml=False, starts=[full.theta]).criterion)
         exceed += lr_star >= lr - 1e-9
     return {"lr": float(lr), "p_boot": float((1 + exceed) / (n_boot + 1)),
-            "p_chi2": float(stats.chi2.sf(max(lr, 0.0), len(drop))), "n_boot": int(n_boot), "seed": int(seed)}
+            "p_chi2": float(special.chdtrc(len(drop), max(lr, 0.0))), "n_boot": int(n_boot), "seed": int(seed)}
 
 
 #: numDeriv's default steps (Gilbert & Varadhan, R package numDeriv), as lmerTest uses them:

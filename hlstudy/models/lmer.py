@@ -29,7 +29,7 @@ from functools import cached_property
 
 import numpy as np
 import pandas as pd
-from scipy import optimize, stats
+from scipy import optimize, special  # t quantiles and tails without importing scipy.stats
 
 from hlstudy.models.anova import AnovaTable, anova
 from hlstudy.models.design import INTERCEPT, ModelError, is_factor, model_levels, model_matrix
@@ -574,9 +574,9 @@ class LinearMixedFit(Result):
         se = np.sqrt(np.diag(self.covariance(ddf)))
         df = self.df if ddf == "satterthwaite" else self.contrast_df(np.eye(len(self.beta)), ddf)
         t = self.beta / se
-        half = stats.t.ppf(0.975, df) * se
+        half = special.stdtrit(df, 0.975) * se
         return pd.DataFrame({"estimate": self.beta, "se": se, "df": df, "t": t,
-                             "p": 2 * stats.t.sf(np.abs(t), df),
+                             "p": 2 * special.stdtr(df, -np.abs(t)),
                              "ci_low": self.beta - half, "ci_high": self.beta + half},
                             index=pd.Index(self.model.x.columns, name="term"))
 

@@ -119,14 +119,14 @@ def _stars(p: float) -> str:
 
 
 def _fixed_table(fit: CrossedFit) -> pd.DataFrame:
-    from scipy import stats
+    from scipy import special  # stats.t.ppf's own function, without importing scipy.stats
 
     table = fit.fixed_frame()
     df, p = satterthwaite(fit)   # lmerTest's, from the REML or the ML deviance
     table["df"] = df
     table["t"] = table["estimate"] / table["se"]
     table["p"] = p
-    half = stats.t.ppf(0.975, df) * table["se"]
+    half = special.stdtrit(df, 0.975) * table["se"]
     table["ci_low"] = table["estimate"] - half
     table["ci_high"] = table["estimate"] + half
     table["p_z"] = z_pvalues(fit)
@@ -173,7 +173,8 @@ def check_model_data(data: pd.DataFrame, dv: str, groups: tuple[str, ...],
             raise ModelError(f"{levels} {what}: a crossed model needs at least 2 {what}s (column {column!r}) to "
                              "separate their variance from the residual")
     for column, what in zip(groups, labels, strict=True):
-        if pd.Series(scores).groupby(group_values(data, column).to_numpy()).nunique().max() <= 1:
+        by_group = pd.Series(scores).groupby(group_values(data, column).to_numpy())
+        if (by_group.max() == by_group.min()).all():  # one value per group (max - min: cheaper than nunique)
             raise ModelError(f"every {what}'s scores are all the same value (column {column!r}): nothing is left for "
                              "the residual variance; check the data")
 

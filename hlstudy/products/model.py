@@ -20,16 +20,15 @@ import pandas as pd
 
 from hlstudy.analyses.random_structure import RULE_TEXT, RandomStructure, choose_random_structure
 from hlstudy.analyses.rating_model import BOOTSTRAP_LRT_SEED, ModelResult, default_terms, fit_rating_model
-from hlstudy.models import ModelError, OrderedBetaModel, mixed_model
-from hlstudy.models.bounded import compare_models, implied_scores
-from hlstudy.models.design import INTERCEPT
-from hlstudy.models.reliability import rater_icc
+from hlstudy.models.design import INTERCEPT, ModelError
+from hlstudy.models.mixed import mixed_model
 from hlstudy.outputs import OutputFolder
 from hlstudy.results import Result
 from hlstudy.scale import within_score_scale
 from hlstudy.tables import Table, interval, write_tables
 
 if TYPE_CHECKING:
+    from hlstudy.models.bounded import OrderedBetaModel
     from hlstudy.products.results_section import ResultsSection
 
 OUTPUT_COLUMNS = {"estimate": "estimate", "se": "se", "df": "df", "t": "t", "p": "p", "p_z": "p_z",
@@ -172,15 +171,19 @@ class ModelProduct:
 
 
 def study_model(ratings: pd.DataFrame, terms: list[str], *, family: str = "gaussian", bootstrap: int = 0,
-                seed: int = BOOTSTRAP_LRT_SEED, char_by_cohort: bool | None = None) -> ModelProduct:
+                seed: int = BOOTSTRAP_LRT_SEED, char_by_cohort: bool | None = None,
+                sensitivity: bool = False) -> ModelProduct:
     """Fit the study's model with ``terms`` in ``family``: ``"gaussian"`` (the crossed REML
-    model, its logit sensitivity model, the raters' ICC; ``bootstrap`` draws of a
-    parametric-bootstrap LRT) or ``"ordbeta"`` (the ordered beta model of the slider).
+    model; ``bootstrap`` draws of a parametric-bootstrap LRT; with ``sensitivity`` also its
+    logit-scale model and the raters' ICC, as the report has them) or ``"ordbeta"`` (the
+    ordered beta model of the slider).
 
     >>> from hlstudy.cohorts import load_ratings
     >>> product = study_model(load_ratings(), ["case"])
     >>> round(product.json["fixed"]["caseUppercase"]["df"], 3), [t.name for t in product.tables]
-    (50.0, ['model_fixed_effects', 'model_fixed_effects_logit'])
+    (50.0, ['model_fixed_effects'])
+    >>> [t.name for t in study_model(load_ratings(), ["case"], sensitivity=True).tables]
+    ['model_fixed_effects', 'model_fixed_effects_logit']
     """
     if family == "ordbeta":
         if bootstrap:
@@ -189,9 +192,36 @@ def study_model(ratings: pd.DataFrame, terms: list[str], *, family: str = "gauss
         return ModelProduct(model, model.to_dict(), ordbeta_tables(model))
     if family != "gaussian":
         mixed_model(ratings, family=family)  # the engine's own message names the families
-    result = fit_rating_model(ratings, terms, bootstrap=bootstrap, seed=seed, char_by_cohort=char_by_cohort)
-    icc = rater_icc(ratings)
+    result = fit_rating_model(ratings, terms, bootstrap=bootstrap, seed=seed, char_by_cohort=char_by_cohort,
+                              sensitivity=sensitivity)
+    icc = None
+    if sensitivity:
+        from hlstudy.models.reliability import rater_icc  # scipy.stats only where the ICC is computed
+
+        icc = rater_icc(ratings)
     return ModelProduct(result, model_json(result, icc), model_tables(result, icc))
+
+
+def bounded_sensitivity(ratings: pd.DataFrame, gaussian: ModelProduct
+                        ) -> tuple[OrderedBetaModel, pd.DataFrame, list[Table]]:
+    """The ordered beta model on the terms of ``gaussian`` (a :func:`study_model` with
+    ``sensitivity``), the three models' comparison in points, and their tables (scores within
+    0-100: the ordered beta model is of the bounded slider).
+
+    >>> from hlstudy.cohorts import load_ratings
+    >>> r = load_ratings()
+    >>> ordbeta, comparison, tables = bounded_sensitivity(r, study_model(r, ["case"], sensitivity=True))
+    >>> [t.name for t in tables], sorted(set(comparison["model"]))
+    (['model_ordered_beta', 'model_comparison'], ['Gaussian', 'logit squeeze', 'ordered beta'])
+    """
+    from hlstudy.models.bounded import compare_models  # the ordered beta engine only where it is fitted
+
+    result = gaussian.result
+    ordbeta = fit_ordered_beta(ratings, result)
+    comparison = compare_models(ratings, result.model, result.logit_model, ordbeta)
+    cohorts = ", ".join(result.provenance.cohorts)
+    tables = [*ordbeta_tables(ordbeta), comparison_table(comparison, result.provenance.simulated, cohorts)]
+    return ordbeta, comparison, tables
 
 
 @dataclass(frozen=True)
@@ -238,7 +268,7 @@ def write_study_models(ratings: pd.DataFrame, folder: OutputFolder) -> StudyMode
 
     Scores outside 0-100 (stated in the model's notes) leave the bounded-scale models out.
     """
-    gaussian = study_model(ratings, default_terms(ratings))  # what `hlstudy model` fits and writes
+    gaussian = study_model(ratings, default_terms(ratings), sensitivity=True)  # `hlstudy model --sensitivity`
     result, payload = gaussian.result, gaussian.json
     structure = choose_random_structure(ratings, tuple(result.terms))
     simulated = result.provenance.simulated
@@ -254,11 +284,10 @@ def write_study_models(ratings: pd.DataFrame, folder: OutputFolder) -> StudyMode
         return StudyModels(written + results.written, payload, structure=structure, results=results)
     from hlstudy.figures.models import model_fit_figure  # matplotlib only where a figure is drawn
     from hlstudy.figures.style import save_figure
+    from hlstudy.models.bounded import implied_scores
 
-    ordbeta = fit_ordered_beta(ratings, result)
-    comparison = compare_models(ratings, result.model, result.logit_model, ordbeta)
-    tables = [*gaussian.tables, *ordbeta_tables(ordbeta),
-              comparison_table(comparison, simulated, cohorts), random_structure_table(structure, simulated, cohorts)]
+    ordbeta, comparison, bounded_tables = bounded_sensitivity(ratings, gaussian)
+    tables = [*gaussian.tables, *bounded_tables, random_structure_table(structure, simulated, cohorts)]
     written = write_tables(tables, folder)
     written.append(folder.write_json("model.json", payload))
     written.append(folder.write_json("model_ordered_beta.json", ordbeta.to_dict()))

@@ -117,3 +117,22 @@ def test_the_plain_number_fast_path_gives_the_cell_by_cell_result(cells, decimal
     np.testing.assert_array_equal(fast[0], slow[0])
     if fast[1] is None:  # where the file is accepted, bit for bit the same floats
         assert fast[0].tobytes() == slow[0].tobytes()
+
+
+def _warn_and_square(value: int) -> int:
+    import warnings
+
+    warnings.warn(f"item {value}", RuntimeWarning, stacklevel=1)
+    return value * value
+
+
+def test_warnings_raised_in_workers_reach_the_parent_in_order():
+    import warnings
+
+    from hlstudy.parallel import map_in_order
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert map_in_order(_warn_and_square, [3, 1, 2], jobs=2) == [9, 1, 4]
+    assert [str(w.message) for w in caught] == ["item 3", "item 1", "item 2"]
+    assert {w.category for w in caught} == {RuntimeWarning}

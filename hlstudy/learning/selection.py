@@ -25,18 +25,27 @@ TIME_WEIGHT = 30.0
 STROKE_GAP_MM = 3.0
 
 
-def pairwise_distances(stack: np.ndarray) -> np.ndarray:
-    """(n, n) selection distances of ``stack`` (n, samples, 4: x, y, force, t_norm).
+def pairwise_distances(stack: np.ndarray, block: int = 4) -> np.ndarray:
+    """(n, n) selection distances of ``stack`` (n, samples, 4: x, y, force, t_norm), ``block``
+    demonstrations against the rest at a time and each pair once (the distance is symmetric
+    to the bit): the full (n, n, samples) arrays of the direct formula are not built.
 
     >>> a = np.zeros((2, 3, 4)); a[1, :, 0] = 1.0; a[1, :, 2] = 0.1
     >>> pairwise_distances(a).round(6).tolist()
     [[0.0, 12.0], [12.0, 0.0]]
     """
-    xy = stack[:, None, :, :2] - stack[None, :, :, :2]
-    d_xy = np.sqrt(np.sum(xy ** 2, axis=-1))
-    d_f = FORCE_WEIGHT * np.abs(stack[:, None, :, 2] - stack[None, :, :, 2])
-    d_t = TIME_WEIGHT * np.abs(stack[:, None, :, 3] - stack[None, :, :, 3])
-    return np.sum(d_xy + d_f + d_t, axis=-1)
+    n = len(stack)
+    out = np.zeros((n, n))
+    for start in range(0, n, block):
+        rows, rest = stack[start:start + block, None], stack[None, start:]
+        xy = rows[..., :2] - rest[..., :2]
+        d_xy = np.sqrt(np.sum(xy ** 2, axis=-1))
+        d_f = FORCE_WEIGHT * np.abs(rows[..., 2] - rest[..., 2])
+        d_t = TIME_WEIGHT * np.abs(rows[..., 3] - rest[..., 3])
+        part = np.sum(d_xy + d_f + d_t, axis=-1)
+        out[start:start + block, start:] = part
+        out[start:, start:start + block] = part.T
+    return out
 
 
 def select_typical(demos: list[ResampledDemonstration], n_selected: int = N_SELECTED

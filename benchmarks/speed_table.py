@@ -7,9 +7,11 @@ with lme4 and lmerTest is installed; otherwise the row says the reference was no
 ``hl.lmer`` with by-rater case slopes, ``score ~ case + (1 + case | rater) + (1 | character)``,
 and with intercepts only, on about as many ratings with 5 % of the cells missing
 (benchmarks/study_design.py) beside ``lmerTest::lmer`` + ``summary()``; then
-the learner on all 52 characters, the human features command and the whole report (no
-reference tool exists for those; the authors' MATLAB learner took 252-279 s under Octave,
-REFERENCES.md).  ``--quick`` leaves out the 1,040,000-rating rows and the report.
+then the whole commands of issue 27 (the report, ``model --cohort big --json`` on 104,000
+ratings, ``learn --all``, ``features --human``, ``cohort add`` of a 104,000-row long CSV) on
+a scratch project, with ``--before REV`` beside the same commands run with the package of
+commit REV (no reference tool exists for those).  ``--quick`` leaves out the
+1,040,000-rating rows and the report.
 """
 
 from __future__ import annotations
@@ -119,33 +121,96 @@ def _lmer_rows(n_raters: int, rounds: int) -> list[tuple[str, float | None, str,
     return rows
 
 
-def _command_time(argv: list[str], rounds: int = 1) -> float:
-    return _best_of(lambda: subprocess.run(argv, check=True, capture_output=True), rounds)
+def _command_time(argv: list[str], rounds: int = 1, env: dict | None = None) -> float:
+    return _best_of(lambda: subprocess.run(argv, check=True, capture_output=True, env=env), rounds)
+
+
+def _project(root: Path) -> Path:
+    """A scratch project: the shipped cohort and codebook, the dataset linked in, a simulated
+    2,000-rater cohort ``big`` (104,000 ratings) and a 104,000-row long CSV of another seed."""
+    from hlstudy.cohorts.simulate import SimulationParameters, simulate_scores
+
+    for name in ("ratings", "questionnaires"):
+        shutil.copytree(REPO / name, root / name)
+    data = Path(__import__("os").environ.get("HLSTUDY_DATA_DIR") or REPO / "demonstrations")
+    (root / "demonstrations").symlink_to(data.resolve(), target_is_directory=True)
+    subprocess.run([sys.executable, "-m", "hlstudy.cli", "--root", str(root), "simulate", "--name", "big",
+                    "--raters", "2000"], check=True, capture_output=True)
+    scores = simulate_scores(replace(SimulationParameters(), n_raters=2000, seed=2))
+    long = pd.DataFrame({"participant": "lab-" + scores["rater"].astype(str), "character": scores["char_id"],
+                         "trial": scores["trial"], "rating": scores["score"].round(2)})
+    long.to_csv(root / "export_104000.csv", index=False)
+    return root
+
+
+def _whole_commands(root: Path, code: Path | None, quick: bool) -> dict[str, float]:
+    """Wall time (s) of the issue-27 commands, whole (start-up and imports included), with the
+    package from ``code`` (a source tree, e.g. an older commit's) or the installed one."""
+    import os
+
+    env = dict(os.environ, HLSTUDY_ROOT=str(root), **({"PYTHONPATH": str(code)} if code else {}))
+    # Both trees byte-compiled, as Python leaves them after a first run (unless
+    # PYTHONDONTWRITEBYTECODE is set, as on some CI machines): start-up is then the imports.
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str((code or REPO) / "hlstudy")], check=True)
+    hl = [sys.executable, "-m", "hlstudy.cli"]
+    with tempfile.TemporaryDirectory() as tmp:
+        times = {
+            "model": _command_time([*hl, "model", "--cohort", "big", "--json"], 3, env),
+            "cohort_add": _command_time([*hl, "cohort", "add", str(root / "export_104000.csv"), "--name", "lab-b",
+                                         "--raw-min", "0", "--raw-max", "100", "--replace"], 3, env),
+            "learn": _command_time([*hl, "learn", "--all", "--out", str(Path(tmp) / "learned")], 1, env),
+            "features": _command_time([*hl, "features", "--human", "--out", str(Path(tmp) / "features"),
+                                       "--overwrite"], 3, env),
+        }
+        if not quick:
+            times["report"] = _command_time([*hl, "report", "--force", "--out", str(Path(tmp) / "report")], 1,
+                                            env)
+    return times
+
+
+COMMAND_ROWS = (("report", "hlstudy report --force", "<= 20 s"),
+                ("model", "hlstudy model --cohort big --json (104,000)", "<= 1.5 s"),
+                ("learn", "hlstudy learn --all (52 characters)", "<= 5 s"),
+                ("features", "hlstudy features --human --out DIR", "<= 1.5 s"),
+                ("cohort_add", "hlstudy cohort add, 104,000-row long CSV", "<= 2 s"))
+
+
+def _source_of(rev: str, into: Path) -> Path:
+    """The package source of commit ``rev`` (git archive), to time the commands as they were."""
+    archive = subprocess.run(["git", "-C", str(REPO), "archive", rev, "hlstudy"], check=True,
+                             capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive, check=True)
+    return into
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="leave out the 1,040,000-rating rows and the report")
+    parser.add_argument("--before", metavar="REV",
+                        help="also time the whole commands with the package of commit REV (e.g. f43d6ca, before "
+                             "issue 27) on the same scratch project: a before -> after table")
     args = parser.parse_args()
-    hl = str(REPO / ".venv" / "bin" / "hlstudy")
     rows = _model_rows(2000, 3) + _lmer_rows(2000, 3)
     if not args.quick:
         rows += _model_rows(20000, 1) + _lmer_rows(20000, 1)
     with tempfile.TemporaryDirectory() as tmp:
-        rows.append(("hlstudy learn --all (52 characters)", None, "authors' MATLAB under Octave: 252-279 s",
-                     _command_time([hl, "learn", "--all", "--out", str(Path(tmp) / "learned")]), "<= 5 s"))
-        rows.append(("hlstudy features --human --out DIR", None, "-",
-                     _command_time([hl, "features", "--human", "--out", str(Path(tmp) / "features"),
-                                    "--overwrite"], 3), "<= 1.5 s"))
-        if not args.quick:
-            rows.append(("hlstudy report --force", None, "-",
-                         _command_time([hl, "report", "--force", "--out", str(Path(tmp) / "report")]), "<= 20 s"))
-    print(f"{'work':<40} {'reference':>10} {'hlstudy':>9} {'ratio':>7}  target")
+        root = _project(Path(tmp) / "project")
+        after = _whole_commands(root, None, args.quick)
+        before = _whole_commands(root, _source_of(args.before, Path(tmp)), args.quick) if args.before else {}
+    print(f"{'work':<44} {'reference':>10} {'hlstudy':>9} {'ratio':>7}  target")
     for name, ref_time, ref_name, ours, target in rows:
         reference = f"{ref_time:.2f} s" if ref_time else ("not run" if ref_name in ("lme4", "lmerTest") else "-")
         ratio = f"{ref_time / ours:.1f}x" if ref_time else ""
-        print(f"{name:<40} {reference:>10} {ours:>7.2f} s {ratio:>7}  {target}"
-              + (f"  ({ref_name})" if ref_name not in ("lme4", "lmerTest", "-") else ""))
+        print(f"{name:<44} {reference:>10} {ours:>7.2f} s {ratio:>7}  {target}")
+    print()
+    print(f"{'whole command (wall, best of 3; report, learn: 1 run)':<58} {'before':>9} {'after':>9}  target")
+    for key, label, target in COMMAND_ROWS:
+        if key in after:
+            was = f"{before[key]:.2f} s" if key in before else "-"
+            print(f"{label:<58} {was:>9} {after[key]:>7.2f} s  {target}")
+    if args.before:
+        print(f"before: the package of {args.before}; after: this checkout; the same project, machine and run.")
+    print("The authors' MATLAB learner took 252-279 s under Octave (REFERENCES.md).")
     if shutil.which("Rscript") is None:
         print("R (lme4, lmerTest) is not installed: the reference rows were not run.")
     return 0

@@ -136,3 +136,24 @@ def test_warnings_raised_in_workers_reach_the_parent_in_order():
         assert map_in_order(_warn_and_square, [3, 1, 2], jobs=2) == [9, 1, 4]
     assert [str(w.message) for w in caught] == ["item 3", "item 1", "item 2"]
     assert {w.category for w in caught} == {RuntimeWarning}
+
+
+@settings(max_examples=300, deadline=None)
+@given(knots=st.lists(st.floats(0.0, 1.0), min_size=2, max_size=40, unique=True),
+       seed=st.integers(0, 2 ** 32 - 1), flat=st.booleans(), n_new=st.integers(2, 120))
+def test_the_learners_pchip_is_scipys_to_the_bit(knots, seed, flat, n_new):
+    from scipy.interpolate import PchipInterpolator
+
+    from hlstudy.learning.preprocess import pchip_resample
+
+    x = np.unique(np.asarray(knots))
+    x = x[np.concatenate([[True], np.diff(x) > 1e-6])]  # the learner's knots are at least 1e-8 apart
+    if x.size < 2:
+        return
+    x = (x - x[0]) / (x[-1] - x[0])
+    y = np.random.default_rng(seed).standard_normal((x.size, 4)) * 30
+    if flat:  # repeated values and zero slopes: PCHIP's special cases
+        y[:, 1] = np.round(y[:, 1] / 30)
+        y[x.size // 2:, 2] = y[x.size // 2, 2]
+    new = np.linspace(0.0, 1.0, n_new)
+    assert pchip_resample(x, y, new).tobytes() == PchipInterpolator(x, y, axis=0)(new).tobytes()

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy import stats
+from scipy import special  # t quantiles without importing scipy.stats
 
 EDGE_S = 0.05
 MIN_SPEED_FRACTION = 0.10
@@ -61,7 +61,7 @@ class PowerLawFit:
 
 @lru_cache(maxsize=4096)
 def _t975(df: int) -> float:
-    return float(stats.t.ppf(0.975, df))
+    return float(special.stdtrit(df, 0.975))
 
 
 def curvature(vx: np.ndarray, vy: np.ndarray, ax: np.ndarray, ay: np.ndarray) -> np.ndarray:

@@ -78,8 +78,9 @@ def pchip_resample(x: np.ndarray, y: np.ndarray, new: np.ndarray) -> np.ndarray:
     slopes inside, Moler's one-sided ones at the ends.
 
     >>> x = np.array([0.0, 0.3, 0.5, 1.0]); y = np.column_stack([x ** 2, np.sin(3 * x)])
-    >>>     >>> new = np.linspace(0, 1, 7)
-    >>> bool((pchip_resample(x, y, new) == PchipInterpolator(x, y, axis=0)(new)).all())
+    >>> from scipy import interpolate
+    >>> new = np.linspace(0, 1, 7)
+    >>> bool((pchip_resample(x, y, new) == interpolate.PchipInterpolator(x, y, axis=0)(new)).all())
     True
     """
     hk = (x[1:] - x[:-1])[:, None]
@@ -99,6 +100,8 @@ def pchip_resample(x: np.ndarray, y: np.ndarray, new: np.ndarray) -> np.ndarray:
         dk[1:-1][~condition] = 1.0 / whmean[~condition]
         dk[0] = _edge_slope(hk[0], hk[1], mk[0], mk[1])
         dk[-1] = _edge_slope(hk[-1], hk[-2], mk[-1], mk[-2])
+    if not np.isfinite(dk).all():  # knots closer than floats resolve: scipy refuses these too
+        raise ValueError("PCHIP slopes are not finite: knots too close together")
     # the cubic Hermite coefficients (scipy's CubicHermiteSpline), then its power-basis evaluation
     dxr = np.diff(x)[:, None]
     slope = np.diff(y, axis=0) / dxr

@@ -23,32 +23,18 @@
 The study's own use of them (its terms, its sensitivity models, power) is :mod:`hlstudy.analyses`.
 """
 
-from __future__ import annotations
+from hlstudy.models.anova import AnovaTable, anova
+from hlstudy.models.bounded import OrderedBetaModel
+from hlstudy.models.clmm import CumulativeLinkMixedFit, clmm
+from hlstudy.models.comparison import Comparison, LikelihoodRatio, compare, likelihood_ratio
+from hlstudy.models.design import ModelError
+from hlstudy.models.lmer import LinearMixedFit, lmer
+from hlstudy.models.lmm import MixedModel, logit_scores
+from hlstudy.models.mixed import FAMILIES, mixed_model
+from hlstudy.models.ordbeta import OrderedBetaMixedFit, ordbeta
+from hlstudy.models.ordinal import LikertModel, likert_model
+from hlstudy.models.r2 import r2
 
-import importlib
-
-# Each name is imported from its module on first use (PEP 562), so that importing one engine
-# (``hlstudy.models.crossed`` for a crossed fit) does not import every other one with scipy.stats.
-_EXPORTS: dict[str, str] = {
-    "AnovaTable": "anova", "anova": "anova", "OrderedBetaModel": "bounded",
-    "CumulativeLinkMixedFit": "clmm", "clmm": "clmm",
-    "Comparison": "comparison", "LikelihoodRatio": "comparison", "compare": "comparison",
-    "likelihood_ratio": "comparison", "ModelError": "design", "LinearMixedFit": "lmer", "lmer": "lmer",
-    "MixedModel": "lmm", "logit_scores": "lmm", "FAMILIES": "mixed", "mixed_model": "mixed",
-    "OrderedBetaMixedFit": "ordbeta", "ordbeta": "ordbeta", "LikertModel": "ordinal", "likert_model": "ordinal",
-    "r2": "r2",
-}
-
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> object:
-    if name not in _EXPORTS:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS))
+__all__ = ["FAMILIES", "AnovaTable", "Comparison", "CumulativeLinkMixedFit", "LikelihoodRatio", "LikertModel",
+           "LinearMixedFit", "MixedModel", "ModelError", "OrderedBetaMixedFit", "OrderedBetaModel", "anova", "clmm",
+           "compare", "likelihood_ratio", "likert_model", "lmer", "logit_scores", "mixed_model", "ordbeta", "r2"]

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy import special, stats
+from scipy import special
 
 from hlstudy.models.design import ModelError, design_matrix, factor_levels
 from hlstudy.models.glmm import average_effects
@@ -250,7 +250,7 @@ def ordered_beta_model(data: pd.DataFrame, *, dv: str = "score", fixed: list[str
     fit = fit_ordered_beta(y, x, a, b, list(design.columns))
     se = np.sqrt(np.diag(fit.cov))[:len(fit.names)]
     z = fit.beta / se
-    table = pd.DataFrame({"estimate": fit.beta, "se": se, "z": z, "p": 2 * stats.norm.sf(np.abs(z)),
+    table = pd.DataFrame({"estimate": fit.beta, "se": se, "z": z, "p": 2 * special.ndtr(-np.abs(z)),
                           "ci_low": fit.beta - 1.959964 * se, "ci_high": fit.beta + 1.959964 * se},
                          index=pd.Index(list(fit.names), name="term"))
     offset = fit.modes[0][a] + fit.modes[1][b]

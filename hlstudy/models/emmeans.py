@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import special  # t quantiles and tails without importing scipy.stats
 
 from hlstudy.models.design import ModelError, model_matrix
 from hlstudy.models.lmer import LinearMixedFit
@@ -86,6 +86,8 @@ def _adjusted(p_raw: np.ndarray, t: np.ndarray, df: np.ndarray, n_means: int, ad
     if adjust == "tukey":
         if n_means < 2:
             return p_raw
+        from scipy import stats  # the studentized range is only there (importing scipy.stats costs 1-2 s)
+
         return np.array([stats.studentized_range.sf(np.sqrt(2) * abs(ti), n_means, d) for ti, d in zip(t, df,
                                                                                                       strict=True)])
     m = len(p_raw)
@@ -126,7 +128,7 @@ def emmeans(fit: LinearMixedFit, specs: str | list[str], *, by: str | list[str] 
     rows = np.array([x[(keys == cell).to_numpy()].mean(axis=0) for cell in cells])
     labels = pd.DataFrame([c.split("\x1f") for c in cells], columns=by + specs)
     estimate, se, df = _linear(fit, rows, cov, ddf)
-    half = stats.t.ppf(0.5 + level / 2, df) * se
+    half = special.stdtrit(df, 0.5 + level / 2) * se
     means = labels[specs + by].assign(emmean=estimate, se=se, df=df, ci_low=estimate - half, ci_high=estimate + half)
     contrasts = pd.DataFrame(columns=["contrast", *by, "estimate", "se", "df", "t", "p"])
     if pairwise:
@@ -139,7 +141,7 @@ def emmeans(fit: LinearMixedFit, specs: str | list[str], *, by: str | list[str] 
             diff = np.array([rows[i] - rows[j] for i, j in pairs])
             est, c_se, c_df = _linear(fit, diff, cov, ddf)
             t = est / c_se
-            p = _adjusted(2 * stats.t.sf(np.abs(t), c_df), t, c_df, len(index), adjust)
+            p = _adjusted(2 * special.stdtr(c_df, -np.abs(t)), t, c_df, len(index), adjust)
             name = [" ".join(labels.loc[i, specs]) + " - " + " ".join(labels.loc[j, specs]) for i, j in pairs]
             frame = pd.DataFrame({"contrast": name, "estimate": est, "se": c_se, "df": c_df, "t": t, "p": p})
             for k, column in enumerate(by):

@@ -17,7 +17,7 @@ from functools import cached_property
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import special  # normal tails without importing scipy.stats
 
 from hlstudy.models.design import ModelError
 from hlstudy.models.laplace import LaplaceFit
@@ -98,7 +98,7 @@ def wald_table(names: list[str], estimates: np.ndarray, se: np.ndarray, *, check
     est = np.where(runaway, np.sign(estimates) * np.inf, estimates)
     se_out = np.where(estimable, se, np.nan)
     z = est / se_out
-    return pd.DataFrame({"estimate": est, "se": se_out, "z": z, "p": 2 * stats.norm.sf(np.abs(z)),
+    return pd.DataFrame({"estimate": est, "se": se_out, "z": z, "p": 2 * special.ndtr(-np.abs(z)),
                          "estimable": estimable}, index=pd.Index(list(names), name="term"))
 
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import special  # F quantiles and tails without importing scipy.stats
 
 from hlstudy.errors import HlstudyError
 
@@ -127,14 +127,14 @@ def icc_forms(values: np.ndarray, alpha: float = ALPHA) -> pd.DataFrame:
     f1, df1n, df1d = msb / msw, n - 1, n * (k - 1)
     f2, df2n, df2d = msb / mse, n - 1, (n - 1) * (k - 1)
     q = 1 - alpha / 2
-    f1_low, f1_high = f1 / stats.f.ppf(q, df1n, df1d), f1 * stats.f.ppf(q, df1d, df1n)
-    f3_low, f3_high = f2 / stats.f.ppf(q, df2n, df2d), f2 * stats.f.ppf(q, df2d, df2n)
+    f1_low, f1_high = f1 / special.fdtri(df1n, df1d, q), f1 * special.fdtri(df1d, df1n, q)
+    f3_low, f3_high = f2 / special.fdtri(df2n, df2d, q), f2 * special.fdtri(df2d, df2n, q)
     fj = msj / mse
     r2 = icc["ICC2"]
     vn = (k - 1) * (n - 1) * (k * r2 * fj + n * (1 + (k - 1) * r2) - k * r2) ** 2
     vd = (n - 1) * k**2 * r2**2 * fj**2 + (n * (1 + (k - 1) * r2) - k * r2) ** 2
     v = vn / vd
-    fu, fl = stats.f.ppf(q, n - 1, v), stats.f.ppf(q, v, n - 1)
+    fu, fl = special.fdtri(n - 1, v, q), special.fdtri(v, n - 1, q)
     low2 = n * (msb - fu * mse) / (fu * (k * msj + (k * n - k - n) * mse) + n * msb)
     high2 = n * (fl * msb - mse) / (k * msj + (k * n - k - n) * mse + n * fl * msb)
     bounds = {"ICC1": ((f1_low - 1) / (f1_low + k - 1), (f1_high - 1) / (f1_high + k - 1)),
@@ -143,8 +143,8 @@ def icc_forms(values: np.ndarray, alpha: float = ALPHA) -> pd.DataFrame:
               "ICC1k": (1 - 1 / f1_low, 1 - 1 / f1_high),
               "ICC2k": (low2 * k / (1 + low2 * (k - 1)), high2 * k / (1 + high2 * (k - 1))),
               "ICC3k": (1 - 1 / f3_low, 1 - 1 / f3_high)}
-    one_way = {"F": f1, "df1": df1n, "df2": df1d, "pval": float(stats.f.sf(f1, df1n, df1d))}
-    two_way = {"F": f2, "df1": df2n, "df2": df2d, "pval": float(stats.f.sf(f2, df2n, df2d))}
+    one_way = {"F": f1, "df1": df1n, "df2": df1d, "pval": float(special.fdtrc(df1n, df1d, f1))}
+    two_way = {"F": f2, "df1": df2n, "df2": df2d, "pval": float(special.fdtrc(df2n, df2d, f2))}
     rows = [{"Type": form, "Description": DESCRIPTIONS[form], "ICC": float(icc[form]),
              **(one_way if form.startswith("ICC1") else two_way),
              "CI95": np.array([float(b) for b in bounds[form]]), "method": method} for form in FORMS]

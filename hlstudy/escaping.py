@@ -73,6 +73,13 @@ def spreadsheet_cell(value: object) -> object:
     return value
 
 
+def _safe_column(values: pd.Series) -> pd.Series:
+    """:func:`spreadsheet_cell` of every cell, each distinct text once (ids repeat on every row)."""
+    if values.isna().any():  # a missing cell is no dictionary key: cell by cell
+        return values.map(spreadsheet_cell)
+    return values.map({v: spreadsheet_cell(v) for v in pd.unique(values)})
+
+
 def to_spreadsheet(frame: pd.DataFrame) -> pd.DataFrame:
     """``frame`` with every text cell (and column name) made safe by :func:`spreadsheet_cell`
     (the same object when nothing needs it).
@@ -81,7 +88,7 @@ def to_spreadsheet(frame: pd.DataFrame) -> pd.DataFrame:
     ["'=1+1", 'R2']
     """
     columns = [c for c in frame.columns if frame[c].dtype == object or isinstance(frame[c].dtype, pd.StringDtype)]
-    safe = {c: frame[c].map(spreadsheet_cell) for c in columns}
+    safe = {c: _safe_column(frame[c]) for c in columns}
     changed = {c: values for c, values in safe.items() if not values.equals(frame[c])}
     names = [spreadsheet_cell(c) if isinstance(c, str) else c for c in frame.columns]
     if not changed and names == list(frame.columns):

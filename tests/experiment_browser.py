@@ -145,7 +145,9 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
         assert not next_button.is_enabled(), "Continue must wait until the slider is moved"
         if on_screen:
             on_screen(driver, "rating", "#jspsych-html-slider-response-next")
-        slider.send_keys(Keys.HOME + Keys.ARROW_RIGHT * value)
+        # as a keyboard user would: Home, then Page Up (a tenth of the range) and arrows, which
+        # is 19 key presses at most where arrows alone took up to 100 (seconds per participant)
+        slider.send_keys(Keys.HOME + Keys.PAGE_UP * (value // 10) + Keys.ARROW_RIGHT * (value % 10))
         if not practice:
             shown.append(character)
             if digests is not None:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass, field
 
+import numpy as np
 import pandas as pd
 
 from hlstudy.cohorts.folders import cohort_names, load_cohort
@@ -115,14 +116,31 @@ def rater_profiles(ratings: pd.DataFrame) -> dict[tuple, list[str]]:
     >>> list(rater_profiles(frame).values())
     [['a', 'b']]
     """
-    frame = pd.DataFrame({"rater": ratings["rater"].astype(str), "char_id": ratings["char_id"].astype(str),
-                          "score": ratings["score"].astype(float).round(SCORE_DECIMALS)})
+    raters = ratings["rater"].astype(str).to_numpy()
+    chars = ratings["char_id"].astype(str).to_numpy()
+    scores = ratings["score"].astype(float).round(SCORE_DECIMALS).to_numpy()
     profiles: dict[tuple, list[str]] = {}
-    for rater, rows in frame.groupby("rater", sort=False):
-        if len(rows) < MIN_PROFILE:
-            continue
-        key = tuple(sorted(zip(rows["char_id"], rows["score"], strict=True)))
-        profiles.setdefault(key, []).append(str(rater))
+    if np.isnan(scores).any():  # NaN does not sort: the pairs rater by rater
+        for rater in pd.unique(raters):
+            mine = raters == rater
+            if mine.sum() >= MIN_PROFILE:
+                key = tuple(sorted(zip(chars[mine].tolist(), scores[mine].tolist(), strict=True)))
+                profiles.setdefault(key, []).append(str(rater))
+        return profiles
+    # One sort of all ratings by (rater in order of appearance, character, score): each rater's
+    # pairs come out sorted as sorted() sorts them, without a group-by loop over the raters.
+    codes, names = pd.factorize(raters)
+    char_names = np.array(sorted(set(chars.tolist())), dtype=object)
+    char_codes = np.searchsorted(char_names, chars)
+    order = np.lexsort((scores, char_codes, codes))
+    counts = np.bincount(codes, minlength=len(names))
+    sorted_chars, sorted_scores = char_names[char_codes[order]].tolist(), scores[order].tolist()
+    start = 0
+    for code, count in enumerate(counts.tolist()):
+        if count >= MIN_PROFILE:
+            key = tuple(zip(sorted_chars[start:start + count], sorted_scores[start:start + count], strict=True))
+            profiles.setdefault(key, []).append(str(names[code]))
+        start += count
     return profiles
 
 

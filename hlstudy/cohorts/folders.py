@@ -579,10 +579,11 @@ def rating_warnings(scores: pd.DataFrame, meta: CohortMeta) -> list[str]:
             warnings.append(f"no value in the bottom 20 % of the declared slider range [{meta.raw_min:g}, "
                             f"{meta.raw_max:g}] (lowest {raw.min():g}): is --raw-min right?")
     by_rater = scores.groupby("rater", sort=False)["raw"]
-    constant = [r for r, g in by_rater if g.size > 1 and g.nunique() == 1]
+    sizes, distinct = by_rater.size(), by_rater.nunique()
+    constant = sizes.index[(sizes > 1) & (distinct == 1)].tolist()
     if constant:
         warnings.append(f"raters who gave one constant value: {_listed(constant)}")
-    sparse = [r for r, g in by_rater if g.size < len(CHAR_IDS) / 2]
+    sparse = sizes.index[sizes < len(CHAR_IDS) / 2].tolist()
     if sparse:
         warnings.append(f"raters with more than half of the 52 characters missing: {_listed(sparse)}")
     return warnings

@@ -119,6 +119,7 @@ def personal_kind_of_name(column: str) -> str | None:
 
 
 # ---------------------------------------------------------------- content
+_DIGIT_OR_AT = re.compile(r"[\d@]")
 _EMAIL = re.compile(r"[A-Za-z0-9._%+'-]+@[A-Za-z0-9-]+(?:\.[A-Za-z0-9-]+)*\.[A-Za-z]{2,}")
 # An address with its @ written another way: "ann at example.org", "ann [at] example [dot] org"
 # (anywhere), and ann.smith_example.org (in ids and file names: what the package's own
@@ -335,18 +336,16 @@ def scan_values(file: str, column: str, values: pd.Series, rows: np.ndarray | No
     ``rows`` are the data-row numbers of ``values`` (default 1..n).
     """
     texts = values.astype(str)
-    # Cheap filter first: personal values are at least 7 characters and contain a digit or @.
-    candidates = texts[(texts.str.len() >= 7) & texts.str.contains(r"[\d@]", regex=True)]
-    if candidates.empty:
+    # Each distinct text once (an export repeats a participant's id on every row of theirs), and
+    # a cheap filter first: personal values are at least 7 characters and hold a digit or @.
+    kinds = {text: kind for text in pd.unique(texts) if len(text) >= 7 and _DIGIT_OR_AT.search(text)
+             and (kind := personal_kind_of_value(text)) is not None}
+    if not kinds:
         return []
-    kinds = candidates.map(personal_kind_of_value)
-    hits = kinds.dropna()
-    if hits.empty:
-        return []
-    first = hits.index[0]
-    position = values.index.get_loc(first)
-    row = int(rows[position]) if rows is not None else int(position) + 1
-    return [Finding(file, str(column), str(hits.iloc[0]), "content", row, int(hits.size))]
+    hit = texts.isin(list(kinds)).to_numpy()
+    position = int(np.flatnonzero(hit)[0])
+    row = int(rows[position]) if rows is not None else position + 1
+    return [Finding(file, str(column), kinds[texts.iloc[position]], "content", row, int(hit.sum()))]
 
 
 def scan_text(label: str, text: str) -> list[Finding]:

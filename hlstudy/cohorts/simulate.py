@@ -87,9 +87,9 @@ def blom_quantiles(n: int) -> np.ndarray:
     >>> blom_quantiles(3).round(3).tolist()
     [-0.869, 0.0, 0.869]
     """
-    from scipy import stats  # lazily: the command line starts faster
+    from scipy import special  # stats.norm.ppf's own function: importing scipy.stats costs 1-2 s
 
-    return stats.norm.ppf((np.arange(1, n + 1) - 0.375) / (n + 0.25))
+    return special.ndtri((np.arange(1, n + 1) - 0.375) / (n + 0.25))
 
 
 def rater_ids(n_raters: int) -> list[str]:

@@ -262,7 +262,10 @@ def read_grid(path: Path, sheet: str | None = None, limits: ReadLimits = ReadLim
         raise InputFileError(path, f"not a readable file ({reading_as(encoding, delimiter)}): {exc}") from None
     # pandas keeps blank lines as rows of empty cells; drop them but remember the line numbers.
     # With quoted newlines a row can span lines: count the newlines inside each row's cells.
-    spans = cells.apply(lambda col: col.str.count("\n")).sum(axis=1).to_numpy() + 1
+    if '"' in text:
+        spans = cells.apply(lambda col: col.str.count("\n")).sum(axis=1).to_numpy() + 1
+    else:  # without a quote no cell holds a newline: one line per row
+        spans = np.ones(len(cells), dtype=int)
     line_numbers = np.cumsum(np.concatenate([[1], spans[:-1]]))
     blank = (cells == "").all(axis=1).to_numpy()
     cells = cells[~blank].reset_index(drop=True)

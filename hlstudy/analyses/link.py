@@ -21,6 +21,7 @@ already taken) and shows their variance inflation factors.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -161,8 +162,17 @@ def bootstrap_spearman(scores: pd.DataFrame, feature: pd.Series, draws: int = BO
     rater_draw = rng.integers(0, n_raters, size=(draws, n_raters))
     char_draw = rng.integers(0, n_chars, size=(draws, n_chars))
     boot_means = np.empty((draws, n_chars))
-    for b in range(draws):
-        boot_means[b] = np.nanmean(matrix[rater_draw[b]][:, char_draw[b]], axis=0)
+    # Draws in blocks of about 2 million cells: the drawn raters' mean of every character, then
+    # the drawn characters' columns of it (the mean of a column does not depend on which other
+    # columns are drawn; each is summed over the drawn raters in their order: the same bits as
+    # one draw at a time).
+    block = max(1, 2_000_000 // max(1, n_raters * n_chars))
+    for start in range(0, draws, block):
+        drawn = matrix[rater_draw[start:start + block]]  # (block, raters, characters)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a character nobody rated in a draw: NaN
+            means = np.nanmean(drawn, axis=1)
+        boot_means[start:start + block] = np.take_along_axis(means, char_draw[start:start + block], axis=1)
     rhos = _spearman_rows(values[char_draw], boot_means)
     rhos = rhos[np.isfinite(rhos)]
     low, high = np.percentile(rhos, [2.5, 97.5])

@@ -25,9 +25,13 @@ data: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check hlstudy tests benchmarks docs conftest.py
 
+# The whole commands are timed beside the package of this commit too (the last one before
+# issue 27's speed work); BENCH_BEFORE= leaves the before column out.
+BENCH_BEFORE ?= f43d6ca
+
 bench: data
 	$(BIN)/python -m pytest benchmarks -o python_files="bench_*.py" --benchmark-only -p no:cacheprovider
-	$(BIN)/python benchmarks/speed_table.py
+	$(BIN)/python benchmarks/speed_table.py $(if $(BENCH_BEFORE),--before $(BENCH_BEFORE))
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)

@@ -121,21 +121,23 @@ def _lmer_rows(n_raters: int, rounds: int) -> list[tuple[str, float | None, str,
     return rows
 
 
-def _command_time(argv: list[str], rounds: int = 1, env: dict | None = None) -> float:
-    return _best_of(lambda: subprocess.run(argv, check=True, capture_output=True, env=env), rounds)
+def _command_time(argv: list[str], rounds: int = 1, env: dict | None = None, cwd: Path | None = None) -> float:
+    return _best_of(lambda: subprocess.run(argv, check=True, capture_output=True, env=env, cwd=cwd), rounds)
 
 
-def _project(root: Path) -> Path:
-    """A scratch project: the shipped cohort and codebook, the dataset linked in, a simulated
-    2,000-rater cohort ``big`` (104,000 ratings) and a 104,000-row long CSV of another seed."""
+def _project(root: Path, big: bool = True) -> Path:
+    """A scratch project: the shipped cohort and codebook, the dataset linked in, (``big``) a
+    simulated 2,000-rater cohort ``big`` (104,000 ratings), and a 104,000-row long CSV of
+    another seed."""
     from hlstudy.cohorts.simulate import SimulationParameters, simulate_scores
 
     for name in ("ratings", "questionnaires"):
         shutil.copytree(REPO / name, root / name)
     data = Path(__import__("os").environ.get("HLSTUDY_DATA_DIR") or REPO / "demonstrations")
     (root / "demonstrations").symlink_to(data.resolve(), target_is_directory=True)
-    subprocess.run([sys.executable, "-m", "hlstudy.cli", "--root", str(root), "simulate", "--name", "big",
-                    "--raters", "2000"], check=True, capture_output=True)
+    if big:
+        subprocess.run([sys.executable, "-m", "hlstudy.cli", "--root", str(root), "simulate", "--name", "big",
+                        "--raters", "2000"], check=True, capture_output=True)
     scores = simulate_scores(replace(SimulationParameters(), n_raters=2000, seed=2))
     long = pd.DataFrame({"participant": "lab-" + scores["rater"].astype(str), "character": scores["char_id"],
                          "trial": scores["trial"], "rating": scores["score"].round(2)})
@@ -143,28 +145,33 @@ def _project(root: Path) -> Path:
     return root
 
 
-def _whole_commands(root: Path, code: Path | None, quick: bool) -> dict[str, float]:
+def _whole_commands(root: Path, fresh: Path, shipped: Path, code: Path | None, quick: bool) -> dict[str, float]:
     """Wall time (s) of the issue-27 commands, whole (start-up and imports included), with the
-    package from ``code`` (a source tree, e.g. an older commit's) or the installed one."""
+    package from ``code`` (a source tree, e.g. an older commit's) or the installed one; ``cohort
+    add`` into ``fresh`` (a project holding the shipped cohort only: no other large cohort to
+    check the new one against), the report on ``shipped`` (the shipped cohort only, as ``make
+    report`` runs on a fresh clone).  The commands run from the project folder, so that ``python -m``
+    does not find this repository's package before ``code``."""
     import os
 
     env = dict(os.environ, HLSTUDY_ROOT=str(root), **({"PYTHONPATH": str(code)} if code else {}))
+    env_fresh, env_shipped = dict(env, HLSTUDY_ROOT=str(fresh)), dict(env, HLSTUDY_ROOT=str(shipped))
     # Both trees byte-compiled, as Python leaves them after a first run (unless
     # PYTHONDONTWRITEBYTECODE is set, as on some CI machines): start-up is then the imports.
     subprocess.run([sys.executable, "-m", "compileall", "-q", str((code or REPO) / "hlstudy")], check=True)
     hl = [sys.executable, "-m", "hlstudy.cli"]
     with tempfile.TemporaryDirectory() as tmp:
         times = {
-            "model": _command_time([*hl, "model", "--cohort", "big", "--json"], 3, env),
+            "model": _command_time([*hl, "model", "--cohort", "big", "--json"], 3, env, root),
             "cohort_add": _command_time([*hl, "cohort", "add", str(root / "export_104000.csv"), "--name", "lab-b",
-                                         "--raw-min", "0", "--raw-max", "100", "--replace"], 3, env),
-            "learn": _command_time([*hl, "learn", "--all", "--out", str(Path(tmp) / "learned")], 1, env),
+                                         "--raw-min", "0", "--raw-max", "100", "--replace"], 3, env_fresh, fresh),
+            "learn": _command_time([*hl, "learn", "--all", "--out", str(Path(tmp) / "learned")], 1, env, root),
             "features": _command_time([*hl, "features", "--human", "--out", str(Path(tmp) / "features"),
-                                       "--overwrite"], 3, env),
+                                       "--overwrite"], 3, env, root),
         }
         if not quick:
             times["report"] = _command_time([*hl, "report", "--force", "--out", str(Path(tmp) / "report")], 1,
-                                            env)
+                                            env_shipped, shipped)
     return times
 
 
@@ -175,29 +182,37 @@ COMMAND_ROWS = (("report", "hlstudy report --force", "<= 20 s"),
                 ("cohort_add", "hlstudy cohort add, 104,000-row long CSV", "<= 2 s"))
 
 
-def _source_of(rev: str, into: Path) -> Path:
-    """The package source of commit ``rev`` (git archive), to time the commands as they were."""
-    archive = subprocess.run(["git", "-C", str(REPO), "archive", rev, "hlstudy"], check=True,
-                             capture_output=True).stdout
-    subprocess.run(["tar", "-x", "-C", str(into)], input=archive, check=True)
+def _source_of(rev: str, into: Path) -> Path | None:
+    """The package source of commit ``rev`` (git archive), to time the commands as they were;
+    None (and why, on stderr) when this clone does not have it (a shallow clone)."""
+    archive = subprocess.run(["git", "-C", str(REPO), "archive", rev, "hlstudy"], capture_output=True)
+    if archive.returncode != 0:
+        print(f"no before column: {rev} is not in this clone ({archive.stderr.decode().strip()})", file=sys.stderr)
+        return None
+    into.mkdir(parents=True, exist_ok=True)
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive.stdout, check=True)
     return into
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="leave out the 1,040,000-rating rows and the report")
+    parser.add_argument("--commands", action="store_true", help="the whole commands only (no model rows, no R)")
     parser.add_argument("--before", metavar="REV",
                         help="also time the whole commands with the package of commit REV (e.g. f43d6ca, before "
                              "issue 27) on the same scratch project: a before -> after table")
     args = parser.parse_args()
-    rows = _model_rows(2000, 3) + _lmer_rows(2000, 3)
-    if not args.quick:
+    rows = [] if args.commands else _model_rows(2000, 3) + _lmer_rows(2000, 3)
+    if not args.quick and not args.commands:
         rows += _model_rows(20000, 1) + _lmer_rows(20000, 1)
     with tempfile.TemporaryDirectory() as tmp:
-        root = _project(Path(tmp) / "project")
-        after = _whole_commands(root, None, args.quick)
-        before = _whole_commands(root, _source_of(args.before, Path(tmp)), args.quick) if args.before else {}
-    print(f"{'work':<44} {'reference':>10} {'hlstudy':>9} {'ratio':>7}  target")
+        root, fresh = _project(Path(tmp) / "project"), _project(Path(tmp) / "fresh", big=False)
+        shipped = _project(Path(tmp) / "shipped", big=False)
+        after = _whole_commands(root, fresh, shipped, None, args.quick)
+        code = _source_of(args.before, Path(tmp) / "before") if args.before else None
+        before = _whole_commands(root, fresh, shipped, code, args.quick) if code else {}
+    if rows:
+        print(f"{'work':<44} {'reference':>10} {'hlstudy':>9} {'ratio':>7}  target")
     for name, ref_time, ref_name, ours, target in rows:
         reference = f"{ref_time:.2f} s" if ref_time else ("not run" if ref_name in ("lme4", "lmerTest") else "-")
         ratio = f"{ref_time / ours:.1f}x" if ref_time else ""
@@ -208,7 +223,7 @@ def main() -> int:
         if key in after:
             was = f"{before[key]:.2f} s" if key in before else "-"
             print(f"{label:<58} {was:>9} {after[key]:>7.2f} s  {target}")
-    if args.before:
+    if before:
         print(f"before: the package of {args.before}; after: this checkout; the same project, machine and run.")
     print("The authors' MATLAB learner took 252-279 s under Octave (REFERENCES.md).")
     if shutil.which("Rscript") is None:

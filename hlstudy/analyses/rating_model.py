@@ -159,12 +159,10 @@ def fit_rating_model(ratings: pd.DataFrame, terms: list[str] | None = None, *, r
     model = linear_mixed_model(ratings, dv=score, fixed=terms, groups=groups, labels=labels)
     values = ratings[score].to_numpy(dtype=float)
     logit = None
-    if not sensitivity:
-        pass
-    elif not within_score_scale(values):
+    if sensitivity and not within_score_scale(values):
         notes.append(f"scores outside 0-100 ({values.min():g} to {values.max():g}): the logit-scale sensitivity "
                      "model is left out")
-    else:
+    elif sensitivity:
         squeezed = ratings.assign(**{f"{score}_logit": logit_scores(values)})
         logit = linear_mixed_model(squeezed, dv=f"{score}_logit", fixed=terms, groups=groups, labels=labels)
     boot = None

@@ -8,16 +8,12 @@ glmmTMB's family).  Both results share :class:`hlstudy.results.Result`'s interfa
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import pandas as pd
 
+from hlstudy.models.bounded import OrderedBetaModel, ordered_beta_model
 from hlstudy.models.design import ModelError
 from hlstudy.models.lmm import MixedModel, linear_mixed_model
 from hlstudy.scale import SCORE_BOUNDS
-
-if TYPE_CHECKING:
-    from hlstudy.models.bounded import OrderedBetaModel
 
 #: The response families :func:`mixed_model` fits.
 FAMILIES = ("gaussian", "ordbeta")
@@ -76,7 +72,5 @@ def mixed_model(data: pd.DataFrame, *, dv: str = "score", fixed: list[str] | tup
     if family == "gaussian":
         return linear_mixed_model(data, dv=dv, fixed=fixed, groups=groups, reml=reml, labels=labels)
     if family == "ordbeta":
-        from hlstudy.models.bounded import ordered_beta_model  # its engine (and scipy.stats) only when asked for
-
         return ordered_beta_model(data, dv=dv, fixed=fixed, groups=groups, bounds=bounds)
     raise ModelError(f"unknown family {family!r}: choose one of {', '.join(FAMILIES)}")

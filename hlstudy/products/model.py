@@ -20,15 +20,16 @@ import pandas as pd
 
 from hlstudy.analyses.random_structure import RULE_TEXT, RandomStructure, choose_random_structure
 from hlstudy.analyses.rating_model import BOOTSTRAP_LRT_SEED, ModelResult, default_terms, fit_rating_model
-from hlstudy.models.design import INTERCEPT, ModelError
-from hlstudy.models.mixed import mixed_model
+from hlstudy.models import ModelError, OrderedBetaModel, mixed_model
+from hlstudy.models.bounded import compare_models, implied_scores
+from hlstudy.models.design import INTERCEPT
+from hlstudy.models.reliability import rater_icc
 from hlstudy.outputs import OutputFolder
 from hlstudy.results import Result
 from hlstudy.scale import within_score_scale
 from hlstudy.tables import Table, interval, write_tables
 
 if TYPE_CHECKING:
-    from hlstudy.models.bounded import OrderedBetaModel
     from hlstudy.products.results_section import ResultsSection
 
 OUTPUT_COLUMNS = {"estimate": "estimate", "se": "se", "df": "df", "t": "t", "p": "p", "p_z": "p_z",
@@ -194,11 +195,7 @@ def study_model(ratings: pd.DataFrame, terms: list[str], *, family: str = "gauss
         mixed_model(ratings, family=family)  # the engine's own message names the families
     result = fit_rating_model(ratings, terms, bootstrap=bootstrap, seed=seed, char_by_cohort=char_by_cohort,
                               sensitivity=sensitivity)
-    icc = None
-    if sensitivity:
-        from hlstudy.models.reliability import rater_icc  # scipy.stats only where the ICC is computed
-
-        icc = rater_icc(ratings)
+    icc = rater_icc(ratings) if sensitivity else None
     return ModelProduct(result, model_json(result, icc), model_tables(result, icc))
 
 
@@ -214,8 +211,6 @@ def bounded_sensitivity(ratings: pd.DataFrame, gaussian: ModelProduct
     >>> [t.name for t in tables], sorted(set(comparison["model"]))
     (['model_ordered_beta', 'model_comparison'], ['Gaussian', 'logit squeeze', 'ordered beta'])
     """
-    from hlstudy.models.bounded import compare_models  # the ordered beta engine only where it is fitted
-
     result = gaussian.result
     ordbeta = fit_ordered_beta(ratings, result)
     comparison = compare_models(ratings, result.model, result.logit_model, ordbeta)
@@ -284,7 +279,6 @@ def write_study_models(ratings: pd.DataFrame, folder: OutputFolder) -> StudyMode
         return StudyModels(written + results.written, payload, structure=structure, results=results)
     from hlstudy.figures.models import model_fit_figure  # matplotlib only where a figure is drawn
     from hlstudy.figures.style import save_figure
-    from hlstudy.models.bounded import implied_scores
 
     ordbeta, comparison, bounded_tables = bounded_sensitivity(ratings, gaussian)
     tables = [*gaussian.tables, *bounded_tables, random_structure_table(structure, simulated, cohorts)]

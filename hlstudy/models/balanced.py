@@ -102,25 +102,25 @@ def fit_balanced_crossed(scores: np.ndarray, design: np.ndarray) -> BalancedFit:
     beta, ss_rater, ss_char, ss_error = _strata(scores, design, gram_inv)
     df_rater, df_char, df_error = r - 1.0, c - p, (r - 1.0) * (c - 1.0)
 
-    best, best_criterion = None, np.full(ss_error.shape, np.inf)
+    # The four candidates (neither stratum pooled with the interaction, the character one, the
+    # rater one, both) in that order; the best feasible one (the first on a tie) is the REML fit.
+    candidates, criteria = [], []
     for pool_rater in (False, True):
         for pool_char in (False, True):
             pooled_df = df_error + pool_rater * df_rater + pool_char * df_char
             lam_e = (ss_error + pool_rater * ss_rater + pool_char * ss_char) / pooled_df
             lam_a = lam_e if pool_rater else ss_rater / df_rater
             lam_b = lam_e if pool_char else ss_char / df_char
-            feasible = (lam_a >= lam_e) & (lam_b >= lam_e)
             with np.errstate(divide="ignore", invalid="ignore"):
                 criterion = (df_rater * np.log(lam_a) + ss_rater / lam_a + df_char * np.log(lam_b) + ss_char / lam_b
                              + df_error * np.log(lam_e) + ss_error / lam_e)
-            criterion = np.where(feasible, criterion, np.inf)
-            better = criterion < best_criterion
-            candidate = (lam_a, lam_b, lam_e, pooled_df, pool_rater, pool_char)
-            best = candidate if best is None else tuple(
-                np.where(better, new, old) for new, old in zip(candidate, best, strict=True))
-            best_criterion = np.where(better, criterion, best_criterion)
-    lam_a, lam_b, lam_e, pooled_df, pooled_rater, pooled_char = (np.asarray(v) for v in best)
-    pooled_rater, pooled_char = pooled_rater.astype(bool), pooled_char.astype(bool)
+            feasible = (lam_a >= lam_e) & (lam_b >= lam_e) & ~np.isnan(criterion)
+            candidates.append(np.stack([lam_a, lam_b, lam_e]))
+            criteria.append(np.where(feasible, criterion, np.inf))
+    choice = np.argmin(np.stack(criteria), axis=0)
+    lam_a, lam_b, lam_e = np.take_along_axis(np.stack(candidates), choice[None, None], axis=0)[0]
+    pooled_rater, pooled_char = choice >= 2, choice % 2 == 1
+    pooled_df = df_error + pooled_rater * df_rater + pooled_char * df_char
 
     # Var(beta_k) = lam_b g_k + (lam_a - lam_e) h_k; each free lambda has variance 2 lambda^2 / df.
     g = np.diag(gram_inv) / r

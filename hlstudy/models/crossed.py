@@ -162,13 +162,11 @@ def _solve_grouped(data: CrossedData, theta: np.ndarray, effects: bool, covarian
     schur = np.outer(scale, scale) * (groups.t0 - ta2 * (inv_d @ groups.m_flat).reshape(k, k)) + groups.eye_b
     summed_v = inv_d @ groups.v
     base = scale * groups.t0_y
-    chol, info = _potrf(schur)
-    if info:
-        raise linalg.LinAlgError("the penalised system is not positive definite here")
-    sol, _ = _potrs(chol, base - ta2 * scale * summed_v)
+    chol = _cholesky(schur)
+    sol = _cho_solve(chol, base - ta2 * scale * summed_v)
     diag = np.log(np.diag(chol))
     pwrss = data.yty - ta2 * (inv_d @ groups.y2 - (scale * sol) @ summed_v) - sol @ base
-    rx_inv = _potrs(chol[data.n_b:, data.n_b:], np.eye(data.p))[0] if covariance else None
+    rx_inv = _cho_solve(chol[data.n_b:, data.n_b:], np.eye(data.p)) if covariance else None
     b_a = None
     if effects:
         tb = scale[:data.n_b]
@@ -181,15 +179,17 @@ def _solve_grouped(data: CrossedData, theta: np.ndarray, effects: bool, covarian
     )
 
 
-def _potrf(matrix: np.ndarray) -> tuple[np.ndarray, int]:
-    """Lower Cholesky factor by LAPACK directly (scipy's wrapper costs more than the work here)."""
+def _cholesky(matrix: np.ndarray) -> np.ndarray:
+    """Lower Cholesky factor by LAPACK directly (what scipy's ``cholesky`` calls; its wrapper
+    costs more than the work here)."""
     chol, info = linalg.lapack.dpotrf(matrix, lower=1, clean=1, overwrite_a=0)
-    return chol, int(info)
+    if info:
+        raise linalg.LinAlgError("the penalised system is not positive definite here")
+    return chol
 
 
-def _potrs(chol: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, int]:
-    out, info = linalg.lapack.dpotrs(chol, rhs, lower=1)
-    return out, int(info)
+def _cho_solve(chol: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    return linalg.lapack.dpotrs(chol, rhs, lower=1)[0]
 
 
 def solve(data: CrossedData, theta: np.ndarray, effects: bool = True, covariance: bool = True) -> Solution:
@@ -216,15 +216,13 @@ def solve(data: CrossedData, theta: np.ndarray, effects: bool = True, covariance
     schur = top - couple.T @ scaled
     base = np.concatenate([tb * data.zb_y, data.xty])
     rhs = base - scaled.T @ rhs_a
-    chol, info = _potrf(schur)  # what scipy's cholesky calls, without its wrapper's checks
-    if info:
-        raise linalg.LinAlgError("the penalised system is not positive definite here")
+    chol = _cholesky(schur)
     diag = np.log(np.diag(chol))
-    sol, _ = _potrs(chol, rhs)
+    sol = _cho_solve(chol, rhs)
     b_a = (rhs_a - couple @ sol) / d_a
     pwrss = data.yty - b_a @ rhs_a - sol @ base
     # Cov(beta)/sigma^2 is the inverse of the Schur complement of the fixed block.
-    rx_inv = _potrs(chol[n_b:, n_b:], np.eye(data.p))[0] if covariance else None
+    rx_inv = _cho_solve(chol[n_b:, n_b:], np.eye(data.p)) if covariance else None
     return Solution(
         logdet_random=float(np.log(d_a).sum() + 2 * diag[:n_b].sum()),
         logdet_fixed=float(2 * diag[n_b:].sum()),

@@ -124,3 +124,56 @@ def test_smoothed_noise_obeys_a_power_law_too():
     assert -0.35 < walk["beta_median"] < -0.2 and walk["r2_median"] > 0.3
     assert -0.3 < white["beta_median"] < -0.1
     assert noise_baseline("white", n_trajectories=10) == noise_baseline("white", n_trajectories=10)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(5, 41).map(lambda w: w | 1), st.integers(2, 4), st.integers(0, 2),
+       st.sampled_from([0.01, 0.025, 1.0]), st.data())
+def test_savgol_weights_are_scipys_to_the_bit(window, polyorder, deriv, delta, data):
+    from scipy.signal import savgol_coeffs
+
+    from hlstudy.kinematics.derivatives import savgol_weights
+
+    polyorder = min(polyorder, window - 1)
+    pos = data.draw(st.integers(0, window - 1))
+    expected = savgol_coeffs(window, polyorder, deriv=deriv, delta=delta, pos=pos, use="dot")
+    assert np.array_equal(savgol_weights(window, polyorder, deriv, delta, pos), expected)
+
+
+signals = st.one_of(
+    st.lists(st.floats(-5, 5, allow_nan=False, width=32), max_size=80).map(np.array),
+    # plateaus: few distinct levels, so that flat tops, flat shoulders and flat ends abound
+    st.lists(st.integers(0, 4), max_size=80).map(lambda v: np.array(v, dtype=float)),
+)
+
+
+@settings(max_examples=400, deadline=None)
+@given(signals, st.floats(0, 6))
+def test_peaks_and_prominences_are_scipys(x, min_prominence):
+    from scipy.signal import find_peaks
+
+    from hlstudy.kinematics.peaks import count_prominent_peaks, local_maxima, peak_prominences
+
+    expected, properties = find_peaks(x, prominence=0)
+    assert np.array_equal(local_maxima(x), expected)
+    assert np.array_equal(peak_prominences(x, expected), properties["prominences"])
+    assert count_prominent_peaks(x, min_prominence) == len(find_peaks(x, prominence=min_prominence)[0])
+
+
+def test_a_speed_peak_needs_its_prominence_on_both_sides():
+    from hlstudy.kinematics.peaks import count_prominent_peaks, peak_prominences
+
+    # 5 rises 1 above the dip to 4 on its right, 6 is the highest, the last bump rises 2 above the 1 before it
+    speed = np.array([0, 5, 4, 6, 1, 3, 0.])
+    assert peak_prominences(speed, np.array([1, 3, 5])).tolist() == [1.0, 6.0, 2.0]
+    assert count_prominent_peaks(speed, 1.5) == 2 and count_prominent_peaks(speed, 6.5) == 0
+
+
+def test_no_command_imports_scipy_signal_or_stats():
+    """The features and link commands' imports: scipy.signal pulls in scipy.stats (1-2 s)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, hlstudy.kinematics.features, hlstudy.products.features, hlstudy.cli.main; "
+            "print(sorted(m for m in sys.modules if m.startswith(('scipy.signal', 'scipy.stats'))))")
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout == "[]\n"

@@ -18,11 +18,12 @@ allows.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.signal import savgol_coeffs
+from scipy.linalg import lstsq
 
 RESAMPLE_HZ = 100.0
 DEFAULT_WINDOW_S = 0.21
@@ -92,25 +93,40 @@ def stroke_kinematics(t: np.ndarray, x: np.ndarray, y: np.ndarray, force: np.nda
     >>> round(float(k.speed.mean()), 6)
     30.0
     """
-    for name, values in (("t", t), ("x", x), ("y", y), ("force", force)):
-        values = np.asarray(values, dtype=float)
-        if not np.isfinite(values).all():
-            i = int(np.flatnonzero(~np.isfinite(values))[0])
-            raise ValueError(f"{name} is NaN or infinite at sample {i}")
-    back = np.flatnonzero(np.diff(np.asarray(t, dtype=float)) < 0)
-    if back.size:
-        raise ValueError(f"the clock goes back at sample {int(back[0]) + 1} (a reset): join it first "
+    t, x, y, force = (np.asarray(v, dtype=float) for v in (t, x, y, force))
+    if not (np.isfinite(t).all() and np.isfinite(x).all() and np.isfinite(y).all() and np.isfinite(force).all()):
+        for name, values in (("t", t), ("x", x), ("y", y), ("force", force)):
+            if not np.isfinite(values).all():
+                i = int(np.flatnonzero(~np.isfinite(values))[0])
+                raise ValueError(f"{name} is NaN or infinite at sample {i}")
+    if t.size > 1 and (t[1:] < t[:-1]).any():
+        back = int(np.flatnonzero(t[1:] < t[:-1])[0])
+        raise ValueError(f"the clock goes back at sample {back + 1} (a reset): join it first "
                          "(hlstudy.data.demonstrations.continuous_time)")
-    if uniform:
-        t = np.asarray(t, float)
-        x, y, force = (np.asarray(v, float) for v in (x, y, force))
-    else:
+    if not uniform:
         t, (x, y, force) = to_uniform_clock(t, [x, y, force], fs)
     window = _window(t.size, int(round(window_s * fs)) | 1, polyorder)
     if window == 0:
         return None
     (x_s, vx, ax), (y_s, vy, ay) = savgol_derivatives(np.vstack([x, y]), window, polyorder, fs)
     return StrokeKinematics(fs, t, x_s, y_s, vx, vy, ax, ay, force)
+
+
+def savgol_weights(window: int, polyorder: int, deriv: int, delta: float, pos: int) -> np.ndarray:
+    """Weights that give the ``deriv``-th derivative at sample ``pos`` of a ``window``-sample
+    stretch: of the least-squares polynomial of degree ``polyorder`` through it, ``delta``
+    seconds between samples (``scipy.signal.savgol_coeffs(..., use="dot")``, to the bit: a
+    test checks it; ``scipy.signal`` itself imports ``scipy.stats``, 1-2 s).
+
+    >>> savgol_weights(5, 2, 0, 1.0, 2).round(6).tolist()
+    [-0.085714, 0.342857, 0.485714, 0.342857, -0.085714]
+    """
+    positions = np.arange(-pos, window - pos, dtype=float)
+    vandermonde = positions ** np.arange(polyorder + 1, dtype=float).reshape(-1, 1)
+    target = np.zeros(polyorder + 1)
+    target[deriv] = math.factorial(deriv) / delta ** deriv
+    # The rcond of numpy / scipy's polynomial fits: machine epsilon times the larger dimension.
+    return lstsq(vandermonde, target, cond=np.finfo(float).eps * max(vandermonde.shape))[0]
 
 
 @lru_cache(maxsize=64)
@@ -122,11 +138,10 @@ def _savgol_operator(window: int, polyorder: int, fs: float) -> tuple[np.ndarray
     """
     half = window // 2
     delta = 1.0 / fs
-    centre = np.stack([savgol_coeffs(window, polyorder, deriv=d, delta=delta, use="dot") for d in range(3)])
-    head = np.stack([[savgol_coeffs(window, polyorder, deriv=d, delta=delta, pos=i, use="dot")
-                      for i in range(half)] for d in range(3)])
-    tail = np.stack([[savgol_coeffs(window, polyorder, deriv=d, delta=delta, pos=half + 1 + i, use="dot")
-                      for i in range(half)] for d in range(3)])
+    centre = np.stack([savgol_weights(window, polyorder, d, delta, half) for d in range(3)])
+    head = np.stack([[savgol_weights(window, polyorder, d, delta, i) for i in range(half)] for d in range(3)])
+    tail = np.stack([[savgol_weights(window, polyorder, d, delta, half + 1 + i) for i in range(half)]
+                     for d in range(3)])
     return centre, head, tail
 
 
@@ -149,7 +164,10 @@ def savgol_derivatives(signals: np.ndarray, window: int, polyorder: int = POLYOR
     centre, head, tail = _savgol_operator(window, polyorder, float(fs))
     half = window // 2
     out = np.empty((signals.shape[0], 3, n))
-    windows = np.lib.stride_tricks.sliding_window_view(signals, window, axis=1)  # (rows, n - W + 1, W)
+    # (rows, n - W + 1, W): the view sliding_window_view gives, without its per-call checks.
+    signals = np.ascontiguousarray(signals)
+    windows = np.ndarray((signals.shape[0], n - window + 1, window), float, signals, 0,
+                         (signals.strides[0], signals.itemsize, signals.itemsize))
     out[:, :, half:n - half] = np.einsum("rkw,dw->rdk", windows, centre)
     out[:, :, :half] = np.einsum("dhw,rw->rdh", head, signals[:, :window])
     out[:, :, n - half:] = np.einsum("dhw,rw->rdh", tail, signals[:, n - window:])

@@ -31,11 +31,11 @@ from functools import partial
 
 import numpy as np
 import pandas as pd
-from scipy.signal import find_peaks
 
 from hlstudy.characters import char_id_categorical
 from hlstudy.data.demonstrations import TRAJECTORY_KEYS, continuous_time
 from hlstudy.kinematics.derivatives import DEFAULT_WINDOW_S, stroke_kinematics
+from hlstudy.kinematics.peaks import count_prominent_peaks
 from hlstudy.kinematics.powerlaw import PowerLawFit, curvature, fit_power_law, usable_samples
 from hlstudy.kinematics.smoothness import ldlj, sparc
 from hlstudy.kinematics.strokes import contact_stroke_index, human_stroke_index
@@ -114,6 +114,17 @@ def _weighted(values: list[float], weights: list[float]) -> float:
     return float(np.sum(v[ok] * w[ok]) / np.sum(w[ok])) if ok.any() and w[ok].sum() > 0 else float("nan")
 
 
+def _pearson(a: np.ndarray, b: np.ndarray) -> float:
+    """``np.corrcoef(a, b)[0, 1]`` by the same operations, without its per-call overhead
+    (a third of the feature table's time on 3,142 trajectories)."""
+    both = np.vstack([a, b])
+    both -= both.mean(axis=1)[:, None]
+    cov = np.dot(both, both.T.conj())
+    cov *= np.true_divide(1, both.shape[1] - 1)
+    sd = np.sqrt(np.diag(cov))
+    return float(np.clip(cov[0, 1] / sd[0] / sd[1], -1, 1))
+
+
 def _is_still(x: np.ndarray, y: np.ndarray) -> bool:
     # A hair above one pixel, so that a 0.077 mm step read back from the CSV still counts.
     return bool(np.ptp(x) <= STILL_EXTENT_MM + 1e-9 and np.ptp(y) <= STILL_EXTENT_MM + 1e-9)
@@ -160,9 +171,9 @@ def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, 
         curv = curvature(kin.vx, kin.vy, kin.ax, kin.ay)
         keep = usable_samples(speed, curv, kin.fs)
         fit = fit_power_law(speed[keep], curv[keep])
-        peaks, _ = find_peaks(speed, prominence=SPEED_PEAK_PROMINENCE * speed.max())
+        n_peaks = count_prominent_peaks(speed, SPEED_PEAK_PROMINENCE * speed.max())
         stroke_ldlj = ldlj(speed, kin.fs)
-        row.update(n_samples_100hz=int(speed.size), peak_speed_mm_s=float(speed.max()), speed_peaks=int(peaks.size),
+        row.update(n_samples_100hz=int(speed.size), peak_speed_mm_s=float(speed.max()), speed_peaks=n_peaks,
                    ldlj=stroke_ldlj, sparc=sparc(speed, kin.fs),
                    smoothness_reason="" if np.isfinite(stroke_ldlj) else CONSTANT_SPEED, powerlaw_beta=fit.beta,
                    powerlaw_k=fit.k, powerlaw_r2=fit.r2, powerlaw_ci_low=fit.ci95[0], powerlaw_ci_high=fit.ci95[1],
@@ -172,7 +183,7 @@ def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, 
         force_all.append(kin.force)
         speed_all.append(speed)
         peak_speed = max(peak_speed, float(speed.max()))
-        total_peaks += int(peaks.size)
+        total_peaks += n_peaks
     n_strokes = len(rows)
     n_still = sum(r["still"] for r in rows)
     if pooled_v:
@@ -184,7 +195,7 @@ def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, 
     duration = float(t[-1] - t[0])
     path_down = float(steps[within].sum())
     fs_, ss_ = (np.concatenate(force_all), np.concatenate(speed_all)) if force_all else (np.zeros(0),) * 2
-    r = float(np.corrcoef(fs_, ss_)[0, 1]) if fs_.size > 2 and np.std(fs_) > 0 and np.std(ss_) > 0 else np.nan
+    r = _pearson(fs_, ss_) if fs_.size > 2 and np.std(fs_) > 0 and np.std(ss_) > 0 else np.nan
     mean_force = float(force.mean()) if force.size else np.nan
     sd_force = float(force.std(ddof=1)) if force.size > 1 else np.nan
     weights = [row["duration_s"] for row in rows]

@@ -106,13 +106,14 @@ def fit_power_law(speed: np.ndarray, curv: np.ndarray) -> PowerLawFit:
     low, high = (float(np.interp(q * (n - 1), np.arange(n), ordered)) for q in (0.1, 0.9))
     if high - low < MIN_LOG_CURVATURE_IDR:
         return PowerLawFit.unusable(n, f"curvature nearly constant (C90 / C10 = {np.exp(high - low):.1f} < 8)")
-    xc = log_c - log_c.mean()
+    mean_c, mean_v = log_c.sum() / n, log_v.sum() / n  # np.mean's own two operations
+    xc, vc = log_c - mean_c, log_v - mean_v
     sxx = float(xc @ xc)
-    beta = float(xc @ (log_v - log_v.mean()) / sxx)
-    intercept = float(log_v.mean() - beta * log_c.mean())
+    beta = float(xc @ vc / sxx)
+    intercept = float(mean_v - beta * mean_c)
     residual = log_v - intercept - beta * log_c
     ss_res = float(residual @ residual)
-    ss_tot = float(((log_v - log_v.mean()) ** 2).sum())
+    ss_tot = float((vc ** 2).sum())
     r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else 0.0  # constant speed: nothing to explain
     se = np.sqrt(ss_res / (n - 2) / sxx)
     half = _t975(n - 2) * float(se)

@@ -9,6 +9,8 @@ stroke: a pen lift is not part of a movement's speed profile.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 SPARC_PADLEVEL = 4
@@ -34,16 +36,23 @@ def sparc(speed: np.ndarray, fs: float, padlevel: int = SPARC_PADLEVEL, cutoff_h
         return float("nan")
     nfft = int(2 ** (np.ceil(np.log2(speed.size)) + padlevel))
     magnitude = np.abs(np.fft.rfft(speed, nfft))
-    magnitude = magnitude / magnitude.max()
-    freq = np.fft.rfftfreq(nfft, 1.0 / fs)
-    keep = freq <= cutoff_hz
-    freq, magnitude = freq[keep], magnitude[keep]
+    freq = _frequencies_up_to(nfft, float(fs), float(cutoff_hz))
+    magnitude = magnitude[:freq.size] / magnitude.max()
     above = np.flatnonzero(magnitude >= amplitude_threshold)
     freq, magnitude = freq[above[0]:above[-1] + 1], magnitude[above[0]:above[-1] + 1]
     if freq.size < 2:
         return 0.0
     span = freq[-1] - freq[0]
     return float(-np.sum(np.sqrt((np.diff(freq) / span) ** 2 + np.diff(magnitude) ** 2)))
+
+
+@lru_cache(maxsize=64)
+def _frequencies_up_to(nfft: int, fs: float, cutoff_hz: float) -> np.ndarray:
+    """The rfft bin frequencies (Hz) of an ``nfft``-point spectrum up to ``cutoff_hz``."""
+    freq = np.fft.rfftfreq(nfft, 1.0 / fs)
+    freq = freq[freq <= cutoff_hz]
+    freq.setflags(write=False)
+    return freq
 
 
 def dimensionless_jerk(speed: np.ndarray, fs: float) -> float:

@@ -73,17 +73,47 @@ def chromium(downloads: Path, width: int = 1100, height: int = 1000):
         driver.quit()
 
 
-def _click(driver, wait, text: str) -> None:
+#: How often a wait looks again (selenium's default is 0.5 s: half a second lost on every
+#: screen change that is not there at the first look, which was most of a session's time).
+POLL_S = 0.02
+
+
+def waiting(driver, timeout_s: float):
+    """A WebDriverWait that looks every ``POLL_S`` seconds, up to ``timeout_s``."""
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    return WebDriverWait(driver, timeout_s, poll_frequency=POLL_S)
+
+
+def _click(driver, wait, text: str):
+    """Click the button that says ``text`` once it can be clicked; returns it."""
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support import expected_conditions as ec
 
-    wait.until(ec.element_to_be_clickable((By.XPATH, f"//button[normalize-space()={text!r}]"))).click()
+    button = wait.until(ec.element_to_be_clickable((By.XPATH, f"//button[normalize-space()={text!r}]")))
+    button.click()
+    return button
 
 
-def _shown_character(driver) -> str:
-    from selenium.webdriver.common.by import By
-
-    return Path(driver.find_element(By.CSS_SELECTOR, ".hlstudy-stimulus").get_attribute("data-file")).stem
+#: What the participant sees now, in one call: null while ``arguments[0]`` (the previous
+#: screen's element) is still on the page or nothing can be done yet.
+SCREEN_JS = """
+const previous = arguments[0];
+if (previous && document.contains(previous)) return null;
+const slider = document.getElementById('jspsych-html-slider-response-response');
+if (slider) {
+  const next = document.getElementById('jspsych-html-slider-response-next');
+  const stimulus = document.querySelector('.hlstudy-stimulus');
+  const phase = document.querySelector('.hlstudy-phase');
+  if (!next || !stimulus || !phase) return null;
+  return {kind: 'rating', slider: slider, next: next, file: stimulus.getAttribute('data-file'),
+          counter: phase.textContent.trim(), next_enabled: !next.disabled};
+}
+if (document.getElementById('jspsych-survey-likert-form')) return {kind: 'likert'};
+const button = document.querySelector('.jspsych-btn');
+if (button && !button.disabled) return {kind: 'button', button: button};
+return null;
+"""
 
 
 def shown_stimulus_sha256(driver) -> str:
@@ -93,6 +123,17 @@ def shown_stimulus_sha256(driver) -> str:
         const src = document.querySelector(".hlstudy-stimulus").src;
         fetch(src).then(r => r.arrayBuffer()).then(b => crypto.subtle.digest("SHA-256", b)).then(d =>
             done(Array.from(new Uint8Array(d)).map(x => x.toString(16).padStart(2, "0")).join("")));""")
+
+
+def _screen_after(driver, previous):
+    """:data:`SCREEN_JS` once ``previous`` has left the page (a removed element cannot even
+    be passed to the page: WebDriver calls it stale)."""
+    from selenium.common.exceptions import StaleElementReferenceException
+
+    try:
+        return driver.execute_script(SCREEN_JS, previous)
+    except StaleElementReferenceException:
+        return driver.execute_script(SCREEN_JS, None)
 
 
 def take_part(driver, url: str, participant: str | None, positions: dict[str, int], answers: dict[str, int], *,
@@ -114,35 +155,29 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
     from selenium.webdriver.support import expected_conditions as ec
-    from selenium.webdriver.support.ui import WebDriverWait
-
-    wait = WebDriverWait(driver, 30)
+    wait = waiting(driver, 30)
     driver.get(f"{url}/index.html" + (f"?participant={participant}" if participant is not None else ""))
-    _click(driver, wait, "I agree")
+    previous = _click(driver, wait, "I agree")
     shown: list[str] = []
     rated = 0
     while True:
-        # the next screen is a button page, a slider trial or the questionnaire
-        wait.until(lambda d: d.find_elements(By.CSS_SELECTOR, "#jspsych-html-slider-response-response, "
-                                                              "#jspsych-survey-likert-form, .jspsych-btn"))
-        sliders = driver.find_elements(By.ID, "jspsych-html-slider-response-response")
-        if not sliders:
-            if driver.find_elements(By.ID, "jspsych-survey-likert-form"):
-                break
-            # a button page (its button may wait, e.g. for the stimuli to load)
-            old = wait.until(ec.element_to_be_clickable((By.CSS_SELECTOR, ".jspsych-btn")))
+        # the next screen (once the previous one is gone): a slider trial, a button page whose
+        # button is enabled (it may wait, e.g. for the stimuli to load) or the questionnaire;
+        # read in one call, since every WebDriver call costs tens of milliseconds
+        screen = wait.until(lambda d, gone=previous: _screen_after(d, gone))
+        if screen["kind"] == "likert":
+            break
+        if screen["kind"] == "button":
             if on_screen:
                 on_screen(driver, "button", ".jspsych-btn")
-            old.click()
-            wait.until(ec.staleness_of(old))
+            screen["button"].click()
+            previous = screen["button"]
             continue
-        slider = sliders[0]
-        character = _shown_character(driver)
-        counter = driver.find_element(By.CSS_SELECTOR, ".hlstudy-phase").text
-        practice = counter.startswith("Practice")
+        slider, next_button = screen["slider"], screen["next"]
+        character = Path(screen["file"]).stem
+        practice = screen["counter"].startswith("Practice")
         value = practice_position if practice else positions[character]
-        next_button = driver.find_element(By.ID, "jspsych-html-slider-response-next")
-        assert not next_button.is_enabled(), "Continue must wait until the slider is moved"
+        assert not screen["next_enabled"], "Continue must wait until the slider is moved"
         if on_screen:
             on_screen(driver, "rating", "#jspsych-html-slider-response-next")
         # as a keyboard user would: Home, then Page Up (a tenth of the range) and arrows, which
@@ -156,9 +191,11 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
             if screenshots and rated == 5 and "rating" in screenshots:
                 time.sleep(wait_drawing_s)
                 driver.save_screenshot(str(screenshots["rating"]))
-        wait.until(ec.element_to_be_clickable(next_button))  # and, by default, the drawing's end
+        # enabled by the slider's input and, by default, the drawing's end; the click itself
+        # fails if the button is hidden or covered
+        wait.until(lambda d, button=next_button: d.execute_script("return !arguments[0].disabled;", button))
         next_button.click()
-        wait.until(ec.staleness_of(slider))
+        previous = slider
     page = 0
     while driver.find_elements(By.ID, "jspsych-survey-likert-form"):
         form = driver.find_element(By.ID, "jspsych-survey-likert-form")

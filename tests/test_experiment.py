@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from experiment_browser import browser_missing, chromium, serve, take_part, wait_for_download
+from experiment_browser import browser_missing, chromium, serve, take_part, wait_for_download, waiting
 
 from conftest import shipped_root
 from hlstudy.characters import CHAR_IDS
@@ -234,7 +234,6 @@ def _browser_or_skip() -> None:
 def test_a_video_stimulus_plays_once_and_stops_on_the_whole_character(tmp_path, dataset_dir):
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support import expected_conditions as ec
-    from selenium.webdriver.support.ui import WebDriverWait
 
     from hlstudy.stimuli import ffmpeg_executable
 
@@ -253,11 +252,11 @@ def test_a_video_stimulus_plays_once_and_stops_on_the_whole_character(tmp_path, 
     with serve(tmp_path / "experiment") as url, chromium(tmp_path / "downloads") as driver:
         driver.get(f"{url}/index.html?participant=V1")
         for label in ("I agree", "Start"):  # Start waits until the stimuli are loaded
-            WebDriverWait(driver, 10).until(ec.element_to_be_clickable(
+            waiting(driver, 10).until(ec.element_to_be_clickable(
                 (By.XPATH, f"//button[normalize-space()={label!r}]"))).click()
-        video = WebDriverWait(driver, 10).until(lambda d: d.find_element(By.CSS_SELECTOR, "video.hlstudy-stimulus"))
+        video = waiting(driver, 10).until(lambda d: d.find_element(By.CSS_SELECTOR, "video.hlstudy-stimulus"))
         character = Path(video.get_attribute("data-file")).stem
-        WebDriverWait(driver, 15).until(lambda d: d.execute_script("return arguments[0].ended;", video))
+        waiting(driver, 15).until(lambda d: d.execute_script("return arguments[0].ended;", video))
         state = driver.execute_script("const v = arguments[0]; return [v.loop, v.muted, v.currentTime, v.duration,"
                                       " v.videoWidth];", video)
     assert state[:2] == [False, True] and state[4] == 160
@@ -330,7 +329,6 @@ JATOS_STUB = """window.jatos = {workerId: 4711, onLoad: function (run) { setTime
 
 
 def test_on_jatos_the_result_goes_to_the_study_and_reads_like_a_download(experiment, codebook, tmp_path, capsys):
-    from selenium.webdriver.support.ui import WebDriverWait
 
     _browser_or_skip()
     hosted = tmp_path / "jatos-component"
@@ -338,7 +336,7 @@ def test_on_jatos_the_result_goes_to_the_study_and_reads_like_a_download(experim
     (hosted / "jatos.js").write_text(JATOS_STUB)
     with serve(hosted) as url, chromium(tmp_path / "downloads") as driver:
         shown = take_part(driver, url, None, _positions(0), _answers(0, codebook), demographics=_about_me(0))
-        result = WebDriverWait(driver, 10).until(lambda d: d.execute_script("return window.jatosResult;"))
+        result = waiting(driver, 10).until(lambda d: d.execute_script("return window.jatosResult;"))
     assert not any((tmp_path / "downloads").iterdir())  # nothing downloaded: JATOS keeps it
     export = tmp_path / "jatos_results.txt"
     export.write_text(result)
@@ -380,7 +378,6 @@ def test_a_gif_stimulus_plays_once_and_then_shows_the_whole_character(tmp_path, 
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
     from selenium.webdriver.support import expected_conditions as ec
-    from selenium.webdriver.support.ui import WebDriverWait
 
     import hlstudy as hl
     from hlstudy.stimuli import Canvas, still
@@ -398,16 +395,16 @@ def test_a_gif_stimulus_plays_once_and_then_shows_the_whole_character(tmp_path, 
     with serve(tmp_path / "experiment") as url, chromium(tmp_path / "downloads") as driver:
         driver.get(f"{url}/index.html?participant=G1")
         for label in ("I agree", "Start"):
-            WebDriverWait(driver, 10).until(ec.element_to_be_clickable(
+            waiting(driver, 10).until(ec.element_to_be_clickable(
                 (By.XPATH, f"//button[normalize-space()={label!r}]"))).click()
-        image = WebDriverWait(driver, 10).until(lambda d: d.find_element(By.CSS_SELECTOR, "img.hlstudy-stimulus"))
+        image = waiting(driver, 10).until(lambda d: d.find_element(By.CSS_SELECTOR, "img.hlstudy-stimulus"))
         started = time.monotonic()
         character = Path(image.get_attribute("data-file")).stem
         duration = about["characters"][character]["duration_s"]
         button = driver.find_element(By.ID, "jspsych-html-slider-response-next")
         driver.find_element(By.ID, "jspsych-html-slider-response-response").send_keys(Keys.ARROW_RIGHT * 5)
         assert not button.is_enabled() or time.monotonic() - started >= duration  # moved, still drawing
-        WebDriverWait(driver, duration + 5).until(lambda d: button.is_enabled())
+        waiting(driver, duration + 5).until(lambda d: button.is_enabled())
         assert time.monotonic() - started >= duration - 0.25  # Continue came with the drawing's end
         time.sleep(0.5)
         shots = []

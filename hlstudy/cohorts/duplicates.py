@@ -156,7 +156,7 @@ def compare_with_cohorts(paths: ProjectPaths, name: str, ratings: pd.DataFrame, 
     """
     new_hash = source_hash(files) if files else ""
     new_profiles = rater_profiles(ratings)
-    new_ids = set(ratings["rater"].astype(str))
+    new_ids = set(ratings["rater"].astype(str).unique())
     overlaps = []
     for other in cohort_names(paths):
         if other == name:
@@ -170,7 +170,7 @@ def compare_with_cohorts(paths: ProjectPaths, name: str, ratings: pd.DataFrame, 
         theirs = rater_profiles(cohort.ratings)
         pairs = sorted((new, old) for key, raters in new_profiles.items() for new in raters
                        for old in theirs.get(key, [])[:1])
-        shared = sorted(new_ids & set(cohort.ratings["rater"].astype(str)))
+        shared = sorted(new_ids & set(cohort.ratings["rater"].astype(str).unique()))
         if same_source or pairs or shared:
             overlaps.append(Overlap(other, same_source, tuple(pairs), tuple(shared)))
     return Comparison(tuple(overlaps))

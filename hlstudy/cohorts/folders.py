@@ -33,6 +33,7 @@ import pandas as pd
 
 from hlstudy.atomic import commit_folder, folder_lock, remove_leftovers, staging_folder
 from hlstudy.characters import CHAR_IDS, get_character
+from hlstudy.cohorts.formats.text import stripped_text
 from hlstudy.cohorts.normalise import SLIDER_LABELS, SliderRangeError, normalise_slider
 from hlstudy.cohorts.personal import personal_kind_of_id
 from hlstudy.errors import HlstudyError, InputFileError
@@ -173,20 +174,6 @@ def _registry_columns(char_ids: pd.Series) -> tuple[pd.Series, pd.Series]:
             char_ids.map({c: ch.case for c, ch in registry.items()}))
 
 
-def stripped_ids(values: pd.Series) -> pd.Series:
-    """``values.str.strip()`` of a text column whose values repeat (ids on every row), stripped
-    once per distinct value.
-
-    >>> stripped_ids(pd.Series([" R1", "R2 ", " R1"])).tolist()
-    ['R1', 'R2', 'R1']
-    """
-    codes, uniques = pd.factorize(values)
-    if (codes < 0).any():  # a missing cell: the plain way keeps it missing
-        return values.str.strip()
-    return pd.Series(pd.Series(uniques, dtype=values.dtype).str.strip().to_numpy()[codes], index=values.index,
-                     dtype=values.dtype, name=values.name)
-
-
 def read_canonical_ratings(path: Path, meta: CohortMeta) -> pd.DataFrame:
     """A cohort's ``ratings.csv`` with every value checked (scores recomputed from raw)."""
     try:
@@ -213,7 +200,7 @@ def read_canonical_ratings(path: Path, meta: CohortMeta) -> pd.DataFrame:
     if bad_ids.any():
         i = int(np.flatnonzero(bad_ids.to_numpy())[0])
         raise InputFileError(path, f"unknown character id {frame['char_id'].iloc[i]!r}", row=i + 1, column="char_id")
-    raters = stripped_ids(frame["rater"])
+    raters = stripped_text(frame["rater"])
     if (raters == "").any():
         i = int(np.flatnonzero((raters == "").to_numpy())[0])
         raise InputFileError(path, "empty rater id", row=i + 1, column="rater")

@@ -442,7 +442,7 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
     if scores.empty:
         raise InputFileError(source, "no ratings: every rating cell is empty")
     warnings = rating_warnings(scores, slider)
-    no_rating = sorted(set(ratings["rater"]) - set(scores["rater"]))
+    no_rating = sorted(set(ratings["rater"].unique()) - set(scores["rater"].unique()))
     if no_rating:
         warnings.append(f"raters without a single rating, left out: {', '.join(map(str, no_rating[:10]))}")
     scores, left_out = _keep_complete_enough(scores, request.min_trials, source)
@@ -463,7 +463,7 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
             raise InputFileError(questionnaire or source, f"{len(unknown)} questionnaire rater(s) have no ratings "
                                                           "(ids not shown: they are personal)", column="rater")
         answers = answers.assign(rater=answers["rater"].map(mapping))
-    responses = _questionnaire_responses(answers, codebook, set(scores["rater"]), questionnaire or source,
+    responses = _questionnaire_responses(answers, codebook, set(scores["rater"].unique()), questionnaire or source,
                                          request.invalid_answers)
     if responses is not None and responses.attrs.get("invalid_answers"):
         warnings.append(f"{responses.attrs['invalid_answers']} questionnaire answer(s) outside the codebook's range "

@@ -18,7 +18,7 @@ import pandas as pd
 
 from hlstudy.characters import CharacterError
 from hlstudy.cohorts.formats.naming import IGNORE, AmbiguousName, NameMap, character_named_by
-from hlstudy.cohorts.formats.text import ReadLimits, column_key, is_numeric_column, numbers_or_error
+from hlstudy.cohorts.formats.text import ReadLimits, column_key, is_numeric_column, numbers_or_error, stripped_text
 from hlstudy.cohorts.personal import Finding
 from hlstudy.errors import InputFileError
 
@@ -61,7 +61,7 @@ class RawTable:
 
     def values(self, position: int) -> pd.Series:
         """The cells of one column, stripped."""
-        return self.data[position].astype(str).str.strip()
+        return stripped_text(self.data[position])
 
     def error(self, message: str, position: int | None = None, index: int | None = None) -> InputFileError:
         """An error naming this file, the data row at ``index`` and the column at ``position``."""

@@ -20,7 +20,7 @@ from hlstudy.cohorts.formats.common import (
     RawTable,
     ReadOptions,
 )
-from hlstudy.cohorts.formats.text import ENCODING_NAMES, SUPPORTED_SUFFIXES, read_grid, read_text
+from hlstudy.cohorts.formats.text import ENCODING_NAMES, SUPPORTED_SUFFIXES, read_grid, read_text, stripped_text
 from hlstudy.cohorts.personal import Finding, scan_column_names, scan_file_name, scan_ids, scan_values
 from hlstudy.errors import InputFileError
 from hlstudy.hashing import sha256_file
@@ -196,9 +196,9 @@ def read_export(source: str | Path, options: ReadOptions | None = None, fmt: str
             rater_findings.append(finding)
             findings.append(finding)
     if len(ratings):
-        ratings["rater"] = ratings["rater"].astype(str).str.strip()
+        ratings["rater"] = stripped_text(ratings["rater"])
         if not rater_findings:  # ids that are people's names or e-mails, whatever their column is called
-            found = scan_ids(str(Path(source).name), "rater ids", list(dict.fromkeys(ratings["rater"])))
+            found = scan_ids(str(Path(source).name), "rater ids", list(ratings["rater"].unique()))
             rater_findings += found
             findings += found
     rater_findings += interpretation.id_findings  # e.g. jsPsych's participant_source: a platform's URL id

@@ -24,6 +24,22 @@ import pandas as pd
 
 from hlstudy.errors import InputFileError
 
+
+def stripped_text(values: pd.Series) -> pd.Series:
+    """``values.astype(str).str.strip()``, stripped once per distinct value: the cells of an
+    export repeat (ids, character names, the same ratings on many rows), and pandas strips
+    cell by cell in Python.
+
+    >>> stripped_text(pd.Series([" R1", "R2 ", " R1"])).tolist()
+    ['R1', 'R2', 'R1']
+    """
+    text = values.astype(str)
+    codes, uniques = pd.factorize(text)
+    if (codes < 0).any():  # a missing cell: the plain way keeps it missing
+        return text.str.strip()
+    return pd.Series(pd.Series(uniques, dtype=text.dtype).str.strip().to_numpy()[codes], index=text.index,
+                     dtype=text.dtype, name=text.name)
+
 TEXT_SUFFIXES = (".csv", ".tsv", ".txt")
 SHEET_SUFFIXES = (".xlsx",)
 JSON_SUFFIXES = (".json",)
@@ -112,7 +128,7 @@ def parse_numbers(values: pd.Series, decimal_comma: bool) -> tuple[np.ndarray, i
     plain = _plain_numbers(values) if len(values) else None
     if plain is not None:
         return plain, None
-    text = values.astype(str).str.strip()
+    text = stripped_text(values)
     missing = text.str.lower().isin(MISSING_WORDS)
     shaped = text.str.fullmatch(_NUMBER.pattern)
     if not decimal_comma:
@@ -144,7 +160,7 @@ def numbers_or_error(path: Path, values: pd.Series, column: str, decimal_comma: 
 
 def is_numeric_column(values: pd.Series, decimal_comma: bool) -> bool:
     """True if every non-empty cell is a number (and at least one cell is not empty)."""
-    text = values.astype(str).str.strip()
+    text = stripped_text(values)
     present = ~text.str.lower().isin(MISSING_WORDS)
     if not present.any():
         return False

@@ -314,9 +314,18 @@ def test_cohort_add_reads_the_saved_csvs_without_a_map_and_the_scores_are_the_sl
         expected = {**_answers(k, codebook), "age": 21 + 17 * k, "gender": _about_me(k)["gender"]}
         assert answers.loc[participant].to_dict() == expected
 
+    # every step that reads a cohort (the dataset-only ones, the learner above all, are the
+    # same whatever was rated and run in tests/test_report.py)
+    from hlstudy.paths import ProjectPaths
+    from hlstudy.report import run_report
+    from hlstudy.report.context import dataset_inputs
+    from hlstudy.report.plan import STEPS
+
     out = root / "figures"
-    assert main(["--root", str(root), "--data-dir", str(dataset_dir), "report", "--cohort", "browser-2027",
-                 "--out", str(out)]) == 0
+    steps = tuple(s for s in STEPS if s.inputs is not dataset_inputs)
+    assert [s.name for s in steps] == ["ratings", "model", "link", "power", "figures", "paper"]
+    assert run_report(ProjectPaths.at(root, dataset_dir), out, steps=steps, cohorts=["browser-2027"],
+                      argv=["hlstudy", "report", "--cohort", "browser-2027"]) == 0
     report = (out / "report.md").read_text()
     assert "Rating cohorts analysed: browser-2027" in report and "FAILED" not in report
     assert '"n": 156' in (out / "model.json").read_text()

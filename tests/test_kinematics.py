@@ -177,3 +177,15 @@ def test_no_command_imports_scipy_signal_or_stats():
     code = ("import sys, hlstudy.kinematics.features, hlstudy.products.features, hlstudy.cli.main; "
             "print(sorted(m for m in sys.modules if m.startswith(('scipy.signal', 'scipy.stats'))))")
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout == "[]\n"
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(signals, st.floats(0, 6)), max_size=40), st.integers(1, 50))
+def test_peaks_counted_many_at_a_time_are_counted_as_one_at_a_time(cases, group):
+    from scipy.signal import find_peaks
+
+    from hlstudy.kinematics.peaks import count_prominent_peaks_many
+
+    signals_, limits = [x for x, _ in cases], np.array([m for _, m in cases])
+    expected = [len(find_peaks(x, prominence=m)[0]) for x, m in cases]
+    assert count_prominent_peaks_many(signals_, limits, group=group).tolist() == expected

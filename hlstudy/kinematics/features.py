@@ -35,7 +35,7 @@ import pandas as pd
 from hlstudy.characters import char_id_categorical
 from hlstudy.data.demonstrations import TRAJECTORY_KEYS, continuous_time
 from hlstudy.kinematics.derivatives import DEFAULT_WINDOW_S, stroke_kinematics
-from hlstudy.kinematics.peaks import count_prominent_peaks
+from hlstudy.kinematics.peaks import count_prominent_peaks_many
 from hlstudy.kinematics.powerlaw import PowerLawFit, curvature, fit_power_law, usable_samples
 from hlstudy.kinematics.smoothness import ldlj, sparc
 from hlstudy.kinematics.strokes import contact_stroke_index, human_stroke_index
@@ -146,12 +146,15 @@ def _smoothness_reason(rows: list[dict]) -> str:
 
 
 def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, stroke: np.ndarray,
-                    uniform: bool, window_s: float) -> tuple[dict, list[dict]]:
+                    uniform: bool, window_s: float) -> tuple[dict, list[dict], list[tuple[int, np.ndarray]]]:
+    """(features, stroke rows, (row, speed) of each filtered stroke): the speed peaks are
+    counted by :func:`_compute_chunk`, for all the chunk's strokes at once."""
     steps = np.hypot(np.diff(x), np.diff(y))
     within = (stroke[1:] == stroke[:-1]) & (stroke[1:] >= 0)
     rows: list[dict] = []
     pooled_v, pooled_c, force_all, speed_all = [], [], [], []
-    peak_speed, total_peaks, n_moving = 0.0, 0, 0
+    peak_speed, n_moving = 0.0, 0
+    speeds: list[tuple[int, np.ndarray]] = []
     down_time = 0.0
     for s in np.unique(stroke[stroke >= 0]):
         idx = np.flatnonzero(stroke == s)
@@ -171,9 +174,8 @@ def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, 
         curv = curvature(kin.vx, kin.vy, kin.ax, kin.ay)
         keep = usable_samples(speed, curv, kin.fs)
         fit = fit_power_law(speed[keep], curv[keep])
-        n_peaks = count_prominent_peaks(speed, SPEED_PEAK_PROMINENCE * speed.max())
         stroke_ldlj = ldlj(speed, kin.fs)
-        row.update(n_samples_100hz=int(speed.size), peak_speed_mm_s=float(speed.max()), speed_peaks=n_peaks,
+        row.update(n_samples_100hz=int(speed.size), peak_speed_mm_s=float(speed.max()),
                    ldlj=stroke_ldlj, sparc=sparc(speed, kin.fs),
                    smoothness_reason="" if np.isfinite(stroke_ldlj) else CONSTANT_SPEED, powerlaw_beta=fit.beta,
                    powerlaw_k=fit.k, powerlaw_r2=fit.r2, powerlaw_ci_low=fit.ci95[0], powerlaw_ci_high=fit.ci95[1],
@@ -183,7 +185,7 @@ def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, 
         force_all.append(kin.force)
         speed_all.append(speed)
         peak_speed = max(peak_speed, float(speed.max()))
-        total_peaks += n_peaks
+        speeds.append((len(rows) - 1, speed))
     n_strokes = len(rows)
     n_still = sum(r["still"] for r in rows)
     if pooled_v:
@@ -208,7 +210,7 @@ def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, 
         "contact_share": float(down.mean()) if uniform else (down_time / duration if duration > 0 else np.nan),
         "mean_speed_mm_s": path_down / down_time if down_time > 0 else np.nan,
         "peak_speed_mm_s": peak_speed if speed_all else np.nan,
-        "speed_peaks_per_stroke": total_peaks / n_moving if n_moving else np.nan,
+        "speed_peaks_per_stroke": np.nan,  # counted with the chunk's other strokes (_compute_chunk)
         "ldlj": _weighted([row["ldlj"] for row in rows], weights),
         "sparc": _weighted([row["sparc"] for row in rows], weights),
         "smoothness_reason": _smoothness_reason(rows),
@@ -220,7 +222,7 @@ def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, 
         "force_cv": sd_force / mean_force if mean_force else np.nan,
         "force_speed_r": r,
     }
-    return features, rows
+    return features, rows, speeds
 
 
 def _trajectories(frame: pd.DataFrame) -> Iterable[tuple[tuple, dict[str, np.ndarray], bool]]:
@@ -239,7 +241,19 @@ def _trajectories(frame: pd.DataFrame) -> Iterable[tuple[tuple, dict[str, np.nda
 
 def _compute_chunk(items: list, window_s: float) -> list[tuple[dict, list[dict]]]:
     """(features, stroke rows) of each (key, arrays, uniform) trajectory, in order."""
-    return [_one_trajectory(a["t"], a["x"], a["y"], a["f"], a["stroke"], uniform, window_s) for _, a, uniform in items]
+    computed = [_one_trajectory(a["t"], a["x"], a["y"], a["f"], a["stroke"], uniform, window_s)
+                for _, a, uniform in items]
+    speeds = [speed for _, _, pending in computed for _, speed in pending]
+    limits = np.array([SPEED_PEAK_PROMINENCE * speed.max() for speed in speeds])
+    counts = iter(count_prominent_peaks_many(speeds, limits).tolist())
+    for features, rows, pending in computed:
+        total = 0
+        for index, _ in pending:
+            rows[index]["speed_peaks"] = next(counts)
+            total += rows[index]["speed_peaks"]
+        n_moving = sum(not row["still"] for row in rows)
+        features["speed_peaks_per_stroke"] = total / n_moving if n_moving else np.nan
+    return [(features, rows) for features, rows, _ in computed]
 
 
 def feature_tables(frame: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S,

@@ -79,3 +79,64 @@ def count_prominent_peaks(x: np.ndarray, min_prominence: float) -> int:
     x = np.asarray(x, dtype=float)
     peaks = peaks[x[peaks] - x.min() >= min_prominence]
     return int(np.count_nonzero(peak_prominences(x, peaks) >= min_prominence))
+
+
+def count_prominent_peaks_many(signals: list[np.ndarray], min_prominence: np.ndarray, group: int = 64) -> np.ndarray:
+    """:func:`count_prominent_peaks` of each signal with its own ``min_prominence``, all at
+    once: the maxima from one pass over the signals laid end to end between +inf sentinels
+    (which end a flat top or a search for higher ground as a signal's ends do), the
+    prominences with signals of similar length side by side in a matrix.  Thousands of strokes
+    then cost a few dozen array operations instead of a few dozen each; the same counts (a
+    test checks it against scipy).
+
+    >>> count_prominent_peaks_many([np.array([0, 5, 4.5, 6, 1, 3, 0]), np.array([0, 1, 0.])], np.array([1.0, 0.5]))
+    array([2, 1])
+    """
+    lengths = np.array([len(v) for v in signals], dtype=np.intp)
+    limits = np.asarray(min_prominence, dtype=float)
+    counts = np.zeros(len(signals), dtype=np.int64)
+    if not signals:
+        return counts
+    sentinel = np.array([np.inf])
+    flat = np.concatenate([part for v in signals for part in (sentinel, np.asarray(v, dtype=float))] + [sentinel])
+    first = np.concatenate([[0], np.cumsum(lengths + 1)[:-1]]) + 1  # where each signal starts in flat
+    # runs of equal values; a finite run between two lower runs is a peak, at its middle
+    starts = np.concatenate([[0], np.flatnonzero(flat[1:] != flat[:-1]) + 1])
+    ends = np.concatenate([starts[1:] - 1, [flat.size - 1]])
+    values = flat[starts]
+    inner = slice(1, values.size - 1)
+    peak = (values[:-2] < values[inner]) & (values[2:] < values[inner]) & np.isfinite(values[inner])
+    at = (starts[inner] + ends[inner])[peak] // 2
+    owner = np.searchsorted(first, at, side="right") - 1
+    height = flat[at]
+    lowest = np.array([v.min() if len(v) else np.inf for v in signals])
+    tall = height - lowest[owner] >= limits[owner]  # lower than that above the minimum: not prominent
+    owner, at, height = owner[tall], at[tall] - first[owner[tall]], height[tall]
+    order = np.argsort(lengths, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    for start in range(0, order.size, group):
+        members = order[start:start + group]
+        chosen = (rank[owner] >= start) & (rank[owner] < start + members.size)
+        if not chosen.any():
+            continue
+        width = int(lengths[members].max())
+        matrix = np.full((members.size, width), np.inf)
+        for row, k in enumerate(members):
+            matrix[row, :lengths[k]] = signals[k]
+        row_of = rank[owner[chosen]] - start
+        prominent = _prominent(matrix[row_of], at[chosen], height[chosen], limits[owner[chosen]])
+        counts += np.bincount(owner[chosen][prominent], minlength=counts.size)
+    return counts
+
+
+def _prominent(values: np.ndarray, at: np.ndarray, height: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """Whether each peak (one row of ``values`` per peak, padded with +inf) is prominent enough."""
+    position = np.arange(values.shape[1])
+    higher = values > height[:, None]
+    left_stop = np.where(higher & (position < at[:, None]), position, -1).max(axis=1)
+    right_stop = np.where(higher & (position > at[:, None]), position, values.shape[1]).min(axis=1)
+    left = (position > left_stop[:, None]) & (position <= at[:, None])
+    right = (position >= at[:, None]) & (position < right_stop[:, None])
+    base = np.maximum(np.where(left, values, np.inf).min(axis=1), np.where(right, values, np.inf).min(axis=1))
+    return height - base >= limits

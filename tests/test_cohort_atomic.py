@@ -60,12 +60,13 @@ def test_sigkill_at_20_random_moments_leaves_old_or_new(project, tmp_path):
     add_cohort(project, tmp_path / "old.csv", "big", 0, 100, replace=True)
     rng = np.random.default_rng(20261214)
     delays = np.sort(rng.uniform(0.0, 1.2 * duration, 20))
-    delays[0], delays[-1] = 0.0, 2.5 * duration  # certainly before anything, certainly after the end
+    delays[0], delays[-1] = 0.0, np.inf  # certainly before anything; the last one runs to its end
     seen = []
     for delay in delays:
         process = subprocess.Popen(_command(project, large), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(delay)
-        process.send_signal(signal.SIGKILL)
+        if np.isfinite(delay):
+            time.sleep(delay)
+            process.send_signal(signal.SIGKILL)
         process.wait()
         raters = _state(project)
         assert raters in (3, 2000)

@@ -145,33 +145,40 @@ def _project(root: Path, big: bool = True) -> Path:
     return root
 
 
-def _whole_commands(root: Path, fresh: Path, shipped: Path, code: Path | None, quick: bool) -> dict[str, float]:
-    """Wall time (s) of the issue-27 commands, whole (start-up and imports included), with the
-    package from ``code`` (a source tree, e.g. an older commit's) or the installed one; ``cohort
-    add`` into ``fresh`` (a project holding the shipped cohort only: no other large cohort to
-    check the new one against), the report on ``shipped`` (the shipped cohort only, as ``make
-    report`` runs on a fresh clone).  The commands run from the project folder, so that ``python -m``
-    does not find this repository's package before ``code``."""
+def _whole_commands(root: Path, fresh: Path, shipped: Path, codes: dict[str, Path | None],
+                    quick: bool) -> dict[str, dict[str, float]]:
+    """Wall time (s) of the issue-27 commands, whole (start-up and imports included), per
+    package in ``codes`` (label -> a source tree, e.g. an older commit's, or None: the
+    installed one); ``cohort add`` into ``fresh`` (a project holding the shipped cohort only: no
+    other large cohort to check the new one against), the report on ``shipped`` (the shipped
+    cohort only, as ``make report`` runs on a fresh clone).  The packages take turns round by
+    round (before, after, before, after ...), so that a machine whose speed drifts (a shared
+    VM's can by 1.7x within an hour) slows both alike.  The commands run from the project folder,
+    so that ``python -m`` does not find this repository's package before ``code``."""
     import os
 
-    env = dict(os.environ, HLSTUDY_ROOT=str(root), **({"PYTHONPATH": str(code)} if code else {}))
-    env_fresh, env_shipped = dict(env, HLSTUDY_ROOT=str(fresh)), dict(env, HLSTUDY_ROOT=str(shipped))
-    # Both trees byte-compiled, as Python leaves them after a first run (unless
-    # PYTHONDONTWRITEBYTECODE is set, as on some CI machines): start-up is then the imports.
-    subprocess.run([sys.executable, "-m", "compileall", "-q", str((code or REPO) / "hlstudy")], check=True)
+    for code in codes.values():
+        # Every tree byte-compiled, as Python leaves it after a first run (unless
+        # PYTHONDONTWRITEBYTECODE is set, as on some CI machines): start-up is then the imports.
+        subprocess.run([sys.executable, "-m", "compileall", "-q", str((code or REPO) / "hlstudy")], check=True)
     hl = [sys.executable, "-m", "hlstudy.cli"]
+    times: dict[str, dict[str, float]] = {label: {} for label in codes}
     with tempfile.TemporaryDirectory() as tmp:
-        times = {
-            "model": _command_time([*hl, "model", "--cohort", "big", "--json"], 3, env, root),
-            "cohort_add": _command_time([*hl, "cohort", "add", str(root / "export_104000.csv"), "--name", "lab-b",
-                                         "--raw-min", "0", "--raw-max", "100", "--replace"], 3, env_fresh, fresh),
-            "learn": _command_time([*hl, "learn", "--all", "--out", str(Path(tmp) / "learned")], 1, env, root),
-            "features": _command_time([*hl, "features", "--human", "--out", str(Path(tmp) / "features"),
-                                       "--overwrite"], 3, env, root),
-        }
+        commands = [
+            ("model", [*hl, "model", "--cohort", "big", "--json"], 3, root),
+            ("cohort_add", [*hl, "cohort", "add", str(root / "export_104000.csv"), "--name", "lab-b",
+                            "--raw-min", "0", "--raw-max", "100", "--replace"], 3, fresh),
+            ("learn", [*hl, "learn", "--all", "--out", str(Path(tmp) / "learned")], 1, root),
+            ("features", [*hl, "features", "--human", "--out", str(Path(tmp) / "features"), "--overwrite"], 3, root),
+        ]
         if not quick:
-            times["report"] = _command_time([*hl, "report", "--force", "--out", str(Path(tmp) / "report")], 1,
-                                            env_shipped, shipped)
+            commands.append(("report", [*hl, "report", "--force", "--out", str(Path(tmp) / "report")], 1, shipped))
+        for key, argv, rounds, project in commands:
+            for _ in range(rounds):
+                for label, code in codes.items():
+                    env = dict(os.environ, HLSTUDY_ROOT=str(project), **({"PYTHONPATH": str(code)} if code else {}))
+                    took = _command_time(argv, 1, env, project)
+                    times[label][key] = min(took, times[label].get(key, took))
     return times
 
 
@@ -208,9 +215,10 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         root, fresh = _project(Path(tmp) / "project"), _project(Path(tmp) / "fresh", big=False)
         shipped = _project(Path(tmp) / "shipped", big=False)
-        after = _whole_commands(root, fresh, shipped, None, args.quick)
         code = _source_of(args.before, Path(tmp) / "before") if args.before else None
-        before = _whole_commands(root, fresh, shipped, code, args.quick) if code else {}
+        timed = _whole_commands(root, fresh, shipped, {"before": code, "after": None} if code else {"after": None},
+                                args.quick)
+        after, before = timed["after"], timed.get("before", {})
     if rows:
         print(f"{'work':<44} {'reference':>10} {'hlstudy':>9} {'ratio':>7}  target")
     for name, ref_time, ref_name, ours, target in rows:
@@ -218,13 +226,14 @@ def main() -> int:
         ratio = f"{ref_time / ours:.1f}x" if ref_time else ""
         print(f"{name:<44} {reference:>10} {ours:>7.2f} s {ratio:>7}  {target}")
     print()
-    print(f"{'whole command (wall, best of 3; report, learn: 1 run)':<58} {'before':>9} {'after':>9}  target")
+    print(f"{'whole command (wall, best of 3, taking turns; report, learn: 1)':<58} {'before':>9} {'after':>9}  target")
     for key, label, target in COMMAND_ROWS:
         if key in after:
             was = f"{before[key]:.2f} s" if key in before else "-"
             print(f"{label:<58} {was:>9} {after[key]:>7.2f} s  {target}")
     if before:
-        print(f"before: the package of {args.before}; after: this checkout; the same project, machine and run.")
+        print(f"before: the package of {args.before}; after: this checkout; the same project, machine and run, "
+              "the two taking turns.")
     print("The authors' MATLAB learner took 252-279 s under Octave (REFERENCES.md).")
     if shutil.which("Rscript") is None:
         print("R (lme4, lmerTest) is not installed: the reference rows were not run.")

@@ -153,7 +153,7 @@ def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, 
     within = (stroke[1:] == stroke[:-1]) & (stroke[1:] >= 0)
     rows: list[dict] = []
     pooled_v, pooled_c, force_all, speed_all = [], [], [], []
-    peak_speed, n_moving = 0.0, 0
+    peak_speed = 0.0
     speeds: list[tuple[int, np.ndarray]] = []
     down_time = 0.0
     for s in np.unique(stroke[stroke >= 0]):
@@ -165,7 +165,6 @@ def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, 
         if _is_still(x[idx], y[idx]):
             row.update(still=True, smoothness_reason=STILL, powerlaw_reason=STILL)
             continue
-        n_moving += 1
         kin = stroke_kinematics(t[idx], x[idx], y[idx], f[idx], window_s=window_s, uniform=uniform) \
             if idx.size > 1 else None
         if kin is None:

@@ -78,3 +78,102 @@ def map_in_order(fn: Callable[[T], R], items: Sequence[T], jobs: int = 1, progre
     if bar is not None:
         bar.close()
     return [results[i] for i in range(len(items))]
+
+
+def can_run_beside() -> bool:
+    """True where :func:`run_beside` can start a second process: several CPUs and ``fork``
+    (which hands the child what the parent has loaded, without pickling it).
+
+    >>> isinstance(can_run_beside(), bool)
+    True
+    """
+    import multiprocessing
+
+    return default_jobs() > 1 and "fork" in multiprocessing.get_all_start_methods()
+
+
+def _die_with_parent() -> None:
+    """Ask the kernel to kill this (forked) process when its parent dies (Linux): a killed
+    command must not leave a child writing into its staging folder."""
+    import ctypes
+    import signal
+    import sys
+
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+
+
+def _beside_main(target: Callable, send, args: tuple) -> None:
+    import traceback
+
+    _die_with_parent()
+    _one_blas_thread()  # the parent's side keeps the other core busy
+    try:
+        target(send, *args)
+    except KeyboardInterrupt:
+        pass  # Ctrl-C reached the whole process group: the parent reports it
+    except BaseException:  # noqa: BLE001 - whatever ended the child, the parent must hear of it
+        send(("crashed", traceback.format_exc()))
+    send(("end",))
+
+
+class Beside:
+    """A forked process running ``target(send, *args)`` beside the caller; whatever it passes
+    to ``send`` reaches ``on_message`` in the caller (in a thread), in order.  ``wait()``
+    returns once the child has ended; a child that raised is reported as ``("crashed",
+    traceback text)``, one that died without ending its messages as ``("died", exitcode)``.
+
+    >>> def child(send, x):
+    ...     send(("value", x * 2))
+    >>> got = []
+    >>> with Beside(child, (21,), got.append) as side:
+    ...     side.wait()
+    >>> got
+    [('value', 42)]
+    """
+
+    def __init__(self, target: Callable, args: tuple, on_message: Callable[[tuple], None]) -> None:
+        import multiprocessing
+        import sys
+        import threading
+
+        context = multiprocessing.get_context("fork")
+        receive, send = context.Pipe(duplex=False)
+        for stream in (sys.stdout, sys.stderr):  # nothing buffered may be written twice
+            stream.flush()
+        self._process = context.Process(target=_beside_main, args=(target, send.send, args), daemon=False)
+        self._process.start()
+        send.close()
+        self._on_message = on_message
+
+        def listen() -> None:
+            while True:
+                try:
+                    message = receive.recv()
+                except EOFError:
+                    self._process.join()
+                    on_message(("died", self._process.exitcode))
+                    return
+                if message == ("end",):
+                    return
+                on_message(message)
+
+        self._listener = threading.Thread(target=listen, daemon=True)
+        self._listener.start()
+
+    def wait(self) -> None:
+        """Until the child has sent its last message and ended."""
+        self._listener.join()
+        self._process.join()
+
+    def __enter__(self) -> Beside:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._process.is_alive():  # an error or Ctrl-C on the caller's side: the child goes too
+            self._process.terminate()
+        self._process.join()
+        self._listener.join(timeout=5)

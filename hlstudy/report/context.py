@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,7 +22,8 @@ Block = tuple[str, object]  # ("h2", "Title"), ("p", "text"), ("table", DataFram
 class ReportContext:
     """The folders, the output folder (where every file is written, see
     :class:`hlstudy.outputs.OutputFolder`), the dataset's state and the cohort selection
-    (the same for every step; see :func:`hlstudy.cohorts.folders.select_cohorts`)."""
+    (the same for every step; see :func:`hlstudy.cohorts.folders.select_cohorts`);
+    ``progress``: whether the steps show progress bars (on a terminal, not in a side process)."""
 
     paths: ProjectPaths
     out: Path
@@ -29,6 +31,7 @@ class ReportContext:
     selection_error: str = ""
     folder: OutputFolder | None = None
     dataset: DatasetState = field(default_factory=DatasetState)
+    progress: bool = field(default_factory=lambda: sys.stderr.isatty())
     _study: object | None = None
     _loaded: dict = field(default_factory=dict)
 
@@ -80,7 +83,10 @@ class Step:
     """One report step: ``run(ctx)`` computes, writes the files it owns and renders its
     section; ``inputs(ctx)`` names the files and folders it reads and the settings (strings)
     that change its result.  ``title``/``slot``: where its section goes and how it is
-    headed when the step fails (``slot`` None: the step has no section)."""
+    headed when the step fails (``slot`` None: the step has no section).  ``side``: the step
+    computes mostly in one process and shares nothing computed in memory with the other
+    steps, so the report may run it, in order with the other side steps, in a second process
+    while the others use the worker processes (the same files either way)."""
 
     name: str
     description: str
@@ -89,6 +95,7 @@ class Step:
     title: str = ""
     slot: str | None = None
     level: str = "h3"
+    side: bool = False
 
 
 @dataclass

@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import shutil
 import sys
+import threading
 import time
 import traceback
 from pathlib import Path
+
+from threadpoolctl import threadpool_limits
 
 from hlstudy.atomic import commit_folder, exclusive_run, remove_leftovers, staged_copy
 from hlstudy.cohorts.folders import CohortSelection
@@ -15,6 +18,7 @@ from hlstudy.errors import HlstudyError, debugging, os_error_text
 from hlstudy.hashing import sha256_file
 from hlstudy.library_warnings import collected_warnings, warning_notes
 from hlstudy.outputs import OutputError, project_output_folder
+from hlstudy.parallel import Beside, can_run_beside
 from hlstudy.paths import ProjectPaths
 from hlstudy.report.cache import code_fingerprint, load_cache, outputs_intact, save_cache, step_fingerprint
 from hlstudy.report.context import ReportContext, RunRecord, Step, StepOutput, blocks_from_json, blocks_to_json
@@ -87,7 +91,11 @@ def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False
         remove_leftovers(target.parent)
         staged = staged_copy(target)
         try:
-            code = _run_staged(paths, staged, target, dataset, force, steps, argv, cohorts, allow_mixed, overwrite)
+            # One BLAS thread everywhere (the workers have one too): a step's last digits then do
+            # not depend on the machine's cores, nor on whether it ran beside the others.
+            with threadpool_limits(1):
+                code = _run_staged(paths, staged, target, dataset, force, steps, argv, cohorts, allow_mixed,
+                                   overwrite)
             commit_folder(staged, target)
         finally:
             if staged.exists():
@@ -95,6 +103,113 @@ def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False
     if code == 0:
         print(f"report: all {len(steps)} steps done; outputs in {target}")
     return code
+
+
+def _report_failure(step: Step, exc: Exception, say) -> None:
+    """The lines of a failed step (``say(text, err)`` prints them)."""
+    if isinstance(exc, OSError):
+        say(f"    FAILED {step.name}: {os_error_text(exc)}", True)
+        return
+    say(f"    FAILED {step.name}: {exc}", True)
+    if not isinstance(exc, HlstudyError) and debugging():
+        say(traceback.format_exc().rstrip("\n"), True)
+    elif not isinstance(exc, HlstudyError):
+        say("    (a bug: run with --debug for the traceback, and please report it)", True)
+
+
+_SAYING = threading.Lock()
+
+
+def _say(text: str, err: bool = False) -> None:
+    """One whole line on stdout (stderr with ``err``): the side process's lines come from
+    another thread."""
+    stream = sys.stderr if err else sys.stdout
+    with _SAYING:
+        stream.write(text + "\n")
+        stream.flush()
+
+
+def _run_step(ctx: ReportContext, number: int, total: int, step: Step, say=_say) -> StepOutput | str:
+    """Run one step: its output (with the warnings it raised as notes), or why it failed.
+    An OSError (disk full, a folder in the way) is raised: no later step could write either."""
+    started = time.perf_counter()
+    say(f"[{number}/{total}] {step.name}: {step.description} ...", False)
+    try:
+        with collected_warnings() as caught:
+            result = step.run(ctx)
+    except Exception as exc:  # noqa: BLE001 - a failing step must not stop the others
+        _report_failure(step, exc, say)
+        if isinstance(exc, OSError):
+            # The user's to fix: one line with the path at the error boundary (exit 2), no traceback.
+            raise
+        return f"{type(exc).__name__}: {exc}"
+    if not isinstance(result, StepOutput):
+        result = StepOutput(list(result))
+    result.notes = list(result.notes) + warning_notes(caught)
+    for note in result.notes:
+        say(f"    note ({step.name}): {note}", False)
+    say(f"    {step.name} done in {time.perf_counter() - started:.2f} s, {len(set(result.files))} files", False)
+    return result
+
+
+def _side_lane(send, ctx: ReportContext, planned: list[tuple[int, Step]], total: int) -> None:
+    """The side steps, in order, in the second process: each one's lines and outcome go to
+    the parent through ``send``."""
+    ctx.progress = False  # one progress bar on the terminal: the parent's
+    say = lambda text, err=False: send(("say", text, err))  # noqa: E731
+    for number, step in planned:
+        try:
+            outcome = _run_step(ctx, number, total, step, say)
+        except OSError as exc:
+            send(("oserror", step.name, exc))
+            return
+        send(("step", step.name, outcome))
+
+
+def _run_steps(ctx: ReportContext, planned: list[tuple[int, Step, str]], total: int) -> dict[str, StepOutput | str]:
+    """Run the planned steps: the side steps (``Step.side``) in a second process beside the
+    others when there are both and the machine has the cores; else all in order here."""
+    outcomes: dict[str, StepOutput | str] = {}
+    side = [(n, s) for n, s, _ in planned if s.side]
+    main = [(n, s) for n, s, _ in planned if not s.side]
+    if not side or not main or not can_run_beside():
+        for number, step, _ in planned:
+            outcomes[step.name] = _run_step(ctx, number, total, step)
+        return outcomes
+    _load_shared(ctx)
+    raised: list[OSError] = []
+
+    def hear(message: tuple) -> None:
+        kind = message[0]
+        if kind == "say":
+            _say(message[1], message[2])
+        elif kind == "step":
+            outcomes[message[1]] = message[2]
+        elif kind == "oserror":
+            raised.append(message[2])
+        else:  # "crashed" (traceback text) or "died" (exit code): the side steps not done fail
+            detail = message[1] if kind == "crashed" else f"exit code {message[1]}"
+            _say(f"    the side process ended unexpectedly ({detail})", True)
+
+    with Beside(_side_lane, (ctx, side, total), hear) as lane:
+        for number, step in main:
+            outcomes[step.name] = _run_step(ctx, number, total, step)
+        lane.wait()
+    if raised:
+        raise raised[0]
+    for _, step in side:
+        outcomes.setdefault(step.name, f"RuntimeError: the {step.name} step ended with its process")
+    return outcomes
+
+
+def _load_shared(ctx: ReportContext) -> None:
+    """What steps on both sides read, loaded once before the side process parts (a loading
+    error is left for the steps, which meet it again and fail as they would alone)."""
+    for load in (ctx.demonstrations, ctx.generated, ctx.study):
+        try:
+            load()
+        except Exception:  # noqa: BLE001, S112 - see the docstring
+            continue
 
 
 def _run_staged(paths: ProjectPaths, out: Path, target: Path, dataset, force: bool, steps: tuple[Step, ...],
@@ -114,49 +229,47 @@ def _run_staged(paths: ProjectPaths, out: Path, target: Path, dataset, force: bo
     code = code_fingerprint() + ("\nmodified dataset" if dataset.modified else "")
     record = RunRecord(steps, argv if argv is not None else ["hlstudy", *sys.argv[1:]])
     cache: dict = {}
+    to_run: list[tuple[int, Step, str]] = []
     for number, step in enumerate(steps, start=1):
-        started = time.perf_counter()
-        print(f"[{number}/{len(steps)}] {step.name}: {step.description} ...", flush=True)
         try:
             fingerprint = step_fingerprint(step, ctx, code)
-            entry = previous.get(step.name, {})
-            if _kept(entry, step, fingerprint, out, force):
-                cache[step.name] = entry
-                record.outputs[step.name] = sorted(entry["outputs"])
-                record.notes[step.name] = list(entry.get("notes", []))
-                if entry["section"]:
-                    record.sections[step.name] = blocks_from_json(entry["section"])
-                record.skipped.add(step.name)
-                print(f"    skipped: inputs unchanged ({len(entry['outputs'])} files up to date)", flush=True)
-                continue
-            with collected_warnings() as caught:
-                result = step.run(ctx)
-        except Exception as exc:  # noqa: BLE001 - a failing step must not stop the others
-            record.failed[step.name] = f"{type(exc).__name__}: {exc}"
+        except Exception as exc:  # noqa: BLE001 - a step whose inputs cannot be read fails alone
+            _say(f"[{number}/{len(steps)}] {step.name}: {step.description} ...")
+            _report_failure(step, exc, _say)
             if isinstance(exc, OSError):
-                # Disk full, a folder in the way: no later step can write either. The user's to fix:
-                # one line with the path at the error boundary (exit 2), no traceback.
-                print(f"    FAILED {step.name}: {os_error_text(exc)}", file=sys.stderr, flush=True)
                 raise
-            print(f"    FAILED {step.name}: {exc}", file=sys.stderr, flush=True)
-            if not isinstance(exc, HlstudyError) and debugging():
-                traceback.print_exc(file=sys.stderr)
-            elif not isinstance(exc, HlstudyError):
-                print("    (a bug: run with --debug for the traceback, and please report it)", file=sys.stderr)
+            record.failed[step.name] = f"{type(exc).__name__}: {exc}"
             continue
-        if not isinstance(result, StepOutput):
-            result = StepOutput(list(result))
-        result.notes = list(result.notes) + warning_notes(caught)
-        names = sorted({folder.relative(p) for p in result.files})
+        entry = previous.get(step.name, {})
+        if _kept(entry, step, fingerprint, out, force):
+            print(f"[{number}/{len(steps)}] {step.name}: {step.description} ...", flush=True)
+            cache[step.name] = entry
+            record.outputs[step.name] = sorted(entry["outputs"])
+            record.notes[step.name] = list(entry.get("notes", []))
+            if entry["section"]:
+                record.sections[step.name] = blocks_from_json(entry["section"])
+            record.skipped.add(step.name)
+            print(f"    skipped: inputs unchanged ({len(entry['outputs'])} files up to date)", flush=True)
+            continue
+        to_run.append((number, step, fingerprint))
+    outcomes = _run_steps(ctx, to_run, len(steps))
+    for _, step, fingerprint in to_run:
+        outcome = outcomes[step.name]
+        if isinstance(outcome, str):
+            record.failed[step.name] = outcome
+            continue
+        names = sorted({folder.relative(p) for p in outcome.files})
         cache[step.name] = {"fingerprint": fingerprint, "outputs": {n: sha256_file(out / n) for n in names},
-                            "notes": result.notes, "section": blocks_to_json(result.section)}
+                            "notes": outcome.notes, "section": blocks_to_json(outcome.section)}
         record.outputs[step.name] = names
-        record.notes[step.name] = result.notes
-        if result.section:
-            record.sections[step.name] = result.section
-        for note in result.notes:
-            print(f"    note: {note}", flush=True)
-        print(f"    done in {time.perf_counter() - started:.2f} s, {len(names)} files", flush=True)
+        record.notes[step.name] = outcome.notes
+        if outcome.section:
+            record.sections[step.name] = outcome.section
+    order = {step.name: i for i, step in enumerate(steps)}  # what ran beside the others joins in step order
+    for table in (cache, record.outputs, record.notes, record.sections, record.failed):
+        ordered = sorted(table.items(), key=lambda item: order.get(item[0], len(order)))
+        table.clear()
+        table.update(ordered)
     owned = {name for entry in cache.values() for name in entry["outputs"]}
     # Only what earlier report runs' steps wrote: a figure made with `hlstudy figure` stays.
     removed = [name for name in sorted(adopted) if name not in owned and name not in REPORT_FILES

@@ -4,8 +4,6 @@ writes the same trajectory files)."""
 
 from __future__ import annotations
 
-import sys
-
 from hlstudy.parallel import default_jobs
 from hlstudy.products.learner import retrain_and_compare
 from hlstudy.report.context import Block, ReportContext, Step, StepOutput, dataset_inputs
@@ -30,7 +28,7 @@ def section(payload: dict) -> list[Block]:
 def run(ctx: ReportContext) -> StepOutput:
     """Retrain every character, write the trajectories and their comparison with the published ones."""
     written, payload = retrain_and_compare(ctx.demonstrations(), ctx.generated(), ctx.folder,
-                                           jobs=default_jobs(), progress=sys.stderr.isatty())
+                                           jobs=default_jobs(), progress=ctx.progress)
     return StepOutput(written, section=section(payload))
 
 

@@ -72,4 +72,4 @@ def run(ctx: ReportContext) -> StepOutput:
 STEP = Step("model", "crossed mixed model with Satterthwaite inference, by-rater slopes beside it, logit and "
                      "ordered beta models, ICC", run,
             cohort_inputs,
-            title=TITLE, slot="analyses")
+            title=TITLE, slot="analyses", side=True)

@@ -43,4 +43,4 @@ def run(ctx: ReportContext) -> StepOutput:
 
 
 STEP = Step("paper", "every number of the paper's results beside the reproduced value", run, all_inputs,
-            title=TITLE, slot="comparison", level="h2")
+            title=TITLE, slot="comparison", level="h2", side=True)

@@ -4,8 +4,6 @@ writes the same tables)."""
 
 from __future__ import annotations
 
-import sys
-
 import pandas as pd
 
 from hlstudy.parallel import default_jobs
@@ -26,9 +24,9 @@ def section(payloads: list[dict]) -> list[Block]:
 def run(ctx: ReportContext) -> StepOutput:
     """Plan a case difference and an ldlj effect (:func:`hlstudy.products.power.write_planned_power`)."""
     written, payloads = write_planned_power(ctx.study().ratings, ctx.generated(), ctx.folder, jobs=default_jobs(),
-                                            progress=sys.stderr.isatty())
+                                            progress=ctx.progress)
     return StepOutput(written, section=section(payloads))
 
 
 STEP = Step("power", "simulation-based power of the next cohort (case difference, feature effect)", run, all_inputs,
-            title=TITLE, slot="analyses")
+            title=TITLE, slot="analyses", side=True)

@@ -32,4 +32,4 @@ def run(ctx: ReportContext) -> StepOutput:
 
 
 STEP = Step("ratings", "descriptive results of the rating cohorts and questionnaires, participants", run,
-            cohort_inputs, title=TITLE, slot="participants", level="h2")
+            cohort_inputs, title=TITLE, slot="participants", level="h2", side=True)

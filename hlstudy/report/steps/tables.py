@@ -15,4 +15,5 @@ def run(ctx: ReportContext) -> StepOutput:
     return StepOutput(write_tables(dataset_tables(summaries), ctx.folder))
 
 
-STEP = Step("tables", "Tables I and II from the demonstration and generated files", run, dataset_inputs)
+STEP = Step("tables", "Tables I and II from the demonstration and generated files", run, dataset_inputs,
+            side=True)

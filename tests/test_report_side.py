@@ -1,0 +1,154 @@
+"""`hlstudy report` runs its side steps (``Step.side``) in a second process beside the others
+(issue 27): the same files as in turn, failures named, a dying or killed process handled."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+import hlstudy.report.runner as runner
+from conftest import copy_shipped
+from hlstudy.parallel import Beside
+from hlstudy.paths import ProjectPaths
+from hlstudy.report import STEPS, Step, StepOutput, run_report
+
+ARGV = ["hlstudy", "report"]
+TABLES, RATINGS = (next(s for s in STEPS if s.name == name) for name in ("tables", "ratings"))
+
+
+@pytest.fixture(scope="module")
+def project(dataset_dir, tmp_path_factory) -> ProjectPaths:
+    root = tmp_path_factory.mktemp("project")
+    copy_shipped(root)
+    return ProjectPaths.at(root, dataset_dir)
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _pid_step(name: str, side: bool, pids: Path) -> Step:
+    """A step that writes one file and notes (outside the outputs) which process ran it."""
+
+    def run(ctx):
+        with open(pids, "a") as handle:
+            handle.write(f"{name} {os.getpid()}\n")
+        return StepOutput([ctx.folder.write_text(f"{name}.txt", f"{name}\n")])
+
+    return Step(name, f"the {name} step", run, lambda ctx: [], side=side)
+
+
+def _ran_in(pids: Path) -> dict[str, int]:
+    return {line.split()[0]: int(line.split()[1]) for line in pids.read_text().splitlines()}
+
+
+def test_side_steps_run_in_a_second_process_and_give_the_files_of_a_run_in_turn(project, tmp_path, monkeypatch):
+    pids = tmp_path / "pids.txt"
+    steps = (TABLES, _pid_step("here", False, pids), RATINGS, _pid_step("beside", True, pids))
+    monkeypatch.setattr(runner, "can_run_beside", lambda: False)
+    assert run_report(project, tmp_path / "in_turn", steps=steps, argv=ARGV) == 0
+    assert set(_ran_in(pids).values()) == {os.getpid()}
+    pids.unlink()
+    monkeypatch.setattr(runner, "can_run_beside", lambda: True)
+    assert run_report(project, tmp_path / "beside", steps=steps, argv=ARGV) == 0
+    ran = _ran_in(pids)
+    assert ran["here"] == os.getpid() and ran["beside"] != os.getpid()
+    in_turn, beside = _files(tmp_path / "in_turn"), _files(tmp_path / "beside")
+    assert sorted(in_turn) == sorted(beside)
+    assert [name for name in in_turn if in_turn[name] != beside[name]] == []  # report.md included
+
+
+def test_a_failing_side_step_is_named_and_every_other_step_still_runs(project, tmp_path, monkeypatch, capsys):
+    def broken(ctx):
+        raise ValueError("planted failure beside")
+
+    monkeypatch.setattr(runner, "can_run_beside", lambda: True)
+    steps = (Step("broken", "always fails", broken, lambda ctx: [], side=True), TABLES,
+             _pid_step("here", False, tmp_path / "pids.txt"), RATINGS)
+    out = tmp_path / "out"
+    assert run_report(project, out, steps=steps, argv=ARGV) == 1
+    captured = capsys.readouterr()
+    assert "FAILED broken: planted failure beside" in captured.err
+    assert "tables done in" in captured.out and "ratings done in" in captured.out
+    assert (out / "table_1_demonstrations.csv").is_file() and (out / "here.txt").is_file()
+    assert (out / "ratings_overall.csv").is_file()
+    text = (out / "report.md").read_text()
+    assert "1 step(s) FAILED: broken" in text and "FAILED: ValueError: planted failure beside" in text
+
+
+def test_a_side_step_that_cannot_write_ends_the_run_and_leaves_no_folder(project, tmp_path, monkeypatch):
+    def disk_full(ctx):
+        raise OSError(28, "No space left on device", str(ctx.out / "x.csv"))
+
+    monkeypatch.setattr(runner, "can_run_beside", lambda: True)
+    steps = (Step("full", "hits a full disk", disk_full, lambda ctx: [], side=True),
+             _pid_step("here", False, tmp_path / "pids.txt"))
+    out = tmp_path / "out"
+    with pytest.raises(OSError, match="No space left on device"):
+        run_report(project, out, steps=steps, argv=ARGV)
+    assert not out.exists()  # the staged run was thrown away, as for a step of this process
+
+
+def test_a_side_process_that_dies_fails_its_steps_and_the_others_stand(project, tmp_path, monkeypatch, capsys):
+    def dies(ctx):
+        os._exit(3)
+
+    monkeypatch.setattr(runner, "can_run_beside", lambda: True)
+    steps = (Step("dies", "ends its process", dies, lambda ctx: [], side=True), TABLES,
+             _pid_step("here", False, tmp_path / "pids.txt"))
+    out = tmp_path / "out"
+    assert run_report(project, out, steps=steps, argv=ARGV) == 1
+    captured = capsys.readouterr()
+    assert "the side process ended unexpectedly (exit code 3)" in captured.err
+    text = (out / "report.md").read_text()
+    assert "2 step(s) FAILED: dies, tables" in text
+    assert (out / "here.txt").is_file()
+
+
+def test_the_child_reports_what_it_raised_and_its_messages_come_in_order():
+    def child(send, n):
+        for i in range(n):
+            send(("value", i))
+        raise RuntimeError("planted")
+
+    got: list[tuple] = []
+    with Beside(child, (50,), got.append) as side:
+        side.wait()
+    assert [m[1] for m in got[:50]] == list(range(50))
+    assert got[50][0] == "crashed" and "RuntimeError: planted" in got[50][1] and len(got) == 51
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the kernel's parent-death signal is Linux's")
+def test_a_killed_parent_takes_its_side_process_with_it(tmp_path):
+    pid_file = tmp_path / "child.pid"
+    script = textwrap.dedent(f"""
+        import os, signal, time
+        from hlstudy.parallel import Beside
+
+        def child(send, path):
+            open(path, "w").write(str(os.getpid()))
+            time.sleep(120)
+
+        side = Beside(child, ({str(pid_file)!r},), lambda message: None)
+        while not os.path.exists({str(pid_file)!r}) or not open({str(pid_file)!r}).read():
+            time.sleep(0.01)
+        os.kill(os.getpid(), signal.SIGKILL)
+    """)
+    result = subprocess.run([sys.executable, "-c", script], timeout=120)
+    assert result.returncode == -9
+    child = int(pid_file.read_text())
+    deadline = time.monotonic() + 10
+    while Path(f"/proc/{child}").exists() and time.monotonic() < deadline:
+        # a zombie until init reaps it: gone once its state says so
+        state = Path(f"/proc/{child}/stat").read_text().split()[2] if Path(f"/proc/{child}/stat").exists() else "X"
+        if state in ("Z", "X"):
+            break
+        time.sleep(0.05)
+    state = Path(f"/proc/{child}/stat").read_text().split()[2] if Path(f"/proc/{child}/stat").exists() else "X"
+    assert state in ("Z", "X"), f"the side process {child} outlived its parent (state {state})"

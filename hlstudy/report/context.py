@@ -84,9 +84,10 @@ class Step:
     section; ``inputs(ctx)`` names the files and folders it reads and the settings (strings)
     that change its result.  ``title``/``slot``: where its section goes and how it is
     headed when the step fails (``slot`` None: the step has no section).  ``side``: the step
-    computes mostly in one process and shares nothing computed in memory with the other
-    steps, so the report may run it, in order with the other side steps, in a second process
-    while the others use the worker processes (the same files either way)."""
+    shares nothing computed in memory with the other steps, so the report may run it, in
+    order with the other side steps, in a second process while the others run (the same
+    files either way); the side steps are chosen so that both processes end about together
+    (the one-process steps and the figures beside features, link and the learner)."""
 
     name: str
     description: str

@@ -37,4 +37,5 @@ def run(ctx: ReportContext) -> StepOutput:
     return StepOutput(written, notes)
 
 
-STEP = Step("figures", "the paper's figures (Fig. 3-6), Likert bars and scores per case", run, all_inputs)
+STEP = Step("figures", "the paper's figures (Fig. 3-6), Likert bars and scores per case", run, all_inputs,
+            side=True)

@@ -105,7 +105,7 @@ def link(args: argparse.Namespace, paths: ProjectPaths) -> int:
 
         print_tables(link_tables(result))
         return 0
-    print_written(write_link_outputs(result, folder)[0])
+    print_written(write_link_outputs(result, folder, jobs=default_jobs())[0])
     return 0
 
 

@@ -11,7 +11,7 @@ fonts (``pdf.fonttype = 42``) so journals accept them and text stays editable.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import matplotlib as mpl
@@ -122,6 +122,26 @@ def save_figure(fig: Figure, out, stem: str) -> list[Path]:
             fig.savefig(buffer, format=suffix, metadata=meta)
             written.append(folder.write_bytes(f"{stem}.{suffix}", buffer.getvalue()))
     return written
+
+
+def _draw_and_save(job: tuple) -> list[Path]:
+    stem, draw, args, out = job
+    return save_figure(draw(*args), out, stem)
+
+
+def save_figures(figures: list[tuple[str, Callable[..., Figure], tuple]], out, jobs: int = 1) -> list[Path]:
+    """:func:`save_figure` of ``draw(*args)`` for each ``(stem, draw, args)``, drawn in ``jobs``
+    worker processes when more than one (``draw`` a module-level function; a figure's bytes
+    do not depend on where it is drawn); the files in the figures' order.
+
+    >>> import tempfile
+    >>> [p.name for p in save_figures([("a", Figure, ()), ("b", Figure, ())], tempfile.mkdtemp(), jobs=2)]
+    ['a.pdf', 'a.png', 'b.pdf', 'b.png']
+    """
+    from hlstudy.parallel import map_in_order
+
+    drawn = map_in_order(_draw_and_save, [(stem, draw, args, out) for stem, draw, args in figures], jobs)
+    return [path for files in drawn for path in files]
 
 
 def figure_labels(fig: Figure) -> list[str]:

@@ -10,7 +10,7 @@ import pandas as pd
 
 from hlstudy.analyses.link import BOOTSTRAP_DRAWS, LinkResult, link_features
 from hlstudy.figures.link import forest_figure, scatter_figure
-from hlstudy.figures.style import save_figure
+from hlstudy.figures.style import save_figures
 from hlstudy.kinematics.features import feature_tables, generated_feature_table
 from hlstudy.outputs import OutputFolder
 from hlstudy.tables import Table, write_tables
@@ -60,24 +60,27 @@ def link_tables(result: LinkResult) -> list:
     return tables
 
 
-def write_link_outputs(result: LinkResult, folder: OutputFolder) -> tuple[list[Path], dict]:
-    """Tables, ``link.json``, the forest plot and the scatter of the top three features;
-    returns the files and the JSON payload."""
+def write_link_outputs(result: LinkResult, folder: OutputFolder, jobs: int = 1) -> tuple[list[Path], dict]:
+    """Tables, ``link.json``, the forest plot and the scatter of the top three features (the
+    two figures drawn in ``jobs`` worker processes); returns the files and the JSON payload."""
     written = write_tables(link_tables(result), folder)
     payload = result.to_dict()
     written.append(folder.write_json("link.json", payload))
-    written += save_figure(forest_figure(result.table, result.simulated), folder, "link_forest")
     top = list(result.table.dropna(subset=["p"]).sort_values("p").index[:3])
-    written += save_figure(scatter_figure(result.per_character, top, result.table, result.simulated), folder,
-                           "link_scatter")
+    written += save_figures([("link_forest", forest_figure, (result.table, result.simulated)),
+                             ("link_scatter", scatter_figure, (result.per_character, top, result.table,
+                                                               result.simulated))], folder, jobs)
     return written, payload
 
 
 def link_ratings(ratings: pd.DataFrame, generated: pd.DataFrame, demonstrations: pd.DataFrame, *,
                  draws: int = BOOTSTRAP_DRAWS, jobs: int = 1,
-                 human: tuple[pd.DataFrame, pd.DataFrame] | None = None) -> LinkResult:
+                 human: tuple[pd.DataFrame, pd.DataFrame] | None = None,
+                 features: pd.DataFrame | None = None) -> LinkResult:
     """The generated trajectories' features (beside the human demonstrations', or ``human``
-    when already computed) linked to the ratings (:func:`hlstudy.analyses.link.link_features`)."""
-    human = human or feature_tables(demonstrations, jobs=jobs)
-    features, _ = generated_feature_table(generated, human[0])
+    when already computed; or ``features``, that table itself) linked to the ratings
+    (:func:`hlstudy.analyses.link.link_features`)."""
+    if features is None:
+        human = human or feature_tables(demonstrations, jobs=jobs)
+        features, _ = generated_feature_table(generated, human[0])
     return link_features(ratings, features, draws=draws, jobs=jobs)

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import pandas as pd
 
-from hlstudy.kinematics.features import feature_tables
+from hlstudy.kinematics.features import feature_tables, generated_feature_table
 from hlstudy.parallel import default_jobs
-from hlstudy.products.features import compute_features, write_feature_tables
+from hlstudy.products.features import write_feature_tables
 from hlstudy.report.context import Block, ReportContext, Step, StepOutput, dataset_inputs
 
 TITLE = "Two-thirds power law against a noise baseline"
@@ -32,9 +32,16 @@ def human_features(ctx: ReportContext) -> tuple[pd.DataFrame, pd.DataFrame]:
     return ctx.once("human_features", lambda: feature_tables(ctx.demonstrations(), jobs=default_jobs()))
 
 
+def generated_features(ctx: ReportContext) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The generated trajectories' features beside the human ones (per trajectory, per
+    stroke), computed once per run: the features and the link steps both need them."""
+    return ctx.once("generated_features", lambda: generated_feature_table(ctx.generated(), human_features(ctx)[0]))
+
+
 def run(ctx: ReportContext) -> StepOutput:
-    """Compute and write the feature tables of both trajectory sets."""
-    tables = compute_features(ctx.demonstrations(), ctx.generated(), human=human_features(ctx))
+    """Compute and write the feature tables of both trajectory sets (what
+    :func:`hlstudy.products.features.compute_features` gives, from the run's shared tables)."""
+    tables = {"generated": generated_features(ctx), "human": human_features(ctx)}
     written, baseline = write_feature_tables(tables, ctx.folder)
     return StepOutput(written, section=section(baseline))
 

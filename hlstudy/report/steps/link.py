@@ -9,7 +9,7 @@ import pandas as pd
 from hlstudy.parallel import default_jobs
 from hlstudy.products.link import link_ratings, write_link_outputs
 from hlstudy.report.context import Block, ReportContext, Step, StepOutput, all_inputs
-from hlstudy.report.steps.features import human_features
+from hlstudy.report.steps.features import generated_features, human_features
 
 TITLE = "Trajectory features and human-likeness"
 
@@ -29,8 +29,8 @@ def section(payload: dict) -> list[Block]:
 def run(ctx: ReportContext) -> StepOutput:
     """Link the generated trajectories' features to the selected cohorts' ratings."""
     result = link_ratings(ctx.study().ratings, ctx.generated(), ctx.demonstrations(), jobs=default_jobs(),
-                          human=human_features(ctx))
-    written, payload = write_link_outputs(result, ctx.folder)
+                          human=human_features(ctx), features=generated_features(ctx)[0])
+    written, payload = write_link_outputs(result, ctx.folder, jobs=default_jobs())
     return StepOutput(written, section=section(payload))
 
 

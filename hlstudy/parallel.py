@@ -32,6 +32,20 @@ def _one_blas_thread() -> None:
     threadpool_limits(1)
 
 
+def _end_at_interrupt(signum, frame) -> None:
+    os._exit(130)
+
+
+def _worker_setup() -> None:
+    """A worker: one BLAS thread, and Ctrl-C (which reaches the whole process group) ends it
+    at once and quietly: the parent, interrupted too, drops what is left and says so.  Its
+    half-written file, if any, is what a killed run leaves, which every writer handles."""
+    import signal
+
+    _one_blas_thread()
+    signal.signal(signal.SIGINT, _end_at_interrupt)
+
+
 def _recording_warnings(fn: Callable[[T], R], item: T) -> tuple[R, list[tuple]]:
     """``fn(item)`` in a worker, with the warnings it raised (to be raised again in the parent,
     where the report turns them into notes)."""
@@ -61,12 +75,18 @@ def map_in_order(fn: Callable[[T], R], items: Sequence[T], jobs: int = 1, progre
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         raised: dict[int, list[tuple]] = {}
-        with ProcessPoolExecutor(max_workers=min(jobs, len(items)), initializer=_one_blas_thread) as pool:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(items)), initializer=_worker_setup) as pool:
             futures = {pool.submit(_recording_warnings, fn, item): i for i, item in enumerate(items)}
-            for future in as_completed(futures):
-                results[futures[future]], raised[futures[future]] = future.result()
-                if bar is not None:
-                    bar.update()
+            try:
+                for future in as_completed(futures):
+                    results[futures[future]], raised[futures[future]] = future.result()
+                    if bar is not None:
+                        bar.update()
+            except BaseException:
+                # Ctrl-C or an item that failed: the items not started are dropped, not run to
+                # the end before the error reaches the user.
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
         for i in range(len(items)):  # in the items' order, as the serial path raises them
             for message, category, filename, lineno in raised[i]:
                 warnings.warn_explicit(message, category, filename, lineno)
@@ -147,7 +167,7 @@ class Beside:
         self._process = context.Process(target=_beside_main, args=(target, send.send, args), daemon=False)
         self._process.start()
         send.close()
-        self._on_message = on_message
+        self._stopping = False
 
         def listen() -> None:
             while True:
@@ -155,9 +175,10 @@ class Beside:
                     message = receive.recv()
                 except EOFError:
                     self._process.join()
-                    on_message(("died", self._process.exitcode))
+                    if not self._stopping:  # unless __exit__ ended it
+                        on_message(("died", self._process.exitcode))
                     return
-                if message == ("end",):
+                if message[0] == "end":
                     return
                 on_message(message)
 
@@ -174,6 +195,7 @@ class Beside:
 
     def __exit__(self, *exc) -> None:
         if self._process.is_alive():  # an error or Ctrl-C on the caller's side: the child goes too
+            self._stopping = True
             self._process.terminate()
         self._process.join()
         self._listener.join(timeout=5)

@@ -152,3 +152,45 @@ def test_a_killed_parent_takes_its_side_process_with_it(tmp_path):
         time.sleep(0.05)
     state = Path(f"/proc/{child}/stat").read_text().split()[2] if Path(f"/proc/{child}/stat").exists() else "X"
     assert state in ("Z", "X"), f"the side process {child} outlived its parent (state {state})"
+
+
+def _in_session(session: int) -> list[int]:
+    """The live processes of a session (zombies left out)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[3]) == session and fields[0] != "Z":
+            found.append(int(stat.parent.name))
+    return found
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_ctrl_c_with_both_processes_busy_ends_everything_at_once_in_one_line(tmp_path):
+    """Before, the workers went on with the queued items (link's features) and an idle one
+    printed a traceback."""
+    import signal
+
+    out = tmp_path / "figures"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "hlstudy.cli", "--root", str(Path(__file__).resolve().parents[1]), "report",
+         "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # as a terminal's Ctrl-C finds it
+    for line in process.stdout:  # the side process runs its steps while link's 16 features wait for workers
+        if line.startswith("[5/9] link"):
+            break
+    time.sleep(1.5)
+    assert len(_in_session(process.pid)) >= 4  # this command, its side process, the workers
+    os.killpg(process.pid, signal.SIGINT)
+    interrupted = time.monotonic()
+    assert process.wait(timeout=60) == 130
+    assert time.monotonic() - interrupted < 5  # the features not started are dropped, not computed first
+    assert process.stderr.read().splitlines() == ["hlstudy: interrupted (every file is written whole or not at all)"]
+    deadline = time.monotonic() + 10
+    while _in_session(process.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _in_session(process.pid) == []
+    left = [p.name for p in tmp_path.iterdir() if not p.name.endswith(".hlstudy-report.lock")]  # the lock stays
+    assert not out.exists() and left == []  # no staging copy left either

@@ -188,8 +188,12 @@ def _run_steps(ctx: ReportContext, planned: list[tuple[int, Step, str]], total: 
         elif kind == "oserror":
             raised.append(message[2])
         else:  # "crashed" (traceback text) or "died" (exit code): the side steps not done fail
-            detail = message[1] if kind == "crashed" else f"exit code {message[1]}"
+            detail = message[1].strip().splitlines()[-1] if kind == "crashed" else f"exit code {message[1]}"
             _say(f"    the side process ended unexpectedly ({detail})", True)
+            if kind == "crashed" and debugging():
+                _say(message[1].rstrip("\n"), True)
+            elif kind == "crashed":
+                _say("    (a bug: run with --debug for the traceback, and please report it)", True)
 
     with Beside(_side_lane, (ctx, side, total), hear) as lane:
         for number, step in main:

@@ -167,7 +167,17 @@ def _in_session(session: int) -> list[int]:
     return found
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def _as_from_a_terminal() -> None:
+    """Ctrl-C as a terminal delivers it (not ignored, as in a background job), and every CPU
+    (a test worker may be pinned to one: the report would then run no side process)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    os.sched_setaffinity(0, range(os.cpu_count()))
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or (os.cpu_count() or 1) < 2,
+                    reason="reads /proc; a side process needs two CPUs")
 def test_ctrl_c_with_both_processes_busy_ends_everything_at_once_in_one_line(tmp_path):
     """Before, the workers went on with the queued items (link's features) and an idle one
     printed a traceback."""
@@ -177,7 +187,7 @@ def test_ctrl_c_with_both_processes_busy_ends_everything_at_once_in_one_line(tmp
     process = subprocess.Popen(
         [sys.executable, "-m", "hlstudy.cli", "--root", str(Path(__file__).resolve().parents[1]), "report",
          "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # as a terminal's Ctrl-C finds it
+        preexec_fn=_as_from_a_terminal)
     for line in process.stdout:  # the side process runs its steps while link's 16 features wait for workers
         if line.startswith("[5/9] link"):
             break

@@ -168,35 +168,54 @@ def _in_session(session: int) -> list[int]:
 
 
 def _as_from_a_terminal() -> None:
-    """Ctrl-C as a terminal delivers it (not ignored, as in a background job), and every CPU
-    (a test worker may be pinned to one: the report would then run no side process)."""
+    """Ctrl-C as a terminal delivers it (not ignored, as in a background job)."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_DFL)
-    os.sched_setaffinity(0, range(os.cpu_count()))
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux") or (os.cpu_count() or 1) < 2,
-                    reason="reads /proc; a side process needs two CPUs")
+# `hlstudy report` whose two steps, one beside the other, each wait on 40 items in two workers.
+WAITING_REPORT = textwrap.dedent("""
+    import sys, time
+    import hlstudy.report as report
+    import hlstudy.report.runner as runner
+    from hlstudy.cli.main import main
+    from hlstudy.parallel import map_in_order
+    from hlstudy.report.context import Step, StepOutput
+
+    def waits(ctx):
+        map_in_order(time.sleep, [0.3] * 40, jobs=2)
+        return StepOutput([])
+
+    steps = (Step("here", "waits here", waits, lambda ctx: []),
+             Step("beside", "waits beside", waits, lambda ctx: [], side=True))
+    runner.can_run_beside = lambda: True
+    real = report.run_report
+    report.run_report = lambda paths, **options: real(paths, steps=steps, **options)
+    sys.exit(main(["--root", sys.argv[1], "report", "--out", sys.argv[2]]))
+""")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_ctrl_c_with_both_processes_busy_ends_everything_at_once_in_one_line(tmp_path):
-    """Before, the workers went on with the queued items (link's features) and an idle one
-    printed a traceback."""
+    """Before, the workers went on with the queued items and an idle one printed a traceback."""
     import signal
 
     out = tmp_path / "figures"
-    process = subprocess.Popen(
-        [sys.executable, "-m", "hlstudy.cli", "--root", str(Path(__file__).resolve().parents[1]), "report",
-         "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-        preexec_fn=_as_from_a_terminal)
-    for line in process.stdout:  # the side process runs its steps while link's 16 features wait for workers
-        if line.startswith("[5/9] link"):
+    process = subprocess.Popen([sys.executable, "-c", WAITING_REPORT, str(Path(__file__).resolve().parents[1]),
+                                str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True, preexec_fn=_as_from_a_terminal)
+    seen = set()
+    for line in process.stdout:
+        seen |= {name for name in ("[1/2] here", "[2/2] beside") if line.startswith(name)}
+        if len(seen) == 2:
             break
-    time.sleep(1.5)
-    assert len(_in_session(process.pid)) >= 4  # this command, its side process, the workers
+    time.sleep(0.5)
+    assert len(_in_session(process.pid)) >= 6  # this command, its side process, two workers each
     os.killpg(process.pid, signal.SIGINT)
     interrupted = time.monotonic()
     assert process.wait(timeout=60) == 130
-    assert time.monotonic() - interrupted < 5  # the features not started are dropped, not computed first
+    assert time.monotonic() - interrupted < 3  # the 2 x 30-odd items not started are dropped
     assert process.stderr.read().splitlines() == ["hlstudy: interrupted (every file is written whole or not at all)"]
     deadline = time.monotonic() + 10
     while _in_session(process.pid) and time.monotonic() < deadline:

@@ -101,15 +101,16 @@ def map_in_order(fn: Callable[[T], R], items: Sequence[T], jobs: int = 1, progre
 
 
 def can_run_beside() -> bool:
-    """True where :func:`run_beside` can start a second process: several CPUs and ``fork``
-    (which hands the child what the parent has loaded, without pickling it).
+    """True where :class:`Beside` starts a second process: several CPUs, on Linux, whose
+    ``fork`` hands the child what the parent has loaded without pickling it (macOS has
+    ``fork`` too, but its system libraries do not survive it in a process with threads).
 
     >>> isinstance(can_run_beside(), bool)
     True
     """
-    import multiprocessing
+    import sys
 
-    return default_jobs() > 1 and "fork" in multiprocessing.get_all_start_methods()
+    return default_jobs() > 1 and sys.platform.startswith("linux")
 
 
 def _die_with_parent() -> None:

@@ -111,9 +111,15 @@ def _report_failure(step: Step, exc: Exception, say) -> None:
         say(f"    FAILED {step.name}: {os_error_text(exc)}", True)
         return
     say(f"    FAILED {step.name}: {exc}", True)
-    if not isinstance(exc, HlstudyError) and debugging():
-        say(traceback.format_exc().rstrip("\n"), True)
-    elif not isinstance(exc, HlstudyError):
+    if not isinstance(exc, HlstudyError):
+        _report_bug(traceback.format_exc(), say)
+
+
+def _report_bug(trace: str, say) -> None:
+    """A bug's traceback with ``--debug``, else the line that says how to get it."""
+    if debugging():
+        say(trace.rstrip("\n"), True)
+    else:
         say("    (a bug: run with --debug for the traceback, and please report it)", True)
 
 
@@ -166,14 +172,14 @@ def _side_lane(send, ctx: ReportContext, planned: list[tuple[int, Step]], total:
         send(("step", step.name, outcome))
 
 
-def _run_steps(ctx: ReportContext, planned: list[tuple[int, Step, str]], total: int) -> dict[str, StepOutput | str]:
+def _run_steps(ctx: ReportContext, planned: list[tuple[int, Step]], total: int) -> dict[str, StepOutput | str]:
     """Run the planned steps: the side steps (``Step.side``) in a second process beside the
     others when there are both and the machine has the cores; else all in order here."""
     outcomes: dict[str, StepOutput | str] = {}
-    side = [(n, s) for n, s, _ in planned if s.side]
-    main = [(n, s) for n, s, _ in planned if not s.side]
+    side = [(n, s) for n, s in planned if s.side]
+    main = [(n, s) for n, s in planned if not s.side]
     if not side or not main or not can_run_beside():
-        for number, step, _ in planned:
+        for number, step in planned:
             outcomes[step.name] = _run_step(ctx, number, total, step)
         return outcomes
     _load_shared(ctx)
@@ -190,10 +196,8 @@ def _run_steps(ctx: ReportContext, planned: list[tuple[int, Step, str]], total: 
         else:  # "crashed" (traceback text) or "died" (exit code): the side steps not done fail
             detail = message[1].strip().splitlines()[-1] if kind == "crashed" else f"exit code {message[1]}"
             _say(f"    the side process ended unexpectedly ({detail})", True)
-            if kind == "crashed" and debugging():
-                _say(message[1].rstrip("\n"), True)
-            elif kind == "crashed":
-                _say("    (a bug: run with --debug for the traceback, and please report it)", True)
+            if kind == "crashed":
+                _report_bug(message[1], _say)
 
     with Beside(_side_lane, (ctx, side, total), hear) as lane:
         for number, step in main:
@@ -233,7 +237,7 @@ def _run_staged(paths: ProjectPaths, out: Path, target: Path, dataset, force: bo
     code = code_fingerprint() + ("\nmodified dataset" if dataset.modified else "")
     record = RunRecord(steps, argv if argv is not None else ["hlstudy", *sys.argv[1:]])
     cache: dict = {}
-    to_run: list[tuple[int, Step, str]] = []
+    decided: dict[str, tuple[str, object]] = {}  # step -> ("kept", entry), ("failed", why) or ("run", fingerprint)
     for number, step in enumerate(steps, start=1):
         try:
             fingerprint = step_fingerprint(step, ctx, code)
@@ -242,38 +246,38 @@ def _run_staged(paths: ProjectPaths, out: Path, target: Path, dataset, force: bo
             _report_failure(step, exc, _say)
             if isinstance(exc, OSError):
                 raise
-            record.failed[step.name] = f"{type(exc).__name__}: {exc}"
+            decided[step.name] = ("failed", f"{type(exc).__name__}: {exc}")
             continue
         entry = previous.get(step.name, {})
         if _kept(entry, step, fingerprint, out, force):
-            print(f"[{number}/{len(steps)}] {step.name}: {step.description} ...", flush=True)
-            cache[step.name] = entry
-            record.outputs[step.name] = sorted(entry["outputs"])
-            record.notes[step.name] = list(entry.get("notes", []))
-            if entry["section"]:
-                record.sections[step.name] = blocks_from_json(entry["section"])
+            _say(f"[{number}/{len(steps)}] {step.name}: {step.description} ...")
+            _say(f"    skipped: inputs unchanged ({len(entry['outputs'])} files up to date)")
+            decided[step.name] = ("kept", entry)
+        else:
+            decided[step.name] = ("run", fingerprint)
+    outcomes = _run_steps(ctx, [(number, step) for number, step in enumerate(steps, start=1)
+                                if decided[step.name][0] == "run"], len(steps))
+    for step in steps:  # the record in step order, wherever each step ran
+        kind, detail = decided[step.name]
+        if kind == "kept":
+            cache[step.name] = detail
+            record.outputs[step.name] = sorted(detail["outputs"])
+            record.notes[step.name] = list(detail.get("notes", []))
+            if detail["section"]:
+                record.sections[step.name] = blocks_from_json(detail["section"])
             record.skipped.add(step.name)
-            print(f"    skipped: inputs unchanged ({len(entry['outputs'])} files up to date)", flush=True)
             continue
-        to_run.append((number, step, fingerprint))
-    outcomes = _run_steps(ctx, to_run, len(steps))
-    for _, step, fingerprint in to_run:
-        outcome = outcomes[step.name]
+        outcome = outcomes[step.name] if kind == "run" else detail
         if isinstance(outcome, str):
             record.failed[step.name] = outcome
             continue
         names = sorted({folder.relative(p) for p in outcome.files})
-        cache[step.name] = {"fingerprint": fingerprint, "outputs": {n: sha256_file(out / n) for n in names},
+        cache[step.name] = {"fingerprint": detail, "outputs": {n: sha256_file(out / n) for n in names},
                             "notes": outcome.notes, "section": blocks_to_json(outcome.section)}
         record.outputs[step.name] = names
         record.notes[step.name] = outcome.notes
         if outcome.section:
             record.sections[step.name] = outcome.section
-    order = {step.name: i for i, step in enumerate(steps)}  # what ran beside the others joins in step order
-    for table in (cache, record.outputs, record.notes, record.sections, record.failed):
-        ordered = sorted(table.items(), key=lambda item: order.get(item[0], len(order)))
-        table.clear()
-        table.update(ordered)
     owned = {name for entry in cache.values() for name in entry["outputs"]}
     # Only what earlier report runs' steps wrote: a figure made with `hlstudy figure` stays.
     removed = [name for name in sorted(adopted) if name not in owned and name not in REPORT_FILES

@@ -1,5 +1,6 @@
-"""The fast paths give the numbers of the paths they replace (issue 16): the grouped REML
-criterion, the stacked EM, and every computation run in worker processes."""
+"""The fast paths give the numbers of the paths they replace (issues 16 and 27): the grouped
+REML criterion, the stacked EM, the feature table of every stroke at once, and every
+computation run in worker processes."""
 
 from __future__ import annotations
 
@@ -76,13 +77,59 @@ def test_the_stacked_em_is_scikit_learns_on_a_real_stroke(monkeypatch):
     assert ours.weights == pytest.approx(theirs.weights_, abs=1e-10)
 
 
-def test_features_in_workers_are_the_serial_features():
+def _a_stroke_at_a_time(frame: pd.DataFrame) -> tuple[list[dict], list[dict]]:
+    """Stroke rows and trajectory numbers from the 1-D functions, one stroke at a time (the
+    computation the feature table did before it took every stroke at once)."""
+    from hlstudy.data.demonstrations import TRAJECTORY_KEYS, continuous_time
+    from hlstudy.kinematics.derivatives import stroke_kinematics
+    from hlstudy.kinematics.peaks import count_prominent_peaks
+    from hlstudy.kinematics.powerlaw import curvature, fit_power_law, usable_samples
+    from hlstudy.kinematics.smoothness import ldlj, sparc
+    from hlstudy.kinematics.strokes import human_stroke_index
+
+    clock = continuous_time(frame).to_numpy()
+    strokes, trajectories = [], []
+    for _, rows in frame.groupby(TRAJECTORY_KEYS, observed=True, sort=True).indices.items():
+        t, x, y, f = clock[rows], *(frame[c].to_numpy(float)[rows] for c in ("x_mm", "y_mm", "force_n"))
+        number = human_stroke_index(x, y, f)
+        pooled_v, pooled_c, force, speed = [], [], [], []
+        for s in np.unique(number):
+            i = number == s
+            still = np.ptp(x[i]) <= 0.077 + 1e-9 and np.ptp(y[i]) <= 0.077 + 1e-9
+            kin = None if still or i.sum() < 2 else stroke_kinematics(t[i], x[i], y[i], f[i])
+            if kin is None:
+                strokes.append({"still": still, "n_samples_100hz": 0})
+                continue
+            v, c = kin.speed, curvature(kin.vx, kin.vy, kin.ax, kin.ay)
+            keep = usable_samples(v, c, kin.fs)
+            fit = fit_power_law(v[keep], c[keep])
+            strokes.append({"still": still, "n_samples_100hz": v.size, "peak_speed_mm_s": v.max(),
+                            "speed_peaks": count_prominent_peaks(v, 0.1 * v.max()), "ldlj": ldlj(v, kin.fs),
+                            "sparc": sparc(v, kin.fs), "powerlaw_beta": fit.beta, "powerlaw_r2": fit.r2,
+                            "powerlaw_n": fit.n})
+            pooled_v.append(v[keep])
+            pooled_c.append(c[keep])
+            force.append(kin.force)
+            speed.append(v)
+        pooled = fit_power_law(np.concatenate(pooled_v), np.concatenate(pooled_c))
+        trajectories.append({"powerlaw_beta": pooled.beta, "force_mean_n": f.mean(), "force_var_n2": f.var(ddof=1),
+                             "force_speed_r": np.corrcoef(np.concatenate(force), np.concatenate(speed))[0, 1]})
+    return strokes, trajectories
+
+
+def test_the_features_of_every_stroke_at_once_are_those_of_a_stroke_at_a_time():
     from hlstudy.kinematics.features import feature_tables
 
-    demos = hl.load_demonstrations(characters=["Q_Uppercase", "a_lower", "B_upper"])
-    serial, parallel = feature_tables(demos), feature_tables(demos, jobs=2)
-    for one, other in zip(serial, parallel, strict=True):
-        assert one.to_csv() == other.to_csv()
+    demos = hl.load_demonstrations(characters=["Q_Uppercase", "i_lower", "B_upper"])
+    traj, strokes = feature_tables(demos)
+    one_strokes, one_traj = _a_stroke_at_a_time(demos)
+    assert len(strokes) == len(one_strokes) and strokes["still"].sum() > 0  # the dots of the i
+    for row, one in zip(strokes.to_dict("records"), one_strokes, strict=True):
+        for column, value in one.items():  # the same bits
+            assert row[column] == value or (np.isnan(row[column]) and np.isnan(value)), (column, row, one)
+    for row, one in zip(traj.to_dict("records"), one_traj, strict=True):
+        for column, value in one.items():  # the same numbers, by numpy's own mean / var / corrcoef
+            assert row[column] == pytest.approx(value, rel=1e-12, abs=1e-15, nan_ok=True), column
 
 
 def test_link_in_workers_is_the_serial_link():

@@ -63,8 +63,7 @@ def features(args: argparse.Namespace, paths: ProjectPaths) -> int:
     state = dataset(args, paths)
     folder = requested_folder(args, paths, state)
     generated = None if args.human else load_generated(Path(args.generated_dir or paths.generated))
-    tables = compute_features(load_demonstrations(paths.human), generated, args.window, include_human=args.human,
-                              progress=sys.stderr.isatty())
+    tables = compute_features(load_demonstrations(paths.human), generated, args.window, include_human=args.human)
     if folder is None:  # the per-trajectory table as CSV on stdout (pipe it, or pass --out DIR for every file)
         for traj, _strokes in tables.values():
             sys.stdout.write(traj.to_csv(index=False, float_format="%.10g"))

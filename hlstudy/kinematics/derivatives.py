@@ -25,6 +25,8 @@ from functools import lru_cache
 import numpy as np
 from scipy.linalg import lstsq
 
+from hlstudy.kinematics.segments import bounds_of, positions_in_segment, segment_ids
+
 RESAMPLE_HZ = 100.0
 DEFAULT_WINDOW_S = 0.21
 POLYORDER = 3
@@ -71,6 +73,62 @@ def to_uniform_clock(t: np.ndarray, values: list[np.ndarray], fs: float = RESAMP
     n = int(np.floor((t[-1] - t[0]) * fs + 1e-9)) + 1 if t.size else 0
     grid = t[0] + np.arange(n) / fs if n else np.zeros(0)
     return grid, [np.interp(grid, t, np.asarray(v, float)) for v in values]
+
+
+def to_uniform_clock_segments(t: np.ndarray, values: list[np.ndarray], bounds: np.ndarray,
+                              fs: float = RESAMPLE_HZ) -> tuple[list[np.ndarray], np.ndarray]:
+    """:func:`to_uniform_clock` of every segment ``[bounds[i], bounds[i + 1])`` (none empty,
+    none whose clock goes back), all at once: (the values on each segment's grid, the grids'
+    bounds); the same bits as np.interp of each segment, by its own operations.
+
+    >>> (v,), grid = to_uniform_clock_segments(np.array([0, .02, .02, .05, 1, 1.02]),
+    ...                                        [np.array([0, 2, 4, 5., 0, 1])], np.array([0, 4, 6]), 100)
+    >>> v.round(3).tolist(), grid.tolist()
+    ([0.0, 1.5, 3.0, 3.667, 4.333, 5.0, 0.0, 0.5, 1.0], [0, 6, 9])
+    """
+    # Samples sharing a time stamp are averaged (np.interp needs increasing times).
+    distinct = np.ones(t.size, dtype=bool)
+    distinct[1:] = t[1:] != t[:-1]
+    distinct[bounds[:-1]] = True
+    group = np.cumsum(distinct) - 1
+    counts = np.bincount(group)
+    times = t[distinct]
+    averaged = [np.bincount(group, weights=v) / counts for v in values]
+    segment = segment_ids(bounds)[distinct]
+    sample_bounds = bounds_of(np.bincount(segment, minlength=len(bounds) - 1))
+    first = times[sample_bounds[:-1]]
+    lengths = np.floor((times[sample_bounds[1:] - 1] - first) * fs + 1e-9).astype(np.intp) + 1
+    grid_bounds = bounds_of(lengths)
+    grid_segment = segment_ids(grid_bounds)
+    grid = first[grid_segment] + positions_in_segment(grid_bounds) / fs
+    # The last sample at or before each grid time, within its segment: a first guess from one
+    # search over all segments (times shifted apart, which may round), then put right by
+    # comparing the times themselves, as np.interp's own search does.
+    offset = np.arange(len(bounds) - 1) * (2.0 * (float(np.abs(t).max()) + 1.0) if t.size else 0.0)
+    guess = np.searchsorted((times - first[segment]) + offset[segment], (grid - first[grid_segment])
+                            + offset[grid_segment], side="right") - 1
+    low, high = sample_bounds[:-1][grid_segment], sample_bounds[1:][grid_segment] - 1
+    below = np.clip(guess, low, high)
+    todo = np.arange(grid.size)
+    while todo.size:
+        at = below[todo]
+        up = (at < high[todo]) & (times[np.minimum(at + 1, times.size - 1)] <= grid[todo])
+        down = (at > low[todo]) & (times[at] > grid[todo])
+        moved = up | down
+        below[todo[moved]] = at[moved] + up[moved] - down[moved]
+        todo = todo[moved]
+    # np.interp: a segment's last sample (or beyond) takes its value, a sample's own time its
+    # value, anything between two samples slope * (time - left time) + left value.
+    j = np.minimum(below, max(times.size - 2, 0))
+    left_time, right_time = times[j], times[np.minimum(j + 1, times.size - 1)]
+    at_end, exact = below >= high, left_time == grid
+    on_grid = []
+    for v in averaged:
+        left, right = v[j], v[np.minimum(j + 1, times.size - 1)]
+        with np.errstate(divide="ignore", invalid="ignore"):  # the unused slopes across two segments
+            between = (right - left) / (right_time - left_time) * (grid - left_time) + left
+        on_grid.append(np.where(at_end, v[high], np.where(exact, left, between)))
+    return on_grid, grid_bounds
 
 
 @lru_cache(maxsize=64)
@@ -158,17 +216,44 @@ def savgol_derivatives(signals: np.ndarray, window: int, polyorder: int = POLYOR
     [100.0, 20.0, 2.0]
     """
     signals = np.atleast_2d(np.asarray(signals, dtype=float))
+    return savgol_segments(signals, np.array([0, signals.shape[1]]), window, polyorder, fs)
+
+
+def savgol_segments(signals: np.ndarray, bounds: np.ndarray, window: int, polyorder: int = POLYORDER,
+                    fs: float = RESAMPLE_HZ) -> np.ndarray:
+    """:func:`savgol_derivatives` of every segment ``signals[:, bounds[i]:bounds[i + 1]]``
+    (segments laid end to end, each at least ``window`` long), all at once: shape
+    ``(rows, 3, bounds[-1])``, the same bits as one segment at a time.
+
+    >>> v = np.arange(30.0) ** 2
+    >>> out = savgol_segments(np.vstack([np.r_[v, v]]), np.array([0, 30, 60]), 7, 3, 1.0)
+    >>> out[0, :, 40].round(6).tolist()
+    [100.0, 20.0, 2.0]
+    """
+    signals = np.ascontiguousarray(np.atleast_2d(np.asarray(signals, dtype=float)))
+    lengths = np.diff(bounds)
     n = signals.shape[1]
-    if window % 2 == 0 or window > n or window <= polyorder:
-        raise ValueError(f"window {window} must be odd, > polyorder {polyorder} and <= the signal length {n}")
+    if window % 2 == 0 or window <= polyorder or (lengths < window).any():
+        shortest = int(lengths.min()) if lengths.size else 0
+        raise ValueError(f"window {window} must be odd, > polyorder {polyorder} and <= the signal length {shortest}")
     centre, head, tail = _savgol_operator(window, polyorder, float(fs))
     half = window // 2
     out = np.empty((signals.shape[0], 3, n))
-    # (rows, n - W + 1, W): the view sliding_window_view gives, without its per-call checks.
-    signals = np.ascontiguousarray(signals)
+    if n == 0:
+        return out
+    # (rows, n - W + 1, W): the view sliding_window_view gives, without its per-call checks;
+    # windows that straddle two segments are computed and never used.
     windows = np.ndarray((signals.shape[0], n - window + 1, window), float, signals, 0,
                          (signals.strides[0], signals.itemsize, signals.itemsize))
-    out[:, :, half:n - half] = np.einsum("rkw,dw->rdk", windows, centre)
-    out[:, :, :half] = np.einsum("dhw,rw->rdh", head, signals[:, :window])
-    out[:, :, n - half:] = np.einsum("dhw,rw->rdh", tail, signals[:, n - window:])
+    inner = positions_in_segment(bounds)
+    middle = np.flatnonzero((inner >= half) & (inner < np.repeat(lengths, lengths) - half))
+    out[:, :, middle] = np.einsum("rkw,dw->rdk", windows, centre)[:, :, middle - half]
+    starts, ends = np.asarray(bounds[:-1]), np.asarray(bounds[1:])
+    steps = np.arange(window)
+    # The first and last half-windows: the least-squares polynomial of the first / last window.
+    for weights, first, at in ((head, starts, starts), (tail, ends - window, ends - half)):
+        # Laid out (segment, row, window): einsum then adds in the order it does for one segment.
+        stretch = np.ascontiguousarray(signals[:, first[:, None] + steps].transpose(1, 0, 2))
+        edge = np.einsum("dhw,srw->rdsh", weights, stretch)
+        out[:, :, (at[:, None] + steps[:half]).ravel()] = edge.reshape(signals.shape[0], 3, -1)
     return out

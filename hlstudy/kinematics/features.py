@@ -27,19 +27,34 @@ A speed profile without measurable jerk (constant speed) has NaN LDLJ, with its 
 from __future__ import annotations
 
 from collections.abc import Iterable
-from functools import partial
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
 from hlstudy.characters import char_id_categorical
 from hlstudy.data.demonstrations import TRAJECTORY_KEYS, continuous_time
-from hlstudy.kinematics.derivatives import DEFAULT_WINDOW_S, stroke_kinematics
+from hlstudy.kinematics.derivatives import (
+    DEFAULT_WINDOW_S,
+    POLYORDER,
+    RESAMPLE_HZ,
+    savgol_segments,
+    to_uniform_clock_segments,
+)
 from hlstudy.kinematics.peaks import count_prominent_peaks_many
-from hlstudy.kinematics.powerlaw import PowerLawFit, curvature, fit_power_law, usable_samples
-from hlstudy.kinematics.smoothness import ldlj, sparc
+from hlstudy.kinematics.powerlaw import curvature, fit_power_law_segments, usable_samples_segments
+from hlstudy.kinematics.segments import (
+    bounds_of,
+    equal_length_groups,
+    gather_rows,
+    positions_in_segment,
+    segment_extremes,
+    segment_ids,
+    segment_sums,
+    select_segments,
+)
+from hlstudy.kinematics.smoothness import ldlj_segments, sparc_segments
 from hlstudy.kinematics.strokes import contact_stroke_index, human_stroke_index
-from hlstudy.parallel import map_in_order
 
 SPEED_PEAK_PROMINENCE = 0.10  # of the stroke's peak speed: smaller bumps are pixel noise
 STILL_EXTENT_MM = 0.077  # one screen pixel of the demonstration touchscreen
@@ -108,167 +123,277 @@ MOVEMENT_FEATURES = ("duration_s", "n_strokes", "path_length_mm", "contact_share
                      "powerlaw_r2", "force_mean_n", "force_var_n2", "force_cv", "force_speed_r")
 
 
-def _weighted(values: list[float], weights: list[float]) -> float:
-    v, w = np.asarray(values, float), np.asarray(weights, float)
-    ok = np.isfinite(v)
-    return float(np.sum(v[ok] * w[ok]) / np.sum(w[ok])) if ok.any() and w[ok].sum() > 0 else float("nan")
+@dataclass(frozen=True)
+class _Trajectories:
+    """Every trajectory of a frame laid end to end, in key order (arrays over all samples)."""
+
+    key_names: list[str]
+    keys: list[tuple]
+    bounds: np.ndarray
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    f: np.ndarray
+    stroke: np.ndarray  # stroke number within the trajectory; -1 on pen-up rows
+    uniform: bool  # already on the 100 Hz clock (generated files)
+
+    def name(self, trajectory: int) -> str:
+        """``char_id=..., participant=..., repetition=...`` of one trajectory."""
+        return ", ".join(f"{k}={v}" for k, v in zip(self.key_names, self.keys[trajectory], strict=True))
 
 
-def _pearson(a: np.ndarray, b: np.ndarray) -> float:
-    """``np.corrcoef(a, b)[0, 1]`` by the same operations, without its per-call overhead
-    (a third of the feature table's time on 3,142 trajectories)."""
-    both = np.vstack([a, b])
-    both -= both.mean(axis=1)[:, None]
-    cov = np.dot(both, both.T.conj())
-    cov *= np.true_divide(1, both.shape[1] - 1)
-    sd = np.sqrt(np.diag(cov))
-    return float(np.clip(cov[0, 1] / sd[0] / sd[1], -1, 1))
-
-
-def _is_still(x: np.ndarray, y: np.ndarray) -> bool:
-    # A hair above one pixel, so that a 0.077 mm step read back from the CSV still counts.
-    return bool(np.ptp(x) <= STILL_EXTENT_MM + 1e-9 and np.ptp(y) <= STILL_EXTENT_MM + 1e-9)
-
-
-def _stroke_row(s: int, duration: float, path: float) -> dict:
-    return {"stroke": int(s), "duration_s": duration, "path_length_mm": path, "n_samples_100hz": 0,
-            "still": False, "peak_speed_mm_s": np.nan, "speed_peaks": 0, "ldlj": np.nan, "sparc": np.nan,
-            "smoothness_reason": TOO_SHORT, "powerlaw_beta": np.nan, "powerlaw_k": np.nan, "powerlaw_r2": np.nan,
-            "powerlaw_ci_low": np.nan, "powerlaw_ci_high": np.nan, "powerlaw_n": 0, "powerlaw_reason": TOO_SHORT}
-
-
-def _smoothness_reason(rows: list[dict]) -> str:
-    """Why a trajectory's duration-weighted smoothness is NaN (empty when it is not)."""
-    if any(np.isfinite(r["ldlj"]) or np.isfinite(r["sparc"]) for r in rows):
-        return ""
-    reasons = sorted({r["smoothness_reason"] for r in rows if r["smoothness_reason"]})
-    return "; ".join(reasons) or "no stroke could be filtered"
-
-
-def _one_trajectory(t: np.ndarray, x: np.ndarray, y: np.ndarray, f: np.ndarray, stroke: np.ndarray,
-                    uniform: bool, window_s: float) -> tuple[dict, list[dict], list[tuple[int, np.ndarray]]]:
-    """(features, stroke rows, (row, speed) of each filtered stroke): the speed peaks are
-    counted by :func:`_compute_chunk`, for all the chunk's strokes at once."""
-    steps = np.hypot(np.diff(x), np.diff(y))
-    within = (stroke[1:] == stroke[:-1]) & (stroke[1:] >= 0)
-    rows: list[dict] = []
-    pooled_v, pooled_c, force_all, speed_all = [], [], [], []
-    peak_speed = 0.0
-    speeds: list[tuple[int, np.ndarray]] = []
-    down_time = 0.0
-    for s in np.unique(stroke[stroke >= 0]):
-        idx = np.flatnonzero(stroke == s)
-        duration = float(t[idx[-1]] - t[idx[0]])
-        down_time += duration
-        row = _stroke_row(s, duration, float(steps[idx[:-1]].sum()) if idx.size > 1 else 0.0)
-        rows.append(row)
-        if _is_still(x[idx], y[idx]):
-            row.update(still=True, smoothness_reason=STILL, powerlaw_reason=STILL)
-            continue
-        kin = stroke_kinematics(t[idx], x[idx], y[idx], f[idx], window_s=window_s, uniform=uniform) \
-            if idx.size > 1 else None
-        if kin is None:
-            continue
-        speed = kin.speed
-        curv = curvature(kin.vx, kin.vy, kin.ax, kin.ay)
-        keep = usable_samples(speed, curv, kin.fs)
-        fit = fit_power_law(speed[keep], curv[keep])
-        stroke_ldlj = ldlj(speed, kin.fs)
-        row.update(n_samples_100hz=int(speed.size), peak_speed_mm_s=float(speed.max()),
-                   ldlj=stroke_ldlj, sparc=sparc(speed, kin.fs),
-                   smoothness_reason="" if np.isfinite(stroke_ldlj) else CONSTANT_SPEED, powerlaw_beta=fit.beta,
-                   powerlaw_k=fit.k, powerlaw_r2=fit.r2, powerlaw_ci_low=fit.ci95[0], powerlaw_ci_high=fit.ci95[1],
-                   powerlaw_n=fit.n, powerlaw_reason=fit.reason)
-        pooled_v.append(speed[keep])
-        pooled_c.append(curv[keep])
-        force_all.append(kin.force)
-        speed_all.append(speed)
-        peak_speed = max(peak_speed, float(speed.max()))
-        speeds.append((len(rows) - 1, speed))
-    n_strokes = len(rows)
-    n_still = sum(r["still"] for r in rows)
-    if pooled_v:
-        pooled = fit_power_law(np.concatenate(pooled_v), np.concatenate(pooled_c))
-    else:
-        pooled = PowerLawFit.unusable(0, STILL if n_still == n_strokes and n_strokes else TOO_SHORT)
-    down = stroke >= 0
-    force = f[down]
-    duration = float(t[-1] - t[0])
-    path_down = float(steps[within].sum())
-    fs_, ss_ = (np.concatenate(force_all), np.concatenate(speed_all)) if force_all else (np.zeros(0),) * 2
-    r = _pearson(fs_, ss_) if fs_.size > 2 and np.std(fs_) > 0 and np.std(ss_) > 0 else np.nan
-    mean_force = float(force.mean()) if force.size else np.nan
-    sd_force = float(force.std(ddof=1)) if force.size > 1 else np.nan
-    weights = [row["duration_s"] for row in rows]
-    features = {
-        "duration_s": duration,
-        "n_strokes": n_strokes,
-        "n_still_strokes": n_still,
-        "path_length_mm": path_down,
-        "path_length_with_lifts_mm": float(steps.sum()),
-        "contact_share": float(down.mean()) if uniform else (down_time / duration if duration > 0 else np.nan),
-        "mean_speed_mm_s": path_down / down_time if down_time > 0 else np.nan,
-        "peak_speed_mm_s": peak_speed if speed_all else np.nan,
-        "speed_peaks_per_stroke": np.nan,  # counted with the chunk's other strokes (_compute_chunk)
-        "ldlj": _weighted([row["ldlj"] for row in rows], weights),
-        "sparc": _weighted([row["sparc"] for row in rows], weights),
-        "smoothness_reason": _smoothness_reason(rows),
-        "powerlaw_beta": pooled.beta, "powerlaw_k": pooled.k, "powerlaw_r2": pooled.r2,
-        "powerlaw_ci_low": pooled.ci95[0], "powerlaw_ci_high": pooled.ci95[1],
-        "powerlaw_n": pooled.n, "powerlaw_reason": pooled.reason,
-        "force_mean_n": mean_force,
-        "force_var_n2": sd_force ** 2,
-        "force_cv": sd_force / mean_force if mean_force else np.nan,
-        "force_speed_r": r,
-    }
-    return features, rows, speeds
-
-
-def _trajectories(frame: pd.DataFrame) -> Iterable[tuple[tuple, dict[str, np.ndarray], bool]]:
-    """(key, arrays, uniform) per trajectory of a human or generated frame."""
+def _laid_end_to_end(frame: pd.DataFrame) -> _Trajectories:
     generated = "contact" in frame.columns
-    keys = ["char_id"] if generated else TRAJECTORY_KEYS
-    t_all = frame["t_s"].to_numpy(float) if generated else continuous_time(frame).to_numpy(float)
-    cols = {c: frame[c].to_numpy() for c in ("x_mm", "y_mm", "force_n")}
-    contact = frame["contact"].to_numpy(bool) if generated else None
-    for key, rows in frame.groupby(keys, observed=True, sort=True).indices.items():
-        key = key if isinstance(key, tuple) else (key,)
-        x, y, f = (cols[c][rows].astype(float) for c in ("x_mm", "y_mm", "force_n"))
-        stroke = contact_stroke_index(contact[rows]) if generated else human_stroke_index(x, y, f)
-        yield key, {"t": t_all[rows], "x": x, "y": y, "f": f, "stroke": stroke}, generated
+    key_names = ["char_id"] if generated else list(TRAJECTORY_KEYS)
+    groups = frame.groupby(key_names, observed=True, sort=True).indices
+    keys = [key if isinstance(key, tuple) else (key,) for key in groups]
+    rows = np.concatenate(list(groups.values())) if groups else np.zeros(0, dtype=np.intp)
+    bounds = bounds_of(np.array([len(r) for r in groups.values()], dtype=np.intp))
+    t = (frame["t_s"].to_numpy(float) if generated else continuous_time(frame).to_numpy(float))[rows]
+    x, y, f = (frame[c].to_numpy()[rows].astype(float) for c in ("x_mm", "y_mm", "force_n"))
+    stroke = (contact_stroke_index(frame["contact"].to_numpy(bool)[rows], bounds) if generated
+              else human_stroke_index(x, y, f, bounds=bounds))
+    return _Trajectories(key_names, keys, bounds, t, x, y, f, stroke, generated)
 
 
-def _compute_chunk(items: list, window_s: float) -> list[tuple[dict, list[dict]]]:
-    """(features, stroke rows) of each (key, arrays, uniform) trajectory, in order."""
-    computed = [_one_trajectory(a["t"], a["x"], a["y"], a["f"], a["stroke"], uniform, window_s)
-                for _, a, uniform in items]
-    speeds = [speed for _, _, pending in computed for _, speed in pending]
-    limits = np.array([SPEED_PEAK_PROMINENCE * speed.max() for speed in speeds])
-    counts = iter(count_prominent_peaks_many(speeds, limits).tolist())
-    for features, rows, pending in computed:
-        total = 0
-        for index, _ in pending:
-            rows[index]["speed_peaks"] = next(counts)
-            total += rows[index]["speed_peaks"]
-        n_moving = sum(not row["still"] for row in rows)
-        features["speed_peaks_per_stroke"] = total / n_moving if n_moving else np.nan
-    return [(features, rows) for features, rows, _ in computed]
+def _derivatives(x: np.ndarray, y: np.ndarray, bounds: np.ndarray, windows: np.ndarray,
+                 fs: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """vx, vy, ax, ay of every segment, each filtered with its own window (a pass per window)."""
+    vx, vy, ax, ay = (np.empty(x.size) for _ in range(4))
+    lengths = np.diff(bounds)
+    for window in np.unique(windows):
+        members = np.flatnonzero(windows == window)
+        local = bounds_of(lengths[members])
+        where = np.repeat(bounds[:-1][members] - local[:-1], lengths[members]) + np.arange(local[-1])
+        d = savgol_segments(np.vstack([x[where], y[where]]), local, int(window), POLYORDER, fs)
+        vx[where], vy[where], ax[where], ay[where] = d[0, 1], d[1, 1], d[0, 2], d[1, 2]
+    return vx, vy, ax, ay
 
 
-def feature_tables(frame: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S,
-                   progress: bool = False, jobs: int = 1) -> tuple[pd.DataFrame, pd.DataFrame]:
+def _weighted_means(values: np.ndarray, weights: np.ndarray, owner: np.ndarray, count: int) -> np.ndarray:
+    """Per owner: the mean of its finite values weighted by their weights (NaN without one)."""
+    ok = np.isfinite(values)
+    bounds = bounds_of(np.bincount(owner[ok], minlength=count))
+    num, den = segment_sums(values[ok] * weights[ok], bounds), segment_sums(weights[ok], bounds)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where((np.diff(bounds) > 0) & (den > 0), num / den, np.nan)
+
+
+def _in_order_sums(values: np.ndarray, owner: np.ndarray, count: int) -> np.ndarray:
+    """Per owner, ``0.0 + v1 + v2 + ...`` in order (a Python loop's sum; owners sorted)."""
+    total = np.zeros(count)
+    rank = positions_in_segment(bounds_of(np.bincount(owner, minlength=count)))
+    for k in range(int(rank.max()) + 1 if rank.size else 0):
+        total[owner[rank == k]] += values[rank == k]
+    return total
+
+
+def _mean_and_sd(force: np.ndarray, bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and standard deviation (ddof 1) of every segment, by ``np.mean`` / ``np.std``'s
+    own operations (NaN where too short)."""
+    lengths = np.diff(bounds)
+    mean, sd = np.full(lengths.size, np.nan), np.full(lengths.size, np.nan)
+    for members, n in equal_length_groups(lengths):
+        if n == 0:
+            continue
+        rows = gather_rows(force, bounds[:-1][members], n)
+        centre = rows.sum(axis=1) / n
+        mean[members] = centre
+        if n > 1:
+            deviation = rows - centre[:, None]
+            sd[members] = np.sqrt((deviation * deviation).sum(axis=1) / (n - 1))
+    return mean, sd
+
+
+def _correlations(a: np.ndarray, b: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """Pearson r of ``a`` and ``b`` within every segment, by ``np.corrcoef``'s operations (NaN
+    for under 3 samples or a constant series)."""
+    lengths = np.diff(bounds)
+    r = np.full(lengths.size, np.nan)
+    for members, n in equal_length_groups(lengths):
+        if n <= 2:
+            continue
+        both = np.stack([gather_rows(a, bounds[:-1][members], n), gather_rows(b, bounds[:-1][members], n)], axis=1)
+        both -= both.mean(axis=2)[:, :, None]
+        varies = ((both * both).sum(axis=2) > 0).all(axis=1)
+        cov = np.matmul(both, np.swapaxes(both, 1, 2))
+        cov *= np.true_divide(1, n - 1)
+        sd = np.sqrt(np.diagonal(cov, axis1=1, axis2=2))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r[members] = np.where(varies, np.clip(cov[:, 0, 1] / sd[:, 0] / sd[:, 1], -1, 1), np.nan)
+    return r
+
+
+@dataclass(frozen=True)
+class _Strokes:
+    """Every pen-down stroke of the trajectories, laid end to end in their pen-down samples."""
+
+    owner: np.ndarray  # the trajectory of each stroke
+    number: np.ndarray  # its stroke number within the trajectory
+    bounds: np.ndarray  # over the pen-down samples
+    owner_of_sample: np.ndarray
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    f: np.ndarray
+    duration: np.ndarray  # s
+    steps: np.ndarray  # mm, sample to sample within each stroke, stroke after stroke
+    still: np.ndarray
+
+
+def _pen_down_strokes(tr: _Trajectories) -> _Strokes:
+    down = np.flatnonzero(tr.stroke >= 0)
+    number, owner_of_sample = tr.stroke[down], segment_ids(tr.bounds)[down]
+    begins = np.ones(down.size, dtype=bool)
+    begins[1:] = (number[1:] != number[:-1]) | (owner_of_sample[1:] != owner_of_sample[:-1])
+    bounds = bounds_of(np.diff(np.r_[np.flatnonzero(begins), down.size]))
+    t, x, y, f = tr.t[down], tr.x[down], tr.y[down], tr.f[down]
+    extent = STILL_EXTENT_MM + 1e-9  # a hair above one pixel: a 0.077 mm step read back from CSV
+    still = ((segment_extremes(x, bounds) - segment_extremes(x, bounds, largest=False) <= extent)
+             & (segment_extremes(y, bounds) - segment_extremes(y, bounds, largest=False) <= extent))
+    return _Strokes(owner_of_sample[bounds[:-1]], number[bounds[:-1]].astype(np.int64), bounds, owner_of_sample,
+                    t, x, y, f, t[bounds[1:] - 1] - t[bounds[:-1]], np.hypot(np.diff(x), np.diff(y))[~begins[1:]],
+                    still)
+
+
+@dataclass(frozen=True)
+class _Filtered:
+    """The strokes long enough to filter, on the 100 Hz clock, laid end to end."""
+
+    index: np.ndarray  # their places among all strokes
+    bounds: np.ndarray
+    force: np.ndarray  # N
+    speed: np.ndarray  # mm/s
+    curvature: np.ndarray  # 1/mm
+    usable: np.ndarray  # the samples the power law may use (positions), stroke after stroke
+    usable_bounds: np.ndarray  # their bounds, one segment per filtered stroke
+
+
+def _filtered_strokes(tr: _Trajectories, strokes: _Strokes, window_s: float) -> _Filtered:
+    sizes = np.diff(strokes.bounds)
+    moving = np.flatnonzero(~strokes.still & (sizes > 1))
+    bounds = bounds_of(sizes[moving])
+    where = np.repeat(strokes.bounds[:-1][moving] - bounds[:-1], sizes[moving]) + np.arange(bounds[-1])
+    t = strokes.t[where]
+    back = np.flatnonzero(t[1:] < t[:-1]) + 1
+    back = back[positions_in_segment(bounds)[back] > 0]
+    if back.size:
+        row = int(np.flatnonzero(tr.stroke >= 0)[where[back[0]]])
+        trajectory = int(np.searchsorted(tr.bounds, row, side="right") - 1)
+        raise ValueError(f"the clock goes back at sample {row - int(tr.bounds[trajectory])} of trajectory "
+                         f"{tr.name(trajectory)} (a reset): join it first "
+                         "(hlstudy.data.demonstrations.continuous_time)")
+    values = [strokes.x[where], strokes.y[where], strokes.f[where]]
+    if not tr.uniform:
+        values, bounds = to_uniform_clock_segments(t, values, bounds, RESAMPLE_HZ)
+    n = np.diff(bounds)
+    # The longest odd window up to window_s a stroke allows; too short under POLYORDER + 2.
+    windows = np.minimum(int(round(window_s * RESAMPLE_HZ)) | 1, np.where(n % 2 == 1, n, n - 1))
+    kept = windows > POLYORDER
+    x, y, force = (v[np.repeat(kept, n)] for v in values)
+    bounds = bounds_of(n[kept])
+    vx, vy, ax, ay = _derivatives(x, y, bounds, windows[kept], RESAMPLE_HZ)
+    speed, curv = np.hypot(vx, vy), curvature(vx, vy, ax, ay)
+    usable, usable_bounds = select_segments(bounds, usable_samples_segments(speed, curv, bounds, RESAMPLE_HZ))
+    return _Filtered(moving[kept], bounds, force, speed, curv, usable, usable_bounds)
+
+
+def _stroke_columns(strokes: _Strokes, filtered: _Filtered) -> dict[str, np.ndarray]:
+    count, at = strokes.owner.size, filtered.index
+    speed, bounds = filtered.speed, filtered.bounds
+    peak = segment_extremes(speed, bounds)
+    fits = fit_power_law_segments(speed[filtered.usable], filtered.curvature[filtered.usable], filtered.usable_bounds)
+    ldlj = ldlj_segments(speed, bounds, RESAMPLE_HZ)
+    reason = np.where(strokes.still, STILL, TOO_SHORT).astype(object)
+    columns = {
+        "stroke": strokes.number, "duration_s": strokes.duration,
+        "path_length_mm": segment_sums(strokes.steps, bounds_of(np.diff(strokes.bounds) - 1)),
+        "n_samples_100hz": np.zeros(count, dtype=np.int64), "still": strokes.still,
+        "peak_speed_mm_s": np.full(count, np.nan), "speed_peaks": np.zeros(count, dtype=np.int64),
+        "ldlj": np.full(count, np.nan), "sparc": np.full(count, np.nan), "smoothness_reason": reason.copy(),
+        **{f"powerlaw_{k}": np.full(count, np.nan) for k in ("beta", "k", "r2", "ci_low", "ci_high")},
+        "powerlaw_n": np.zeros(count, dtype=np.int64), "powerlaw_reason": reason,
+    }
+    columns["n_samples_100hz"][at] = np.diff(bounds)
+    columns["peak_speed_mm_s"][at] = peak
+    columns["speed_peaks"][at] = count_prominent_peaks_many(
+        [speed[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)], SPEED_PEAK_PROMINENCE * peak)
+    columns["ldlj"][at], columns["sparc"][at] = ldlj, sparc_segments(speed, bounds, RESAMPLE_HZ)
+    columns["smoothness_reason"][at] = np.where(np.isfinite(ldlj), "", CONSTANT_SPEED)
+    for name in ("beta", "k", "r2", "ci_low", "ci_high", "n", "reason"):
+        columns[f"powerlaw_{name}"][at] = getattr(fits, name)
+    return columns
+
+
+def _trajectory_columns(tr: _Trajectories, strokes: _Strokes, filtered: _Filtered,
+                        per_stroke: dict) -> dict[str, np.ndarray]:
+    count, owner = len(tr.keys), strokes.owner
+    filtered_owner = owner[filtered.index]
+
+    def per_trajectory(weights: np.ndarray | None = None, of: np.ndarray = filtered_owner) -> np.ndarray:
+        # Bounds over items laid out trajectory after trajectory (counts or summed weights).
+        return bounds_of(np.bincount(of, weights=weights, minlength=count).astype(np.intp))
+
+    n_strokes = np.bincount(owner, minlength=count).astype(np.int64)
+    n_still = np.bincount(owner, weights=strokes.still, minlength=count).astype(np.int64)
+    # The power law once on the pooled usable samples of each trajectory's strokes.
+    usable = filtered.usable
+    pooled = fit_power_law_segments(filtered.speed[usable], filtered.curvature[usable],
+                                    per_trajectory(np.diff(filtered.usable_bounds)))
+    unfiltered = np.bincount(filtered_owner, minlength=count) == 0
+    pooled_reason = np.where(unfiltered, np.where((n_still == n_strokes) & (n_strokes > 0), STILL, TOO_SHORT),
+                             pooled.reason).astype(object)
+    duration = tr.t[tr.bounds[1:] - 1] - tr.t[tr.bounds[:-1]]
+    path_down = segment_sums(strokes.steps, per_trajectory(np.diff(strokes.bounds) - 1, of=owner))
+    first = np.zeros(tr.t.size, dtype=bool)
+    first[tr.bounds[:-1]] = True
+    path_all = segment_sums(np.hypot(np.diff(tr.x), np.diff(tr.y))[~first[1:]],
+                            bounds_of(np.maximum(np.diff(tr.bounds) - 1, 0)))
+    down_time = _in_order_sums(strokes.duration, owner, count)
+    n_moving = n_strokes - n_still
+    with np.errstate(divide="ignore", invalid="ignore"):
+        contact_share = (np.bincount(strokes.owner_of_sample, minlength=count) / np.diff(tr.bounds) if tr.uniform
+                         else np.where(duration > 0, down_time / duration, np.nan))
+        mean_speed = np.where(down_time > 0, path_down / down_time, np.nan)
+        peaks_per_stroke = np.where(n_moving > 0, np.bincount(owner, weights=per_stroke["speed_peaks"],
+                                                              minlength=count) / n_moving, np.nan)
+    force_mean, force_sd = _mean_and_sd(strokes.f, per_trajectory(of=strokes.owner_of_sample))
+    smoothness_reason = np.full(count, "", dtype=object)
+    finite = np.isfinite(per_stroke["ldlj"]) | np.isfinite(per_stroke["sparc"])
+    reasons = np.split(per_stroke["smoothness_reason"], np.cumsum(n_strokes)[:-1])
+    for i in np.flatnonzero(np.bincount(owner, weights=finite, minlength=count) == 0):
+        smoothness_reason[i] = "; ".join(sorted({r for r in reasons[i] if r})) or "no stroke could be filtered"
+    return {
+        "duration_s": duration, "n_strokes": n_strokes, "n_still_strokes": n_still, "path_length_mm": path_down,
+        "path_length_with_lifts_mm": path_all, "contact_share": contact_share, "mean_speed_mm_s": mean_speed,
+        "peak_speed_mm_s": segment_extremes(per_stroke["peak_speed_mm_s"][filtered.index], per_trajectory()),
+        "speed_peaks_per_stroke": peaks_per_stroke,
+        "ldlj": _weighted_means(per_stroke["ldlj"], strokes.duration, owner, count),
+        "sparc": _weighted_means(per_stroke["sparc"], strokes.duration, owner, count),
+        "smoothness_reason": smoothness_reason,
+        "powerlaw_beta": pooled.beta, "powerlaw_k": pooled.k, "powerlaw_r2": pooled.r2,
+        "powerlaw_ci_low": pooled.ci_low, "powerlaw_ci_high": pooled.ci_high,
+        "powerlaw_n": np.where(unfiltered, 0, pooled.n), "powerlaw_reason": pooled_reason,
+        "force_mean_n": force_mean,
+        # In Python floats: numpy's power of an array rounds other last digits than pow().
+        "force_var_n2": np.array([s ** 2 for s in force_sd.tolist()]),
+        "force_cv": np.where(force_mean != 0, force_sd / np.where(force_mean != 0, force_mean, 1.0), np.nan),
+        "force_speed_r": _correlations(filtered.force, filtered.speed, per_trajectory(np.diff(filtered.bounds))),
+    }
+
+
+def feature_tables(frame: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(per-trajectory features, per-stroke features) of a tidy human or generated frame.
 
-    ``jobs`` > 1 computes the trajectories in that many worker processes (the same tables:
-    every trajectory is computed on its own, and the rows keep their order).
+    Every stroke of every trajectory is computed at once, on their samples laid end to end
+    (:mod:`hlstudy.kinematics.segments`): the 3,142 human demonstrations in about half a
+    second, with the numbers one stroke at a time gives, to the bit.
 
     >>> import hlstudy as hl
     >>> traj, strokes = feature_tables(hl.load_generated())
     >>> traj.shape[0], strokes.shape[0]
     (52, 79)
     """
-    generated = "contact" in frame.columns
-    key_names = ["char_id"] if generated else TRAJECTORY_KEYS
     for column in ("t_s", "x_mm", "y_mm", "force_n"):
         if column not in frame.columns:
             raise ValueError(f"the frame has no {column!r} column (a tidy demonstration or generated frame)")
@@ -276,34 +401,22 @@ def feature_tables(frame: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S,
         if not np.isfinite(values).all():
             row = int(np.flatnonzero(~np.isfinite(values))[0])
             raise ValueError(f"column {column!r} is NaN or not a number at row {row} (of the frame)")
-    items = list(_trajectories(frame))
-    if jobs > 1 and len(items) > 1:
-        # The trajectories (cut from the whole frame, so their clocks are the same numbers)
-        # go to the workers in chunks; each is computed on its own, the order is kept.
-        size = -(-len(items) // (4 * jobs))
-        chunks = [items[i:i + size] for i in range(0, len(items), size)]
-        computed = [r for part in map_in_order(partial(_compute_chunk, window_s=window_s), chunks, jobs,
-                                               "features" if progress else None) for r in part]
-    elif progress:
-        from tqdm.auto import tqdm
-
-        computed = _compute_chunk(tqdm(items, desc="features", unit="traj"), window_s)
-    else:
-        computed = _compute_chunk(items, window_s)
-    traj_rows, stroke_rows = [], []
-    for (key, _, _), (features, strokes) in zip(items, computed, strict=True):
-        ids = dict(zip(key_names, key, strict=True))
-        traj_rows.append({**ids, **features})
-        stroke_rows += [{**ids, **row} for row in strokes]
-    traj = pd.DataFrame(traj_rows)
-    strokes = pd.DataFrame(stroke_rows, columns=[*key_names, *STROKE_COLUMNS])
+    trajectories = _laid_end_to_end(frame)
+    pen_down = _pen_down_strokes(trajectories)
+    filtered = _filtered_strokes(trajectories, pen_down, window_s)
+    stroke_columns = _stroke_columns(pen_down, filtered)
+    columns = _trajectory_columns(trajectories, pen_down, filtered, stroke_columns)
+    keys = pd.DataFrame(trajectories.keys, columns=trajectories.key_names)
+    traj = pd.concat([keys, pd.DataFrame(columns)], axis=1)
+    per_stroke = keys.iloc[np.repeat(np.arange(len(keys)), columns["n_strokes"])].reset_index(drop=True)
+    strokes = pd.concat([per_stroke, pd.DataFrame(stroke_columns)], axis=1)
     for table in (traj, strokes):
         table["char_id"] = char_id_categorical(table["char_id"].astype(str))
     return traj, strokes
 
 
 def trajectory_features(frame: pd.DataFrame, *, reference: pd.DataFrame | None = None,
-                        window_s: float = DEFAULT_WINDOW_S, progress: bool = False) -> pd.DataFrame:
+                        window_s: float = DEFAULT_WINDOW_S) -> pd.DataFrame:
     """Kinematic and force features of every trajectory in a frame, one row per trajectory.
 
     Parameters
@@ -318,8 +431,6 @@ def trajectory_features(frame: pd.DataFrame, *, reference: pd.DataFrame | None =
         :func:`humanlike_distance`).
     window_s : float
         Savitzky-Golay window (s) of the derivatives, on a uniform 100 Hz clock.
-    progress : bool
-        Show a progress bar.
 
     Returns
     -------
@@ -352,7 +463,7 @@ def trajectory_features(frame: pd.DataFrame, *, reference: pd.DataFrame | None =
     ...     "humanlike_distance"].round(2).tolist()
     [2.71]
     """
-    table = feature_tables(frame, window_s, progress)[0]
+    table = feature_tables(frame, window_s)[0]
     if reference is None:
         return table
     return table.merge(humanlike_distance(table, reference), on="char_id", how="left")

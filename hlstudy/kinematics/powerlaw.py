@@ -34,6 +34,8 @@ from functools import lru_cache
 import numpy as np
 from scipy import special  # t quantiles without importing scipy.stats
 
+from hlstudy.kinematics.segments import equal_length_groups, gather_rows, positions_in_segment, segment_extremes
+
 EDGE_S = 0.05
 MIN_SPEED_FRACTION = 0.10
 MIN_CURVATURE_PER_MM = 0.01
@@ -81,12 +83,22 @@ def usable_samples(speed: np.ndarray, curv: np.ndarray, fs: float) -> np.ndarray
     >>> int(usable_samples(np.ones(20), np.full(20, 0.1), 100.0).sum())
     10
     """
-    keep = np.ones(speed.size, dtype=bool)
+    speed = np.asarray(speed, dtype=float)
+    return usable_samples_segments(speed, np.asarray(curv, dtype=float), np.array([0, speed.size]), fs)
+
+
+def usable_samples_segments(speed: np.ndarray, curv: np.ndarray, bounds: np.ndarray, fs: float) -> np.ndarray:
+    """:func:`usable_samples` of every segment ``[bounds[i], bounds[i + 1])``, as one mask.
+
+    >>> usable_samples_segments(np.ones(24), np.full(24, 0.1), np.array([0, 12, 24]), 100.0).sum()
+    np.int64(4)
+    """
+    lengths = np.diff(bounds)
     edge = int(round(EDGE_S * fs))
-    keep[:edge] = False
-    keep[speed.size - edge:] = False
-    if speed.size:
-        keep &= speed >= MIN_SPEED_FRACTION * np.max(speed)
+    inner = positions_in_segment(bounds)
+    peak = segment_extremes(speed, bounds)
+    keep = (inner >= edge) & (inner < np.repeat(lengths, lengths) - edge)
+    keep &= speed >= MIN_SPEED_FRACTION * np.repeat(peak, lengths)
     keep &= np.isfinite(curv) & (curv >= MIN_CURVATURE_PER_MM)
     return keep
 
@@ -98,26 +110,88 @@ def fit_power_law(speed: np.ndarray, curv: np.ndarray) -> PowerLawFit:
     >>> round(fit.beta, 6), round(fit.k, 6), round(fit.r2, 6)
     (-0.333333, 3.0, 1.0)
     """
-    n = int(speed.size)
-    if n < MIN_SAMPLES:
-        return PowerLawFit.unusable(n, f"too few usable samples ({n} < {MIN_SAMPLES})")
-    log_c, log_v = np.log(curv), np.log(speed)
-    ordered = np.sort(log_c)  # np.percentile's linear rule, without its per-call overhead
-    low, high = (float(np.interp(q * (n - 1), np.arange(n), ordered)) for q in (0.1, 0.9))
-    if high - low < MIN_LOG_CURVATURE_IDR:
-        return PowerLawFit.unusable(n, f"curvature nearly constant (C90 / C10 = {np.exp(high - low):.1f} < 8)")
-    mean_c, mean_v = log_c.sum() / n, log_v.sum() / n  # np.mean's own two operations
-    xc, vc = log_c - mean_c, log_v - mean_v
-    sxx = float(xc @ xc)
-    beta = float(xc @ vc / sxx)
-    intercept = float(mean_v - beta * mean_c)
-    residual = log_v - intercept - beta * log_c
-    ss_res = float(residual @ residual)
-    ss_tot = float((vc ** 2).sum())
-    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else 0.0  # constant speed: nothing to explain
-    se = np.sqrt(ss_res / (n - 2) / sxx)
-    half = _t975(n - 2) * float(se)
-    return PowerLawFit(beta, float(np.exp(intercept)), float(r2), (beta - half, beta + half), n)
+    speed, curv = np.asarray(speed, dtype=float), np.asarray(curv, dtype=float)
+    return fit_power_law_segments(speed, curv, np.array([0, speed.size])).fit(0)
+
+
+@dataclass(frozen=True)
+class PowerLawFits:
+    """The fits of many segments, one array entry per segment (the fields of :class:`PowerLawFit`)."""
+
+    beta: np.ndarray
+    k: np.ndarray
+    r2: np.ndarray
+    ci_low: np.ndarray
+    ci_high: np.ndarray
+    n: np.ndarray
+    reason: np.ndarray
+
+    def fit(self, i: int) -> PowerLawFit:
+        """Segment ``i``'s fit."""
+        return PowerLawFit(float(self.beta[i]), float(self.k[i]), float(self.r2[i]),
+                           (float(self.ci_low[i]), float(self.ci_high[i])), int(self.n[i]), str(self.reason[i]))
+
+
+def _linear_quantile(ordered: np.ndarray, q: float) -> np.ndarray:
+    """Row-wise ``np.interp(q * (n - 1), np.arange(n), row)`` of sorted rows: np.percentile's
+    linear rule, by np.interp's own operations."""
+    n = ordered.shape[1]
+    at = q * (n - 1)
+    i = int(np.floor(at))
+    if i >= n - 1 or float(i) == at:
+        return ordered[:, min(i, n - 1)]
+    return (ordered[:, i + 1] - ordered[:, i]) / 1.0 * (at - i) + ordered[:, i]
+
+
+def _row_dots(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # A stack of 1 x n times n x 1 products: each is the BLAS dot that ``a[i] @ b[i]`` is.
+    return np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0]
+
+
+def fit_power_law_segments(speed: np.ndarray, curv: np.ndarray, bounds: np.ndarray) -> PowerLawFits:
+    """:func:`fit_power_law` of every segment ``speed[bounds[i]:bounds[i + 1]]`` (with its
+    curvature), computed for all segments of one length at once; the same bits as one
+    segment at a time.
+
+    >>> c = np.geomspace(0.01, 1, 50); fits = fit_power_law_segments(np.r_[c ** -0.5, c[:5]], np.r_[c, c[:5]],
+    ...                                                              np.array([0, 50, 55]))
+    >>> fits.beta.round(6).tolist(), fits.n.tolist(), fits.reason.tolist()
+    ([-0.5, nan], [50, 5], ['', 'too few usable samples (5 < 20)'])
+    """
+    lengths = np.diff(bounds)
+    count = lengths.size
+    beta, k, r2, ci_low, ci_high = (np.full(count, np.nan) for _ in range(5))
+    reason = np.full(count, "", dtype=object)
+    starts = np.asarray(bounds[:-1])
+    for members, n in equal_length_groups(lengths):
+        if n < MIN_SAMPLES:
+            reason[members] = f"too few usable samples ({n} < {MIN_SAMPLES})"
+            continue
+        log_c = np.log(gather_rows(curv, starts[members], n))
+        log_v = np.log(gather_rows(speed, starts[members], n))
+        ordered = np.sort(log_c, axis=1)
+        spread = _linear_quantile(ordered, 0.9) - _linear_quantile(ordered, 0.1)
+        flat = spread < MIN_LOG_CURVATURE_IDR
+        for member, ratio in zip(members[flat], np.exp(spread[flat]), strict=True):
+            reason[member] = f"curvature nearly constant (C90 / C10 = {ratio:.1f} < 8)"
+        fitted, log_c, log_v = members[~flat], log_c[~flat], log_v[~flat]
+        if not fitted.size:
+            continue
+        mean_c, mean_v = log_c.sum(axis=1) / n, log_v.sum(axis=1) / n  # np.mean's own two operations
+        xc, vc = log_c - mean_c[:, None], log_v - mean_v[:, None]
+        sxx = _row_dots(xc, xc)
+        slope = _row_dots(xc, vc) / sxx
+        intercept = mean_v - slope * mean_c
+        residual = log_v - intercept[:, None] - slope[:, None] * log_c
+        ss_res = _row_dots(residual, residual)
+        ss_tot = (vc ** 2).sum(axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # Constant speed leaves nothing to explain: R^2 0.
+            r2[fitted] = np.where(ss_tot > 0, 1.0 - ss_res / ss_tot, 0.0)
+        half = _t975(n - 2) * np.sqrt(ss_res / (n - 2) / sxx)
+        beta[fitted], k[fitted] = slope, np.exp(intercept)
+        ci_low[fitted], ci_high[fitted] = slope - half, slope + half
+    return PowerLawFits(beta, k, r2, ci_low, ci_high, lengths.astype(np.int64), reason)
 
 
 NOISE_SEED = 20050101  # Maoz et al. 2005

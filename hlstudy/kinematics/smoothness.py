@@ -13,6 +13,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from hlstudy.kinematics.segments import bounds_of, positions_in_segment, segment_extremes, segment_sums
+
 SPARC_PADLEVEL = 4
 SPARC_CUTOFF_HZ = 10.0
 SPARC_AMPLITUDE_THRESHOLD = 0.05
@@ -25,25 +27,58 @@ def sparc(speed: np.ndarray, fs: float, padlevel: int = SPARC_PADLEVEL, cutoff_h
     The magnitude spectrum (zero-padded to ``2^(ceil(log2 N) + padlevel)`` points) is
     normalised by its maximum and kept up to ``cutoff_hz``, then from the first to the last
     bin at or above ``amplitude_threshold``; SPARC is minus the length of that curve with
-    frequency scaled to [0, 1].
+    frequency scaled to [0, 1].  NaN for fewer than 2 samples or a speed that is zero throughout.
 
     >>> t = np.arange(-1, 1, 0.01)
     >>> round(sparc(np.exp(-5 * t ** 2), 100.0), 5)
     -1.41403
     """
     speed = np.asarray(speed, dtype=float)
-    if speed.size < 2 or not np.any(speed):
-        return float("nan")
-    nfft = int(2 ** (np.ceil(np.log2(speed.size)) + padlevel))
-    magnitude = np.abs(np.fft.rfft(speed, nfft))
-    freq = _frequencies_up_to(nfft, float(fs), float(cutoff_hz))
-    magnitude = magnitude[:freq.size] / magnitude.max()
-    above = np.flatnonzero(magnitude >= amplitude_threshold)
-    freq, magnitude = freq[above[0]:above[-1] + 1], magnitude[above[0]:above[-1] + 1]
-    if freq.size < 2:
-        return 0.0
-    span = freq[-1] - freq[0]
-    return float(-np.sum(np.sqrt((np.diff(freq) / span) ** 2 + np.diff(magnitude) ** 2)))
+    return float(sparc_segments(speed, np.array([0, speed.size]), fs, padlevel, cutoff_hz, amplitude_threshold)[0])
+
+
+def sparc_segments(speed: np.ndarray, bounds: np.ndarray, fs: float, padlevel: int = SPARC_PADLEVEL,
+                   cutoff_hz: float = SPARC_CUTOFF_HZ,
+                   amplitude_threshold: float = SPARC_AMPLITUDE_THRESHOLD) -> np.ndarray:
+    """:func:`sparc` of every segment ``speed[bounds[i]:bounds[i + 1]]``: one batched FFT per
+    padded length, the same bits as one segment at a time.
+
+    >>> t = np.arange(-1, 1, 0.01); v = np.exp(-5 * t ** 2)
+    >>> sparc_segments(np.r_[v, v[:1]], np.array([0, 200, 201]), 100.0).round(5).tolist()
+    [-1.41403, nan]
+    """
+    speed = np.asarray(speed, dtype=float)
+    lengths = np.diff(bounds)
+    out = np.full(lengths.size, np.nan)
+    moving = (lengths >= 2) & (segment_extremes(np.abs(speed), bounds) > 0)
+    todo = np.flatnonzero(moving)
+    if not todo.size:
+        return out
+    nfft_of = (2 ** (np.ceil(np.log2(lengths[todo])) + padlevel)).astype(np.int64)
+    for nfft in np.unique(nfft_of):
+        members = todo[nfft_of == nfft]
+        sizes = lengths[members]
+        padded = np.zeros((members.size, int(sizes.max())))
+        rows = np.repeat(np.arange(members.size), sizes)
+        inner = bounds_of(sizes)
+        padded[rows, positions_in_segment(inner)] = speed[np.repeat(bounds[:-1][members] - inner[:-1], sizes)
+                                                          + np.arange(int(inner[-1]))]
+        magnitude = np.abs(np.fft.rfft(padded, int(nfft), axis=1))
+        freq = _frequencies_up_to(int(nfft), float(fs), float(cutoff_hz))
+        magnitude = magnitude[:, :freq.size] / magnitude.max(axis=1)[:, None]
+        above = magnitude >= amplitude_threshold
+        first = np.argmax(above, axis=1)
+        last = freq.size - 1 - np.argmax(above[:, ::-1], axis=1)
+        # The zero-frequency bin holds the largest magnitude of a speed (>= 0), so a bin is above.
+        span = freq[last] - freq[first]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            arc = np.sqrt((np.diff(freq)[None, :] / span[:, None]) ** 2 + np.diff(magnitude, axis=1) ** 2)
+        column = np.arange(freq.size - 1)
+        inside = (column >= first[:, None]) & (column < last[:, None])
+        lengths_inside = inside.sum(axis=1)
+        value = -segment_sums(arc[inside], bounds_of(lengths_inside))
+        out[members] = np.where(lengths_inside > 0, value, 0.0)
+    return out
 
 
 @lru_cache(maxsize=64)
@@ -59,20 +94,42 @@ def dimensionless_jerk(speed: np.ndarray, fs: float) -> float:
     """Dimensionless jerk from speed: ``-(T^3 / v_peak^2) * integral (d^2 v / dt^2)^2 dt`` (<= 0).
 
     ``T = N / fs`` and the second derivative is the second difference, as in the authors'
-    reference code, so the reference value is met exactly.
+    reference code, so the reference value is met exactly.  NaN for fewer than 3 samples or
+    a speed that is zero throughout.
 
     >>> t = np.arange(-1, 1, 0.01)
     >>> round(dimensionless_jerk(np.exp(-5 * t ** 2), 100.0), 5)
     -335.74684
     """
     speed = np.asarray(speed, dtype=float)
-    peak = float(np.max(np.abs(speed))) if speed.size else 0.0
-    if speed.size < 3 or peak == 0:
-        return float("nan")
+    return float(dimensionless_jerk_segments(speed, np.array([0, speed.size]), fs)[0])
+
+
+def dimensionless_jerk_segments(speed: np.ndarray, bounds: np.ndarray, fs: float) -> np.ndarray:
+    """:func:`dimensionless_jerk` of every segment ``speed[bounds[i]:bounds[i + 1]]`` (the
+    same bits as one segment at a time).
+
+    >>> t = np.arange(-1, 1, 0.01); v = np.exp(-5 * t ** 2)
+    >>> dimensionless_jerk_segments(np.r_[v, v[:2]], np.array([0, 200, 202]), 100.0).round(5).tolist()
+    [-335.74684, nan]
+    """
+    speed = np.asarray(speed, dtype=float)
+    lengths = np.diff(bounds)
+    peak = segment_extremes(np.abs(speed), bounds)
+    usable = (lengths >= 3) & (peak > 0)
     dt = 1.0 / fs
-    second = np.diff(speed, 2) / dt ** 2
-    duration = speed.size / fs
-    return float(-(duration ** 3 / peak ** 2) * np.sum(second ** 2) * dt)
+    # Second differences within a segment: positions a .. b - 3 of a segment [a, b).
+    second = np.diff(speed, 2) / dt ** 2 if speed.size >= 3 else np.zeros(0)
+    within = np.zeros(second.size, dtype=bool)
+    starts = np.asarray(bounds[:-1])[usable]
+    counts = lengths[usable] - 2
+    within[np.repeat(starts, counts) + positions_in_segment(bounds_of(counts))] = True
+    sums = np.full(lengths.size, np.nan)
+    sums[usable] = segment_sums(second[within] ** 2, bounds_of(counts))
+    # The scale in Python floats: numpy's power of an array rounds other last digits than pow().
+    scale = np.array([-((n / fs) ** 3 / p ** 2) if ok else np.nan
+                      for n, p, ok in zip(lengths.tolist(), peak.tolist(), usable.tolist(), strict=True)])
+    return scale * sums * dt
 
 
 # |dimensionless jerk| below this is round-off of a constant speed, not a movement's jerk:
@@ -90,7 +147,18 @@ def ldlj(speed: np.ndarray, fs: float) -> float:
     >>> round(ldlj(np.exp(-5 * t ** 2), 100.0), 5), ldlj(np.full(50, 30.0), 100.0)
     (-5.81636, nan)
     """
-    dj = dimensionless_jerk(speed, fs)
-    if not np.isfinite(dj) or abs(dj) < ROUND_OFF_JERK:
-        return float("nan")
-    return float(-np.log(-dj))
+    speed = np.asarray(speed, dtype=float)
+    return float(ldlj_segments(speed, np.array([0, speed.size]), fs)[0])
+
+
+def ldlj_segments(speed: np.ndarray, bounds: np.ndarray, fs: float) -> np.ndarray:
+    """:func:`ldlj` of every segment ``speed[bounds[i]:bounds[i + 1]]``.
+
+    >>> t = np.arange(-1, 1, 0.01); v = np.exp(-5 * t ** 2)
+    >>> ldlj_segments(np.r_[v, np.full(50, 30.0)], np.array([0, 200, 250]), 100.0).round(5).tolist()
+    [-5.81636, nan]
+    """
+    jerk = dimensionless_jerk_segments(speed, bounds, fs)
+    measurable = np.isfinite(jerk) & (np.abs(np.where(np.isfinite(jerk), jerk, 0.0)) >= ROUND_OFF_JERK)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(measurable, -np.log(-np.where(measurable, jerk, -1.0)), np.nan)

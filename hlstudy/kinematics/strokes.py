@@ -17,31 +17,51 @@ PEN_LIFT_JUMP_MM = 5.0
 PEN_LIFT_FORCE_N = 0.75
 
 
+def _first_of_each(bounds: np.ndarray | None, n: int) -> np.ndarray:
+    """True at the first sample of every trajectory (bounds: trajectories laid end to end)."""
+    first = np.zeros(n, dtype=bool)
+    starts = np.array([0]) if bounds is None else np.asarray(bounds[:-1])
+    first[starts[starts < n]] = True
+    return first
+
+
 def human_stroke_index(x_mm: np.ndarray, y_mm: np.ndarray, force_n: np.ndarray,
-                       jump_mm: float = PEN_LIFT_JUMP_MM, force_limit_n: float = PEN_LIFT_FORCE_N) -> np.ndarray:
-    """Stroke number (0, 1, ...) of every sample of one human trajectory.
+                       jump_mm: float = PEN_LIFT_JUMP_MM, force_limit_n: float = PEN_LIFT_FORCE_N,
+                       bounds: np.ndarray | None = None) -> np.ndarray:
+    """Stroke number (0, 1, ...) of every sample of one human trajectory, or of every
+    trajectory laid end to end when ``bounds`` gives where each starts (and the last ends).
 
     >>> human_stroke_index(np.array([0, 1, 9, 10.]), np.zeros(4), np.array([1, 1, .5, 1])).tolist()
     [0, 0, 1, 1]
+    >>> human_stroke_index(np.array([0, 9, 0, 9.]), np.zeros(4), np.full(4, .5), bounds=np.array([0, 2, 4])).tolist()
+    [0, 1, 0, 1]
     """
     x_mm, y_mm, force_n = (np.asarray(v, dtype=float) for v in (x_mm, y_mm, force_n))
     if len(x_mm) == 0:
         return np.zeros(0, dtype=np.int64)
+    first = _first_of_each(bounds, len(x_mm))
     step = np.hypot(np.diff(x_mm), np.diff(y_mm))
-    lift = (step > jump_mm) & (force_n[1:] < force_limit_n)
-    return np.concatenate([[0], np.cumsum(lift)]).astype(np.int64)
+    lift = (step > jump_mm) & (force_n[1:] < force_limit_n) & ~first[1:]
+    count = np.concatenate([[0], np.cumsum(lift)]).astype(np.int64)
+    return count - count[np.maximum.accumulate(np.where(first, np.arange(len(x_mm)), 0))]
 
 
-def contact_stroke_index(contact: np.ndarray) -> np.ndarray:
-    """Stroke number of every pen-down row from a contact flag; -1 on pen-up rows.
+def contact_stroke_index(contact: np.ndarray, bounds: np.ndarray | None = None) -> np.ndarray:
+    """Stroke number of every pen-down row from a contact flag; -1 on pen-up rows (one
+    trajectory, or every trajectory laid end to end when ``bounds`` gives where each starts).
 
     >>> contact_stroke_index(np.array([True, True, False, True])).tolist()
     [0, 0, -1, 1]
     """
     contact = np.asarray(contact, dtype=bool)
-    starts = contact & ~np.concatenate([[False], contact[:-1]])
-    index = np.cumsum(starts) - 1
-    return np.where(contact, index, -1).astype(np.int64)
+    if contact.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    first = _first_of_each(bounds, contact.size)
+    starts = contact & (first | ~np.concatenate([[False], contact[:-1]]))
+    count = np.cumsum(starts)
+    # The strokes begun before each trajectory's first row belong to the trajectories before it.
+    before = (count - starts)[np.maximum.accumulate(np.where(first, np.arange(contact.size), 0))]
+    return np.where(contact, count - before - 1, -1).astype(np.int64)
 
 
 def add_stroke_column(frame: pd.DataFrame, keys: list[str]) -> pd.DataFrame:

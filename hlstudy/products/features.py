@@ -10,20 +10,19 @@ import pandas as pd
 from hlstudy.kinematics.derivatives import DEFAULT_WINDOW_S
 from hlstudy.kinematics.features import dictionary_frame, feature_tables, generated_feature_table, powerlaw_summary
 from hlstudy.outputs import OutputFolder
-from hlstudy.parallel import default_jobs
 
 FeatureTables = dict[str, tuple[pd.DataFrame, pd.DataFrame]]  # kind -> (per trajectory, per stroke)
 
 
 def compute_features(demonstrations: pd.DataFrame, generated: pd.DataFrame | None,
                      window_s: float = DEFAULT_WINDOW_S, human: tuple[pd.DataFrame, pd.DataFrame] | None = None,
-                     include_human: bool = True, progress: bool = False) -> FeatureTables:
+                     include_human: bool = True) -> FeatureTables:
     """``{"generated": ..., "human": ...}`` feature tables (trajectory, stroke).
 
     The generated table carries the distance to the human demonstrations, so the human
     features are computed in either case (or taken from ``human``).
     """
-    human = human or feature_tables(demonstrations, window_s, progress, jobs=default_jobs())
+    human = human or feature_tables(demonstrations, window_s)
     tables: FeatureTables = {}
     if generated is not None:
         tables["generated"] = generated_feature_table(generated, human[0], window_s)

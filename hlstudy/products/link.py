@@ -81,6 +81,6 @@ def link_ratings(ratings: pd.DataFrame, generated: pd.DataFrame, demonstrations:
     when already computed; or ``features``, that table itself) linked to the ratings
     (:func:`hlstudy.analyses.link.link_features`)."""
     if features is None:
-        human = human or feature_tables(demonstrations, jobs=jobs)
+        human = human or feature_tables(demonstrations)
         features, _ = generated_feature_table(generated, human[0])
     return link_features(ratings, features, draws=draws, jobs=jobs)

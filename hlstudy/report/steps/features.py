@@ -7,7 +7,6 @@ from __future__ import annotations
 import pandas as pd
 
 from hlstudy.kinematics.features import feature_tables, generated_feature_table
-from hlstudy.parallel import default_jobs
 from hlstudy.products.features import write_feature_tables
 from hlstudy.report.context import Block, ReportContext, Step, StepOutput, dataset_inputs
 
@@ -29,7 +28,7 @@ def section(baseline: dict) -> list[Block]:
 
 def human_features(ctx: ReportContext) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The human demonstrations' features (per trajectory, per stroke), computed once per run."""
-    return ctx.once("human_features", lambda: feature_tables(ctx.demonstrations(), jobs=default_jobs()))
+    return ctx.once("human_features", lambda: feature_tables(ctx.demonstrations()))
 
 
 def generated_features(ctx: ReportContext) -> tuple[pd.DataFrame, pd.DataFrame]:

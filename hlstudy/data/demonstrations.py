@@ -65,6 +65,58 @@ def list_character_files(folder: Path, prefix: str = "") -> list[tuple[str, Path
     return sorted(found, key=lambda item: order[item[0]])
 
 
+def _read_columns(path: Path) -> tuple[str, dict[str, np.ndarray]]:
+    """(char_id, the checked raw columns as arrays) of one human file."""
+    char_id = character_from_filename(path)
+    raw = read_numeric_csv(
+        path, HUMAN_COLUMNS, nonnegative=("force_N",), integer=("participant", "repetition")
+    )
+    columns = {c: raw[c].to_numpy() for c in HUMAN_COLUMNS}
+    keys = columns["participant"].astype(np.int64) * 1000 + columns["repetition"].astype(np.int64)
+    # A trajectory's samples must be contiguous: a key that reappears later would be two
+    # recordings silently merged.
+    starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]]) if keys.size else np.zeros(0, dtype=np.intp)
+    if starts.size != np.unique(keys).size:
+        seen: set[int] = set()
+        for start in starts.tolist():
+            if int(keys[start]) in seen:
+                raise InputFileError(
+                    path, "trajectory (participant, repetition) appears in two separate blocks",
+                    row=start + 1, column="participant",
+                )
+            seen.add(int(keys[start]))
+    columns["sample"] = np.arange(keys.size) - np.repeat(starts, np.diff(np.r_[starts, keys.size]))
+    return char_id, columns
+
+
+def _tidy(files: list[tuple[str, dict[str, np.ndarray]]]) -> pd.DataFrame:
+    """The tidy frame (module docstring) of files read by :func:`_read_columns`, in order."""
+    counts = [len(columns["time"]) for _, columns in files]
+
+    def per_file(values: list[str]) -> pd.api.extensions.ExtensionArray:
+        # A text column the way pandas infers one from a list of str, repeated per file.
+        return pd.Series(values).repeat(counts).array
+
+    def joined(name: str, dtype: type) -> np.ndarray:
+        return np.concatenate([columns[name] for _, columns in files] or [np.zeros(0)]).astype(dtype)
+
+    characters = [get_character(char_id) for char_id, _ in files]
+    return pd.DataFrame(
+        {
+            "char_id": char_id_categorical(per_file([char_id for char_id, _ in files])),
+            "letter": per_file([c.letter for c in characters]),
+            "case": per_file([c.case for c in characters]),
+            "participant": joined("participant", np.int64),
+            "repetition": joined("repetition", np.int64),
+            "sample": joined("sample", np.int64),
+            "t_s": joined("time", float),
+            "x_mm": joined("x_mm", float),
+            "y_mm": joined("y_mm", float),
+            "force_n": joined("force_N", float),
+        }
+    )
+
+
 def read_demonstration_file(path: str | Path) -> pd.DataFrame:
     """One human file as a tidy frame (see the module docstring for the columns).
 
@@ -72,37 +124,7 @@ def read_demonstration_file(path: str | Path) -> pd.DataFrame:
     >>> read_demonstration_file(ProjectPaths.discover().human_file("B_Uppercase")).columns[:3].tolist()
     ['char_id', 'letter', 'case']
     """
-    path = Path(path)
-    char_id = character_from_filename(path)
-    raw = read_numeric_csv(
-        path, HUMAN_COLUMNS, nonnegative=("force_N",), integer=("participant", "repetition")
-    )
-    character = get_character(char_id)
-    keys = raw["participant"].astype(np.int64) * 1000 + raw["repetition"].astype(np.int64)
-    # A trajectory's samples must be contiguous: a key that reappears later would be two
-    # recordings silently merged.
-    starts = keys.ne(keys.shift())
-    if int(starts.sum()) != keys.nunique():
-        again = keys[starts & keys.duplicated()].index[0]
-        raise InputFileError(
-            path, "trajectory (participant, repetition) appears in two separate blocks",
-            row=int(again) + 1, column="participant",
-        )
-    frame = pd.DataFrame(
-        {
-            "char_id": char_id_categorical([char_id] * len(raw)),
-            "letter": character.letter,
-            "case": character.case,
-            "participant": raw["participant"].astype(np.int64),
-            "repetition": raw["repetition"].astype(np.int64),
-            "sample": raw.groupby(keys, sort=False).cumcount().astype(np.int64),
-            "t_s": raw["time"].astype(float),
-            "x_mm": raw["x_mm"].astype(float),
-            "y_mm": raw["y_mm"].astype(float),
-            "force_n": raw["force_N"].astype(float),
-        }
-    )
-    return frame
+    return _tidy([_read_columns(Path(path))])
 
 
 def load_demonstrations(folder: str | Path | None = None, *, characters: list[str] | None = None) -> pd.DataFrame:
@@ -138,8 +160,8 @@ def load_demonstrations(folder: str | Path | None = None, *, characters: list[st
         wanted = {parse_character(c) for c in characters}
         files = [(c, p) for c, p in files if c in wanted]
         require_characters(folder, wanted, files)
-    frame = pd.concat([read_demonstration_file(path) for _, path in files], ignore_index=True)
-    frame["char_id"] = char_id_categorical(frame["char_id"].astype(str))
+    # The files' columns joined first and made one frame: a frame per file cost 10 ms each.
+    frame = _tidy([_read_columns(path) for _, path in files])
     return with_dataset_provenance(frame, folder)
 
 

@@ -204,3 +204,46 @@ def test_the_learners_pchip_is_scipys_to_the_bit(knots, seed, flat, n_new):
         y[x.size // 2:, 2] = y[x.size // 2, 2]
     new = np.linspace(0.0, 1.0, n_new)
     assert pchip_resample(x, y, new).tobytes() == PchipInterpolator(x, y, axis=0)(new).tobytes()
+
+
+def _resampled_with_scipy(t: np.ndarray, x: np.ndarray, y: np.ndarray, force: np.ndarray) -> np.ndarray:
+    """One demonstration resampled a stroke at a time with scipy's PCHIP, np.unique and np.cumsum
+    (the learner's step 1 as the published pipeline states it)."""
+    from scipy.interpolate import PchipInterpolator
+
+    from hlstudy.kinematics.strokes import human_stroke_index
+    from hlstudy.learning.preprocess import stroke_sample_counts
+
+    stroke = human_stroke_index(x, y, force)
+    raw = np.column_stack([x, y, force, t])
+    strokes = []
+    for s in range(int(stroke.max()) + 1):
+        points = raw[stroke == s]
+        points = points[np.r_[True, np.sum(np.diff(points[:, :2], axis=0) ** 2, axis=1) > 1e-12]]
+        strokes.append(points if len(points) >= 2 else np.vstack([points, points]))
+    eps = np.finfo(float).eps
+    counts = stroke_sample_counts(np.array([max(np.hypot(*np.diff(p[:, :2], axis=0).T).sum(), eps) for p in strokes]))
+    parts = []
+    for points, count in zip(strokes, counts, strict=True):
+        arc = np.r_[0.0, np.cumsum(np.hypot(*np.diff(points[:, :2], axis=0).T))]
+        arc, first = np.unique(arc / max(arc[-1], eps), return_index=True)
+        points = points[first]
+        if len(arc) < 2:
+            arc, points = np.array([0.0, 1.0]), np.vstack([points, points])
+        parts.append(PchipInterpolator(arc, points, axis=0)(np.linspace(0.0, 1.0, count)))
+    pos = np.vstack(parts)
+    pos[:, 3] = pos[:, 3] / max(pos[-1, 3], eps)
+    return pos
+
+
+def test_the_learners_resampling_of_a_whole_character_is_a_demonstration_at_a_time():
+    from hlstudy.learning.preprocess import resample_character
+
+    demos = hl.load_demonstrations(characters=["i_lower", "K_Uppercase", "P_lower"])  # dots; clock resets
+    for char_id, frame in demos.groupby("char_id", observed=True):
+        resampled = resample_character(frame)
+        for demo, (_, one) in zip(resampled, frame.groupby(["participant", "repetition"]), strict=True):
+            t = one["t_s"].to_numpy() - one["t_s"].min()
+            reference = _resampled_with_scipy(t, *(one[c].to_numpy() for c in ("x_mm", "y_mm", "force_n")))
+            assert demo.pos.tobytes() == reference.tobytes(), (char_id, demo.participant, demo.repetition)
+            assert demo.duration_s == t.max()

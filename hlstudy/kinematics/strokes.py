@@ -39,10 +39,12 @@ def human_stroke_index(x_mm: np.ndarray, y_mm: np.ndarray, force_n: np.ndarray,
     x_mm, y_mm, force_n = (np.asarray(v, dtype=float) for v in (x_mm, y_mm, force_n))
     if len(x_mm) == 0:
         return np.zeros(0, dtype=np.int64)
-    first = _first_of_each(bounds, len(x_mm))
     step = np.hypot(np.diff(x_mm), np.diff(y_mm))
-    lift = (step > jump_mm) & (force_n[1:] < force_limit_n) & ~first[1:]
-    count = np.concatenate([[0], np.cumsum(lift)]).astype(np.int64)
+    lift = (step > jump_mm) & (force_n[1:] < force_limit_n)
+    if bounds is None:
+        return np.concatenate([[0], np.cumsum(lift)]).astype(np.int64)
+    first = _first_of_each(bounds, len(x_mm))
+    count = np.concatenate([[0], np.cumsum(lift & ~first[1:])]).astype(np.int64)
     return count - count[np.maximum.accumulate(np.where(first, np.arange(len(x_mm)), 0))]
 
 

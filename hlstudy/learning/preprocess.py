@@ -25,6 +25,14 @@ import numpy as np
 import pandas as pd
 
 from hlstudy.data.demonstrations import TRAJECTORY_KEYS, continuous_time
+from hlstudy.kinematics.segments import (
+    bounds_of,
+    equal_length_groups,
+    positions_in_segment,
+    segment_extremes,
+    segment_ids,
+    segment_sums,
+)
 from hlstudy.kinematics.strokes import human_stroke_index
 
 N_SAMPLES = 200
@@ -83,40 +91,130 @@ def pchip_resample(x: np.ndarray, y: np.ndarray, new: np.ndarray) -> np.ndarray:
     >>> bool((pchip_resample(x, y, new) == interpolate.PchipInterpolator(x, y, axis=0)(new)).all())
     True
     """
-    hk = (x[1:] - x[:-1])[:, None]
-    mk = (y[1:] - y[:-1]) / hk
-    if len(x) == 2:
-        dk = np.zeros_like(y)
-        dk[0] = mk
-        dk[1] = mk
-    else:
-        smk = np.sign(mk)
-        condition = (smk[1:] != smk[:-1]) | (mk[1:] == 0) | (mk[:-1] == 0)
-        w1 = 2 * hk[1:] + hk[:-1]
-        w2 = hk[1:] + 2 * hk[:-1]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            whmean = (w1 / mk[:-1] + w2 / mk[1:]) / (w1 + w2)
-        dk = np.zeros_like(y)
-        dk[1:-1][~condition] = 1.0 / whmean[~condition]
-        dk[0] = _edge_slope(hk[0], hk[1], mk[0], mk[1])
-        dk[-1] = _edge_slope(hk[-1], hk[-2], mk[-1], mk[-2])
+    x, new = np.asarray(x, dtype=float), np.asarray(new, dtype=float)
+    return pchip_resample_segments(x, np.asarray(y, dtype=float), np.array([0, x.size]), new,
+                                   np.array([0, new.size]))
+
+
+def pchip_resample_segments(x: np.ndarray, y: np.ndarray, bounds: np.ndarray, new: np.ndarray,
+                            new_bounds: np.ndarray) -> np.ndarray:
+    """:func:`pchip_resample` of every segment at once: the knots ``x[bounds[i]:bounds[i + 1]]``
+    (at least 2, increasing) with the rows of ``y`` there, at ``new[new_bounds[i]:new_bounds[i + 1]]``;
+    the same bits as one segment at a time.
+
+    >>> x = np.array([0, 1, 0, 0.5, 1]); y = np.array([[0.0], [2], [0], [1], [4]])
+    >>> pchip_resample_segments(x, y, np.array([0, 2, 5]), np.array([0.5, 0.25, 0.75]), np.array([0, 1, 3])).ravel()
+    array([1.    , 0.3125, 2.1875])
+    """
+    lengths = np.diff(bounds)
+    inner = positions_in_segment(bounds)
+    segment = segment_ids(bounds)
+    starts = bounds[:-1]
+    # Interval k runs from knot left[k] to knot left[k] + 1 (knots of one segment only).
+    left = np.flatnonzero(inner < np.repeat(lengths, lengths) - 1)
+    interval_bounds = bounds_of(lengths - 1)
+    hk = (x[left + 1] - x[left])[:, None]
+    mk = (y[left + 1] - y[left]) / hk
+    dk = np.zeros_like(y)
+    two = lengths == 2
+    dk[starts[two]] = mk[interval_bounds[:-1][two]]
+    dk[starts[two] + 1] = mk[interval_bounds[:-1][two]]
+    middle = np.flatnonzero((inner > 0) & (inner < np.repeat(lengths, lengths) - 1))
+    before = interval_bounds[:-1][segment[middle]] + inner[middle] - 1  # the interval left of each knot
+    after = before + 1
+    smk = np.sign(mk)
+    condition = (smk[after] != smk[before]) | (mk[after] == 0) | (mk[before] == 0)
+    w1 = 2 * hk[after] + hk[before]
+    w2 = hk[after] + 2 * hk[before]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        whmean = (w1 / mk[before] + w2 / mk[after]) / (w1 + w2)
+    slopes = np.zeros_like(whmean)
+    slopes[~condition] = 1.0 / whmean[~condition]
+    dk[middle] = slopes
+    many = np.flatnonzero(lengths > 2)
+    first, last = interval_bounds[:-1][many], interval_bounds[1:][many] - 1
+    dk[starts[many]] = _edge_slope(hk[first], hk[first + 1], mk[first], mk[first + 1])
+    dk[bounds[1:][many] - 1] = _edge_slope(hk[last], hk[last - 1], mk[last], mk[last - 1])
     if not np.isfinite(dk).all():  # knots closer than floats resolve: scipy refuses these too
         raise ValueError("PCHIP slopes are not finite: knots too close together")
     # the cubic Hermite coefficients (scipy's CubicHermiteSpline), then its power-basis evaluation
-    dxr = np.diff(x)[:, None]
-    slope = np.diff(y, axis=0) / dxr
-    t = (dk[:-1] + dk[1:] - 2 * slope) / dxr
-    c0, c1, c2, c3 = t / dxr, (slope - dk[:-1]) / dxr - t, dk[:-1], y[:-1]
-    interval = np.clip(np.searchsorted(x, new, side="right") - 1, 0, len(x) - 2)
-    s = (new - x[interval])[:, None]
+    slope = mk
+    t = (dk[left] + dk[left + 1] - 2 * slope) / hk
+    c0, c1, c2, c3 = t / hk, (slope - dk[left]) / hk - t, dk[left], y[left]
+    interval = np.empty(new.size, dtype=np.intp)
+    for i, (a, b, c, d) in enumerate(zip(starts.tolist(), bounds[1:].tolist(), new_bounds[:-1].tolist(),
+                                         new_bounds[1:].tolist(), strict=True)):
+        local = np.clip(np.searchsorted(x[a:b], new[c:d], side="right") - 1, 0, b - a - 2)
+        interval[c:d] = local + interval_bounds[i]
+    s = (new - x[left[interval]])[:, None]
     s2 = s * s
     return ((c3[interval] + c2[interval] * s) + c1[interval] * s2) + c0[interval] * (s2 * s)
 
 
-def _without_repeats(points: np.ndarray) -> np.ndarray:
-    moved = np.concatenate([[True], np.sum(np.diff(points[:, :2], axis=0) ** 2, axis=1) > 1e-12])
-    points = points[moved]
-    return points if len(points) >= 2 else np.vstack([points, points])
+def _segment_cumsum(values: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """``np.cumsum`` within every segment, to the bit (rows of equal length summed along)."""
+    out = np.empty(values.size)
+    starts = bounds[:-1]
+    for members, n in equal_length_groups(np.diff(bounds)):
+        if n:
+            where = starts[members][:, None] + np.arange(n)
+            out[where] = np.cumsum(values[where], axis=1)
+    return out
+
+
+def resample_demonstrations(t: np.ndarray, x: np.ndarray, y: np.ndarray, force: np.ndarray, bounds: np.ndarray,
+                            n_samples: int = N_SAMPLES) -> np.ndarray:
+    """:func:`resample_demonstration` of every demonstration laid end to end (``bounds``),
+    all at once: shape (demonstrations, n_samples, 4), the same bits as one at a time.
+
+    >>> t = np.linspace(0, 1, 11); pos = resample_demonstrations(np.r_[t, t], np.r_[10 * t, 5 * t], 0 * np.r_[t, t],
+    ...                                                          1 + 0 * np.r_[t, t], np.array([0, 11, 22]), 3)
+    >>> pos[:, :, 0].tolist()
+    [[0.0, 5.0, 10.0], [0.0, 2.5, 5.0]]
+    """
+    eps = np.finfo(float).eps
+    stroke = human_stroke_index(x, y, force, bounds=bounds)
+    raw = np.column_stack([x, y, force, t]).astype(float)
+    owner = segment_ids(bounds)
+    begins = np.ones(raw.shape[0], dtype=bool)
+    begins[1:] = (stroke[1:] != stroke[:-1]) | (owner[1:] != owner[:-1])
+    # Repeated positions dropped within each stroke (a stroke of one position keeps it twice).
+    moved = begins.copy()
+    moved[1:] |= np.sum(np.diff(raw[:, :2], axis=0) ** 2, axis=1) > 1e-12
+    stroke_of = np.cumsum(begins) - 1
+    kept = np.flatnonzero(moved)
+    kept_count = np.bincount(stroke_of[kept], minlength=int(begins.sum()))
+    points = raw[np.repeat(kept, np.where(kept_count[stroke_of[kept]] == 1, 2, 1))]
+    point_bounds = bounds_of(np.maximum(kept_count, 2))
+    within = np.ones(points.shape[0], dtype=bool)
+    within[point_bounds[:-1]] = False
+    steps = np.hypot(*np.diff(points[:, :2], axis=0).T)[within[1:]]
+    step_bounds = bounds_of(np.diff(point_bounds) - 1)
+    lengths = np.maximum(segment_sums(steps, step_bounds), eps)
+    stroke_owner = owner[np.flatnonzero(begins)]
+    demo_strokes = bounds_of(np.bincount(stroke_owner, minlength=len(bounds) - 1))
+    counts = np.concatenate([stroke_sample_counts(lengths[a:b], n_samples)
+                             for a, b in zip(demo_strokes[:-1], demo_strokes[1:], strict=True)])
+    # Arc length from 0 to 1 along each stroke; repeated arc values (zero steps) dropped.
+    arc = np.zeros(points.shape[0])
+    arc[within] = _segment_cumsum(steps, step_bounds)
+    arc /= np.repeat(np.maximum(arc[point_bounds[1:] - 1], eps), np.diff(point_bounds))
+    distinct = ~within
+    distinct[1:] |= arc[1:] != arc[:-1]
+    arc_count = np.bincount(segment_ids(point_bounds)[distinct], minlength=point_bounds.size - 1)
+    knots, values = arc[distinct], points[distinct]
+    single = np.flatnonzero(arc_count < 2)
+    if single.size:  # one distinct arc value: the stroke's point twice, at 0 and 1
+        at = bounds_of(arc_count)[single]
+        knots = np.insert(knots, at + 1, 1.0)
+        knots[at + np.arange(single.size)] = 0.0
+        values = np.insert(values, at + 1, values[at], axis=0)
+        arc_count = np.maximum(arc_count, 2)
+    new = np.concatenate([np.linspace(0.0, 1.0, c) for c in counts.tolist()])
+    pos = pchip_resample_segments(knots, values, bounds_of(arc_count), new, bounds_of(counts))
+    pos = pos.reshape(len(bounds) - 1, n_samples, 4)
+    pos[:, :, 3] = pos[:, :, 3] / np.maximum(pos[:, -1, 3], eps)[:, None]
+    return pos
 
 
 def resample_demonstration(t: np.ndarray, x: np.ndarray, y: np.ndarray, force: np.ndarray,
@@ -127,23 +225,8 @@ def resample_demonstration(t: np.ndarray, x: np.ndarray, y: np.ndarray, force: n
     >>> pos[:, 0].round(3).tolist(), pos[:, 3].round(3).tolist()
     ([0.0, 2.5, 5.0, 7.5, 10.0], [0.0, 0.25, 0.5, 0.75, 1.0])
     """
-    stroke = human_stroke_index(x, y, force)
-    raw = np.column_stack([x, y, force, t]).astype(float)
-    strokes = [_without_repeats(raw[stroke == s]) for s in range(int(stroke.max()) + 1)]
-    lengths = np.array([max(np.hypot(*np.diff(p[:, :2], axis=0).T).sum(), np.finfo(float).eps) for p in strokes])
-    counts = stroke_sample_counts(lengths, n_samples)
-    parts = []
-    for points, count in zip(strokes, counts, strict=True):
-        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(points[:, :2], axis=0).T))])
-        arc = arc / max(arc[-1], np.finfo(float).eps)
-        arc, first = np.unique(arc, return_index=True)  # strictly increasing for the interpolant
-        points = points[first]
-        if len(arc) < 2:
-            arc, points = np.array([0.0, 1.0]), np.vstack([points, points])
-        parts.append(pchip_resample(arc, points, np.linspace(0.0, 1.0, count)))
-    pos = np.vstack(parts)
-    pos[:, 3] = pos[:, 3] / max(pos[-1, 3], np.finfo(float).eps)
-    return pos
+    t = np.asarray(t, dtype=float)
+    return resample_demonstrations(t, x, y, force, np.array([0, t.size]), n_samples)[0]
 
 
 CLOCKS = ("authors", "joined")
@@ -164,9 +247,13 @@ def resample_character(demonstrations: pd.DataFrame, clock: str = "authors") -> 
         raise ValueError(f"clock must be one of {CLOCKS}, not {clock!r}")
     times = (continuous_time(demonstrations) if clock == "joined" else demonstrations["t_s"]).to_numpy(float)
     columns = {c: demonstrations[c].to_numpy(float) for c in ("x_mm", "y_mm", "force_n")}
-    out = []
-    for key, rows in demonstrations.groupby(TRAJECTORY_KEYS, observed=True, sort=True).indices.items():
-        t = times[rows] - times[rows].min()
-        pos = resample_demonstration(t, columns["x_mm"][rows], columns["y_mm"][rows], columns["force_n"][rows])
-        out.append(ResampledDemonstration(int(key[1]), int(key[2]), float(t.max() - t.min()), pos))
-    return out
+    groups = demonstrations.groupby(TRAJECTORY_KEYS, observed=True, sort=True).indices
+    if not groups:
+        return []
+    rows = np.concatenate(list(groups.values()))
+    bounds = bounds_of(np.array([len(r) for r in groups.values()]))
+    t = times[rows] - np.repeat(segment_extremes(times[rows], bounds, largest=False), np.diff(bounds))
+    pos = resample_demonstrations(t, columns["x_mm"][rows], columns["y_mm"][rows], columns["force_n"][rows], bounds)
+    duration = segment_extremes(t, bounds) - segment_extremes(t, bounds, largest=False)
+    return [ResampledDemonstration(int(key[1]), int(key[2]), float(d), p)
+            for key, d, p in zip(groups, duration, pos, strict=True)]

@@ -34,7 +34,13 @@ from functools import lru_cache
 import numpy as np
 from scipy import special  # t quantiles without importing scipy.stats
 
-from hlstudy.kinematics.segments import equal_length_groups, gather_rows, positions_in_segment, segment_extremes
+from hlstudy.kinematics.segments import (
+    equal_length_groups,
+    gather_rows,
+    positions_in_segment,
+    segment_extremes,
+    select_segments,
+)
 
 EDGE_S = 0.05
 MIN_SPEED_FRACTION = 0.10
@@ -212,24 +218,27 @@ def noise_baseline(kind: str = "random_walk", n_trajectories: int = 200, n_sampl
     >>> round(noise_baseline(n_trajectories=20)["beta_median"], 1)
     -0.3
     """
-    from hlstudy.kinematics.derivatives import DEFAULT_WINDOW_S, stroke_kinematics
+    from hlstudy.kinematics.derivatives import DEFAULT_WINDOW_S, POLYORDER, savgol_segments
+    from hlstudy.kinematics.segments import bounds_of
 
     if kind not in ("random_walk", "white"):
         raise ValueError(f"kind must be 'random_walk' or 'white', not {kind!r}")
     rng = np.random.default_rng(seed)
-    t = np.arange(n_samples) / fs
-    betas, r2s = [], []
+    paths = []
     for _ in range(n_trajectories):
         xy = rng.standard_normal((2, n_samples))
-        if kind == "random_walk":
-            xy = xy.cumsum(axis=1)
-        kin = stroke_kinematics(t, xy[0], xy[1], np.ones(n_samples), fs, window_s or DEFAULT_WINDOW_S, uniform=True)
-        curv = curvature(kin.vx, kin.vy, kin.ax, kin.ay)
-        keep = usable_samples(kin.speed, curv, fs)
-        fit = fit_power_law(kin.speed[keep], curv[keep])
-        if np.isfinite(fit.beta):
-            betas.append(fit.beta)
-            r2s.append(fit.r2)
+        paths.append(xy.cumsum(axis=1) if kind == "random_walk" else xy)
+    # Every trajectory at once, as one stroke each on the 100 Hz clock (the feature table's filter).
+    bounds = bounds_of(np.full(n_trajectories, n_samples))
+    window = min(int(round((window_s or DEFAULT_WINDOW_S) * fs)) | 1, n_samples if n_samples % 2 else n_samples - 1)
+    if window <= POLYORDER:
+        raise ValueError(f"{n_samples} samples are too few for the filter")
+    d = savgol_segments(np.hstack(paths) if paths else np.zeros((2, 0)), bounds, window, POLYORDER, fs)
+    speed, curv = np.hypot(d[0, 1], d[1, 1]), curvature(d[0, 1], d[1, 1], d[0, 2], d[1, 2])
+    usable, usable_bounds = select_segments(bounds, usable_samples_segments(speed, curv, bounds, fs))
+    fits = fit_power_law_segments(speed[usable], curv[usable], usable_bounds)
+    fitted = np.isfinite(fits.beta)
+    betas, r2s = fits.beta[fitted].tolist(), fits.r2[fitted].tolist()
     q25, median, q75 = np.percentile(betas, [25, 50, 75]) if betas else (np.nan,) * 3
     return {"kind": kind, "n_trajectories": n_trajectories, "n_fitted": len(betas), "n_samples": n_samples,
             "beta_median": float(median), "beta_q25": float(q25), "beta_q75": float(q75),

@@ -247,3 +247,14 @@ def test_the_learners_resampling_of_a_whole_character_is_a_demonstration_at_a_ti
             reference = _resampled_with_scipy(t, *(one[c].to_numpy() for c in ("x_mm", "y_mm", "force_n")))
             assert demo.pos.tobytes() == reference.tobytes(), (char_id, demo.participant, demo.repetition)
             assert demo.duration_s == t.max()
+
+
+@pytest.mark.parametrize("n", [1, 3, 17, 66])
+def test_the_selection_distances_by_blocks_are_the_direct_formula_to_the_bit(n):
+    from hlstudy.learning.selection import FORCE_WEIGHT, TIME_WEIGHT, pairwise_distances
+
+    stack = np.random.default_rng(n).normal(0, 10, (n, 200, 4))
+    pair = stack[:, None] - stack[None, :]  # (n, n, samples, 4): the published formula, all at once
+    direct = np.sum(np.sqrt(np.sum(pair[..., :2] ** 2, axis=-1)) + FORCE_WEIGHT * np.abs(pair[..., 2])
+                    + TIME_WEIGHT * np.abs(pair[..., 3]), axis=-1)
+    assert pairwise_distances(stack).tobytes() == direct.tobytes()

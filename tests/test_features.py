@@ -236,6 +236,11 @@ def test_nan_input_and_a_clock_going_back_are_errors_naming_them():
         feature_tables(_frame(t, np.where(t > 0.2, np.nan, t), t, np.ones(t.size)))
     with pytest.raises(ValueError, match="the clock goes back at sample 10"):
         stroke_kinematics(np.concatenate([t[:10], t[:10]]), np.arange(20.0), np.zeros(20), np.ones(20))
+    # A generated file's clock is taken as it is: going back inside a stroke names the trajectory.
+    generated = _frame(np.r_[t[:10], t[:10]], np.arange(20.0), np.zeros(20), np.ones(20)).drop(
+        columns=["participant", "repetition"]).assign(contact=True)
+    with pytest.raises(ValueError, match=r"goes back at sample 10 of trajectory char_id=I_Lowercase \(a reset\)"):
+        feature_tables(generated)
 
 
 def test_a_generated_file_whose_clock_resets_is_refused(tmp_path, dataset_dir):

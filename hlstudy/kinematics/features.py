@@ -47,7 +47,10 @@ from hlstudy.kinematics.segments import (
     bounds_of,
     equal_length_groups,
     gather_rows,
+    groups_end_to_end,
     positions_in_segment,
+    positions_of,
+    run_starts,
     segment_extremes,
     segment_ids,
     segment_sums,
@@ -145,10 +148,7 @@ class _Trajectories:
 def _laid_end_to_end(frame: pd.DataFrame) -> _Trajectories:
     generated = "contact" in frame.columns
     key_names = ["char_id"] if generated else list(TRAJECTORY_KEYS)
-    groups = frame.groupby(key_names, observed=True, sort=True).indices
-    keys = [key if isinstance(key, tuple) else (key,) for key in groups]
-    rows = np.concatenate(list(groups.values())) if groups else np.zeros(0, dtype=np.intp)
-    bounds = bounds_of(np.array([len(r) for r in groups.values()], dtype=np.intp))
+    keys, rows, bounds = groups_end_to_end(frame, key_names)
     t = (frame["t_s"].to_numpy(float) if generated else continuous_time(frame).to_numpy(float))[rows]
     x, y, f = (frame[c].to_numpy()[rows].astype(float) for c in ("x_mm", "y_mm", "force_n"))
     stroke = (contact_stroke_index(frame["contact"].to_numpy(bool)[rows], bounds) if generated
@@ -163,9 +163,8 @@ def _derivatives(x: np.ndarray, y: np.ndarray, bounds: np.ndarray, windows: np.n
     lengths = np.diff(bounds)
     for window in np.unique(windows):
         members = np.flatnonzero(windows == window)
-        local = bounds_of(lengths[members])
-        where = np.repeat(bounds[:-1][members] - local[:-1], lengths[members]) + np.arange(local[-1])
-        d = savgol_segments(np.vstack([x[where], y[where]]), local, int(window), POLYORDER, fs)
+        where = positions_of(bounds[:-1][members], lengths[members])
+        d = savgol_segments(np.vstack([x[where], y[where]]), bounds_of(lengths[members]), int(window), POLYORDER, fs)
         vx[where], vy[where], ax[where], ay[where] = d[0, 1], d[1, 1], d[0, 2], d[1, 2]
     return vx, vy, ax, ay
 
@@ -244,8 +243,7 @@ class _Strokes:
 def _pen_down_strokes(tr: _Trajectories) -> _Strokes:
     down = np.flatnonzero(tr.stroke >= 0)
     number, owner_of_sample = tr.stroke[down], segment_ids(tr.bounds)[down]
-    begins = np.ones(down.size, dtype=bool)
-    begins[1:] = (number[1:] != number[:-1]) | (owner_of_sample[1:] != owner_of_sample[:-1])
+    begins = run_starts(number, owner_of_sample)
     bounds = bounds_of(np.diff(np.r_[np.flatnonzero(begins), down.size]))
     t, x, y, f = tr.t[down], tr.x[down], tr.y[down], tr.f[down]
     extent = STILL_EXTENT_MM + 1e-9  # a hair above one pixel: a 0.077 mm step read back from CSV
@@ -273,7 +271,7 @@ def _filtered_strokes(tr: _Trajectories, strokes: _Strokes, window_s: float) -> 
     sizes = np.diff(strokes.bounds)
     moving = np.flatnonzero(~strokes.still & (sizes > 1))
     bounds = bounds_of(sizes[moving])
-    where = np.repeat(strokes.bounds[:-1][moving] - bounds[:-1], sizes[moving]) + np.arange(bounds[-1])
+    where = positions_of(strokes.bounds[:-1][moving], sizes[moving])
     t = strokes.t[where]
     back = np.flatnonzero(t[1:] < t[:-1]) + 1
     back = back[positions_in_segment(bounds)[back] > 0]

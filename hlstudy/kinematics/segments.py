@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import numpy as np
+import pandas as pd
 
 
 def bounds_of(lengths: np.ndarray) -> np.ndarray:
@@ -48,6 +49,43 @@ def positions_in_segment(bounds: np.ndarray) -> np.ndarray:
     """
     lengths = np.diff(bounds)
     return np.arange(int(bounds[-1])) - np.repeat(bounds[:-1], lengths)
+
+
+def positions_of(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """The flat positions of the segments ``[starts[i], starts[i] + lengths[i])``, one after another.
+
+    >>> positions_of(np.array([5, 0]), np.array([2, 3])).tolist()
+    [5, 6, 0, 1, 2]
+    """
+    lengths = np.asarray(lengths)
+    return np.repeat(np.asarray(starts), lengths) + positions_in_segment(bounds_of(lengths))
+
+
+def run_starts(*labels: np.ndarray) -> np.ndarray:
+    """True where a run begins: at the first position and wherever any of the labels changes.
+
+    >>> run_starts(np.array([0, 0, 1, 1]), np.array([7, 8, 8, 8])).tolist()
+    [True, True, True, False]
+    """
+    begins = np.zeros(len(labels[0]), dtype=bool)
+    for label in labels:
+        begins[1:] |= label[1:] != label[:-1]
+    begins[:1] = True
+    return begins
+
+
+def groups_end_to_end(frame: pd.DataFrame, keys: list[str]) -> tuple[list[tuple], np.ndarray, np.ndarray]:
+    """(the key of each group, its rows laid end to end, their bounds) of ``frame`` grouped by
+    ``keys``, in sorted key order, each group's rows in frame order.
+
+    >>> k, rows, bounds = groups_end_to_end(pd.DataFrame({"a": ["y", "x", "y"]}), ["a"])
+    >>> k, rows.tolist(), bounds.tolist()
+    ([('x',), ('y',)], [1, 0, 2], [0, 1, 3])
+    """
+    groups = frame.groupby(keys, observed=True, sort=True).indices
+    names = [key if isinstance(key, tuple) else (key,) for key in groups]
+    rows = np.concatenate(list(groups.values())) if groups else np.zeros(0, dtype=np.intp)
+    return names, rows, bounds_of(np.array([len(r) for r in groups.values()], dtype=np.intp))
 
 
 def equal_length_groups(lengths: np.ndarray) -> Iterator[tuple[np.ndarray, int]]:
@@ -85,6 +123,22 @@ def segment_sums(values: np.ndarray, bounds: np.ndarray) -> np.ndarray:
     for members, n in equal_length_groups(np.diff(bounds)):
         if n:
             out[members] = gather_rows(values, starts[members], n).sum(axis=1)
+    return out
+
+
+def segment_cumsums(values: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """``np.cumsum(values[a:b])`` of every segment, laid end to end, to the bit.
+
+    >>> segment_cumsums(np.array([1.0, 2.0, 4.0]), np.array([0, 2, 3])).tolist()
+    [1.0, 3.0, 4.0]
+    """
+    values = np.asarray(values, dtype=float)
+    out = np.empty(values.size)
+    starts = np.asarray(bounds[:-1])
+    for members, n in equal_length_groups(np.diff(bounds)):
+        if n:
+            where = starts[members][:, None] + np.arange(n)
+            out[where] = np.cumsum(values[where], axis=1)
     return out
 
 

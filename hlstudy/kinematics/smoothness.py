@@ -13,7 +13,13 @@ from functools import lru_cache
 
 import numpy as np
 
-from hlstudy.kinematics.segments import bounds_of, positions_in_segment, segment_extremes, segment_sums
+from hlstudy.kinematics.segments import (
+    bounds_of,
+    positions_in_segment,
+    positions_of,
+    segment_extremes,
+    segment_sums,
+)
 
 SPARC_PADLEVEL = 4
 SPARC_CUTOFF_HZ = 10.0
@@ -60,9 +66,7 @@ def sparc_segments(speed: np.ndarray, bounds: np.ndarray, fs: float, padlevel: i
         sizes = lengths[members]
         padded = np.zeros((members.size, int(sizes.max())))
         rows = np.repeat(np.arange(members.size), sizes)
-        inner = bounds_of(sizes)
-        padded[rows, positions_in_segment(inner)] = speed[np.repeat(bounds[:-1][members] - inner[:-1], sizes)
-                                                          + np.arange(int(inner[-1]))]
+        padded[rows, positions_in_segment(bounds_of(sizes))] = speed[positions_of(bounds[:-1][members], sizes)]
         magnitude = np.abs(np.fft.rfft(padded, int(nfft), axis=1))
         freq = _frequencies_up_to(int(nfft), float(fs), float(cutoff_hz))
         magnitude = magnitude[:, :freq.size] / magnitude.max(axis=1)[:, None]
@@ -121,9 +125,8 @@ def dimensionless_jerk_segments(speed: np.ndarray, bounds: np.ndarray, fs: float
     # Second differences within a segment: positions a .. b - 3 of a segment [a, b).
     second = np.diff(speed, 2) / dt ** 2 if speed.size >= 3 else np.zeros(0)
     within = np.zeros(second.size, dtype=bool)
-    starts = np.asarray(bounds[:-1])[usable]
     counts = lengths[usable] - 2
-    within[np.repeat(starts, counts) + positions_in_segment(bounds_of(counts))] = True
+    within[positions_of(np.asarray(bounds[:-1])[usable], counts)] = True
     sums = np.full(lengths.size, np.nan)
     sums[usable] = segment_sums(second[within] ** 2, bounds_of(counts))
     # The scale in Python floats: numpy's power of an array rounds other last digits than pow().
@@ -159,6 +162,5 @@ def ldlj_segments(speed: np.ndarray, bounds: np.ndarray, fs: float) -> np.ndarra
     [-5.81636, nan]
     """
     jerk = dimensionless_jerk_segments(speed, bounds, fs)
-    measurable = np.isfinite(jerk) & (np.abs(np.where(np.isfinite(jerk), jerk, 0.0)) >= ROUND_OFF_JERK)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(measurable, -np.log(-np.where(measurable, jerk, -1.0)), np.nan)
+    measurable = np.isfinite(jerk) & (np.abs(jerk) >= ROUND_OFF_JERK)
+    return np.where(measurable, -np.log(-np.where(measurable, jerk, -1.0)), np.nan)

@@ -17,12 +17,10 @@ PEN_LIFT_JUMP_MM = 5.0
 PEN_LIFT_FORCE_N = 0.75
 
 
-def _first_of_each(bounds: np.ndarray | None, n: int) -> np.ndarray:
-    """True at the first sample of every trajectory (bounds: trajectories laid end to end)."""
-    first = np.zeros(n, dtype=bool)
-    starts = np.array([0]) if bounds is None else np.asarray(bounds[:-1])
-    first[starts[starts < n]] = True
-    return first
+def _start_of_each(bounds: np.ndarray | None, n: int) -> np.ndarray:
+    """The first position of each position's trajectory (bounds: trajectories laid end to end)."""
+    bounds = np.array([0, n]) if bounds is None else np.asarray(bounds)
+    return np.repeat(bounds[:-1], np.diff(bounds))
 
 
 def human_stroke_index(x_mm: np.ndarray, y_mm: np.ndarray, force_n: np.ndarray,
@@ -43,9 +41,9 @@ def human_stroke_index(x_mm: np.ndarray, y_mm: np.ndarray, force_n: np.ndarray,
     lift = (step > jump_mm) & (force_n[1:] < force_limit_n)
     if bounds is None:
         return np.concatenate([[0], np.cumsum(lift)]).astype(np.int64)
-    first = _first_of_each(bounds, len(x_mm))
-    count = np.concatenate([[0], np.cumsum(lift & ~first[1:])]).astype(np.int64)
-    return count - count[np.maximum.accumulate(np.where(first, np.arange(len(x_mm)), 0))]
+    start = _start_of_each(bounds, len(x_mm))
+    count = np.concatenate([[0], np.cumsum(lift & (start[1:] != np.arange(1, len(x_mm))))]).astype(np.int64)
+    return count - count[start]
 
 
 def contact_stroke_index(contact: np.ndarray, bounds: np.ndarray | None = None) -> np.ndarray:
@@ -58,11 +56,11 @@ def contact_stroke_index(contact: np.ndarray, bounds: np.ndarray | None = None) 
     contact = np.asarray(contact, dtype=bool)
     if contact.size == 0:
         return np.zeros(0, dtype=np.int64)
-    first = _first_of_each(bounds, contact.size)
-    starts = contact & (first | ~np.concatenate([[False], contact[:-1]]))
+    start = _start_of_each(bounds, contact.size)
+    starts = contact & ((start == np.arange(contact.size)) | ~np.concatenate([[False], contact[:-1]]))
     count = np.cumsum(starts)
     # The strokes begun before each trajectory's first row belong to the trajectories before it.
-    before = (count - starts)[np.maximum.accumulate(np.where(first, np.arange(contact.size), 0))]
+    before = (count - starts)[start]
     return np.where(contact, count - before - 1, -1).astype(np.int64)
 
 

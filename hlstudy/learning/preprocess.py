@@ -27,8 +27,10 @@ import pandas as pd
 from hlstudy.data.demonstrations import TRAJECTORY_KEYS, continuous_time
 from hlstudy.kinematics.segments import (
     bounds_of,
-    equal_length_groups,
+    groups_end_to_end,
     positions_in_segment,
+    run_starts,
+    segment_cumsums,
     segment_extremes,
     segment_ids,
     segment_sums,
@@ -151,17 +153,6 @@ def pchip_resample_segments(x: np.ndarray, y: np.ndarray, bounds: np.ndarray, ne
     return ((c3[interval] + c2[interval] * s) + c1[interval] * s2) + c0[interval] * (s2 * s)
 
 
-def _segment_cumsum(values: np.ndarray, bounds: np.ndarray) -> np.ndarray:
-    """``np.cumsum`` within every segment, to the bit (rows of equal length summed along)."""
-    out = np.empty(values.size)
-    starts = bounds[:-1]
-    for members, n in equal_length_groups(np.diff(bounds)):
-        if n:
-            where = starts[members][:, None] + np.arange(n)
-            out[where] = np.cumsum(values[where], axis=1)
-    return out
-
-
 def resample_demonstrations(t: np.ndarray, x: np.ndarray, y: np.ndarray, force: np.ndarray, bounds: np.ndarray,
                             n_samples: int = N_SAMPLES) -> np.ndarray:
     """:func:`resample_demonstration` of every demonstration laid end to end (``bounds``),
@@ -176,8 +167,7 @@ def resample_demonstrations(t: np.ndarray, x: np.ndarray, y: np.ndarray, force: 
     stroke = human_stroke_index(x, y, force, bounds=bounds)
     raw = np.column_stack([x, y, force, t]).astype(float)
     owner = segment_ids(bounds)
-    begins = np.ones(raw.shape[0], dtype=bool)
-    begins[1:] = (stroke[1:] != stroke[:-1]) | (owner[1:] != owner[:-1])
+    begins = run_starts(stroke, owner)
     # Repeated positions dropped within each stroke (a stroke of one position keeps it twice).
     moved = begins.copy()
     moved[1:] |= np.sum(np.diff(raw[:, :2], axis=0) ** 2, axis=1) > 1e-12
@@ -197,7 +187,7 @@ def resample_demonstrations(t: np.ndarray, x: np.ndarray, y: np.ndarray, force: 
                              for a, b in zip(demo_strokes[:-1], demo_strokes[1:], strict=True)])
     # Arc length from 0 to 1 along each stroke; repeated arc values (zero steps) dropped.
     arc = np.zeros(points.shape[0])
-    arc[within] = _segment_cumsum(steps, step_bounds)
+    arc[within] = segment_cumsums(steps, step_bounds)
     arc /= np.repeat(np.maximum(arc[point_bounds[1:] - 1], eps), np.diff(point_bounds))
     distinct = ~within
     distinct[1:] |= arc[1:] != arc[:-1]
@@ -247,13 +237,11 @@ def resample_character(demonstrations: pd.DataFrame, clock: str = "authors") -> 
         raise ValueError(f"clock must be one of {CLOCKS}, not {clock!r}")
     times = (continuous_time(demonstrations) if clock == "joined" else demonstrations["t_s"]).to_numpy(float)
     columns = {c: demonstrations[c].to_numpy(float) for c in ("x_mm", "y_mm", "force_n")}
-    groups = demonstrations.groupby(TRAJECTORY_KEYS, observed=True, sort=True).indices
-    if not groups:
+    keys, rows, bounds = groups_end_to_end(demonstrations, TRAJECTORY_KEYS)
+    if not keys:
         return []
-    rows = np.concatenate(list(groups.values()))
-    bounds = bounds_of(np.array([len(r) for r in groups.values()]))
     t = times[rows] - np.repeat(segment_extremes(times[rows], bounds, largest=False), np.diff(bounds))
     pos = resample_demonstrations(t, columns["x_mm"][rows], columns["y_mm"][rows], columns["force_n"][rows], bounds)
     duration = segment_extremes(t, bounds) - segment_extremes(t, bounds, largest=False)
     return [ResampledDemonstration(int(key[1]), int(key[2]), float(d), p)
-            for key, d, p in zip(groups, duration, pos, strict=True)]
+            for key, d, p in zip(keys, duration, pos, strict=True)]

@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hlstudy.analyses.bounded import compare_models, fit_ordered_beta
 from hlstudy.analyses.rating_model import fit_rating_model
 from hlstudy.characters import CHARACTERS
-from hlstudy.models import mixed_model
-from hlstudy.models.bounded import compare_models
+from hlstudy.models import ordbeta
 from hlstudy.models.ordbeta import expected_value, simulate_ordered_beta
 
 SEED = 20261216
@@ -52,8 +52,7 @@ def simulation_study(n_cohorts: int = 200, seed: int = SEED) -> tuple[pd.DataFra
     for i in range(n_cohorts):
         data, truth = simulate_cohort(rng)
         result = fit_rating_model(data, ["case"])
-        ordbeta = mixed_model(data, dv="score", fixed=["case"], groups=("rater_key", "char_id"), family="ordbeta")
-        table = compare_models(data, result.model, result.logit_model, ordbeta)
+        table = compare_models(result.model, result.logit_model, fit_ordered_beta(data, result))
         for r in table.itertuples():
             rows.append({"cohort": i, "model": r.model, "estimate": r.estimate, "ci_low": r.ci_low,
                          "ci_high": r.ci_high, "truth": truth, "at_0": int((data.score == 0).sum()),
@@ -77,9 +76,8 @@ def test_simulation_study_of_the_three_models(benchmark):
 
 def test_one_ordered_beta_fit_of_a_21_rater_cohort(benchmark):
     data = pd.read_csv(Path(__file__).resolve().parents[1] / "tests" / "R" / "data_ordbeta.csv")
-    model = benchmark.pedantic(mixed_model, args=(data,),
-                               kwargs={"dv": "score", "fixed": ["case"], "groups": ("rater", "character"),
-                                       "family": "ordbeta"}, rounds=5, iterations=1)
+    model = benchmark.pedantic(ordbeta, args=("score ~ case + (1 | rater) + (1 | character)", data), rounds=5,
+                               iterations=1)
     assert model.n_at_bounds == (49, 361)
 
 

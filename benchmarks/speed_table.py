@@ -1,7 +1,7 @@
 """One table of hlstudy's speed beside the reference tools, measured in the same invocation
 (`make bench` runs it after the pytest benchmarks; alone: `.venv/bin/python benchmarks/speed_table.py`).
 
-Rows: the crossed REML fit and fit + Satterthwaite df on 104,000 and 1,040,000 seeded ratings
+Rows: the rating model's REML fit and fit + Satterthwaite df (``hl.lmer``) on 104,000 and 1,040,000 seeded ratings
 (2,000 and 20,000 raters x 52 characters) beside lme4 / lmerTest through ``Rscript`` (when R
 with lme4 and lmerTest is installed; otherwise the row says the reference was not run);
 ``hl.lmer`` with by-rater case slopes, ``score ~ case + (1 + case | rater) + (1 | character)``,
@@ -71,19 +71,15 @@ def _r_times(frame: pd.DataFrame) -> dict | None:
 
 
 def _model_rows(n_raters: int, rounds: int) -> list[tuple[str, float | None, str, float, str]]:
-    from hlstudy.models.crossed import fit_crossed
-    from hlstudy.models.inference import satterthwaite
+    import hlstudy as hl
 
     frame = _ratings(n_raters)
-    a = pd.factorize(frame["rater"])[0]
-    b = pd.factorize(frame["char_id"])[0]
-    x = np.column_stack([np.ones(len(frame)), (frame["case"] == "Uppercase").to_numpy(float)])
-    y = frame["score"].to_numpy()
-    fit_time = _best_of(lambda: fit_crossed(y, x, a, b, ["(Intercept)", "caseUppercase"]), rounds)
-    both_time = _best_of(lambda: satterthwaite(fit_crossed(y, x, a, b, ["(Intercept)", "caseUppercase"])), rounds)
+    formula = "score ~ case + (1 | rater) + (1 | char_id)"
+    fit_time = _best_of(lambda: hl.lmer(formula, frame, inference=False), rounds)
+    both_time = _best_of(lambda: hl.lmer(formula, frame), rounds)
     ref = _r_times(frame)
     n = f"{len(frame):,}"
-    return [(f"crossed REML fit, {n} ratings", ref and ref["fit"], "lme4", fit_time, "<= 0.1 x lme4"),
+    return [(f"REML fit, {n} ratings", ref and ref["fit"], "lme4", fit_time, "<= 0.1 x lme4"),
             (f"fit + Satterthwaite, {n}", ref and ref["satterthwaite"], "lmerTest", both_time, "<= 0.1 x lmerTest")]
 
 

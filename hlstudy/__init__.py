@@ -16,8 +16,9 @@ Analyses
     (every printed result beside the reproduced one),
     :func:`describe_ratings`, :func:`describe_questionnaire`, :func:`mixed_model`
     (Gaussian or ordered beta), :func:`lmer` (any lme4 formula), :func:`clmm` (ordinal answers, any
-    formula), :func:`ordbeta` (a bounded slider, any formula), :func:`likelihood_ratio`,
-    :func:`anova` (type III F tests), :func:`compare` (nested fits), :func:`r2` (Nakagawa's R²),
+    formula), :func:`ordbeta` (a bounded slider, any formula),
+    :func:`anova` (type III F tests), :func:`compare` (nested fits: lme4's ``anova(m0, m1)``), :func:`r2`
+    (Nakagawa's R²),
     :func:`emmeans` (marginal means and contrasts),
     :func:`fit_rating_model`, :func:`likert_model`, :func:`icc`,
     :func:`trajectory_features`, :func:`stroke_features`, :func:`link_features`, :func:`learn_character`,
@@ -31,7 +32,7 @@ Figures
 Examples
 --------
 >>> import hlstudy as hl
->>> m = hl.mixed_model(hl.load_ratings(), dv="score", fixed=["case"], groups=("rater_key", "char_id"))
+>>> m = hl.lmer("score ~ case + (1 | rater_key) + (1 | char_id)", hl.load_ratings())
 >>> m.fixed.loc["caseUppercase", ["estimate", "df"]].round(3).tolist()
 [1.035, 50.0]
 """
@@ -58,13 +59,12 @@ _API: dict[str, str] = {
     "describe_questionnaire": "hlstudy.analyses.describe",
     "mixed_model": "hlstudy.models.mixed",
     "lmer": "hlstudy.models.lmer",
-    "likelihood_ratio": "hlstudy.models.comparison",
-    "anova": "hlstudy.models.anova",
-    "compare": "hlstudy.models.comparison",
-    "r2": "hlstudy.models.r2",
-    "emmeans": "hlstudy.models.emmeans",
+    "anova": "hlstudy.models.inference.anova",
+    "compare": "hlstudy.models.inference.comparison",
+    "r2": "hlstudy.models.inference.r2",
+    "emmeans": "hlstudy.models.inference.emmeans",
     "fit_rating_model": "hlstudy.analyses.rating_model",
-    "likert_model": "hlstudy.models.ordinal",
+    "likert_model": "hlstudy.analyses.likert",
     "clmm": "hlstudy.models.clmm",
     "ordbeta": "hlstudy.models.ordbeta",
     "icc": "hlstudy.models.reliability",

@@ -178,7 +178,7 @@ def test_analyses_read_and_write_no_file():
 
 def test_the_architecture_test_sees_a_violation():
     """The checks above are not vacuous: the parser finds real edges and real calls."""
-    assert "hlstudy.models.lmm" in IMPORTS["hlstudy.models"]
+    assert "hlstudy.models.lmer" in IMPORTS["hlstudy.models"]
     assert "hlstudy.figures.style" in IMPORTS["hlstudy.products.figures"]
     tree = ast.parse("def f(p):\n    from hlstudy.report import run_report\n    p.write_text('x')\n")
     assert "hlstudy.report" in _imported("hlstudy.analyses.link", tree)
@@ -350,11 +350,12 @@ def test_every_result_shares_one_interface():
     from hlstudy.cohorts.folders import AddReport
     from hlstudy.data.fetch import VerifyResult
     from hlstudy.learning import DemonstrationChoice, LearnedCharacter
-    from hlstudy.models import LikertModel, MixedModel, OrderedBetaModel
+    from hlstudy.models import CumulativeLinkMixedFit, LinearMixedFit, MixedFit, OrderedBetaMixedFit
     from hlstudy.results import Result
 
-    classes = (MixedModel, OrderedBetaModel, LikertModel, ModelResult, PowerResult, LinkResult, RatingsDescription,
-               DemonstrationChoice, LearnedCharacter, AddReport, VerifyResult)
+    classes = (LinearMixedFit, OrderedBetaMixedFit, CumulativeLinkMixedFit, ModelResult, PowerResult, LinkResult,
+               RatingsDescription, DemonstrationChoice, LearnedCharacter, AddReport, VerifyResult)
+    assert all(issubclass(c, MixedFit) for c in classes[:3])
     assert [c.__name__ for c in classes if not issubclass(c, Result) or c.to_dict is Result.to_dict] == []
     ratings = hl.load_ratings()
     gaussian = hl.mixed_model(ratings, dv="score", fixed=["case"], groups=("rater_key", "char_id"))

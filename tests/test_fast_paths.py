@@ -1,11 +1,9 @@
-"""The fast paths give the numbers of the paths they replace (issues 16 and 27): the grouped
-REML criterion, the stacked EM, the feature table of every stroke at once, and every
-computation run in worker processes."""
+"""The fast paths give the numbers of the paths they replace (issues 16 and 27): the stacked
+EM, the feature table of every stroke at once, and every computation run in worker processes."""
 
 from __future__ import annotations
 
 import warnings
-from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -14,47 +12,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import hlstudy as hl
-from hlstudy.models.crossed import GROUPED_MIN_RATERS, CrossedData, fit_crossed, profiled_deviance, solve
-
-
-def _unbalanced(n_raters: int, seed: int = 3):
-    rng = np.random.default_rng(seed)
-    a = np.repeat(np.arange(n_raters), 52)
-    b = np.tile(np.arange(52), n_raters)
-    keep = rng.random(len(a)) > 0.15  # raters with different numbers of ratings
-    a, b = a[keep], b[keep]
-    y = 70 + rng.normal(0, 12, n_raters)[a] + rng.normal(0, 5, 52)[b] + rng.normal(0, 18, len(a))
-    return y, np.column_stack([np.ones(len(a)), b % 2]), a, b
-
-
-def test_the_grouped_criterion_is_the_direct_one():
-    y, x, a, b = _unbalanced(GROUPED_MIN_RATERS + 50)
-    grouped = CrossedData.build(y, x, a, b)
-    direct = replace(grouped, rater_groups=None)
-    assert grouped.rater_groups is not None and len(grouped.rater_groups.counts) > 5
-    for theta in ([0.7, 0.3], [0.05, 1.2], [2.0, 0.01]):
-        s, r = solve(grouped, np.array(theta)), solve(direct, np.array(theta))
-        assert s.logdet_random == pytest.approx(r.logdet_random, rel=1e-12)
-        assert s.pwrss == pytest.approx(r.pwrss, rel=1e-12)
-        assert s.beta == pytest.approx(r.beta, rel=1e-9, abs=1e-9)
-        assert s.rx_inv == pytest.approx(r.rx_inv, rel=1e-10)
-        assert s.b_a == pytest.approx(r.b_a, rel=1e-9, abs=1e-9)
-        assert profiled_deviance(grouped, np.array(theta)) == pytest.approx(profiled_deviance(direct, np.array(theta)),
-                                                                           rel=1e-13)
-
-
-def test_a_large_fit_agrees_with_the_direct_engine():
-    y, x, a, b = _unbalanced(400)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        fast = fit_crossed(y, x, a, b, ["i", "c"])
-    assert fast.data.rater_groups is not None
-    direct = replace(fast.data, rater_groups=None)
-    assert fast.criterion == pytest.approx(profiled_deviance(direct, fast.theta), rel=1e-12)
-    # the optimum: no direction of theta lowers the direct criterion
-    for step in (np.array([1e-4, 0]), np.array([0, 1e-4])):
-        assert profiled_deviance(direct, fast.theta + step) >= fast.criterion - 1e-8
-        assert profiled_deviance(direct, fast.theta - step) >= fast.criterion - 1e-8
 
 
 def test_the_stacked_em_is_scikit_learns_on_a_real_stroke(monkeypatch):
@@ -167,14 +124,12 @@ def test_the_plain_number_fast_path_gives_the_cell_by_cell_result(cells, decimal
 
 
 def _warn_and_square(value: int) -> int:
-    import warnings
 
     warnings.warn(f"item {value}", RuntimeWarning, stacklevel=1)
     return value * value
 
 
 def test_warnings_raised_in_workers_reach_the_parent_in_order():
-    import warnings
 
     from hlstudy.parallel import map_in_order
 

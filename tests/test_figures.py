@@ -151,10 +151,12 @@ def test_likert_bars_are_shares_centred_on_neutral(study):
                         and abs(p.get_y() + p.get_height() / 2 - 2.7) < 1e-9), key=lambda b: b.get_x())
     items = ["q_position", "q_sequence", "q_force", "q_speed"]
     rows = study.likert[study.likert["item"].isin(items)]
+    from hlstudy.analyses.likert import predicted_shares
+
     model = hl.likert_model(rows.assign(rater_key=rows["cohort"] + "/" + rows["rater"]),
                             answer="score", rater="rater_key", items=items)
     np.testing.assert_allclose([b.get_width() for b in predicted],
-                               model.predicted_shares().loc["q_position"].to_numpy() * 100, rtol=1e-12)
+                               predicted_shares(model).loc["q_position"].to_numpy() * 100, rtol=1e-12)
     assert sum(b.get_width() for b in predicted) == pytest.approx(100.0)
     assert any("model" in t.get_text() for t in fig.legends[0].get_texts())
     assert not [p for p in likert_figure(study.likert, study.codebook, predicted=False).axes[0].patches

@@ -104,15 +104,6 @@ def test_ordbeta_with_a_correlated_slope_agrees_with_glmmtmb():
     assert m.ame.index.tolist() == ["caseUppercase", "x"] and (m.ame["ci_low"] < m.ame["estimate"]).all()
 
 
-def test_the_crossed_study_model_and_the_formula_model_are_one_model():
-    data = SLOPES.dropna()
-    study = hl.mixed_model(data, dv="score", fixed=["case", "x"], groups=("rater", "character"), family="ordbeta")
-    formula = hl.ordbeta("score ~ case + x + (1 | rater) + (1 | character)", data)
-    assert formula.fixed["estimate"].to_numpy() == pytest.approx(study.fixed["estimate"].to_numpy(), abs=1e-6)
-    assert formula.loglik == pytest.approx(study.loglik, abs=1e-8)
-    assert formula.ame["estimate"].to_numpy() == pytest.approx(study.ame["estimate"].to_numpy(), abs=1e-5)
-
-
 def test_nan_in_a_covariate_is_dropped_and_counted_not_a_linalg_error():
     data = SLOPES.dropna().copy()
     data.loc[data.index[:4], "x"] = np.nan
@@ -186,12 +177,14 @@ def test_complete_separation_is_flagged_not_reported_as_a_finding():
 def test_the_likert_model_is_the_studys_use_of_clmm():
     q = hl.load_questionnaires(project=SHIPPED)
     answers = q[q["table"] == "collaboration"]
+    from hlstudy.analyses.likert import predicted_shares
+
     study = hl.likert_model(answers, answer="score", item="item", rater="rater")
     items = pd.Categorical(answers["item"], categories=list(dict.fromkeys(answers["item"])), ordered=True)
     direct = hl.clmm("score ~ item + (1 | rater)", answers.assign(item=items))
-    assert study.items["estimate"].to_numpy() == pytest.approx(direct.fixed["estimate"].to_numpy(), abs=1e-10)
-    shares = study.predicted_shares()
-    assert np.allclose(shares.sum(axis=1), 1.0) and shares.index.tolist() == list(study.item_levels)
+    assert study.fixed["estimate"].to_numpy() == pytest.approx(direct.fixed["estimate"].to_numpy(), abs=1e-10)
+    shares = predicted_shares(study)
+    assert np.allclose(shares.sum(axis=1), 1.0) and shares.index.tolist() == list(dict.fromkeys(answers["item"]))
 
 
 def test_likert_and_model_commands_fit_formulas(tmp_path, capsys):
@@ -222,7 +215,7 @@ def test_likert_and_model_commands_fit_formulas(tmp_path, capsys):
 
 
 def test_the_readme_clmm_and_ordbeta_example_runs():
-    from hlstudy.analyses.random_structure import model_data
+    from hlstudy.cohorts.study import model_data
 
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     block = readme.split("Ordinal answers and bounded sliders", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]

@@ -12,6 +12,7 @@ import pytest
 
 import hlstudy as hl
 from conftest import shipped_root
+from hlstudy.analyses.likert import likert_summary, predicted_shares, reference_item
 from hlstudy.models import ModelError
 
 SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
@@ -29,12 +30,12 @@ def test_agrees_with_clmm(table, method, nagq):
     model = hl.likert_model(DATA[TABLES[table]], nagq=nagq)
     ref = REFERENCE[table][method]
     assert list(model.thresholds.index) == list(ref["thresholds"])
-    assert list(model.items.index) == list(ref["items"])
-    for frame, values in ((model.thresholds, ref["thresholds"]), (model.items, ref["items"])):
+    assert list(model.fixed.index) == list(ref["items"])
+    for frame, values in ((model.thresholds, ref["thresholds"]), (model.fixed, ref["items"])):
         for name, r in values.items():
             assert frame.loc[name, "estimate"] == pytest.approx(r["estimate"], abs=1e-3)
             assert frame.loc[name, "se"] == pytest.approx(r["se"], rel=1e-2)
-    assert model.sd_rater == pytest.approx(ref["sd_rater"], rel=1e-2)
+    assert likert_summary(model)["sd_rater"] == pytest.approx(ref["sd_rater"], rel=1e-2)
     assert model.loglik == pytest.approx(ref["loglik"], abs=1e-3)
 
 
@@ -42,10 +43,10 @@ def test_the_shipped_questionnaire_gives_the_reference_fit_and_its_shares():
     questionnaire = hl.load_questionnaires()
     model = hl.likert_model(questionnaire)
     ref = REFERENCE["all"]["laplace"]
-    assert model.reference == "q_position" and model.to_dict()["simulated"] is True
-    assert model.items.loc["itemq_trust", "estimate"] == pytest.approx(ref["items"]["itemq_trust"]["estimate"],
+    assert reference_item(model) == "q_position" and model.to_dict()["simulated"] is True
+    assert model.fixed.loc["itemq_trust", "estimate"] == pytest.approx(ref["items"]["itemq_trust"]["estimate"],
                                                                       abs=1e-3)
-    shares = model.predicted_shares()
+    shares = predicted_shares(model)
     assert shares.sum(axis=1).to_numpy() == pytest.approx(np.ones(8))
     observed = pd.crosstab(questionnaire["item"], questionnaire["answer"], normalize="index")
     observed.columns = [f"{c:g}" for c in observed.columns]
@@ -56,7 +57,8 @@ def test_missing_answers_are_left_out_with_a_note_and_bad_ones_refused():
     data = DATA[TABLES["III"]].copy()
     data.loc[data.index[:3], "answer"] = np.nan
     model = hl.likert_model(data)
-    assert model.notes == ("3 row(s) without an answer are left out",) and model.fit.nobs == 81
+    assert model.notes() == ["3 observation(s) with a missing value in a column the formula uses were left out "
+                             "(R's na.omit)"] and model.nobs == 81
     data = data.astype({"answer": object})
     data.loc[data.index[5], "answer"] = "often"
     with pytest.raises(ModelError, match=r"answer 'often' \(row 6, column 'answer'\) is not a number"):
@@ -69,9 +71,9 @@ def test_the_item_order_sets_the_reference():
     data = DATA[TABLES["III"]]
     model = hl.likert_model(data, items=["q_speed", "q_position", "q_sequence", "q_force"])
     first = hl.likert_model(data)
-    assert model.reference == "q_speed"
-    assert model.items.loc["itemq_position", "estimate"] == pytest.approx(
-        -first.items.loc["itemq_speed", "estimate"], abs=1e-3)
+    assert reference_item(model) == "q_speed"
+    assert model.fixed.loc["itemq_position", "estimate"] == pytest.approx(
+        -first.fixed.loc["itemq_speed", "estimate"], abs=1e-3)
 
 
 def test_likert_cli_json(capsys):
@@ -86,7 +88,7 @@ def test_likert_cli_json(capsys):
                                                                         abs=1e-3)
     assert payload["loglik"] == pytest.approx(ref["loglik"], abs=1e-3) and payload["simulated"] is True
     assert main(["--root", str(SHIPPED), "likert", "--nagq", "10"]) == 0
-    assert "Adaptive Gauss-Hermite quadrature (10 nodes)" in capsys.readouterr().out
+    assert "adaptive Gauss-Hermite quadrature approximation with 10 quadrature points" in capsys.readouterr().out
 
 
 def test_tables_iii_and_iv_carry_the_model_contrasts():

@@ -97,42 +97,107 @@ def test_the_issue_s_cases_penicillin_by_ml_and_sleepstudy_with_one_grouping_fac
     assert one.ngroups == {"Subject": 18}
 
 
-def test_intercepts_only_formula_equals_the_crossed_engine():
-    ratings = hl.load_ratings(project=SHIPPED)
-    crossed = hl.mixed_model(ratings, dv="score", fixed=["case"], groups=("rater_key", "char_id"))
-    general = hl.lmer("score ~ case + (1 | rater_key) + (1 | char_id)", ratings)
-    assert general.criterion == pytest.approx(crossed.criterion, abs=1e-8)
-    np.testing.assert_allclose(general.fixed["estimate"], crossed.fixed["estimate"], rtol=1e-9)
-    np.testing.assert_allclose(general.fixed["se"], crossed.fixed["se"], rtol=1e-6)
-    np.testing.assert_allclose(general.fixed["df"], crossed.fixed["df"], rtol=1e-5)
-    variances = general.varcorr.set_index("grp")["vcov"]
-    assert variances["rater_key"] == pytest.approx(crossed.variances.loc["rater_key", "variance"], rel=1e-6)
-    assert general.to_dict()["simulated"] is True
-    assert "SIMULATED" in general.summary()
+def _crowd(raters: int = 600, items: int = 300, per_rater: int = 15, seed: int = 1) -> pd.DataFrame:
+    """Raters who each rated a few of many items (a crowd-sourced cohort): a sparse cross block."""
+    rng = np.random.default_rng(seed)
+    rows = [(f"r{r}", f"i{i}") for r in range(raters) for i in rng.choice(items, per_rater, replace=False)]
+    data = pd.DataFrame(rows, columns=["rater", "item"])
+    data["x"] = rng.normal(size=len(data))
+    codes_r, codes_i = pd.factorize(data["rater"])[0], pd.factorize(data["item"])[0]
+    data["y"] = (1 + 0.5 * data["x"] + rng.normal(0, 0.8, raters)[codes_r] + rng.normal(0, 0.5, items)[codes_i]
+                 + rng.normal(0, 1, len(data)))
+    return data
 
 
-def test_many_raters_share_cross_products_and_give_the_direct_answer():
-    """A balanced design with 400 raters sums the raters by shared cross-product; the direct
-    computation (the same design with one cell missing somewhere breaks the sharing for no one
-    else) and the shared one agree on the criterion at the same theta."""
-    from hlstudy.models.pls import System, solve
+CASES = {"study": ("score ~ case + (1 | rater_key) + (1 | char_id)", lambda: hl.load_ratings(project=SHIPPED)),
+         "slopes": ("score ~ case * feat + (1 + case | rater) + (1 | character)", lambda: _read("data_slopes.csv")),
+         "sleep": ("Reaction ~ Days + (Days | Subject)", lambda: _read("sleepstudy.csv")),
+         "crowd": ("y ~ x + (1 | rater) + (1 | item)", _crowd)}
 
-    rng = np.random.default_rng(5)
-    raters, chars = 400, 12
-    data = pd.DataFrame({"rater": np.repeat(np.arange(raters), chars).astype(str),
-                         "character": np.tile(np.arange(chars), raters).astype(str)})
-    data["case"] = np.where(data["character"].astype(int) % 2, "upper", "lower")
-    slope = rng.normal(0, 3, raters)
-    data["score"] = 50 + rng.normal(0, 8, raters)[data["rater"].astype(int)] + \
-        slope[data["rater"].astype(int)] * (data["case"] == "upper") + rng.normal(0, 10, len(data))
-    fit = hl.lmer("score ~ case + (1 + case | rater) + (1 | character)", data)
-    system = System.build(fit.model.y, fit.model.x.to_numpy(), [g.block for g in fit.model.factors])
-    assert system.shared is not None and len(system.shared.sizes) == 1
-    shared = solve(system, fit.theta)
-    direct = solve(system, fit.theta, effects=True)   # effects: the level-by-level path
-    assert shared.pwrss == pytest.approx(direct.pwrss, rel=1e-10)
-    assert shared.logdet_random == pytest.approx(direct.logdet_random, rel=1e-10)
-    np.testing.assert_allclose(shared.beta, direct.beta, rtol=1e-10)
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_criterion_s_gradient_is_exact(case):
+    """The analytic gradients (profiled criterion, REML and ML; the deviance in (theta, sigma); the
+    Jacobian of Cov(beta)) against Richardson-extrapolated differences of the functions, at a
+    theta away from the optimum."""
+    from hlstudy.models import pls
+    from hlstudy.models.frame import model_frame
+    from hlstudy.models.inference.satterthwaite import richardson_jacobian
+
+    formula, data = CASES[case]
+    mf = model_frame(formula, data())
+    system = pls.System.build(mf.y, mf.x.to_numpy(float), [g.block for g in mf.factors])
+    rng = np.random.default_rng(0)
+    theta = np.where(mf.lower == 0, 0.5 + rng.random(mf.n_theta), rng.normal(0, 0.3, mf.n_theta))
+    for reml in (True, False):
+        point = pls.solve(system, theta)
+        exact = pls.criterion_gradient(point, system, reml, mf.n_theta)
+        numeric = richardson_jacobian(lambda t, r=reml: np.array([pls.criterion(pls.solve(system, t), system, r)]),
+                                      theta, 1e-3)[0]
+        np.testing.assert_allclose(exact, numeric, rtol=1e-7, atol=1e-7 * np.max(np.abs(numeric)))
+        varpar = np.append(theta, 1.7)
+        exact = pls.deviance_gradient(point, system, reml, 1.7, mf.n_theta)
+        numeric = richardson_jacobian(
+            lambda v, r=reml: np.array([pls.deviance(pls.solve(system, v[:-1]), system, r, v[-1])]), varpar, 1e-3)[0]
+        np.testing.assert_allclose(exact, numeric, rtol=1e-7, atol=1e-7 * np.max(np.abs(numeric)))
+    exact = pls.cov_beta_jacobian(point, system, 1.7, mf.n_theta)
+    numeric = richardson_jacobian(lambda v: v[-1] ** 2 * pls.solve(system, v[:-1]).rx_inv(), varpar)
+    np.testing.assert_allclose(exact, numeric, rtol=1e-6, atol=1e-7 * np.max(np.abs(numeric)))
+
+
+STARTS = {"study": ([0.1, 3.0], [5.0, 0.01]), "slopes": ([0.5, 0.5, -0.3, 0.2], [2.0, 1.0, 0.5, 0.1]),
+          "sleep": ([0.2, 0.5, 0.1], [3.0, -1.0, 2.0]), "crowd": ([0.1, 0.1], [3.0, 2.0])}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_fit_does_not_depend_on_the_optimiser_s_start(case):
+    """From lme4's start and two others (one of them a saddle on the study's cohort: from
+    (5, 0.01) the search reaches a character SD of exactly 0 where the criterion still falls
+    inwards), every estimate, SE, df, variance component and criterion agrees to 1e-9 relative:
+    the Newton polish ends where the exact gradient vanishes."""
+    formula, data = CASES[case]
+    frame = data()
+    fits = [hl.lmer(formula, frame)] + [hl.lmer(formula, frame, start=s) for s in STARTS[case]]
+    first = fits[0]
+    for fit in fits[1:]:
+        np.testing.assert_allclose(fit.fixed.to_numpy(), first.fixed.to_numpy(), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(fit.varcorr["vcov"], first.varcorr["vcov"], rtol=1e-9, atol=1e-12)
+        assert fit.criterion == pytest.approx(first.criterion, rel=1e-12)
+        assert fit.converged and fit.optinfo.stationary
+    assert first.evaluations < 80
+
+
+def test_a_variance_on_its_boundary_is_exactly_zero_and_judged_as_lme4_judges_it():
+    """The maximal model on the shipped cohort is singular: the slope's variance is 0, not 1e-6,
+    and lme4 reports such a fit as converged (it checks no gradient on a singular fit)."""
+    fit = hl.lmer("score ~ case + (1 + case | rater) + (1 | character)",
+                  hl.cohorts.study.model_data(hl.load_ratings(project=SHIPPED)))
+    assert fit.singular and fit.converged and fit.notes() == [
+        "boundary (singular) fit: a variance is zero or a correlation is +-1 (see lme4's ?isSingular); "
+        "simplify the random effects"]
+    assert (fit.theta == 0).any()
+    assert fit.optinfo.held[fit.theta == 0].all()
+
+
+def test_a_sparse_cross_block_gives_the_dense_one_s_numbers():
+    """Two large crossed factors, each rater a few items: the cross block is held sparse, and the
+    criterion, gradient and solution are those of the same system held dense."""
+    from scipy import sparse
+
+    from hlstudy.models import pls
+    from hlstudy.models.frame import model_frame
+
+    mf = model_frame("y ~ x + (1 + x | rater) + (1 | item)", _crowd(raters=2000))
+    system = pls.System.build(mf.y, mf.x.to_numpy(float), [g.block for g in mf.factors])
+    assert sparse.issparse(system.a1w)
+    dense = pls.System(**{**system.__dict__, "a1w": system.a1w.toarray()})
+    theta = np.array([0.9, 0.2, 0.4, 0.6])
+    for reml in (True, False):
+        a, b = pls.solve(system, theta), pls.solve(dense, theta)
+        assert pls.criterion(a, system, reml) == pytest.approx(pls.criterion(b, dense, reml), rel=1e-13)
+        np.testing.assert_allclose(pls.criterion_gradient(a, system, reml, 4),
+                                   pls.criterion_gradient(b, dense, reml, 4), rtol=1e-10)
+        np.testing.assert_allclose(a.sol, b.sol, rtol=1e-10, atol=1e-12 * np.max(np.abs(b.sol)))
 
 
 # --- the formula language --------------------------------------------------------------------
@@ -222,14 +287,19 @@ def test_bad_inputs_give_a_clear_model_error(change, formula, words):
     assert words in str(err.value)
 
 
-def test_the_crossed_path_names_rows_with_an_empty_grouping_column():
+def test_mixed_model_is_the_formula_fit_of_its_columns():
+    """hl.mixed_model writes the formula and hands it to hl.lmer: the same fit, and R's na.omit
+    for a rating without its rater, said in the notes."""
     data = _read("data_singular.csv")
     data.loc[[3, 9], "rater"] = np.nan
-    with pytest.raises(ModelError, match=r"'rater' is empty in 2 row\(s\) \(3, 9\)"):
-        hl.mixed_model(data, groups=("rater", "character"))
+    by_columns = hl.mixed_model(data, groups=("rater", "character"))
+    by_formula = hl.lmer("score ~ case + (1 | rater) + (1 | character)", data)
+    assert by_columns.formula == by_formula.formula
+    np.testing.assert_array_equal(by_columns.fixed.to_numpy(), by_formula.fixed.to_numpy())
+    assert "2 observation(s) deleted due to missingness" in by_columns.notes()
 
 
-def test_the_crossed_path_refuses_a_response_that_a_grouping_factor_explains_whole():
+def test_a_response_that_a_grouping_factor_explains_whole_is_refused():
     data = _read("data_singular.csv")
     data["score"] = data["rater"].str[1:].astype(float)
     with pytest.raises(ModelError, match="nothing is left for the residual"):
@@ -321,7 +391,7 @@ def test_the_report_s_random_structure_rule_on_the_shipped_cohort():
 
     choice = choose_random_structure(hl.load_ratings(project=SHIPPED))
     assert choice.maximal.singular and choice.chosen == "intercepts-only" and "singular" in choice.reason
-    assert choice.test.df == 2 and 0 <= choice.test.p <= 1
+    assert choice.df == 2 and 0 <= choice.p <= 1
     assert choice.table.loc["maximal", "case_se"] > choice.table.loc["intercepts-only", "case_se"]
 
 
@@ -330,14 +400,14 @@ def test_the_report_s_random_structure_rule_on_the_shipped_cohort():
     ("penicillin", "diameter", [], ("plate", "sample")),
     ("study_singular", "score", ["case"], ("rater", "character")),
 ])
-def test_the_crossed_intercept_engine_gives_lmertest_s_df_for_ml_and_singular_fits(name, dv, fixed, groups):
-    """hl.mixed_model (the report's fast path) uses the same Satterthwaite procedure as hl.lmer."""
+def test_mixed_model_gives_lmertest_s_df_for_ml_and_singular_fits(name, dv, fixed, groups):
+    """hl.mixed_model by column names: lmerTest's Satterthwaite df, by ML and on a singular fit."""
     ref = REFERENCE[name]
     m = hl.mixed_model(_read(ref["file"]), dv=dv, fixed=fixed, groups=groups, reml=ref["reml"])
     for term, expected in ref["fixed"].items():
         assert m.fixed.loc[term, "df"] == pytest.approx(expected["df"], rel=1e-3)
         assert m.fixed.loc[term, "p"] == pytest.approx(expected["p"], rel=1e-3)
-    assert m.fit.singular is ref["singular"]
+    assert m.singular is ref["singular"]
 
 
 def test_the_readme_lmer_example_runs():

@@ -10,7 +10,7 @@ import pytest
 
 import hlstudy as hl
 from hlstudy.models import ModelError
-from hlstudy.models.anova import type1_contrasts, type3_contrasts
+from hlstudy.models.inference.anova import type1_contrasts, type3_contrasts
 
 R_DIR = Path(__file__).parent / "R"
 REFERENCE = json.loads((R_DIR / "lmer_anova.json").read_text())

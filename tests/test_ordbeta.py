@@ -41,8 +41,9 @@ def test_agrees_with_glmmtmb(fits, key):
     assert model.cutpoints == pytest.approx(tuple(ref["cutpoints"]), abs=1e-4)
     se = np.sqrt(np.diag(model.fit.cov))[-2:]
     assert se == pytest.approx(ref["cutpoints_se"], rel=1e-3)
-    assert model.sd["rater"] == pytest.approx(ref["sd"]["rater"], rel=1e-3)
-    assert model.sd["character"] == pytest.approx(ref["sd"]["character"], rel=1e-3)
+    sd = model.varcorr.set_index("grp")["sdcor"]
+    assert sd["rater"] == pytest.approx(ref["sd"]["rater"], rel=1e-3)
+    assert sd["character"] == pytest.approx(ref["sd"]["character"], rel=1e-3)
     assert model.phi == pytest.approx(ref["phi"], rel=1e-3)
     assert model.loglik == pytest.approx(ref["loglik"], abs=1e-4)
     assert model.n_at_bounds == (int((DATA.score == 0).sum()), int((DATA.score == 100).sum())) == (49, 361)
@@ -53,8 +54,8 @@ def test_agrees_with_glmmtmb(fits, key):
 def test_the_laplace_gradient_is_exact(formula):
     """The engine's gradient (implicit derivative of the modes, third-derivative term of the log
     determinant) against central differences of its own likelihood, at a point away from the optimum."""
+    from hlstudy.models.frame import model_frame
     from hlstudy.models.laplace import LaplaceProblem
-    from hlstudy.models.lmer import model_frame
     from hlstudy.models.ordbeta import OrderedBetaFamily
 
     mf = model_frame(formula, DATA, gaussian=False)
@@ -73,11 +74,9 @@ def test_the_laplace_gradient_is_exact(formula):
 
 def test_average_marginal_effects_are_expected_score_differences_in_points(fits):
     model = fits["covariate"]
-    fit = model.fit
-    a, b = pd.factorize(DATA["rater"])[0], pd.factorize(DATA["character"])[0]
-    offset = fit.modes[0][a] + fit.modes[1][b]
-    k1, k2 = fit.cutpoints
-    beta = dict(zip(fit.names, fit.beta, strict=True))
+    offset = model.random_part()
+    k1, k2 = model.cutpoints
+    beta = dict(zip(model.model.x.columns, model.fit.beta, strict=True))
     base = beta["(Intercept)"] + beta["x"] * DATA["x"].to_numpy() + offset
     by_hand = 100 * np.mean(expected_value(base + beta["caseUppercase"], k1, k2) - expected_value(base, k1, k2))
     assert model.ame.loc["caseUppercase", "estimate"] == pytest.approx(by_hand, rel=1e-9)
@@ -87,7 +86,8 @@ def test_average_marginal_effects_are_expected_score_differences_in_points(fits)
     assert model.ame.loc["x", "estimate"] == pytest.approx(slope, rel=1e-5)
     ame = model.ame.loc["caseUppercase"]
     assert ame.ci_low < ame.estimate < ame.ci_high and ame.se > 0
-    assert set(model.to_dict()) >= {"family", "fixed", "sd", "phi", "cutpoints", "loglik", "n_at_0", "n_at_100", "ame"}
+    assert set(model.to_dict()) >= {"family", "fixed", "varcorr", "phi", "cutpoints", "loglik", "n_at_lower",
+                                    "n_at_upper", "ame"}
 
 
 def test_without_scores_at_the_bounds_the_cutpoints_are_left_out_and_said_so():
@@ -101,7 +101,7 @@ def test_without_scores_at_the_bounds_the_cutpoints_are_left_out_and_said_so():
 
 def test_scores_outside_the_bounds_are_refused_with_the_row():
     bad = DATA.assign(score=DATA["score"].where(DATA.index != 7, 100.5))
-    with pytest.raises(ModelError, match=r"outside the bounds 0-100 \(first: row 8, 100.5\)"):
+    with pytest.raises(ModelError, match=r"outside the bounds 0-100 \(first: row 7, 100.5\)"):
         hl.mixed_model(bad, dv="score", fixed=["case"], groups=("rater", "character"), family="ordbeta")
     with pytest.raises(ModelError, match="unknown family 'beta'"):
         hl.mixed_model(DATA, family="beta", groups=("rater", "character"))
@@ -132,27 +132,26 @@ def test_the_gaussian_models_conditional_modes_are_lme4s():
     from hlstudy.analyses.rating_model import fit_rating_model
 
     data = DATA.rename(columns={"rater": "rater_key", "character": "char_id"})
-    fit = fit_rating_model(data).model.fit
-    raters = pd.factorize(data["rater_key"])[1]
-    characters = pd.factorize(data["char_id"])[1]
+    modes = fit_rating_model(data).model.ranef.set_index(["grpvar", "grp"])["condval"]
     ref = REFERENCE["gaussian_modes"]
-    assert fit.random_effects[0] == pytest.approx([ref["rater"][r] for r in raters], abs=1e-4)
-    assert fit.random_effects[1] == pytest.approx([ref["character"][c] for c in characters], abs=1e-4)
+    assert [modes["rater", r] for r in ref["rater"]] == pytest.approx(list(ref["rater"].values()), abs=1e-4)
+    assert [modes["character", c] for c in ref["character"]] == pytest.approx(list(ref["character"].values()),
+                                                                                abs=1e-4)
 
 
 def test_the_three_models_compared_in_points(fits):
+    from hlstudy.analyses.bounded import compare_models, fit_ordered_beta, implied_scores
     from hlstudy.analyses.rating_model import fit_rating_model
-    from hlstudy.models.bounded import compare_models, implied_scores
 
     data = DATA.rename(columns={"rater": "rater_key", "character": "char_id"})
     result = fit_rating_model(data)
-    ordbeta = hl.mixed_model(data, dv="score", fixed=["case"], groups=("rater_key", "char_id"), family="ordbeta")
-    table = compare_models(data, result.model, result.logit_model, ordbeta).set_index("model")
+    ordbeta = fit_ordered_beta(data, result)
+    table = compare_models(result.model, result.logit_model, ordbeta).set_index("model")
     assert table.loc["Gaussian", "estimate"] == pytest.approx(result.fixed.loc["caseUppercase", "estimate"])
     assert table.loc["ordered beta", "estimate"] == pytest.approx(fits["case"].ame.loc["caseUppercase", "estimate"],
                                                                   rel=1e-3)
     assert 0 < table.loc["logit squeeze", "estimate"] < 15
-    implied = implied_scores(data, result.model, result.logit_model, ordbeta, draws=10)
+    implied = implied_scores(result.model, result.logit_model, ordbeta, draws=10)
     share = implied.assign(top=implied["score"] >= 100).groupby("model")["top"].mean()
     # the piles: observed 33 % at 100; the ordered beta model reproduces them, the others cannot
     assert share["observed"] == pytest.approx(361 / 1092)
@@ -166,10 +165,10 @@ def test_model_cli_ordbeta_json_and_tables(tmp_path, capsys):
     assert main(["--root", str(SHIPPED), "model", "--family", "ordbeta", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)
     assert payload["family"] == "ordbeta"
-    assert set(payload) >= {"fixed", "sd", "phi", "cutpoints", "loglik", "n_at_0", "n_at_100", "ame"}
-    assert set(payload["fixed"]["caseUppercase"]) == {"estimate", "se", "p"}
-    assert set(payload["ame"]["caseUppercase"]) == {"estimate", "ci_low", "ci_high"}
-    assert set(payload["sd"]) == {"rater", "character"} and payload["cutpoints"] == [None, None]
+    assert set(payload) >= {"fixed", "varcorr", "phi", "cutpoints", "loglik", "n_at_lower", "n_at_upper", "ame"}
+    assert set(payload["fixed"]["caseUppercase"]) == {"estimate", "se", "z", "p", "estimable"}
+    assert set(payload["ame"]["caseUppercase"]) == {"estimate", "se", "ci_low", "ci_high"}
+    assert {r["grp"] for r in payload["varcorr"]} == {"rater", "character"} and payload["cutpoints"] == [None, None]
     assert payload["simulated"] is True
     assert main(["--root", str(SHIPPED), "model", "--family", "ordbeta", "--out", str(tmp_path)]) == 0
     text = (tmp_path / "model_ordered_beta.md").read_text()

@@ -3,21 +3,20 @@
 from __future__ import annotations
 
 import json
-import warnings
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy import stats
 from statsmodels.stats.proportion import proportion_confint
 
+import hlstudy as hl
 from conftest import shipped_root
 from hlstudy.analyses.power import POWER_SEED, Components, simulate_power, simulated_cohorts, wilson_interval
 from hlstudy.characters import CHARACTERS
 from hlstudy.models.balanced import fit_balanced_crossed
-from hlstudy.models.crossed import fit_at, fit_crossed
 from hlstudy.models.design import ModelError
-from hlstudy.models.inference import satterthwaite
 
 SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
 
@@ -81,43 +80,37 @@ NEAR_BOUNDARY = Components(intercept=71.5, case_effect=1.0, sd_rater=0.5, sd_cha
 
 @pytest.mark.parametrize("components, kind", [(COMPONENTS, "case"), (COMPONENTS, "feature"), (NEAR_BOUNDARY, "case")])
 def test_the_closed_form_agrees_with_the_general_engine_on_every_cohort_of_a_seed(components, kind):
-    # The power analysis's closed form against fit_crossed + satterthwaite, cohort by cohort: the
-    # same decisions at 0.05 (the engine fitted as the power analysis used to fit it), the engine
-    # never finding a better REML criterion, and the engine's own estimates at the closed-form
-    # optimum equal to 1e-8.  NEAR_BOUNDARY puts about half the cohorts' variances at zero.
+    # The power analysis's closed form against hl.lmer, cohort by cohort: the same decisions at
+    # 0.05, the same REML criterion, estimates, variances, SEs and Satterthwaite df.
+    # NEAR_BOUNDARY puts about half the cohorts' variances at zero.
     covariate = np.random.default_rng(3).standard_normal(52)
     columns = [np.ones(52), CASE] + ([(covariate - covariate.mean()) / covariate.std(ddof=1)] if kind == "feature"
                                      else [])
     design = np.column_stack(columns)
     beta = np.array([components.intercept, 3.0, 2.0][: design.shape[1]])
+    formula = "score ~ case" + (" + feature" if kind == "feature" else "") + " + (1 | rater) + (1 | character)"
     boundary = 0
     for raters in (3, 10, 21):
         cohorts = simulated_cohorts(components, design @ beta, raters, 12, POWER_SEED)
         closed = fit_balanced_crossed(cohorts, design)
-        a, b = np.repeat(np.arange(raters), 52), np.tile(np.arange(52), raters)
-        x = np.tile(design, (raters, 1))
-        names = [f"b{j}" for j in range(design.shape[1])]
-        start = [np.array([components.sd_rater, components.sd_character]) / components.sd_residual]
+        frame = pd.DataFrame({"rater": np.repeat(np.arange(raters), 52).astype(str),
+                              "character": np.tile(np.arange(52), raters).astype(str),
+                              "case": np.tile(CASE, raters)})
+        if kind == "feature":
+            frame["feature"] = np.tile(design[:, 2], raters)
         for k, scores in enumerate(cohorts):
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                engine = fit_crossed(scores.ravel(), x, a, b, names, starts=start)
-                _, p_engine = satterthwaite(engine)
-            np.testing.assert_array_equal(closed.p_values[k] < 0.05, p_engine < 0.05)
-            theta = np.sqrt(np.array([closed.var_rater[k], closed.var_character[k]]) / closed.var_residual[k])
-            at_optimum = fit_at(engine.data, theta, names)
-            assert at_optimum.criterion <= engine.criterion + 1e-9
+            engine = hl.lmer(formula, frame.assign(score=scores.ravel()))
+            np.testing.assert_array_equal(closed.p_values[k] < 0.05, engine.fixed["p"].to_numpy() < 0.05)
             np.testing.assert_allclose(closed.beta[k], engine.beta, rtol=0, atol=1e-8)
-            variances = at_optimum.variances
+            variances = engine.varcorr.set_index("grp")["vcov"]
             np.testing.assert_allclose([closed.var_rater[k], closed.var_character[k], closed.var_residual[k]],
-                                       [variances["rater"], variances["character"], variances["residual"]],
+                                       [variances["rater"], variances["character"], variances["Residual"]],
                                        rtol=0, atol=1e-8 * closed.var_residual[k])
-            np.testing.assert_allclose(closed.se[k], at_optimum.se, rtol=1e-8)
-            df_engine, _ = satterthwaite(at_optimum)
-            # The engine's df are numerical (Richardson steps in theta): 1e-7 inside, looser where a
-            # variance is at or near zero and the deviance's curvature in its theta vanishes.
+            np.testing.assert_allclose(closed.se[k], engine.fixed["se"], rtol=1e-8)
+            # lmerTest differentiates the deviance numerically; hlstudy its exact gradient: 1e-7 inside,
+            # looser where a variance is at zero and the deviance's curvature in its theta vanishes
             smallest = min(closed.var_rater[k], closed.var_character[k]) / closed.var_residual[k]
-            np.testing.assert_allclose(closed.df[k], df_engine, rtol=1e-7 if smallest > 0.01 else 1e-4)
+            np.testing.assert_allclose(closed.df[k], engine.df, rtol=1e-7 if smallest > 0.01 else 1e-4)
             boundary += smallest == 0
     assert (boundary > 10) == (components is NEAR_BOUNDARY)
 

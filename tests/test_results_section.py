@@ -21,7 +21,9 @@ SHIPPED = shipped_root()
 def section(tmp_path_factory):
     ratings = hl.load_ratings(project=SHIPPED)
     folder = tmp_path_factory.mktemp("results")
-    return write_results_section(ratings, choose_random_structure(ratings), OutputFolder(folder)), folder
+    structure = choose_random_structure(ratings)
+    model = hl.fit_rating_model(ratings, slopes=structure.chosen == "maximal")
+    return write_results_section(ratings, model, structure, OutputFolder(folder)), folder
 
 
 def _number(text: str) -> float:

@@ -12,10 +12,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from hlstudy.analyses.likert import likert_model, likert_summary, reference_item
 from hlstudy.characters import CASES, CHAR_IDS, get_character
 from hlstudy.cohorts.questionnaires import Item
 from hlstudy.cohorts.study import StudyRatings
-from hlstudy.models.ordinal import LikertModel, likert_model
+from hlstudy.models.clmm import CumulativeLinkMixedFit
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import Result
 from hlstudy.scale import NEUTRAL_SCORE
@@ -181,14 +182,14 @@ MODEL_TABLES = {"III": "influencing_factors", "IV": "collaboration", "all": None
 
 
 def questionnaire_model(likert: pd.DataFrame, table: str = "all", codebook: dict[str, Item] | None = None, *,
-                        nagq: int = 1) -> LikertModel:
+                        nagq: int = 1) -> CumulativeLinkMixedFit:
     """``answer ~ item + (1 | rater)`` (:func:`hlstudy.likert_model`) for one set of items:
     ``table`` ``III`` (influencing factors), ``IV`` (collaboration) or ``all``.  The reference
     item is the set's first in codebook order; raters of different cohorts are different
     raters.
 
     >>> import hlstudy as hl
-    >>> questionnaire_model(hl.load_questionnaires(), "IV").reference
+    >>> reference_item(questionnaire_model(hl.load_questionnaires(), "IV"))
     'q_prefer_humanlike'
     """
     codebook = codebook if codebook is not None else codebook_of(likert)
@@ -202,13 +203,13 @@ def questionnaire_model(likert: pd.DataFrame, table: str = "all", codebook: dict
 
 
 def questionnaire_models(likert: pd.DataFrame, codebook: dict[str, Item] | None = None, *,
-                         nagq: int = 1) -> dict[str, LikertModel]:
+                         nagq: int = 1) -> dict[str, CumulativeLinkMixedFit]:
     """:func:`questionnaire_model` for Table III's items, Table IV's and all eight, keyed
     ``III``, ``IV``, ``all`` (a set with fewer than two items is left out).
 
     >>> import hlstudy as hl
     >>> models = questionnaire_models(hl.load_questionnaires())
-    >>> sorted(models), models["IV"].reference
+    >>> sorted(models), reference_item(models["IV"])
     (['III', 'IV', 'all'], 'q_prefer_humanlike')
     """
     codebook = codebook if codebook is not None else codebook_of(likert)
@@ -255,7 +256,7 @@ def describe_questionnaire(likert: pd.DataFrame, codebook: dict[str, Item] | Non
     if "collaboration" in tables:
         out["cronbach_alpha"] = cronbach_alpha(likert, codebook)
     if models:
-        out["item_models"] = {name: {**model.to_dict(), "reference_label": codebook[model.reference].label}
+        out["item_models"] = {name: {**likert_summary(model), "reference_label": codebook[reference_item(model)].label}
                               for name, model in questionnaire_models(likert, codebook).items()}
     return out
 

@@ -29,9 +29,11 @@ import pandas as pd
 from scipy.stats import rankdata
 
 from hlstudy.analyses.rating_model import fit_rating_model
+from hlstudy.cohorts.study import model_data
 from hlstudy.data.covariates import attach_covariates
 from hlstudy.kinematics.features import MOVEMENT_FEATURES
-from hlstudy.models import ModelError, mixed_model
+from hlstudy.models.design import ModelError
+from hlstudy.models.ordbeta import ordbeta as fit_ordbeta
 from hlstudy.parallel import map_in_order
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import Result
@@ -279,12 +281,12 @@ def _feature_row(task: tuple) -> dict:
     fixed = model.fixed.loc["feature_z"]
     logit = model.logit_fixed.loc["feature_z"] if model.logit_model is not None else _NO_LOGIT
     rho, (rho_low, rho_high) = bootstrap_spearman(matrix[list(z["char_id"])], values[usable], draws, seed)
-    bounded = _ordbeta_effect(data, columns) if ordbeta else _NO_ORDBETA
+    bounded = _ordbeta_effect(data, model.formula, columns) if ordbeta else _NO_ORDBETA
     return {**row, "estimate": fixed["estimate"], "se": fixed["se"], "df": fixed["df"],
             "ci95_low": fixed["ci_low"], "ci95_high": fixed["ci_high"], "p": fixed["p"],
             "p_z": fixed["p_z"], "estimate_logit": logit["estimate"], "ci95_low_logit": logit["ci_low"],
             "ci95_high_logit": logit["ci_high"], "p_logit": logit["p"], "spearman_rho": rho,
-            "spearman_ci95_low": rho_low, "spearman_ci95_high": rho_high, "singular": model.fit.singular,
+            "spearman_ci95_low": rho_low, "spearman_ci95_high": rho_high, "singular": model.singular,
             "reason": "", **bounded}
 
 
@@ -292,14 +294,14 @@ _NO_ORDBETA = {"estimate_ordbeta": np.nan, "ci95_low_ordbeta": np.nan, "ci95_hig
                "p_ordbeta": np.nan}
 
 
-def _ordbeta_effect(data: pd.DataFrame, columns: dict[str, str]) -> dict[str, float]:
-    """The feature's per-SD average marginal effect in points under the ordered beta model
-    (a sensitivity analysis: the slider is bounded and may pile at its ends)."""
+def _ordbeta_effect(data: pd.DataFrame, formula: str, columns: dict[str, str]) -> dict[str, float]:
+    """The feature's per-SD average marginal effect in points under the ordered beta model of the
+    Gaussian model's formula (a sensitivity analysis: the slider is bounded and may pile at its
+    ends)."""
     scores = data[columns["score"]]
     if scores.min() < 0 or scores.max() > 100:
         return _NO_ORDBETA
-    model = mixed_model(data, dv=columns["score"], fixed=["case", "feature_z"],
-                        groups=(columns["rater"], columns["character"]), family="ordbeta")
+    model = fit_ordbeta(formula, model_data(data, **columns))
     ame = model.ame.loc["feature_z"]
     return {"estimate_ordbeta": ame["estimate"], "ci95_low_ordbeta": ame["ci_low"],
             "ci95_high_ordbeta": ame["ci_high"], "p_ordbeta": model.fixed.loc["feature_z", "p"]}

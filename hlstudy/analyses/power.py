@@ -53,8 +53,8 @@ class Components:
 
     @classmethod
     def from_model(cls, result) -> Components:
-        """The components of a fitted :class:`hlstudy.models.MixedModel` or
-        :class:`hlstudy.models.ModelResult` (score scale).
+        """The components of a fitted rating model,
+        :class:`hlstudy.analyses.rating_model.ModelResult` (score scale).
 
         >>> from hlstudy.cohorts import load_ratings
         >>> from hlstudy.analyses.rating_model import fit_rating_model
@@ -62,7 +62,7 @@ class Components:
         >>> round(c.intercept, 2), round(c.case_effect, 2), round(c.sd_residual, 2)
         (71.52, 1.03, 18.1)
         """
-        v = result.fit.variances
+        v = result.variances
         fixed = result.fixed["estimate"]
         case = float(fixed.get("caseUppercase", 0.0))
         intercept = float(fixed[INTERCEPT])

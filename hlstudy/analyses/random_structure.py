@@ -27,41 +27,15 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from hlstudy.models.comparison import LikelihoodRatio, likelihood_ratio
+from hlstudy.analyses.rating_model import check_ratings, resolve_char_by_cohort, study_formula
+from hlstudy.cohorts.study import model_data
 from hlstudy.models.design import ModelError
+from hlstudy.models.inference.comparison import Comparison, compare
 from hlstudy.models.lmer import LinearMixedFit, lmer
 from hlstudy.results import Result, json_ready
 
 #: Matuschek et al.'s (2017) alpha for keeping a random-effect term by likelihood ratio.
 SELECTION_ALPHA = 0.2
-
-
-def model_data(ratings: pd.DataFrame) -> pd.DataFrame:
-    """The ratings as a formula sees them: ``rater`` unique across cohorts (the rater key),
-    ``character`` the character id, beside score, case, cohort, letter, trial and any
-    covariates.
-
-    >>> r = pd.DataFrame({"rater": ["R01"], "rater_key": ["lab/R01"], "char_id": ["A_Uppercase"], "score": [50.0]})
-    >>> model_data(r).to_dict("records")
-    [{'rater': 'lab/R01', 'character': 'A_Uppercase', 'score': 50.0}]
-    """
-    out = ratings.drop(columns=[c for c in ("rater", "simulated") if c in ratings.columns])
-    out = out.rename(columns={"rater_key": "rater", "char_id": "character"})
-    if "character" in out:
-        out["character"] = out["character"].astype(str)
-    out.attrs = dict(ratings.attrs)
-    return out
-
-
-def study_formulas(fixed: tuple[str, ...] = ("case",)) -> tuple[str, str]:
-    """The intercepts-only and the maximal formula of the study's model on ``fixed`` terms.
-
-    >>> study_formulas()[1]
-    'score ~ case + (1 + case | rater) + (1 | character)'
-    """
-    rhs = " + ".join(fixed) if fixed else "1"
-    return (f"score ~ {rhs} + (1 | rater) + (1 | character)",
-            f"score ~ {rhs} + (1 + case | rater) + (1 | character)")
 
 
 @dataclass(frozen=True)
@@ -70,9 +44,24 @@ class RandomStructure(Result):
 
     intercepts: LinearMixedFit
     maximal: LinearMixedFit
-    test: LikelihoodRatio
+    test: Comparison   # the two fits refitted by ML, lme4's anova(m0, m1)
     chosen: str      # "maximal" or "intercepts-only"
     reason: str
+
+    @property
+    def chisq(self) -> float:
+        """The likelihood-ratio statistic of the slopes."""
+        return float(self.test.table["Chisq"].iloc[1])
+
+    @property
+    def df(self) -> int:
+        """Its degrees of freedom (the slopes' variance and correlation parameters)."""
+        return int(self.test.table["Df"].iloc[1])
+
+    @property
+    def p(self) -> float:
+        """Its chi-square p (conservative for a variance tested on its boundary)."""
+        return float(self.test.table["p"].iloc[1])
 
     @property
     def reported(self) -> LinearMixedFit:
@@ -88,8 +77,7 @@ class RandomStructure(Result):
             rows.append({"model": label, "formula": fit.formula, "singular": fit.singular,
                          "converged": fit.converged, "reml_criterion": fit.criterion, "aic": fit.aic,
                          "bic": fit.bic, "parameters": fit.n_parameters,
-                         "ml_deviance": self.test.deviance_smaller if label == "intercepts-only"
-                         else self.test.deviance_larger,
+                         "ml_deviance": float(self.test.table["deviance"].iloc[0 if label == "intercepts-only" else 1]),
                          "case_estimate": case["estimate"], "case_se": case["se"], "case_df": case["df"],
                          "case_p": case["p"], "chosen": label == self.chosen})
         return pd.DataFrame(rows).set_index("model")
@@ -97,7 +85,10 @@ class RandomStructure(Result):
     def to_dict(self) -> dict:
         """The comparison as a JSON-ready dict."""
         return json_ready({"chosen": self.chosen, "reason": self.reason, "rule": RULE_TEXT,
-                           "likelihood_ratio": self.test.to_dict(),
+                           "likelihood_ratio": {"smaller": self.intercepts.formula, "larger": self.maximal.formula,
+                                                "deviance_smaller": float(self.test.table["deviance"].iloc[0]),
+                                                "deviance_larger": float(self.test.table["deviance"].iloc[1]),
+                                                "df": self.df, "chisq": self.chisq, "p": self.p},
                            "models": {k: v for k, v in self.table.to_dict(orient="index").items()}})
 
 
@@ -106,8 +97,11 @@ RULE_TEXT = ("report the maximal model (1 + case | rater) + (1 | character) unle
              f"{SELECTION_ALPHA:g} or more (Matuschek et al. 2017); then the intercepts-only model")
 
 
-def choose_random_structure(ratings: pd.DataFrame, fixed: tuple[str, ...] = ("case",)) -> RandomStructure:
-    """Fit both structures to the ratings and apply the reduction rule (module docstring).
+def choose_random_structure(ratings: pd.DataFrame, fixed: tuple[str, ...] = ("case",), *,
+                            char_by_cohort: bool | None = None) -> RandomStructure:
+    """Fit both structures to the ratings and apply the reduction rule (module docstring); both
+    have the rating model's other terms (with several cohorts and a cohort term, ``(1 |
+    character:cohort)``, as :func:`~hlstudy.analyses.rating_model.fit_rating_model` decides it).
 
     >>> import hlstudy as hl
     >>> choice = choose_random_structure(hl.load_ratings())
@@ -115,11 +109,15 @@ def choose_random_structure(ratings: pd.DataFrame, fixed: tuple[str, ...] = ("ca
     ('intercepts-only', True)
     """
     data = model_data(ratings)
+    check_ratings(data)
     if "case" not in data or data["case"].nunique() < 2:
         raise ModelError("the maximal model has by-rater case slopes: the ratings need both cases")
-    small, large = study_formulas(tuple(fixed))
+    char_by_cohort = resolve_char_by_cohort(data, fixed, char_by_cohort)
+    small = study_formula(tuple(fixed), char_by_cohort=char_by_cohort)
+    large = study_formula(tuple(fixed), slopes=True, char_by_cohort=char_by_cohort)
     intercepts, maximal = lmer(small, data), lmer(large, data)
-    test = likelihood_ratio(intercepts, maximal)
+    comparison = compare(intercepts, maximal)
+    test = RandomStructure(intercepts, maximal, comparison, "", "")   # its chisq, df and p
     if maximal.singular:
         chosen, reason = "intercepts-only", ("the maximal model's fit is singular (" + _boundary(maximal) +
                                         "): the data do not support by-rater case slopes")
@@ -131,7 +129,7 @@ def choose_random_structure(ratings: pd.DataFrame, fixed: tuple[str, ...] = ("ca
     else:
         chosen, reason = "maximal", (f"the maximal model is not singular and its slopes improve the fit "
                                      f"(LR chi2({test.df}) = {test.chisq:.2f}, p = {test.p:.3g})")
-    return RandomStructure(intercepts, maximal, test, chosen, reason)
+    return RandomStructure(intercepts, maximal, comparison, chosen, reason)
 
 
 def _boundary(fit: LinearMixedFit) -> str:

@@ -32,7 +32,7 @@ from hlstudy.errors import HlstudyError
 from hlstudy.paths import ProjectPaths
 
 if TYPE_CHECKING:
-    import pandas as pd
+    pass
 
 #: The commands of this module and their one-line help (read by :mod:`hlstudy.cli.registry`).
 COMMANDS = {
@@ -154,7 +154,7 @@ def formula_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
         raise HlstudyError(f"--formula says the whole model: leave out {', '.join(clashes)}")
 
     def cohort_data(chosen):
-        from hlstudy.analyses.random_structure import model_data
+        from hlstudy.cohorts.study import model_data
         from hlstudy.data.covariates import attach_covariates, read_covariates
 
         ratings = chosen.ratings
@@ -253,27 +253,6 @@ def add_likert(c: Commands) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace files already in --out")
 
 
-def likert_answers(chosen, table: str | None) -> pd.DataFrame:
-    """The cohorts' Likert answers as a formula sees them: ``answer``, ``item`` (ordered by the
-    codebook), ``table``, ``cohort`` and ``rater`` (unique across cohorts)."""
-    import pandas as pd
-
-    from hlstudy.analyses.describe import MODEL_TABLES
-
-    answers = chosen.likert
-    if table is not None and MODEL_TABLES[table] is not None:
-        answers = answers[answers["table"] == MODEL_TABLES[table]]
-    order = [c for c, item in (chosen.codebook or {}).items() if item.kind == "likert"] or \
-        list(dict.fromkeys(answers["item"]))
-    present = [i for i in order if i in set(answers["item"])]
-    out = pd.DataFrame({"answer": answers["score"].to_numpy(),
-                        "item": pd.Categorical(answers["item"], categories=present, ordered=True),
-                        "table": answers["table"].to_numpy(), "cohort": answers["cohort"].astype(str).to_numpy(),
-                        "rater": (answers["cohort"].astype(str) + "/" + answers["rater"].astype(str)).to_numpy()})
-    out.attrs = dict(answers.attrs)
-    return out
-
-
 def likert(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.analyses.describe import MODEL_TABLES, questionnaire_model
 
@@ -286,7 +265,10 @@ def likert(args: argparse.Namespace, paths: ProjectPaths) -> int:
         def cohort_data(chosen):
             if not len(chosen.likert):
                 raise HlstudyError(f"no questionnaire answers in {', '.join(chosen.cohorts)}: nothing to model")
-            return likert_answers(chosen, args.table)
+            from hlstudy.analyses.describe import MODEL_TABLES
+            from hlstudy.cohorts.study import likert_answers
+
+            return likert_answers(chosen, MODEL_TABLES[args.table] if args.table else None)
 
         data, source = own_data(args, paths, cohort_data)
         report_formula_model(args, paths, clmm_formula_model(data, args.formula, source=source, link=args.link,
@@ -306,7 +288,9 @@ def likert(args: argparse.Namespace, paths: ProjectPaths) -> int:
         raise HlstudyError(f"no answers to the items of Table {table_name} in {', '.join(chosen.cohorts)}")
     fitted = questionnaire_model(answers, table_name, chosen.codebook or None, nagq=args.nagq)
     if args.json:
-        print_json({"table": table_name, **fitted.to_dict()})
+        from hlstudy.analyses.likert import likert_summary
+
+        print_json({"table": table_name, **likert_summary(fitted)})
     else:
         print(fitted.summary())
     return 0

@@ -138,3 +138,53 @@ def load_questionnaires(cohorts: list[str] | None = None, *, project: str | Path
     """
     study = load_study(ProjectPaths.of(project), cohorts, allow_mixed)
     return study.demographics if demographics else study.likert
+
+
+def model_data(ratings: pd.DataFrame, *, score: str = "score", rater: str = "rater_key",
+               character: str = "char_id") -> pd.DataFrame:
+    """The ratings as a formula sees them: ``score``, ``rater`` (unique across cohorts: the rater
+    key), ``character`` (the character id, as text), beside case, cohort, letter, trial and any
+    covariates; the provenance kept.
+
+    ``score``, ``rater``, ``character``: the columns of ``ratings`` that take those names.
+
+    >>> r = pd.DataFrame({"rater": ["R01"], "rater_key": ["lab/R01"], "char_id": ["A_Uppercase"], "score": [50.0]})
+    >>> model_data(r).to_dict("records")
+    [{'rater': 'lab/R01', 'character': 'A_Uppercase', 'score': 50.0}]
+    """
+    from hlstudy.errors import HlstudyError
+
+    wanted = {score: "score", rater: "rater", character: "character"}
+    missing = [c for c in wanted if c not in ratings.columns]
+    if missing:
+        raise HlstudyError(f"no column {', '.join(map(repr, missing))} in the ratings "
+                           f"(columns: {', '.join(map(str, ratings.columns))})")
+    # the per-cohort rater id and the simulated flag give way to the formula's names
+    drop = [c for c in ("rater", "character", "score", "simulated") if c in ratings.columns and c not in wanted]
+    out = ratings.drop(columns=drop).rename(columns=wanted)
+    out["character"] = out["character"].astype(str)
+    out.attrs = dict(ratings.attrs)
+    return out
+
+
+def likert_answers(study: StudyRatings, table: str | None = None) -> pd.DataFrame:
+    """The cohorts' Likert answers as a formula sees them: ``answer``, ``item`` (an ordered factor
+    in the codebook's order), ``table``, ``cohort`` and ``rater`` (unique across cohorts);
+    ``table``: one questionnaire table's items only (``influencing_factors``, ``collaboration``).
+
+    >>> answers = likert_answers(load_study(ProjectPaths.discover()), "collaboration")
+    >>> list(answers.columns), answers["item"].cat.categories[:2].tolist()
+    (['answer', 'item', 'table', 'cohort', 'rater'], ['q_prefer_humanlike', 'q_predictability'])
+    """
+    answers = study.likert
+    if table is not None:
+        answers = answers[answers["table"] == table]
+    order = [c for c, item in (study.codebook or {}).items() if item.kind == "likert"] or \
+        list(dict.fromkeys(answers["item"]))
+    present = [i for i in order if i in set(answers["item"])]
+    out = pd.DataFrame({"answer": answers["score"].to_numpy(),
+                        "item": pd.Categorical(answers["item"], categories=present, ordered=True),
+                        "table": answers["table"].to_numpy(), "cohort": answers["cohort"].astype(str).to_numpy(),
+                        "rater": (answers["cohort"].astype(str) + "/" + answers["rater"].astype(str)).to_numpy()})
+    out.attrs = dict(answers.attrs)
+    return out

@@ -15,10 +15,10 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from hlstudy.analyses.likert import likert_model, predicted_shares
 from hlstudy.cohorts.questionnaires import LIKERT_TABLES, TABLE_TITLES, Item
 from hlstudy.figures.style import SINGLE_COLUMN_IN, mark_simulated, paper_style
 from hlstudy.models.design import ModelError
-from hlstudy.models.ordinal import likert_model
 from hlstudy.provenance import provenance_of
 
 # ColorBrewer RdBu (5 classes), colour-blind safe; the neutral answer is light grey.
@@ -58,7 +58,7 @@ def predicted_answer_shares(likert: pd.DataFrame, items: list[str]) -> pd.DataFr
                              items=[i for i in items if i in set(rows["item"])])
     except ModelError:
         return None
-    shares = model.predicted_shares()
+    shares = predicted_shares(model)
     shares.columns = [int(float(c)) for c in shares.columns]
     return shares.reindex(index=items, columns=range(1, 6), fill_value=0.0)
 

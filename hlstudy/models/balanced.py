@@ -22,7 +22,7 @@ variances), ``Cov(beta) = lambda_B / r (X'X)^-1 + s_a^2 / r w w'`` with ``X w = 
 ``Var(lambda_s) = 2 lambda_s^2 / df_s`` exactly at the REML estimate, Satterthwaite's df
 (lmerTest's) follow in closed form: ``c - p`` for a per-character effect when the character
 variance is positive.  The power analysis fits thousands of simulated cohorts this way;
-:func:`hlstudy.models.crossed.fit_crossed` with :func:`hlstudy.models.inference.satterthwaite`
+:func:`hlstudy.lmer` (its REML optimum and Satterthwaite df)
 is the general engine it agrees with (tests/test_power.py checks every cohort of a seed).
 """
 

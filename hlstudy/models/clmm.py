@@ -36,6 +36,7 @@ from scipy import special
 
 from hlstudy.models.design import INTERCEPT, ModelError, is_factor
 from hlstudy.models.formula import parse_formula
+from hlstudy.models.frame import ModelFrame, fixed_design, model_frame
 from hlstudy.models.glmm import (
     LaplaceResult,
     random_intercept_variance,
@@ -44,7 +45,6 @@ from hlstudy.models.glmm import (
     wald_table,
 )
 from hlstudy.models.laplace import LaplaceFit, Terms, fit_laplace
-from hlstudy.models.lmer import ModelFrame, fixed_design, model_frame
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import Result, json_ready
 

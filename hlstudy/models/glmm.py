@@ -20,9 +20,12 @@ import pandas as pd
 from scipy import special  # normal tails without importing scipy.stats
 
 from hlstudy.models.design import ModelError
+from hlstudy.models.fitted import MixedFit
+from hlstudy.models.frame import ModelFrame, fixed_design, term_covariance, varcorr_frame
 from hlstudy.models.laplace import LaplaceFit
-from hlstudy.models.lmer import ModelFrame, term_covariance, varcorr_frame
 
+#: The normal quantile of a two-sided 95 % interval.
+Z_95 = 1.959963984540054
 #: On the logit scale an estimate beyond this (an odds ratio above 22,000) with an SE larger
 #: than itself is a coefficient running off to infinity (separation), not a finding.
 SEPARATION_ESTIMATE = 10.0
@@ -34,16 +37,12 @@ def varcorr(model: ModelFrame, theta: np.ndarray) -> pd.DataFrame:
     return varcorr_frame(model.layout, lambda term: term_covariance(term, theta))
 
 
-class LaplaceResult:
+class LaplaceResult(MixedFit):
     """What a formula model fitted by the Laplace engine reports alike (``model``: its
-    :class:`~hlstudy.models.lmer.ModelFrame`; ``fit``: its :class:`~hlstudy.models.laplace.LaplaceFit`)."""
+    :class:`~hlstudy.models.frame.ModelFrame`; ``fit``: its :class:`~hlstudy.models.laplace.LaplaceFit`)."""
 
     model: ModelFrame
     fit: LaplaceFit
-
-    @property
-    def formula(self) -> str:
-        return self.model.formula.text
 
     @property
     def loglik(self) -> float:
@@ -52,24 +51,33 @@ class LaplaceResult:
 
     @property
     def n_parameters(self) -> int:
+        """Fixed effects, variance parameters and the family's parameters."""
         return len(self.fit.beta) + len(self.fit.theta) + len(self.fit.psi)
 
     @property
-    def aic(self) -> float:
-        return -2 * self.loglik + 2 * self.n_parameters
-
-    @property
-    def nobs(self) -> int:
-        return self.fit.n
-
-    @property
-    def ngroups(self) -> dict[str, int]:
-        return {g.name: g.block.levels for g in self.model.factors}
+    def singular(self) -> bool:
+        """A random-effect SD at zero."""
+        return self.fit.singular
 
     @cached_property
     def varcorr(self) -> pd.DataFrame:
         """The random effects' variances, SDs and correlations (``VarCorr``; the model's scale)."""
         return varcorr(self.model, self.fit.theta)
+
+    @property
+    def ranef(self) -> pd.DataFrame:
+        """The conditional modes, one row per grouping factor, term column and level
+        (``grpvar``, ``term``, ``grp``, ``condval``)."""
+        frames = []
+        for g, modes in zip(self.model.factors, self.fit.modes, strict=True):
+            for j, column in enumerate(g.columns):
+                frames.append(pd.DataFrame({"grpvar": g.name, "term": column, "grp": list(g.levels),
+                                            "condval": modes[:, j]}))
+        return pd.concat(frames, ignore_index=True)
+
+    def random_part(self) -> np.ndarray:
+        """Z b of each row fitted: the random effects' share of the linear predictor."""
+        return random_part(self.model, self.fit.modes)
 
 
 def standard_errors(cov: np.ndarray) -> np.ndarray:
@@ -84,12 +92,12 @@ def standard_errors(cov: np.ndarray) -> np.ndarray:
 
 def wald_table(names: list[str], estimates: np.ndarray, se: np.ndarray, *, check: np.ndarray | None = None
                ) -> pd.DataFrame:
-    """``estimate``, ``se``, ``z``, ``p`` (two-sided Wald) and ``estimable`` per coefficient;
-    where ``check`` is True, a coefficient running off to infinity is reported as +-inf with SE,
-    z and p missing.
+    """``estimate``, ``se``, ``z``, ``p`` (two-sided Wald), ``ci_low``, ``ci_high`` (Wald 95 %,
+    R's ``confint(m, method = "Wald")``) and ``estimable`` per coefficient; where ``check`` is True,
+    a coefficient running off to infinity is reported as +-inf with SE, z, p and interval missing.
 
     >>> wald_table(["a", "b"], np.array([1.0, 25.0]), np.array([0.5, 900.0])).round(3).values.tolist()
-    [[1.0, 0.5, 2.0, 0.046, True], [inf, nan, nan, nan, False]]
+    [[1.0, 0.5, 2.0, 0.046, 0.02, 1.98, True], [inf, nan, nan, nan, nan, nan, False]]
     """
     estimates, se = np.asarray(estimates, dtype=float), np.asarray(se, dtype=float)
     check = np.ones(len(names), dtype=bool) if check is None else np.asarray(check, dtype=bool)
@@ -98,8 +106,10 @@ def wald_table(names: list[str], estimates: np.ndarray, se: np.ndarray, *, check
     est = np.where(runaway, np.sign(estimates) * np.inf, estimates)
     se_out = np.where(estimable, se, np.nan)
     z = est / se_out
+    half = Z_95 * se_out
     return pd.DataFrame({"estimate": est, "se": se_out, "z": z, "p": 2 * special.ndtr(-np.abs(z)),
-                         "estimable": estimable}, index=pd.Index(list(names), name="term"))
+                         "ci_low": est - half, "ci_high": est + half, "estimable": estimable},
+                        index=pd.Index(list(names), name="term"))
 
 
 def standard_notes(model: ModelFrame, fit: LaplaceFit, table: pd.DataFrame, response: str) -> list[str]:
@@ -165,3 +175,52 @@ def average_effects(designs: dict, params: np.ndarray, cov: np.ndarray,
     frame = pd.DataFrame.from_dict(rows, orient="index", columns=["estimate", "se", "ci_low", "ci_high"])
     frame.index.name = "term"
     return frame
+
+
+def random_part(model: ModelFrame, modes: tuple[np.ndarray, ...] | list[np.ndarray]) -> np.ndarray:
+    """Z b of each row of ``model``: every grouping factor's modes (levels x q, in
+    ``model.factors`` order) times its columns."""
+    out = np.zeros(len(model.frame))
+    for g, b in zip(model.factors, modes, strict=True):
+        out += (g.block.z * b[g.block.codes]).sum(axis=1)
+    return out
+
+
+def counterfactual_designs(model: ModelFrame, columns: list[str] | None = None
+                           ) -> dict[str, tuple[np.ndarray, np.ndarray, float]]:
+    """Per average-marginal-effect coefficient of each main-effect term: the fixed design of every
+    row fitted at the contrast's two values and the divisor (1 for a factor level against the
+    reference, 2h for a numeric term's slope), for :func:`average_effects`; ``columns``: the
+    design's columns (default the model's).
+
+    >>> import hlstudy as hl
+    >>> from hlstudy.models.frame import model_frame
+    >>> designs = counterfactual_designs(model_frame("score ~ case + (1 | rater_key)", hl.load_ratings()))
+    >>> list(designs), designs["caseUppercase"][0][:2].tolist()
+    (['caseUppercase'], [[1.0, 1.0], [1.0, 1.0]])
+    """
+    frame = model.frame
+    designs = {}
+
+    def coded(data: pd.DataFrame) -> np.ndarray:
+        x = fixed_design(model, data)
+        if columns is None:
+            return x
+        index = list(model.x.columns)
+        return np.column_stack([x[:, index.index(c)] if c in index else np.zeros(len(x)) for c in columns])
+
+    for term in (t for t in model.formula.fixed if len(t) == 1):
+        name = term[0]
+        if name in model.levels:
+            reference = model.levels[name][0]
+            for level in model.levels[name][1:]:
+                column = f"{name}{level}"
+                if column in model.x.columns:
+                    designs[column] = (coded(frame.assign(**{name: level})), coded(frame.assign(**{name: reference})),
+                                       1.0)
+        else:
+            values = frame[name].to_numpy(dtype=float)
+            h = 1e-4 * (float(np.std(values)) or 1.0)
+            designs[name] = (coded(frame.assign(**{name: values + h})), coded(frame.assign(**{name: values - h})),
+                             2 * h)
+    return designs

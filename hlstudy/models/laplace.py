@@ -4,7 +4,7 @@ any observation model that gives its log-likelihood and derivatives in the linea
     eta = X beta + Z Lambda(theta) v,   v ~ N(0, I),   y_i | eta_i ~ family(eta_i, psi)
 
 ``Lambda`` is block diagonal: one lower-triangular q x q factor per grouping factor, repeated
-over its levels (``theta`` are its entries, as lme4's :class:`~hlstudy.models.pls.Block`
+over its levels (``theta`` are its entries, as lme4's :class:`~hlstudy.models.blocks.Block`
 templates lay them out; for a model without a residual scale they are the absolute, not the
 relative, Cholesky factor of each term's covariance).  The spherical effects ``v`` keep the
 approximation defined on the boundary (a zero variance, a correlation of +-1).
@@ -33,8 +33,8 @@ from typing import Protocol
 import numpy as np
 from scipy import linalg, optimize, sparse, special
 
+from hlstudy.models.blocks import Block, first_block
 from hlstudy.models.design import ModelError
-from hlstudy.models.pls import Block, first_block
 
 #: Below this a diagonal entry of Lambda (an SD on the model's scale) is on its boundary.
 BOUNDARY_TOL = 1e-6
@@ -158,7 +158,7 @@ class LaplaceProblem:
     """The Laplace objective of one data set and family; the modes of the last evaluation are
     the next inner solve's start.
 
-    ``blocks`` as :class:`~hlstudy.models.pls.Block` (their templates index ``theta``)."""
+    ``blocks`` as :class:`~hlstudy.models.blocks.Block` (their templates index ``theta``)."""
 
     def __init__(self, x: np.ndarray, blocks: list[Block] | tuple[Block, ...], family: Family,
                  n_theta: int) -> None:
@@ -398,7 +398,7 @@ def fit_laplace(x: np.ndarray, blocks: list[Block], n_theta: int, family: Family
                 ) -> LaplaceFit:
     """Maximise the Laplace (or, for one scalar random term, AGQ) likelihood.
 
-    >>> from hlstudy.models.pls import Block
+    >>> from hlstudy.models.blocks import Block
     >>> class Poisson:
     ...     n_params = 0
     ...     def __init__(self, y): self.y = y
@@ -533,7 +533,7 @@ def _steps(problem: LaplaceProblem, params: np.ndarray) -> np.ndarray:
 def _quadrature_fit(problem: LaplaceProblem, laplace: LaplaceFit, nagq: int) -> LaplaceFit:
     """Newton steps on the adaptive Gauss-Hermite likelihood from the Laplace optimum
     (gradient and final Hessian by central differences of the likelihood)."""
-    from hlstudy.models.inference import central_hessian
+    from hlstudy.models.inference.satterthwaite import central_hessian
 
     params = np.concatenate([laplace.beta, laplace.theta, laplace.psi])
     boundary, free = _boundary(problem, params)

@@ -1,35 +1,59 @@
-"""One entry point for the mixed models of a response with two crossed grouping factors.
-
-:func:`mixed_model` dispatches on the response family: ``"gaussian"``, the linear mixed
-model (:mod:`hlstudy.models.lmm`, lmerTest's REML and Satterthwaite inference), or
-``"ordbeta"``, the ordered beta model of a bounded slider (:mod:`hlstudy.models.bounded`,
-glmmTMB's family).  Both results share :class:`hlstudy.results.Result`'s interface.
+"""One entry point for the mixed models of a response with crossed grouping factors, by column
+names: :func:`mixed_model` writes the lme4 formula ``dv ~ fixed + (1 | g1) + (1 | g2) ...`` and
+fits it by the response family's engine - ``"gaussian"``, :func:`hlstudy.lmer` (lmerTest's REML
+and Satterthwaite inference), or ``"ordbeta"``, :func:`hlstudy.ordbeta` (glmmTMB's ordered beta
+family for a bounded slider).  Both return a fit on the shared interface
+(:class:`hlstudy.models.fitted.MixedFit`).
 """
 
 from __future__ import annotations
 
+import re
+
 import pandas as pd
 
-from hlstudy.models.bounded import OrderedBetaModel, ordered_beta_model
 from hlstudy.models.design import ModelError
-from hlstudy.models.lmm import MixedModel, linear_mixed_model
+from hlstudy.models.lmer import LinearMixedFit, lmer
+from hlstudy.models.ordbeta import OrderedBetaMixedFit, ordbeta
 from hlstudy.scale import SCORE_BOUNDS
 
 #: The response families :func:`mixed_model` fits.
 FAMILIES = ("gaussian", "ordbeta")
 
 
+def _name(column: str) -> str:
+    """A column for a formula: back-quoted unless it is a plain name.
+
+    >>> _name("score"), _name("my score")
+    ('score', '`my score`')
+    """
+    return column if re.fullmatch(r"[A-Za-z.][A-Za-z0-9._]*", column) else f"`{column}`"
+
+
+def _term(term: str) -> str:
+    return ":".join(_name(part.strip()) for part in str(term).split(":"))
+
+
+def mixed_formula(dv: str, fixed: list[str] | tuple[str, ...], groups: tuple[str, ...]) -> str:
+    """The lme4 formula of :func:`mixed_model`.
+
+    >>> mixed_formula("score", ["case", "case:cohort"], ("rater_key", "char_id"))
+    'score ~ case + case:cohort + (1 | rater_key) + (1 | char_id)'
+    """
+    rhs = " + ".join(_term(t) for t in fixed) if fixed else "1"
+    return f"{_name(dv)} ~ {rhs} + " + " + ".join(f"(1 | {_term(g)})" for g in groups)
+
+
 def mixed_model(data: pd.DataFrame, *, dv: str = "score", fixed: list[str] | tuple[str, ...] = ("case",),
-                groups: tuple[str, str] = ("rater", "character"), reml: bool = True,
-                labels: tuple[str, str] | None = None, family: str = "gaussian",
-                bounds: tuple[float, float] = SCORE_BOUNDS) -> MixedModel | OrderedBetaModel:
-    """Fit ``dv ~ fixed + (1 | groups[0]) + (1 | groups[1])``, crossed random intercepts.
+                groups: tuple[str, ...] = ("rater_key", "char_id"), reml: bool = True, family: str = "gaussian",
+                bounds: tuple[float, float] = SCORE_BOUNDS) -> LinearMixedFit | OrderedBetaMixedFit:
+    """Fit ``dv ~ fixed + (1 | groups[0]) + (1 | groups[1]) ...``, crossed random intercepts.
 
     ``family="gaussian"`` (default): a linear mixed model by REML (``reml``) with lmerTest's
-    Satterthwaite inference, :func:`hlstudy.models.lmm.linear_mixed_model` (R:
-    ``lmerTest::lmer``).  ``family="ordbeta"``: the ordered beta model for a bounded slider
-    with piles at its ``bounds``, by ML with the Laplace approximation,
-    :func:`hlstudy.models.bounded.ordered_beta_model` (R: ``glmmTMB(..., family = ordbeta)``).
+    Satterthwaite inference, :func:`hlstudy.lmer` (R: ``lmerTest::lmer``).  ``family="ordbeta"``:
+    the ordered beta model for a bounded slider with piles at its ``bounds``, by ML with the
+    Laplace approximation, :func:`hlstudy.ordbeta` (R: ``glmmTMB(..., family = ordbeta)``).
+    The defaults read the frame :func:`hlstudy.load_ratings` returns.
 
     Parameters
     ----------
@@ -40,37 +64,45 @@ def mixed_model(data: pd.DataFrame, *, dv: str = "score", fixed: list[str] | tup
     fixed : list of str
         Fixed-effect terms: columns (numeric as is, others as factors in treatment coding,
         named as R names them) or interactions ``a:b``; an intercept is always included.
-    groups : (str, str)
-        The two crossed grouping columns (e.g. raters and characters).
+    groups : tuple of str
+        The crossed grouping columns (``a:b`` for an interaction, as in lme4).
     reml : bool
         REML (default) or maximum likelihood (Gaussian family; ordbeta is always ML).
-    labels : (str, str), optional
-        Names of the two variance components in the fit (default: ``groups``).
     family : {"gaussian", "ordbeta"}
     bounds : (float, float)
         The scale's ends for ``family="ordbeta"`` (default 0-100).
 
     Returns
     -------
-    MixedModel or OrderedBetaModel
-        ``.fixed``, ``.summary()`` and the family's own parts (``.variances`` and
-        ``.criterion``; ``.ame``, ``.cutpoints``, ``.phi``, ``.loglik``).
+    LinearMixedFit or OrderedBetaMixedFit
+        ``.fixed``, ``.varcorr``, ``.summary()`` and the family's own parts.
 
     Raises
     ------
     ModelError
-        No variation, fewer than two levels of a group, a term that does not vary, a missing
-        column or covariate value, a score outside the bounds (ordbeta), an unknown family.
+        No variation, fewer than two levels of a group, a missing column, a score outside
+        the bounds (ordbeta), an unknown family.
 
     Examples
     --------
     >>> import hlstudy as hl
-    >>> m = hl.mixed_model(hl.load_ratings(), dv="score", fixed=["case"], groups=("rater", "char_id"))
-    >>> m.fixed.loc["caseUppercase", ["estimate", "df"]].round(3).tolist()
-    [1.035, 50.0]
+    >>> m = hl.mixed_model(hl.load_ratings())
+    >>> m.formula, m.fixed.loc["caseUppercase", ["estimate", "df"]].round(3).tolist()
+    ('score ~ case + (1 | rater_key) + (1 | char_id)', [1.035, 50.0])
     """
-    if family == "gaussian":
-        return linear_mixed_model(data, dv=dv, fixed=fixed, groups=groups, reml=reml, labels=labels)
+    if family not in FAMILIES:
+        raise ModelError(f"unknown family {family!r}: choose one of {', '.join(FAMILIES)}")
+    if not isinstance(data, pd.DataFrame):
+        raise ModelError(f"the data must be a pandas DataFrame, not {type(data).__name__}")
+    for column in (dv, *(part.strip() for g in groups for part in str(g).split(":"))):
+        if column not in data.columns:
+            raise ModelError(f"no column {column!r} in the data (columns: {', '.join(map(str, data.columns))})")
+    for term in fixed:
+        for part in (p.strip() for p in str(term).split(":")):
+            if part not in data.columns:
+                raise ModelError(f"unknown fixed-effect term {part!r}: no such column "
+                                 f"(columns: {', '.join(map(str, data.columns))})")
+    formula = mixed_formula(dv, list(fixed), tuple(groups))
     if family == "ordbeta":
-        return ordered_beta_model(data, dv=dv, fixed=fixed, groups=groups, bounds=bounds)
-    raise ModelError(f"unknown family {family!r}: choose one of {', '.join(FAMILIES)}")
+        return ordbeta(formula, data, bounds=bounds)
+    return lmer(formula, data, reml=reml)

@@ -1,6 +1,5 @@
 """The ordered beta mixed model (Kubinec 2023) as glmmTMB's ``ordbeta`` family fits it:
-:func:`ordbeta` for any lme4-style random part, :func:`fit_ordered_beta` for the study's two
-crossed random intercepts (``hl.mixed_model(..., family="ordbeta")``).
+:func:`ordbeta`, for any lme4-style random part.
 
     y = (score - lo) / (hi - lo) in [0, 1];   eta = X beta + Z b,   b ~ N(0, Sigma),
     F the logistic function, cutpoints k1 < k2:
@@ -32,16 +31,17 @@ from scipy import special
 
 from hlstudy.models.design import INTERCEPT, ModelError, is_factor
 from hlstudy.models.formula import parse_formula
+from hlstudy.models.frame import ModelFrame, model_frame
 from hlstudy.models.glmm import (
     LaplaceResult,
     average_effects,
+    counterfactual_designs,
+    random_part,
     standard_errors,
     standard_notes,
     wald_table,
 )
 from hlstudy.models.laplace import LaplaceFit, Terms, fit_laplace
-from hlstudy.models.lmer import ModelFrame, fixed_design, model_frame
-from hlstudy.models.pls import Block
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import Result, json_ready
 from hlstudy.scale import SCORE_BOUNDS
@@ -216,50 +216,6 @@ def observation_terms(eta: np.ndarray, obs: _Observations, k1: float, k2: float,
     return out
 
 
-@dataclass(frozen=True)
-class OrderedBetaFit:
-    """The engine's result; :class:`hlstudy.models.OrderedBetaModel` presents it.
-
-    ``theta`` is glmmTMB's parameter vector (beta, log s_rater, log s_character, log phi,
-    the identified cutpoints), ``cov`` its covariance (inverse Hessian of the Laplace
-    objective, rows and columns of a parameter at its bound are NaN)."""
-
-    names: tuple[str, ...]
-    theta: np.ndarray
-    cov: np.ndarray
-    loglik: float
-    modes: tuple[np.ndarray, np.ndarray]
-    n: int
-    n_at_0: int
-    n_at_1: int
-    has_k1: bool
-    has_k2: bool
-    levels: tuple[int, int]
-    converged: bool
-    iterations: int
-    singular: bool
-
-    @property
-    def beta(self) -> np.ndarray:
-        return self.theta[:len(self.names)]
-
-    @property
-    def sd(self) -> tuple[float, float]:
-        p = len(self.names)
-        return float(np.exp(self.theta[p])), float(np.exp(self.theta[p + 1]))
-
-    @property
-    def phi(self) -> float:
-        return float(np.exp(self.theta[len(self.names) + 2]))
-
-    @property
-    def cutpoints(self) -> tuple[float, float]:
-        rest = list(self.theta[len(self.names) + 3:])
-        k1 = float(rest.pop(0)) if self.has_k1 else -np.inf
-        k2 = float(rest.pop(0)) if self.has_k2 else np.inf
-        return k1, k2
-
-
 class OrderedBetaFamily:
     """The ordered beta observation model for :func:`hlstudy.models.laplace.fit_laplace`: its
     parameters psi are (log phi, then the identified cutpoints k1, k2); the optimiser sees
@@ -325,42 +281,6 @@ class OrderedBetaFamily:
         if self.has_k2:
             cuts.append(special.logit(mean) - special.logit(np.clip(len(self.obs.one) / len(y), 1e-3, 0.5)))
         return beta, np.array([np.log(phi), *cuts])
-
-
-def fit_ordered_beta(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray,
-                     names: list[str]) -> OrderedBetaFit:
-    """Fit the ordered beta model with crossed random intercepts to y in [0, 1].
-
-    ``a`` and ``b`` are integer codes 0..levels-1.
-
-    >>> rng = np.random.default_rng(1)
-    >>> a, b = np.repeat(np.arange(8), 10), np.tile(np.arange(10), 8)
-    >>> eta = 0.5 + rng.normal(0, 0.5, 8)[a] + rng.normal(0, 0.3, 10)[b]
-    >>> y = special.expit(eta + rng.normal(0, 0.6, 80)).round(2)
-    >>> fit = fit_ordered_beta(y, np.ones((80, 1)), a, b, ["(Intercept)"])
-    >>> fit.n_at_0, fit.n_at_1, fit.cutpoints
-    (0, 0, (-inf, inf))
-    >>> round(float(fit.beta[0]), 2)
-    0.51
-    """
-    y = np.asarray(y, dtype=float)
-    if np.any(~np.isfinite(y)) or y.min() < 0 or y.max() > 1:
-        raise ModelError("the ordered beta model needs every response within its bounds")
-    x = np.asarray(x, dtype=float)
-    family = OrderedBetaFamily(y)
-    blocks = [Block(np.asarray(codes, dtype=np.int64), int(np.max(codes)) + 1, np.ones((len(y), 1)),
-                    np.array([[i]])) for i, codes in enumerate((a, b))]
-    beta0, psi0 = family.start(x)
-    fit = fit_laplace(x, blocks, 2, family, psi0, beta0)
-    p = x.shape[1]
-    sd = fit.theta
-    with np.errstate(divide="ignore"):
-        theta = np.concatenate([fit.beta, np.log(sd), fit.psi])
-        scale = np.concatenate([np.ones(p), 1.0 / sd, np.ones(len(fit.psi))])   # d log sd = d sd / sd
-    cov = fit.cov * np.outer(scale, scale)
-    return OrderedBetaFit(tuple(names), theta, cov, fit.loglik, (fit.modes[0][:, 0], fit.modes[1][:, 0]), len(y),
-                          len(family.obs.zero), len(family.obs.one), family.has_k1, family.has_k2,
-                          (blocks[0].levels, blocks[1].levels), fit.converged, fit.iterations, fit.singular)
 
 
 def expected_value(eta: np.ndarray, k1: float, k2: float) -> np.ndarray:
@@ -555,10 +475,7 @@ def ordbeta(formula: str, data: pd.DataFrame, *, bounds: tuple[float, float] = S
 
 def _formula_ames(model: ModelFrame, fit: LaplaceFit, family: OrderedBetaFamily, width: float) -> pd.DataFrame:
     """AMEs in points of each main-effect term's coefficients at the fitted random effects."""
-    frame = model.frame
-    offset = np.zeros(len(frame))
-    for g, modes in zip(model.factors, fit.modes, strict=True):
-        offset += (g.block.z * modes[g.block.codes]).sum(axis=1)
+    offset = random_part(model, fit.modes)
     p, nt = len(fit.beta), len(fit.theta)
     index = np.r_[np.arange(p), p + nt + 1 + np.arange(len(fit.psi) - 1)]
     params, cov = np.concatenate([fit.beta, fit.psi[1:]]), fit.cov[np.ix_(index, index)]
@@ -569,21 +486,6 @@ def _formula_ames(model: ModelFrame, fit: LaplaceFit, family: OrderedBetaFamily,
         k2 = rest.pop(0) if family.has_k2 else np.inf
         return width * expected_value(design @ values[:p] + offset, k1, k2)
 
-    designs = {}
-    for term in (t for t in model.formula.fixed if len(t) == 1):
-        name = term[0]
-        if name in model.levels:
-            reference = model.levels[name][0]
-            for level in model.levels[name][1:]:
-                column = f"{name}{level}"
-                if column in model.x.columns:
-                    designs[column] = (fixed_design(model, frame.assign(**{name: level})),
-                                       fixed_design(model, frame.assign(**{name: reference})), 1.0)
-        else:
-            values = frame[name].to_numpy(dtype=float)
-            h = 1e-4 * (float(np.std(values)) or 1.0)
-            designs[name] = (fixed_design(model, frame.assign(**{name: values + h})),
-                             fixed_design(model, frame.assign(**{name: values - h})), 2 * h)
     if np.any(~np.isfinite(cov)):
         cov = np.where(np.isfinite(cov), cov, np.nan)
-    return average_effects(designs, params, cov, expected)
+    return average_effects(counterfactual_designs(model), params, cov, expected)

@@ -1,30 +1,35 @@
-"""lme4's penalised least squares for any linear mixed model, blocked by grouping factor.
+"""lme4's penalised least squares for any linear mixed model: the profiled REML criterion (or
+ML deviance), its exact gradient in theta, and lmerTest's deviance in (theta, sigma) with its
+exact gradient.
 
     y = X beta + Z b + e,   b = Lambda(theta) u,   u ~ N(0, sigma^2 I),   e ~ N(0, sigma^2 I)
 
 (Bates, Maechler, Bolker & Walker 2015, "Fitting Linear Mixed-Effects Models Using lme4",
-J Stat Softw 67(1), sec. 3).  For a given theta the criterion needs the Cholesky factor of
+J Stat Softw 67(1), sec. 3).  With T = blockdiag(Lambda, I_p) and the fixed cross-products
+A = [Z X]'[Z X], c = [Z X]'y, the criterion needs the Cholesky factor of
 
-    [ Lambda'Z'Z Lambda + I    Lambda'Z'X ]
-    [ X'Z Lambda               X'X        ]
+    M(theta) = T'AT + blockdiag(I_q, 0_p)
 
-Each grouping factor's random effects form a *block*: its levels times its q columns, with
-one q x q relative covariance factor shared by all levels (several lme4 terms on the same
-factor, such as ``(1 | g) + (0 + x | g)``, are one block whose factor has structural
-zeros).  As in MixedModels.jl (Bates et al.), the block with the most random effects is
-eliminated first: its part of Z'Z is block diagonal (q x q per level), so its levels are
-factored one by one in a batch and only the Schur complement of the rest - the other
-blocks' random effects and the fixed effects, a dense k x k matrix - is factored densely.
-A study with 20,000 raters, a 2 x 2 slope block each, and 52 characters thus costs one
-batch of 20,000 2 x 2 factorisations and one 54 x 54 Cholesky per evaluation.
+(:mod:`hlstudy.models.blocks`: the largest grouping factor eliminated level by level, the rest
+through one dense Schur complement), the PLS solution s = (u, beta) = M^-1 T'c and
+pwrss = y'y - c'T s.  REML: log|M| + (n - p)(1 + log(2 pi pwrss / (n - p))); ML:
+log|Lambda'Z'Z Lambda + I| + n (1 + log(2 pi pwrss / n)).
 
-Everything is computed from sufficient statistics built once (cross-products per level of
-the first block, and of the rest), so an evaluation never touches the n observations.
-Where many levels of the first block share the same q x q cross-product (raters who rated
-the same number of items of each kind - a balanced design), their contributions to the
-Schur complement are sums of precomputed matrices per distinct cross-product
-(:class:`SharedLevels`): an evaluation then costs O(distinct x q^2 x k^2) whatever the
-number of levels.
+**The gradient is exact.**  Lambda is linear in theta, so with T_k = dT / dtheta_k,
+
+    d log|M| / dtheta_k = 2 tr(T_k' K),   K = A T M^-1,
+    d pwrss / dtheta_k  = -2 r' T_k s,    r = A T s - c... with the sign of c - A T s = [Z X]'(y - fitted)
+
+and each T_k repeats one entry (i, j) of a block's factor over the block's levels, so only the
+sums over levels of K's and of r s''s level-diagonal q x q blocks are needed.  Those come from
+the blocked factorisation: for the first block K_ll = A_ll Lambda C_ll + A_lw T C_wl with C = M^-1
+(its level-diagonal and cross blocks), for the rest K_ww = (A_ww - G'G) T S^-1, G = L^-1
+Lambda'Z_1'[Z_rest X] (unscaled).  ML needs log|Lambda'Z'Z Lambda + I|, the same with the fixed
+effects left out of the rest (the leading part of the Schur complement's factor).
+
+Everything is computed from sufficient statistics built once (cross-products per level of the
+first block, and of the rest; the first block's cross-products with the rest are held sparse
+when they are mostly zero), so an evaluation never touches the n observations.
 """
 
 from __future__ import annotations
@@ -34,83 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import linalg, sparse
 
-#: From this many levels on, the first block's levels are summed by shared cross-product
-#: when that is at least four times smaller (:class:`SharedLevels`).
-SHARED_MIN_LEVELS = 200
-
-
-@dataclass(frozen=True)
-class Block:
-    """One grouping factor's random effects.
-
-    ``codes``: each observation's level (0..levels-1); ``z``: (n, q) the term columns;
-    ``template``: (q, q) the index into theta of each entry of the lower-triangular relative
-    covariance factor, -1 where it is a structural zero."""
-
-    codes: np.ndarray
-    levels: int
-    z: np.ndarray
-    template: np.ndarray
-
-    @property
-    def q(self) -> int:
-        """Random effects per level."""
-        return self.z.shape[1]
-
-    def factor(self, theta: np.ndarray) -> np.ndarray:
-        """The q x q lower-triangular relative covariance factor Lambda at ``theta``."""
-        out = np.zeros(self.template.shape)
-        used = self.template >= 0
-        out[used] = theta[self.template[used]]
-        return out
-
-
-def first_block(blocks: list[Block] | tuple[Block, ...]) -> int:
-    """Which block is eliminated level by level: the one with the most random effects (the first
-    of equals).
-
-    >>> b = lambda levels: Block(np.zeros(2, int), levels, np.ones((2, 1)), np.zeros((1, 1), int))
-    >>> first_block([b(52), b(2000)])
-    1
-    """
-    sizes = [b.levels * b.q for b in blocks]
-    return sizes.index(max(sizes))
-
-
-@dataclass(frozen=True)
-class SharedLevels:
-    """Sums over the first block's levels that share one q x q cross-product Z_l'Z_l."""
-
-    a11: np.ndarray     # (G, q, q) the distinct cross-products
-    sizes: np.ndarray   # (G,) how many levels have each
-    p_flat: np.ndarray  # (G * q * q, k * k): sum_l outer(A1w_l[a], A1w_l[b])
-    v_flat: np.ndarray  # (G * q * q, k):     sum_l A1w_l[a] * a1y_l[b]
-    s_flat: np.ndarray  # (G * q * q,):       sum_l a1y_l[a] * a1y_l[b]
-
-    @classmethod
-    def of(cls, a11: np.ndarray, a1w: np.ndarray, a1y: np.ndarray) -> SharedLevels | None:
-        """The shared sums, or None when they would not save work."""
-        n_levels, q, k = a1w.shape
-        if n_levels < SHARED_MIN_LEVELS:
-            return None
-        distinct, inverse = np.unique(a11.reshape(n_levels, -1), axis=0, return_inverse=True)
-        inverse = inverse.ravel()
-        if 4 * len(distinct) > n_levels:
-            return None
-        g = len(distinct)
-        p = np.empty((g, q, q, k, k))
-        v = np.empty((g, q, q, k))
-        s = np.empty((g, q, q))
-        for index in range(g):
-            rows = inverse == index
-            w, r = a1w[rows], a1y[rows]
-            for a in range(q):
-                for b in range(q):
-                    p[index, a, b] = w[:, a, :].T @ w[:, b, :]
-                    v[index, a, b] = w[:, a, :].T @ r[:, b]
-                    s[index, a, b] = r[:, a] @ r[:, b]
-        return cls(distinct.reshape(g, q, q), np.bincount(inverse).astype(float), p.reshape(g * q * q, k * k),
-                   v.reshape(g * q * q, k), s.reshape(-1))
+from hlstudy.models.blocks import Block, cross_matrix, first_block, gram, level_dots, level_solve, level_transform
 
 
 @dataclass(frozen=True)
@@ -124,13 +53,13 @@ class System:
     dense: tuple[Block, ...]
     offsets: tuple[int, ...]   # where each dense block starts among the k columns
     k_random: int              # sum of levels x q over the dense blocks
-    a11: np.ndarray            # (L1, q1, q1)
-    a1w: np.ndarray            # (L1, q1, k)
-    a1y: np.ndarray            # (L1, q1)
-    aww: np.ndarray            # (k, k)
+    a11: np.ndarray            # (L1, q1, q1): Z_1l'Z_1l
+    a1w: np.ndarray | sparse.csr_matrix   # (L1 q1, k): Z_1'[Z_dense X]
+    a1y: np.ndarray            # (L1 q1,): Z_1'y
+    aww: np.ndarray            # (k, k): [Z_dense X]'[Z_dense X]
     awy: np.ndarray            # (k,)
     yy: float
-    shared: SharedLevels | None = field(default=None, repr=False)
+    order: tuple[int, ...] = field(default=(), repr=False)   # the blocks as given: first, then dense
 
     @property
     def k(self) -> int:
@@ -138,19 +67,19 @@ class System:
         return self.k_random + self.p
 
     @classmethod
-    def build(cls, y: np.ndarray, x: np.ndarray, blocks: list[Block]) -> System:
+    def build(cls, y: np.ndarray, x: np.ndarray, blocks: list[Block] | tuple[Block, ...]) -> System:
         """From the response, the fixed-effects design and the blocks (any order: the one with
         the most random effects is eliminated first)."""
         n, p = x.shape
         first_at = first_block(blocks)
         first = blocks[first_at]
         dense = tuple(b for i, b in enumerate(blocks) if i != first_at)
+        order = (first_at, *(i for i in range(len(blocks)) if i != first_at))
         offsets, at = [], 0
         for b in dense:
             offsets.append(at)
             at += b.levels * b.q
         k_random = at
-        k = k_random + p
         rows, cols, vals = [], [], []
         for b, off in zip(dense, offsets, strict=True):
             for j in range(b.q):
@@ -164,7 +93,7 @@ class System:
                                                   (first.codes[:, None] * q1 + np.arange(q1)).ravel())),
                                shape=(n, first.levels * q1))
         z1t = z1.T.tocsr()
-        a1w = np.hstack([(z1t @ w_random).toarray(), z1t @ x]).reshape(first.levels, q1, k)
+        a1w = cross_matrix(sparse.hstack([z1t @ w_random, sparse.csr_matrix(z1t @ x)]).tocsr())
         wr_x = w_random.T @ x
         aww = np.block([[(w_random.T @ w_random).toarray(), wr_x], [wr_x.T, x.T @ x]])
         awy = np.concatenate([w_random.T @ y, x.T @ y])
@@ -173,9 +102,8 @@ class System:
             for b in range(a, q1):
                 a11[:, a, b] = a11[:, b, a] = np.bincount(first.codes, weights=first.z[:, a] * first.z[:, b],
                                                           minlength=first.levels)
-        a1y = (z1t @ y).reshape(first.levels, q1)
-        return cls(n, p, first, dense, tuple(offsets), k_random, a11, a1w, a1y, aww, awy, float(y @ y),
-                   SharedLevels.of(a11, a1w, a1y))
+        return cls(n, p, first, dense, tuple(offsets), k_random, a11, a1w, z1t @ y, aww, awy, float(y @ y),
+                   order)
 
     def scale(self, theta: np.ndarray) -> tuple[np.ndarray, bool]:
         """The dense part's scaling T = blockdiag(I_levels (x) Lambda_b, I_p): a vector when it is
@@ -190,97 +118,272 @@ class System:
             t[off:off + b.levels * b.q, off:off + b.levels * b.q] = np.kron(np.eye(b.levels), b.factor(theta))
         return t, False
 
-
-@dataclass(frozen=True)
-class Solution:
-    """The penalised least-squares solution at one theta."""
-
-    logdet_random: float   # log |Lambda'Z'Z Lambda + I|
-    logdet_fixed: float    # log |R_X|^2
-    pwrss: float           # penalised residual sum of squares
-    beta: np.ndarray
-    rx_inv: np.ndarray     # (R_X'R_X)^-1 = Cov(beta) / sigma^2
-    u_first: np.ndarray | None = None   # (L1, q1) spherical random effects of the first block
-    u_dense: np.ndarray | None = None   # (k_random,) those of the dense blocks
-    var_first: np.ndarray | None = None  # (L1, q1, q1) conditional covariance of u_first / sigma^2
-    var_dense: np.ndarray | None = None  # (k_random, k_random) that of u_dense / sigma^2
+    def positions(self) -> list[tuple[int, int, int, int]]:
+        """(theta index, block, row, column) of every theta entry, block -1 for the first block and
+        0.. for the dense ones."""
+        out = [(k, -1, i, j) for k, i, j in self.first.positions()]
+        for index, b in enumerate(self.dense):
+            out += [(k, index, i, j) for k, i, j in b.positions()]
+        return sorted(out)
 
 
-def _batched_cholesky(d: np.ndarray) -> np.ndarray:
-    if d.shape[1] == 1:
-        return np.sqrt(d)
-    return np.linalg.cholesky(d)
+def _scaled(matrix: np.ndarray | sparse.csr_matrix, t: np.ndarray, diagonal: bool) -> np.ndarray | sparse.csr_matrix:
+    """matrix @ T (T a vector of its diagonal when ``diagonal``)."""
+    if not diagonal:
+        return np.asarray(matrix @ t)
+    if sparse.issparse(matrix):
+        out = matrix.tocsr(copy=True)
+        out.data *= t[out.indices]
+        return out
+    return matrix * t[None, :]
 
 
-def _lower_solve(chol: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """chol^-1 rhs for a batch of small lower-triangular factors."""
-    if chol.shape[1] == 1:
-        return rhs / chol
-    return np.linalg.solve(chol, rhs)
+def _congruence(inner: np.ndarray, t: np.ndarray, diagonal: bool) -> np.ndarray:
+    """T' inner T."""
+    return t[:, None] * inner * t[None, :] if diagonal else t.T @ inner @ t
 
 
-def solve(system: System, theta: np.ndarray, effects: bool = False) -> Solution:
-    """Factor the system at ``theta`` (lme4's ``updateL`` and ``solve``); with ``effects`` also
-    the spherical random effects and their conditional covariances (over sigma^2).
+@dataclass
+class Point:
+    """The penalised least-squares solution at one theta, with what its gradient reuses."""
+
+    theta: np.ndarray
+    lam: np.ndarray            # the first block's factor
+    t: np.ndarray              # the dense part's scaling (vector when diagonal)
+    diagonal: bool
+    chol_first: np.ndarray     # (L1, q1, q1) factors of Lambda'Z_1l'Z_1l Lambda + I
+    g: np.ndarray | sparse.csr_matrix   # (L1 q1, k): L^-1 Lambda' Z_1'[Z_dense X], unscaled by T
+    inner: np.ndarray          # A_ww - G'G
+    chol: np.ndarray           # the Schur complement's lower factor (k x k)
+    e: np.ndarray              # L^-1 Lambda' Z_1'y
+    sol: np.ndarray            # (u_dense, beta)
+    pwrss: float
+    logdet_first: float
+    n_random: int
+
+    @property
+    def logdet_random(self) -> float:
+        """log |Lambda'Z'Z Lambda + I|."""
+        return self.logdet_first + 2.0 * float(np.log(np.diag(self.chol)[:self.n_random]).sum())
+
+    @property
+    def logdet_fixed(self) -> float:
+        """log |R_X|^2."""
+        return 2.0 * float(np.log(np.diag(self.chol)[self.n_random:]).sum())
+
+    @property
+    def beta(self) -> np.ndarray:
+        return self.sol[self.n_random:]
+
+    def rx_inv(self) -> np.ndarray:
+        """(R_X'R_X)^-1 = Cov(beta) / sigma^2."""
+        kr = self.n_random
+        fixed = self.chol[kr:, kr:]
+        return linalg.lapack.dpotrs(fixed, np.eye(fixed.shape[0]), lower=1)[0]
+
+    def u_first(self) -> np.ndarray:
+        """(L1, q1) the first block's spherical random effects."""
+        q1 = self.chol_first.shape[1]
+        resid = self.e - np.asarray(_scaled(self.g, self.t, self.diagonal) @ self.sol).ravel()
+        return level_solve(self.chol_first, resid[:, None], transpose=True).reshape(-1, q1)
+
+
+def solve(system: System, theta: np.ndarray) -> Point:
+    """Factor the system at ``theta`` (lme4's ``updateL`` and ``solve``).
 
     Raises ``numpy.linalg.LinAlgError`` where the system is numerically singular."""
+    theta = np.asarray(theta, dtype=float)
     lam = system.first.factor(theta)
-    q1, k, kr = system.first.q, system.k, system.k_random
+    q1, kr = system.first.q, system.k_random
     t, diagonal = system.scale(theta)
-    if system.shared is not None and not effects:
-        sh = system.shared
-        d = np.einsum("ba,gbc,cd->gad", lam, sh.a11, lam) + np.eye(q1)
-        m = np.einsum("ab,gbc,dc->gad", lam, np.linalg.inv(d), lam).reshape(-1)
-        sign, logdets = np.linalg.slogdet(d)
-        if np.any(sign <= 0):
+    d = np.einsum("ba,lbc,cd->lad", lam, system.a11, lam) + np.eye(q1)
+    if q1 == 1:
+        with np.errstate(invalid="ignore"):
+            chol1 = np.sqrt(d)
+        if not np.all(chol1 > 0):
             raise np.linalg.LinAlgError("a level's block is not positive definite")
-        logdet_first = float(sh.sizes @ logdets)
-        q_mat = (m @ sh.p_flat).reshape(k, k)
-        q_vec = m @ sh.v_flat
-        ee = float(m @ sh.s_flat)
-        e = e_flat = chol1 = None
     else:
-        d = np.einsum("ba,lbc,cd->lad", lam, system.a11, lam) + np.eye(q1)
-        chol1 = _batched_cholesky(d)
-        e_flat = _lower_solve(chol1, np.einsum("ba,lbk->lak", lam, system.a1w)).reshape(-1, k)
-        e = _lower_solve(chol1, np.einsum("ba,lb->la", lam, system.a1y)[:, :, None]).reshape(-1)
-        logdet_first = float(2 * np.log(np.diagonal(chol1, axis1=1, axis2=2)).sum())
-        q_mat = e_flat.T @ e_flat
-        q_vec = e_flat.T @ e
-        ee = float(e @ e)
-    inner = system.aww - q_mat
-    if diagonal:
-        schur = t[:, None] * inner * t[None, :]
-        rhs = t * (system.awy - q_vec)
-    else:
-        schur = t.T @ inner @ t
-        rhs = t.T @ (system.awy - q_vec)
+        chol1 = np.linalg.cholesky(d)
+    lam_t = np.broadcast_to(lam.T, (system.first.levels, q1, q1))
+    g = level_solve(chol1, level_transform(lam_t, system.a1w))
+    e = level_solve(chol1, level_transform(lam_t, system.a1y[:, None])).ravel()
+    inner = system.aww - gram(g)
+    schur = _congruence(inner, t, diagonal)
     schur[np.arange(kr), np.arange(kr)] += 1.0
     chol, info = linalg.lapack.dpotrf(schur, lower=1, clean=1, overwrite_a=0)
     if info:
         raise np.linalg.LinAlgError("the penalised system is not positive definite here")
-    sol, _ = linalg.lapack.dpotrs(chol, rhs, lower=1)
-    diag = np.log(np.diag(chol))
-    pwrss = system.yy - ee - sol @ rhs
-    rx_inv, _ = linalg.lapack.dpotrs(chol[kr:, kr:], np.eye(system.p), lower=1)
-    out = dict(logdet_random=logdet_first + 2 * float(diag[:kr].sum()), logdet_fixed=2 * float(diag[kr:].sum()),
-               pwrss=float(max(pwrss, 1e-300)), beta=sol[kr:], rx_inv=rx_inv)
-    if not effects:
-        return Solution(**out)
-    scaled = e_flat * t if diagonal else e_flat @ t          # (L1 q1, k): E_l T
-    n1 = system.first.levels
-    resid = (e - scaled @ sol).reshape(n1, q1, 1)
-    upper = np.swapaxes(chol1, 1, 2)
-    u_first = (resid / upper if q1 == 1 else np.linalg.solve(upper, resid)).reshape(n1, q1)
-    # Conditional covariances given beta (lme4's condVar): blocks of (Lambda'Z'Z Lambda + I)^-1.
-    chol_rr = chol[:kr, :kr]
+    ge = np.asarray(g.T @ e).ravel()
+    rhs = (t * (system.awy - ge)) if diagonal else t.T @ (system.awy - ge)
+    sol = linalg.lapack.dpotrs(chol, rhs, lower=1)[0]
+    pwrss = system.yy - float(e @ e) - float(sol @ rhs)
+    logdet_first = 2.0 * float(np.log(np.diagonal(chol1, axis1=1, axis2=2)).sum())
+    return Point(theta, lam, t, diagonal, chol1, g, inner, chol, e, sol, float(max(pwrss, 1e-300)), logdet_first,
+                 kr)
+
+
+def criterion(point: Point, system: System, reml: bool) -> float:
+    """lme4's profiled REML criterion (``reml``) or deviance at ``point``."""
+    n, p = system.n, system.p
+    if reml:
+        dof = n - p
+        return point.logdet_random + point.logdet_fixed + dof * (1 + np.log(2 * np.pi * point.pwrss / dof))
+    return point.logdet_random + n * (1 + np.log(2 * np.pi * point.pwrss / n))
+
+
+def deviance(point: Point, system: System, reml: bool, sigma: float) -> float:
+    """lmerTest's ``devfun_vp``: the deviance at (theta, sigma), not profiled."""
+    n, p = system.n, system.p
+    sigma2 = sigma * sigma
+    dev = point.logdet_random + point.pwrss / sigma2 + n * np.log(2 * np.pi * sigma2)
+    if reml:
+        dev += point.logdet_fixed - p * np.log(2 * np.pi * sigma2)
+    return float(dev)
+
+
+@dataclass(frozen=True)
+class Parts:
+    """The level sums of K's and of r u''s diagonal blocks, per block (first, then dense), and the
+    conditional parts the random effects' variances reuse."""
+
+    trace: tuple[np.ndarray, ...]      # sum over levels of K_ll (q x q), per block
+    residual: tuple[np.ndarray, ...]   # sum over levels of r_l u_l' (q x q), per block
+
+
+def _dense_level_sums(matrix: np.ndarray, system: System, index: int) -> np.ndarray:
+    """sum over dense block ``index``'s levels of its q x q diagonal blocks of ``matrix``."""
+    b, off = system.dense[index], system.offsets[index]
+    part = matrix[off:off + b.levels * b.q, off:off + b.levels * b.q]
+    return np.einsum("lalb->ab", part.reshape(b.levels, b.q, b.levels, b.q))
+
+
+def trace_parts(point: Point, system: System, with_fixed: bool) -> tuple[np.ndarray, ...]:
+    """Per block, the sum over its levels of K's q x q diagonal blocks, K = A T M^-1 (``with_fixed``:
+    the REML system M; else Lambda'Z'Z Lambda + I, ML's)."""
+    kk = system.k if with_fixed else system.k_random
+    q1 = system.first.q
+    chol = point.chol[:kk, :kk]
+    s_inv = linalg.lapack.dpotrs(chol, np.eye(kk), lower=1)[0] if kk else np.zeros((0, 0))
+    t = point.t[:kk] if point.diagonal else point.t[:kk, :kk]
+    g = point.g[:, :kk] if not sparse.issparse(point.g) else point.g[:, :kk].tocsr()
+    a1w = system.a1w[:, :kk] if not sparse.issparse(system.a1w) else system.a1w[:, :kk].tocsr()
+    g_t = _scaled(g, t, point.diagonal)                     # G = L^-1 Lambda' A_1w T
+    ts = (t[:, None] * s_inv) if point.diagonal else t @ s_inv   # T S^-1 (T symmetric blocks: T' = T here)
+    y = np.asarray(g @ ts) if kk else np.zeros((g.shape[0], 0))   # G S^-1 = L^-1 Lambda' A_1w T S^-1
+    inv_l = 1.0 / point.chol_first if q1 == 1 else np.linalg.inv(point.chol_first)
+    # C_ll = L^-T (I + G_l S^-1 G_l') L^-1;  C_wl = -S^-1 G_l' L_l^-1
+    inner = np.eye(q1) + level_dots(g_t, y, q1) if kk else np.broadcast_to(np.eye(q1), point.chol_first.shape)
+    c_ll = np.einsum("lba,lbc,lcd->lad", inv_l, inner, inv_l)
+    first = np.einsum("lab,bc,lcd->ad", system.a11, point.lam, c_ll)
+    if kk:
+        # sum_l A_1w,l T C_wl = -sum_l [A_1w T S^-1 G']_ll L_l^-1
+        cross = level_dots(_scaled(a1w, t, point.diagonal), y, q1)   # (L, q, q): [A_1w T][G S^-1]'
+        first = first - np.einsum("lab,lbc->ac", cross, inv_l)
+    out = [first]
+    if system.dense:
+        k_ww = (point.inner[:kk, :kk] @ ts) if kk else np.zeros((0, 0))
+        out += [_dense_level_sums(k_ww, system, i) for i in range(len(system.dense))]
+    return tuple(out)
+
+
+def residual_parts(point: Point, system: System) -> tuple[np.ndarray, ...]:
+    """Per block, the sum over its levels of r_l u_l' with r = [Z X]'(y - fitted) at the level's
+    columns and u the spherical random effects (the envelope derivative of pwrss)."""
+    q1, kr = system.first.q, system.k_random
+    u1 = point.u_first()                                       # (L1, q1)
+    b1 = u1 @ point.lam.T                                      # Lambda u
+    v = point.t * point.sol if point.diagonal else point.t @ point.sol   # (Lambda_dense u_dense, beta)
+    r1 = (system.a1y - np.einsum("lab,lb->la", system.a11, b1).ravel()
+          - np.asarray(system.a1w @ v).ravel()).reshape(-1, q1)
+    out = [r1.T @ u1]
+    if system.dense:
+        rw = system.awy[:kr] - np.asarray(system.a1w[:, :kr].T @ b1.ravel()).ravel() - system.aww[:kr] @ v
+        uw = point.sol[:kr]
+        for b, off in zip(system.dense, system.offsets, strict=True):
+            r = rw[off:off + b.levels * b.q].reshape(b.levels, b.q)
+            u = uw[off:off + b.levels * b.q].reshape(b.levels, b.q)
+            out.append(r.T @ u)
+    return tuple(out)
+
+
+def _assemble(system: System, trace: tuple[np.ndarray, ...], resid: tuple[np.ndarray, ...], weight: float,
+              n_theta: int) -> np.ndarray:
+    grad = np.zeros(n_theta)
+    for k, block, i, j in system.positions():
+        at = block + 1
+        grad[k] = 2.0 * (trace[at][i, j] - weight * resid[at][i, j])
+    return grad
+
+
+def criterion_gradient(point: Point, system: System, reml: bool, n_theta: int) -> np.ndarray:
+    """The exact gradient of :func:`criterion` in theta."""
+    dof = system.n - system.p if reml else system.n
+    return _assemble(system, trace_parts(point, system, reml), residual_parts(point, system),
+                     dof / point.pwrss, n_theta)
+
+
+def deviance_gradient(point: Point, system: System, reml: bool, sigma: float, n_theta: int) -> np.ndarray:
+    """The exact gradient of :func:`deviance` in (theta, sigma)."""
+    dof = system.n - system.p if reml else system.n
+    grad = _assemble(system, trace_parts(point, system, reml), residual_parts(point, system), 1.0 / sigma**2,
+                     n_theta)
+    return np.append(grad, -2.0 * point.pwrss / sigma**3 + 2.0 * dof / sigma)
+
+
+@dataclass(frozen=True)
+class Effects:
+    """The spherical random effects and their conditional covariances over sigma^2 (given beta,
+    lme4's ``condVar``): the first block's per level, the dense blocks' as one matrix."""
+
+    u_first: np.ndarray     # (L1, q1)
+    u_dense: np.ndarray     # (k_random,)
+    var_first: np.ndarray   # (L1, q1, q1)
+    var_dense: np.ndarray   # (k_random, k_random)
+
+
+def effects(point: Point, system: System) -> Effects:
+    """The conditional modes and covariances at ``point`` (blocks of (Lambda'Z'Z Lambda + I)^-1)."""
+    kr, q1 = system.k_random, system.first.q
+    inv_l = 1.0 / point.chol_first if q1 == 1 else np.linalg.inv(point.chol_first)
     if kr:
-        f = linalg.solve_triangular(chol_rr, scaled[:, :kr].T, lower=True).T.reshape(n1, q1, kr)
-        inner_first = np.eye(q1) + np.einsum("lak,lbk->lab", f, f)
-        inv_rr = linalg.cho_solve((chol_rr, True), np.eye(kr))
+        chol_rr = point.chol[:kr, :kr]
+        inv_rr = linalg.lapack.dpotrs(chol_rr, np.eye(kr), lower=1)[0]
+        t = point.t[:kr] if point.diagonal else point.t[:kr, :kr]
+        g = point.g[:, :kr] if not sparse.issparse(point.g) else point.g[:, :kr].tocsr()
+        g_t = _scaled(g, t, point.diagonal)
+        y = np.asarray(g_t @ inv_rr)
+        inner = np.eye(q1) + level_dots(g_t, y, q1)
     else:
-        inner_first = np.broadcast_to(np.eye(q1), (n1, q1, q1))
         inv_rr = np.zeros((0, 0))
-    inv_chol1 = np.linalg.inv(chol1) if q1 > 1 else 1.0 / chol1
-    var_first = np.einsum("lba,lbc,lcd->lad", inv_chol1, inner_first, inv_chol1)
-    return Solution(**out, u_first=u_first, u_dense=sol[:kr], var_first=var_first, var_dense=inv_rr)
+        inner = np.broadcast_to(np.eye(q1), (system.first.levels, q1, q1))
+    var_first = np.einsum("lba,lbc,lcd->lad", inv_l, inner, inv_l)
+    return Effects(point.u_first(), point.sol[:kr], var_first, inv_rr)
+
+
+def cov_beta_jacobian(point: Point, system: System, sigma: float, n_theta: int) -> np.ndarray:
+    """The exact Jacobian of vec Cov(beta) = sigma^2 vec (R_X'R_X)^-1 in (theta, sigma): rows the
+    p x p entries (C order), columns theta then sigma.
+
+    d [M^-1]_bb / dtheta_k = -(N' T_k C + C' T_k' N), C = M^-1's beta columns, N = A T C; T_k repeats
+    one entry (i, j) of a block's factor over its levels, so per block only
+    sum over levels of N_(l,i) C_(l,j)' is needed."""
+    p, kr, q1 = system.p, system.k_random, system.first.q
+    s_inv_b = linalg.lapack.dpotrs(point.chol, np.eye(system.k)[:, kr:], lower=1)[0]   # S^-1's beta columns
+    g_t = _scaled(point.g, point.t, point.diagonal)
+    # the first block's rows of C: -L^-T G S^-1_b; the rest's: S^-1_b
+    c1 = -level_solve(point.chol_first, np.asarray(g_t @ s_inv_b), transpose=True)      # (L1 q1, p)
+    cw = s_inv_b                                                                          # (k, p)
+    b1 = np.einsum("ab,lbp->lap", point.lam, c1.reshape(-1, q1, p))                     # Lambda_1 C_1
+    tw = point.t[:, None] * cw if point.diagonal else point.t @ cw                        # T C_w
+    n1 = np.einsum("lab,lbp->lap", system.a11, b1) + np.asarray(system.a1w @ tw).reshape(-1, q1, p)
+    nw = np.asarray(system.a1w.T @ b1.reshape(-1, p)) + system.aww @ tw
+    sums = [np.einsum("lip,ljr->ijpr", n1, c1.reshape(-1, q1, p))]
+    for b, off in zip(system.dense, system.offsets, strict=True):
+        span = slice(off, off + b.levels * b.q)
+        sums.append(np.einsum("lip,ljr->ijpr", nw[span].reshape(b.levels, b.q, p), cw[span].reshape(b.levels, b.q, p)))
+    out = np.empty((p * p, n_theta + 1))
+    for k, block, i, j in system.positions():
+        w = sums[block + 1][i, j]
+        out[:, k] = (-sigma**2 * (w + w.T)).ravel()
+    out[:, n_theta] = (2.0 * sigma * point.rx_inv()).ravel()
+    return out

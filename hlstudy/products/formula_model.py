@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import pandas as pd
 
-from hlstudy.models.anova import AnovaTable, anova
 from hlstudy.models.clmm import clmm
+from hlstudy.models.inference.anova import AnovaTable, anova
+from hlstudy.models.inference.r2 import r2
 from hlstudy.models.lmer import LinearMixedFit, lmer
 from hlstudy.models.ordbeta import ordbeta
-from hlstudy.models.r2 import r2
 from hlstudy.products.model import ModelProduct
 from hlstudy.tables import Table, interval
 
@@ -60,7 +60,7 @@ def formula_model(data: pd.DataFrame, formula: str, *, reml: bool = True, source
     """Fit ``formula`` to ``data``; its JSON (:meth:`LinearMixedFit.to_dict` with the ``ddf`` fixed
     effects, the type III F tests and R²) and tables.
 
-    >>> from hlstudy.analyses.random_structure import model_data
+    >>> from hlstudy.cohorts.study import model_data
     >>> from hlstudy.cohorts import load_ratings
     >>> product = formula_model(model_data(load_ratings()), "score ~ case + (1 | rater) + (1 | character)")
     >>> round(product.json["fixed"]["caseUppercase"]["df"], 3), [t.name for t in product.tables]
@@ -103,7 +103,7 @@ def ordbeta_formula_model(data: pd.DataFrame, formula: str, *, source: str = "da
     """Fit ``formula`` as an ordered beta mixed model (:func:`hlstudy.ordbeta`); its JSON and three
     tables (``ordbeta_fixed_effects``, ``ordbeta_ame``, ``ordbeta_varcorr``).
 
-    >>> from hlstudy.analyses.random_structure import model_data
+    >>> from hlstudy.cohorts.study import model_data
     >>> from hlstudy.cohorts import load_ratings
     >>> product = ordbeta_formula_model(model_data(load_ratings()), "score ~ case + (1 | rater) + (1 | character)")
     >>> [t.name for t in product.tables]

@@ -1,11 +1,12 @@
 """The study's rating models as tables, JSON and a figure (``hlstudy model`` and the report's
-``model`` step): the crossed mixed model (REML, Satterthwaite) with its logit sensitivity
-model and the raters' ICC, the ordered beta model of the bounded slider, the three models'
-conclusions side by side in points.
+``model`` step): the rating model (:func:`hlstudy.lmer`: REML, Satterthwaite) with its logit
+sensitivity model and the raters' ICC, the ordered beta model of the bounded slider on the
+same formula, the three models' conclusions side by side in points.  The report's model step
+reports one model throughout: the one the random-structure rule chose, with
+``(1 | character:cohort)`` when several cohorts are compared.
 
 The tables and ``model.json`` name the intercept ``Intercept`` (and keep their column
-order), as every earlier version of them did; :class:`hlstudy.models.MixedModel` itself
-uses R's ``(Intercept)``.
+order), as every earlier version of them did; the fits themselves use R's ``(Intercept)``.
 """
 
 from __future__ import annotations
@@ -18,11 +19,20 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
+from hlstudy.analyses.bounded import compare_models, fit_ordered_beta, implied_scores
 from hlstudy.analyses.random_structure import RULE_TEXT, RandomStructure, choose_random_structure
-from hlstudy.analyses.rating_model import BOOTSTRAP_LRT_SEED, ModelResult, default_terms, fit_rating_model
-from hlstudy.models import ModelError, OrderedBetaModel, mixed_model
-from hlstudy.models.bounded import compare_models, implied_scores
-from hlstudy.models.design import INTERCEPT
+from hlstudy.analyses.rating_model import (
+    BOOTSTRAP_LRT_SEED,
+    ModelResult,
+    default_terms,
+    fit_rating_model,
+    resolve_char_by_cohort,
+    study_formula,
+)
+from hlstudy.cohorts.study import model_data
+from hlstudy.models.design import INTERCEPT, ModelError
+from hlstudy.models.mixed import FAMILIES
+from hlstudy.models.ordbeta import OrderedBetaMixedFit, ordbeta
 from hlstudy.models.reliability import rater_icc
 from hlstudy.outputs import OutputFolder
 from hlstudy.results import Result
@@ -66,20 +76,22 @@ def software_versions() -> str:
 
     import scipy
 
-    return f"hlstudy crossed-REML engine; Python {platform.python_version()}, numpy {np.__version__}, " \
+    return f"hlstudy lmer engine (exact-gradient REML); Python {platform.python_version()}, numpy {np.__version__}, " \
            f"scipy {scipy.__version__}, pingouin {version('pingouin')}"
 
 
 def model_tables(result: ModelResult, icc: dict | None) -> list[Table]:
     """The fixed-effects tables (score and logit scale) with the methods statement as notes."""
-    v = result.fit.variances
+    v = result.variances
+    fit = result.model
+    groups = fit.ngroups
+    slopes = "; by-rater case slopes" if "(1 + case | rater)" in result.formula else ""
     nested = "; and for each character within each cohort" if "character:cohort" in v else ""
-    within = f"character:cohort {v['character:cohort']:.2f}, " if "character:cohort" in v else ""
+    components = ", ".join(f"{name} {value:.2f}" for name, value in v.items())
     methods = (f"Model: {result.formula}; REML; Satterthwaite df (lmerTest method) for t tests, z-test "
-               f"p shown for comparison; random intercepts for rater and character (crossed{nested}). "
-               f"Variance components: rater {v['rater']:.2f}, character {v['character']:.2f}, {within}"
-               f"residual {v['residual']:.2f}; n = {result.fit.n} ratings, {result.fit.levels[0]} raters, "
-               f"{result.fit.levels[1]} characters{'; SINGULAR FIT' if result.fit.singular else ''}. "
+               f"p shown for comparison; random intercepts for rater and character (crossed{nested}){slopes}. "
+               f"Variance components: {components}; n = {fit.nobs} ratings, {groups['rater']} raters, "
+               f"{groups['character']} characters{'; SINGULAR FIT' if fit.singular else ''}. "
                f"Software: {software_versions()}.")
     notes = [methods, *result.notes]
     if icc:
@@ -108,19 +120,12 @@ def model_tables(result: ModelResult, icc: dict | None) -> list[Table]:
     return tables
 
 
-def fit_ordered_beta(ratings: pd.DataFrame, result: ModelResult) -> OrderedBetaModel:
-    """The ordered beta model on the Gaussian model's terms, raters and characters (its
-    engine has the two crossed intercepts; a character:cohort intercept is not part of it)."""
-    return mixed_model(ratings, dv="score", fixed=list(result.terms), groups=result.model.groups[:2],
-                       family="ordbeta")
-
-
-def ordbeta_tables(model: OrderedBetaModel) -> list[Table]:
+def ordbeta_tables(model: OrderedBetaMixedFit) -> list[Table]:
     """The ordered beta model's coefficients (logit scale) with each term's average marginal
     effect in points, and the fit's notes (cutpoints, piles)."""
     k1, k2 = model.cutpoints
     n0, n1 = model.n_at_bounds
-    values = model.fixed.join(model.ame.add_prefix("ame_"), how="left")
+    values = model.fixed.drop(columns="estimable").join(model.ame.add_prefix("ame_"), how="left")
     values.index = ["Intercept" if name == INTERCEPT else name for name in values.index]
     values.index.name = "term"
     display = pd.DataFrame({
@@ -133,10 +138,13 @@ def ordbeta_tables(model: OrderedBetaModel) -> list[Table]:
         "AME 95% CI": [("" if pd.isna(lo) else interval(lo, hi)) for lo, hi in
                        zip(values["ame_ci_low"], values["ame_ci_high"], strict=True)],
     })
-    notes = (f"Model: {model.formula}; maximum likelihood, Laplace approximation over the crossed random "
-             f"intercepts (glmmTMB's ordbeta family). SD rater {model.sd['rater']:.3f}, character "
-             f"{model.sd['character']:.3f} (logit scale); precision phi {model.phi:.3f}; cutpoints {k1:.3f}, "
-             f"{k2:.3f}; {n0} ratings at 0 and {n1} at 100 of {model.fit.n}; log-likelihood {model.loglik:.2f}. "
+    vc = model.varcorr
+    sds = ", ".join(f"{r.grp}{'' if r.var1 == INTERCEPT else ' ' + r.var1} {r.sdcor:.3f}"
+                    for r in vc[vc["var2"].isna()].itertuples())
+    notes = (f"Model: {model.formula}; maximum likelihood, Laplace approximation over the random effects "
+             f"(glmmTMB's ordbeta family). SD {sds} (logit scale); precision phi {model.phi:.3f}; cutpoints "
+             f"{k1:.3f}, {k2:.3f}; {n0} ratings at 0 and {n1} at 100 of {model.nobs}; log-likelihood "
+             f"{model.loglik:.2f}. "
              "AME: the average change in the expected score (0-100) for the term (per unit of a numeric "
              "term), at the fitted rater and character effects; delta-method 95% CI.", *model.notes())
     cohorts = ", ".join(model.provenance.cohorts)
@@ -173,11 +181,11 @@ class ModelProduct:
 
 def study_model(ratings: pd.DataFrame, terms: list[str], *, family: str = "gaussian", bootstrap: int = 0,
                 seed: int = BOOTSTRAP_LRT_SEED, char_by_cohort: bool | None = None,
-                sensitivity: bool = False) -> ModelProduct:
-    """Fit the study's model with ``terms`` in ``family``: ``"gaussian"`` (the crossed REML
-    model; ``bootstrap`` draws of a parametric-bootstrap LRT; with ``sensitivity`` also its
-    logit-scale model and the raters' ICC, as the report has them) or ``"ordbeta"`` (the
-    ordered beta model of the slider).
+                sensitivity: bool = False, slopes: bool = False) -> ModelProduct:
+    """Fit the study's model with ``terms`` in ``family``: ``"gaussian"`` (:func:`hlstudy.lmer`;
+    ``bootstrap`` draws of a parametric-bootstrap LRT; with ``sensitivity`` also its logit-scale
+    model and the raters' ICC, as the report has them) or ``"ordbeta"`` (the ordered beta model
+    of the slider, the same formula); ``slopes``: by-rater case slopes.
 
     >>> from hlstudy.cohorts import load_ratings
     >>> product = study_model(load_ratings(), ["case"])
@@ -186,21 +194,24 @@ def study_model(ratings: pd.DataFrame, terms: list[str], *, family: str = "gauss
     >>> [t.name for t in study_model(load_ratings(), ["case"], sensitivity=True).tables]
     ['model_fixed_effects', 'model_fixed_effects_logit']
     """
+    if family not in FAMILIES:
+        raise ModelError(f"unknown family {family!r}: choose one of {', '.join(FAMILIES)}")
     if family == "ordbeta":
         if bootstrap:
             raise ModelError("--bootstrap is a test of the Gaussian model: leave it out with --family ordbeta")
-        model = mixed_model(ratings, dv="score", fixed=terms, groups=("rater_key", "char_id"), family="ordbeta")
+        data = model_data(ratings)
+        formula = study_formula(terms, slopes=slopes, char_by_cohort=resolve_char_by_cohort(data, terms,
+                                                                                            char_by_cohort))
+        model = ordbeta(formula, data)
         return ModelProduct(model, model.to_dict(), ordbeta_tables(model))
-    if family != "gaussian":
-        mixed_model(ratings, family=family)  # the engine's own message names the families
     result = fit_rating_model(ratings, terms, bootstrap=bootstrap, seed=seed, char_by_cohort=char_by_cohort,
-                              sensitivity=sensitivity)
+                              sensitivity=sensitivity, slopes=slopes)
     icc = rater_icc(ratings) if sensitivity else None
     return ModelProduct(result, model_json(result, icc), model_tables(result, icc))
 
 
 def bounded_sensitivity(ratings: pd.DataFrame, gaussian: ModelProduct
-                        ) -> tuple[OrderedBetaModel, pd.DataFrame, list[Table]]:
+                        ) -> tuple[OrderedBetaMixedFit, pd.DataFrame, list[Table]]:
     """The ordered beta model on the terms of ``gaussian`` (a :func:`study_model` with
     ``sensitivity``), the three models' comparison in points, and their tables (scores within
     0-100: the ordered beta model is of the bounded slider).
@@ -213,7 +224,7 @@ def bounded_sensitivity(ratings: pd.DataFrame, gaussian: ModelProduct
     """
     result = gaussian.result
     ordbeta = fit_ordered_beta(ratings, result)
-    comparison = compare_models(ratings, result.model, result.logit_model, ordbeta)
+    comparison = compare_models(result.model, result.logit_model, ordbeta)
     cohorts = ", ".join(result.provenance.cohorts)
     tables = [*ordbeta_tables(ordbeta), comparison_table(comparison, result.provenance.simulated, cohorts)]
     return ordbeta, comparison, tables
@@ -247,7 +258,7 @@ def random_structure_display(choice: RandomStructure) -> pd.DataFrame:
 def random_structure_table(choice: RandomStructure, simulated: bool, cohorts: str) -> Table:
     """The intercepts-only and the maximal (by-rater case slopes) models side by side: fit checks,
     criteria, the case effect's test, which one is reported and why."""
-    t = choice.test
+    t = choice
     notes = (f"Likelihood ratio on ML refits: chi2({t.df}) = {t.chisq:.3f}, p = {t.p:.3g} (a variance tested on "
              "its boundary: conservative).", f"Rule: {RULE_TEXT}.", f"Reported: the {choice.chosen} model, because "
              f"{choice.reason}.")
@@ -261,17 +272,23 @@ def write_study_models(ratings: pd.DataFrame, folder: OutputFolder) -> StudyMode
     case slopes, :mod:`hlstudy.analyses.random_structure`) and the ``model_fit_distribution``
     figure into ``folder``.
 
-    Scores outside 0-100 (stated in the model's notes) leave the bounded-scale models out.
+    One model throughout: the random-structure rule chooses the structure (intercepts only, or
+    by-rater case slopes; with several cohorts both have ``(1 | character:cohort)``), and the
+    headline tables, the sensitivity models, the F tests, marginal means, R², diagnostics,
+    paragraph and R calls all report that model.  Scores outside 0-100 (stated in the model's
+    notes) leave the bounded-scale models out.
     """
-    gaussian = study_model(ratings, default_terms(ratings), sensitivity=True)  # `hlstudy model --sensitivity`
+    terms = default_terms(ratings)
+    structure = choose_random_structure(ratings, tuple(terms))
+    gaussian = study_model(ratings, terms, sensitivity=True,  # `hlstudy model --sensitivity`
+                           slopes=structure.chosen == "maximal")
     result, payload = gaussian.result, gaussian.json
-    structure = choose_random_structure(ratings, tuple(result.terms))
     simulated = result.provenance.simulated
     cohorts = ", ".join(result.provenance.cohorts)
     structure_json = {"simulated": simulated, **structure.to_dict()}
     from hlstudy.products.results_section import write_results_section
 
-    results = write_results_section(ratings, structure, folder)
+    results = write_results_section(ratings, result, structure, folder)
     if not within_score_scale(ratings["score"]):
         written = write_tables([*gaussian.tables, random_structure_table(structure, simulated, cohorts)], folder)
         written.append(folder.write_json("model.json", payload))
@@ -286,6 +303,6 @@ def write_study_models(ratings: pd.DataFrame, folder: OutputFolder) -> StudyMode
     written.append(folder.write_json("model.json", payload))
     written.append(folder.write_json("model_ordered_beta.json", ordbeta.to_dict()))
     written.append(folder.write_json("model_random_structure.json", structure_json))
-    implied = implied_scores(ratings, result.model, result.logit_model, ordbeta)
+    implied = implied_scores(result.model, result.logit_model, ordbeta)
     written += save_figure(model_fit_figure(implied, simulated=simulated), folder, "model_fit_distribution")
     return StudyModels(written + results.written, payload, comparison, tuple(ordbeta.notes()), structure, results)

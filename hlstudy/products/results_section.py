@@ -4,7 +4,7 @@ diagnostics figure, an APA-style results paragraph built from those numbers, and
 that reproduces each model (so that a reviewer can check it).
 
 The reported model is the one the random-structure rule chose
-(:mod:`hlstudy.analyses.random_structure`).
+(:mod:`hlstudy.analyses.random_structure`), the rating model of the headline tables: one model.
 """
 
 from __future__ import annotations
@@ -16,9 +16,11 @@ import pandas as pd
 
 from hlstudy.analyses.apa import results_paragraph
 from hlstudy.analyses.random_structure import RandomStructure
-from hlstudy.models.anova import anova
-from hlstudy.models.emmeans import emmeans
-from hlstudy.models.r2 import r2
+from hlstudy.analyses.rating_model import ModelResult
+from hlstudy.models.design import ModelError
+from hlstudy.models.inference.anova import anova
+from hlstudy.models.inference.emmeans import emmeans
+from hlstudy.models.inference.r2 import r2
 from hlstudy.models.reliability import icc
 from hlstudy.outputs import OutputFolder
 from hlstudy.tables import Table, interval, write_tables
@@ -27,7 +29,7 @@ from hlstudy.tables import Table, interval, write_tables
 def r_calls(structure: RandomStructure, missing_cells: bool) -> list[str]:
     """The R code of every model the step fits, on a data frame ``ratings`` with the columns the
     formulas name (``rater`` unique across cohorts, ``character``) and ``wide`` (characters x
-    raters) for the ICC.
+    raters) for the ICC; the sensitivity models have the reported model's terms.
 
     >>> import hlstudy as hl
     >>> from hlstudy.analyses.random_structure import choose_random_structure
@@ -36,7 +38,7 @@ def r_calls(structure: RandomStructure, missing_cells: bool) -> list[str]:
     """
     small, large = structure.intercepts.formula, structure.maximal.formula
     reported = "m1" if structure.chosen == "maximal" else "m0"
-    rhs = small.split("~", 1)[1].strip()
+    rhs = structure.reported.formula.split("~", 1)[1].strip()
     return [f"m0 = lmerTest::lmer({small}, data = ratings, REML = TRUE); summary(m0)",
             f"m1 = lmerTest::lmer({large}, data = ratings, REML = TRUE); anova(m0, m1)",
             f"anova({reported}, type = 3); emmeans::emmeans({reported}, pairwise ~ case, lmer.df = \"satterthwaite\"); "
@@ -57,13 +59,18 @@ class ResultsSection:
     payload: dict
 
 
-def write_results_section(ratings: pd.DataFrame, structure: RandomStructure, folder: OutputFolder) -> ResultsSection:
-    """Compute and write the reported model's F tests, marginal means, R², the ICC forms, the
-    diagnostics figure and ``model_results.json`` (paragraph, R calls, the numbers)."""
+def write_results_section(ratings: pd.DataFrame, result: ModelResult, structure: RandomStructure,
+                          folder: OutputFolder) -> ResultsSection:
+    """Compute and write the reported model's (``result``'s score model, the one ``structure``
+    chose) F tests, marginal means, R², the ICC forms, the diagnostics figure and
+    ``model_results.json`` (paragraph, R calls, the numbers)."""
     from hlstudy.figures.diagnostics import diagnostics_figure  # matplotlib only where a figure is drawn
     from hlstudy.figures.style import save_figure
 
-    fit = structure.reported
+    fit = result.model
+    if fit.formula != structure.reported.formula:
+        raise ModelError(f"the results section reports {fit.formula!r}, the structure chose "
+                         f"{structure.reported.formula!r}: one model per report")
     simulated = fit.provenance.simulated
     cohorts = ", ".join(fit.provenance.cohorts) or "ratings"
     f_test_result = anova(fit)

@@ -16,7 +16,7 @@ TITLE = "Crossed mixed model"
 
 def structure_blocks(structure: RandomStructure) -> list[Block]:
     """The random-effects structure paragraph: both models' case test, the reported one and why."""
-    t = structure.test
+    t = structure
     text = (f"Random-effects structure (model_random_structure): case varies within raters, so the maximal model "
             f"adds by-rater case slopes. Likelihood ratio on ML refits: chi2({t.df}) = {t.chisq:.2f}, "
             f"p = {t.p:.3g}. Reported: the {structure.chosen} model, because {structure.reason}. "

@@ -1,6 +1,5 @@
-"""Comparisons of nested linear mixed model fits: lme4's ``anova(m0, m1, ...)`` (:func:`compare`)
-with pbkrtest's parametric bootstrap as an option, and one test of two fits
-(:func:`likelihood_ratio`)."""
+"""Comparisons of nested linear mixed model fits: lme4's ``anova(m0, m1, ...)`` (:func:`compare`),
+with pbkrtest's parametric bootstrap (``PBmodcomp``) as an option."""
 
 from __future__ import annotations
 
@@ -60,8 +59,8 @@ def compare(*fits: LinearMixedFit, data: pd.DataFrame | None = None, method: str
         raise ModelError(f"the fits use different numbers of observations ({', '.join(str(f.nobs) for f in fits)}): "
                          "models were not all fitted to the same data; drop the incomplete rows first")
     refitted = any(f.reml for f in fits)
-    ml = [lmer(f.formula, f.model.frame if data is None else data, reml=False, inference=False) if f.reml else f
-          for f in fits]
+    ml = [(f.refit(reml=False) if data is None else lmer(f.formula, data, reml=False, inference=False))
+          if f.reml else f for f in fits]
     order = sorted(range(len(ml)), key=lambda i: ml[i].n_parameters)
     ml = [ml[i] for i in order]
     for small, large in zip(ml, ml[1:], strict=False):
@@ -92,49 +91,9 @@ def _bootstrap_p(small: LinearMixedFit, large: LinearMixedFit, observed: float, 
     if small.model.frame.index.tolist() != large.model.frame.index.tolist():
         raise ModelError("the two fits use different rows: drop the incomplete rows first")
     rng = np.random.default_rng(seed)
-    response = small.model.formula.response
-    frame = large.model.frame.copy()
     exceed = 0
     for _ in range(n_boot):
-        frame[response] = small.simulate(rng)
-        lr = 2 * (lmer(large.formula, frame, reml=False, inference=False).loglik
-                  - lmer(small.formula, frame, reml=False, inference=False).loglik)
+        y = small.simulate(rng)
+        lr = 2 * (large.refit(y).loglik - small.refit(y).loglik)
         exceed += lr >= observed - 1e-9
     return float((1 + exceed) / (n_boot + 1))
-
-
-@dataclass(frozen=True)
-class LikelihoodRatio(Result):
-    """A likelihood-ratio test of two nested fits by ML (:func:`likelihood_ratio`)."""
-
-    smaller: str
-    larger: str
-    deviance_smaller: float
-    deviance_larger: float
-    df: int
-    chisq: float
-    p: float
-
-    def to_dict(self) -> dict:
-        """The test as a JSON-ready dict."""
-        return json_ready(dict(self.__dict__))
-
-
-def likelihood_ratio(smaller: LinearMixedFit, larger: LinearMixedFit, data: pd.DataFrame | None = None
-                     ) -> LikelihoodRatio:
-    """:func:`compare` of two nested fits as one test (a variance tested on its boundary makes the
-    chi-square p conservative).
-
-    >>> import hlstudy as hl
-    >>> r = hl.load_ratings()
-    >>> a = hl.lmer("score ~ case + (1 | rater_key) + (1 | char_id)", r)
-    >>> b = hl.lmer("score ~ case + (1 + case | rater_key) + (1 | char_id)", r)
-    >>> likelihood_ratio(a, b).df
-    2
-    """
-    table = compare(smaller, larger, data=data).table
-    if table.index[0] != smaller.formula:
-        raise ModelError(f"{larger.formula!r} has no more parameters than {smaller.formula!r}: not nested")
-    return LikelihoodRatio(smaller.formula, larger.formula, float(table["deviance"].iloc[0]),
-                           float(table["deviance"].iloc[1]), int(table["Df"].iloc[1]), float(table["Chisq"].iloc[1]),
-                           float(table["p"].iloc[1]))

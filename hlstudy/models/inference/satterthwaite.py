@@ -1,16 +1,16 @@
-"""Small-sample inference for the crossed model: Satterthwaite t tests and a parametric
-bootstrap likelihood-ratio test.
+"""Satterthwaite's degrees of freedom as lmerTest computes them (Kuznetsova, Brockhoff &
+Christensen 2017, "lmerTest Package: Tests in Linear Mixed Effects Models", J Stat Softw 82(13)).
 
-Satterthwaite degrees of freedom follow lmerTest (Kuznetsova, Brockhoff & Christensen 2017,
-"lmerTest Package: Tests in Linear Mixed Effects Models", J Stat Softw 82(13)): with the
-variance parameters ``varpar = (theta_rater, theta_character, sigma)``, ``A = 2 H^-1`` the
-asymptotic covariance of their REML estimates (H the Hessian of the REML deviance), and
-``C(varpar) = sigma^2 (R_X'R_X)^-1`` the covariance of the fixed effects,
+With the variance parameters ``varpar = (theta, sigma)``, ``A = 2 H^+`` the asymptotic covariance
+of their estimates (H the Hessian of the REML or ML deviance in varpar, H^+ its Moore-Penrose
+inverse over the eigenvalues above 1e-8: a parameter on its boundary included, as lmerTest
+includes it) and ``C(varpar)`` the covariance of the fixed effects,
 
-    df_j = 2 C_jj^2 / (g_j' A g_j),   g_j = d C_jj / d varpar,
+    df(l) = 2 (l' C l)^2 / (g' A g),   g = d (l' C l) / d varpar.
 
-with H and g by numDeriv's Richardson extrapolation and H inverted over its eigenvalues above
-1e-8 (a parameter on its boundary, a singular fit, included as lmerTest includes it).
+lmerTest differentiates the deviance and C numerically (numDeriv's Richardson extrapolation);
+:func:`hlstudy.lmer` differentiates the deviance's *exact* gradient (:mod:`hlstudy.models.pls`),
+so H carries no rounding noise from second differences of a criterion of size ~10^4.
 """
 
 from __future__ import annotations
@@ -18,17 +18,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy import special  # the t, normal and chi2 tails without importing scipy.stats (1-2 s)
-
-from hlstudy.models.crossed import CrossedFit, deviance, fit_crossed, solve
-
-
-def _varpar(fit: CrossedFit) -> np.ndarray:
-    return np.array([*fit.theta, fit.sigma])
-
-
-def _cov_beta(fit: CrossedFit, varpar: np.ndarray) -> np.ndarray:
-    return varpar[-1] ** 2 * solve(fit.data, varpar[:-1], effects=False).rx_inv
 
 
 def central_hessian(f: Callable[[np.ndarray], float], x: np.ndarray, steps: np.ndarray) -> np.ndarray:
@@ -45,66 +34,6 @@ def central_hessian(f: Callable[[np.ndarray], float], x: np.ndarray, steps: np.n
             h[i, j] = h[j, i] = (f(x + ei + ej) - f(x + ei - ej) - f(x - ei + ej) + f(x - ei - ej)) / (
                 4 * steps[i] * steps[j])
     return h
-
-
-def satterthwaite(fit: CrossedFit) -> tuple[np.ndarray, np.ndarray]:
-    """Satterthwaite df and t-test p-values, one per fixed effect, for REML and ML fits alike
-    (lmerTest's method: :func:`richardson_hessian` of the deviance in (theta, sigma), its
-    Moore-Penrose inverse, :func:`richardson_jacobian` of Cov(beta); :func:`satterthwaite_df`).
-
-    >>> import hlstudy as hl
-    >>> df, p = satterthwaite(hl.mixed_model(hl.load_ratings(), groups=("rater_key", "char_id")).fit)
-    >>> df.round(2).tolist()
-    [26.04, 50.0]
-    """
-    varpar = _varpar(fit)
-    _, cov_varpar, _, jacobian = varpar_inference(lambda v: deviance(fit.data, v, reml=fit.reml),
-                                                  lambda v: _cov_beta(fit, v), varpar)
-    cov_beta = _cov_beta(fit, varpar)
-    df = satterthwaite_df(np.eye(fit.data.p), cov_beta, jacobian, cov_varpar)
-    t = fit.beta / np.sqrt(np.diag(cov_beta))
-    return df, 2.0 * special.stdtr(df, -np.abs(t))
-
-
-def z_pvalues(fit: CrossedFit) -> np.ndarray:
-    """Wald z-test p-values (what statsmodels MixedLM reports): anti-conservative here."""
-    return 2.0 * special.ndtr(-np.abs(fit.beta / fit.se))
-
-
-def parametric_bootstrap_lrt(y: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray | list[np.ndarray],
-                             drop: list[int], n_boot: int, seed: int) -> dict[str, float]:
-    """Parametric-bootstrap likelihood-ratio test of dropping columns ``drop`` of ``x``.
-
-    ML fits of the full and reduced models; the reduced model's estimates simulate
-    ``n_boot`` data sets (seeded), both models are refitted to each, and
-    p = (1 + #{LR* >= LR}) / (n_boot + 1).  Also returns the chi-square p of the LR.
-    ``b`` may be several dense factors (a list of codes), as in :func:`fit_crossed`.
-    """
-    dense = list(b) if isinstance(b, list | tuple) else [b]
-    factor_names = tuple(f"f{k}" for k in range(1 + len(dense)))
-    keep = [j for j in range(x.shape[1]) if j not in drop]
-    names = [f"x{j}" for j in range(x.shape[1])]
-    full = fit_crossed(y, x, a, dense if len(dense) > 1 else b, names, factor_names=factor_names, reml=False)
-    reduced = fit_crossed(y, x[:, keep], a, dense if len(dense) > 1 else b, [names[j] for j in keep],
-                          factor_names=factor_names, reml=False)
-    lr = reduced.criterion - full.criterion
-    rng = np.random.default_rng(seed)
-    var = list(reduced.variances.values())
-    mean = x[:, keep] @ reduced.beta
-    exceed = 0
-    for _ in range(n_boot):
-        y_star = mean + rng.normal(0, np.sqrt(var[0]), reduced.levels[0])[a]
-        for k, codes in enumerate(dense):
-            y_star = y_star + rng.normal(0, np.sqrt(var[1 + k]), reduced.levels[1 + k])[codes]
-        y_star = y_star + rng.normal(0, np.sqrt(var[-1]), len(y))
-        # Refits start from the fitted theta: the simulated data share the model's scale.
-        lr_star = (fit_crossed(y_star, x[:, keep], a, dense if len(dense) > 1 else b, [names[j] for j in keep],
-                               factor_names=factor_names, reml=False, starts=[reduced.theta]).criterion
-                   - fit_crossed(y_star, x, a, dense if len(dense) > 1 else b, names, factor_names=factor_names,
-                                 reml=False, starts=[full.theta]).criterion)
-        exceed += lr_star >= lr - 1e-9
-    return {"lr": float(lr), "p_boot": float((1 + exceed) / (n_boot + 1)),
-            "p_chi2": float(special.chdtrc(len(drop), max(lr, 0.0))), "n_boot": int(n_boot), "seed": int(seed)}
 
 
 #: numDeriv's default steps (Gilbert & Varadhan, R package numDeriv), as lmerTest uses them:
@@ -153,15 +82,17 @@ def richardson_hessian(f: Callable[[np.ndarray], float], x: np.ndarray) -> np.nd
     return hess
 
 
-def richardson_jacobian(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np.ndarray:
+def richardson_jacobian(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, step: float = JACOBIAN_STEP
+                        ) -> np.ndarray:
     """The Jacobian (outputs x inputs) of ``f`` at ``x`` by Richardson-extrapolated central
-    differences (numDeriv's ``jacobian``: first step 1e-4 of each coordinate, 1e-4 at zero).
+    differences (numDeriv's ``jacobian``: first step ``step`` (1e-4) of each coordinate, 1e-4 at
+    zero; the Hessian from an exact gradient takes numDeriv's ``hessian`` step, 0.1).
 
     >>> richardson_jacobian(lambda v: np.array([v[0] * v[1], v[1] ** 3]), np.array([2.0, 1.0])).round(8).tolist()
     [[1.0, 2.0], [0.0, 3.0]]
     """
     x = np.asarray(x, dtype=float)
-    h0 = _first_steps(x, JACOBIAN_STEP)
+    h0 = _first_steps(x, step)
     columns = []
     for i in range(len(x)):
         e = np.eye(len(x))[i]

@@ -14,7 +14,7 @@ denominator df for an F built from q independent t statistics:
   its own Satterthwaite df nu_m, and the F's df is 2E / (E - q), E = sum nu_m / (nu_m - 2)
   (the mean when they are equal, 2 when one is at most 2).
 
-The comparisons of fits (lme4's ``anova(m0, m1)``) are :mod:`hlstudy.models.comparison`.
+The comparisons of fits (lme4's ``anova(m0, m1)``) are :mod:`hlstudy.models.inference.comparison`.
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ import pandas as pd
 from scipy import special  # F tails without importing scipy.stats
 
 from hlstudy.models.design import INTERCEPT, ModelError, model_matrix
-from hlstudy.models.inference import satterthwaite_df
-from hlstudy.models.kenward_roger import KenwardRoger, kr_test
+from hlstudy.models.inference.kenward_roger import KenwardRoger, kr_test
+from hlstudy.models.inference.satterthwaite import satterthwaite_df
 from hlstudy.provenance import Provenance
 from hlstudy.results import Result, json_ready
 

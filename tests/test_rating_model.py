@@ -1,4 +1,5 @@
-"""The crossed-REML engine against lme4/lmerTest (tests/R/reference.R) and statsmodels."""
+"""The study's rating model (a formula fitted by hl.lmer) against lme4/lmerTest (tests/R/reference.R,
+char_by_cohort.R) and statsmodels; its rules for terms, cohorts and degenerate ratings; its CLI."""
 
 import json
 from pathlib import Path
@@ -7,11 +8,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import hlstudy as hl
 from conftest import shipped_root
-from hlstudy.analyses.rating_model import fit_rating_model
-from hlstudy.models import ModelError, logit_scores, mixed_model
-from hlstudy.models.crossed import fit_crossed
-from hlstudy.models.inference import parametric_bootstrap_lrt
+from hlstudy.analyses.rating_model import fit_rating_model, logit_scores
+from hlstudy.models import ModelError, mixed_model
 from hlstudy.paths import ProjectPaths
 from hlstudy.products.model import model_json
 
@@ -32,7 +32,7 @@ def _ratings(name: str) -> pd.DataFrame:
 def test_agrees_with_lme4_and_lmertest(dataset, terms):
     ref = REFERENCE[dataset]
     result = fit_rating_model(_ratings(ref["file"]), terms, rater="rater")
-    assert result.fit.criterion == pytest.approx(ref["reml_criterion"], rel=1e-9)
+    assert result.model.criterion == pytest.approx(ref["reml_criterion"], rel=1e-9)
     for name, expected in ref["fixed"].items():
         row = result.fixed.loc[name]  # R's coefficient names, (Intercept) included
         assert row["estimate"] == pytest.approx(expected["estimate"], rel=1e-3, abs=1e-6)
@@ -40,7 +40,8 @@ def test_agrees_with_lme4_and_lmertest(dataset, terms):
         assert row["df"] == pytest.approx(expected["df"], rel=1e-2)
         assert row["p"] == pytest.approx(expected["p"], rel=5e-2)
     for component, value in ref["variance"].items():
-        assert result.fit.variances[component] == pytest.approx(value, rel=1e-3)
+        assert result.variances[component] == pytest.approx(value, rel=1e-5)
+    assert result.fixed.columns.tolist() == ["estimate", "se", "df", "t", "p", "ci_low", "ci_high", "p_z"]
 
 
 @pytest.mark.parametrize("dataset, terms", [("case", ["case"]), ("covariate", ["case", "x"])])
@@ -50,13 +51,14 @@ def test_mixed_model_fits_a_users_own_frame_as_lmer_does(dataset, terms):
     data = pd.read_csv(R_DIR / ref["file"])
     m = mixed_model(data, dv="score", fixed=terms, groups=("rater", "character"), reml=True)
     assert list(m.fixed.index) == list(ref["fixed"])
-    assert list(m.fixed.columns) == ["estimate", "se", "df", "t", "p", "ci_low", "ci_high", "p_z"]
+    assert list(m.fixed.columns) == ["estimate", "se", "df", "t", "p", "ci_low", "ci_high"]
     for name, expected in ref["fixed"].items():
         assert m.fixed.loc[name, "estimate"] == pytest.approx(expected["estimate"], rel=1e-3, abs=1e-6)
         assert m.fixed.loc[name, "df"] == pytest.approx(expected["df"], rel=1e-2)
     assert m.criterion == pytest.approx(ref["reml_criterion"], rel=1e-9)
-    assert m.variances.loc["Residual", "variance"] == pytest.approx(ref["variance"]["residual"], rel=1e-3)
-    assert m.variances.loc["rater", "sd"] ** 2 == pytest.approx(ref["variance"]["rater"], rel=1e-3)
+    vc = m.varcorr.set_index("grp")
+    assert vc.loc["Residual", "vcov"] == pytest.approx(ref["variance"]["residual"], rel=1e-5)
+    assert vc.loc["rater", "sdcor"] ** 2 == pytest.approx(ref["variance"]["rater"], rel=1e-5)
     # the 95 % interval is the t interval with Satterthwaite df
     from scipy import stats
 
@@ -66,7 +68,7 @@ def test_mixed_model_fits_a_users_own_frame_as_lmer_does(dataset, terms):
     assert text.splitlines()[0].startswith("Linear mixed model fit by REML. t-tests use Satterthwaite's method")
     assert f"Formula: score ~ {' + '.join(terms)} + (1 | rater) + (1 | character)" in text
     assert f"REML criterion at convergence: {ref['reml_criterion']:.1f}" in text
-    assert (f"Number of obs: {len(data)}, groups:  rater, {data['rater'].nunique()}; character, 52") in text
+    assert (f"Number of obs: {len(data)}, groups:  character, 52, rater, {data['rater'].nunique()}") in text
     assert any(line.startswith("(Intercept)") for line in text.splitlines())
 
 
@@ -109,49 +111,42 @@ def test_agrees_with_statsmodels_on_unbalanced_data():
     y = 3 + 2 * (b % 2) + rng.normal(0, 1.5, 12)[a] + rng.normal(0, 1.5, 9)[b] + rng.normal(size=a.size)
     frame = pd.DataFrame({"y": y, "x": (b % 2).astype(float), "a": a, "b": b, "g": 1})
     frame = frame.drop_duplicates(["a", "b"]).reset_index(drop=True)
-    ours = fit_crossed(frame["y"].to_numpy(), np.column_stack([np.ones(len(frame)), frame["x"]]),
-                       frame["a"].to_numpy(), frame["b"].to_numpy(), ["Intercept", "x"])
+    ours = hl.lmer("y ~ x + (1 | a) + (1 | b)", frame.astype({"a": str, "b": str}))
     sm = smf.mixedlm("y ~ x", frame, groups="g", re_formula="0",
                      vc_formula={"a": "0 + C(a)", "b": "0 + C(b)"}).fit(reml=True, method=["lbfgs", "powell"])
     assert ours.beta == pytest.approx(sm.fe_params.to_numpy(), rel=1e-4)
     # statsmodels' SEs differ from lme4's conditional ones by ~2e-3 on unbalanced data.
-    assert ours.se == pytest.approx(sm.bse_fe.to_numpy(), rel=5e-3)
-    assert [ours.variances["rater"], ours.variances["character"]] == pytest.approx(list(sm.vcomp), rel=1e-3)
-    assert ours.variances["residual"] == pytest.approx(sm.scale, rel=1e-3)
+    assert np.sqrt(np.diag(ours.cov_beta)) == pytest.approx(sm.bse_fe.to_numpy(), rel=5e-3)
+    vc = ours.varcorr.set_index("grp")["vcov"]
+    assert [vc["a"], vc["b"]] == pytest.approx(list(sm.vcomp), rel=1e-3)
+    assert vc["Residual"] == pytest.approx(sm.scale, rel=1e-3)
 
 
-def test_bad_start_is_guarded():
-    """From (0.5, 2) L-BFGS-B alone stops at a boundary optimum 27 units worse on this cohort."""
-    ref = _ratings("data_case.csv")
-    a = pd.factorize(ref["rater"])[0]
-    b = pd.factorize(ref["char_id"].astype(str))[0]
-    x = np.column_stack([np.ones(len(ref)), (ref["case"] == "Uppercase").astype(float)])
-    fit = fit_crossed(ref["score"].to_numpy(), x, a, b, ["Intercept", "caseUppercase"])
-    assert fit.criterion == pytest.approx(REFERENCE["case"]["reml_criterion"], rel=1e-9)
-    assert not fit.singular and fit.optimiser_agree >= 2
-
-
-def test_singular_fit_is_flagged():
+def test_a_singular_fit_is_flagged():
     rng = np.random.default_rng(0)
     a = np.repeat(np.arange(20), 10)
     b = np.tile(np.arange(10), 20)
     noise = rng.normal(size=(20, 10))
     noise -= noise.mean(axis=0, keepdims=True)  # every character mean exactly equal
-    y = rng.normal(0, 0.7, 20)[a] + noise.ravel()
-    fit = fit_crossed(y, np.ones((200, 1)), a, b, ["Intercept"])
-    assert fit.singular
-    assert fit.variances["character"] < 1e-6
+    data = pd.DataFrame({"y": rng.normal(0, 0.7, 20)[a] + noise.ravel(), "a": a.astype(str), "b": b.astype(str)})
+    fit = hl.lmer("y ~ 1 + (1 | a) + (1 | b)", data)
+    assert fit.singular and fit.converged
+    assert fit.varcorr.set_index("grp").loc["b", "vcov"] == 0.0
 
 
-def test_bootstrap_is_seeded():
-    ref = _ratings("data_covariate.csv").iloc[:600]
-    a = pd.factorize(ref["rater"])[0]
-    b = pd.factorize(ref["char_id"].astype(str))[0]
-    x = np.column_stack([np.ones(len(ref)), ref["x"]])
-    first = parametric_bootstrap_lrt(ref["score"].to_numpy(), x, a, b, [1], n_boot=5, seed=9)
-    second = parametric_bootstrap_lrt(ref["score"].to_numpy(), x, a, b, [1], n_boot=5, seed=9)
-    assert first == second
-    assert 1 / 6 <= first["p_boot"] <= 1
+def test_the_bootstrap_test_of_a_term_is_seeded_and_is_compare_s():
+    data = _ratings("data_covariate.csv").iloc[:600]
+    first = fit_rating_model(data, ["case", "x"], rater="rater", bootstrap=5, seed=9, sensitivity=False)
+    second = fit_rating_model(data, ["case", "x"], rater="rater", bootstrap=5, seed=9, sensitivity=False)
+    assert first.bootstrap == second.bootstrap and set(first.bootstrap) == {"case", "x"}
+    test = first.bootstrap["x"]
+    assert 1 / 6 <= test["p_boot"] <= 1 and test["df"] == 1 and test["n_boot"] == 5
+    from hlstudy.cohorts.study import model_data
+
+    frame = model_data(data, rater="rater")
+    smaller = hl.lmer("score ~ case + (1 | rater) + (1 | character)", frame, reml=False)
+    table = hl.compare(smaller, first.model, method="bootstrap", n_boot=5, seed=9).table
+    assert test["lr"] == table["Chisq"].iloc[1] and test["p_boot"] == table["p_boot"].iloc[1]
 
 
 def test_logit_offset():
@@ -170,7 +165,7 @@ def test_model_cli_json_and_tables(tmp_path, capsys):
     payload = json.loads(capsys.readouterr().out)
     assert set(payload["fixed"]) == {"Intercept", "caseUppercase", "ldlj"}
     assert set(payload["fixed"]["ldlj"]) == {"estimate", "se", "df", "p", "p_z"}
-    assert set(payload["variance"]) == {"rater", "character", "residual"}
+    assert list(payload["variance"]) == ["rater", "character", "residual"]
     # the one model asked for: no sensitivity model, no ICC
     assert payload["icc"] is None and payload["logit_fixed"] is None and "ordered_beta" not in payload
     assert payload["notes"] == []
@@ -258,15 +253,15 @@ def test_character_within_cohort_agrees_with_lme4(key, char_by_cohort):
         assert row["estimate"] == pytest.approx(values["estimate"], rel=1e-4, abs=1e-6)
         assert row["se"] == pytest.approx(values["se"], rel=1e-3)
         assert row["df"] == pytest.approx(values["df"], rel=1e-2)
-    variance = result.fit.variances
+    variance = result.variances
     assert variance["rater"] == pytest.approx(ref["variance"]["rater"], rel=1e-3)
     assert variance["character"] == pytest.approx(ref["variance"]["character"], rel=1e-3)
     assert variance["residual"] == pytest.approx(ref["variance"]["Residual"], rel=1e-3)
     if key == "with":
         assert variance["character:cohort"] == pytest.approx(ref["variance"]["character:cohort"], rel=1e-3)
         assert result.formula.endswith("(1 | rater) + (1 | character) + (1 | character:cohort)")
-        assert result.fit.levels == (36, 52, 104)
-    assert result.fit.criterion == pytest.approx(ref["reml_criterion"], abs=1e-3)
+        assert result.model.ngroups == {"character:cohort": 104, "character": 52, "rater": 36}
+    assert result.model.criterion == pytest.approx(ref["reml_criterion"], abs=1e-6)
 
 
 def test_without_the_character_within_cohort_term_the_cohort_test_is_anti_conservative():

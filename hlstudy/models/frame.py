@@ -1,0 +1,309 @@
+"""lme4's model frame (``lFormula`` / ``mkReTrms``): a formula and a data frame in, what a mixed
+model fits out - the rows used, the response, the fixed-effects design and the random-effect
+layout (:class:`ModelFrame`).
+
+* rows with a missing value in any column the formula uses are dropped and counted (R's
+  ``na.omit``); factors in treatment contrasts with R's column names
+  (:func:`hlstudy.models.design.model_matrix`); a rank-deficient fixed part loses its aliased
+  columns with a note naming them (lme4's ``rank deficient so dropping``);
+* random terms in lme4's order (by number of levels, decreasing, when not already so) with
+  lme4's theta: each term's lower-triangular relative covariance factor, column by column;
+  the terms on one grouping factor form one :class:`~hlstudy.models.blocks.Block`.
+
+Every model fitted by formula (:func:`hlstudy.lmer`, :func:`hlstudy.clmm`, :func:`hlstudy.ordbeta`)
+starts here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from hlstudy.models.blocks import Block
+from hlstudy.models.design import INTERCEPT, ModelError, is_factor, model_levels, model_matrix
+from hlstudy.models.formula import Formula, RandomTerm, parse_formula
+
+#: Random effects outside the largest grouping factor the engine factors densely (k^3 per
+#: evaluation): 3,000 take about a second; beyond that a sparse Cholesky is the right tool.
+MAX_DENSE_EFFECTS = 3000
+#: R's ``qr`` tolerance for a fixed-effect column that adds nothing to the ones before it.
+RANK_TOL = 1e-7
+
+
+@dataclass(frozen=True)
+class TermLayout:
+    """One lme4 random-effect term as fitted: its label, grouping factor (lme4's unique name
+    for VarCorr, e.g. ``Subject.1``), columns, and its slice of theta."""
+
+    term: RandomTerm
+    name: str
+    columns: tuple[str, ...]
+    theta: slice
+    levels: int
+
+    @property
+    def positions(self) -> list[tuple[int, int]]:
+        """(row, column) of each theta entry in the term's factor, column by column (lme4's)."""
+        q = len(self.columns)
+        return [(i, j) for j in range(q) for i in range(j, q)]
+
+
+@dataclass(frozen=True)
+class GroupFactor:
+    """One grouping factor with every random term on it (one :class:`~hlstudy.models.blocks.Block`)."""
+
+    name: str
+    levels: tuple[str, ...]
+    columns: tuple[str, ...]
+    terms: tuple[tuple[RandomTerm, int], ...]   # each term on it and where its columns start
+    block: Block
+
+
+@dataclass(frozen=True)
+class ModelFrame:
+    """What :func:`lmer` fits: the formula, the rows used, y, X, and the random-effect layout."""
+
+    formula: Formula
+    frame: pd.DataFrame
+    y: np.ndarray
+    x: pd.DataFrame
+    levels: dict[str, list[str]]
+    layout: tuple[TermLayout, ...]
+    factors: tuple[GroupFactor, ...]
+    n_theta: int
+    dropped_rows: int
+    aliased: tuple[str, ...]
+    assign: tuple[str, ...] = ()   # the term (R's label; "(Intercept)") of each column of x
+
+    @property
+    def lower(self) -> np.ndarray:
+        """lme4's lower bounds of theta: 0 on each factor's diagonal, -inf elsewhere."""
+        out = np.full(self.n_theta, -np.inf)
+        for t in self.layout:
+            for index, (i, j) in zip(range(t.theta.start, t.theta.stop), t.positions, strict=True):
+                if i == j:
+                    out[index] = 0.0
+        return out
+
+
+def term_covariance(term: TermLayout, theta: np.ndarray) -> np.ndarray:
+    """Lambda Lambda' of one random term at ``theta`` (its columns' covariance, relative to sigma^2
+    for a linear model, absolute for a model without a residual scale).
+
+    >>> d = pd.DataFrame({"y": [1.0, 2, 3, 4, 5, 7], "g": list("aabbcc")})
+    >>> term_covariance(model_frame("y ~ 1 + (1 | g)", d).layout[0], np.array([0.5])).tolist()
+    [[0.25]]
+    """
+    q = len(term.columns)
+    lam = np.zeros((q, q))
+    for value, (i, j) in zip(theta[term.theta], term.positions, strict=True):
+        lam[i, j] = value
+    return lam @ lam.T
+
+
+def fixed_design(model: ModelFrame, data: pd.DataFrame) -> np.ndarray:
+    """The fixed-effect design of new data with the fit's coding, columns as fitted (a missing
+    column or an unseen factor level is an error)."""
+    fixed_vars = {v for t in model.formula.fixed for v in t}
+    missing = [v for v in fixed_vars if v not in data.columns]
+    if missing:
+        raise ModelError(f"newdata has no column {', '.join(map(repr, missing))} (used by the fixed effects)")
+    for name in fixed_vars & set(model.levels):
+        unseen = set(data[name].dropna().astype(str)) - set(model.levels[name])
+        if unseen:
+            raise ModelError(f"newdata's {name!r} has level(s) {sorted(unseen)} the model was not fitted to")
+    x = model_matrix(data, model.formula.fixed, model.formula.intercept, model.levels)
+    return x.reindex(columns=list(model.x.columns), fill_value=0.0).to_numpy(dtype=float)
+
+
+def varcorr_frame(layout: tuple[TermLayout, ...], covariance, residual_sd: float | None = None) -> pd.DataFrame:
+    """R's ``as.data.frame(VarCorr(m))`` from each term's covariance matrix (``covariance(term)``):
+    per term its variances, then its covariances (``sdcor``: SDs and correlations), then the
+    residual when there is one.
+
+    >>> d = pd.DataFrame({"y": [1.0, 2, 3, 4, 5, 7], "g": list("aabbcc")})
+    >>> varcorr_frame(model_frame("y ~ 1 + (1 | g)", d).layout, lambda t: np.eye(1) * 4.0, 1.0).sdcor.tolist()
+    [2.0, 1.0]
+    """
+    rows = []
+    for term in layout:
+        cov = covariance(term)
+        sd = np.sqrt(np.diag(cov))
+        for i, name in enumerate(term.columns):
+            rows.append((term.name, name, None, cov[i, i], sd[i]))
+        for i in range(len(term.columns)):
+            for j in range(i + 1, len(term.columns)):
+                corr = cov[i, j] / (sd[i] * sd[j]) if sd[i] > 0 and sd[j] > 0 else np.nan
+                rows.append((term.name, term.columns[i], term.columns[j], cov[i, j], corr))
+    if residual_sd is not None:
+        rows.append(("Residual", None, None, residual_sd**2, residual_sd))
+    return pd.DataFrame(rows, columns=["grp", "var1", "var2", "vcov", "sdcor"])
+
+
+def _group_codes(frame: pd.DataFrame, group: tuple[str, ...]) -> tuple[np.ndarray, tuple[str, ...]]:
+    """Each row's level of a grouping factor (an interaction ``a:b`` of several columns), levels
+    sorted as R's ``factor`` sorts them (numbers as numbers)."""
+    if len(group) == 1:
+        codes, uniques = pd.factorize(frame[group[0]], sort=True)
+        return codes, tuple(str(u) for u in uniques)
+    keys = pd.MultiIndex.from_frame(frame[list(group)].astype(str) if any(
+        is_factor(frame[g]) for g in group) else frame[list(group)])
+    codes, uniques = pd.factorize(keys, sort=True)
+    return codes, tuple(":".join(str(v) for v in u) for u in uniques)
+
+
+def _independent_columns(x: np.ndarray) -> list[int]:
+    """The columns R's pivoted ``qr`` keeps: each whose part orthogonal to the kept ones before
+    it is more than :data:`RANK_TOL` of its length."""
+    kept: list[int] = []
+    basis = np.zeros((x.shape[0], 0))
+    for j in range(x.shape[1]):
+        col = x[:, j]
+        norm = np.linalg.norm(col)
+        if norm == 0:
+            continue
+        resid = col - basis @ (basis.T @ col)
+        resid = resid - basis @ (basis.T @ resid)   # a second pass keeps it orthogonal
+        if np.linalg.norm(resid) > RANK_TOL * norm:
+            kept.append(j)
+            basis = np.column_stack([basis, resid / np.linalg.norm(resid)])
+    return kept
+
+
+def _unique_names(names: list[str]) -> list[str]:
+    """R's ``make.unique``: ``g, g`` -> ``g, g.1``."""
+    seen: dict[str, int] = {}
+    out = []
+    for name in names:
+        if name in seen:
+            seen[name] += 1
+            out.append(f"{name}.{seen[name]}")
+        else:
+            seen[name] = 0
+            out.append(name)
+    return out
+
+
+def model_frame(formula: str | Formula, data: pd.DataFrame, *, gaussian: bool = True) -> ModelFrame:
+    """The rows, response, fixed design and random-effect layout :func:`lmer` fits.
+
+    ``gaussian=False`` (the Laplace-fitted families, :mod:`hlstudy.models.glmm`) leaves the
+    response to the family (``y`` is NaN; the response is ``frame[formula.response]``) and
+    skips the checks that only a residual variance needs.
+
+    >>> d = pd.DataFrame({"y": [1.0, 2, 3, 4, 5, 7], "x": [0, 1, 2, 0, 1, None], "g": list("aabbcc")})
+    >>> mf = model_frame("y ~ x + (1 | g)", d)
+    >>> mf.dropped_rows, list(mf.x.columns), mf.layout[0].levels
+    (1, ['(Intercept)', 'x'], 3)
+    """
+    f = formula if isinstance(formula, Formula) else parse_formula(formula)
+    if not isinstance(data, pd.DataFrame):
+        raise ModelError(f"the data must be a pandas DataFrame, not {type(data).__name__}")
+    repeated = sorted({str(c) for c in data.columns[data.columns.duplicated()]})
+    if repeated:
+        raise ModelError(f"the data have more than one column named {', '.join(map(repr, repeated))}: rename them")
+    missing = [v for v in f.variables if v not in data.columns]
+    if missing:
+        raise ModelError(f"{f.text!r} uses {', '.join(map(repr, missing))}: no such column in the data "
+                         f"(columns: {', '.join(map(str, data.columns))})")
+    frame = data[list(f.variables)]
+    incomplete = frame.isna().any(axis=1).to_numpy()
+    frame = frame.loc[~incomplete]
+    if frame.empty:
+        raise ModelError(f"no row has a value in every column {f.text!r} uses")
+    response = frame[f.response]
+    if not gaussian:
+        y = np.full(len(frame), np.nan)
+    elif is_factor(response):
+        raise ModelError(f"the response {f.response!r} is not numeric (dtype {response.dtype}); "
+                         "a linear mixed model needs numbers")
+    if gaussian:
+        y = response.to_numpy(dtype=float)
+        if not np.isfinite(y).all():
+            raise ModelError(f"the response {f.response!r} has infinite values in row(s) "
+                             f"{list(frame.index[~np.isfinite(y)][:5])}")
+        if np.ptp(y) == 0:
+            raise ModelError(f"every value of the response {f.response!r} is {y[0]:g}: there is no variation to model")
+    for name in f.variables[1:]:
+        values = frame[name]
+        if not is_factor(values) and not np.isfinite(values.to_numpy(dtype=float)).all():
+            rows = list(frame.index[~np.isfinite(values.to_numpy(dtype=float))][:5])
+            raise ModelError(f"the column {name!r} has infinite values in row(s) {rows}: a model needs finite numbers")
+    groups = {g for r in f.random for g in r.group}
+    used = [v for v in f.variables[1:] if v not in groups or any(v in t for r in f.random for t in r.terms)
+            or any(v in t for t in f.fixed)]
+    levels = model_levels(frame, used)
+    for term in f.fixed:
+        for name in term:
+            if name in levels and len(levels[name]) < 2:
+                raise ModelError(f"the factor {name!r} has one level only ({levels[name][0]!r}) in the rows used: "
+                                 "contrasts need at least 2; drop it from the formula")
+    # each term's columns coded as part of the whole model, so that each column's term is known
+    parts = [model_matrix(frame, (term,), f.intercept, levels, present=f.fixed) for term in f.fixed]
+    columns = ([pd.DataFrame({INTERCEPT: np.ones(len(frame))}, index=frame.index)] if f.intercept else []) + parts
+    x_full = pd.concat(columns, axis=1) if columns else pd.DataFrame(index=frame.index)
+    assign_full = ([INTERCEPT] if f.intercept else []) + [
+        ":".join(term) for term, part in zip(f.fixed, parts, strict=True) for _ in part.columns]
+    kept = _independent_columns(x_full.to_numpy())
+    aliased = tuple(c for j, c in enumerate(x_full.columns) if j not in kept)
+    x = x_full.iloc[:, kept]
+    n = len(frame)
+    if not f.random:
+        raise ModelError(f"{f.text!r} has no random-effect term such as (1 | group): fit it with a linear model")
+    # each term's grouping factor and columns
+    raw = []
+    for term in f.random:
+        codes, labels = _group_codes(frame, term.group)
+        if len(labels) < 2:
+            raise ModelError(f"the grouping factor {term.group_name!r} of {term.label} has "
+                             f"{len(labels)} level in the rows used: a random effect needs at least 2")
+        if len(labels) >= n:
+            raise ModelError(f"the grouping factor {term.group_name!r} of {term.label} has {len(labels)} levels for "
+                             f"{n} observations: each level needs more than one, or the random effect cannot be "
+                             "told from the residual")
+        if gaussian and pd.Series(y).groupby(codes).nunique().max() <= 1:
+            raise ModelError(f"the response {f.response!r} is constant within every level of {term.group_name!r}: "
+                             "nothing is left for the residual variance (lme4 fits it with a residual SD near 0 and "
+                             "warnings); model the level means without this grouping, or check the data")
+        z = model_matrix(frame, term.terms, term.intercept, levels)
+        if gaussian and len(labels) * z.shape[1] >= n:
+            raise ModelError(f"{term.label} has {len(labels) * z.shape[1]} random effects for {n} observations: "
+                             "the variance parameters and the residual variance cannot be told apart; simplify it")
+        raw.append((term, codes, labels, z))
+    counts = [len(r[2]) for r in raw]
+    order = list(range(len(raw)))
+    if any(b > a for a, b in zip(counts, counts[1:], strict=False)):
+        order = sorted(order, key=lambda i: counts[i])[::-1]   # lme4's rev(order(nlevels))
+    raw = [raw[i] for i in order]
+    names = _unique_names([r[0].group_name for r in raw])
+    layout, at = [], 0
+    for (term, _codes, labels, z), name in zip(raw, names, strict=True):
+        q = z.shape[1]
+        size = q * (q + 1) // 2
+        layout.append(TermLayout(term, name, tuple(z.columns), slice(at, at + size), len(labels)))
+        at += size
+    factors = []
+    for group in dict.fromkeys(r[0].group_name for r in raw):
+        members = [(r, t) for r, t in zip(raw, layout, strict=True) if r[0].group_name == group]
+        q = sum(r[3].shape[1] for r, _ in members)
+        template = np.full((q, q), -1)
+        offsets, start = [], 0
+        for (term, _codes, _labels, z), t in members:
+            for index, (i, j) in zip(range(t.theta.start, t.theta.stop), t.positions, strict=True):
+                template[start + i, start + j] = index
+            offsets.append((term, start))
+            start += z.shape[1]
+        codes, labels = members[0][0][1], members[0][0][2]
+        z_all = np.column_stack([r[3].to_numpy(dtype=float) for r, _ in members])
+        columns = tuple(c for r, _ in members for c in r[3].columns)
+        factors.append(GroupFactor(group, labels, columns, tuple(offsets),
+                                   Block(codes.astype(np.int64), len(labels), z_all, template)))
+    sizes = sorted((g.block.levels * g.block.q for g in factors), reverse=True)
+    if sum(sizes[1:]) > MAX_DENSE_EFFECTS:
+        raise ModelError(f"{f.text!r} has {sum(sizes[1:]):,} random effects outside its largest grouping factor; "
+                         f"hlstudy's engine factors those densely and stops at {MAX_DENSE_EFFECTS:,} (it would take "
+                         "minutes per evaluation): lme4's sparse Cholesky is the tool for this design")
+    return ModelFrame(f, frame, y, x, levels, tuple(layout), tuple(factors), at, int(incomplete.sum()), aliased,
+                      tuple(assign_full[j] for j in kept))

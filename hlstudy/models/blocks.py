@@ -84,6 +84,63 @@ def first_block(blocks: list[Block] | tuple[Block, ...]) -> int:
     return sizes.index(max(sizes))
 
 
+#: A pivot of a covariance factor below this (relative to its largest variance, squared) is zero.
+ZERO_PIVOT = 1e-18
+
+
+def canonical_theta(blocks: list[Block] | tuple[Block, ...], theta: np.ndarray) -> np.ndarray:
+    """The same covariances in canonical parameters: each block's factor the Cholesky factor of
+    its covariance with a non-negative diagonal, a column under a zero diagonal zero (the
+    covariance is the same; the factor of a singular covariance is otherwise not unique).  A
+    template's structural zeros stay zero (its terms are uncorrelated blocks).
+
+    >>> b = Block(np.zeros(2, int), 1, np.ones((2, 2)), np.array([[0, -1], [1, 2]]))
+    >>> canonical_theta([b], np.array([-2.0, 1.0, 0.5])).tolist()
+    [2.0, -1.0, 0.5]
+    >>> canonical_theta([b], np.array([0.0, 0.6, 0.8])).tolist()
+    [0.0, 0.0, 1.0]
+    """
+    out = np.asarray(theta, dtype=float).copy()
+    for block in blocks:
+        positions = block.positions()
+        if block.q == 1:
+            k = positions[0][0]
+            out[k] = abs(out[k])
+            continue
+        lam = block.factor(out)
+        cov = lam @ lam.T
+        scale = max(float(np.max(np.diag(cov))), 1.0)
+        factor = np.zeros((block.q, block.q))
+        for j in range(block.q):
+            pivot = cov[j, j] - factor[j, :j] @ factor[j, :j]
+            if pivot <= ZERO_PIVOT * scale:
+                continue   # a zero diagonal: its column is zero (positive semi-definite)
+            factor[j, j] = np.sqrt(pivot)
+            for i in range(j + 1, block.q):
+                factor[i, j] = (cov[i, j] - factor[i, :j] @ factor[j, :j]) / factor[j, j]
+        for k, i, j in positions:
+            out[k] = factor[i, j]
+    return out
+
+
+def redundant_theta(blocks: list[Block] | tuple[Block, ...], held: np.ndarray) -> np.ndarray:
+    """The theta entries a held (zero) diagonal makes redundant: the rest of its column.
+
+    >>> b = Block(np.zeros(2, int), 1, np.ones((2, 2)), np.array([[0, -1], [1, 2]]))
+    >>> redundant_theta([b], np.array([True, False, False])).tolist()
+    [False, True, False]
+    """
+    out = np.zeros(len(held), dtype=bool)
+    for block in blocks:
+        positions = block.positions()
+        for k, i, j in positions:
+            if i == j and held[k]:
+                for other, row, column in positions:
+                    if column == j and row > j:
+                        out[other] = True
+    return out
+
+
 def cross_matrix(values: sparse.spmatrix | np.ndarray) -> sparse.csr_matrix | np.ndarray:
     """A cross block as it is best held: sparse (CSR) when large and mostly zero, else dense.
 
@@ -189,10 +246,12 @@ class BlockedCholesky:
         self.chol_a = chol_a
         self.logdet_first = 2.0 * float(np.log(np.diagonal(chol_a, axis1=1, axis2=2)).sum())
         self.g = level_solve(chol_a, c)                   # L^-1 C
-        s = d - gram(self.g) if self.r else np.zeros((0, 0))
-        chol, info = linalg.lapack.dpotrf(s, lower=1, clean=1, overwrite_a=0)
-        if info:
-            raise np.linalg.LinAlgError("the Schur complement is not positive definite")
+        if self.r:
+            chol, info = linalg.lapack.dpotrf(d - gram(self.g), lower=1, clean=1, overwrite_a=0)
+            if info:
+                raise np.linalg.LinAlgError("the Schur complement is not positive definite")
+        else:
+            chol = np.zeros((0, 0))
         self.chol = chol
         self.log_diagonal = np.log(np.diag(chol))          # of the Schur complement's factor
 
@@ -203,6 +262,8 @@ class BlockedCholesky:
 
     def solve_rest(self, rhs: np.ndarray) -> np.ndarray:
         """S^-1 rhs (a vector or a matrix of right-hand sides)."""
+        if not self.r:
+            return np.zeros(rhs.shape)
         return linalg.lapack.dpotrs(self.chol, rhs, lower=1)[0]
 
     def s_inverse(self) -> np.ndarray:

@@ -16,12 +16,15 @@ This is what glmmTMB's ``ordbeta`` family maximises and what ``ordinal::clmm`` m
 ``nAGQ = 1``; with a single scalar random term, ``nagq > 1`` replaces it by adaptive
 Gauss-Hermite quadrature around each level's mode (clmm's ``nAGQ``).
 
-H is factored as :mod:`hlstudy.models.pls` factors lme4's system: the grouping factor with
-the most random effects is eliminated level by level (its part of H is block diagonal), the
-rest through one dense Schur complement.  The gradient of the Laplace objective is exact (the
-mode's implicit derivative and the log-determinant's third-derivative term, as TMB's automatic
-differentiation gives it); standard errors come from the Hessian of that objective by central
-differences of the gradient, as glmmTMB's ``sdreport`` does.
+H is factored by :class:`hlstudy.models.blocks.BlockedCholesky`, the factorisation lme4's system
+is solved with too: the grouping factor with the most random effects is eliminated level by
+level (its part of H is block diagonal), the rest through one dense Schur complement.  The
+gradient of the Laplace objective is exact (the mode's implicit derivative and the
+log-determinant's third-derivative term, as TMB's automatic differentiation gives it); the fit
+runs through :func:`hlstudy.models.optimise.minimise` (quasi-Newton, then Newton steps until the
+optimum stops moving, a standard deviation on its bound exactly 0), and the standard errors
+come from the Hessian of that objective by central differences of the gradient at the optimum,
+as glmmTMB's ``sdreport`` does.
 """
 
 from __future__ import annotations
@@ -31,10 +34,11 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from scipy import linalg, optimize, sparse, special
+from scipy import linalg, sparse, special
 
-from hlstudy.models.blocks import Block, first_block
+from hlstudy.models.blocks import Block, BlockedCholesky, canonical_theta, first_block, redundant_theta
 from hlstudy.models.design import ModelError
+from hlstudy.models.optimise import minimise
 
 #: Below this a diagonal entry of Lambda (an SD on the model's scale) is on its boundary.
 BOUNDARY_TOL = 1e-6
@@ -102,51 +106,6 @@ class LaplaceFit:
     def singular(self) -> bool:
         """A random-effect SD at zero."""
         return bool(self.boundary)
-
-
-class _Factor:
-    """H = M'WM + I factored: block diagonal ``A`` (first block), cross ``C``, dense rest ``D``."""
-
-    def __init__(self, a: np.ndarray, c: np.ndarray, d: np.ndarray) -> None:
-        self.k, self.q, self.r = a.shape[0], a.shape[1], d.shape[0]
-        with np.errstate(invalid="ignore"):   # a negative level block is caught below as not positive definite
-            chol_a = np.sqrt(a) if self.q == 1 else np.linalg.cholesky(a)
-        if not np.all(np.isfinite(chol_a)):
-            raise np.linalg.LinAlgError("a level's block is not positive definite")
-        self.a_inv = 1.0 / a if self.q == 1 else np.linalg.inv(a)
-        logdet = 2 * float(np.log(np.diagonal(chol_a, axis1=1, axis2=2)).sum())
-        self.g2 = (self.a_inv @ c).reshape(self.k * self.q, self.r)       # A^-1 C, level-major rows
-        self.c2 = c.reshape(self.k * self.q, self.r)
-        if self.r:
-            s = d - self.c2.T @ self.g2
-            self.chol = linalg.cho_factor(s, lower=True, check_finite=False)
-            logdet += 2 * float(np.log(np.diag(self.chol[0])).sum())
-        self.logdet = logdet
-
-    def solve(self, g: np.ndarray) -> np.ndarray:
-        """H^-1 g for a vector or a matrix of right-hand sides (rows: first block, then the rest)."""
-        vector = g.ndim == 1
-        g = g[:, None] if vector else g
-        kq = self.k * self.q
-        gf = g[:kq].reshape(self.k, self.q, -1)
-        xf = self.a_inv @ gf
-        if self.r:
-            xr = linalg.cho_solve(self.chol, g[kq:] - self.g2.T @ gf.reshape(kq, -1), check_finite=False)
-            xf = xf - (self.g2 @ xr).reshape(self.k, self.q, -1)
-            out = np.vstack([xf.reshape(kq, -1), xr])
-        else:
-            out = xf.reshape(kq, -1)
-        return out[:, 0] if vector else out
-
-    def inverse_parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """P (k, q, q): H^-1's diagonal blocks of the first factor; K (k, q, r): its cross blocks
-        with the sign flipped (A^-1 C S^-1); S^-1 (r, r): the rest's block."""
-        if not self.r:
-            return self.a_inv, np.zeros((self.k, self.q, 0)), np.zeros((0, 0))
-        s_inv = linalg.cho_solve(self.chol, np.eye(self.r), check_finite=False)
-        kk = (self.g2 @ s_inv).reshape(self.k, self.q, self.r)
-        p = self.a_inv + np.einsum("lar,lbr->lab", kk, self.g2.reshape(self.k, self.q, self.r))
-        return p, kk, s_inv
 
 
 @functools.lru_cache(maxsize=16)
@@ -218,7 +177,7 @@ class LaplaceProblem:
         rest = [parts[i] for i in self.order[1:]]
         return np.column_stack(rest) if rest else np.zeros((self.n, 0))
 
-    def factor(self, w: np.ndarray, parts: list[np.ndarray]) -> _Factor:
+    def factor(self, w: np.ndarray, parts: list[np.ndarray]) -> BlockedCholesky:
         """H = M'WM + I at observation weights ``w``."""
         f = self.blocks[self.first]
         mf, codes, k, q, r = parts[self.first], f.codes, f.levels, f.q, self.r
@@ -239,7 +198,7 @@ class LaplaceProblem:
             pair = (cols[:, :, None] * r + cols[:, None, :]).ravel()
             d += np.bincount(pair, weights=(vals[:, :, None] * vals_raw[:, None, :]).ravel(),
                              minlength=r * r).reshape(r, r)
-        return _Factor(a, c, d)
+        return BlockedCholesky(a, c.reshape(k * q, r), d)
 
     # -- the inner problem --------------------------------------------------------------------
     def modes(self, beta: np.ndarray, theta: np.ndarray, psi: np.ndarray, tol: float = 1e-11,
@@ -312,11 +271,11 @@ class LaplaceProblem:
             out = self._quadrature(beta, theta, psi, v, h, nagq)
         return float(out) if np.isfinite(out) else -np.inf
 
-    def _quadrature(self, beta, theta, psi, v, h: _Factor, nagq: int) -> float:
+    def _quadrature(self, beta, theta, psi, v, h: BlockedCholesky, nagq: int) -> float:
         """Adaptive Gauss-Hermite over each level of the single scalar random term."""
         b = self.blocks[0]
         nodes, weights = _hermite(nagq)
-        curvature = h.a_inv[:, 0, 0] ** -1
+        curvature = h.chol_a[:, 0, 0] ** 2
         scale = np.sqrt(2.0 / curvature)
         lam = b.factor(theta)[0, 0]
         fixed = self.x @ beta
@@ -365,10 +324,11 @@ class LaplaceProblem:
         grad = direct + t.d1 @ d_eta - 0.5 * (s @ dw + extra)
         return float(loglik), grad
 
-    def _active_inverse(self, h: _Factor, parts: list[np.ndarray]) -> list[np.ndarray]:
+    def _active_inverse(self, h: BlockedCholesky, parts: list[np.ndarray]) -> list[np.ndarray]:
         """Per block, each observation's entries of H^-1 m_i' at that block's columns of its level."""
         f = self.blocks[self.first]
         pmat, kk, s_inv = h.inverse_parts()
+        kk = kk.reshape(f.levels, f.q, self.r)
         a = parts[self.first]
         out: list[np.ndarray] = [None] * len(self.blocks)  # type: ignore[list-item]
         y_first = np.einsum("nab,nb->na", pmat[f.codes], a)
@@ -433,58 +393,73 @@ def fit_laplace(x: np.ndarray, blocks: list[Block], n_theta: int, family: Family
     def natural(z: np.ndarray) -> np.ndarray:
         return np.concatenate([z[:cut], family.to_natural(z[cut:])])
 
-    def objective(z: np.ndarray):
-        params = natural(z)
-        try:
-            value, grad = problem.gradient(params)
-        except (np.linalg.LinAlgError, ValueError):
-            problem.v = np.zeros(problem.n_v)
-            return np.inf, np.zeros(len(z))
-        if not (np.isfinite(value) and np.all(np.isfinite(grad))):
-            problem.v = np.zeros(problem.n_v)
-            return np.inf, np.zeros(len(z))
+    def objective(z: np.ndarray) -> tuple[float, np.ndarray]:
+        """-loglik and its gradient in the optimiser's coordinates (the family's internal ones)."""
+        value, grad = _loglik(problem, natural(z))
         grad = grad.copy()
         grad[cut:] = family.jacobian(z[cut:]).T @ grad[cut:]
         return -value, -grad
 
-    bounds = ([(None, None)] * p + [(0.0, None) if d else (None, None) for d in problem.diagonal]
-              + list(family.internal_bounds()))
+    def natural_objective(params: np.ndarray) -> tuple[float, np.ndarray]:
+        value, grad = _loglik(problem, params)
+        return -value, -grad
+
+    block_list = list(blocks)
+
+    def canonical(params: np.ndarray) -> np.ndarray:
+        out = params.copy()
+        out[p:cut] = canonical_theta(block_list, params[p:cut])
+        return out
+
+    def dependent(held: np.ndarray) -> np.ndarray:
+        out = np.zeros(len(held), dtype=bool)
+        out[p:cut] = redundant_theta(block_list, held[p:cut])
+        return out
+
+    internal = list(family.internal_bounds())
+    lower = np.array([-np.inf] * p + [0.0 if d else -np.inf for d in problem.diagonal]
+                     + [-np.inf if lo is None else lo for lo, _ in internal])
+    upper = np.array([np.inf] * (p + n_theta) + [np.inf if hi is None else hi for _, hi in internal])
+    natural_lower = np.concatenate([lower[:cut], np.full(len(internal), -np.inf)])
     with threadpool_limits(1):
         if nagq > 1:   # from the Laplace optimum, close to the quadrature's
             laplace = fit_laplace(x, blocks, n_theta, family, psi_start, beta_start, theta_start=theta_start)
             return _quadrature_fit(problem, laplace, nagq)
-        result = optimize.minimize(objective, z0, jac=True, method="L-BFGS-B", bounds=bounds,
-                                   options={"maxiter": 2000, "maxfun": 4000, "ftol": 1e-10, "gtol": 1e-5})
-        params = natural(result.x)
-        boundary, free = _boundary(problem, params)
-        hess, grad = _hessian(problem, params, free)
-        # The line search stalls where the inner solves' rounding (~1e-12) is the size of a step's
-        # gain: Newton steps on the exact gradient with the Hessian the SEs need finish the job.
-        start = params.copy()
-        for _ in range(4):
-            step = _newton_step(hess, grad)
-            if step is None or np.max(np.abs(step)) < 1e-12:
-                break
-            trial = params.copy()
-            trial[free] += step
-            if np.any(trial[p:cut][problem.diagonal] < 0) or problem.loglik(trial) < problem.loglik(params) - 1e-9:
-                break
-            params = trial
-            grad = problem.gradient(params)[1][free]
-        if np.any(np.abs(params - start) > 1e-4 * np.maximum(1.0, np.abs(start))):
-            hess, grad = _hessian(problem, params, free)
+        # the quasi-Newton search where the family's parameters stay in order (its internal
+        # coordinates), then Newton on the exact gradient in the natural ones, whose Hessian at
+        # the optimum is the one the standard errors need (glmmTMB's sdreport)
+        search = minimise(objective, z0, lower, upper, newton=False, hessian=False)
+        opt = minimise(natural_objective, canonical(natural(search.x)), natural_lower, search=False,
+                       canonical=canonical, dependent=dependent)
+        params = opt.x
         loglik = problem.loglik(params)
         theta = params[p:cut]
-        grad_norm = float(np.max(np.abs(grad))) if len(grad) else 0.0
+    boundary = tuple(int(k) for k in np.flatnonzero(opt.held[p:cut] & problem.diagonal))
     cov = np.full((len(params), len(params)), np.nan)
-    if np.all(np.isfinite(hess)):
+    free = opt.free
+    if opt.hessian is not None and np.all(np.isfinite(opt.hessian)):
         try:
-            cov[np.ix_(free, free)] = linalg.inv(-hess)
+            cov[np.ix_(free, free)] = linalg.inv(opt.hessian)
         except linalg.LinAlgError:
             pass
+    grad_norm = float(np.max(np.abs(opt.gradient[free]))) if len(free) else 0.0
     modes = problem.block_modes(theta)
     return LaplaceFit(params[:p], theta, params[cut:], cov, float(loglik), modes, problem.n, 1,
-                      bool(result.success), int(result.nit), grad_norm, boundary)
+                      bool(opt.stationary), int(opt.evaluations), grad_norm, boundary)
+
+
+def _loglik(problem: LaplaceProblem, params: np.ndarray) -> tuple[float, np.ndarray]:
+    """The Laplace log-likelihood and its exact gradient at natural ``params`` (-inf where the
+    inner problem cannot be solved there: far out, never the optimum)."""
+    try:
+        value, grad = problem.gradient(params)
+    except (np.linalg.LinAlgError, ValueError):
+        problem.v = np.zeros(problem.n_v)
+        return -np.inf, np.zeros(len(params))
+    if not (np.isfinite(value) and np.all(np.isfinite(grad))):
+        problem.v = np.zeros(problem.n_v)
+        return -np.inf, np.zeros(len(params))
+    return value, grad
 
 
 def _boundary(problem: LaplaceProblem, params: np.ndarray) -> tuple[tuple[int, ...], np.ndarray]:
@@ -504,21 +479,6 @@ def _newton_step(hess: np.ndarray, grad: np.ndarray) -> np.ndarray | None:
     except linalg.LinAlgError:
         return None
     return linalg.cho_solve(chol, grad)
-
-
-def _hessian(problem: LaplaceProblem, params: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The Hessian of the Laplace log-likelihood over the ``free`` params by differences of the
-    exact gradient, and the gradient there."""
-    # forward differences of an exact gradient: errors ~1e-6 relative, half the cost of central ones
-    steps = _steps(problem, params)
-    _, grad = problem.gradient(params)
-    hess = np.zeros((len(free), len(free)))
-    for j, i in enumerate(free):
-        up = params.copy()
-        up[i] += steps[i]
-        hess[:, j] = (problem.gradient(up)[1][free] - grad[free]) / steps[i]
-    problem.gradient(params)   # the modes at params again
-    return (hess + hess.T) / 2, grad[free]
 
 
 def _steps(problem: LaplaceProblem, params: np.ndarray) -> np.ndarray:

@@ -32,7 +32,7 @@ import pandas as pd
 from scipy import special  # t quantiles and tails without importing scipy.stats
 
 import hlstudy.models.pls as pls
-from hlstudy.models.blocks import first_block
+from hlstudy.models.blocks import canonical_theta, first_block, redundant_theta
 from hlstudy.models.design import ModelError, model_matrix
 from hlstudy.models.fitted import SIGNIF_CODES, MixedFit, p_text, stars
 from hlstudy.models.formula import parse_formula
@@ -52,7 +52,7 @@ from hlstudy.models.inference.satterthwaite import (
     satterthwaite_df,
     varpar_covariance,
 )
-from hlstudy.models.optimise import BOUND_TOL, OptSummary, minimise
+from hlstudy.models.optimise import OptSummary, minimise
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import json_ready
 
@@ -60,61 +60,6 @@ from hlstudy.results import json_ready
 SINGULAR_TOL = 1e-4
 #: lme4's ``check.conv.grad`` tolerance on the (scaled) gradient of the criterion at the optimum.
 GRADIENT_TOL = 2e-3
-
-
-def canonical_theta(layout: tuple[TermLayout, ...], theta: np.ndarray) -> np.ndarray:
-    """The same covariances in canonical parameters: each term's factor the Cholesky factor of its
-    covariance with a non-negative diagonal, a column under a zero diagonal zero (the covariance
-    is the same; the factor of a singular covariance is otherwise not unique).
-
-    >>> d = pd.DataFrame({"y": [1.0, 2, 3, 4, 5, 7, 6, 9], "g": list("aabbccdd"), "x": [0.0, 1] * 4})
-    >>> layout = model_frame("y ~ x + (x | g)", pd.concat([d, d.assign(y=d["y"] + 1)])).layout
-    >>> canonical_theta(layout, np.array([-2.0, 1.0, 0.5])).tolist()
-    [2.0, -1.0, 0.5]
-    >>> canonical_theta(layout, np.array([0.0, 0.6, 0.8])).tolist()
-    [0.0, 0.0, 1.0]
-    """
-    out = np.asarray(theta, dtype=float).copy()
-    for term in layout:
-        q = len(term.columns)
-        values = out[term.theta]
-        if q == 1:
-            out[term.theta] = np.abs(values)
-            continue
-        lam = np.zeros((q, q))
-        for value, (i, j) in zip(values, term.positions, strict=True):
-            lam[i, j] = value
-        cov = lam @ lam.T
-        scale = max(float(np.max(np.diag(cov))), 1.0)
-        factor = np.zeros((q, q))
-        for j in range(q):
-            pivot = cov[j, j] - factor[j, :j] @ factor[j, :j]
-            if pivot <= (BOUND_TOL**2) * scale:
-                continue   # a zero diagonal: its column is zero (positive semi-definite)
-            factor[j, j] = np.sqrt(pivot)
-            for i in range(j + 1, q):
-                factor[i, j] = (cov[i, j] - factor[i, :j] @ factor[j, :j]) / factor[j, j]
-        out[term.theta] = [factor[i, j] for i, j in term.positions]
-    return out
-
-
-def redundant_theta(layout: tuple[TermLayout, ...], held: np.ndarray) -> np.ndarray:
-    """The theta entries a held (zero) diagonal makes redundant: the rest of its column.
-
-    >>> d = pd.DataFrame({"y": [1.0, 2, 3, 4, 5, 7, 6, 9], "g": list("aabbccdd"), "x": [0.0, 1] * 4})
-    >>> layout = model_frame("y ~ x + (x | g)", pd.concat([d, d.assign(y=d["y"] + 1)])).layout
-    >>> redundant_theta(layout, np.array([True, False, False])).tolist()
-    [False, True, False]
-    """
-    out = np.zeros(len(held), dtype=bool)
-    for term in layout:
-        index = dict(zip(term.positions, range(term.theta.start, term.theta.stop), strict=True))
-        for (i, j), k in index.items():
-            if i == j and held[k]:
-                for (row, column), other in index.items():
-                    if column == j and row > j:
-                        out[other] = True
-    return out
 
 
 def _fit_theta(system: pls.System, model: ModelFrame, reml: bool, start: np.ndarray) -> OptSummary:
@@ -127,8 +72,9 @@ def _fit_theta(system: pls.System, model: ModelFrame, reml: bool, start: np.ndar
             return np.inf, np.zeros(n_theta)   # far out in theta the system loses precision: never optimal
         return pls.criterion(point, system, reml), pls.criterion_gradient(point, system, reml, n_theta)
 
-    return minimise(objective, start, model.lower, canonical=lambda t: canonical_theta(model.layout, t),
-                    dependent=lambda held: redundant_theta(model.layout, held))
+    blocks = [g.block for g in model.factors]
+    return minimise(objective, start, model.lower, canonical=lambda t: canonical_theta(blocks, t),
+                    dependent=lambda held: redundant_theta(blocks, held))
 
 
 def start_theta(model: ModelFrame, start: np.ndarray | list[float] | dict | None) -> np.ndarray:

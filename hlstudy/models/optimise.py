@@ -119,12 +119,14 @@ def gradient_hessian(gradient: Callable[[np.ndarray], np.ndarray], x: np.ndarray
 def minimise(fun: Callable[[np.ndarray], tuple[float, np.ndarray]], start: np.ndarray, lower: np.ndarray,
              upper: np.ndarray | None = None, *, canonical: Callable[[np.ndarray], np.ndarray] | None = None,
              dependent: Callable[[np.ndarray], np.ndarray] | None = None, hessian: bool = True,
-             max_iter: int = 2000) -> OptSummary:
+             search: bool = True, newton: bool = True, max_iter: int = 2000) -> OptSummary:
     """Minimise ``fun`` (value and exact gradient) within ``lower``/``upper`` from ``start``.
 
     ``canonical(x)``: the same model in canonical parameters (e.g. a covariance factor with a
     non-negative diagonal), applied after each stage; ``dependent(held)``: the parameters that a
     held set makes redundant.  ``hessian``: also return the free Hessian at the optimum.
+    ``search=False`` starts with the Newton steps (a start already near the optimum, e.g. the
+    quasi-Newton search's in other coordinates); ``newton=False`` stops after the search.
 
     >>> s = minimise(lambda v: ((v[0] - 2) ** 2 + v[1] ** 2, np.array([2 * (v[0] - 2), 2 * v[1]])),
     ...              np.array([5.0, 1.0]), np.array([0.0, 0.5]))
@@ -134,11 +136,15 @@ def minimise(fun: Callable[[np.ndarray], tuple[float, np.ndarray]], start: np.nd
     problem = _Problem(_Counted(fun), np.asarray(lower, dtype=float), upper, canonical, dependent)
     x = np.clip(np.asarray(start, dtype=float), problem.lower, problem.upper)
     message, steps = "no free parameter", 0
-    for _ in range(1 + len(x)):
-        if len(x):
+    held, hess, stationary = problem.held(x), None, False
+    for attempt in range(1 + len(x)):
+        if len(x) and (search or attempt):
             result = optimize.minimize(problem.objective, x, jac=True, method="L-BFGS-B", bounds=problem.bounds,
-                                       options={"maxiter": max_iter, "ftol": 1e-15, "gtol": 1e-10, "maxcor": 20})
+                                       options={"maxiter": max_iter, "ftol": 1e-15, "gtol": 1e-6, "maxcor": 20})
             x, message = np.clip(result.x, problem.lower, problem.upper), str(result.message)
+        if not newton:
+            held = problem.held(x)
+            break
         x, held, hess, taken, stationary = _newton(problem, problem.canonical(x))
         steps += taken
         inside = problem.saddle_directions(x, held)
@@ -213,12 +219,13 @@ def _newton(problem: _Problem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     held = problem.held(x)
     x = problem.snapped(x)
     value, grad = problem.objective(x)
-    hess, hess_at, steps = None, None, 0
+    hess, hess_at, steps, reuse = None, None, 0, False
     for _ in range(NEWTON_STEPS):
         free = np.flatnonzero(~held)
         if not len(free):
             return x, held, None, steps, True
-        hess, hess_at = gradient_hessian(problem.gradient, x, free), x
+        if not (reuse and hess is not None and hess.shape[0] == len(free)):
+            hess, hess_at = gradient_hessian(problem.gradient, x, free), x
         try:
             step = -linalg.cho_solve(linalg.cho_factor(hess, lower=True), grad[free])
         except linalg.LinAlgError:
@@ -235,11 +242,14 @@ def _newton(problem: _Problem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
             return x, held, hess, steps, False   # the step made things worse: the search's point stays
         steps += 1
         small = float(np.max(np.abs(step) / np.maximum(np.abs(x[free]), 1.0))) <= STEP_TOL
+        # near the optimum the Hessian barely changes: keep it while the gradient falls fast
+        reuse = new_norm < 0.1 * float(np.max(np.abs(grad[free])))
         x, value, grad = trial, new_value, new_grad
         if crossing or np.any(new_held != held):
             held = new_held
             x = problem.snapped(x)
             value, grad = problem.objective(x)
+            reuse = False
             continue
         if small or new_norm == 0.0:
             break

@@ -7,7 +7,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: report test data lint bench clean
+.PHONY: report test test-lowest data lint bench clean
 
 report: data
 	$(BIN)/hlstudy report
@@ -18,6 +18,20 @@ TEST_WORKERS ?= 2
 
 test: data
 	$(BIN)/python -m pytest $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
+
+# The lowest versions pyproject.toml allows (uv's --resolution lowest-direct) in a second venv: the
+# tests whose numbers depend on the numerical libraries (the models, the report and its golden record).
+LOWEST ?= .venv-lowest
+LOWEST_TESTS ?= tests/test_report.py tests/test_lmer.py tests/test_lmer_anova.py tests/test_lmer_posthoc.py \
+	tests/test_rating_model.py tests/test_glmm.py tests/test_ordbeta.py tests/test_likert_model.py \
+	tests/test_reliability.py tests/test_power.py tests/test_results_section.py hlstudy/models
+
+test-lowest: data
+	$(PYTHON) -m venv $(LOWEST)-tools
+	$(LOWEST)-tools/bin/python -m pip install --quiet "uv>=0.5"
+	$(LOWEST)-tools/bin/uv venv --quiet --allow-existing -p $(PYTHON) $(LOWEST)
+	VIRTUAL_ENV=$(LOWEST) $(LOWEST)-tools/bin/uv pip install --quiet --resolution lowest-direct -e ".[test]"
+	$(LOWEST)/bin/python -m pytest $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile) $(LOWEST_TESTS)
 
 data: $(STAMP)
 	$(BIN)/hlstudy data fetch
@@ -40,4 +54,4 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 clean:
-	rm -rf $(VENV) .pytest_cache
+	rm -rf $(VENV) $(LOWEST) $(LOWEST)-tools .pytest_cache

@@ -5,14 +5,21 @@ with the change that explains it:  .venv/bin/python tests/golden/record_report_o
 
 The record holds values, not bytes, so that a machine that resolves other versions of
 numpy, pandas, matplotlib or freetype within ``pyproject.toml``'s bounds still passes and a
-failure names the number that moved:
+failure names the number that moved.  Each value is compared by its kind:
 
-* CSV: the columns and every value (text exactly, numbers within :data:`RTOL` / :data:`ATOL`);
-  tables of more than :data:`FULL_ROWS` rows (the human features, the learned trajectories) by
-  column: the text columns' SHA-256, the numeric columns' count, missing count, sum, sum of
-  absolute values, min and max;
-* JSON: the whole document, numbers within the same tolerances (the ownership manifest:
-  the file names it lists, not their hashes);
+* **counts** (JSON integers, CSV columns of whole numbers), **text** and **seeded Monte-Carlo
+  values** (:data:`MONTE_CARLO`: the power analysis's shares and their intervals, the bootstrap
+  intervals, the power law's noise baseline) exactly;
+* **fitted numbers** (every other number) within :data:`RTOL` relative (:data:`CSV_RTOL` in a
+  CSV, whose text has 10 significant digits) or :data:`ATOL`: every fit ends at the point where
+  its exact gradient vanishes (issue 37), so its numbers do not depend on the optimiser's path,
+  the BLAS or the dependency versions to ~1e-12; measured between the newest releases and
+  ``--resolution lowest-direct``: <= 4e-14 relative, CSV text aside.
+
+* CSV: the columns and every value; tables of more than :data:`FULL_ROWS` rows (the human
+  features, the learned trajectories) by column: the text columns' SHA-256, the numeric
+  columns' count, missing count, sum, sum of absolute values, min and max;
+* JSON: the whole document (the ownership manifest: the file names it lists, not their hashes);
 * Markdown and LaTeX tables, ``report.md`` and ``report.html``: the text exactly, the
   "Software" section and the model tables' software note (the installed versions) cut out;
 * figures: PNG pixel size and its Description (the SIMULATED mark), PDF page count, page
@@ -43,7 +50,17 @@ BYTES_RECORD = Path(__file__).resolve().parent / "report_bytes.json"
 LEFT_OUT = (".report-cache.json",)  # a fingerprint of the source code
 MANIFEST = ".hlstudy-outputs.json"
 FULL_ROWS = 100
-RTOL, ATOL = 1e-9, 1e-12
+RTOL, CSV_RTOL, ATOL = 1e-9, 1.5e-9, 1e-12
+#: Seeded Monte-Carlo values, compared exactly: per file, the column or key names that hold them
+#: (a key anywhere on a value's path counts).
+MONTE_CARLO = {
+    "power.json": {"power", "mc_se", "ci95_low", "ci95_high"},
+    "power_case.csv": {"power", "mc_se", "ci95_low", "ci95_high"},
+    "power_feature.csv": {"power", "mc_se", "ci95_low", "ci95_high"},
+    "link.json": {"spearman_ci95"},
+    "link_features.csv": {"spearman_ci95_low", "spearman_ci95_high"},
+    "powerlaw_baseline.json": {"noise"},
+}
 
 #: The part of each report document that records the machine's software, not the results.
 SOFTWARE_SECTION = {
@@ -82,8 +99,10 @@ def _csv(path: Path) -> dict:
         text = frame[column]
         numbers = pd.to_numeric(text, errors="coerce")
         numeric = bool(numbers.notna().sum() == text.notna().sum())
+        whole = numeric and bool(text.dropna().str.fullmatch(r"-?\d+").all())   # counts: compared exactly
         if len(frame) <= FULL_ROWS:
-            values = [_number(v) for v in numbers] if numeric else [None if pd.isna(v) else str(v) for v in text]
+            values = ([None if pd.isna(v) else int(v) for v in text] if whole else
+                      [_number(v) for v in numbers] if numeric else [None if pd.isna(v) else str(v) for v in text])
             columns[column] = {"numeric": numeric, "values": values}
         elif numeric:
             finite = numbers.to_numpy(dtype=float)
@@ -165,26 +184,33 @@ def _shown(value: object) -> str:
     return text if len(text) < 120 else text[:117] + "..."
 
 
-def _close(a: object, b: object, where: str, found: list[str]) -> None:
+def _close(a: object, b: object, where: str, found: list[str], exact: bool = False, rtol: float = RTOL) -> None:
+    """Compare by kind: ``exact`` for Monte-Carlo values (set on the way down), integers and text
+    always; other numbers within ``rtol`` / :data:`ATOL`."""
     if isinstance(a, dict) and isinstance(b, dict):
         if sorted(a) != sorted(b):
             found.append(f"{where}: keys {sorted(set(a) ^ set(b))}")
             return
         for key in a:
-            _close(a[key], b[key], f"{where}.{key}", found)
+            _close(a[key], b[key], f"{where}.{key}", found, exact or key in _monte_carlo(where), rtol)
     elif isinstance(a, list) and isinstance(b, list):
         if len(a) != len(b):
             found.append(f"{where}: {len(a)} items recorded, {len(b)} now")
             return
         for i, (x, y) in enumerate(zip(a, b, strict=True)):
-            _close(x, y, f"{where}[{i}]", found)
+            _close(x, y, f"{where}[{i}]", found, exact, rtol)
     elif isinstance(a, int | float) and isinstance(b, int | float) and not isinstance(a, bool):
-        if a == b or (math.isnan(a) and math.isnan(b)):
+        if a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b)):
             return
-        if not abs(a - b) <= ATOL + RTOL * abs(a):
-            found.append(f"{where}: recorded {a!r}, now {b!r}")
+        if exact or isinstance(a, int) or isinstance(b, int) or not abs(a - b) <= ATOL + rtol * abs(a):
+            found.append(f"{where}: recorded {a!r}, now {b!r}" + (" (compared exactly)" if exact else ""))
     elif a != b:
         found.append(f"{where}: recorded {_shown(a)}, now {_shown(b)}")
+
+
+def _monte_carlo(where: str) -> set[str]:
+    """The Monte-Carlo names of the file a path is in."""
+    return MONTE_CARLO.get(where.split(".", 2)[0] + "." + where.split(".", 2)[1], set()) if where.count(".") else set()
 
 
 def differences(recorded: dict[str, dict], produced: dict[str, dict]) -> list[str]:
@@ -199,7 +225,7 @@ def differences(recorded: dict[str, dict], produced: dict[str, dict]) -> list[st
                                                                 strict=False)) if x != y), None)
                 found.append(f"{name}: text differs" + (f" from line {line + 1}" if line is not None else ""))
             continue
-        _close(a, b, name, found)
+        _close(a, b, name, found, rtol=CSV_RTOL if name.endswith(".csv") else RTOL)
     return found
 
 

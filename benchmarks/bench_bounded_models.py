@@ -21,8 +21,7 @@ import pandas as pd
 from hlstudy.analyses.bounded import compare_models, fit_ordered_beta
 from hlstudy.analyses.rating_model import fit_rating_model
 from hlstudy.characters import CHARACTERS
-from hlstudy.models import ordbeta
-from hlstudy.models.ordbeta import expected_value, simulate_ordered_beta
+from hlstudy.models.ordbeta import expected_value, ordbeta, simulate_ordered_beta
 
 SEED = 20261216
 #: The generating model: logit-scale intercept, case effect, SDs, cutpoints and precision

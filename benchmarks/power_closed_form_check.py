@@ -21,8 +21,9 @@ from hlstudy.analyses.power import DEFAULT_RATERS, N_SIMS, POWER_SEED, Component
 from hlstudy.characters import CHARACTERS
 from hlstudy.cohorts.study import load_ratings
 from hlstudy.data.generated import load_generated
-from hlstudy.models import lmer, pls
+from hlstudy.models import pls
 from hlstudy.models.balanced import fit_balanced_crossed
+from hlstudy.models.lmer import lmer
 from hlstudy.products.power import REPORT_FEATURE, REPORT_FEATURE_EFFECT, feature_covariate
 
 

@@ -99,11 +99,12 @@ def _version() -> str:
         return "0+unknown"
 
 
-__version__ = _version()
-
-
 def __getattr__(name: str) -> object:
-    # Lazy, so `import hlstudy` stays fast and a notebook imports only what it uses.
+    # Lazy, so `import hlstudy` stays fast and a notebook imports only what it uses (the version
+    # too: importlib.metadata costs tens of milliseconds at every start).
+    if name == "__version__":
+        globals()["__version__"] = value = _version()
+        return value
     if name in _API:
         value = getattr(importlib.import_module(_API[name]), name)
         globals()[name] = value

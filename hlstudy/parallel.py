@@ -9,8 +9,10 @@ parent, in the items' order, so that whoever collects them (the report's notes) 
 
 from __future__ import annotations
 
+import functools
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from typing import TypeVar
 
 T = TypeVar("T")
@@ -26,10 +28,31 @@ def default_jobs() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
-def _one_blas_thread() -> None:
-    from threadpoolctl import threadpool_limits
+@functools.cache
+def _controller():
+    # threadpoolctl finds the loaded BLAS libraries by scanning the process (2-16 ms a call):
+    # once per process is enough, numpy's and scipy's are loaded before any model runs
+    from threadpoolctl import ThreadpoolController
 
-    threadpool_limits(1)
+    return ThreadpoolController()
+
+
+@contextmanager
+def blas_threads(limit: int | None) -> Iterator[None]:
+    """A context in which the BLAS uses at most ``limit`` threads (None: as many as it has).
+
+    >>> with blas_threads(1):
+    ...     pass
+    """
+    if limit is None:
+        yield
+        return
+    with _controller().limit(limits=limit):
+        yield
+
+
+def _one_blas_thread() -> None:
+    _controller().limit(limits=1)
 
 
 def _end_at_interrupt(signum, frame) -> None:

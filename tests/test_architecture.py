@@ -178,7 +178,7 @@ def test_analyses_read_and_write_no_file():
 
 def test_the_architecture_test_sees_a_violation():
     """The checks above are not vacuous: the parser finds real edges and real calls."""
-    assert "hlstudy.models.lmer" in IMPORTS["hlstudy.models"]
+    assert "hlstudy.models.lmer" in IMPORTS["hlstudy.models.mixed"]
     assert "hlstudy.figures.style" in IMPORTS["hlstudy.products.figures"]
     tree = ast.parse("def f(p):\n    from hlstudy.report import run_report\n    p.write_text('x')\n")
     assert "hlstudy.report" in _imported("hlstudy.analyses.link", tree)
@@ -350,7 +350,10 @@ def test_every_result_shares_one_interface():
     from hlstudy.cohorts.folders import AddReport
     from hlstudy.data.fetch import VerifyResult
     from hlstudy.learning import DemonstrationChoice, LearnedCharacter
-    from hlstudy.models import CumulativeLinkMixedFit, LinearMixedFit, MixedFit, OrderedBetaMixedFit
+    from hlstudy.models import MixedFit
+    from hlstudy.models.clmm import CumulativeLinkMixedFit
+    from hlstudy.models.lmer import LinearMixedFit
+    from hlstudy.models.ordbeta import OrderedBetaMixedFit
     from hlstudy.results import Result
 
     classes = (LinearMixedFit, OrderedBetaMixedFit, CumulativeLinkMixedFit, ModelResult, PowerResult, LinkResult,

@@ -32,7 +32,7 @@ def _read(name: str) -> pd.DataFrame:
     return data
 
 
-_FITS: dict[str, hl.models.LinearMixedFit] = {}
+_FITS: dict[str, "hl.models.lmer.LinearMixedFit"] = {}
 
 
 def _fit(name: str):
@@ -112,7 +112,9 @@ def _crowd(raters: int = 600, items: int = 300, per_rater: int = 15, seed: int =
 CASES = {"study": ("score ~ case + (1 | rater_key) + (1 | char_id)", lambda: hl.load_ratings(project=SHIPPED)),
          "slopes": ("score ~ case * feat + (1 + case | rater) + (1 | character)", lambda: _read("data_slopes.csv")),
          "sleep": ("Reaction ~ Days + (Days | Subject)", lambda: _read("sleepstudy.csv")),
-         "crowd": ("y ~ x + (1 | rater) + (1 | item)", _crowd)}
+         "crowd": ("y ~ x + (1 | rater) + (1 | item)", _crowd),
+         "crowd_sparse": ("y ~ x + (1 | rater) + (1 | item) + (1 | group)",
+                          lambda: _crowd(raters=2000).assign(group=lambda d: d["item"].str[-1]))}
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -141,12 +143,13 @@ def test_the_criterion_s_gradient_is_exact(case):
             lambda v, r=reml: np.array([pls.deviance(pls.solve(system, v[:-1]), system, r, v[-1])]), varpar, 1e-3)[0]
         np.testing.assert_allclose(exact, numeric, rtol=1e-7, atol=1e-7 * np.max(np.abs(numeric)))
     exact = pls.cov_beta_jacobian(point, system, 1.7, mf.n_theta)
-    numeric = richardson_jacobian(lambda v: v[-1] ** 2 * pls.solve(system, v[:-1]).rx_inv(), varpar)
+    numeric = richardson_jacobian(lambda v: v[-1] ** 2 * pls.solve(system, v[:-1]).rx_inv(), varpar, 1e-3)
     np.testing.assert_allclose(exact, numeric, rtol=1e-6, atol=1e-7 * np.max(np.abs(numeric)))
 
 
 STARTS = {"study": ([0.1, 3.0], [5.0, 0.01]), "slopes": ([0.5, 0.5, -0.3, 0.2], [2.0, 1.0, 0.5, 0.1]),
-          "sleep": ([0.2, 0.5, 0.1], [3.0, -1.0, 2.0]), "crowd": ([0.1, 0.1], [3.0, 2.0])}
+          "sleep": ([0.2, 0.5, 0.1], [3.0, -1.0, 2.0]), "crowd": ([0.1, 0.1], [3.0, 2.0]),
+          "crowd_sparse": ([0.1, 0.1, 0.1], [3.0, 2.0, 0.5])}
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -165,6 +168,31 @@ def test_the_fit_does_not_depend_on_the_optimiser_s_start(case):
         assert fit.criterion == pytest.approx(first.criterion, rel=1e-12)
         assert fit.converged and fit.optinfo.stationary
     assert first.evaluations < 80
+
+
+@pytest.mark.parametrize("case", ["study", "crowd_sparse"])
+def test_the_fit_does_not_depend_on_the_blas_threads(case, monkeypatch):
+    """The dense part's factorisation on one BLAS thread and on every one (a design with a large
+    dense part uses them all): the same estimates, SEs, df, variances and criterion to 1e-9."""
+    import hlstudy.models.lmer as engine
+
+    formula, data = CASES[case]
+    frame = data()
+    monkeypatch.setattr(engine, "THREADED_COLUMNS", 10**9)
+    one = hl.lmer(formula, frame)
+    monkeypatch.setattr(engine, "THREADED_COLUMNS", 0)
+    with hlstudy_threads(2):
+        every = hl.lmer(formula, frame)
+    np.testing.assert_allclose(every.fixed.to_numpy(), one.fixed.to_numpy(), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(every.varcorr["vcov"], one.varcorr["vcov"], rtol=1e-9)
+    assert every.criterion == pytest.approx(one.criterion, rel=1e-12)
+
+
+def hlstudy_threads(n: int):
+    """The BLAS with ``n`` threads (where it has them) for the block."""
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(n)
 
 
 def test_a_variance_on_its_boundary_is_exactly_zero_and_judged_as_lme4_judges_it():
@@ -187,17 +215,19 @@ def test_a_sparse_cross_block_gives_the_dense_one_s_numbers():
     from hlstudy.models import pls
     from hlstudy.models.frame import model_frame
 
-    mf = model_frame("y ~ x + (1 + x | rater) + (1 | item)", _crowd(raters=2000))
-    system = pls.System.build(mf.y, mf.x.to_numpy(float), [g.block for g in mf.factors])
-    assert sparse.issparse(system.a1w)
-    dense = pls.System(**{**system.__dict__, "a1w": system.a1w.toarray()})
-    theta = np.array([0.9, 0.2, 0.4, 0.6])
-    for reml in (True, False):
-        a, b = pls.solve(system, theta), pls.solve(dense, theta)
-        assert pls.criterion(a, system, reml) == pytest.approx(pls.criterion(b, dense, reml), rel=1e-13)
-        np.testing.assert_allclose(pls.criterion_gradient(a, system, reml, 4),
-                                   pls.criterion_gradient(b, dense, reml, 4), rtol=1e-10)
-        np.testing.assert_allclose(a.sol, b.sol, rtol=1e-10, atol=1e-12 * np.max(np.abs(b.sol)))
+    for formula, theta in (("y ~ x + (1 + x | rater) + (1 | item)", np.array([0.9, 0.2, 0.4, 0.6])),
+                           ("y ~ x + (1 | rater) + (1 | item)", np.array([0.9, 0.6]))):
+        mf = model_frame(formula, _crowd(raters=2000))
+        system = pls.System.build(mf.y, mf.x.to_numpy(float), [g.block for g in mf.factors])
+        assert sparse.issparse(system.a1w)
+        assert (system.pairs is not None) == (system.first.q == 1)   # pairs: one column per rater
+        dense = pls.System(**{**system.__dict__, "a1w": system.a1w.toarray(), "pairs": None})
+        for reml in (True, False):
+            a, b = pls.solve(system, theta), pls.solve(dense, theta)
+            assert pls.criterion(a, system, reml) == pytest.approx(pls.criterion(b, dense, reml), rel=1e-13)
+            np.testing.assert_allclose(pls.criterion_gradient(a, system, reml, len(theta)),
+                                       pls.criterion_gradient(b, dense, reml, len(theta)), rtol=1e-10)
+            np.testing.assert_allclose(a.sol, b.sol, rtol=1e-10, atol=1e-12 * np.max(np.abs(b.sol)))
 
 
 # --- the formula language --------------------------------------------------------------------

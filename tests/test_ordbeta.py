@@ -175,3 +175,26 @@ def test_model_cli_ordbeta_json_and_tables(tmp_path, capsys):
     assert "SIMULATED" in text and "AME (points)" in text and "| Intercept |" in text
     assert main(["--root", str(SHIPPED), "model", "--family", "ordbeta", "--bootstrap", "10", "--json"]) == 2
     assert "--bootstrap is a test of the Gaussian model" in capsys.readouterr().err
+
+
+def test_the_average_marginal_effects_do_not_depend_on_the_parameters_last_digits():
+    """A slope's AME is exact (dE/deta times the design's derivative), not a difference in the
+    covariate, and the delta method's gradient is Richardson-extrapolated: noise of 1e-14 in the
+    parameters moves the AMEs and their intervals by far less than 1e-9 (nested differences
+    moved them by ~2e-7)."""
+    import dataclasses
+
+    from hlstudy.models import ordbeta as engine
+
+    m = hl.ordbeta("score ~ case + x + (1 | rater) + (1 | character)", DATA)
+    family = engine.OrderedBetaFamily(engine.bounded_response(m.model.frame["score"], "score", (0, 100)))
+    base = engine._formula_ames(m.model, m.fit, family, 100.0).to_numpy()
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        noisy = dataclasses.replace(m.fit, beta=m.fit.beta * (1 + 1e-14 * rng.normal(size=len(m.fit.beta))),
+                                    psi=m.fit.psi * (1 + 1e-14 * rng.normal(size=len(m.fit.psi))))
+        np.testing.assert_allclose(engine._formula_ames(m.model, noisy, family, 100.0).to_numpy(), base, rtol=1e-9)
+    h = 1e-6
+    eta = np.linspace(-3, 3, 7)
+    numeric = (engine.expected_value(eta + h, -1.5, 2.0) - engine.expected_value(eta - h, -1.5, 2.0)) / (2 * h)
+    np.testing.assert_allclose(engine.expected_value_derivative(eta, -1.5, 2.0), numeric, rtol=1e-8)

@@ -11,7 +11,8 @@ import pytest
 import hlstudy as hl
 from conftest import shipped_root
 from hlstudy.analyses.rating_model import fit_rating_model, logit_scores
-from hlstudy.models import ModelError, mixed_model
+from hlstudy.models import ModelError
+from hlstudy.models.mixed import mixed_model
 from hlstudy.paths import ProjectPaths
 from hlstudy.products.model import model_json
 

@@ -3,6 +3,7 @@ tables they come from; APA's number rules; the R calls; the bootstrap comparison
 
 import json
 import re
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -91,3 +92,29 @@ def test_compare_by_parametric_bootstrap_is_seeded_and_bounded():
     assert first["p_boot"].iloc[1] == again["p_boot"].iloc[1] == pytest.approx(1 / 20)   # LR 42: never reached
     with pytest.raises(hl.models.ModelError, match="two fits"):
         hl.compare(small, large, small, method="bootstrap")
+
+
+def test_with_several_cohorts_the_model_step_reports_one_model_throughout(tmp_path):
+    """Two cohorts: the headline table, the random-structure comparison (both structures), the F
+    tests, marginal means, R², the paragraph and the R calls all have (1 | character:cohort)."""
+    from hlstudy.products.model import write_study_models
+
+    ratings = pd.read_csv(Path(__file__).parent / "R" / "data_two_cohorts.csv").rename(
+        columns={"rater": "rater_key", "character": "char_id"})
+    ratings["score"] = ratings["score"].clip(0, 100)   # a slider's range: the bounded models run too
+    models = write_study_models(ratings, OutputFolder(tmp_path))
+    formula = "score ~ case + cohort + (1 | rater) + (1 | character) + (1 | character:cohort)"
+    assert models.payload["formula"] == formula
+    results = json.loads((tmp_path / "model_results.json").read_text())
+    assert results["model"] == formula
+    structure = json.loads((tmp_path / "model_random_structure.json").read_text())
+    assert all("(1 | character:cohort)" in m["formula"] for m in structure["models"].values())
+    fitting = [call for call in results["r_calls"] if "lmer(" in call or "glmmTMB(" in call]
+    assert len(fitting) == 4 and all("(1 | character:cohort)" in call for call in fitting)
+    assert "character:cohort" in (tmp_path / "model_fixed_effects.md").read_text()
+    # the cohort test with the term has the character-level df, not the residual's
+    fixed = pd.read_csv(tmp_path / "model_fixed_effects.csv").set_index("term")
+    assert fixed.loc["cohortlab-b", "df"] < 200
+    assert set(results["f_tests"]) == {"case", "cohort"}
+    bounded = json.loads((tmp_path / "model_ordered_beta.json").read_text())
+    assert bounded["formula"] == formula

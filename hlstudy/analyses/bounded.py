@@ -46,14 +46,20 @@ def fit_ordered_beta(ratings: pd.DataFrame, result: ModelResult) -> OrderedBetaM
     return ordbeta(result.formula, model_data(ratings))
 
 
-def _squeeze_undone(logit: LinearMixedFit, offset: np.ndarray, width: float) -> Callable:
+def _squeeze_undone(logit: LinearMixedFit, offset: np.ndarray, width: float) -> tuple[Callable, Callable]:
+    """The logit model's expected score in points (Smithson & Verkuilen's squeeze undone) and its
+    derivative in the linear predictor."""
     n = logit.nobs
 
     def expected(values: np.ndarray, design: np.ndarray) -> np.ndarray:
         p = special.expit(design @ values + offset)
-        return width * (p * n - 0.5) / (n - 1)   # Smithson & Verkuilen's squeeze undone
+        return width * (p * n - 0.5) / (n - 1)
 
-    return expected
+    def derivative(values: np.ndarray, design: np.ndarray) -> np.ndarray:
+        p = special.expit(design @ values + offset)
+        return width * n / (n - 1) * p * (1 - p)
+
+    return expected, derivative
 
 
 def compare_models(gaussian: LinearMixedFit, logit: LinearMixedFit | None, bounded: OrderedBetaMixedFit
@@ -83,7 +89,7 @@ def compare_models(gaussian: LinearMixedFit, logit: LinearMixedFit | None, bound
         x = logit.model.x.to_numpy(dtype=float)
         offset = logit.fitted - x @ logit.beta                      # Z b: the fitted random effects
         effects = average_effects(counterfactual_designs(logit.model), logit.beta, logit.cov_beta,
-                                  _squeeze_undone(logit, offset, hi - lo))
+                                  *_squeeze_undone(logit, offset, hi - lo))
         logit_fixed = logit.fixed
         for term in terms:
             if term in effects.index:

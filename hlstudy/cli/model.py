@@ -46,7 +46,7 @@ COMMANDS = {
 
 def add_model(c: Commands) -> None:
     from hlstudy.analyses.rating_model import BOOTSTRAP_LRT_SEED
-    from hlstudy.models.mixed import FAMILIES
+    from hlstudy.models.fitted import FAMILIES
 
     p = c.add("model", model, "hlstudy model --covariates features.csv --terms ldlj --json")
     add_cohort_options(p)
@@ -187,7 +187,6 @@ def formula_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
 
 def model(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.analyses.rating_model import default_terms
-    from hlstudy.data.covariates import attach_covariates, read_covariates
     from hlstudy.products.model import study_model
     from hlstudy.tables import write_tables
 
@@ -204,6 +203,8 @@ def model(args: argparse.Namespace, paths: ProjectPaths) -> int:
     folder = requested_folder(args, paths)
     ratings = study(args, paths).ratings
     if args.covariates:
+        from hlstudy.data.covariates import attach_covariates, read_covariates
+
         ratings = attach_covariates(ratings, read_covariates(args.covariates), source=args.covariates)
     terms = default_terms(ratings, interaction=args.interaction,
                           covariates=(args.terms or "").split(",") if args.covariates else ())

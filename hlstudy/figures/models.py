@@ -2,7 +2,7 @@
 
 :func:`model_fit_figure` draws the observed score distribution - with its piles at the
 scale's ends as bars of their own - beside the distribution each fitted model implies
-(:func:`hlstudy.models.bounded.implied_scores`): the Gaussian model spills past the ends,
+(:func:`hlstudy.analyses.bounded.implied_scores`): the Gaussian model spills past the ends,
 the logit model after the squeeze spreads past them without ever landing on them, the
 ordered beta model piles at them as the data do.
 """
@@ -49,7 +49,7 @@ def model_fit_figure(implied: pd.DataFrame, *, bounds: tuple[float, float] = SCO
     ----------
     implied : DataFrame
         Columns ``model`` (``observed`` and the models) and ``score``, as
-        :func:`hlstudy.models.bounded.implied_scores` returns.
+        :func:`hlstudy.analyses.bounded.implied_scores` returns.
     bounds : (float, float)
         The scale's ends.
     simulated : bool, optional

@@ -192,14 +192,14 @@ def learn_character(demonstrations: pd.DataFrame, *, config: LearnerConfig = Lea
     >>> learned.n_strokes, len(learned.training), round(float(learned.trajectory["contact"].mean()), 2)
     (3, 10, 0.73)
     """
-    from threadpoolctl import threadpool_limits
+    from hlstudy.parallel import blas_threads
 
     char_ids = demonstrations["char_id"].astype(str).unique()
     if len(char_ids) != 1:
         raise ValueError(f"learn_character needs the demonstrations of one character, got {list(char_ids)}")
     # The mixtures' matrices are 5 x 5: BLAS threads only contend (12x slower on 2 cores),
     # wherever the learner runs (a worker, the serial path, a figure).
-    with threadpool_limits(1):
+    with blas_threads(1):
         choice = choose_demonstrations(demonstrations, config)
         regressions, mixtures = zip(*(learn_stroke(choice.training_demos, s, config)
                                       for s in range(choice.n_strokes)), strict=True)

@@ -22,14 +22,13 @@ or written):
 Beside them :mod:`~hlstudy.models.balanced` (REML in closed form for complete balanced cohorts,
 for power) and :mod:`~hlstudy.models.reliability` (the six ICC forms).  The study's own use of
 them (its formulas, its sensitivity models, the Likert model, power) is :mod:`hlstudy.analyses`.
+
+The fits are reached through the public API (``hl.lmer``, ``hl.clmm``, ``hl.ordbeta``,
+``hl.mixed_model``) or their modules; this package imports none of the engines, so that a
+program that fits one does not load the others.
 """
 
-from hlstudy.models.clmm import CumulativeLinkMixedFit, clmm
 from hlstudy.models.design import ModelError
 from hlstudy.models.fitted import MixedFit
-from hlstudy.models.lmer import LinearMixedFit, lmer
-from hlstudy.models.mixed import FAMILIES, mixed_model
-from hlstudy.models.ordbeta import OrderedBetaMixedFit, ordbeta
 
-__all__ = ["FAMILIES", "CumulativeLinkMixedFit", "LinearMixedFit", "MixedFit", "ModelError", "OrderedBetaMixedFit",
-           "clmm", "lmer", "mixed_model", "ordbeta"]
+__all__ = ["MixedFit", "ModelError"]

@@ -1,5 +1,5 @@
 """The random effects by grouping factor, and the one blocked Cholesky factorisation that both
-the linear mixed model (:mod:`hlstudy.models.lmm`) and the Laplace engine
+the linear mixed model (:mod:`hlstudy.models.pls`) and the Laplace engine
 (:mod:`hlstudy.models.laplace`) solve with.
 
 Each grouping factor's random effects form a :class:`Block`: its levels times its q columns,

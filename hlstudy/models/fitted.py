@@ -28,6 +28,8 @@ import pandas as pd
 
 from hlstudy.results import Result
 
+#: The response families a study model is fitted in (``hl.mixed_model``, ``hlstudy model --family``).
+FAMILIES = ("gaussian", "ordbeta")
 #: R's significance codes line, under every coefficient table.
 SIGNIF_CODES = "Signif. codes:  0 '***' 0.001 '**' 0.01 '*' 0.05 '.' 0.1 ' ' 1"
 

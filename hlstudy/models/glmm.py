@@ -147,31 +147,39 @@ def random_intercept_variance(model: ModelFrame, theta: np.ndarray) -> float:
 
 
 def average_effects(designs: dict, params: np.ndarray, cov: np.ndarray,
-                    expected: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> pd.DataFrame:
+                    expected: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                    derivative: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> pd.DataFrame:
     """Average marginal effects with delta-method 95 % intervals.
 
-    ``designs`` maps a coefficient to (design at the contrast's value, design at the
-    reference, divisor) (:func:`counterfactual_designs`); ``expected(params, design)`` gives
-    each row's expected score; ``cov`` is the covariance of ``params``.
+    ``designs`` maps a coefficient to ``("contrast", design at the level, design at the
+    reference)`` or ``("slope", the observed design, its derivative in the covariate)``
+    (:func:`counterfactual_designs`); ``expected(params, design)`` gives each row's expected
+    score, ``derivative(params, design)`` its derivative in the linear predictor, so that a
+    slope's AME is exact, mean(dE/deta * dX/dx beta), not a difference in x; ``cov`` is the
+    covariance of ``params`` (the fixed effects first).  The delta method's gradient is
+    Richardson-extrapolated: the intervals carry no rounding of nested differences.
 
-    >>> designs = {"x": (np.array([[1.0, 1.0]]), np.array([[1.0, 0.0]]), 1.0)}
-    >>> average_effects(designs, np.array([0.0, 2.0]), np.eye(2) * 0.01, lambda b, x: x @ b).round(3).values.tolist()
+    >>> designs = {"x": ("contrast", np.array([[1.0, 1.0]]), np.array([[1.0, 0.0]]))}
+    >>> e = average_effects(designs, np.array([0.0, 2.0]), np.eye(2) * 0.01, lambda b, x: x @ b,
+    ...                     lambda b, x: np.ones(len(x)))
+    >>> e.round(3).values.tolist()
     [[2.0, 0.1, 1.804, 2.196]]
     """
-    rows = {}
-    for name, (up, down, divisor) in designs.items():
-        def effect(values: np.ndarray, up=up, down=down, divisor=divisor) -> float:
-            return float(np.mean(expected(values, up) - expected(values, down)) / divisor)
+    from hlstudy.models.inference.satterthwaite import richardson_jacobian
 
-        estimate = effect(params)
-        grad = np.empty(len(params))
-        for i in range(len(params)):
-            e = np.zeros(len(params))
-            e[i] = 1e-6 * max(1.0, abs(params[i]))
-            grad[i] = (effect(params + e) - effect(params - e)) / (2 * e[i])
+    rows = {}
+    for name, (kind, first, second) in designs.items():
+        if kind == "contrast":
+            def effect(values: np.ndarray, up=first, down=second) -> np.ndarray:
+                return np.array([np.mean(expected(values, up) - expected(values, down))])
+        else:
+            def effect(values: np.ndarray, design=first, slope=second) -> np.ndarray:
+                return np.array([np.mean(derivative(values, design) * (slope @ values[:slope.shape[1]]))])
+
+        estimate = float(effect(params)[0])
+        grad = richardson_jacobian(effect, params, 1e-3, 2)[0]
         se = float(np.sqrt(grad @ cov @ grad)) if np.all(np.isfinite(cov)) else float("nan")
-        rows[name] = {"estimate": estimate, "se": se, "ci_low": estimate - 1.959964 * se,
-                      "ci_high": estimate + 1.959964 * se}
+        rows[name] = {"estimate": estimate, "se": se, "ci_low": estimate - Z_95 * se, "ci_high": estimate + Z_95 * se}
     frame = pd.DataFrame.from_dict(rows, orient="index", columns=["estimate", "se", "ci_low", "ci_high"])
     frame.index.name = "term"
     return frame
@@ -186,29 +194,20 @@ def random_part(model: ModelFrame, modes: tuple[np.ndarray, ...] | list[np.ndarr
     return out
 
 
-def counterfactual_designs(model: ModelFrame, columns: list[str] | None = None
-                           ) -> dict[str, tuple[np.ndarray, np.ndarray, float]]:
-    """Per average-marginal-effect coefficient of each main-effect term: the fixed design of every
-    row fitted at the contrast's two values and the divisor (1 for a factor level against the
-    reference, 2h for a numeric term's slope), for :func:`average_effects`; ``columns``: the
-    design's columns (default the model's).
+def counterfactual_designs(model: ModelFrame) -> dict[str, tuple[str, np.ndarray, np.ndarray]]:
+    """Per average-marginal-effect coefficient of each main-effect term, for :func:`average_effects`:
+    a factor level's ``("contrast", design of every row at the level, design at the reference)``,
+    a numeric term's ``("slope", the observed design, its derivative in the term)`` - the design
+    with the term at 1 minus at 0, exact for the terms linear in it.
 
     >>> import hlstudy as hl
     >>> from hlstudy.models.frame import model_frame
     >>> designs = counterfactual_designs(model_frame("score ~ case + (1 | rater_key)", hl.load_ratings()))
-    >>> list(designs), designs["caseUppercase"][0][:2].tolist()
-    (['caseUppercase'], [[1.0, 1.0], [1.0, 1.0]])
+    >>> list(designs), designs["caseUppercase"][0], designs["caseUppercase"][1][:2].tolist()
+    (['caseUppercase'], 'contrast', [[1.0, 1.0], [1.0, 1.0]])
     """
     frame = model.frame
     designs = {}
-
-    def coded(data: pd.DataFrame) -> np.ndarray:
-        x = fixed_design(model, data)
-        if columns is None:
-            return x
-        index = list(model.x.columns)
-        return np.column_stack([x[:, index.index(c)] if c in index else np.zeros(len(x)) for c in columns])
-
     for term in (t for t in model.formula.fixed if len(t) == 1):
         name = term[0]
         if name in model.levels:
@@ -216,11 +215,10 @@ def counterfactual_designs(model: ModelFrame, columns: list[str] | None = None
             for level in model.levels[name][1:]:
                 column = f"{name}{level}"
                 if column in model.x.columns:
-                    designs[column] = (coded(frame.assign(**{name: level})), coded(frame.assign(**{name: reference})),
-                                       1.0)
+                    designs[column] = ("contrast", fixed_design(model, frame.assign(**{name: level})),
+                                       fixed_design(model, frame.assign(**{name: reference})))
         else:
-            values = frame[name].to_numpy(dtype=float)
-            h = 1e-4 * (float(np.std(values)) or 1.0)
-            designs[name] = (coded(frame.assign(**{name: values + h})), coded(frame.assign(**{name: values - h})),
-                             2 * h)
+            designs[name] = ("slope", model.x.to_numpy(dtype=float),
+                             fixed_design(model, frame.assign(**{name: 1.0}))
+                             - fixed_design(model, frame.assign(**{name: 0.0})))
     return designs

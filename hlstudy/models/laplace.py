@@ -39,6 +39,7 @@ from scipy import linalg, sparse, special
 from hlstudy.models.blocks import Block, BlockedCholesky, canonical_theta, first_block, redundant_theta
 from hlstudy.models.design import ModelError
 from hlstudy.models.optimise import minimise
+from hlstudy.parallel import blas_threads
 
 #: Below this a diagonal entry of Lambda (an SD on the model's scale) is on its boundary.
 BOUNDARY_TOL = 1e-6
@@ -378,8 +379,6 @@ def fit_laplace(x: np.ndarray, blocks: list[Block], n_theta: int, family: Family
     >>> round(float(fit.beta[0]), 3), round(float(fit.theta[0]), 3)
     (0.92, 0.59)
     """
-    from threadpoolctl import threadpool_limits
-
     problem = LaplaceProblem(x, blocks, family, n_theta)
     if nagq > 1 and not (len(blocks) == 1 and blocks[0].q == 1):
         raise ModelError("adaptive Gauss-Hermite quadrature (nagq > 1) needs a single random intercept term; "
@@ -421,7 +420,7 @@ def fit_laplace(x: np.ndarray, blocks: list[Block], n_theta: int, family: Family
                      + [-np.inf if lo is None else lo for lo, _ in internal])
     upper = np.array([np.inf] * (p + n_theta) + [np.inf if hi is None else hi for _, hi in internal])
     natural_lower = np.concatenate([lower[:cut], np.full(len(internal), -np.inf)])
-    with threadpool_limits(1):
+    with blas_threads(1):
         if nagq > 1:   # from the Laplace optimum, close to the quadrature's
             laplace = fit_laplace(x, blocks, n_theta, family, psi_start, beta_start, theta_start=theta_start)
             return _quadrature_fit(problem, laplace, nagq)

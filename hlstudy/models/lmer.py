@@ -47,12 +47,12 @@ from hlstudy.models.frame import (
 from hlstudy.models.inference.anova import AnovaTable, anova
 from hlstudy.models.inference.kenward_roger import KenwardRoger, kenward_roger, kr_test
 from hlstudy.models.inference.satterthwaite import (
-    HESSIAN_STEP,
     richardson_jacobian,
     satterthwaite_df,
     varpar_covariance,
 )
 from hlstudy.models.optimise import OptSummary, minimise
+from hlstudy.parallel import blas_threads
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import json_ready
 
@@ -60,6 +60,12 @@ from hlstudy.results import json_ready
 SINGULAR_TOL = 1e-4
 #: lme4's ``check.conv.grad`` tolerance on the (scaled) gradient of the criterion at the optimum.
 GRADIENT_TOL = 2e-3
+#: The deviance's Hessian from its exact gradient: Richardson from a 1e-3 relative step, two levels
+#: (the df agree with numDeriv's four levels from 0.1 to ~2e-11, at half the evaluations).
+GRADIENT_STEP, GRADIENT_LEVELS = 1e-3, 2
+#: From this many columns of the dense part on, its factorisation uses every BLAS thread (the
+#: optimum does not depend on the threads); below, one, which small products are faster with.
+THREADED_COLUMNS = 300
 
 
 def _fit_theta(system: pls.System, model: ModelFrame, reml: bool, start: np.ndarray) -> OptSummary:
@@ -74,7 +80,7 @@ def _fit_theta(system: pls.System, model: ModelFrame, reml: bool, start: np.ndar
 
     blocks = [g.block for g in model.factors]
     return minimise(objective, start, model.lower, canonical=lambda t: canonical_theta(blocks, t),
-                    dependent=lambda held: redundant_theta(blocks, held))
+                    dependent=lambda held: redundant_theta(blocks, held), hessian=False)
 
 
 def start_theta(model: ModelFrame, start: np.ndarray | list[float] | dict | None) -> np.ndarray:
@@ -138,22 +144,23 @@ def lmer(formula: str, data: pd.DataFrame, *, reml: bool = True, inference: bool
 
 def _fit(mf: ModelFrame, reml: bool, inference: bool, start: np.ndarray, provenance: Provenance
          ) -> LinearMixedFit:
-    from threadpoolctl import threadpool_limits
-
     x = mf.x.to_numpy(dtype=float)
     system = pls.System.build(mf.y, x, [g.block for g in mf.factors])
-    # one BLAS thread: the small dense products of an evaluation gain nothing from more, and the
-    # digits then do not depend on the machine's cores
-    with threadpool_limits(1):
+    with blas_threads(1 if system.k < THREADED_COLUMNS else None):
         opt = _fit_theta(system, mf, reml, start)
         theta = opt.x
         point = pls.solve(system, theta)
         n, p = system.n, system.p
         sigma = float(np.sqrt(point.pwrss / (n - p if reml else n)))
         cov_beta = sigma**2 * point.rx_inv()
-        varpar = np.append(theta, sigma)
         if inference:
-            hessian, cov_varpar, flat, jacobian = _varpar_inference(system, reml, varpar, mf.n_theta)
+            # one Hessian of the criterion at the optimum (every theta, on its bound too, as
+            # lmerTest's): lme4's scaled-gradient check and, through the profile, Satterthwaite's
+            criterion_hessian = _criterion_hessian(system, reml, theta, mf.n_theta)
+            opt = replace(opt, hessian=criterion_hessian[np.ix_(opt.free, opt.free)])
+            hessian = pls.deviance_hessian(point, system, reml, sigma, criterion_hessian, mf.n_theta)
+            cov_varpar, flat = varpar_covariance(hessian)
+            jacobian = pls.cov_beta_jacobian(point, system, sigma, mf.n_theta)
             df = satterthwaite_df(np.eye(p), cov_beta, jacobian, cov_varpar)
         else:
             hessian = cov_varpar = jacobian = None
@@ -165,19 +172,15 @@ def _fit(mf: ModelFrame, reml: bool, inference: bool, start: np.ndarray, provena
         provenance=provenance, jacobian=jacobian, cov_varpar=cov_varpar)
 
 
-def _varpar_inference(system: pls.System, reml: bool, varpar: np.ndarray, n_theta: int
-                      ) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
-    """lmerTest's Hessian of the deviance in (theta, sigma) - differences of its exact gradient -,
-    its covariance 2 H^+, the flat directions, and the exact Jacobian of Cov(beta) (p*p x k)."""
+def _criterion_hessian(system: pls.System, reml: bool, theta: np.ndarray, n_theta: int) -> np.ndarray:
+    """The profiled criterion's Hessian in theta: Richardson-extrapolated differences of its exact
+    gradient (two levels from a 1e-3 relative step: rounding ~1e-12 relative, truncation below it)."""
 
-    def gradient(v: np.ndarray) -> np.ndarray:
-        return pls.deviance_gradient(pls.solve(system, v[:-1]), system, reml, float(v[-1]), n_theta)
+    def gradient(t: np.ndarray) -> np.ndarray:
+        return pls.criterion_gradient(pls.solve(system, t), system, reml, n_theta)
 
-    hessian = richardson_jacobian(gradient, varpar, HESSIAN_STEP)
-    hessian = (hessian + hessian.T) / 2
-    cov_varpar, flat = varpar_covariance(hessian)
-    jacobian = pls.cov_beta_jacobian(pls.solve(system, varpar[:-1]), system, float(varpar[-1]), n_theta)
-    return hessian, cov_varpar, flat, jacobian
+    hessian = richardson_jacobian(gradient, theta, GRADIENT_STEP, GRADIENT_LEVELS)
+    return (hessian + hessian.T) / 2
 
 
 @dataclass(frozen=True)

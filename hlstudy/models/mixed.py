@@ -13,12 +13,12 @@ import re
 import pandas as pd
 
 from hlstudy.models.design import ModelError
+from hlstudy.models.fitted import FAMILIES
 from hlstudy.models.lmer import LinearMixedFit, lmer
 from hlstudy.models.ordbeta import OrderedBetaMixedFit, ordbeta
 from hlstudy.scale import SCORE_BOUNDS
 
-#: The response families :func:`mixed_model` fits.
-FAMILIES = ("gaussian", "ordbeta")
+__all__ = ["FAMILIES", "mixed_formula", "mixed_model"]
 
 
 def _name(column: str) -> str:

@@ -30,6 +30,8 @@ NEWTON_STEPS = 8
 BOUND_TOL = 1e-9
 #: A Newton step this small, relative to the parameter, ends the polish.
 STEP_TOL = 1e-12
+#: The quasi-Newton search stops at a projected gradient this small relative to the objective.
+SEARCH_GTOL = 1e-7
 
 
 @dataclass(frozen=True)
@@ -139,8 +141,12 @@ def minimise(fun: Callable[[np.ndarray], tuple[float, np.ndarray]], start: np.nd
     held, hess, stationary = problem.held(x), None, False
     for attempt in range(1 + len(x)):
         if len(x) and (search or attempt):
+            # the search only has to bring Newton close: stop it at a gradient relative to the
+            # objective's size, before its line search works at the gradient's rounding
+            gtol = SEARCH_GTOL * max(1.0, abs(problem.objective(x)[0])) if np.isfinite(problem.objective(x)[0]) \
+                else 1e-6
             result = optimize.minimize(problem.objective, x, jac=True, method="L-BFGS-B", bounds=problem.bounds,
-                                       options={"maxiter": max_iter, "ftol": 1e-15, "gtol": 1e-6, "maxcor": 20})
+                                       options={"maxiter": max_iter, "ftol": 1e-12, "gtol": gtol, "maxcor": 20})
             x, message = np.clip(result.x, problem.lower, problem.upper), str(result.message)
         if not newton:
             held = problem.held(x)

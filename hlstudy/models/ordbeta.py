@@ -294,6 +294,18 @@ def expected_value(eta: np.ndarray, k1: float, k2: float) -> np.ndarray:
     return upper + (lower - upper) * special.expit(eta)
 
 
+def expected_value_derivative(eta: np.ndarray, k1: float, k2: float) -> np.ndarray:
+    """d E[y | eta] / d eta of the ordered beta model (:func:`expected_value`'s derivative).
+
+    >>> expected_value_derivative(np.array([0.0]), -np.inf, np.inf).tolist()
+    [0.25]
+    """
+    big = special.expit(eta)
+    upper = special.expit(eta - k2) if np.isfinite(k2) else np.zeros_like(eta)
+    lower = special.expit(eta - k1) if np.isfinite(k1) else np.ones_like(eta)
+    return upper * (1 - upper) + (lower * (1 - lower) - upper * (1 - upper)) * big + (lower - upper) * big * (1 - big)
+
+
 def simulate_ordered_beta(eta: np.ndarray, k1: float, k2: float, phi: float, rng: np.random.Generator) -> np.ndarray:
     """Draw y in [0, 1] from the ordered beta model at linear predictor ``eta``.
 
@@ -480,12 +492,16 @@ def _formula_ames(model: ModelFrame, fit: LaplaceFit, family: OrderedBetaFamily,
     index = np.r_[np.arange(p), p + nt + 1 + np.arange(len(fit.psi) - 1)]
     params, cov = np.concatenate([fit.beta, fit.psi[1:]]), fit.cov[np.ix_(index, index)]
 
-    def expected(values: np.ndarray, design: np.ndarray) -> np.ndarray:
+    def cutpoints(values: np.ndarray) -> tuple[float, float]:
         rest = list(values[p:])
-        k1 = rest.pop(0) if family.has_k1 else -np.inf
-        k2 = rest.pop(0) if family.has_k2 else np.inf
-        return width * expected_value(design @ values[:p] + offset, k1, k2)
+        return (rest.pop(0) if family.has_k1 else -np.inf), (rest.pop(0) if family.has_k2 else np.inf)
+
+    def expected(values: np.ndarray, design: np.ndarray) -> np.ndarray:
+        return width * expected_value(design @ values[:p] + offset, *cutpoints(values))
+
+    def derivative(values: np.ndarray, design: np.ndarray) -> np.ndarray:
+        return width * expected_value_derivative(design @ values[:p] + offset, *cutpoints(values))
 
     if np.any(~np.isfinite(cov)):
         cov = np.where(np.isfinite(cov), cov, np.nan)
-    return average_effects(counterfactual_designs(model), params, cov, expected)
+    return average_effects(counterfactual_designs(model), params, cov, expected, derivative)

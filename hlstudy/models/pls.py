@@ -41,6 +41,44 @@ from scipy import linalg, sparse
 
 from hlstudy.models.blocks import Block, cross_matrix, first_block, gram, level_dots, level_solve, level_transform
 
+#: The most pairs of non-zeros within the first block's rows that :class:`Pairs` holds (memory:
+#: 24 bytes each); beyond, the sparse products are used.
+MAX_PAIRS = 20_000_000
+
+
+@dataclass(frozen=True)
+class Pairs:
+    """Every ordered pair (a, b) of non-zero columns within one row l of a sparse first block's
+    cross-products A_1w (one column per level: q1 = 1): then G'G = sum_l d_l^2 A_l A_l' and the
+    gradient's quadratic forms A_l P A_l' are sums over the pairs - a gather and a bincount each
+    evaluation instead of two sparse products."""
+
+    row: np.ndarray     # (pairs,) the level l
+    flat: np.ndarray    # (pairs,) a * k + b
+    value: np.ndarray   # (pairs,) A_la A_lb
+
+    @classmethod
+    def of(cls, a1w: sparse.csr_matrix) -> Pairs | None:
+        """The pairs of ``a1w``'s rows, or None where there would be more than :data:`MAX_PAIRS`."""
+        counts = np.diff(a1w.indptr)
+        if int((counts.astype(np.int64) ** 2).sum()) > MAX_PAIRS:
+            return None
+        k = a1w.shape[1]
+        rows, flats, values = [], [], []
+        for width in np.unique(counts):   # rows with the same number of non-zeros, stacked
+            if width == 0:
+                continue
+            which = np.flatnonzero(counts == width)
+            starts = a1w.indptr[which]
+            index = starts[:, None] + np.arange(width)[None, :]
+            cols, vals = a1w.indices[index], a1w.data[index]
+            rows.append(np.repeat(which, width * width))
+            flats.append((cols[:, :, None].astype(np.int64) * k + cols[:, None, :]).ravel())
+            values.append((vals[:, :, None] * vals[:, None, :]).ravel())
+        if not rows:
+            return cls(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+        return cls(np.concatenate(rows), np.concatenate(flats), np.concatenate(values))
+
 
 @dataclass(frozen=True)
 class System:
@@ -60,6 +98,7 @@ class System:
     awy: np.ndarray            # (k,)
     yy: float
     order: tuple[int, ...] = field(default=(), repr=False)   # the blocks as given: first, then dense
+    pairs: Pairs | None = field(default=None, repr=False)
 
     @property
     def k(self) -> int:
@@ -102,8 +141,9 @@ class System:
             for b in range(a, q1):
                 a11[:, a, b] = a11[:, b, a] = np.bincount(first.codes, weights=first.z[:, a] * first.z[:, b],
                                                           minlength=first.levels)
+        pairs = Pairs.of(a1w) if q1 == 1 and sparse.issparse(a1w) else None
         return cls(n, p, first, dense, tuple(offsets), k_random, a11, a1w, z1t @ y, aww, awy, float(y @ y),
-                   order)
+                   order, pairs)
 
     def scale(self, theta: np.ndarray) -> tuple[np.ndarray, bool]:
         """The dense part's scaling T = blockdiag(I_levels (x) Lambda_b, I_p): a vector when it is
@@ -207,10 +247,21 @@ def solve(system: System, theta: np.ndarray) -> Point:
     lam_t = np.broadcast_to(lam.T, (system.first.levels, q1, q1))
     g = level_solve(chol1, level_transform(lam_t, system.a1w))
     e = level_solve(chol1, level_transform(lam_t, system.a1y[:, None])).ravel()
-    inner = system.aww - gram(g)
-    schur = _congruence(inner, t, diagonal)
+    if system.pairs is not None:   # G'G = sum_l d_l^2 A_l A_l', d_l = lambda / L_l
+        d2 = (lam[0, 0] / chol1[:, 0, 0]) ** 2
+        pairs = system.pairs
+        inner = system.aww - np.bincount(pairs.flat, weights=pairs.value * d2[pairs.row],
+                                         minlength=system.k * system.k).reshape(system.k, system.k)
+    else:
+        inner = system.aww - gram(g)
+    if diagonal:
+        schur = inner * t
+        schur *= t[:, None]
+    else:
+        schur = t.T @ inner @ t
     schur[np.arange(kr), np.arange(kr)] += 1.0
-    chol, info = linalg.lapack.dpotrf(schur, lower=1, clean=1, overwrite_a=0)
+    # symmetric: its transpose is the Fortran-ordered array LAPACK factors in place, without a copy
+    chol, info = linalg.lapack.dpotrf(schur.T, lower=1, clean=1, overwrite_a=1)
     if info:
         raise np.linalg.LinAlgError("the penalised system is not positive definite here")
     ge = np.asarray(g.T @ e).ravel()
@@ -250,11 +301,31 @@ class Parts:
     residual: tuple[np.ndarray, ...]   # sum over levels of r_l u_l' (q x q), per block
 
 
-def _dense_level_sums(matrix: np.ndarray, system: System, index: int) -> np.ndarray:
-    """sum over dense block ``index``'s levels of its q x q diagonal blocks of ``matrix``."""
+def _dense_level_sums(left: np.ndarray, right: np.ndarray, system: System, index: int) -> np.ndarray:
+    """sum over dense block ``index``'s levels of the q x q diagonal blocks of ``left @ right``,
+    without the product: O(levels q^2 k), not O(k^3)."""
     b, off = system.dense[index], system.offsets[index]
-    part = matrix[off:off + b.levels * b.q, off:off + b.levels * b.q]
-    return np.einsum("lalb->ab", part.reshape(b.levels, b.q, b.levels, b.q))
+    span = slice(off, off + b.levels * b.q)
+    rows = left[span].reshape(b.levels, b.q, -1)
+    columns = right[:, span].reshape(-1, b.levels, b.q)
+    return np.einsum("lak,klb->ab", rows, columns)
+
+
+def inverse_from_cholesky(chol: np.ndarray) -> np.ndarray:
+    """(L L')^-1 from the lower factor L (LAPACK's dpotri: about half a solve with the identity).
+
+    >>> inverse_from_cholesky(np.array([[2.0, 0.0], [1.0, 1.0]])).tolist()
+    [[0.5, -0.5], [-0.5, 1.0]]
+    """
+    if not chol.shape[0]:
+        return np.zeros((0, 0))
+    inverse, info = linalg.lapack.dpotri(chol, lower=1)   # the lower triangle; the upper stays chol's zeros
+    if info:
+        raise np.linalg.LinAlgError("the factor is singular")
+    diagonal = inverse.diagonal().copy()
+    inverse += inverse.T
+    inverse[np.diag_indices_from(inverse)] = diagonal
+    return inverse
 
 
 def trace_parts(point: Point, system: System, with_fixed: bool) -> tuple[np.ndarray, ...]:
@@ -262,8 +333,9 @@ def trace_parts(point: Point, system: System, with_fixed: bool) -> tuple[np.ndar
     the REML system M; else Lambda'Z'Z Lambda + I, ML's)."""
     kk = system.k if with_fixed else system.k_random
     q1 = system.first.q
-    chol = point.chol[:kk, :kk]
-    s_inv = linalg.lapack.dpotrs(chol, np.eye(kk), lower=1)[0] if kk else np.zeros((0, 0))
+    s_inv = inverse_from_cholesky(point.chol[:kk, :kk])
+    if system.pairs is not None and point.diagonal:
+        return _trace_parts_by_pairs(point, system, s_inv, kk)
     t = point.t[:kk] if point.diagonal else point.t[:kk, :kk]
     g = point.g[:, :kk] if not sparse.issparse(point.g) else point.g[:, :kk].tocsr()
     a1w = system.a1w[:, :kk] if not sparse.issparse(system.a1w) else system.a1w[:, :kk].tocsr()
@@ -280,9 +352,35 @@ def trace_parts(point: Point, system: System, with_fixed: bool) -> tuple[np.ndar
         cross = level_dots(_scaled(a1w, t, point.diagonal), y, q1)   # (L, q, q): [A_1w T][G S^-1]'
         first = first - np.einsum("lab,lbc->ac", cross, inv_l)
     out = [first]
-    if system.dense:
-        k_ww = (point.inner[:kk, :kk] @ ts) if kk else np.zeros((0, 0))
-        out += [_dense_level_sums(k_ww, system, i) for i in range(len(system.dense))]
+    if system.dense:   # K_ww = (A_ww - G'G) T S^-1: only its level-diagonal blocks
+        out += [_dense_level_sums(point.inner[:kk, :kk], ts, system, i) for i in range(len(system.dense))]
+    return tuple(out)
+
+
+def _trace_parts_by_pairs(point: Point, system: System, s_inv: np.ndarray, kk: int) -> tuple[np.ndarray, ...]:
+    """:func:`trace_parts` for one column per first-block level, a sparse cross block and a diagonal
+    T: with G_l = d_l A_l, both of the first block's level forms are d_l^2 A_l P A_l' (P = T S^-1 T)
+    up to a factor, a sum over :class:`Pairs`; the dense blocks' level sums without T S^-1 formed."""
+    k = system.k
+    t = point.t
+    p = np.zeros((k, k))
+    p[:kk, :kk] = t[:kk, None] * s_inv * t[None, :kk]          # T S^-1 T (zero outside the kk block)
+    pairs = system.pairs
+    form = np.bincount(pairs.row, weights=pairs.value * p.ravel()[pairs.flat], minlength=system.first.levels)
+    lam = point.lam[0, 0]
+    chol1 = point.chol_first[:, 0, 0]
+    d = lam / chol1
+    quad = d * d * form                                           # G_l S^-1 G_l' (G with T)
+    a11 = system.a11[:, 0, 0]
+    c_ll = (1.0 + quad) / chol1**2
+    # sum_l a11_l lambda C_ll - sum_l [A_1w T S^-1 G']_ll / L_l, and [A_1w T S^-1 G']_ll = d_l form_l
+    first = np.array([[float(np.sum(a11 * lam * c_ll) - np.sum(d * form / chol1))]])
+    out = [first]
+    if system.dense:   # K_ww = (A_ww - G'G) T S^-1: only its level-diagonal blocks
+        inner = point.inner[:kk, :kk]
+        for b, off in zip(system.dense, system.offsets, strict=True):
+            span = slice(off, off + b.levels)
+            out.append(np.array([[float(np.einsum("mc,c,cm->", inner[span], t[:kk], s_inv[:, span]))]]))
     return tuple(out)
 
 
@@ -330,6 +428,31 @@ def deviance_gradient(point: Point, system: System, reml: bool, sigma: float, n_
     return np.append(grad, -2.0 * point.pwrss / sigma**3 + 2.0 * dof / sigma)
 
 
+def pwrss_gradient(point: Point, system: System, n_theta: int) -> np.ndarray:
+    """The exact gradient of pwrss in theta (-2 r' T_k s)."""
+    resid = residual_parts(point, system)
+    out = np.zeros(n_theta)
+    for k, block, i, j in system.positions():
+        out[k] = -2.0 * resid[block + 1][i, j]
+    return out
+
+
+def deviance_hessian(point: Point, system: System, reml: bool, sigma: float, criterion_hessian: np.ndarray,
+                     n_theta: int) -> np.ndarray:
+    """The Hessian of :func:`deviance` in (theta, sigma) at the optimum, from the profiled
+    criterion's Hessian: the criterion is the deviance at sigma(theta), so
+    f_tt = c_tt + f_ts f_st / f_ss, with f_ts = -2 (d pwrss / d theta) / sigma^3 and
+    f_ss = 6 pwrss / sigma^4 - 2 dof / sigma^2 in closed form."""
+    dof = system.n - system.p if reml else system.n
+    f_ts = -2.0 * pwrss_gradient(point, system, n_theta) / sigma**3
+    f_ss = 6.0 * point.pwrss / sigma**4 - 2.0 * dof / sigma**2
+    out = np.empty((n_theta + 1, n_theta + 1))
+    out[:n_theta, :n_theta] = criterion_hessian + np.outer(f_ts, f_ts) / f_ss
+    out[:n_theta, n_theta] = out[n_theta, :n_theta] = f_ts
+    out[n_theta, n_theta] = f_ss
+    return out
+
+
 @dataclass(frozen=True)
 class Effects:
     """The spherical random effects and their conditional covariances over sigma^2 (given beta,
@@ -346,8 +469,7 @@ def effects(point: Point, system: System) -> Effects:
     kr, q1 = system.k_random, system.first.q
     inv_l = 1.0 / point.chol_first if q1 == 1 else np.linalg.inv(point.chol_first)
     if kr:
-        chol_rr = point.chol[:kr, :kr]
-        inv_rr = linalg.lapack.dpotrs(chol_rr, np.eye(kr), lower=1)[0]
+        inv_rr = inverse_from_cholesky(point.chol[:kr, :kr])
         t = point.t[:kr] if point.diagonal else point.t[:kr, :kr]
         g = point.g[:, :kr] if not sparse.issparse(point.g) else point.g[:, :kr].tocsr()
         g_t = _scaled(g, t, point.diagonal)

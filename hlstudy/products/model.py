@@ -19,7 +19,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from hlstudy.analyses.bounded import compare_models, fit_ordered_beta, implied_scores
 from hlstudy.analyses.random_structure import RULE_TEXT, RandomStructure, choose_random_structure
 from hlstudy.analyses.rating_model import (
     BOOTSTRAP_LRT_SEED,
@@ -31,8 +30,7 @@ from hlstudy.analyses.rating_model import (
 )
 from hlstudy.cohorts.study import model_data
 from hlstudy.models.design import INTERCEPT, ModelError
-from hlstudy.models.mixed import FAMILIES
-from hlstudy.models.ordbeta import OrderedBetaMixedFit, ordbeta
+from hlstudy.models.fitted import FAMILIES
 from hlstudy.models.reliability import rater_icc
 from hlstudy.outputs import OutputFolder
 from hlstudy.results import Result
@@ -40,6 +38,7 @@ from hlstudy.scale import within_score_scale
 from hlstudy.tables import Table, interval, write_tables
 
 if TYPE_CHECKING:
+    from hlstudy.models.ordbeta import OrderedBetaMixedFit
     from hlstudy.products.results_section import ResultsSection
 
 OUTPUT_COLUMNS = {"estimate": "estimate", "se": "se", "df": "df", "t": "t", "p": "p", "p_z": "p_z",
@@ -197,6 +196,8 @@ def study_model(ratings: pd.DataFrame, terms: list[str], *, family: str = "gauss
     if family not in FAMILIES:
         raise ModelError(f"unknown family {family!r}: choose one of {', '.join(FAMILIES)}")
     if family == "ordbeta":
+        from hlstudy.models.ordbeta import ordbeta  # the Laplace engine only where it is used
+
         if bootstrap:
             raise ModelError("--bootstrap is a test of the Gaussian model: leave it out with --family ordbeta")
         data = model_data(ratings)
@@ -222,6 +223,8 @@ def bounded_sensitivity(ratings: pd.DataFrame, gaussian: ModelProduct
     >>> [t.name for t in tables], sorted(set(comparison["model"]))
     (['model_ordered_beta', 'model_comparison'], ['Gaussian', 'logit squeeze', 'ordered beta'])
     """
+    from hlstudy.analyses.bounded import compare_models, fit_ordered_beta  # the Laplace engine only here
+
     result = gaussian.result
     ordbeta = fit_ordered_beta(ratings, result)
     comparison = compare_models(result.model, result.logit_model, ordbeta)
@@ -303,6 +306,8 @@ def write_study_models(ratings: pd.DataFrame, folder: OutputFolder) -> StudyMode
     written.append(folder.write_json("model.json", payload))
     written.append(folder.write_json("model_ordered_beta.json", ordbeta.to_dict()))
     written.append(folder.write_json("model_random_structure.json", structure_json))
+    from hlstudy.analyses.bounded import implied_scores
+
     implied = implied_scores(result.model, result.logit_model, ordbeta)
     written += save_figure(model_fit_figure(implied, simulated=simulated), folder, "model_fit_distribution")
     return StudyModels(written + results.written, payload, comparison, tuple(ordbeta.notes()), structure, results)

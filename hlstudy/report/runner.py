@@ -9,8 +9,6 @@ import time
 import traceback
 from pathlib import Path
 
-from threadpoolctl import threadpool_limits
-
 from hlstudy.atomic import commit_folder, exclusive_run, remove_leftovers, staged_copy
 from hlstudy.cohorts.folders import CohortSelection
 from hlstudy.data.fetch import dataset_state
@@ -18,7 +16,7 @@ from hlstudy.errors import HlstudyError, debugging, os_error_text
 from hlstudy.hashing import sha256_file
 from hlstudy.library_warnings import collected_warnings, warning_notes
 from hlstudy.outputs import OutputError, project_output_folder
-from hlstudy.parallel import Beside, can_run_beside
+from hlstudy.parallel import Beside, blas_threads, can_run_beside
 from hlstudy.paths import ProjectPaths
 from hlstudy.report.cache import code_fingerprint, load_cache, outputs_intact, save_cache, step_fingerprint
 from hlstudy.report.context import ReportContext, RunRecord, Step, StepOutput, blocks_from_json, blocks_to_json
@@ -93,7 +91,7 @@ def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False
         try:
             # One BLAS thread everywhere (the workers have one too): a step's last digits then do
             # not depend on the machine's cores, nor on whether it ran beside the others.
-            with threadpool_limits(1):
+            with blas_threads(1):
                 code = _run_staged(paths, staged, target, dataset, force, steps, argv, cohorts, allow_mixed,
                                    overwrite)
             commit_folder(staged, target)

@@ -82,11 +82,11 @@ def richardson_hessian(f: Callable[[np.ndarray], float], x: np.ndarray) -> np.nd
     return hess
 
 
-def richardson_jacobian(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, step: float = JACOBIAN_STEP
-                        ) -> np.ndarray:
+def richardson_jacobian(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, step: float = JACOBIAN_STEP,
+                        levels: int = RICHARDSON_R) -> np.ndarray:
     """The Jacobian (outputs x inputs) of ``f`` at ``x`` by Richardson-extrapolated central
     differences (numDeriv's ``jacobian``: first step ``step`` (1e-4) of each coordinate, 1e-4 at
-    zero; the Hessian from an exact gradient takes numDeriv's ``hessian`` step, 0.1).
+    zero; ``levels`` halvings, numDeriv's 4).
 
     >>> richardson_jacobian(lambda v: np.array([v[0] * v[1], v[1] ** 3]), np.array([2.0, 1.0])).round(8).tolist()
     [[1.0, 2.0], [0.0, 3.0]]
@@ -97,7 +97,7 @@ def richardson_jacobian(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, st
     for i in range(len(x)):
         e = np.eye(len(x))[i]
         columns.append(_extrapolate([(np.ravel(f(x + e * h0[i] / 2**r)) - np.ravel(f(x - e * h0[i] / 2**r)))
-                                     / (2 * h0[i] / 2**r) for r in range(RICHARDSON_R)]))
+                                     / (2 * h0[i] / 2**r) for r in range(levels)]))
     return np.column_stack(columns)
 
 

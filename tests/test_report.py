@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 from pathlib import Path
@@ -246,6 +247,32 @@ def test_the_golden_record_sees_a_moved_number_a_changed_label_and_a_lost_mark(f
     keywords = produced["fig6_boxplot.pdf"]["keywords"]
     assert "Human-likeness score (0-100)" in keywords and produced["fig6_boxplot.png"]["description"] == \
         "SIMULATED DATA"
+
+
+def test_the_golden_record_compares_each_kind_as_it_should():
+    """Counts and seeded Monte-Carlo values exactly; fitted numbers at 1e-9 relative (a CSV's 10
+    significant digits: 1.5e-9); a fitted value that prints whole is not taken for a count."""
+    golden = _golden()
+    recorded = {"power_case.csv": {"kind": "csv", "data": {"power": {"values": [0.395]}, "n_raters": {"values": [21]},
+                                                            "mean_estimate": {"values": [3.15]}}},
+                "model.json": {"kind": "json", "value": {"n": 1092, "df": 50, "estimate": 1.0345}}}
+
+    def moved(name: str, path: tuple, value: object) -> list[str]:
+        copy = json.loads(json.dumps(recorded))
+        target = copy[name]
+        for key in path[:-1]:
+            target = target[key]
+        target[path[-1]] = value
+        return golden.differences(recorded, copy)
+
+    assert moved("power_case.csv", ("data", "power", "values", 0), 0.395 + 1e-16)          # Monte Carlo: exact
+    assert moved("power_case.csv", ("data", "n_raters", "values", 0), 22)                  # a count
+    assert not moved("power_case.csv", ("data", "mean_estimate", "values", 0), 3.15 * (1 + 1e-9))
+    assert moved("power_case.csv", ("data", "mean_estimate", "values", 0), 3.15 * (1 + 1e-8))
+    assert not moved("model.json", ("value", "estimate"), 1.0345 * (1 + 5e-10))
+    assert moved("model.json", ("value", "estimate"), 1.0345 * (1 + 2e-9))
+    assert not moved("model.json", ("value", "df"), 50 - 1e-11)                              # fitted, printed whole
+    assert moved("model.json", ("value", "n"), 1093)
 
 
 @pytest.mark.skipif(not os.environ.get("HLSTUDY_GOLDEN_BYTES"), reason="opt-in: HLSTUDY_GOLDEN_BYTES=1 compares bytes")

@@ -176,7 +176,7 @@ def level_transform(chol: np.ndarray, matrix: sparse.csr_matrix | np.ndarray, tr
         cols = np.tile(np.arange(levels * q).reshape(levels, 1, q), (1, q, 1))
         mixer = sparse.csr_matrix((f.ravel(), (rows.ravel(), cols.ravel())), shape=(levels * q, levels * q))
         return (mixer @ matrix).tocsr()
-    return np.einsum("lab,lbk->lak", f, matrix.reshape(levels, q, -1)).reshape(levels * q, -1)
+    return (f @ matrix.reshape(levels, q, -1)).reshape(levels * q, -1)
 
 
 def level_solve(chol: np.ndarray, matrix: sparse.csr_matrix | np.ndarray, transpose: bool = False
@@ -204,7 +204,7 @@ def level_dots(left: sparse.csr_matrix | np.ndarray, right: np.ndarray, q: int) 
     rows = right.shape[0]
     levels = rows // q
     if not sparse.issparse(left):
-        return np.einsum("lak,lbk->lab", left.reshape(levels, q, -1), right.reshape(levels, q, -1))
+        return left.reshape(levels, q, -1) @ np.swapaxes(right.reshape(levels, q, -1), 1, 2)
     out = np.empty((levels, q, q))
     order = np.arange(rows).reshape(levels, q)
     for b in range(q):
@@ -289,13 +289,12 @@ class BlockedCholesky:
         its cross block with the sign flipped (A^-1 C S^-1); S^-1 (r x r): the rest's block."""
         s_inv = self.s_inverse() if s_inv is None else s_inv
         inv_l = 1.0 / self.chol_a if self.q == 1 else np.linalg.inv(self.chol_a)
-        base = np.einsum("lba,lbc->lac", inv_l, inv_l)        # A_l^-1 = L^-T L^-1
+        base = np.swapaxes(inv_l, 1, 2) @ inv_l               # A_l^-1 = L^-T L^-1
         if not self.r:
             return base, np.zeros((self.levels * self.q, 0)), s_inv
         gs = np.asarray(self.g @ s_inv)                        # (L q, r): G S^-1
         k = level_solve(self.chol_a, gs, transpose=True)       # L^-T G S^-1 = A^-1 C S^-1
         g_dense = self.g.toarray() if sparse.issparse(self.g) else self.g
-        inner = np.einsum("lar,lbr->lab", gs.reshape(self.levels, self.q, -1),
-                          g_dense.reshape(self.levels, self.q, -1))            # G_l S^-1 G_l'
-        p = base + np.einsum("lba,lbc,lcd->lad", inv_l, inner, inv_l)
+        inner = gs.reshape(self.levels, self.q, -1) @ np.swapaxes(g_dense.reshape(self.levels, self.q, -1), 1, 2)
+        p = base + np.swapaxes(inv_l, 1, 2) @ inner @ inv_l
         return p, k, s_inv

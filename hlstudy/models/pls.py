@@ -236,7 +236,7 @@ def solve(system: System, theta: np.ndarray) -> Point:
     lam = system.first.factor(theta)
     q1, kr = system.first.q, system.k_random
     t, diagonal = system.scale(theta)
-    d = np.einsum("ba,lbc,cd->lad", lam, system.a11, lam) + np.eye(q1)
+    d = lam.T @ system.a11 @ lam + np.eye(q1)   # batched matmul: einsum loops for three operands
     if q1 == 1:
         with np.errstate(invalid="ignore"):
             chol1 = np.sqrt(d)
@@ -308,7 +308,7 @@ def _dense_level_sums(left: np.ndarray, right: np.ndarray, system: System, index
     span = slice(off, off + b.levels * b.q)
     rows = left[span].reshape(b.levels, b.q, -1)
     columns = right[:, span].reshape(-1, b.levels, b.q)
-    return np.einsum("lak,klb->ab", rows, columns)
+    return (rows @ columns.transpose(1, 0, 2)).sum(axis=0)
 
 
 def inverse_from_cholesky(chol: np.ndarray) -> np.ndarray:
@@ -345,12 +345,12 @@ def trace_parts(point: Point, system: System, with_fixed: bool) -> tuple[np.ndar
     inv_l = 1.0 / point.chol_first if q1 == 1 else np.linalg.inv(point.chol_first)
     # C_ll = L^-T (I + G_l S^-1 G_l') L^-1;  C_wl = -S^-1 G_l' L_l^-1
     inner = np.eye(q1) + level_dots(g_t, y, q1) if kk else np.broadcast_to(np.eye(q1), point.chol_first.shape)
-    c_ll = np.einsum("lba,lbc,lcd->lad", inv_l, inner, inv_l)
-    first = np.einsum("lab,bc,lcd->ad", system.a11, point.lam, c_ll)
+    c_ll = np.swapaxes(inv_l, 1, 2) @ inner @ inv_l
+    first = (system.a11 @ point.lam @ c_ll).sum(axis=0)
     if kk:
         # sum_l A_1w,l T C_wl = -sum_l [A_1w T S^-1 G']_ll L_l^-1
         cross = level_dots(_scaled(a1w, t, point.diagonal), y, q1)   # (L, q, q): [A_1w T][G S^-1]'
-        first = first - np.einsum("lab,lbc->ac", cross, inv_l)
+        first = first - (cross @ inv_l).sum(axis=0)
     out = [first]
     if system.dense:   # K_ww = (A_ww - G'G) T S^-1: only its level-diagonal blocks
         out += [_dense_level_sums(point.inner[:kk, :kk], ts, system, i) for i in range(len(system.dense))]
@@ -391,7 +391,7 @@ def residual_parts(point: Point, system: System) -> tuple[np.ndarray, ...]:
     u1 = point.u_first()                                       # (L1, q1)
     b1 = u1 @ point.lam.T                                      # Lambda u
     v = point.t * point.sol if point.diagonal else point.t @ point.sol   # (Lambda_dense u_dense, beta)
-    r1 = (system.a1y - np.einsum("lab,lb->la", system.a11, b1).ravel()
+    r1 = (system.a1y - (system.a11 @ b1[:, :, None]).ravel()
           - np.asarray(system.a1w @ v).ravel()).reshape(-1, q1)
     out = [r1.T @ u1]
     if system.dense:
@@ -478,7 +478,7 @@ def effects(point: Point, system: System) -> Effects:
     else:
         inv_rr = np.zeros((0, 0))
         inner = np.broadcast_to(np.eye(q1), (system.first.levels, q1, q1))
-    var_first = np.einsum("lba,lbc,lcd->lad", inv_l, inner, inv_l)
+    var_first = np.swapaxes(inv_l, 1, 2) @ inner @ inv_l
     return Effects(point.u_first(), point.sol[:kr], var_first, inv_rr)
 
 
@@ -495,9 +495,9 @@ def cov_beta_jacobian(point: Point, system: System, sigma: float, n_theta: int) 
     # the first block's rows of C: -L^-T G S^-1_b; the rest's: S^-1_b
     c1 = -level_solve(point.chol_first, np.asarray(g_t @ s_inv_b), transpose=True)      # (L1 q1, p)
     cw = s_inv_b                                                                          # (k, p)
-    b1 = np.einsum("ab,lbp->lap", point.lam, c1.reshape(-1, q1, p))                     # Lambda_1 C_1
+    b1 = point.lam @ c1.reshape(-1, q1, p)                                               # Lambda_1 C_1
     tw = point.t[:, None] * cw if point.diagonal else point.t @ cw                        # T C_w
-    n1 = np.einsum("lab,lbp->lap", system.a11, b1) + np.asarray(system.a1w @ tw).reshape(-1, q1, p)
+    n1 = system.a11 @ b1 + np.asarray(system.a1w @ tw).reshape(-1, q1, p)
     nw = np.asarray(system.a1w.T @ b1.reshape(-1, p)) + system.aww @ tw
     sums = [np.einsum("lip,ljr->ijpr", n1, c1.reshape(-1, q1, p))]
     for b, off in zip(system.dense, system.offsets, strict=True):

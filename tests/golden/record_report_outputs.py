@@ -202,7 +202,8 @@ def _close(a: object, b: object, where: str, found: list[str], exact: bool = Fal
     elif isinstance(a, int | float) and isinstance(b, int | float) and not isinstance(a, bool):
         if a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b)):
             return
-        if exact or isinstance(a, int) or isinstance(b, int) or not abs(a - b) <= ATOL + rtol * abs(a):
+        # a count is whole on both sides; a fitted value that prints whole (df = 50) may not be elsewhere
+        if exact or (isinstance(a, int) and isinstance(b, int)) or not abs(a - b) <= ATOL + rtol * abs(a):
             found.append(f"{where}: recorded {a!r}, now {b!r}" + (" (compared exactly)" if exact else ""))
     elif a != b:
         found.append(f"{where}: recorded {_shown(a)}, now {_shown(b)}")

@@ -19,10 +19,13 @@ import ctypes.util
 import os
 import secrets
 import shutil
+import stat
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
+from hlstudy.containment import open_no_follow
 from hlstudy.errors import HlstudyError
 
 STAGING_PREFIX = ".hlstudy-staging-"
@@ -53,21 +56,26 @@ def write_bytes_atomic(path: str | Path, data: bytes, sync: bool = True) -> Path
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    created = False
     try:
-        with open(temporary, "wb") as handle:
+        # Created exclusively and never through a link: what is at the temporary name is not ours.
+        fd = open_no_follow(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL)
+        created = True
+        with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             if sync:
                 handle.flush()
                 os.fsync(handle.fileno())
-        os.replace(temporary, path)
+        os.replace(temporary, path)  # replaces a link at ``path`` itself, never what it points to
+        created = False
     except OSError as exc:
         if exc.filename is None or exc.filename == str(temporary):
             # A write error (the disk full) names the temporary file or none: name the file meant.
             raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
         raise
     finally:
-        if temporary.exists():
-            temporary.unlink()
+        if created:
+            temporary.unlink(missing_ok=True)
     if sync:
         fsync_directory(path.parent)
     return path
@@ -118,28 +126,91 @@ def staging_folder(parent: str | Path, name: str) -> Path:
     return folder
 
 
-def commit_folder(staged: Path, target: Path) -> None:
+def commit_folder(staged: Path, target: Path, snapshot: Snapshot | None = None,
+                  merge: Callable[[Path, Path, list[tuple[str, str]]], None] | None = None
+                  ) -> list[tuple[str, str]]:
     """Put the complete folder ``staged`` in place of ``target`` (which may exist).
 
-    The old folder, if any, ends up under a hidden trash name and is deleted.
+    The old folder, if any, ends up under a hidden trash name and is deleted.  With the
+    ``snapshot`` :func:`staged_copy` took, what was saved into ``target`` while the new state
+    was built (files, links and folders that are new or changed since) is moved into the new
+    folder first: under its own name where that is free, else beside it as ``NAME (yours).EXT``.
+    ``merge(old, new, moved)`` then runs before the old folder goes (the output manifests
+    take over the moved files' entries).  Returns the moved names (old, new), relative.
     """
     for path in staged.rglob("*"):
-        if path.is_file():
+        if path.is_file() and not path.is_symlink():
             with open(path, "rb") as handle:
                 os.fsync(handle.fileno())
     fsync_directory(staged)
     if not target.exists() and not target.is_symlink():
         os.rename(staged, target)
         fsync_directory(target.parent)
-        return
+        return []
     if exchange_paths(staged, target):
         old = staged  # after the swap the staging name holds the old folder
     else:
         old = target.with_name(f"{TRASH_PREFIX}{target.name}-{os.getpid()}-{secrets.token_hex(4)}")
         os.rename(target, old)
         os.rename(staged, target)
-    fsync_directory(target.parent)
-    shutil.rmtree(old, ignore_errors=True)
+    moved: list[tuple[str, str]] = []
+    try:
+        if snapshot is not None:
+            moved = _carry_over(old, target, snapshot)
+            if merge is not None and moved:
+                merge(old, target, moved)
+    finally:
+        fsync_directory(target.parent)
+        shutil.rmtree(old, ignore_errors=True)
+    return moved
+
+
+def _free_name(path: Path) -> Path:
+    stem, suffix = (path.name.split(".", 1) + [""])[:2] if not path.name.startswith(".") else (path.name, "")
+    suffix = f".{suffix}" if suffix else ""
+    for k in range(1, 10_000):
+        label = "yours" if k == 1 else f"yours {k}"
+        candidate = path.with_name(f"{stem} ({label}){suffix}")
+        if not os.path.lexists(candidate):
+            return candidate
+    raise OSError(17, "no free name to keep a file saved during the run", str(path))
+
+
+def _carry_over(old: Path, new: Path, snapshot: Snapshot) -> list[tuple[str, str]]:
+    """Move into ``new`` what ``old`` holds that the snapshot does not know (see :func:`commit_folder`)."""
+    moved: list[tuple[str, str]] = []
+    for folder, dirnames, filenames in os.walk(old):
+        here = Path(folder)
+        rel_dir = here.relative_to(old)
+        links = [d for d in dirnames if (here / d).is_symlink()]
+        dirnames[:] = [d for d in dirnames if d not in links and not d.startswith((STAGING_PREFIX, TRASH_PREFIX))]
+        for d in list(dirnames):
+            rel = (rel_dir / d).as_posix()
+            if rel not in snapshot.folders and not os.path.lexists(new / rel):
+                os.rename(here / d, new / rel)  # a whole folder saved meanwhile
+                moved.append((rel, rel))
+                dirnames.remove(d)
+        for name in filenames + links:
+            rel = (rel_dir / name).as_posix()
+            source = here / name
+            info = os.lstat(source)
+            if snapshot.files.get(rel) == (info.st_ino, info.st_size, info.st_mtime_ns):
+                continue  # as it was when staged: the new run decided about it
+            destination = new / rel
+            if os.path.lexists(destination):
+                if os.path.samestat(info, os.lstat(destination)):
+                    continue  # edited in place: the new folder links the same file
+                if name in snapshot.merged:
+                    continue  # merged by the caller, never kept as a second copy
+                destination = _free_name(destination)
+            destination.parent.mkdir(parents=True, exist_ok=True)
+            os.rename(source, destination)
+            moved.append((rel, destination.relative_to(new).as_posix()))
+    for rel, (inode, _, _) in snapshot.files.items():
+        # Deleted meanwhile, and the new run kept it as it was: deleted in the new folder too.
+        if not os.path.lexists(old / rel) and os.path.lexists(new / rel) and os.lstat(new / rel).st_ino == inode:
+            os.unlink(new / rel)
+    return moved
 
 
 def remove_leftovers(parent: str | Path, older_than_pid_check: bool = True) -> list[Path]:
@@ -180,11 +251,37 @@ def _alive(pid: int) -> bool:
     return True
 
 
+#: Lock descriptors this process holds: a forked child closes its copies at once, so a lock
+#: is released when its holder dies even if the holder's workers live on.
+_HELD_LOCKS: set[int] = set()
+
+
+def _close_held_locks_in_child() -> None:
+    for fd in list(_HELD_LOCKS):
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    _HELD_LOCKS.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_close_held_locks_in_child)
+
+
+def _lock_descriptor(lock_file: Path) -> int:
+    """The lock file opened for reading and writing, never through a link (a link there would
+    have the lock's record written into whatever it points at)."""
+    return open_no_follow(lock_file, os.O_RDWR | os.O_CREAT, 0o644)
+
+
 @contextlib.contextmanager
 def folder_lock(parent: str | Path) -> Iterator[None]:
     """Hold an exclusive lock on ``parent`` (one writer at a time; readers need none).
 
     Uses ``fcntl.flock`` where available; elsewhere it is a no-op.
+
+    >>> import tempfile
+    >>> with folder_lock(tempfile.mkdtemp()):
+    ...     pass
     """
     parent = Path(parent)
     parent.mkdir(parents=True, exist_ok=True)
@@ -193,12 +290,17 @@ def folder_lock(parent: str | Path) -> Iterator[None]:
     except ImportError:  # pragma: no cover - not POSIX
         yield
         return
-    with open(parent / LOCK_NAME, "a+b") as handle:
-        fcntl.flock(handle.fileno(), fcntl.LOCK_EX)
+    fd = _lock_descriptor(parent / LOCK_NAME)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        _HELD_LOCKS.add(fd)
         try:
             yield
         finally:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+            _HELD_LOCKS.discard(fd)
+            fcntl.flock(fd, fcntl.LOCK_UN)
+    finally:
+        os.close(fd)
 
 
 class BusyError(HlstudyError):
@@ -206,11 +308,13 @@ class BusyError(HlstudyError):
 
 
 @contextlib.contextmanager
-def exclusive_run(lock_file: str | Path, what: str) -> Iterator[None]:
+def exclusive_run(lock_file: str | Path, what: str, say=None) -> Iterator[None]:
     """Hold ``lock_file`` for a whole run, or raise :class:`BusyError` at once if another
     process holds it (a second ``hlstudy report`` on the same folder refuses, never
-    interleaves).  The file records the holder's pid and start time for that message; the
-    lock itself is the ``flock``, released by the kernel when the holder dies.
+    interleaves).  The file records the holder's pid and start time for that message and is
+    emptied when the run ends; the lock itself is the ``flock``, released by the kernel when
+    the holder dies (its forked workers close their copies).  A record left by a holder that
+    was killed is taken over, with one line through ``say`` saying so.
 
     >>> import tempfile; lock = Path(tempfile.mkdtemp()) / ".lock"
     >>> with exclusive_run(lock, "the report folder"):
@@ -225,36 +329,87 @@ def exclusive_run(lock_file: str | Path, what: str) -> Iterator[None]:
     except ImportError:  # pragma: no cover - not POSIX
         yield
         return
-    handle = open(lock_file, "a+")  # noqa: SIM115 - held open for the whole run
+    fd = _lock_descriptor(lock_file)
     try:
+        def record() -> str:
+            return os.pread(fd, 4096, 0).decode("utf-8", "replace").strip()
+
         try:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            handle.seek(0)
-            holder = handle.read().strip() or "another process"
+            holder = record() or "another process"
             raise BusyError(f"{what} is being written by {holder}; wait for it to finish, or write elsewhere "
                             "with --out DIR") from None
-        handle.seek(0)
-        handle.truncate()
-        handle.write(f"hlstudy (pid {os.getpid()}, started {time.strftime('%Y-%m-%d %H:%M:%S')})\n")
-        handle.flush()
+        _HELD_LOCKS.add(fd)
         try:
-            yield
+            left = record()
+            if left and say is not None:
+                say(f"note: the run before ({left.removeprefix('hlstudy ')}) ended without finishing (killed?); "
+                    "its lock is taken over")
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"hlstudy (pid {os.getpid()}, started {time.strftime('%Y-%m-%d %H:%M:%S')})\n".encode(), 0)
+            try:
+                yield
+            finally:
+                os.ftruncate(fd, 0)  # an empty record: this run ended as it should
         finally:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+            _HELD_LOCKS.discard(fd)
+            fcntl.flock(fd, fcntl.LOCK_UN)
     finally:
-        handle.close()
+        os.close(fd)
 
 
-def staged_copy(target: str | Path) -> Path:
-    """A hidden staging folder beside ``target`` holding a copy of its files (empty when
-    ``target`` does not exist), to build the next state in before :func:`commit_folder`.
+@dataclass(frozen=True)
+class Snapshot:
+    """What a folder held when :func:`staged_copy` staged it: each file's (inode, size,
+    modification time in ns) and each folder, by relative path; ``merged`` names the files
+    (an output manifest) that :func:`commit_folder`'s caller merges instead of keeping twice."""
 
-    Real copies, not hard links: a writer that rewrote a file in place would otherwise change
-    the old folder too.
+    files: dict[str, tuple[int, int, int]]
+    folders: frozenset[str]
+    merged: frozenset[str] = frozenset()
+
+
+def staged_copy(target: str | Path, merged: Iterable[str] = ()) -> tuple[Path, Snapshot]:
+    """A hidden staging folder beside ``target`` holding its files (empty when ``target`` does
+    not exist), to build the next state in before :func:`commit_folder`, and the snapshot of
+    what ``target`` held.
+
+    Files are hard links (a large folder is not copied byte by byte; copied where the file
+    system has no links): every hlstudy writer replaces a file with a new one, never
+    rewrites it in place, so the old folder keeps its bytes.  Links are copied as links and
+    never followed.
+
+    >>> import tempfile; folder = Path(tempfile.mkdtemp()) / "out"; _ = write_text_atomic(folder / "a.txt", "x")
+    >>> staged, snapshot = staged_copy(folder)
+    >>> (staged / "a.txt").read_text(), sorted(snapshot.files)
+    ('x', ['a.txt'])
     """
     target = Path(target)
     staged = staging_folder(target.parent, target.name)
+    files: dict[str, tuple[int, int, int]] = {}
+    folders: set[str] = set()
     if target.is_dir():
-        shutil.copytree(target, staged, symlinks=True, dirs_exist_ok=True)
-    return staged
+        for folder, dirnames, filenames in os.walk(target):
+            here = Path(folder)
+            rel_dir = here.relative_to(target)
+            links = [d for d in dirnames if (here / d).is_symlink()]
+            dirnames[:] = [d for d in dirnames
+                           if d not in links and not d.startswith((STAGING_PREFIX, TRASH_PREFIX))]
+            for d in dirnames:
+                folders.add((rel_dir / d).as_posix())
+                (staged / rel_dir / d).mkdir()
+            for name in filenames + links:
+                source, copy = here / name, staged / rel_dir / name
+                info = os.lstat(source)
+                if stat.S_ISLNK(info.st_mode):
+                    os.symlink(os.readlink(source), copy)
+                elif stat.S_ISREG(info.st_mode):
+                    try:
+                        os.link(source, copy, follow_symlinks=False)
+                    except OSError:
+                        shutil.copy2(source, copy, follow_symlinks=False)
+                else:
+                    continue  # a pipe or a device is not ours to copy: carried over as it is
+                files[(rel_dir / name).as_posix()] = (info.st_ino, info.st_size, info.st_mtime_ns)
+    return staged, Snapshot(files, frozenset(folders), frozenset(merged))

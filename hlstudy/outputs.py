@@ -23,11 +23,12 @@ import io
 import json
 import os
 from collections.abc import Iterable, Iterator
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import pandas as pd
 
 from hlstudy.atomic import write_bytes_atomic
+from hlstudy.containment import ContainmentError, check_output_folder, contained_path, plain_name
 from hlstudy.errors import HlstudyError
 from hlstudy.escaping import to_spreadsheet
 from hlstudy.hashing import sha256_file
@@ -128,7 +129,11 @@ class OutputFolder:
             data = json.loads((self.root / MANIFEST).read_text(encoding="utf-8"))
         except (OSError, json.JSONDecodeError):
             return {}
-        return {str(k): v for k, v in data.get("files", {}).items() if isinstance(v, dict)}
+        files = data.get("files", {}) if isinstance(data, dict) else {}
+        if not isinstance(files, dict):
+            return {}
+        # Only plain names inside the folder: an entry like "../../victim.txt" is never acted on.
+        return {str(k): v for k, v in files.items() if isinstance(v, dict) and plain_name(k) is not None}
 
     def _save_manifest(self, changed: str) -> None:
         """Write this process's entry for ``changed`` into the manifest: read, modified and
@@ -146,9 +151,15 @@ class OutputFolder:
             payload = {"written_by": "hlstudy", "files": dict(sorted(current.items()))}
             write_bytes_atomic(self.root / MANIFEST, (json.dumps(payload, indent=1) + "\n").encode(), sync=False)
 
+    def _target(self, name: str) -> Path:
+        """The path of ``name`` in this folder: a :class:`ContainmentError` if the name leaves
+        the folder or a link lies on the way."""
+        contained_path(self.root, self.prefix + name)
+        return self.path / name
+
     def owns(self, name: str) -> bool:
         """True if ``name`` is absent, or is a file this folder's hlstudy wrote and nobody changed."""
-        target = self.path / name
+        target = self._target(name)
         if not target.exists():
             return True
         entry = self._manifest.get(self.prefix + name)
@@ -160,7 +171,7 @@ class OutputFolder:
     def _claim(self, name: str, data: bytes) -> tuple[Path, bool]:
         """Record the new checksum before writing (beside the old one while the write is
         under way); True if the old one must be dropped once the write is done."""
-        target = self.path / name
+        target = self._target(name)
         if not self.overwrite and not self.owns(name):
             raise OutputError(f"{target} exists and was not written by hlstudy (or was changed since); pass "
                               "--overwrite to replace it, or choose another --out")
@@ -211,9 +222,15 @@ class OutputFolder:
         return self.write_text(name, buffer.getvalue())
 
     def remove(self, name: str) -> bool:
-        """Delete ``name`` if this folder's hlstudy wrote it and nobody changed it since."""
-        target = self.path / name
-        if not target.is_file() or self.prefix + name not in self._manifest or not self.owns(name):
+        """Delete ``name`` if this folder's hlstudy wrote it and nobody changed it since (never a
+        name outside the folder, nor through a link)."""
+        try:
+            target = self._target(name)
+        except ContainmentError:
+            return False
+        if target.is_symlink() or not target.is_file() or self.prefix + name not in self._manifest:
+            return False
+        if not self.owns(name):
             return False
         target.unlink()
         del self._manifest[self.prefix + name]
@@ -227,7 +244,9 @@ class OutputFolder:
             listed = json.loads((self.path / listing).read_text(encoding="utf-8")).get("files", [])
         except (OSError, UnicodeDecodeError, ValueError, AttributeError):
             return set()
-        return {name for name in listed if isinstance(name, str)} if self.owns(listing) else set()
+        if not isinstance(listed, list) or not self.owns(listing):
+            return set()
+        return {name for name in listed if plain_name(name) is not None}
 
     def replace_set(self, files: dict[str, bytes], listing: str) -> list[str]:
         """Write a set of files whose listing (``files[listing]``, a JSON ``files`` list) names
@@ -252,8 +271,46 @@ class OutputFolder:
 
 
 def project_output_folder(paths, out: str | Path | None = None, *, overwrite: bool = False,
-                          modified_dataset: bool = False, adopt: dict[str, str] | None = None) -> OutputFolder:
-    """The output folder of a command: ``out`` (default ``figures/``), refusing the
-    project's input folders (ratings, questionnaires, the dataset)."""
-    return OutputFolder(Path(out) if out else paths.figures, overwrite=overwrite, modified_dataset=modified_dataset,
+                          modified_dataset: bool = False, adopt: dict[str, str] | None = None,
+                          inputs: Iterable[str | Path] = ()) -> OutputFolder:
+    """The output folder of a command: ``out`` (default ``figures/``), checked by
+    :func:`~hlstudy.containment.check_output_folder` against the project, its inputs (ratings,
+    questionnaires, the dataset) and the command's own ``inputs``."""
+    target = Path(out) if out else paths.figures
+    check_output_folder(target, project=paths.root,
+                        inputs=(paths.ratings, paths.questionnaires, paths.demonstrations, *inputs))
+    return OutputFolder(target, overwrite=overwrite, modified_dataset=modified_dataset,
                         protected=(paths.ratings, paths.questionnaires, paths.demonstrations), adopt=adopt)
+
+
+def merge_moved_entries(old: Path, new: Path, moved: list[tuple[str, str]]) -> None:
+    """After a folder swap that moved files saved meanwhile from ``old`` into ``new`` (pairs of
+    relative names), the manifests of ``new`` take over those files' entries from ``old``'s
+    (where the file still has the bytes the entry records), so hlstudy still knows them as its own.
+    """
+    files: list[tuple[str, str]] = []
+    for source, destination in moved:
+        if (new / destination).is_dir() and not (new / destination).is_symlink():  # a folder moved whole
+            files += [(f"{source}/{p.relative_to(new / destination).as_posix()}", p.relative_to(new).as_posix())
+                      for p in (new / destination).rglob("*") if p.is_file()]
+        else:
+            files.append((source, destination))
+    updates: dict[Path, dict[str, dict]] = {}
+    for source, destination in files:
+        parts = PurePosixPath(source).parts
+        for depth in range(len(parts)):
+            folder = PurePosixPath(*parts[:depth]) if depth else PurePosixPath()
+            try:
+                entries = json.loads((old / folder / MANIFEST).read_text(encoding="utf-8")).get("files", {})
+            except (OSError, ValueError, AttributeError):
+                continue
+            entry = entries.get(PurePosixPath(*parts[depth:]).as_posix()) if isinstance(entries, dict) else None
+            target = new / destination
+            if isinstance(entry, dict) and target.is_file() and sha256_file(target) == entry.get("sha256"):
+                name = PurePosixPath(destination).relative_to(folder).as_posix()
+                updates.setdefault(new / folder, {})[name] = {"sha256": entry["sha256"], "previous": None}
+    for folder, entries in updates.items():
+        folder = OutputFolder(folder)
+        for name, entry in entries.items():
+            folder._manifest[name] = entry
+            folder._save_manifest(name)

@@ -60,11 +60,13 @@ def _end_at_interrupt(signum, frame) -> None:
 
 
 def _worker_setup() -> None:
-    """A worker: one BLAS thread, and Ctrl-C (which reaches the whole process group) ends it
+    """A worker: it ends with its parent (a killed command leaves none behind), one BLAS thread,
+    and Ctrl-C (which reaches the whole process group) ends it
     at once and quietly: the parent, interrupted too, drops what is left and says so.  Its
     half-written file, if any, is what a killed run leaves, which every writer handles."""
     import signal
 
+    _die_with_parent()
     _one_blas_thread()
     signal.signal(signal.SIGINT, _end_at_interrupt)
 

@@ -221,7 +221,9 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
         submit.click()  # nothing filled in: the browser refuses the form (required fields)
         assert driver.find_elements(By.ID, "jspsych-survey-html-form")
         for name, value in (demographics or {}).items():
-            field = form.find_element(By.NAME, name)
+            # looked up by the attribute's value, not a selector: a codebook key may hold quotes
+            field = driver.execute_script("return Array.from(arguments[0].querySelectorAll('[name]'))"
+                                          ".find(e => e.getAttribute('name') === arguments[1]);", form, name)
             if field.tag_name == "select":
                 Select(field).select_by_visible_text(value)
             else:

@@ -145,7 +145,7 @@ def test_outputs_never_go_into_the_inputs(project, capsys, argv):
     cohort = (project / "ratings" / "simulated-paper" / "ratings.csv").read_bytes()
     argv = [str(project / a) if a.startswith(("ratings", "questionnaires", "demonstrations")) else a for a in argv]
     assert _run(project, *argv) == 2
-    assert "holds the project's inputs" in capsys.readouterr().err
+    assert "which holds inputs" in capsys.readouterr().err
     assert (project / "ratings" / "simulated-paper" / "ratings.csv").read_bytes() == cohort
 
 

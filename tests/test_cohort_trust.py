@@ -21,6 +21,7 @@ from hlstudy.cohorts.folders import PENDING_META, CohortError, cohort_names, loa
 from hlstudy.cohorts.intake import add_cohort
 from hlstudy.cohorts.manage import remove_cohort, rename_cohort
 from hlstudy.cohorts.study import load_ratings
+from hlstudy.errors import InputFileError
 from hlstudy.paths import ProjectPaths
 
 REPO = Path(__file__).resolve().parents[1]
@@ -231,7 +232,29 @@ def test_a_windows_1252_export_is_read_and_said(project, tmp_path):
     text = jspsych_csv("P01", 52).replace("main", "Hauptteil-ä")
     path.write_bytes(text.encode("cp1252"))
     report = add_cohort(project, path, "lab")
-    assert "format: jsPsych data, Windows-1252 (not UTF-8) text (detected)" in report.summary()
+    # said with where: the first byte that is not UTF-8 (file, line), never the file's name
+    assert ("format: jsPsych data, Windows-1252 (not UTF-8) text (byte 0xE4 on line 2 is not UTF-8) (detected)"
+            in report.summary())
+
+
+def test_a_file_that_mixes_utf8_and_windows_1252_is_refused_naming_the_line(project, tmp_path):
+    path = tmp_path / "P01.csv"
+    lines = jspsych_csv("P01", 52).replace("main", "Hauptteil-ä").splitlines(keepends=True)
+    data = "".join(lines[:5]).encode("utf-8") + "".join(lines[5:]).encode("cp1252")
+    path.write_bytes(data)
+    with pytest.raises(InputFileError, match=r"mixes encodings: it holds UTF-8 text, but byte 0xE4 on line 6 is not"):
+        add_cohort(project, path, "lab")
+
+
+def test_each_file_of_a_folder_is_decoded_on_its_own_and_said_by_position(project, tmp_path):
+    folder = tmp_path / "downloads"
+    folder.mkdir()
+    (folder / "P01.csv").write_text(jspsych_csv("P01", 52).replace("main", "Hauptteil-ä"), encoding="utf-8")
+    (folder / "P02.csv").write_bytes(jspsych_csv("P02", 52).replace("main", "Hauptteil-ä").encode("cp1252"))
+    report = add_cohort(project, folder, "lab")
+    assert "(file 2 of 2: byte 0xE4 on line 2 is not UTF-8)" in report.summary()
+    texts = set(load_ratings(["lab"], project=project)["rater"])
+    assert texts == {"P01", "P02"}
 
 
 def test_an_unreadable_jspsych_csv_names_delimiter_and_encoding(project, tmp_path):

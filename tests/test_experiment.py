@@ -177,7 +177,8 @@ def test_the_consent_template_is_printed_and_its_placeholders_flagged(tmp_path, 
     captured = capsys.readouterr()
     assert "placeholder" not in captured.err and "0 practice trial(s), 8 questionnaire items" in captured.out
     assert "ethics ref. 2027-01" in (out / "config.js").read_text()
-    assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(tmp_path), "--out",
+    (tmp_path / "nothing").mkdir()
+    assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(tmp_path / "nothing"), "--out",
                  str(tmp_path / "y")]) == 2
     assert "no stimuli.json" in capsys.readouterr().err
 
@@ -507,3 +508,88 @@ def _consent(tmp_path):
     path = tmp_path / "consent.html"
     path.write_text("<h2>Robot handwriting</h2><p>Questions: ask the lab.</p>")
     return path
+
+
+# ---------------------------------------------------------------- hostile inputs (issue 38)
+def _payload(where: str, quote: str = '"') -> str:
+    """HTML that ends the attribute or text it is put into and runs script on its own."""
+    return f"{quote}><img src=x onerror={quote}window.__pwned='{where}'{quote}>"
+
+
+def _hostile_codebook(path: Path) -> dict[str, str]:
+    """The shipped codebook with keys, prompts, anchors and a preamble that carry script;
+    returns the new Likert and demographic keys by the old ones."""
+    text = (REPO / "questionnaires" / "codebook.toml").read_text()
+    keys = {"q_position": 'q_position' + _payload("likert key"), "age": "age" + _payload("form key"),
+            "q_speed": "q_speed" + _payload("likert key, single quote", "'")}
+    for old, new in keys.items():
+        text = text.replace(f"[items.{old}]", "[items." + json.dumps(new) + "]")
+    text = text.replace('prompt = "The sequence in which', 'prompt = "<img src=x onerror=window.__pwned=1> In which')
+    text = text.replace('preamble = "How much do you agree with each statement about robots',
+                        'preamble = "<img src=x onerror=window.__pwned=2> About robots')
+    text = text.replace('[items.q_force]', '[items.q_force]\nanchors = ["<img src=x onerror=window.__pwned=3>", '
+                        '"b", "c", "d", "e"]')
+    path.write_text(text)
+    return keys
+
+
+def _hostile_stimuli(stimuli: Path, folder: Path, names: dict[str, str]) -> Path:
+    """Three of the stimuli, two under file names that end an attribute."""
+    folder.mkdir()
+    about = json.loads((stimuli / "stimuli.json").read_text())
+    about["characters"] = {c: dict(about["characters"][c]) for c in names}
+    for char, name in names.items():
+        shutil.copy(stimuli / about["characters"][char]["file"], folder / name)
+        about["characters"][char]["file"] = name
+    (folder / "stimuli.json").write_text(json.dumps(about))
+    return folder
+
+
+def test_a_build_from_hostile_keys_prompts_and_file_names_runs_no_script_in_chromium(tmp_path, stimuli, capsys):
+    _browser_or_skip()
+    codebook_path = tmp_path / "codebook.toml"
+    keys = _hostile_codebook(codebook_path)
+    names = {"B_Uppercase": 'B' + _payload("file") + '.gif', "I_Lowercase": "I" + _payload("file, single", "'")
+             + ".gif", "L_Uppercase": "L_Uppercase.gif"}
+    folder = _hostile_stimuli(stimuli, tmp_path / "stimuli", names)
+    out = tmp_path / "experiment"
+    assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(folder), "--codebook",
+                 str(codebook_path), "--out", str(out), "--practice", "1", "--no-wait-for-drawing"]) == 0
+    codebook = read_codebook(codebook_path)
+    answers = _answers(0, codebook)
+    seen: list[str] = []
+
+    def no_script(driver, kind, _selector) -> None:
+        state = driver.execute_script("return [window.__pwned || null, document.querySelectorAll('img[src=\"x\"]')"
+                                      ".length, document.querySelectorAll('.hlstudy-stimulus').length];")
+        assert state[:2] == [None, 0], (kind, state)
+        seen.append(kind)
+
+    positions = {Path(name).stem: 40 + k for k, name in enumerate(names.values())}
+    downloads = tmp_path / "downloads"
+    with serve(out) as url, chromium(downloads) as driver:
+        take_part(driver, url, "P01", positions, answers, demographics={keys["age"]: "30", "gender": "Female"},
+                  on_screen=no_script)
+        assert driver.execute_script("return window.__pwned || null;") is None
+    assert seen.count("rating") == 4 and "likert" in seen and "form" in seen  # every kind of screen looked at
+    data = pd.read_csv(wait_for_download(downloads, data_file_name("hlstudy-rating", "P01")))
+    rated = data[data["phase"] == "rating"]
+    assert sorted(rated["stimulus"].str.removeprefix("stimuli/")) == sorted(names.values())  # the files' own names
+    likert = [json.loads(r) for r in data.loc[data["trial_type"] == "survey-likert", "response"]]
+    recorded = {key for page in likert for key in page}
+    assert keys["q_position"] in recorded and keys["q_speed"] in recorded  # answers under the codebook's keys
+    form = json.loads(data.loc[data["trial_type"] == "survey-html-form", "response"].iloc[0])
+    assert form[keys["age"]] == "30"
+
+
+@pytest.mark.parametrize("change", [{"format": "gif\" onerror=\"x"}, {"format": "svg"}, {"size_px": "200\" x=\""},
+                                    {"size_px": 10**7}])
+def test_a_stimulus_description_the_page_could_not_show_as_it_says_is_refused(tmp_path, stimuli, capsys, change):
+    folder = _hostile_stimuli(stimuli, tmp_path / "stimuli", {"L_Uppercase": "L_Uppercase.gif"})
+    about = json.loads((folder / "stimuli.json").read_text())
+    (folder / "stimuli.json").write_text(json.dumps({**about, **change}))
+    assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(folder), "--out",
+                 str(tmp_path / "experiment"), "--practice", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "stimuli.json" in err and "is not" in err
+    assert not (tmp_path / "experiment").exists()

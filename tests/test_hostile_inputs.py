@@ -152,7 +152,7 @@ def test_ids_the_experiment_took_from_a_platforms_url_are_personal(project, tmp_
 
 
 # ---------------------------------------------------------------- limits on readers
-def _xlsx(path: Path, frame: pd.DataFrame, dimension: str | None = None, padding: int = 0) -> Path:
+def _xlsx(path: Path, frame: pd.DataFrame, dimension: str | None = None, padding: int = 0, tail: bytes = b"") -> Path:
     plain = path.with_suffix(".plain.xlsx")
     frame.to_excel(plain, index=False)
     with zipfile.ZipFile(plain) as source, zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as target:
@@ -162,6 +162,7 @@ def _xlsx(path: Path, frame: pd.DataFrame, dimension: str | None = None, padding
                 if dimension:
                     data = re.sub(rb'<dimension ref="[^"]+"/>', f'<dimension ref="{dimension}"/>'.encode(), data)
                 data = data.replace(b"<sheetData>", b"<sheetData>" + b" " * padding)
+                data = data.replace(b"</sheetData>", tail + b"</sheetData>")
             target.writestr(item, data)
     plain.unlink()
     return path
@@ -173,6 +174,23 @@ def test_an_xlsx_whose_used_range_reaches_xfd1048576_is_read_in_a_moment(project
     started = time.perf_counter()
     export = read_export(path)
     assert len(export.ratings) == 104 and time.perf_counter() - started < 30
+
+
+def test_an_xlsx_with_one_real_cell_at_xfd1048576_is_read_sparsely(tmp_path, capsys):
+    """Issue 38: a 7 KB file with one cell at XFD1048576 was padded to 1,048,576 x 16,384 cells
+    (MemoryError after 52 s under 4 GB)."""
+    far = b'<row r="1048576"><c r="XFD1048576" t="inlineStr"><is><t>x</t></is></c></row>'
+    path = _xlsx(tmp_path / "far.xlsx", _long(), tail=far)
+    assert path.stat().st_size < 10_000
+    started = time.perf_counter()
+    argv = ["--root", str(tmp_path), "cohort", "add", str(path), "--name", "far", "--raw-min", "0", "--raw-max", "100"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "is 16,384 columns wide (row 1048576 has a value in column XFD)" in err and "--max-columns" in err
+    assert time.perf_counter() - started < 10
+    # with the limit raised the sheet is read sparsely, and the stray cell is named by its row
+    assert main([*argv, "--max-columns", "20000"]) == 2
+    assert "row 105 (line 1048576)" in capsys.readouterr().err
 
 
 def test_an_xlsx_that_unpacks_to_more_than_the_limit_is_refused_naming_it(tmp_path):

@@ -240,7 +240,10 @@ def test_a_sparse_cross_block_gives_the_dense_one_s_numbers():
     ("y ~ 1 + (1 | a/b)", (), True, ["(1 | a)", "(1 | b:a)"]),
     ("y ~ (a + b + c)^2 + (1 | g:h)", ("a", "b", "c", "a:b", "a:c", "b:c"), True, ["(1 | g:h)"]),
     ("y ~ a/b + (1|g)", ("a", "a:b"), True, ["(1 | g)"]),
-    ("`my score` ~ `a b` + (1 | g)", ("a b",), True, ["(1 | g)"]),
+    ("`my score` ~ `a b` + (1 | g)", ("`a b`",), True, ["(1 | g)"]),  # R: attr(terms(f), "term.labels")
+    ("y ~ `a:b` + a:b + (1 | g)", ("`a:b`", "a:b"), True, ["(1 | g)"]),  # a column, then an interaction
+    ("y ~ case^30 + (1 | g)", ("case",), True, ["(1 | g)"]),
+    ("y ~ y + x + (1 | g)", ("x",), True, ["(1 | g)"]),  # the response on the right: dropped, as R
 ])
 def test_formulas_expand_as_lme4_expands_them(formula, fixed, intercept, random):
     f = parse_formula(formula)

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from hlstudy.atomic import BusyError
-from hlstudy.outputs import OutputError
+from hlstudy.containment import ContainmentError
 from hlstudy.paths import ProjectPaths
 from hlstudy.report import run_report
 
@@ -109,5 +109,5 @@ def test_a_second_report_on_the_same_folder_refuses_while_the_first_runs(tmp_pat
 def test_the_report_never_swaps_the_project_or_an_input_folder(where):
     paths = ProjectPaths.discover()
     out = {"root": paths.root, "parent of root": paths.root.parent, "ratings": paths.ratings}[where]
-    with pytest.raises(OutputError, match="holds the project.s inputs"):
+    with pytest.raises(ContainmentError, match="holds the project|which holds inputs"):
         run_report(paths, out, steps=(), argv=["test"])

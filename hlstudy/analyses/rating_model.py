@@ -20,7 +20,7 @@ import pandas as pd
 from scipy import special  # the normal tail without importing scipy.stats
 
 from hlstudy.cohorts.study import model_data
-from hlstudy.models.design import INTERCEPT, ModelError
+from hlstudy.models.design import INTERCEPT, ModelError, quote_name
 from hlstudy.models.inference.comparison import compare
 from hlstudy.models.lmer import LinearMixedFit, lmer
 from hlstudy.provenance import Provenance
@@ -66,9 +66,7 @@ def default_terms(ratings: pd.DataFrame, *, interaction: bool = False, covariate
 
 def _quoted(term: str) -> str:
     """A term of column names for a formula: each name back-quoted unless it is a plain name."""
-    parts = [p.strip() for p in str(term).split(":")]
-    return ":".join(p if p.replace("_", "a").replace(".", "a").isalnum() and not p[0].isdigit() else f"`{p}`"
-                    for p in parts)
+    return ":".join(quote_name(p.strip()) for p in str(term).split(":"))
 
 
 def study_formula(terms: list[str] | tuple[str, ...], *, response: str = "score", slopes: bool = False,

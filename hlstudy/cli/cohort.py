@@ -81,6 +81,8 @@ def add_cohort(c: Commands) -> None:
                    help="largest file (an .xlsx: unpacked) to read, in MB (default 256)")
     p.add_argument("--max-cells", type=positive_int, default=5_000_000, metavar="N",
                    help="most cells of a sheet to read (default 5000000)")
+    p.add_argument("--max-columns", type=positive_int, default=10_000, metavar="N",
+                   help="most columns of a header to read (default 10000)")
     for flag in ("lab", "site", "date", "notes"):
         p.add_argument(f"--{flag}", default="", help=f"cohort.toml {flag}")
     c.add("list", list_cohorts, "hlstudy cohort list", "list cohorts with counts and whether they are simulated",
@@ -113,7 +115,7 @@ def add(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.cohorts.formats.text import ReadLimits
     from hlstudy.cohorts.intake import Metadata, add_cohort
 
-    limits = ReadLimits(max_bytes=args.max_mb * 2**20, max_cells=args.max_cells)
+    limits = ReadLimits(max_bytes=args.max_mb * 2**20, max_cells=args.max_cells, max_columns=args.max_columns)
     reading = ReadOptions(character_map=args.map, questionnaire_map=args.questionnaire_map, sheet=args.sheet,
                           rater_column=args.rater_column, value_column=args.value_column, format=args.format,
                           limits=limits)

@@ -71,7 +71,8 @@ def build(args: argparse.Namespace, paths: ProjectPaths) -> int:
     codebook = read_codebook(Path(args.codebook) if args.codebook else paths.codebook)
     consent_text = read_consent(args.consent)
     state = None if args.stimuli else dataset(args, paths)
-    folder = output_folder(args, paths, state, args.out or paths.root / "experiment")
+    folder = output_folder(args, paths, state, args.out or paths.root / "experiment",
+                           inputs=(args.stimuli,) if args.stimuli else ())
     jspsych = jspsych_files(source=Path(args.jspsych_from) if args.jspsych_from else None)
     if args.stimuli:
         stimuli, about = read_stimulus_folder(args.stimuli)

@@ -76,6 +76,7 @@ def add_model(c: Commands) -> None:
                           "any --covariates")
     own.add_argument("--data", metavar="FILE", type=input_path,
                      help="fit --formula to this CSV/TSV instead of the cohorts (empty cells and NA are missing)")
+    add_data_limits(own)
     own.add_argument("--bounds", type=score_bounds, default=None, metavar="LO,HI",
                      help="--family ordbeta: the scale's ends (default 0,100); 0,1 for proportions")
     own.add_argument("--ddf", choices=("satterthwaite", "kenward-roger"), default="satterthwaite",
@@ -84,6 +85,14 @@ def add_model(c: Commands) -> None:
     method = own.add_mutually_exclusive_group()
     method.add_argument("--reml", dest="reml", action="store_true", default=True, help="REML (default)")
     method.add_argument("--ml", dest="reml", action="store_false", help="maximum likelihood")
+
+
+def add_data_limits(group) -> None:
+    """``--max-mb`` and ``--max-columns``: how much of a ``--data`` file is read before it is refused."""
+    group.add_argument("--max-mb", type=positive_int, default=256, metavar="MB",
+                       help="--data: the largest file read (default 256 MB)")
+    group.add_argument("--max-columns", type=positive_int, default=10_000, metavar="N",
+                       help="--data: the most columns its header may have (default 10,000)")
 
 
 def score_bounds(text: str) -> tuple[float, float]:
@@ -106,11 +115,19 @@ def own_data(args: argparse.Namespace, paths: ProjectPaths, cohort_data) -> tupl
     if args.data:
         if args.cohort or getattr(args, "covariates", None):
             raise HlstudyError("--data fits a table of your own: leave out --cohort and --covariates")
+        import sys
+
+        from hlstudy.cohorts.formats.text import ReadLimits
         from hlstudy.cohorts.personal import redact_name
         from hlstudy.data.model_data import read_model_data
 
+        limits = ReadLimits(max_bytes=args.max_mb * 2**20, max_columns=args.max_columns)
+        data = read_model_data(args.data, limits)
         # a file named after a person (an export named by a participant's e-mail) is not written out
-        return read_model_data(args.data), redact_name(Path(args.data).name)
+        name = redact_name(Path(args.data).name)
+        for note in data.attrs.get("notes", []):
+            print(f"note: {name}: {note}", file=sys.stderr)
+        return data, name
     chosen = study(args, paths)
     return cohort_data(chosen), ", ".join(chosen.cohorts)
 
@@ -246,6 +263,7 @@ def add_likert(c: Commands) -> None:
                           "cohorts)")
     own.add_argument("--data", metavar="FILE", type=input_path,
                      help="fit --formula to this CSV/TSV instead of the cohorts' answers")
+    add_data_limits(own)
     own.add_argument("--link", choices=LINKS, default="logit", help="the cumulative link (default logit)")
     own.add_argument("--threshold", choices=THRESHOLDS, default="flexible",
                      help="the thresholds' structure (default flexible)")

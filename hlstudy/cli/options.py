@@ -41,12 +41,14 @@ def dataset(args: argparse.Namespace, paths: ProjectPaths):
     return dataset_state(paths, getattr(args, "allow_modified_data", False))
 
 
-def output_folder(args: argparse.Namespace, paths: ProjectPaths, state=None, out: str | Path | None = None):
-    """Where a command writes: ``--out`` (default ``figures/``), never into the inputs."""
+def output_folder(args: argparse.Namespace, paths: ProjectPaths, state=None, out: str | Path | None = None,
+                  inputs: tuple[str | Path, ...] = ()):
+    """Where a command writes: ``--out`` (default ``figures/``), never into the project's inputs
+    nor the command's own ``inputs`` (see :func:`hlstudy.containment.check_output_folder`)."""
     from hlstudy.outputs import project_output_folder
 
     return project_output_folder(paths, out if out is not None else args.out, overwrite=args.overwrite,
-                                 modified_dataset=bool(state and state.modified))
+                                 modified_dataset=bool(state and state.modified), inputs=inputs)
 
 
 def requested_folder(args: argparse.Namespace, paths: ProjectPaths, state=None):

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hlstudy.cohorts.formats.text import ReadLimits, read_text, sniff_delimiter
+from hlstudy.cohorts.formats.text import ReadLimits, read_text_detected, sniff_delimiter
 from hlstudy.errors import InputFileError
 
 #: Cells read as missing, as R's ``read.csv`` reads them (with the empty cell).
@@ -29,6 +29,8 @@ NUMERIC_SHARE = 0.9
 
 def read_model_data(path: str | Path, limits: ReadLimits | None = None) -> pd.DataFrame:
     """A delimited text file as a frame: numeric columns as floats, the others as text.
+    A file that is not UTF-8 is read as Windows-1252 and ``frame.attrs["notes"]`` says so
+    (where its first other byte is).
 
     >>> import tempfile
     >>> p = Path(tempfile.mkdtemp()) / "d.csv"
@@ -37,13 +39,15 @@ def read_model_data(path: str | Path, limits: ReadLimits | None = None) -> pd.Da
     {'y': [1.5, nan], 'g': ['a', 'b'], 'x': [2.0, nan]}
     """
     path = Path(path)
+    limits = limits or ReadLimits()
     if not path.exists():
         raise InputFileError(path, "no such file")
-    text = read_text(path, limits or ReadLimits())
+    text, _, note = read_text_detected(path, limits)
     if not text.strip():
         raise InputFileError(path, "the file is empty")
     header = text.split("\n", 1)[0]
     delimiter = sniff_delimiter(header)
+    limits.check_columns(path, header.count(delimiter) + 1)
     try:
         frame = pd.read_csv(io.StringIO(text), sep=delimiter, dtype=str, keep_default_na=False,
                             skipinitialspace=True)
@@ -73,4 +77,6 @@ def read_model_data(path: str | Path, limits: ReadLimits | None = None) -> pd.Da
                                  row=row, column=name)
         else:
             out[name] = cells.where(filled, None).to_numpy(dtype=object)
-    return pd.DataFrame(out)
+    frame = pd.DataFrame(out)
+    frame.attrs["notes"] = [f"{note}: read as Windows-1252"] if note else []
+    return frame

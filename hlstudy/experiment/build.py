@@ -277,6 +277,9 @@ def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str,
     >>> sorted(files)[:4]
     ['HOW-TO-RUN.md', 'config.js', 'experiment.css', 'experiment.js']
     """
+    from hlstudy.experiment.stimulus_folder import check_description
+
+    check_description(about)
     characters = [parse_character(c) for c in about.get("characters", {})]
     if not characters:
         raise ExperimentError("the stimulus set describes no character")

@@ -8,6 +8,36 @@ from pathlib import Path
 
 from hlstudy.characters import CharacterError, parse_character
 from hlstudy.errors import InputFileError
+from hlstudy.stimuli import FORMATS
+
+#: The largest canvas a stimulus may declare (px): a page shows one drawing at a time.
+MAX_SIZE_PX = 4096
+
+
+def check_description(about: dict, where: str | Path = "stimuli.json") -> None:
+    """Refuse a stimulus description the experiment could not show as it says: a ``format``
+    other than gif, mp4 or webm (any other text would turn the page's drawing into a video
+    element), a ``size_px`` that is not a whole number of pixels, a duration that is not a
+    number of seconds.
+
+    >>> check_description({"format": "gif\\" onerror=\\"x", "size_px": 480, "characters": {}})
+    Traceback (most recent call last):
+    ...
+    hlstudy.errors.InputFileError: stimuli.json: format 'gif" onerror="x' is not one of gif, mp4, webm
+    """
+    import math
+    import numbers
+
+    if about.get("format") not in FORMATS:
+        raise InputFileError(where, f"format {about.get('format')!r} is not one of {', '.join(FORMATS)}")
+    size = about.get("size_px")
+    if isinstance(size, bool) or not isinstance(size, numbers.Integral) or not 1 <= size <= MAX_SIZE_PX:
+        raise InputFileError(where, f"size_px {size!r} is not a whole number of pixels from 1 to {MAX_SIZE_PX}")
+    for name, entry in (about.get("characters") or {}).items():
+        duration = entry.get("duration_s", 0.0) if isinstance(entry, dict) else None
+        if isinstance(duration, bool) or not isinstance(duration, numbers.Real) or not math.isfinite(duration) \
+                or duration < 0:
+            raise InputFileError(where, f"character {name!r}: duration_s {duration!r} is not a number of seconds")
 
 
 def read_stimulus_folder(folder: str | Path) -> tuple[dict[str, bytes], dict]:
@@ -31,6 +61,7 @@ def read_stimulus_folder(folder: str | Path) -> tuple[dict[str, bytes], dict]:
     for key in ("format", "size_px"):
         if key not in about:
             raise InputFileError(described, f"has no {key!r}")
+    check_description(about, described)
     files: dict[str, bytes] = {}
     for name, entry in about["characters"].items():
         try:
@@ -38,8 +69,9 @@ def read_stimulus_folder(folder: str | Path) -> tuple[dict[str, bytes], dict]:
         except CharacterError as exc:
             raise InputFileError(described, f"character {name!r}: {exc}") from None
         file = entry.get("file") if isinstance(entry, dict) else None
-        if not file or Path(file).name != file:
-            raise InputFileError(described, f"character {name!r}: no plain file name")
+        if not isinstance(file, str) or not file or Path(file).name != file or file.startswith(".") \
+                or any(ord(c) < 32 or c in "\\\x7f" for c in file):
+            raise InputFileError(described, f"character {name!r}: {file!r} is not a plain file name")
         path = folder / file
         if not path.is_file():
             raise InputFileError(path, f"the stimulus of {name} listed in stimuli.json is missing")

@@ -45,6 +45,7 @@ from hlstudy.models.glmm import (
     wald_table,
 )
 from hlstudy.models.laplace import LaplaceFit, Terms, fit_laplace
+from hlstudy.models.limits import check
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import Result, json_ready
 
@@ -407,8 +408,9 @@ def clmm(formula: str, data: pd.DataFrame, *, link: str = "logit", threshold: st
     >>> m.coefficients.index[:4].tolist()
     ['1|2', '2|3', '3|4', '4|5']
     """
-    if not isinstance(nagq, int | np.integer) or nagq < 1:
+    if isinstance(nagq, bool) or not isinstance(nagq, int | np.integer) or nagq < 1:
         raise ModelError(f"nagq {nagq!r}: a whole number of quadrature nodes, at least 1")
+    check("nagq", int(nagq), f"nagq={int(nagq)}", "5 to 25 nodes are accurate for a study's models")
     f = parse_formula(formula)
     if not f.intercept:
         raise ModelError(f"{f.text!r} removes the intercept: in a cumulative link model the thresholds take its "

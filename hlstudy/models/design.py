@@ -12,12 +12,26 @@ One coder, :func:`model_matrix`, serves every model and every counterfactual des
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pandas as pd
 
 from hlstudy.errors import HlstudyError
 
 INTERCEPT = "(Intercept)"
+
+_SYNTACTIC = re.compile(r"[A-Za-z.][A-Za-z0-9._]*")
+
+
+def quote_name(column: str) -> str:
+    """A column's name as a formula (and R's term labels and coefficient names) writes it:
+    back-quoted unless it is a plain name.
+
+    >>> quote_name("score"), quote_name("my score"), quote_name("a:b")
+    ('score', '`my score`', '`a:b`')
+    """
+    return column if _SYNTACTIC.fullmatch(column) else f"`{column}`"
 
 
 class ModelError(HlstudyError, ValueError):
@@ -74,6 +88,24 @@ def model_levels(frame: pd.DataFrame, variables: list[str] | tuple[str, ...]) ->
     return out
 
 
+def column_count(terms: tuple[tuple[str, ...], ...], intercept: bool, levels: dict[str, list[str]],
+                 present: tuple[tuple[str, ...], ...] | None = None) -> int:
+    """How many columns :func:`model_matrix` gives for these terms, counted without building them.
+
+    >>> column_count((("case",), ("x",), ("case", "x")), True, {"case": ["lower", "upper"]})
+    4
+    """
+    in_model = {frozenset(t) for t in (terms if present is None else present)} | ({frozenset()} if intercept else set())
+    count = 1 if intercept and present is None else 0
+    for term in terms:
+        columns = 1
+        for name in term:
+            if name in levels:
+                columns *= len(levels[name]) - (frozenset(term) - {name} in in_model)
+        count += columns
+    return count
+
+
 def model_matrix(frame: pd.DataFrame, terms: tuple[tuple[str, ...], ...], intercept: bool,
                  levels: dict[str, list[str]], present: tuple[tuple[str, ...], ...] | None = None) -> pd.DataFrame:
     """R's ``model.matrix`` for ``terms`` (each a tuple of column names; R's order).
@@ -97,20 +129,26 @@ def model_matrix(frame: pd.DataFrame, terms: tuple[tuple[str, ...], ...], interc
     in_model = {frozenset(t) for t in (terms if present is None else present)}
     if intercept:
         in_model.add(frozenset())
-    columns: dict[str, np.ndarray] = {INTERCEPT: np.ones(len(frame))} if intercept and present is None else {}
+    # a list, not a dict: two terms may name a column alike (factor a, level bc and factor ab,
+    # level c both give abc, as in R) and each keeps its own column
+    names: list[str] = [INTERCEPT] if intercept and present is None else []
+    arrays: list[np.ndarray] = [np.ones(len(frame))] if names else []
     for term in terms:
-        coded: dict[str, np.ndarray] = {"": np.ones(len(frame))}
+        coded: list[tuple[str, np.ndarray]] = [("", np.ones(len(frame)))]
         for name in term:
             values = frame[name]
+            label = quote_name(name)
             if name in levels:
                 text = _factor_text(values)
                 contrasts = frozenset(term) - {name} in in_model
                 used = levels[name][1:] if contrasts else levels[name]
-                parts = {f"{name}{level}": (text == level).astype(float) for level in used}
+                parts = [(f"{label}{level}", (text == level).astype(float)) for level in used]
             else:
-                parts = {name: values.to_numpy(dtype=float)}
+                parts = [(label, values.to_numpy(dtype=float))]
             # the earlier variables vary fastest: loop over the new variable's columns outside
-            coded = {(f"{left}:{sub}" if left else sub): left_values * right
-                     for sub, right in parts.items() for left, left_values in coded.items()}
-        columns.update(coded)
-    return pd.DataFrame(columns, index=frame.index)
+            coded = [((f"{left}:{sub}" if left else sub), left_values * right)
+                     for sub, right in parts for left, left_values in coded]
+        names += [name for name, _ in coded]
+        arrays += [values for _, values in coded]
+    matrix = np.column_stack(arrays) if arrays else np.empty((len(frame), 0))
+    return pd.DataFrame(matrix, index=frame.index, columns=names)

@@ -23,9 +23,21 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from hlstudy.models.design import ModelError
+from hlstudy.models.design import ModelError, quote_name
+from hlstudy.models.limits import check
 
 Term = tuple[str, ...]   # the variables of one term, in formula order; () is the intercept
+
+
+def term_label(term: Term) -> str:
+    """R's label of a term: its variables joined by ``:``, each back-quoted where it must be
+    (so a column named ``a:b`` is the term ```a:b``` and never the interaction ``a:b``).
+
+    >>> term_label(("case", "feat")), term_label(("a:b",))
+    ('case:feat', '`a:b`')
+    """
+    return ":".join(quote_name(v) for v in term)
+
 
 _TOKEN = re.compile(r"\s*(?:(?P<name>[A-Za-z.][A-Za-z0-9._]*)|`(?P<quoted>[^`]+)`|(?P<number>\d+(?:\.\d*)?)"
                     r"|(?P<op>\|\||[~+\-*/:^()|]))")
@@ -48,7 +60,7 @@ class RandomTerm:
     @property
     def label(self) -> str:
         """The term in lme4's notation, e.g. ``(1 + Days | Subject)``."""
-        parts = (["1"] if self.intercept else ["0"]) + [":".join(t) for t in self.terms]
+        parts = (["1"] if self.intercept else ["0"]) + [term_label(t) for t in self.terms]
         return f"({' + '.join(parts)} | {self.group_name})"
 
 
@@ -61,6 +73,15 @@ class Formula:
     fixed: tuple[Term, ...]
     intercept: bool
     random: tuple[RandomTerm, ...]
+    dropped: tuple[str, ...] = ()   # fixed terms that held the response, dropped as R drops them
+
+    @property
+    def notes(self) -> list[str]:
+        """What the formula's reading changed (R's warning when the response is on the right)."""
+        if not self.dropped:
+            return []
+        return [f"the response {quote_name(self.response)} appeared on the right-hand side and was dropped "
+                f"({', '.join(self.dropped)}), as R drops it: a model of a response by itself tests nothing"]
 
     @property
     def variables(self) -> tuple[str, ...]:
@@ -77,7 +98,7 @@ class Formula:
     @property
     def fixed_labels(self) -> tuple[str, ...]:
         """R's term labels of the fixed part (``case``, ``case:feat``)."""
-        return tuple(":".join(t) for t in self.fixed)
+        return tuple(term_label(t) for t in self.fixed)
 
 
 @dataclass
@@ -144,8 +165,21 @@ class _Parser:
             self.fail(at, "unexpected text (a '|' belongs inside parentheses: (1 | g))")
         if not value.terms and value.intercept is False and not value.random:
             self.fail(len(self.text) - 1, "the model has no terms")
-        return Formula(self.text, name, self.ordered(value.terms), value.intercept is not False,
-                       tuple(value.random or ()))
+        for r in value.random or ():
+            if name in r.group or any(name in t for t in r.terms):
+                self.fail(at, f"the response {name!r} is also in the random-effect term {r.label}: a response "
+                              "cannot group or vary itself")
+        fixed = self.ordered(value.terms)
+        dropped = tuple(term_label(t) for t in fixed if name in t)
+        return Formula(self.text, name, tuple(t for t in fixed if name not in t), value.intercept is not False,
+                       tuple(value.random or ()), dropped)
+
+    def bounded(self, terms: list[frozenset[str]], at: int) -> list[frozenset[str]]:
+        """``terms`` without repeats, refused (before any work on them) beyond the term limit."""
+        unique = list(dict.fromkeys(terms))
+        check("terms", len(unique), f"formula {self.text!r} (at character {at + 1})",
+              "a study's ratings cannot estimate that many")
+        return unique
 
     def ordered(self, terms: list[frozenset[str]]) -> tuple[Term, ...]:
         unique = list(dict.fromkeys(t for t in terms if t))
@@ -189,10 +223,11 @@ class _Parser:
                     self.fail(at, f"a random-effect term cannot be combined with {op!r}")
             if op == "*":
                 crossed = [a | b for a in left.terms for b in right.terms]
-                left = _Value(left.terms + right.terms + crossed, left.intercept, start=left.start)
+                left = _Value(self.bounded(left.terms + right.terms + crossed, at), left.intercept, start=left.start)
             else:
                 whole = frozenset().union(*left.terms) if left.terms else frozenset()
-                left = _Value(left.terms + [whole | b for b in right.terms], left.intercept, start=left.start)
+                left = _Value(self.bounded(left.terms + [whole | b for b in right.terms], at), left.intercept,
+                              start=left.start)
         return left
 
     def interaction(self) -> _Value:
@@ -202,7 +237,7 @@ class _Parser:
             right = self.power()
             if left.random or right.random:
                 self.fail(at, "a random-effect term cannot be part of an interaction")
-            left = _Value([a | b for a in left.terms for b in right.terms], start=left.start)
+            left = _Value(self.bounded([a | b for a in left.terms for b in right.terms], at), start=left.start)
         return left
 
     def power(self) -> _Value:
@@ -210,13 +245,18 @@ class _Parser:
         if self.peek()[1] == "^":
             _, _, at = self.take()
             kind, number, where = self.take()
-            if kind != "number" or not number.isdigit() or int(number) < 1:
+            if kind != "number" or not number.isdigit() or int(number[:7]) < 1:
                 self.fail(where, "expected a whole number after '^'")
             if base.random:
                 self.fail(at, "a random-effect term cannot be raised to a power")
-            result = list(base.terms)
-            for _ in range(int(number) - 1):
-                result = result + [a | b for a in result for b in base.terms]
+            # (a + b + c)^k: every interaction of up to k of the terms; it stops growing after
+            # as many steps as there are variables (case^30 is case)
+            result = list(dict.fromkeys(base.terms))
+            for _ in range(min(int(number[:7]), len(result) + 1) - 1):
+                grown = self.bounded(result + [a | b for a in result for b in base.terms], at)
+                if len(grown) == len(result):
+                    break
+                result = grown
             base = _Value(result, base.intercept, start=base.start)
         return base
 

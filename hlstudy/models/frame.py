@@ -22,12 +22,10 @@ import numpy as np
 import pandas as pd
 
 from hlstudy.models.blocks import Block
-from hlstudy.models.design import INTERCEPT, ModelError, is_factor, model_levels, model_matrix
-from hlstudy.models.formula import Formula, RandomTerm, parse_formula
+from hlstudy.models.design import INTERCEPT, ModelError, column_count, is_factor, model_levels, model_matrix, quote_name
+from hlstudy.models.formula import Formula, RandomTerm, parse_formula, term_label
+from hlstudy.models.limits import check
 
-#: Random effects outside the largest grouping factor the engine factors densely (k^3 per
-#: evaluation): 3,000 take about a second; beyond that a sparse Cholesky is the right tool.
-MAX_DENSE_EFFECTS = 3000
 #: R's ``qr`` tolerance for a fixed-effect column that adds nothing to the ones before it.
 RANK_TOL = 1e-7
 
@@ -76,6 +74,7 @@ class ModelFrame:
     dropped_rows: int
     aliased: tuple[str, ...]
     assign: tuple[str, ...] = ()   # the term (R's label; "(Intercept)") of each column of x
+    kept: tuple[int, ...] = ()     # the position of each column of x in the full design (before aliasing)
 
     @property
     def lower(self) -> np.ndarray:
@@ -114,8 +113,8 @@ def fixed_design(model: ModelFrame, data: pd.DataFrame) -> np.ndarray:
         unseen = set(data[name].dropna().astype(str)) - set(model.levels[name])
         if unseen:
             raise ModelError(f"newdata's {name!r} has level(s) {sorted(unseen)} the model was not fitted to")
-    x = model_matrix(data, model.formula.fixed, model.formula.intercept, model.levels)
-    return x.reindex(columns=list(model.x.columns), fill_value=0.0).to_numpy(dtype=float)
+    x = model_matrix(data, model.formula.fixed, model.formula.intercept, model.levels).to_numpy(dtype=float)
+    return x[:, list(model.kept)]  # by position: two columns may share a name
 
 
 def varcorr_frame(layout: tuple[TermLayout, ...], covariance, residual_sd: float | None = None) -> pd.DataFrame:
@@ -158,17 +157,18 @@ def _independent_columns(x: np.ndarray) -> list[int]:
     """The columns R's pivoted ``qr`` keeps: each whose part orthogonal to the kept ones before
     it is more than :data:`RANK_TOL` of its length."""
     kept: list[int] = []
-    basis = np.zeros((x.shape[0], 0))
+    whole = np.zeros((x.shape[1], x.shape[0]))   # the basis as rows, filled in place
     for j in range(x.shape[1]):
         col = x[:, j]
         norm = np.linalg.norm(col)
         if norm == 0:
             continue
-        resid = col - basis @ (basis.T @ col)
-        resid = resid - basis @ (basis.T @ resid)   # a second pass keeps it orthogonal
+        basis = whole[:len(kept)]
+        resid = col - (basis @ col) @ basis
+        resid = resid - (basis @ resid) @ basis   # a second pass keeps it orthogonal
         if np.linalg.norm(resid) > RANK_TOL * norm:
+            whole[len(kept)] = resid / np.linalg.norm(resid)
             kept.append(j)
-            basis = np.column_stack([basis, resid / np.linalg.norm(resid)])
     return kept
 
 
@@ -240,16 +240,27 @@ def model_frame(formula: str | Formula, data: pd.DataFrame, *, gaussian: bool = 
             if name in levels and len(levels[name]) < 2:
                 raise ModelError(f"the factor {name!r} has one level only ({levels[name][0]!r}) in the rows used: "
                                  "contrasts need at least 2; drop it from the formula")
+    for name in dict.fromkeys(v for t in f.fixed for v in t if v in levels):
+        check("factor_levels", len(levels[name]), f"the fixed-effect factor {name!r}",
+              f"a grouping of that size is a random effect: (1 | {quote_name(name)})")
+    check("fixed_columns", column_count(f.fixed, f.intercept, levels), f"the fixed part of {f.text!r}")
+    check("random_parameters", sum(q * (q + 1) // 2 for q in (column_count(r.terms, r.intercept, levels)
+                                                          for r in f.random)), f"the random part of {f.text!r}",
+          "use uncorrelated terms (expr || g) or fewer columns per term")
     # each term's columns coded as part of the whole model, so that each column's term is known
     parts = [model_matrix(frame, (term,), f.intercept, levels, present=f.fixed) for term in f.fixed]
     columns = ([pd.DataFrame({INTERCEPT: np.ones(len(frame))}, index=frame.index)] if f.intercept else []) + parts
     x_full = pd.concat(columns, axis=1) if columns else pd.DataFrame(index=frame.index)
     assign_full = ([INTERCEPT] if f.intercept else []) + [
-        ":".join(term) for term, part in zip(f.fixed, parts, strict=True) for _ in part.columns]
+        term_label(term) for term, part in zip(f.fixed, parts, strict=True) for _ in part.columns]
     kept = _independent_columns(x_full.to_numpy())
     aliased = tuple(c for j, c in enumerate(x_full.columns) if j not in kept)
     x = x_full.iloc[:, kept]
     n = len(frame)
+    if len(kept) >= n:
+        raise ModelError(f"{f.text!r} has {len(kept)} estimable fixed effects for {n} observation(s): a mixed model "
+                         "needs more observations than fixed effects (nothing would be left for the variances); "
+                         "drop terms or add data")
     if not f.random:
         raise ModelError(f"{f.text!r} has no random-effect term such as (1 | group): fit it with a linear model")
     # each term's grouping factor and columns
@@ -301,9 +312,7 @@ def model_frame(formula: str | Formula, data: pd.DataFrame, *, gaussian: bool = 
         factors.append(GroupFactor(group, labels, columns, tuple(offsets),
                                    Block(codes.astype(np.int64), len(labels), z_all, template)))
     sizes = sorted((g.block.levels * g.block.q for g in factors), reverse=True)
-    if sum(sizes[1:]) > MAX_DENSE_EFFECTS:
-        raise ModelError(f"{f.text!r} has {sum(sizes[1:]):,} random effects outside its largest grouping factor; "
-                         f"hlstudy's engine factors those densely and stops at {MAX_DENSE_EFFECTS:,} (it would take "
-                         "minutes per evaluation): lme4's sparse Cholesky is the tool for this design")
+    check("dense_effects", sum(sizes[1:]), repr(f.text), "hlstudy's engine factors those densely (minutes per "
+          "evaluation beyond it): lme4's sparse Cholesky is the tool for this design")
     return ModelFrame(f, frame, y, x, levels, tuple(layout), tuple(factors), at, int(incomplete.sum()), aliased,
-                      tuple(assign_full[j] for j in kept))
+                      tuple(assign_full[j] for j in kept), tuple(kept))

@@ -21,6 +21,7 @@ from scipy import special  # normal tails without importing scipy.stats
 
 from hlstudy.models.design import ModelError
 from hlstudy.models.fitted import MixedFit
+from hlstudy.models.formula import term_label
 from hlstudy.models.frame import ModelFrame, fixed_design, term_covariance, varcorr_frame
 from hlstudy.models.laplace import LaplaceFit
 
@@ -114,7 +115,7 @@ def wald_table(names: list[str], estimates: np.ndarray, se: np.ndarray, *, check
 
 def standard_notes(model: ModelFrame, fit: LaplaceFit, table: pd.DataFrame, response: str) -> list[str]:
     """Dropped rows and columns, coefficients not estimable, a zero variance, a doubtful optimum."""
-    out = []
+    out = list(model.formula.notes)
     if model.dropped_rows:
         out.append(f"{model.dropped_rows} observation(s) with a missing value in a column the formula uses were "
                    "left out (R's na.omit)")
@@ -208,17 +209,19 @@ def counterfactual_designs(model: ModelFrame) -> dict[str, tuple[str, np.ndarray
     """
     frame = model.frame
     designs = {}
+    fitted = set(zip(model.assign, model.x.columns, strict=True))  # (term, column): names alone may repeat
     for term in (t for t in model.formula.fixed if len(t) == 1):
-        name = term[0]
+        name, label = term[0], term_label(term)
         if name in model.levels:
             reference = model.levels[name][0]
             for level in model.levels[name][1:]:
-                column = f"{name}{level}"
-                if column in model.x.columns:
-                    designs[column] = ("contrast", fixed_design(model, frame.assign(**{name: level})),
-                                       fixed_design(model, frame.assign(**{name: reference})))
+                column = f"{label}{level}"
+                if (label, column) in fitted:
+                    key = column if column not in designs else f"{column} ({label})"
+                    designs[key] = ("contrast", fixed_design(model, frame.assign(**{name: level})),
+                                    fixed_design(model, frame.assign(**{name: reference})))
         else:
-            designs[name] = ("slope", model.x.to_numpy(dtype=float),
-                             fixed_design(model, frame.assign(**{name: 1.0}))
-                             - fixed_design(model, frame.assign(**{name: 0.0})))
+            designs[label] = ("slope", model.x.to_numpy(dtype=float),
+                              fixed_design(model, frame.assign(**{name: 1.0}))
+                              - fixed_design(model, frame.assign(**{name: 0.0})))
     return designs

@@ -472,7 +472,7 @@ class LinearMixedFit(MixedFit):
     def notes(self) -> list[str]:
         """What a reader must know about this fit: dropped rows and columns, a singular fit, a
         doubtful optimum."""
-        out = []
+        out = list(self.model.formula.notes)
         if self.model.dropped_rows:
             out.append(f"{self.model.dropped_rows} observation(s) deleted due to missingness")
         if self.model.aliased:

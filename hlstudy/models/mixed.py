@@ -8,11 +8,9 @@ family for a bounded slider).  Both return a fit on the shared interface
 
 from __future__ import annotations
 
-import re
-
 import pandas as pd
 
-from hlstudy.models.design import ModelError
+from hlstudy.models.design import ModelError, quote_name
 from hlstudy.models.fitted import FAMILIES
 from hlstudy.models.lmer import LinearMixedFit, lmer
 from hlstudy.models.ordbeta import OrderedBetaMixedFit, ordbeta
@@ -21,17 +19,8 @@ from hlstudy.scale import SCORE_BOUNDS
 __all__ = ["FAMILIES", "mixed_formula", "mixed_model"]
 
 
-def _name(column: str) -> str:
-    """A column for a formula: back-quoted unless it is a plain name.
-
-    >>> _name("score"), _name("my score")
-    ('score', '`my score`')
-    """
-    return column if re.fullmatch(r"[A-Za-z.][A-Za-z0-9._]*", column) else f"`{column}`"
-
-
 def _term(term: str) -> str:
-    return ":".join(_name(part.strip()) for part in str(term).split(":"))
+    return ":".join(quote_name(part.strip()) for part in str(term).split(":"))
 
 
 def mixed_formula(dv: str, fixed: list[str] | tuple[str, ...], groups: tuple[str, ...]) -> str:
@@ -41,7 +30,7 @@ def mixed_formula(dv: str, fixed: list[str] | tuple[str, ...], groups: tuple[str
     'score ~ case + case:cohort + (1 | rater_key) + (1 | char_id)'
     """
     rhs = " + ".join(_term(t) for t in fixed) if fixed else "1"
-    return f"{_name(dv)} ~ {rhs} + " + " + ".join(f"(1 | {_term(g)})" for g in groups)
+    return f"{quote_name(dv)} ~ {rhs} + " + " + ".join(f"(1 | {_term(g)})" for g in groups)
 
 
 def mixed_model(data: pd.DataFrame, *, dv: str = "score", fixed: list[str] | tuple[str, ...] = ("case",),

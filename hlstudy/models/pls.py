@@ -219,6 +219,8 @@ class Point:
         """(R_X'R_X)^-1 = Cov(beta) / sigma^2."""
         kr = self.n_random
         fixed = self.chol[kr:, kr:]
+        if fixed.shape[0] == 0:
+            return np.zeros((0, 0))
         return linalg.lapack.dpotrs(fixed, np.eye(fixed.shape[0]), lower=1)[0]
 
     def u_first(self) -> np.ndarray:
@@ -260,13 +262,16 @@ def solve(system: System, theta: np.ndarray) -> Point:
     else:
         schur = t.T @ inner @ t
     schur[np.arange(kr), np.arange(kr)] += 1.0
-    # symmetric: its transpose is the Fortran-ordered array LAPACK factors in place, without a copy
-    chol, info = linalg.lapack.dpotrf(schur.T, lower=1, clean=1, overwrite_a=1)
-    if info:
-        raise np.linalg.LinAlgError("the penalised system is not positive definite here")
     ge = np.asarray(g.T @ e).ravel()
     rhs = (t * (system.awy - ge)) if diagonal else t.T @ (system.awy - ge)
-    sol = linalg.lapack.dpotrs(chol, rhs, lower=1)[0]
+    if system.k == 0:   # one grouping factor and no fixed effects (y ~ 0 + (1 | g)): nothing left to factor
+        chol, sol = np.zeros((0, 0)), np.zeros(0)
+    else:
+        # symmetric: its transpose is the Fortran-ordered array LAPACK factors in place, without a copy
+        chol, info = linalg.lapack.dpotrf(schur.T, lower=1, clean=1, overwrite_a=1)
+        if info:
+            raise np.linalg.LinAlgError("the penalised system is not positive definite here")
+        sol = linalg.lapack.dpotrs(chol, rhs, lower=1)[0]
     pwrss = system.yy - float(e @ e) - float(sol @ rhs)
     logdet_first = 2.0 * float(np.log(np.diagonal(chol1, axis1=1, axis2=2)).sum())
     return Point(theta, lam, t, diagonal, chol1, g, inner, chol, e, sol, float(max(pwrss, 1e-300)), logdet_first,
@@ -490,6 +495,8 @@ def cov_beta_jacobian(point: Point, system: System, sigma: float, n_theta: int) 
     one entry (i, j) of a block's factor over its levels, so per block only
     sum over levels of N_(l,i) C_(l,j)' is needed."""
     p, kr, q1 = system.p, system.k_random, system.first.q
+    if p == 0:   # no fixed effects (y ~ 0 + (1 | g)): no Cov(beta) to differentiate
+        return np.zeros((0, n_theta + 1))
     s_inv_b = linalg.lapack.dpotrs(point.chol, np.eye(system.k)[:, kr:], lower=1)[0]   # S^-1's beta columns
     g_t = _scaled(point.g, point.t, point.diagonal)
     # the first block's rows of C: -L^-T G S^-1_b; the rest's: S^-1_b

@@ -15,6 +15,7 @@ import json
 from pathlib import Path
 
 from hlstudy.atomic import write_bytes_atomic
+from hlstudy.containment import plain_name
 from hlstudy.hashing import sha256_file
 from hlstudy.report.context import ReportContext, Step
 
@@ -68,12 +69,22 @@ def step_fingerprint(step: Step, ctx: ReportContext, code: str) -> str:
 
 
 def load_cache(out: Path) -> dict:
-    """The cache of the last run into ``out`` (empty if there is none or it is unreadable)."""
+    """The cache of the last run into ``out`` (empty if there is none or it is unreadable).
+
+    Only what a report could have written is kept: a step whose outputs are not a table of
+    plain names inside ``out`` (``"../../victim/notes.txt"``) is dropped, so nothing it
+    names is ever checked or removed.
+    """
     try:
-        cache = json.loads((out / CACHE_FILE).read_text())
-    except (OSError, json.JSONDecodeError):
+        cache = json.loads((out / CACHE_FILE).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
         return {}
-    return cache if isinstance(cache, dict) else {}
+    if not isinstance(cache, dict):
+        return {}
+    return {str(step): entry for step, entry in cache.items()
+            if isinstance(entry, dict) and isinstance(entry.get("outputs", {}), dict)
+            and all(plain_name(name) is not None and isinstance(digest, str)
+                    for name, digest in entry.get("outputs", {}).items())}
 
 
 def save_cache(out: Path, cache: dict) -> None:
@@ -84,5 +95,6 @@ def save_cache(out: Path, cache: dict) -> None:
 def outputs_intact(entry: dict, out: Path) -> bool:
     """True if every file a cached step wrote is there with the bytes it wrote."""
     files = entry.get("outputs", {})
-    return bool(files) and all((out / name).is_file() and sha256_file(out / name) == digest
+    return bool(files) and all((out / name).is_file() and not (out / name).is_symlink()
+                               and sha256_file(out / name) == digest
                                for name, digest in files.items())

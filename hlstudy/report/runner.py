@@ -11,11 +11,12 @@ from pathlib import Path
 
 from hlstudy.atomic import commit_folder, exclusive_run, remove_leftovers, staged_copy
 from hlstudy.cohorts.folders import CohortSelection
+from hlstudy.containment import check_output_folder
 from hlstudy.data.fetch import dataset_state
 from hlstudy.errors import HlstudyError, debugging, os_error_text
 from hlstudy.hashing import sha256_file
 from hlstudy.library_warnings import collected_warnings, warning_notes
-from hlstudy.outputs import OutputError, project_output_folder
+from hlstudy.outputs import MANIFEST, OutputError, merge_moved_entries, project_output_folder
 from hlstudy.parallel import Beside, blas_threads, can_run_beside
 from hlstudy.paths import ProjectPaths
 from hlstudy.report.cache import code_fingerprint, load_cache, outputs_intact, save_cache, step_fingerprint
@@ -44,21 +45,13 @@ def _kept(entry: dict, step: Step, fingerprint: str, out: Path, force: bool) -> 
 
 
 def _report_folder(paths: ProjectPaths, out: Path) -> Path:
-    """The folder the report replaces as a whole: never the project, nor one holding its inputs."""
-    out = out.resolve() if out.is_symlink() else out.absolute()
+    """The folder the report replaces as a whole (its real path): a folder of its own, never the
+    project, a parent of it, its ``.git``, the package, nor one holding or inside its inputs."""
     if out.exists() and not out.is_dir():
         raise OutputError(f"{out} is a file, not a folder: the report writes a folder of outputs; give --out a "
                           "folder's name")
-    for folder in (paths.ratings, paths.questionnaires, paths.demonstrations):
-        folder = folder.absolute()
-        if out.is_relative_to(folder) or folder.is_relative_to(out):
-            raise OutputError(f"{out} holds the project's inputs ({folder.name}/): the report replaces its output "
-                              "folder as a whole, so --out must be a folder of its own (e.g. figures/ or results/)")
-    for folder in (paths.root, Path.home()):
-        if folder.absolute().is_relative_to(out):
-            raise OutputError(f"{out} holds the project's inputs (it holds {folder.absolute()}): the report replaces "
-                              "its output folder as a whole, so --out must be a folder of its own (e.g. figures/)")
-    return out
+    return check_output_folder(out, project=paths.root,
+                               inputs=(paths.ratings, paths.questionnaires, paths.demonstrations))
 
 
 def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False,
@@ -85,22 +78,33 @@ def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False
     target = _report_folder(paths, Path(out) if out else paths.figures)
     dataset = dataset_state(paths, allow_modified_data)  # a changed dataset is refused before anything is staged
     lock = target.parent / f".{target.name}.hlstudy-report.lock"
-    with exclusive_run(lock, f"{target} (another `hlstudy report`)"):
+    with exclusive_run(lock, f"{target} (another `hlstudy report`)", say=_say):
         remove_leftovers(target.parent)
-        staged = staged_copy(target)
+        staged, snapshot = staged_copy(target, merged=(MANIFEST,))
         try:
             # One BLAS thread everywhere (the workers have one too): a step's last digits then do
             # not depend on the machine's cores, nor on whether it ran beside the others.
             with blas_threads(1):
                 code = _run_staged(paths, staged, target, dataset, force, steps, argv, cohorts, allow_mixed,
                                    overwrite)
-            commit_folder(staged, target)
+            moved = commit_folder(staged, target, snapshot, merge_moved_entries)
+            _say_moved(moved, target)
         finally:
             if staged.exists():
                 shutil.rmtree(staged, ignore_errors=True)
     if code == 0:
         print(f"report: all {len(steps)} steps done; outputs in {target}")
     return code
+
+
+def _say_moved(moved: list[tuple[str, str]], target: Path) -> None:
+    """One line for what was saved into the report's folder during the run (kept, not lost)."""
+    if not moved:
+        return
+    beside = [(a, b) for a, b in moved if a != b]
+    _say(f"kept {len(moved)} file(s) saved into {target} during the run (e.g. {moved[0][1]})")
+    for old, new in beside:
+        _say(f"note: the report wrote its own {old}; the one saved meanwhile is kept as {new}")
 
 
 def _report_failure(step: Step, exc: Exception, say) -> None:

@@ -158,12 +158,12 @@ def _cell(value: object) -> str:
 
 
 def _table(path: Path, frame: pd.DataFrame, rows: np.ndarray, lines: np.ndarray, chunk: int,
-           decimal_comma: bool = False, encoding: str = "utf-8") -> RawTable:
+           decimal_comma: bool = False, encoding: str = "utf-8", encoding_note: str = "") -> RawTable:
     columns = [str(c) for c in frame.columns]
     data = frame.astype(str)
     data.columns = range(data.shape[1])
     return RawTable(path, columns, data.reset_index(drop=True), rows, lines, decimal_comma, [[] for _ in columns],
-                    {"chunk": chunk, "encoding": encoding})
+                    {"chunk": chunk, "encoding": encoding, "encoding_note": encoding_note})
 
 
 def load(path: Path, options: ReadOptions) -> list[RawTable]:
@@ -175,7 +175,7 @@ def load(path: Path, options: ReadOptions) -> list[RawTable]:
         table = grid_table(read_grid(path, options.sheet, options.limits))
         table.detail["chunk"] = 0
         return [table]
-    text, encoding = read_text_detected(path, options.limits)
+    text, encoding, note = read_text_detected(path, options.limits)
     if not text.strip():
         raise InputFileError(path, "the file is empty")
     if path.suffix.lower() == ".json" or looks_like_json(text):
@@ -193,6 +193,7 @@ def load(path: Path, options: ReadOptions) -> list[RawTable]:
     lines = text.split("\n")
     header = lines[0]
     delimiter = sniff_delimiter(header)
+    options.limits.check_columns(path, header.count(delimiter) + 1)
     starts = [i for i, line in enumerate(lines) if line == header]
     tables = []
     for k, start in enumerate(starts):
@@ -206,7 +207,8 @@ def load(path: Path, options: ReadOptions) -> list[RawTable]:
         # Data rows of this block sit on the lines after its header (quoted newlines aside).
         spans = frame.apply(lambda col: col.str.count("\n")).sum(axis=1).to_numpy() + 1
         file_lines = start + 2 + np.concatenate([[0], np.cumsum(spans[:-1])]).astype(int)
-        tables.append(_table(path, frame, np.arange(1, len(frame) + 1), file_lines, k, delimiter != ",", encoding))
+        tables.append(_table(path, frame, np.arange(1, len(frame) + 1), file_lines, k, delimiter != ",", encoding,
+                             note))
     return tables
 
 

@@ -100,7 +100,9 @@ def source_files(source: str | Path) -> tuple[list[Path], list[str]]:
             raise InputFileError(path, f"the folder holds no rating files ({', '.join(SUPPORTED_SUFFIXES)})")
         return files, skipped
     if path.exists():
-        raise InputFileError(path, "is neither a file nor a folder")
+        from hlstudy.cohorts.formats.text import special_kind
+
+        raise InputFileError(path, f"is {special_kind(path.stat().st_mode)}, not a file of data nor a folder")
     raise InputFileError(path, "no such file or folder")
 
 
@@ -223,6 +225,12 @@ def read_export(source: str | Path, options: ReadOptions | None = None, fmt: str
     unusual = sorted({t.detail.get("encoding", "utf-8") for t in tables} - {"utf-8", "utf-8-sig", "utf-16", "utf-32"})
     if unusual:
         description += ", " + " and ".join(ENCODING_NAMES.get(e, e) for e in unusual) + " text"
+        # each file decoded on its own: say which (by position: a file's name may be a person's) and where
+        said = {path: t.detail["encoding_note"] for t in tables if t.detail.get("encoding_note")
+                for path in [t.file]}
+        where = [(f"file {files.index(path) + 1} of {len(files)}: " if len(files) > 1 else "") + note
+                 for path, note in said.items() if path in files]
+        description += f" ({'; '.join(where[:3])}{'; ...' if len(where) > 3 else ''})" if where else ""
     if len(files) > 1:
         description += f", {len(files)} files"
     elif chosen == "jspsych" and len(tables) > 1:

@@ -60,7 +60,7 @@ def grid_table(grid: Grid, header_rows: int = 1) -> RawTable:
     data.columns = range(data.shape[1])
     lines = grid.lines[header_rows:]
     return RawTable(grid.path, header, data, np.arange(1, len(data) + 1), lines, grid.decimal_comma, texts,
-                    {"kind": grid.kind, "encoding": grid.encoding})
+                    {"kind": grid.kind, "encoding": grid.encoding, "encoding_note": grid.encoding_note})
 
 
 def load(path: Path, options: ReadOptions) -> list[RawTable]:

@@ -170,8 +170,9 @@ def is_numeric_column(values: pd.Series, decimal_comma: bool) -> bool:
 @dataclass(frozen=True)
 class ReadLimits:
     """How much of an input hlstudy reads before it stops with an error naming the file and
-    the limit (``cohort add --max-mb``, ``--max-cells`` raise them): bytes of a file (of an
-    ``.xlsx``, unpacked), cells of a sheet, nesting depth of JSON, digits of one number.
+    the limit (``cohort add --max-mb``, ``--max-cells``, ``--max-columns`` raise them): bytes of a
+    file (of an ``.xlsx``, unpacked), cells of a sheet, nesting depth of JSON, digits of one
+    number, columns of a header.
 
     >>> ReadLimits().max_bytes // 2**20, ReadLimits().max_cells
     (256, 5000000)
@@ -181,6 +182,13 @@ class ReadLimits:
     max_cells: int = 5_000_000
     max_json_depth: int = 64
     max_number_digits: int = 100
+    max_columns: int = 10_000
+
+    def check_columns(self, path: Path, count: int) -> None:
+        """Refuse a header of more than :attr:`max_columns` columns (before it is parsed)."""
+        if count > self.max_columns:
+            raise InputFileError(path, f"the header has {count:,} columns, over the limit of {self.max_columns:,} "
+                                       "(raise it with --max-columns)")
 
     def check_size(self, path: Path, size: int, what: str = "the file") -> None:
         """Refuse ``size`` bytes over :attr:`max_bytes`."""
@@ -198,42 +206,88 @@ def read_text(path: Path, limits: ReadLimits = ReadLimits()) -> str:
     return read_text_detected(path, limits)[0]
 
 
-def read_text_detected(path: Path, limits: ReadLimits = ReadLimits()) -> tuple[str, str]:
-    """A text file's contents and its encoding: UTF-8 (BOM optional), UTF-16/32 with a BOM,
-    or, when the bytes are not UTF-8, Windows-1252 (what Excel on Windows saves as "CSV" in
-    Western Europe; said in the export's description), at most ``limits.max_bytes`` long.
+def special_kind(mode: int) -> str:
+    """What a path that is neither a file nor a folder is, from its ``st_mode``.
+
+    >>> import os; special_kind(os.stat("/dev/null").st_mode)
+    'a device'
+    """
+    import stat
+
+    return "a pipe" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode) else "a device"
+
+
+def read_bytes_bounded(path: Path, limits: ReadLimits = ReadLimits()) -> bytes:
+    """The bytes of a regular file, at most ``limits.max_bytes`` of them: a device (``/dev/zero``),
+    a pipe (which would wait for a writer) or a socket is refused before it is opened.
+
+    >>> read_bytes_bounded(Path("/dev/zero"))
+    Traceback (most recent call last):
+    ...
+    hlstudy.errors.InputFileError: /dev/zero: is a device, not a file of data; give the path of a file
+    """
+    import os
+    import stat
+
+    try:
+        info = os.stat(path)
+    except OSError as exc:
+        raise InputFileError(path, f"cannot read: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InputFileError(path, "is a folder, not a file")
+    if not stat.S_ISREG(info.st_mode):
+        raise InputFileError(path, f"is {special_kind(info.st_mode)}, not a file of data; give the path of a file")
+    limits.check_size(path, info.st_size)
+    try:
+        with open(path, "rb") as handle:
+            data = handle.read(limits.max_bytes + 1)  # a file that grows while it is read stops at the limit too
+    except OSError as exc:
+        raise InputFileError(path, f"cannot read: {exc.strerror or exc}") from None
+    limits.check_size(path, len(data))
+    return data
+
+
+def read_text_detected(path: Path, limits: ReadLimits = ReadLimits()) -> tuple[str, str, str]:
+    """A text file's contents, its encoding and a note on how it was decoded: UTF-8 (BOM
+    optional), UTF-16/32 with a BOM, or, when the bytes are not UTF-8, Windows-1252 (what Excel
+    on Windows saves as "CSV" in Western Europe), at most ``limits.max_bytes`` long.  The note
+    (empty for UTF-8) names the first byte that is not UTF-8 and its line (never the file's
+    name, which may be a person's); a file that holds
+    UTF-8 text *and* such bytes mixes encodings and is refused (decoding it as Windows-1252
+    would garble every UTF-8 letter in it).
 
     Line endings are normalised to ``\\n``.
 
     >>> import tempfile; p = Path(tempfile.mkdtemp()) / "x.csv"
     >>> _ = p.write_bytes("rater;Qualität\\n".encode("cp1252"))
     >>> read_text_detected(p)
-    ('rater;Qualität\\n', 'cp1252')
+    ('rater;Qualität\\n', 'cp1252', 'byte 0xE4 on line 1 is not UTF-8')
     """
-    try:
-        limits.check_size(path, path.stat().st_size)
-        data = path.read_bytes()
-    except IsADirectoryError:
-        raise InputFileError(path, "is a folder, not a file") from None
-    except OSError as exc:
-        raise InputFileError(path, f"cannot read: {exc.strerror or exc}") from None
+    data = read_bytes_bounded(path, limits)
     boms = ((b"\xef\xbb\xbf", "utf-8-sig"), (b"\xff\xfe\x00\x00", "utf-32"), (b"\x00\x00\xfe\xff", "utf-32"),
             (b"\xff\xfe", "utf-16"), (b"\xfe\xff", "utf-16"))
     encoding = next((name for bom, name in boms if data.startswith(bom)), "utf-8")
     if b"\x00" in data[:4096] and encoding == "utf-8":
         raise InputFileError(path, "looks like a binary file, not text; export the ratings as CSV (UTF-8)")
+    note = ""
     try:
         text = data.decode(encoding)
     except UnicodeDecodeError as exc:
         if encoding != "utf-8":
             raise InputFileError(path, f"not {ENCODING_NAMES[encoding]} text although it starts with that byte order "
                                        f"mark ({exc.reason} at byte {exc.start})") from None
+        line = data.count(b"\n", 0, exc.start) + 1
+        where = f"byte 0x{data[exc.start]:02X} on line {line}"
+        if re.search("[^\x00-\x7f\ufffd]", data.decode("utf-8", errors="replace")):
+            raise InputFileError(path, f"mixes encodings: it holds UTF-8 text, but {where} is not UTF-8 (a file "
+                                       "pasted together from two programs?); save it again as UTF-8") from None
         try:
             text, encoding = data.decode("cp1252"), "cp1252"
         except UnicodeDecodeError:
             raise InputFileError(path, f"neither UTF-8 nor Windows-1252 text ({exc.reason} at byte {exc.start}); "
                                        "export the file as UTF-8 CSV") from None
-    return text.replace("\r\n", "\n").replace("\r", "\n"), encoding
+        note = f"{where} is not UTF-8"
+    return text.replace("\r\n", "\n").replace("\r", "\n"), encoding, note
 
 
 @dataclass(frozen=True)
@@ -252,6 +306,7 @@ class Grid:
     decimal_comma: bool
     kind: str  # "text" or "xlsx"
     encoding: str = "utf-8"
+    encoding_note: str = ""  # how a file that is not UTF-8 was decoded (see read_text_detected)
 
 
 def read_grid(path: Path, sheet: str | None = None, limits: ReadLimits = ReadLimits()) -> Grid:
@@ -265,12 +320,13 @@ def read_grid(path: Path, sheet: str | None = None, limits: ReadLimits = ReadLim
         raise InputFileError(path, f"{suffix} spreadsheets are not read; save it as .xlsx or CSV")
     if sheet is not None:
         raise InputFileError(path, "--sheet applies to .xlsx files only")
-    text, encoding = read_text_detected(path, limits)
+    text, encoding, note = read_text_detected(path, limits)
     if not text.strip():
         raise InputFileError(path, "the file is empty")
     lines = text.split("\n")
     first = next(line for line in lines if line.strip())
     delimiter = "\t" if suffix == ".tsv" else sniff_delimiter(first)
+    limits.check_columns(path, first.count(delimiter) + 1)
     try:
         cells = pd.read_csv(io.StringIO(text), sep=delimiter, header=None, dtype=str, keep_default_na=False,
                             skip_blank_lines=False, quotechar='"')
@@ -285,7 +341,7 @@ def read_grid(path: Path, sheet: str | None = None, limits: ReadLimits = ReadLim
     line_numbers = np.cumsum(np.concatenate([[1], spans[:-1]]))
     blank = (cells == "").all(axis=1).to_numpy()
     cells = cells[~blank].reset_index(drop=True)
-    return Grid(path, cells, line_numbers[~blank], delimiter, delimiter != ",", "text", encoding)
+    return Grid(path, cells, line_numbers[~blank], delimiter, delimiter != ",", "text", encoding, note)
 
 
 def reading_as(encoding: str, delimiter: str) -> str:
@@ -333,25 +389,34 @@ def _read_xlsx(path: Path, sheet: str | None, limits: ReadLimits = ReadLimits())
         # The declared used range can reach XFD1048576 (Excel grows it when whole rows are
         # formatted): read the cells that are there, row by row, counting them.
         worksheet.reset_dimensions()
-        rows, count = [], 0
-        for row in worksheet.iter_rows(values_only=True):
+        # Sparse: only the rows that hold a value are kept, with their sheet row numbers (a lone
+        # cell at XFD1048576 would otherwise make a grid of a million rows by 16,384 columns).
+        rows, lines, count = [], [], 0
+        for number, row in enumerate(worksheet.iter_rows(values_only=True), start=1):
             row = list(row)
-            while row and row[-1] is None:
+            while row and (row[-1] is None or row[-1] == ""):
                 row.pop()
+            if not row:
+                continue
+            if len(row) > limits.max_columns:
+                from openpyxl.utils import get_column_letter
+
+                raise InputFileError(path, f"sheet {name!r} is {len(row):,} columns wide (row {number} has a value in "
+                                           f"column {get_column_letter(len(row))}), over the limit of "
+                                           f"{limits.max_columns:,} columns (raise it with --max-columns)")
             count += len(row)
             if count > limits.max_cells:
                 raise InputFileError(path, f"sheet {name!r} has more than {limits.max_cells:,} cells, the limit "
                                            "(raise it with --max-cells)")
             rows.append(row)
+            lines.append(number)
     finally:
         book.close()
-    while rows and not rows[-1]:
-        rows.pop()
     width = max((len(r) for r in rows), default=0)
-    raw = pd.DataFrame([r + [None] * (width - len(r)) for r in rows], dtype=object)
-    cells = raw.map(_excel_cell_text)
+    # as text cell by cell in plain lists: pandas' map goes column by column (16,384 of them)
+    cells = pd.DataFrame([[_excel_cell_text(v) for v in r] + [""] * (width - len(r)) for r in rows], dtype=object)
     cells.columns = range(cells.shape[1])
-    lines = np.arange(1, len(cells) + 1)
+    lines = np.asarray(lines, dtype=int)
     blank = (cells == "").all(axis=1).to_numpy()
     if cells.empty or blank.all():
         raise InputFileError(path, f"sheet {name!r} is empty")

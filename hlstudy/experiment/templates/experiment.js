@@ -63,6 +63,18 @@
     return '<div class="hlstudy-text">' + html + "</div>";
   }
 
+  /* A value put into HTML (text or a quoted attribute): every character that could end it
+   * escaped, so a file name or an item key stays a value. */
+  var ENTITIES = { "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;", "`": "&#96;" };
+  function escapeHtml(value) {
+    return String(value).replace(/[&<>"'`]/g, function (c) { return ENTITIES[c]; });
+  }
+
+  /* The address of a stimulus file in the stimulus folder (the name as one path segment). */
+  function stimulusUrl(file) {
+    return C.stimulus_folder + encodeURIComponent(file);
+  }
+
   function run() {
     var jsPsych = jsPsychModule.initJsPsych();
     var who = participantId();
@@ -92,7 +104,7 @@
       }
       var done = 0;
       return Promise.all(files.map(function (file) {
-        return fetch(C.stimulus_folder + file).then(function (response) {
+        return fetch(stimulusUrl(file)).then(function (response) {
           if (!response.ok) { throw new Error(file + ": HTTP " + response.status); }
           return response.blob();
         }).then(function (blob) {
@@ -114,13 +126,15 @@
       if (preloaded[file]) {
         src = shownUrl = URL.createObjectURL(preloaded[file]);
       } else {
-        src = C.stimulus_folder + file + "?showing=" + showing;
+        src = stimulusUrl(file) + "?showing=" + showing;
       }
-      var attributes = ' data-file="' + file + '" width="' + C.size_px + '" height="' + C.size_px + '"';
+      var size = String(Number(C.size_px));
+      var attributes = ' src="' + escapeHtml(src) + '" data-file="' + escapeHtml(file) + '" width="' + size +
+        '" height="' + size + '"';
       if (C.format === "gif") {
-        return '<img class="hlstudy-stimulus" src="' + src + '"' + attributes + ' alt="">';
+        return '<img class="hlstudy-stimulus"' + attributes + ' alt="">';
       }
-      return '<video class="hlstudy-stimulus" src="' + src + '"' + attributes + " autoplay muted playsinline></video>";
+      return '<video class="hlstudy-stimulus"' + attributes + " autoplay muted playsinline></video>";
     }
 
     function ratingTrial(character, phase, position, count) {
@@ -243,7 +257,9 @@
         type: jsPsychSurveyLikert,
         preamble: text(page.preamble),
         questions: page.items.map(function (item) {
-          return { prompt: item.prompt, labels: item.anchors, name: item.item, required: true };
+          /* the plugin puts the name into an attribute as it is: escaped here, the browser reads
+           * it back (and jsPsych records the answer) under the codebook's own key */
+          return { prompt: item.prompt, labels: item.anchors, name: escapeHtml(item.item), required: true };
         }),
         button_label: C.texts.continue,
         data: { phase: "questionnaire", table: page.table }

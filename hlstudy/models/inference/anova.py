@@ -27,6 +27,7 @@ import pandas as pd
 from scipy import special  # F tails without importing scipy.stats
 
 from hlstudy.models.design import INTERCEPT, ModelError, model_matrix
+from hlstudy.models.formula import term_label
 from hlstudy.models.inference.kenward_roger import KenwardRoger, kr_test
 from hlstudy.models.inference.satterthwaite import satterthwaite_df
 from hlstudy.provenance import Provenance
@@ -101,8 +102,8 @@ def _contained_in(fit: MixedFit) -> dict[str, list[str]]:
         for big in terms:
             if set(small) <= set(big) and set(big) - set(small) and \
                     set(small) & numeric == set(big) & numeric:
-                containing.append(":".join(big))
-        out[":".join(small)] = containing
+                containing.append(term_label(big))
+        out[term_label(small)] = containing
     return out
 
 
@@ -120,21 +121,23 @@ def type3_contrasts(fit: MixedFit) -> dict[str, np.ndarray]:
     if x.shape[1] <= 1 or len(mf.formula.fixed) <= 1:
         return type1_contrasts(fit)
     parts = [np.ones((len(x), 1))] if mf.formula.intercept else []
-    names = [INTERCEPT] if mf.formula.intercept else []
+    # each full column named with its term: two terms may give columns the same name
+    names = [(INTERCEPT, INTERCEPT)] if mf.formula.intercept else []
     for term in mf.formula.fixed:
         full = model_matrix(mf.frame, (term,), False, mf.levels)
         parts.append(full.to_numpy(dtype=float))
-        names += list(full.columns)
+        names += [(term_label(term), c) for c in full.columns]
     x_full = np.hstack(parts)
     basic = zapsmall(np.linalg.lstsq(x, x_full, rcond=None)[0].T)   # (full columns, coefficients)
     columns = _columns_of(fit)
     contained = _contained_in(fit)
-    for term in sorted(mf.formula.fixed_labels, key=lambda t: -len(t.split(":"))):
+    by_degree = sorted(mf.formula.fixed, key=lambda t: -len(t))
+    for term in map(term_label, by_degree):
         if contained[term] and columns[term]:
             others = [j for c in contained[term] for j in columns[c]]
             a, b = basic[:, others], basic[:, columns[term]]
             basic[:, columns[term]] = zapsmall(b - a @ np.linalg.lstsq(a, b, rcond=None)[0])
-    rows = [names.index(c) for c in mf.x.columns]
+    rows = [names.index((term, c)) for term, c in zip(mf.assign, mf.x.columns, strict=True)]
     out = {}
     for term, cols in columns.items():
         contrast = basic[rows][:, cols].T

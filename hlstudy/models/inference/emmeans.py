@@ -20,7 +20,9 @@ import numpy as np
 import pandas as pd
 from scipy import special  # t quantiles and tails without importing scipy.stats
 
-from hlstudy.models.design import ModelError, model_matrix
+from hlstudy.models.design import ModelError
+from hlstudy.models.frame import fixed_design
+from hlstudy.models.limits import check
 from hlstudy.models.lmer import LinearMixedFit
 from hlstudy.results import Result, json_ready
 
@@ -70,6 +72,9 @@ def reference_grid(fit: LinearMixedFit, at: dict | None = None) -> pd.DataFrame:
         else:
             given = at.get(v, float(fit.model.frame[v].astype(float).mean()))
             values[v] = [float(x) for x in np.atleast_1d(given)]
+    check("grid_rows", int(np.prod([len(v) for v in values.values()], dtype=float)),
+          f"the reference grid of {fit.formula!r} (every combination of {', '.join(values)})",
+          "give fewer levels with at=, or fewer factors in the fixed part")
     rows = list(itertools.product(*values.values())) if values else [()]
     return pd.DataFrame(rows, columns=list(values))
 
@@ -120,8 +125,7 @@ def emmeans(fit: LinearMixedFit, specs: str | list[str], *, by: str | list[str] 
         raise ModelError(f"{factors} are not factors of the fixed part of {fit.formula!r} (factors: "
                          f"{sorted(fit.model.levels)}); give a numeric variable's values with at=")
     grid = reference_grid(fit, at)
-    x = model_matrix(grid, fit.model.formula.fixed, fit.model.formula.intercept, fit.model.levels)
-    x = x[list(fit.model.x.columns)].to_numpy(dtype=float)
+    x = fixed_design(fit.model, grid)
     cov = fit.covariance(ddf)
     keys = grid[by + specs].astype(str).agg("\x1f".join, axis=1) if by + specs else pd.Series("", index=grid.index)
     cells = list(dict.fromkeys(keys))

@@ -142,9 +142,13 @@ def satterthwaite_df(contrasts: np.ndarray, cov_beta: np.ndarray, jacobian: np.n
     [16.0]
     """
     p = cov_beta.shape[0]
+    if p == 0 or len(contrasts) == 0:
+        return np.zeros(len(contrasts))
     jac = jacobian.reshape(p, p, -1)
-    var = np.einsum("ci,ij,cj->c", contrasts, cov_beta, contrasts)
-    grad = np.einsum("ci,ijk,cj->ck", contrasts, jac, contrasts)
-    denom = np.einsum("ck,kl,cl->c", grad, cov_varpar, grad)
+    # each as matrix products (BLAS): einsum's three-operand loops take c p^2 k steps in C
+    var = np.einsum("ci,ci->c", contrasts @ cov_beta, contrasts)
+    grad = np.stack([np.einsum("ci,ci->c", contrasts @ jac[:, :, k], contrasts) for k in range(jac.shape[2])],
+                    axis=1) if jac.shape[2] else np.zeros((len(contrasts), 0))
+    denom = np.einsum("ck,ck->c", grad @ cov_varpar, grad)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(denom > 0, 2.0 * var**2 / denom, np.inf)

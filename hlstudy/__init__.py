@@ -24,6 +24,9 @@ Analyses
     :func:`trajectory_features`, :func:`stroke_features`, :func:`link_features`, :func:`learn_character`,
     :func:`learn_characters`, :func:`compare_trajectory`, :func:`power_analysis`, :func:`trial_order` (the rating
     experiment's per-participant order)
+Errors
+    :class:`HlstudyError` (every error of hlstudy's own), :class:`ModelError` (a formula, data or
+    option a model cannot take), :class:`InputFileError` (names the file, row and column)
 Figures
     :func:`boxplot`, :func:`forest_plot` (axes-level, ``ax=``); :func:`demonstration_figure`,
     :func:`generated_figure`, :func:`output_figure`, :func:`likert_figure`, :func:`diagnostics_figure`
@@ -85,6 +88,10 @@ _API: dict[str, str] = {
     "diagnostics_figure": "hlstudy.figures.diagnostics",
     "Provenance": "hlstudy.provenance",
     "provenance_of": "hlstudy.provenance",
+    # the errors a caller catches: every one of hlstudy's, a model's, an input file's
+    "HlstudyError": "hlstudy.errors",
+    "ModelError": "hlstudy.models.design",
+    "InputFileError": "hlstudy.errors",
 }
 
 __all__ = [*_API, "__version__"]

@@ -6,7 +6,15 @@ from pathlib import Path
 
 
 class HlstudyError(Exception):
-    """Base class of the package's own errors (the CLI prints these without a traceback)."""
+    """Base class of the package's own errors (the CLI prints these without a traceback).
+
+    >>> import hlstudy as hl
+    >>> try:
+    ...     hl.lmer("score ~ case", hl.load_ratings())
+    ... except hl.HlstudyError as error:
+    ...     print(error)
+    'score ~ case' has no random-effect term such as (1 | group): fit it with a linear model
+    """
 
 
 class InputFileError(HlstudyError, ValueError):

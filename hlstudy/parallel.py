@@ -19,6 +19,12 @@ T = TypeVar("T")
 R = TypeVar("R")
 
 
+class WorkerInterrupted(KeyboardInterrupt):
+    """A worker process ended by a signal (a Ctrl-C that reached it, a kill, the kernel's
+    out-of-memory killer): its results are lost, so the command stops as if interrupted
+    (exit 130, every file as it was) instead of carrying on without them."""
+
+
 def default_jobs() -> int:
     """Worker processes to use: the CPUs this process may run on.
 
@@ -98,13 +104,17 @@ def map_in_order(fn: Callable[[T], R], items: Sequence[T], jobs: int = 1, progre
     if jobs > 1 and len(items) > 1:
         import warnings
         from concurrent.futures import ProcessPoolExecutor, as_completed
+        from concurrent.futures.process import BrokenProcessPool
 
         raised: dict[int, list[tuple]] = {}
         with ProcessPoolExecutor(max_workers=min(jobs, len(items)), initializer=_worker_setup) as pool:
             futures = {pool.submit(_recording_warnings, fn, item): i for i, item in enumerate(items)}
             try:
                 for future in as_completed(futures):
-                    results[futures[future]], raised[futures[future]] = future.result()
+                    try:
+                        results[futures[future]], raised[futures[future]] = future.result()
+                    except BrokenProcessPool:
+                        raise WorkerInterrupted("a worker process was ended by a signal") from None
                     if bar is not None:
                         bar.update()
             except BaseException:
@@ -160,7 +170,7 @@ def _beside_main(target: Callable, send, args: tuple) -> None:
     try:
         target(send, *args)
     except KeyboardInterrupt:
-        pass  # Ctrl-C reached the whole process group: the parent reports it
+        send(("interrupted",))  # Ctrl-C reached the process group, or a worker of this side was killed
     except BaseException:  # noqa: BLE001 - whatever ended the child, the parent must hear of it
         send(("crashed", traceback.format_exc()))
     send(("end",))
@@ -170,7 +180,8 @@ class Beside:
     """A forked process running ``target(send, *args)`` beside the caller; whatever it passes
     to ``send`` reaches ``on_message`` in the caller (in a thread), in order.  ``wait()``
     returns once the child has ended; a child that raised is reported as ``("crashed",
-    traceback text)``, one that died without ending its messages as ``("died", exitcode)``.
+    traceback text)``, one interrupted as ``("interrupted",)``, one that died without ending its
+    messages as ``("died", exitcode)`` (negative: the signal that ended it).
 
     >>> def child(send, x):
     ...     send(("value", x * 2))

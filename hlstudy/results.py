@@ -65,3 +65,20 @@ def json_ready(value: Any) -> Any:
     if isinstance(value, float) and math.isnan(value):
         return value
     return value
+
+
+def strict_json(value: Any) -> Any:
+    """:func:`json_ready`'s value with NaN and infinities as ``null``: JSON as RFC 8259 defines
+    it, which every reader parses (``NaN`` is Python's extension; ``jq`` and browsers refuse it).
+
+    >>> strict_json({"se": float("nan"), "df": [float("inf"), 2.0]})
+    {'se': None, 'df': [None, 2.0]}
+    """
+    value = json_ready(value)
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [strict_json(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

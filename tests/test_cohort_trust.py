@@ -101,15 +101,54 @@ def test_cli_refuses_a_duplicate_in_one_line(project, export, capsys):
 
 
 # ---------------------------------------------------------------- remove and rename
-def test_remove_prints_what_it_removed_and_leaves_nothing(project, export, capsys):
+def test_remove_keeps_a_copy_that_restore_brings_back(project, export, capsys, monkeypatch):
+    """Issue 38: `cohort remove` deleted real, git-ignored ratings at once, with no question
+    and no way back."""
     add_cohort(project, export, "lab-c-2072")
-    assert main(["--root", str(project.root), "cohort", "remove", "lab-c-2072"]) == 0
+    before = (project.ratings / "lab-c-2072" / "ratings.csv").read_bytes()
+    monkeypatch.setattr("sys.stdin.isatty", lambda: False)
+    assert main(["--root", str(project.root), "cohort", "remove", "lab-c-2072"]) == 2  # a script must say --yes
+    err = capsys.readouterr().err
+    assert "pass --yes" in err and "(real, 2 raters, 104 ratings" in err and (project.ratings / "lab-c-2072").exists()
+    assert main(["--root", str(project.root), "cohort", "remove", "lab-c-2072", "--yes"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("removed cohort 'lab-c-2072' (real): 2 raters, 104 ratings; files ")
-    assert not (project.ratings / "lab-c-2072").exists()
+    assert "(undo: `hlstudy cohort restore lab-c-2072`)" in out
+    assert not (project.ratings / "lab-c-2072").exists() and "lab-c-2072" not in cohort_names(project)
     assert not [p for p in project.ratings.iterdir() if p.name.startswith(".hlstudy-")]
-    assert main(["--root", str(project.root), "cohort", "remove", "lab-c-2072"]) == 2
+    assert main(["--root", str(project.root), "cohort", "list"]) == 0
+    assert "restorable with `hlstudy cohort restore NAME`: lab-c-2072-" in capsys.readouterr().out
+    assert main(["--root", str(project.root), "cohort", "remove", "lab-c-2072", "--yes"]) == 2
     assert "no cohort 'lab-c-2072'" in capsys.readouterr().err
+    assert main(["--root", str(project.root), "cohort", "restore", "lab-c-2072"]) == 0
+    assert capsys.readouterr().out.startswith("restored cohort 'lab-c-2072' (real) from ratings/.removed/lab-c-2072-")
+    assert (project.ratings / "lab-c-2072" / "ratings.csv").read_bytes() == before
+    assert (project.ratings / "lab-c-2072" / ".gitignore").is_file()  # still out of version control
+
+
+def test_remove_asks_on_a_terminal_and_purge_deletes_for_good(project, export, capsys, monkeypatch):
+    add_cohort(project, export, "lab-c-2072")
+    monkeypatch.setattr("sys.stdin.isatty", lambda: True)
+    monkeypatch.setattr("builtins.input", lambda question: "n")
+    assert main(["--root", str(project.root), "cohort", "remove", "lab-c-2072"]) == 0
+    assert "nothing was removed" in capsys.readouterr().out and (project.ratings / "lab-c-2072").exists()
+    asked = []
+    monkeypatch.setattr("builtins.input", lambda question: asked.append(question) or "y")
+    assert main(["--root", str(project.root), "cohort", "remove", "lab-c-2072"]) == 0  # kept copy 1
+    add_cohort(project, export, "lab-c-2072")
+    assert main(["--root", str(project.root), "cohort", "remove", "lab-c-2072", "--purge"]) == 0
+    assert "a copy is kept" in asked[0] and "deleted for good, with its kept copies" in asked[1]
+    assert "deleted for good (--purge)" in capsys.readouterr().out
+    assert main(["--root", str(project.root), "cohort", "restore", "lab-c-2072"]) == 2
+    assert "a cohort removed with --purge is gone" in capsys.readouterr().err
+
+
+def test_no_stray_file_is_named_as_a_cohort(project, capsys):
+    project.ratings.mkdir(parents=True, exist_ok=True)
+    (project.ratings / "README.md").write_text("how the folders are laid out\n")
+    assert main(["--root", str(project.root), "cohort", "remove", "nothing-here", "--yes"]) == 2
+    err = capsys.readouterr().err
+    assert "no cohort 'nothing-here'" in err and "README.md" not in err
 
 
 def test_rename_moves_folder_and_metadata_together(project, export, capsys):

@@ -331,3 +331,45 @@ def test_a_report_killed_with_sigkill_leaves_no_worker_and_no_lock_behind(tmp_pa
     assert code == 0, err
     assert said.count("ended without finishing (killed?); its lock is taken over") == 1
     assert f"pid {run.pid}" in said
+
+
+# A report through the command line whose one step runs two workers; in "kill" mode each
+# worker ends itself with a signal (SIGKILL, or SIGINT as a Ctrl-C reaches a process group).
+CLI_SCRIPT = textwrap.dedent(f"""
+    import signal, sys
+    from pathlib import Path
+    import hlstudy.report as report
+    from hlstudy.cli import main
+    from hlstudy.parallel import map_in_order
+    from hlstudy.report.context import Step, StepOutput
+
+    token, out, how = sys.argv[1], sys.argv[2], sys.argv[3]
+
+    def run(ctx):
+        if how != "none":
+            map_in_order(signal.raise_signal, [getattr(signal, how)] * 2, jobs=2)
+        return StepOutput([ctx.folder.write_text("part.txt", token + "\\n")])
+
+    step = Step("parts", "a file that names its run", run, lambda ctx: [token])
+    original = report.run_report
+    report.run_report = lambda *args, **kwargs: original(*args, **{{**kwargs, "steps": (step,)}})
+    if how == "SIGINT":
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the report started with Ctrl-C ignored (nohup, &)
+    sys.exit(main(["--root", {str(REPO)!r}, "report", "--out", out]))
+""")
+
+
+@pytest.mark.parametrize("how", ["SIGKILL", "SIGINT"])
+def test_a_worker_ended_by_a_signal_interrupts_the_report_and_keeps_the_old_one(tmp_path, how):
+    out = tmp_path / "figures"
+    code, _, err = _finish(subprocess.Popen([sys.executable, "-c", CLI_SCRIPT, "old", str(out), "none"],
+                                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+    assert code == 0, err
+    before = _tree(out)
+    code, said, err = _finish(subprocess.Popen([sys.executable, "-c", CLI_SCRIPT, "new", str(out), how],
+                                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+    assert code == 130, err
+    assert err.strip().splitlines()[-1].startswith("hlstudy: interrupted (a worker process was ended by a signal)")
+    assert "a bug" not in err and "internal error" not in err
+    assert _tree(out) == before and (out / "part.txt").read_text() == "old\n"
+    assert not _staging(tmp_path)

@@ -310,7 +310,7 @@ def test_rank_deficient_fixed_part_drops_the_aliased_column_with_a_note():
     (lambda d: d.assign(Reaction=d["Subject"].astype(float)), "Reaction ~ Days + (1 | Subject)",
      "constant within every level of 'Subject'"),
     (lambda d: d.assign(Days=d["Days"].where(d.index != 3, np.inf)), "Reaction ~ Days + (1 | Subject)",
-     "'Days' has infinite values in row(s) [3]"),
+     "'Days' has infinite values in row(s) [4]"),  # 1-based: index 3 is the 4th row
     (lambda d: pd.concat([d, d[["Days"]]], axis=1), "Reaction ~ Days + (1 | Subject)",
      "more than one column named 'Days'"),
 ])

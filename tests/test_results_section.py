@@ -118,3 +118,24 @@ def test_with_several_cohorts_the_model_step_reports_one_model_throughout(tmp_pa
     assert set(results["f_tests"]) == {"case", "cohort"}
     bounded = json.loads((tmp_path / "model_ordered_beta.json").read_text())
     assert bounded["formula"] == formula
+
+
+def test_every_r_call_the_report_prints_runs_in_r():
+    """tests/R/report_calls.R ran the printed calls in R (lmerTest, glmmTMB 1.1.5, emmeans,
+    performance, psych) on the cohort of tests/R/data_ordbeta.csv.  Issue 38: glmmTMB 1.1 failed
+    on the printed ordered beta call ("negative log-likelihood is NaN at starting parameter
+    values"); the call now gives the start that glmmTMB needs, and both fits agree."""
+    import importlib.util
+
+    here = Path(__file__).parent / "R"
+    spec = importlib.util.spec_from_file_location("make_report_calls", here / "make_report_calls.py")
+    maker = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(maker)
+    report_calls = maker.report_calls
+    recorded = json.loads((here / "report_calls.json").read_text())
+    assert [r["call"] for r in recorded["results"]] == report_calls()  # R ran what the report prints now
+    assert [r["outcome"] for r in recorded["results"]] == ["ok"] * len(report_calls())
+    glmmtmb = next(r for r in recorded["results"] if r["call"].startswith("glmmTMB::"))
+    data = pd.read_csv(here / "data_ordbeta.csv")
+    fit = hl.ordbeta("score ~ case + (1 | rater) + (1 | character)", data)
+    assert fit.loglik == pytest.approx(glmmtmb["loglik"], rel=1e-8)

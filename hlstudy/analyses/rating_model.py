@@ -214,7 +214,7 @@ def check_ratings(data: pd.DataFrame) -> None:
     for column, what in (("rater", "rater"), ("character", "character")):
         empty = data[column].isna().to_numpy() | (data[column].astype(str) == "nan").to_numpy()
         if empty.any():
-            rows = ", ".join(str(r) for r in data.index[empty][:5]) + (", ..." if empty.sum() > 5 else "")
+            rows = ", ".join(str(r + 1) for r in np.flatnonzero(empty)[:5]) + (", ..." if empty.sum() > 5 else "")
             raise ModelError(f"the {what} is missing in {int(empty.sum())} rating(s) (rows {rows}): drop them first")
         levels = data[column].nunique()
         if levels < 2:

@@ -13,6 +13,8 @@ from hlstudy.cli.options import (
     input_path,
     non_empty,
     non_negative_int,
+    number_list,
+    output_path,
     positive_int,
     print_json,
     print_tables,
@@ -66,7 +68,15 @@ def add_cohort(c: Commands) -> None:
     p.add_argument("--rater-column", type=non_empty, metavar="COL", help="the column that identifies raters")
     p.add_argument("--value-column", type=non_empty, metavar="COL", help="the column that holds the slider values")
     p.add_argument("--replace", action="store_true", help="replace an existing cohort (all of it)")
-    p.add_argument("--clip", action="store_true", help="clip out-of-range values (count reported)")
+    p.add_argument("--clip", action="store_true",
+                   help="clip values just outside the slider range (within 10%% of its width; count reported)")
+    p.add_argument("--missing-codes", type=number_list, default=(), metavar="V[,V]",
+                   help="values that mean no answer (e.g. -99,999 from SPSS): read as missing, counted")
+    p.add_argument("--confirm-range", action="store_true",
+                   help="add although every value lies within [0, 1] under a slider range of 10 or more")
+    p.add_argument("--key-out", metavar="FILE", type=output_path,
+                   help="with --drop-personal: write the pseudonym key (original_id,pseudonym) to this new file, "
+                        "outside the project")
     p.add_argument("--drop-personal", action="store_true",
                    help="leave personal data out (columns and values); personal rater ids become R001, R002, ...")
     flags = p.add_mutually_exclusive_group()
@@ -88,8 +98,14 @@ def add_cohort(c: Commands) -> None:
     c.add("list", list_cohorts, "hlstudy cohort list", "list cohorts with counts and whether they are simulated",
           cohort)
     p = c.add("remove", remove, "hlstudy cohort remove lab-c-2072",
-              "remove a cohort folder (in one step; asks nothing, prints what it removed)", cohort)
+              "remove a cohort (in one step; kept under ratings/.removed/ for `cohort restore`; asks on a terminal)",
+              cohort)
     p.add_argument("name", metavar="NAME", help="the cohort to remove")
+    p.add_argument("--purge", action="store_true", help="delete it for good, with its kept copies (no restore)")
+    p.add_argument("--yes", action="store_true", help="do not ask (for scripts; without a terminal it is needed)")
+    p = c.add("restore", restore, "hlstudy cohort restore lab-c-2072",
+              "bring back the last removed copy of a cohort (ratings/.removed/NAME-<time>/)", cohort)
+    p.add_argument("name", metavar="NAME", help="the cohort to restore")
     p = c.add("rename", rename, "hlstudy cohort rename lab-c-2072 lab-c-2027",
               "rename a cohort (its folder and its cohort.toml, in one step)", cohort)
     p.add_argument("name", metavar="NAME", help="the cohort's name now")
@@ -97,9 +113,25 @@ def add_cohort(c: Commands) -> None:
 
 
 def remove(args: argparse.Namespace, paths: ProjectPaths) -> int:
-    from hlstudy.cohorts.manage import remove_cohort
+    from hlstudy.cohorts.manage import removal_question, remove_cohort
+    from hlstudy.errors import HlstudyError
 
-    print(remove_cohort(paths, args.name).summary())
+    if not args.yes:
+        question = removal_question(paths, args.name, args.purge)
+        if not sys.stdin.isatty():
+            raise HlstudyError(f"{question.rstrip('? ')}: pass --yes to remove it without a terminal to ask on")
+        answer = input(f"{question} [y/N] ").strip().lower()
+        if answer not in ("y", "yes"):
+            print(f"kept cohort {args.name!r}: nothing was removed")
+            return 0
+    print(remove_cohort(paths, args.name, purge=args.purge).summary())
+    return 0
+
+
+def restore(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.cohorts.manage import restore_cohort
+
+    print(restore_cohort(paths, args.name).summary())
     return 0
 
 
@@ -124,7 +156,8 @@ def add(args: argparse.Namespace, paths: ProjectPaths) -> int:
                         replace=args.replace, clip=args.clip, drop_personal=args.drop_personal,
                         simulated=args.simulated, declare_real=args.declare_real or "",
                         invalid_answers=args.invalid_answers, allow_duplicate=args.allow_duplicate,
-                        min_trials=args.min_trials)
+                        min_trials=args.min_trials, missing_codes=args.missing_codes,
+                        confirm_range=args.confirm_range, key_out=args.key_out)
     print(report.summary())
     for warning in report.warnings:
         print(f"hlstudy: warning: {warning}", file=sys.stderr)
@@ -143,6 +176,11 @@ def list_cohorts(args: argparse.Namespace, paths: ProjectPaths) -> int:
         print(overview.to_string(index=False))
     for problem in problems:
         print(f"not read: {problem}", file=sys.stderr)
+    from hlstudy.cohorts.manage import kept_copies
+
+    kept = kept_copies(paths)
+    if kept:
+        print(f"removed, restorable with `hlstudy cohort restore NAME`: {', '.join(p.name for p in kept)}")
     return 0
 
 

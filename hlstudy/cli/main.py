@@ -38,6 +38,28 @@ def _requested(argv: Sequence[str]) -> str | None:
     return None
 
 
+#: Options whose value is a list of numbers that may start with a minus (``--missing-codes -99,999``).
+NUMBER_LIST_OPTIONS = ("--missing-codes",)
+
+
+def _numbers_as_values(argv: list[str]) -> list[str]:
+    """``--missing-codes -99,999`` as ``--missing-codes=-99,999``: argparse takes a word that
+    starts with ``-`` and is not one plain number for an option of its own.
+
+    >>> _numbers_as_values(["cohort", "add", "x.csv", "--missing-codes", "-99,999"])[-1]
+    '--missing-codes=-99,999'
+    """
+    import re
+
+    out: list[str] = []
+    for word in argv:
+        if out and out[-1] in NUMBER_LIST_OPTIONS and re.fullmatch(r"-[0-9.eE+\-, ]+", word):
+            out[-1] = f"{out[-1]}={word}"
+        else:
+            out.append(word)
+    return out
+
+
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The argument parser.  With ``argv``, only the command it names gets its options (its
     module is imported, no other); without, every command does (to document them all).
@@ -95,7 +117,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     >>> main(["cohort", "add", "missing.csv", "--name", "x", "--raw-min", "0", "--raw-max", "1"])
     2
     """
-    argv = list(sys.argv[1:] if argv is None else argv)
+    argv = _numbers_as_values(list(sys.argv[1:] if argv is None else argv))
     parser = build_parser(argv)
     try:
         args = parser.parse_args(argv)
@@ -118,8 +140,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except HlstudyError as exc:
         print(f"hlstudy: error: {_without_personal_names(exc, _one_line(exc))}", file=sys.stderr)
         return EXIT_USER_ERROR
-    except KeyboardInterrupt:
-        print("hlstudy: interrupted (every file is written whole or not at all)", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        why = f" ({exc})" if str(exc) else ""  # a worker ended by a signal says so
+        print(f"hlstudy: interrupted{why} (every file is written whole or not at all)", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader went away (| head): say nothing, and keep Python from complaining at exit.

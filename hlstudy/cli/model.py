@@ -125,11 +125,29 @@ def own_data(args: argparse.Namespace, paths: ProjectPaths, cohort_data) -> tupl
         data = read_model_data(args.data, limits)
         # a file named after a person (an export named by a participant's e-mail) is not written out
         name = redact_name(Path(args.data).name)
+        refuse_personal_levels(data, args.formula, name)
         for note in data.attrs.get("notes", []):
             print(f"note: {name}: {note}", file=sys.stderr)
         return data, name
     chosen = study(args, paths)
     return cohort_data(chosen), ", ".join(chosen.cohorts)
+
+
+def refuse_personal_levels(data, formula: str, name: str) -> None:
+    """A text column the formula uses whose values look like personal data (e-mail addresses,
+    names, phone numbers) is refused: its levels would be printed and written as coefficient
+    and group names."""
+    import pandas as pd
+
+    from hlstudy.cohorts.personal import scan_values
+    from hlstudy.models.formula import parse_formula
+
+    for column in parse_formula(formula).variables:
+        if column in data.columns and not pd.api.types.is_numeric_dtype(data[column]):
+            for finding in scan_values(name, column, data[column].dropna().astype(str)):
+                raise HlstudyError(f"{finding.describe()}: the model would print and write them as coefficient or "
+                                   "group names; replace them with codes first (e.g. R001, R002, ...: `hlstudy "
+                                   "cohort add --drop-personal` does it for rating exports)")
 
 
 def report_formula_model(args: argparse.Namespace, paths: ProjectPaths, product) -> None:

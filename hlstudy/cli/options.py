@@ -101,10 +101,13 @@ def study(args: argparse.Namespace, paths: ProjectPaths):
 
 
 def print_json(payload: object, state=None) -> None:
-    """``payload`` as JSON on stdout (marked MODIFIED DATASET when the dataset is)."""
+    """``payload`` as strict JSON on stdout (NaN and infinities as null; marked MODIFIED DATASET
+    when the dataset is)."""
+    from hlstudy.results import strict_json
+
     if state is not None and state.modified and isinstance(payload, dict):
         payload = {"dataset": "MODIFIED DATASET", **payload}
-    json.dump(payload, sys.stdout, indent=2, allow_nan=True)
+    json.dump(strict_json(payload), sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write("\n")
 
 
@@ -198,6 +201,18 @@ def finite_float(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
     return value
+
+
+def number_list(text: str) -> tuple[float, ...]:
+    """argparse type: comma-separated finite numbers (``-99,999``).
+
+    >>> number_list("-99, 999")
+    (-99.0, 999.0)
+    """
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    if not parts:
+        raise argparse.ArgumentTypeError("no number given")
+    return tuple(finite_float(p) for p in parts)
 
 
 def positive_float(text: str) -> float:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from dataclasses import replace as replaced
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from hlstudy.characters import CHAR_IDS
@@ -45,8 +46,9 @@ from hlstudy.cohorts.personal import (
     scan_file_name,
     scan_text,
     scan_values,
+    source_redactor,
 )
-from hlstudy.errors import HlstudyError, InputFileError
+from hlstudy.errors import HlstudyError, InputFileError, plain
 from hlstudy.paths import ProjectPaths
 
 
@@ -63,6 +65,7 @@ class PreparedCohort:
     responses: pd.DataFrame | None
     provenance: dict
     report: AddReport
+    pseudonyms: dict[str, str] | None = None  # the export's rater id -> its pseudonym (--drop-personal)
 
 
 def _check_range(raw_min: float, raw_max: float) -> None:
@@ -88,7 +91,7 @@ def check_name_for_real_data(paths: ProjectPaths, name: str, simulated: bool) ->
     tracks files (they would be committed with the next ``git commit -a``)."""
     from hlstudy.cohorts.simulate import SIMULATED_COHORT
 
-    if name == SIMULATED_COHORT:
+    if name.casefold() == SIMULATED_COHORT.casefold():  # on a case-insensitive disk they are one folder
         raise CohortError(f"the name {name!r} is reserved for the shipped SIMULATED cohort (`hlstudy simulate` "
                           "writes it); give your cohort a name of its own")
     if simulated:
@@ -396,6 +399,55 @@ class CohortRequest:
     invalid_answers: str = "refuse"
     allow_duplicate: bool = False
     min_trials: int = 0
+    missing_codes: tuple[float, ...] = ()
+    confirm_range: bool = False
+
+
+#: With --clip, how far outside the slider range (a share of its width) a value may be and
+#: still be clipped: a rounding slip, not a missing-value code such as SPSS's -99.
+CLIP_TOLERANCE = 0.1
+
+
+def _missing_codes(ratings: pd.DataFrame, codes: tuple[float, ...]) -> tuple[pd.DataFrame, str]:
+    """The ratings with cells holding a declared missing-value code made empty, and the line
+    that says how many (empty without codes)."""
+    if not codes:
+        return ratings, ""
+    coded = ratings["raw"].isin(list(codes)).to_numpy()
+    shown = ", ".join(f"{c:g}" for c in codes)
+    line = f"missing-value codes {shown} (--missing-codes): {int(coded.sum())} cell(s) read as missing ratings"
+    return ratings.assign(raw=ratings["raw"].where(~coded)), line
+
+
+def _refuse_far_outside(ratings: pd.DataFrame, raw_min: float, raw_max: float, clip: bool) -> None:
+    """A value far outside the slider range is refused even with --clip: clipping -99 to the
+    left end would turn a missing-value code into a rating."""
+    raw = ratings["raw"].to_numpy(dtype=float)
+    margin = CLIP_TOLERANCE * (raw_max - raw_min) if clip else 0.0
+    far = np.flatnonzero(np.isfinite(raw) & ((raw < raw_min - margin) | (raw > raw_max + margin)))
+    if not far.size:
+        return
+    bad = ratings.iloc[int(far[0])]
+    value = float(bad["raw"])
+    advice = (f"is it a missing-value code (SPSS -99, 999)? declare it with --missing-codes {plain(value)}; else check "
+              "--raw-min/--raw-max" + ("" if clip else ", or pass --clip to clip values just outside the range"))
+    raise InputFileError(bad["file"], f"{far.size} value(s) outside the slider range [{raw_min:g}, {raw_max:g}]"
+                         + (f" by more than {CLIP_TOLERANCE:.0%} of its width (too far to clip)" if clip else "")
+                         + f", first {plain(value)}; {advice}", row=int(bad["row"]), column=str(bad["column"]),
+                         line=int(bad["line"]))
+
+
+def _refuse_fractions(ratings: pd.DataFrame, raw_min: float, raw_max: float, confirmed: bool) -> None:
+    """Every value within [0, 1] under a slider range of 10 or more is an export of fractions
+    read with the wrong range (100 times too small scores), unless the user says otherwise."""
+    raw = ratings["raw"].to_numpy(dtype=float)
+    raw = raw[np.isfinite(raw)]
+    if confirmed or raw_max - raw_min < 10 or not raw.size or raw.min() < 0 or raw.max() > 1 \
+            or not (raw_min <= 0 and raw_max >= 1):
+        return
+    raise CohortError(f"every value lies within [0, 1] (highest {raw.max():g}) but the slider range is "
+                      f"[{raw_min:g}, {raw_max:g}]: the export records fractions of the slider; give --raw-min 0 "
+                      "--raw-max 1, or pass --confirm-range if the raters really stayed at its left end")
 
 
 def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohort:
@@ -437,6 +489,9 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
     if mapping:
         ratings = ratings.assign(rater=ratings["rater"].map(mapping))
     raw_min, raw_max, range_line = slider_range(export, raw_min, raw_max)
+    ratings, codes_line = _missing_codes(ratings, request.missing_codes)
+    _refuse_far_outside(ratings, raw_min, raw_max, request.clip)
+    _refuse_fractions(ratings, raw_min, raw_max, request.confirm_range)
     slider = CohortMeta(name=name, raw_min=float(raw_min), raw_max=float(raw_max), simulated=simulated)
     scores, n_clipped = normalise_ratings(ratings, slider, clip=request.clip)
     if scores.empty:
@@ -486,26 +541,36 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
                  if mapping else export.rater_source)
     provenance = _provenance(export, q_export, scores, responses, n_clipped, rater_ids, warnings, flag, mapping)
     provenance["ratings"]["slider_range"] = range_line
+    if codes_line:
+        provenance["ratings"]["missing_codes"] = codes_line
     provenance["ratings"]["left_out_below_min_trials"] = {"min_trials": request.min_trials, "raters": len(left_out)}
     if comparison.duplicates:
         provenance["duplicates_allowed"] = [o.cohort for o in comparison.duplicates]
     old_removed = request.replace and responses is None and (paths.ratings / name / "questionnaire.csv").is_file()
-    lines = [range_line] + _report_lines(export, q_export, provenance, findings, responses, meta, flag[1],
-                                         options.format == "auto", old_removed)
+    lines = [range_line] + ([codes_line] if codes_line else [])
+    lines += _report_lines(export, q_export, provenance, findings, responses, meta, flag[1], options.format == "auto",
+                           old_removed)
     lines += incomplete_raters(scores, responses, left_out, request.min_trials)
+    # every text about the sources, written or printed, through one redaction of their names
+    names = [f.name for e in (export, q_export) if e is not None for f in e.files]
+    names += [Path(e.source).name for e in (export, q_export) if e is not None]
+    redact = source_redactor(names, mapping)
+    provenance, lines, warnings = redact(provenance), redact(lines), redact(warnings)
     counts = provenance["ratings"]["counts"]
     report = AddReport(name=name, format=export.format, n_raters=counts["raters"], n_characters=counts["characters"],
                        n_ratings=counts["ratings"], n_missing=counts["missing"], n_clipped=n_clipped,
                        simulated=meta.simulated, written=(), lines=tuple(lines), warnings=tuple(warnings),
                        colliding_raters=comparison.colliding_ids)
-    return PreparedCohort(meta, canonical, responses, provenance, report)
+    return PreparedCohort(meta, canonical, responses, provenance, report, mapping)
 
 
 def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str, raw_min: float | None = None,
                raw_max: float | None = None, *, questionnaire: str | Path | None = None,
                reading: ReadOptions | None = None, metadata: Metadata | None = None, replace: bool = False,
                clip: bool = False, drop_personal: bool = False, simulated: bool = False, declare_real: str = "",
-               invalid_answers: str = "refuse", allow_duplicate: bool = False, min_trials: int = 0) -> AddReport:
+               invalid_answers: str = "refuse", allow_duplicate: bool = False, min_trials: int = 0,
+               missing_codes: tuple[float, ...] = (), confirm_range: bool = False,
+               key_out: str | Path | None = None) -> AddReport:
     """Read a rating export (and questionnaire), check everything, then write ``ratings/NAME/``.
 
     Parameters
@@ -543,6 +608,16 @@ def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str
     min_trials : int
         Leave out raters with fewer ratings than this (default 0: keep all; the summary
         names every incomplete rater either way).
+    missing_codes : tuple of float
+        Values that mean "no answer" (SPSS's -99, 999): read as missing ratings and counted.
+        Any other value outside the slider range is an error (with ``clip``, one within 10 %
+        of the range's width is clipped).
+    confirm_range : bool
+        Add although every value lies within [0, 1] under a slider range of 10 or more
+        (refused by default: an export of fractions read with the wrong range).
+    key_out : path, optional
+        With pseudonyms (``drop_personal``): write the key (``original_id,pseudonym``) to this
+        new file, outside the project (it holds personal data).
 
     Returns
     -------
@@ -571,10 +646,54 @@ def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str
     (2, 4, [80.0, 20.0, 60.0, 50.0])
     """
     paths = ProjectPaths.of(project)
+    if key_out is not None:
+        check_key_file(paths, key_out)
     request = CohortRequest(source, name, raw_min, raw_max, questionnaire, reading or ReadOptions(),
                             metadata or Metadata(), replace, clip, drop_personal, simulated, declare_real,
-                            invalid_answers, allow_duplicate, min_trials)
+                            invalid_answers, allow_duplicate, min_trials, tuple(missing_codes), confirm_range)
     prepared = prepare_cohort(paths, request)
+    report = prepared.report
+    if key_out is not None and not prepared.pseudonyms:
+        report = replaced(report, lines=report.lines + ("--key-out: no rater id was replaced, so no key was "
+                                                        "written",))
     written = write_cohort(paths, prepared.meta, prepared.ratings, prepared.responses, prepared.provenance,
                            replace_existing=request.replace)
-    return replaced(prepared.report, written=tuple(written))
+    if key_out is not None and prepared.pseudonyms:
+        write_key_file(key_out, prepared.pseudonyms)
+        said = f"pseudonym key: {len(prepared.pseudonyms)} ids written to {key_out} (personal data: keep it apart)"
+        report = replaced(report, lines=report.lines + (said,))
+    return replaced(report, written=tuple(written))
+
+
+def check_key_file(paths: ProjectPaths, key_out: str | Path) -> None:
+    """The pseudonym key goes to a new file outside the project (it links pseudonyms to people)."""
+    from hlstudy.containment import is_inside
+
+    key = Path(key_out)
+    if is_inside(key, paths.root):
+        raise CohortError(f"--key-out {key} is inside the project ({paths.root}): the key links pseudonyms to "
+                          "people and must be kept apart from the data; give a path outside it")
+    if key.exists() or key.is_symlink():
+        raise CohortError(f"--key-out {key} exists: hlstudy writes the key to a new file only (choose another name)")
+    if not key.parent.is_dir():
+        raise CohortError(f"--key-out {key}: no folder {key.parent}")
+
+
+def write_key_file(key_out: str | Path, mapping: dict[str, str]) -> Path:
+    """``original_id,pseudonym`` per rater, created exclusively and readable by its owner only."""
+    import csv
+    import io
+    import os
+
+    from hlstudy.containment import open_no_follow
+
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["original_id", "pseudonym"])
+    writer.writerows(sorted(mapping.items(), key=lambda item: item[1]))
+    fd = open_no_follow(key_out, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w", encoding="utf-8") as handle:
+        handle.write(buffer.getvalue())
+        handle.flush()
+        os.fsync(handle.fileno())
+    return Path(key_out)

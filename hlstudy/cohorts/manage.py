@@ -1,8 +1,10 @@
 """Removing and renaming cohort folders, each in one step a killed command cannot split.
 
-* **remove**: the folder is renamed to a hidden trash name (one ``rename``: from then on no
-  loader sees it) and deleted; a kill after the rename leaves only an invisible folder that
-  the next write under ``ratings/`` deletes.
+* **remove**: the folder is moved (one ``rename``: from then on no loader sees it) into
+  ``ratings/.removed/NAME-<time>/``, from where :func:`restore_cohort` brings it back; with
+  ``purge`` it goes to a hidden trash name and is deleted, with every kept copy of it.  A
+  kill after the rename leaves only an invisible folder that the next write under
+  ``ratings/`` deletes.
 * **rename**: ``cohort.toml`` must name its folder, so the new ``cohort.toml`` is written
   first beside the old one as :data:`PENDING_META` (hidden, ignored while its name differs
   from the folder's), then the folder is renamed (one ``rename``), then the pending file
@@ -48,19 +50,24 @@ class CohortChange(Result):
     n_raters: int
     n_ratings: int
     files: tuple[str, ...]
+    kept: str = ""   # removed: where the restorable copy is ("" after --purge); restored: from where
 
     def summary(self) -> str:
         """One line, e.g. ``removed cohort 'lab-c-2072' (real): 2 raters, 104 ratings; ...``."""
         kind = "SIMULATED" if self.simulated else "real"
         what = f"{self.n_raters} raters, {self.n_ratings} ratings; files {', '.join(self.files)}"
         if self.action == "removed":
-            return f"removed cohort {self.name!r} ({kind}): {what}"
+            undo = (f"; kept in {self.kept} (undo: `hlstudy cohort restore {self.name}`)" if self.kept
+                    else "; deleted for good (--purge)")
+            return f"removed cohort {self.name!r} ({kind}): {what}{undo}"
+        if self.action == "restored":
+            return f"restored cohort {self.name!r} ({kind}) from {self.kept}: {what}"
         return f"renamed cohort {self.name!r} to {self.new_name!r} ({kind}): {what}"
 
     def to_dict(self) -> dict:
         """The change as a JSON-ready dict."""
         return {"action": self.action, "name": self.name, "new_name": self.new_name, "simulated": self.simulated,
-                "n_raters": self.n_raters, "n_ratings": self.n_ratings, "files": list(self.files)}
+                "n_raters": self.n_raters, "n_ratings": self.n_ratings, "files": list(self.files), "kept": self.kept}
 
 
 def _existing(paths: ProjectPaths, name: str) -> tuple[Path, CohortChange]:
@@ -69,8 +76,9 @@ def _existing(paths: ProjectPaths, name: str) -> tuple[Path, CohortChange]:
     if folder.is_symlink():
         raise CohortError(f"{folder} is a symbolic link, not a cohort folder; remove the link yourself")
     if not (folder / META_FILE).is_file():
-        known = sorted(p.name for p in paths.ratings.iterdir() if not p.name.startswith(".")) \
-            if paths.ratings.is_dir() else []
+        from hlstudy.cohorts.folders import cohort_names
+
+        known = cohort_names(paths)  # cohorts only: never README.md or a stray file
         raise CohortError(f"no cohort {name!r} under {paths.ratings}" + (f"; cohorts: {', '.join(known)}"
                                                                             if known else ""))
     meta = read_cohort_meta(folder / META_FILE)
@@ -83,27 +91,104 @@ def _existing(paths: ProjectPaths, name: str) -> tuple[Path, CohortChange]:
     return folder, CohortChange("", name, "", meta.simulated, n_raters, n_ratings, files)
 
 
-def remove_cohort(project: str | Path | ProjectPaths, name: str) -> CohortChange:
-    """Remove ``ratings/NAME/`` (asks nothing; the summary says what went).
+#: Where removed cohorts are kept, restorable (hidden: no loader reads it; each copy keeps
+#: its own .gitignore, so real ratings stay out of version control there too).
+REMOVED_FOLDER = ".removed"
+
+
+def kept_copies(paths: ProjectPaths, name: str | None = None) -> list[Path]:
+    """The removed, restorable copies under ``ratings/.removed/`` (of ``name``, or all), oldest first.
+
+    >>> import tempfile
+    >>> kept_copies(ProjectPaths.at(tempfile.mkdtemp()))
+    []
+    """
+    folder = paths.ratings / REMOVED_FOLDER
+    if not folder.is_dir():
+        return []
+    copies = [p for p in folder.iterdir() if p.is_dir() and not p.is_symlink() and (p / META_FILE).is_file()]
+    if name is not None:
+        copies = [p for p in copies if p.name.rsplit("-", 2)[0] == name]
+    return sorted(copies, key=lambda p: p.name.rsplit("-", 2)[-2:])
+
+
+def remove_cohort(project: str | Path | ProjectPaths, name: str, purge: bool = False) -> CohortChange:
+    """Remove ``ratings/NAME/``: kept under ``ratings/.removed/`` (``cohort restore NAME`` brings
+    it back), or with ``purge`` deleted for good, its kept copies too.  Asks nothing (the
+    command line asks on a terminal); the summary says what went and how to undo it.
 
     >>> import shutil, tempfile
     >>> project = ProjectPaths.at(tempfile.mkdtemp())
     >>> _ = shutil.copytree(ProjectPaths.discover().ratings / "simulated-paper", project.ratings / "copy")
     >>> _ = (project.ratings / "copy" / "cohort.toml").write_text(
     ...     (project.ratings / "copy" / "cohort.toml").read_text().replace('"simulated-paper"', '"copy"'))
-    >>> print(remove_cohort(project, "copy").summary())  # doctest: +ELLIPSIS
-    removed cohort 'copy' (SIMULATED): 21 raters, 1092 ratings; files cohort.toml, ...
-    >>> (project.ratings / "copy").exists()
-    False
+    >>> change = remove_cohort(project, "copy")
+    >>> change.summary().split("; ")[-1]
+    'kept in ...'
+    >>> (project.ratings / "copy").exists(), restore_cohort(project, "copy").action
+    (False, 'restored')
     """
+    import time
+
     paths = ProjectPaths.of(project)
     with folder_lock(paths.ratings):
+        remove_leftovers(paths.ratings)
         folder, change = _existing(paths, name)
-        trash = paths.ratings / f"{TRASH_PREFIX}{name}-{os.getpid()}-{secrets.token_hex(4)}"
-        os.rename(folder, trash)
+        if purge:
+            for path in [folder, *kept_copies(paths, name)]:
+                trash = paths.ratings / f"{TRASH_PREFIX}{name}-{os.getpid()}-{secrets.token_hex(4)}"
+                os.rename(path, trash)
+                fsync_directory(path.parent)
+                shutil.rmtree(trash, ignore_errors=True)
+            kept = ""
+        else:
+            keep = paths.ratings / REMOVED_FOLDER
+            keep.mkdir(exist_ok=True)
+            stamp = time.strftime("%Y%m%d-%H%M%S")
+            target = keep / f"{name}-{stamp}"
+            while target.exists():
+                stamp = f"{stamp[:15]}{secrets.randbelow(10)}"
+                target = keep / f"{name}-{stamp}"
+            os.rename(folder, target)
+            fsync_directory(paths.ratings)
+            kept = f"ratings/{REMOVED_FOLDER}/{target.name}"
+    return CohortChange("removed", name, "", change.simulated, change.n_raters, change.n_ratings, change.files,
+                        kept)
+
+
+def removal_question(project: str | Path | ProjectPaths, name: str, purge: bool = False) -> str:
+    """What ``cohort remove`` asks before removing (the cohort checked to exist first).
+
+    >>> removal_question(ProjectPaths.discover(), "simulated-paper")
+    "remove cohort 'simulated-paper' (SIMULATED, 21 raters, 1092 ratings; a copy is kept for `hlstudy cohort restore`)?"
+    """
+    _, change = _existing(ProjectPaths.of(project), name)
+    kind = "SIMULATED" if change.simulated else "real"
+    how = "deleted for good, with its kept copies" if purge else "a copy is kept for `hlstudy cohort restore`"
+    return f"remove cohort {name!r} ({kind}, {change.n_raters} raters, {change.n_ratings} ratings; {how})?"
+
+
+def restore_cohort(project: str | Path | ProjectPaths, name: str) -> CohortChange:
+    """Bring back the newest removed copy of ``name`` (``ratings/.removed/NAME-<time>/``) as
+    ``ratings/NAME/``; refused where a cohort of that name exists again."""
+    paths = ProjectPaths.of(project)
+    check_cohort_name(name)
+    with folder_lock(paths.ratings):
+        remove_leftovers(paths.ratings)
+        copies = kept_copies(paths, name)
+        if not copies:
+            kept = sorted({p.name.rsplit("-", 2)[0] for p in kept_copies(paths)})
+            raise CohortError(f"no removed copy of {name!r} under ratings/{REMOVED_FOLDER}/" +
+                              (f"; kept: {', '.join(kept)}" if kept else " (a cohort removed with --purge is gone)"))
+        target = paths.ratings / name
+        if target.exists() or target.is_symlink():
+            raise CohortError(f"{target} exists: remove or rename it first, then restore {name!r}")
+        source = copies[-1]
+        os.rename(source, target)
         fsync_directory(paths.ratings)
-        shutil.rmtree(trash, ignore_errors=True)
-    return CohortChange("removed", name, "", change.simulated, change.n_raters, change.n_ratings, change.files)
+    _, change = _existing(paths, name)
+    return CohortChange("restored", name, "", change.simulated, change.n_raters, change.n_ratings, change.files,
+                        f"ratings/{REMOVED_FOLDER}/{source.name}")
 
 
 def rename_cohort(project: str | Path | ProjectPaths, name: str, new_name: str) -> CohortChange:
@@ -124,6 +209,12 @@ def rename_cohort(project: str | Path | ProjectPaths, name: str, new_name: str) 
     with folder_lock(paths.ratings):
         remove_leftovers(paths.ratings)
         folder, change = _existing(paths, name)
+        from hlstudy.cohorts.simulate import SIMULATED_COHORT
+
+        if name.casefold() == SIMULATED_COHORT.casefold():
+            raise CohortError(f"{name!r} is the shipped SIMULATED cohort: it keeps its name (the report and the "
+                              "tests look for it); `hlstudy simulate --name NEW` writes a simulated cohort of another "
+                              "name")
         target = paths.ratings / new_name
         if target.exists() or target.is_symlink():
             raise CohortError(f"{target} already exists; remove it first (`hlstudy cohort remove {new_name}`) "

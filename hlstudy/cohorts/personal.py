@@ -25,6 +25,7 @@ import re
 import unicodedata
 from collections.abc import Iterable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -299,6 +300,40 @@ def redact_name(name: str, mapping: dict[str, str] | None = None) -> str:
     return "[removed]" + (suffix.group() if suffix else "")
 
 
+def source_redactor(names: list[str], mapping: dict[str, str] | None = None):
+    """One redaction for every text a cohort writes or prints about its sources: a function
+    that replaces, in a string or in every string of a dict / list (provenance, summary
+    lines, warnings), each of ``names`` (file and folder names) by :func:`redact_name`'s form,
+    wherever it appears (``"P-5f3e2a.csv row 1: slider_min"``).
+
+    >>> redact = source_redactor(["hlstudy-rating_ann_example.org.csv"], {"ann@example.org": "R001"})
+    >>> redact({"slider_range": "as the export records (hlstudy-rating_ann_example.org.csv row 1)"})
+    {'slider_range': 'as the export records (hlstudy-rating_R001.csv row 1)'}
+    """
+    replacements = {}
+    for name in dict.fromkeys(names):
+        redacted = redact_name(name, mapping)
+        if redacted != name:
+            replacements[name] = redacted
+            stem, safe = Path(name).stem, Path(redacted).stem
+            if stem and stem != safe:
+                replacements.setdefault(stem, safe)
+    ordered = sorted(replacements, key=len, reverse=True)  # a file's name before its stem
+
+    def redact(value):
+        if isinstance(value, str):
+            for original in ordered:
+                value = value.replace(original, replacements[original])
+            return value
+        if isinstance(value, dict):
+            return {key: redact(item) for key, item in value.items()}
+        if isinstance(value, list | tuple):
+            return type(value)(redact(item) for item in value)
+        return value
+
+    return redact
+
+
 @dataclass(frozen=True)
 class Finding:
     """Personal data found in a source: where (never what)."""
@@ -353,6 +388,19 @@ def scan_text(label: str, text: str) -> list[Finding]:
     pieces = re.split(r"[\s;,]+(?=\S)", str(text)) + [str(text)]
     kinds = {personal_kind_of_value(p) for p in pieces} - {None}
     return [Finding(label, label, kind, "content", None, 1) for kind in sorted(kinds)]
+
+
+def redact_argument(word: str) -> str:
+    """A command-line argument safe to record: e-mail addresses, phone numbers and IP addresses
+    removed, and each part of a path that names a person replaced (:func:`redact_name`).
+
+    >>> redact_argument("--out=/data/ann.smith@example.org/figures"), redact_argument("lab-b")
+    ('--out=/data/[removed]/figures', 'lab-b')
+    """
+    word = redact_text(word)
+    if "/" in word or "\\" in word:
+        word = "/".join(redact_name(part) if part else part for part in word.split("/"))
+    return word
 
 
 def redact_text(text: str) -> str:

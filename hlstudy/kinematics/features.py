@@ -397,8 +397,9 @@ def feature_tables(frame: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S) -> t
             raise ValueError(f"the frame has no {column!r} column (a tidy demonstration or generated frame)")
         values = pd.to_numeric(frame[column], errors="coerce").to_numpy(dtype=float)
         if not np.isfinite(values).all():
-            row = int(np.flatnonzero(~np.isfinite(values))[0])
-            raise ValueError(f"column {column!r} is NaN or not a number at row {row} (of the frame)")
+            row = int(np.flatnonzero(~np.isfinite(values))[0]) + 1
+            raise ValueError(f"column {column!r} is NaN or not a number at row {row} (of the frame, the first "
+                             "being row 1)")
     trajectories = _laid_end_to_end(frame)
     pen_down = _pen_down_strokes(trajectories)
     filtered = _filtered_strokes(trajectories, pen_down, window_s)

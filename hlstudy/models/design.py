@@ -35,7 +35,15 @@ def quote_name(column: str) -> str:
 
 
 class ModelError(HlstudyError, ValueError):
-    """Data, a formula or options a model cannot be fitted with (the message says why)."""
+    """Data, a formula or options a model cannot be fitted with (the message says why).
+
+    >>> import hlstudy as hl
+    >>> try:
+    ...     hl.lmer("score ~ case + (1 | nosuch)", hl.load_ratings())
+    ... except hl.ModelError as error:
+    ...     print(str(error)[:59])
+    'score ~ case + (1 | nosuch)' uses 'nosuch': no such column
+    """
 
 
 def factor_levels(values: pd.Series) -> list:

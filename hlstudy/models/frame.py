@@ -172,6 +172,15 @@ def _independent_columns(x: np.ndarray) -> list[int]:
     return kept
 
 
+def _row_numbers(data: pd.DataFrame, labels: pd.Index, shown: int = 5) -> list[int]:
+    """The 1-based positions of rows (by their labels) in the data as given, the first ``shown``.
+
+    >>> _row_numbers(pd.DataFrame({"y": [1, 2, 3]}, index=[10, 20, 30]), pd.Index([20, 30]))
+    [2, 3]
+    """
+    return [int(k) + 1 for k in data.index.get_indexer(labels[:shown])]
+
+
 def _unique_names(names: list[str]) -> list[str]:
     """R's ``make.unique``: ``g, g`` -> ``g, g.1``."""
     seen: dict[str, int] = {}
@@ -223,13 +232,13 @@ def model_frame(formula: str | Formula, data: pd.DataFrame, *, gaussian: bool = 
         y = response.to_numpy(dtype=float)
         if not np.isfinite(y).all():
             raise ModelError(f"the response {f.response!r} has infinite values in row(s) "
-                             f"{list(frame.index[~np.isfinite(y)][:5])}")
+                             f"{_row_numbers(data, frame.index[~np.isfinite(y)])}")
         if np.ptp(y) == 0:
             raise ModelError(f"every value of the response {f.response!r} is {y[0]:g}: there is no variation to model")
     for name in f.variables[1:]:
         values = frame[name]
         if not is_factor(values) and not np.isfinite(values.to_numpy(dtype=float)).all():
-            rows = list(frame.index[~np.isfinite(values.to_numpy(dtype=float))][:5])
+            rows = _row_numbers(data, frame.index[~np.isfinite(values.to_numpy(dtype=float))])
             raise ModelError(f"the column {name!r} has infinite values in row(s) {rows}: a model needs finite numbers")
     groups = {g for r in f.random for g in r.group}
     used = [v for v in f.variables[1:] if v not in groups or any(v in t for r in f.random for t in r.terms)

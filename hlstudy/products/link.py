@@ -44,7 +44,8 @@ def link_tables(result: LinkResult) -> list:
              "in points with a delta-method 95% CI (a sensitivity analysis).",
              "In R, per feature: lmerTest::lmer(score ~ case + scale(feature) + (1 | rater) + (1 | character), "
              "data = ratings, REML = TRUE); p.adjust(p, \"BH\"); glmmTMB::glmmTMB(score / 100 ~ case + "
-             "scale(feature) + (1 | rater) + (1 | character), family = glmmTMB::ordbeta(), data = ratings).")
+             "scale(feature) + (1 | rater) + (1 | character), family = glmmTMB::ordbeta(), data = ratings, start = "
+             "list(psi = c(-1, 1))).")
     tables = [Table("link_features", "Trajectory features and human-likeness", t.reset_index(), display,
                     result.simulated, notes)]
     if len(result.multi):

@@ -45,7 +45,9 @@ def r_calls(structure: RandomStructure, missing_cells: bool) -> list[str]:
             f"performance::r2_nakagawa({reported})",
             f"lmerTest::lmer(qlogis((score / 100 * (nrow(ratings) - 1) + 0.5) / nrow(ratings)) ~ {rhs}, "
             "data = ratings, REML = TRUE)",
-            f"glmmTMB::glmmTMB(score / 100 ~ {rhs}, family = glmmTMB::ordbeta(), data = ratings)",
+            # glmmTMB 1.1's default start puts both cutpoints at 0, where the likelihood is NaN
+            f"glmmTMB::glmmTMB(score / 100 ~ {rhs}, family = glmmTMB::ordbeta(), data = ratings, "
+            "start = list(psi = c(-1, 1)))",
             f"psych::ICC(wide, lmer = {'TRUE' if missing_cells else 'FALSE'})"]
 
 

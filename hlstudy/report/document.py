@@ -230,6 +230,23 @@ def _selection_lines(ctx) -> list[str]:
     return lines
 
 
+def command_text(argv: list[str]) -> str:
+    """The command line as the report records it: shell-quoted, personal values removed, as code
+    unless a backtick in it would end the code span (then as plain text, still escaped).
+
+    >>> command_text(["hlstudy", "report", "--out", "my results"])
+    "`hlstudy report --out 'my results'`"
+    >>> command_text(["hlstudy", "report", "--out", "x`touch y`"])
+    "hlstudy report --out 'x`touch y`'"
+    """
+    import shlex
+
+    from hlstudy.cohorts.personal import redact_argument
+
+    text = " ".join(shlex.quote(redact_argument(str(word))) for word in argv)
+    return text if "`" in text else f"`{text}`"
+
+
 def build_report(ctx: ReportContext, record: RunRecord) -> list[Block]:
     """The report's blocks (see the module docstring): only results of steps that succeeded
     in this run (or were skipped with unchanged inputs)."""
@@ -250,7 +267,7 @@ def build_report(ctx: ReportContext, record: RunRecord) -> list[Block]:
     if record.failed:
         blocks.append(("banner", f"{len(record.failed)} step(s) FAILED: {', '.join(record.failed)}; their sections "
                                  "below say why and show no numbers."))
-    blocks += [("p", f"Command: `{' '.join(record.command)}`"),
+    blocks += [("p", f"Command: {command_text(record.command)}"),
                ("list", [f"seeds: bootstrap (link) {BOOTSTRAP_SEED}; power {POWER_SEED}; the simulated cohort's "
                          "seed is in its cohort.toml notes; the learner's EM start is time-binned (deterministic), "
                          f"EM tolerance {TOL:g}",

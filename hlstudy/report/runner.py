@@ -80,6 +80,7 @@ def run_report(paths: ProjectPaths, out: Path | None = None, force: bool = False
     lock = target.parent / f".{target.name}.hlstudy-report.lock"
     with exclusive_run(lock, f"{target} (another `hlstudy report`)", say=_say):
         remove_leftovers(target.parent)
+        remove_leftovers(paths.ratings)  # what a killed `cohort add` / `remove` left (its owner gone)
         staged, snapshot = staged_copy(target, merged=(MANIFEST,))
         try:
             # One BLAS thread everywhere (the workers have one too): a step's last digits then do
@@ -186,6 +187,7 @@ def _run_steps(ctx: ReportContext, planned: list[tuple[int, Step]], total: int) 
         return outcomes
     _load_shared(ctx)
     raised: list[OSError] = []
+    interrupted: list[str] = []
 
     def hear(message: tuple) -> None:
         kind = message[0]
@@ -195,6 +197,10 @@ def _run_steps(ctx: ReportContext, planned: list[tuple[int, Step]], total: int) 
             outcomes[message[1]] = message[2]
         elif kind == "oserror":
             raised.append(message[2])
+        elif kind == "interrupted" or (kind == "died" and (message[1] or 0) < 0):
+            # ended by a signal: an interruption (exit 130, the old report kept), never "a bug"
+            interrupted.append("the side process was interrupted" if kind == "interrupted"
+                               else f"the side process was ended by signal {-message[1]}")
         else:  # "crashed" (traceback text) or "died" (exit code): the side steps not done fail
             detail = message[1].strip().splitlines()[-1] if kind == "crashed" else f"exit code {message[1]}"
             _say(f"    the side process ended unexpectedly ({detail})", True)
@@ -205,6 +211,10 @@ def _run_steps(ctx: ReportContext, planned: list[tuple[int, Step]], total: int) 
         for number, step in main:
             outcomes[step.name] = _run_step(ctx, number, total, step)
         lane.wait()
+    if interrupted:
+        from hlstudy.parallel import WorkerInterrupted
+
+        raise WorkerInterrupted(interrupted[0])
     if raised:
         raise raised[0]
     for _, step in side:

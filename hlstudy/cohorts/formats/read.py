@@ -160,6 +160,20 @@ def _scan(tables: list[RawTable]) -> list[Finding]:
     return findings
 
 
+def _with_detected_format(exc: InputFileError, files: list[Path], options: ReadOptions, fmt: str) -> InputFileError:
+    """A reading error under a ``--format`` the user gave: the same error, plus the format the
+    file looks like when that is another one (instead of advice that fits the wrong format)."""
+    try:
+        detected = detect_format(files[0], options)
+    except InputFileError:
+        return exc
+    if detected == fmt:
+        return exc
+    return InputFileError(exc.path, f"this looks like {FORMAT_TITLES[detected]}, not --format {fmt}: use --format "
+                                    f"{detected} (or leave --format out to detect it); read as --format {fmt}: "
+                                    f"{exc.message}", row=exc.row, column=exc.column, line=exc.line)
+
+
 def read_export(source: str | Path, options: ReadOptions | None = None, fmt: str = "auto") -> Export:
     """Read a rating (or questionnaire) export; detect its format unless ``fmt`` is given.
 
@@ -186,10 +200,15 @@ def read_export(source: str | Path, options: ReadOptions | None = None, fmt: str
         by_kind = {k: [p.name for p, f in formats.items() if f == k] for k in kinds}
         raise InputFileError(source, f"the folder mixes formats: {by_kind}; one cohort is one export format")
     chosen = kinds[0]
-    tables = [table for path in files for table in _load(chosen, path, options)]
-    findings = _scan(tables)
-    personal = {(f.file, f.column) for f in findings}
-    interpretation = _interpret(chosen, tables, options, personal)
+    try:
+        tables = [table for path in files for table in _load(chosen, path, options)]
+        findings = _scan(tables)
+        personal = {(f.file, f.column) for f in findings}
+        interpretation = _interpret(chosen, tables, options, personal)
+    except InputFileError as exc:
+        if fmt == "auto":
+            raise
+        raise _with_detected_format(exc, files, options, fmt) from None
     ratings = interpretation.ratings.reset_index(drop=True)
     rater_findings = [f for f in findings if (f.file, f.column) in interpretation.rater_columns]
     if interpretation.raters_from_file_names:

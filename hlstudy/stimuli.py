@@ -311,16 +311,71 @@ def stimulus_bytes(job: tuple[pd.DataFrame, Canvas, str, int, int]) -> bytes:
                        fps=fps).read_bytes()
 
 
-def stimulus_set(generated: pd.DataFrame, *, fmt: str = "gif", size_px: int = DEFAULT_SIZE_PX,
-                 fps: int = DEFAULT_FPS, jobs: int = 1, progress: bool = False
-                 ) -> tuple[dict[str, bytes], bytes, dict]:
-    """Every character's stimulus (file bytes by character id), the legend (PNG bytes) and a
-    description (canvas, force mapping, frames and duration per character).
+#: Familiarisation stimuli per set by default: human demonstrations the robot draws, never rated.
+DEFAULT_PRACTICE = 2
+
+
+def practice_trajectories(demonstrations: pd.DataFrame, count: int = DEFAULT_PRACTICE) -> pd.DataFrame:
+    """``count`` human demonstrations to practise on, as trajectories the robot draws: distinct
+    characters in a seeded order (the experiment's practice seed), of each the first
+    participant's first repetition, pen lifts found by the authors' rule (a stroke's first
+    sample is pen-up, so no line joins two strokes).  Columns: ``practice_id``
+    (``practice-1``, ...), ``char_id``, ``participant``, ``repetition``, ``t_s``, ``x_mm``,
+    ``y_mm``, ``force_n``, ``contact``.
 
     >>> import hlstudy as hl
-    >>> files, legend_png, about = stimulus_set(hl.load_generated(characters=["L_Uppercase"]), size_px=60, fps=5)
-    >>> list(files), about["characters"]["L_Uppercase"]["frames"], legend_png[:4] == b"\\x89PNG"
-    (['L_Uppercase'], 10, True)
+    >>> p = practice_trajectories(hl.load_demonstrations(characters=["B_Uppercase", "I_Lowercase"]), 2)
+    >>> sorted(p["practice_id"].unique()), p["contact"].dtype.name
+    (['practice-1', 'practice-2'], 'bool')
+    """
+    from hlstudy.experiment.order import PRACTICE_SEED, trial_order
+    from hlstudy.kinematics.strokes import human_stroke_index
+
+    characters = list(pd.unique(demonstrations["char_id"].astype(str)))
+    if count > len(characters):
+        raise StimulusError(f"{count} practice stimuli need as many characters; the demonstrations have "
+                            f"{len(characters)}")
+    parts = []
+    for k, char in enumerate(trial_order(PRACTICE_SEED, characters)[:count], start=1):
+        rows = demonstrations[demonstrations["char_id"].astype(str) == char]
+        first = rows.sort_values(["participant", "repetition", "sample"]).iloc[0]
+        one = rows[(rows["participant"] == first["participant"]) & (rows["repetition"] == first["repetition"])]
+        one = one.sort_values("sample")
+        stroke = human_stroke_index(one["x_mm"].to_numpy(), one["y_mm"].to_numpy(), one["force_n"].to_numpy())
+        starts = np.concatenate([[False], np.diff(stroke) > 0])
+        parts.append(pd.DataFrame({
+            "practice_id": f"practice-{k}", "char_id": char, "participant": one["participant"].to_numpy(),
+            "repetition": one["repetition"].to_numpy(), "t_s": one["t_s"].to_numpy(float),
+            "x_mm": one["x_mm"].to_numpy(float), "y_mm": one["y_mm"].to_numpy(float),
+            "force_n": one["force_n"].to_numpy(float), "contact": ~starts}))
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(
+        columns=["practice_id", "char_id", "participant", "repetition", "t_s", "x_mm", "y_mm", "force_n", "contact"])
+
+
+def _centred(trajectory: pd.DataFrame, canvas: Canvas) -> pd.DataFrame:
+    """A practice trajectory moved (and shrunk if it must be) into the rated set's canvas, so that
+    it is drawn at the same scale and with the same force mapping as the stimuli rated."""
+    x, y = trajectory["x_mm"].to_numpy(float), trajectory["y_mm"].to_numpy(float)
+    width = max(np.ptp(x), np.ptp(y), 1e-9)
+    room = min(canvas.xlim[1] - canvas.xlim[0], canvas.ylim[1] - canvas.ylim[0]) * 0.9
+    scale = min(1.0, room / width)
+    cx, cy = (x.max() + x.min()) / 2, (y.max() + y.min()) / 2
+    return trajectory.assign(x_mm=(x - cx) * scale + sum(canvas.xlim) / 2,
+                             y_mm=(y - cy) * scale + sum(canvas.ylim) / 2)
+
+
+def stimulus_set(generated: pd.DataFrame, *, fmt: str = "gif", size_px: int = DEFAULT_SIZE_PX,
+                 fps: int = DEFAULT_FPS, jobs: int = 1, progress: bool = False,
+                 practice: pd.DataFrame | None = None) -> tuple[dict[str, bytes], dict]:
+    """Every character's stimulus, the practice stimuli (``practice``: from
+    :func:`practice_trajectories`, drawn on the same canvas, never rated) and the legend, as
+    file bytes by file name, and a description (canvas, force mapping, frames and duration per
+    character, ``practice``: id, file, duration and source per practice stimulus).
+
+    >>> import hlstudy as hl
+    >>> files, about = stimulus_set(hl.load_generated(characters=["L_Uppercase"]), size_px=60, fps=5)
+    >>> sorted(files), about["characters"]["L_Uppercase"]["frames"], files["legend.png"][:4] == b"\\x89PNG"
+    (['L_Uppercase.gif', 'legend.png'], 10, True)
     """
     import io
 
@@ -329,8 +384,10 @@ def stimulus_set(generated: pd.DataFrame, *, fmt: str = "gif", size_px: int = DE
     check_settings(fmt, size_px, fps)
     canvas = Canvas.of(generated)
     parts = [(str(c), part) for c, part in generated.groupby(generated["char_id"].astype(str), sort=False)]
-    durations = {c: float(part["t_s"].max() - part["t_s"].min()) for c, part in parts}
-    blobs = map_in_order(stimulus_bytes, [(part, canvas, fmt, size_px, fps) for _, part in parts], jobs,
+    extra = [] if practice is None or practice.empty else [
+        (str(k), _centred(part, canvas)) for k, part in practice.groupby("practice_id", sort=False)]
+    durations = {c: float(part["t_s"].max() - part["t_s"].min()) for c, part in parts + extra}
+    blobs = map_in_order(stimulus_bytes, [(part, canvas, fmt, size_px, fps) for _, part in parts + extra], jobs,
                          "stimuli" if progress else None)
     buffer = io.BytesIO()
     legend(canvas, size_px).savefig(buffer, format="png", metadata={"Software": None})
@@ -338,21 +395,27 @@ def stimulus_set(generated: pd.DataFrame, *, fmt: str = "gif", size_px: int = DE
              "canvas_mm": {"x": list(canvas.xlim), "y": list(canvas.ylim)},
              "force_range_n": list(canvas.force), "width_px": list(FORCE_WIDTH_PX), "opacity": list(FORCE_ALPHA),
              "mapping": "width and opacity linear in the segment's mean force over force_range_n",
-             "characters": {c: {"file": f"{c}.{fmt}", "duration_s": duration, "frames": frame_count(duration, fps)}
-                            for c, duration in durations.items()}}
-    about["files"] = sorted([*(entry["file"] for entry in about["characters"].values()), "legend.png",
-                             "stimuli.json"])
-    return {c: b for (c, _), b in zip(parts, blobs, strict=True)}, buffer.getvalue(), about
+             "characters": {c: {"file": f"{c}.{fmt}", "duration_s": durations[c],
+                                "frames": frame_count(durations[c], fps)} for c, _ in parts}}
+    if extra:
+        about["practice"] = [
+            {"id": k, "file": f"{k}.{fmt}", "duration_s": durations[k], "frames": frame_count(durations[k], fps),
+             "from": f"human demonstration of {part['char_id'].iloc[0]} (participant {part['participant'].iloc[0]}, "
+                     f"repetition {part['repetition'].iloc[0]}), centred on the canvas; for familiarisation only"}
+            for k, part in extra]
+    files = {f"{name}.{fmt}": blob for (name, _), blob in zip(parts + extra, blobs, strict=True)}
+    files["legend.png"] = buffer.getvalue()
+    about["files"] = sorted([*files, "stimuli.json"])
+    return files, about
 
 
 def write_stimuli(generated: pd.DataFrame, folder: OutputFolder, *, fmt: str = "gif", size_px: int = DEFAULT_SIZE_PX,
-                  fps: int = DEFAULT_FPS, jobs: int = 1, progress: bool = False) -> tuple[int, list[str]]:
+                  fps: int = DEFAULT_FPS, jobs: int = 1, progress: bool = False,
+                  practice: pd.DataFrame | None = None) -> tuple[int, list[str]]:
     """Write the :func:`stimulus_set` of ``generated`` into ``folder`` (the stimuli, ``legend.png``
     and ``stimuli.json``), removing what an earlier set there had and this one does not;
     returns the number of stimuli and the names removed."""
-    by_character, legend_png, about = stimulus_set(generated, fmt=fmt, size_px=size_px, fps=fps, jobs=jobs,
-                                                   progress=progress)
-    files = {about["characters"][char]["file"]: data for char, data in by_character.items()}
-    files["legend.png"] = legend_png
+    files, about = stimulus_set(generated, fmt=fmt, size_px=size_px, fps=fps, jobs=jobs, progress=progress,
+                                practice=practice)
     files["stimuli.json"] = (json.dumps(folder.mark_json(about), indent=2) + "\n").encode("utf-8")
-    return len(by_character), folder.replace_set(files, "stimuli.json")
+    return len(about["characters"]), folder.replace_set(files, "stimuli.json")

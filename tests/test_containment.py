@@ -235,7 +235,7 @@ def test_a_crafted_stimulus_listing_cannot_delete_files_outside_its_folder(tmp_p
     assert all(v.read_text() == f"the user's {v.name}" for v in victims)
     assert "removed" not in capsys.readouterr().out
     assert sorted(json.loads((out / "stimuli.json").read_text())["files"]) == sorted(
-        ["I_Lowercase.gif", "L_Uppercase.gif", "legend.png", "stimuli.json"])
+        ["I_Lowercase.gif", "L_Uppercase.gif", "legend.png", "practice-1.gif", "practice-2.gif", "stimuli.json"])
 
 
 def test_a_crafted_experiment_listing_cannot_delete_files_outside_its_folder(tmp_path, dataset_dir, capsys):

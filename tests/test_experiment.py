@@ -25,7 +25,6 @@ from hlstudy.cohorts.folders import load_cohort
 from hlstudy.cohorts.questionnaires import read_codebook
 from hlstudy.experiment import trial_order
 from hlstudy.experiment.build import (
-    PRACTICE_SEED,
     ExperimentError,
     Texts,
     data_file_name,
@@ -35,6 +34,7 @@ from hlstudy.experiment.build import (
     unedited_placeholders,
 )
 from hlstudy.experiment.jspsych import PACKAGES, JsPsychError, integrity_of, jspsych_files
+from hlstudy.experiment.order import PRACTICE_SEED
 
 SHIPPED = shipped_root()  # the session's scratch project: only what the repository ships
 
@@ -97,7 +97,13 @@ def test_the_built_folder_holds_page_procedure_stimuli_and_pinned_jspsych(experi
         assert (experiment / name).is_file(), name
     config = json.loads((experiment / "config.js").read_text().split("= ", 1)[1].rstrip().rstrip(";"))
     assert config["characters"] == list(CHAR_IDS) and len(config["stimuli"]) == 52
-    assert config["practice"] == trial_order(PRACTICE_SEED, list(CHAR_IDS))[:2]
+    # practice on stimuli of their own (human demonstrations the robot draws), never a rated one
+    assert [p["id"] for p in config["practice"]] == ["practice-1", "practice-2"]
+    assert all((experiment / "stimuli" / p["file"]).is_file() and p["duration_ms"] > 0 for p in config["practice"])
+    assert {p["file"] for p in config["practice"]}.isdisjoint(s["file"] for s in config["stimuli"].values())
+    described = json.loads((experiment / "experiment.json").read_text())["practice"]
+    sources = [p["from"].split(" (")[0].removeprefix("human demonstration of ") for p in described]
+    assert sources == trial_order(PRACTICE_SEED, list(CHAR_IDS))[:2]
     assert config["slider"]["labels"] == ["original font", "human writing"]
     assert [i["item"] for p in config["questionnaire"] for i in p["items"]] == [
         c for c, item in codebook.items() if item.kind == "likert"]
@@ -119,8 +125,8 @@ def test_the_same_inputs_build_the_same_bytes(stimuli, codebook):
     two = experiment_files(files, about, codebook, jspsych, texts=Texts(consent=default_consent()))
     assert one == two
     assert b"<!--" not in one["config.js"] and b"[Title of the study]" in one["config.js"]  # notes to the lab left out
-    with pytest.raises(ExperimentError, match="--practice 53: choose 0 to 52"):
-        experiment_files(files, about, codebook, jspsych, texts=Texts(consent="x"), practice=53)
+    with pytest.raises(ExperimentError, match="--practice 3: the stimulus set has 2 practice stimuli .* choose 0 to 2"):
+        experiment_files(files, about, codebook, jspsych, texts=Texts(consent="x"), practice=3)
     del files["B_Lowercase.gif"]
     with pytest.raises(ExperimentError, match=r"stimulus of B_Lowercase \(B_Lowercase.gif\) is missing"):
         experiment_files(files, about, codebook, jspsych, texts=Texts(consent="x"))
@@ -175,7 +181,8 @@ def test_the_consent_template_is_printed_and_its_placeholders_flagged(tmp_path, 
     assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(stimuli), "--consent", str(edited),
                  "--out", str(out), "--practice", "0"]) == 0
     captured = capsys.readouterr()
-    assert "placeholder" not in captured.err and "0 practice trial(s), 8 questionnaire items" in captured.out
+    assert "placeholder" not in captured.err
+    assert "0 practice trial(s) (on stimuli never rated), 8 questionnaire items" in captured.out
     assert "ethics ref. 2027-01" in (out / "config.js").read_text()
     (tmp_path / "nothing").mkdir()
     assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(tmp_path / "nothing"), "--out",
@@ -187,13 +194,14 @@ def test_the_consent_template_is_printed_and_its_placeholders_flagged(tmp_path, 
     two.mkdir()
     about = json.loads((stimuli / "stimuli.json").read_text())
     about["characters"] = {c: about["characters"][c] for c in ("B_Uppercase", "I_Lowercase")}
+    del about["practice"]  # a lab's own set, without practice stimuli
     (two / "stimuli.json").write_text(json.dumps(about))
     for entry in about["characters"].values():
         shutil.copy(stimuli / entry["file"], two / entry["file"])
     (out / "notes-of-the-lab.txt").write_text("keep me")
     assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(two), "--consent", str(edited),
                  "--out", str(out), "--practice", "0"]) == 0
-    assert "removed 50 file(s) of the earlier build" in capsys.readouterr().out
+    assert "removed 52 file(s) of the earlier build" in capsys.readouterr().out  # 50 stimuli, 2 practice
     assert sorted(p.name for p in (out / "stimuli").iterdir()) == ["B_Uppercase.gif", "I_Lowercase.gif",
                                                                   "stimuli.json"]
     assert (out / "notes-of-the-lab.txt").read_text() == "keep me"
@@ -274,8 +282,10 @@ def test_each_participant_sees_every_character_once_in_their_own_seeded_order(se
     data = pd.read_csv(files[0])
     ratings = data[data["phase"] == "rating"]
     assert ratings["character"].tolist() == shown["P01"] and ratings["trial_order"].tolist() == list(range(1, 53))
-    assert (data.loc[data["phase"] == "practice", "character"].tolist()
-            == trial_order(PRACTICE_SEED, list(CHAR_IDS))[:2])
+    practice = data[data["phase"] == "practice"]
+    assert practice["practice_stimulus"].tolist() == ["practice-1", "practice-2"]
+    assert practice["character"].isna().all()  # a practice trial shows no rated character
+    assert practice["stimulus"].tolist() == ["stimuli/practice-1.gif", "stimuli/practice-2.gif"]
     assert set(data["participant"]) == {"P01"} and (data["rt"][data["phase"] == "rating"] > 0).all()
     assert not data.apply(lambda column: column.astype(str).str.contains("robot.lab@")).any().any()
 
@@ -335,6 +345,8 @@ def test_cohort_add_reads_the_saved_csvs_without_a_map_and_the_scores_are_the_sl
 #: JATOS' documented calls, as its jatos.js provides them to a component (onLoad, workerId,
 #: endStudy(resultData)); the result is kept in the page instead of sent to a server.
 JATOS_STUB = """window.jatos = {workerId: 4711, onLoad: function (run) { setTimeout(run, 0); },
+  submitResultData: function (resultData) { (window.jatosProgress = window.jatosProgress || []).push(resultData);
+                                            return Promise.resolve(); },
   endStudy: function (resultData) { window.jatosResult = resultData; return Promise.resolve(); }};"""
 
 
@@ -347,7 +359,15 @@ def test_on_jatos_the_result_goes_to_the_study_and_reads_like_a_download(experim
     with serve(hosted) as url, chromium(tmp_path / "downloads") as driver:
         shown = take_part(driver, url, None, _positions(0), _answers(0, codebook), demographics=_about_me(0))
         result = waiting(driver, 10).until(lambda d: d.execute_script("return window.jatosResult;"))
+        progress = driver.execute_script("return window.jatosProgress;")
     assert not any((tmp_path / "downloads").iterdir())  # nothing downloaded: JATOS keeps it
+    # issue 38: the data went to JATOS after every trial, so a session that stops leaves them
+    assert len(progress) >= 52 and all(copy.startswith('"') for copy in progress)
+    halfway = pd.read_csv(io.StringIO(progress[20]))
+    assert set(halfway["session_complete"]) == {False} and set(pd.read_csv(io.StringIO(result))["session_complete"]) \
+        == {True}
+    (tmp_path / "stopped").mkdir()
+    (tmp_path / "stopped" / "jatos_stopped.txt").write_text(progress[20])
     export = tmp_path / "jatos_results.txt"
     export.write_text(result)
     root = tmp_path / "project"
@@ -360,6 +380,12 @@ def test_on_jatos_the_result_goes_to_the_study_and_reads_like_a_download(experim
     assert set(ratings["rater"]) == {"jatos-4711"}
     assert ratings.sort_values("trial")["char_id"].astype(str).tolist() == shown == trial_order("jatos-4711",
                                                                                                list(CHAR_IDS))
+    assert main(["--root", str(root), "cohort", "add", str(tmp_path / "stopped" / "jatos_stopped.txt"), "--name",
+                 "stopped", "--raw-min", "0", "--raw-max", "100", "--allow-duplicate"]) == 0
+    said = capsys.readouterr().out
+    assert "sessions that stopped before the end: 1" in said
+    kept = load_cohort(root / "ratings" / "stopped").ratings
+    assert 0 < len(kept) < 52 and set(kept["char_id"].astype(str)) <= set(shown)
 
 
 def test_declining_consent_ends_the_experiment_and_saves_nothing(experiment, tmp_path):
@@ -375,7 +401,44 @@ def test_declining_consent_ends_the_experiment_and_saves_nothing(experiment, tmp
         time.sleep(1.0)  # time for any download to start
         text = driver.find_element(By.TAG_NAME, "body").text
         assert "nothing was recorded" in text and not driver.find_elements(By.CSS_SELECTOR, ".hlstudy-stimulus")
-    assert list(downloads.iterdir()) == []
+        kept = driver.execute_script("return Object.keys(window.localStorage);")
+    assert list(downloads.iterdir()) == [] and kept == []  # nor kept in the browser's storage
+
+
+class _Stop(Exception):
+    """A participant who leaves half way."""
+
+
+def test_a_session_that_stops_half_way_is_kept_in_the_browser_and_recovered(experiment, codebook, tmp_path, capsys):
+    _browser_or_skip()
+    downloads = tmp_path / "downloads"
+    rated: list[str] = []
+
+    def leave_after_five(driver, kind, _selector) -> None:
+        if kind == "rating":
+            rated.append(kind)
+            if len(rated) == 2 + 6:  # two practice trials, then five ratings done and a sixth shown
+                raise _Stop
+
+    with serve(experiment) as url, chromium(downloads) as driver:
+        with pytest.raises(_Stop):
+            take_part(driver, url, "P09", _positions(0), _answers(0, codebook), on_screen=leave_after_five)
+        driver.get("about:blank")  # the tab goes elsewhere: the session has stopped
+        assert list(downloads.iterdir()) == []
+        driver.get(f"{url}/index.html?recover=1")
+        waiting(driver, 10).until(lambda d: d.find_elements("id", "hlstudy-recovered"))
+        assert "1 stopped session(s)" in driver.find_element("id", "hlstudy-recovered").text
+        stopped = wait_for_download(downloads, data_file_name("hlstudy-rating", "P09").replace(".csv", "_stopped.csv"))
+        left = driver.execute_script("return Object.keys(window.localStorage);")
+    assert left == []  # recovered once, then removed from the browser
+    data = pd.read_csv(stopped)
+    assert set(data["session_complete"]) == {False} and (data["phase"] == "rating").sum() == 5
+    root = tmp_path / "project"
+    (root / "ratings").mkdir(parents=True)
+    shutil.copytree(REPO / "questionnaires", root / "questionnaires")
+    assert main(["--root", str(root), "cohort", "add", str(stopped), "--name", "lab"]) == 0
+    said = capsys.readouterr().out
+    assert "sessions that stopped before the end: 1" in said and "P09 5/52 trials" in said
 
 
 def test_a_gif_stimulus_plays_once_and_then_shows_the_whole_character(tmp_path, dataset_dir):
@@ -541,6 +604,10 @@ def _hostile_stimuli(stimuli: Path, folder: Path, names: dict[str, str]) -> Path
     for char, name in names.items():
         shutil.copy(stimuli / about["characters"][char]["file"], folder / name)
         about["characters"][char]["file"] = name
+    for k, item in enumerate(about["practice"]):  # the first practice stimulus under a hostile name too
+        name = "practice" + _payload("practice file") + ".gif" if k == 0 else item["file"]
+        shutil.copy(stimuli / item["file"], folder / name)
+        item["file"] = name
     (folder / "stimuli.json").write_text(json.dumps(about))
     return folder
 

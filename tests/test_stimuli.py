@@ -153,10 +153,19 @@ def test_stimuli_command_from_a_folder_of_trajectories(tmp_path, capsys, dataset
     assert Image.open(out / "legend.png").size[0] == 96
     manifest = json.loads((out / ".hlstudy-outputs.json").read_text())
     assert {"B_Uppercase.gif", "I_Lowercase.gif", "legend.png", "stimuli.json"} <= set(manifest["files"])
+    # the practice stimuli: human demonstrations drawn on the same canvas, never among the rated
+    assert [p["id"] for p in about["practice"]] == ["practice-1", "practice-2"]
+    for entry in about["practice"]:
+        gif = Image.open(out / entry["file"])
+        played = 0
+        for k in range(gif.n_frames):  # a pause with the pen lifted is one frame held longer
+            gif.seek(k)
+            played += gif.info["duration"]
+        assert played == entry["frames"] * 100 and "human demonstration of" in entry["from"]
     assert main(["--root", str(SHIPPED), "stimuli", "--from", str(tmp_path / "nowhere"), "--out", str(out)]) == 2
     (source / "RL_B_Uppercase.csv").unlink()  # one character fewer: its old stimulus is removed
     assert main(["--root", str(SHIPPED), "stimuli", "--from", str(source), "--out", str(out), "--size", "96",
                  "--fps", "10"]) == 0
     assert "removed 1 file(s) of the earlier stimulus set" in capsys.readouterr().out
     assert sorted(p.name for p in out.iterdir() if p.name != ".hlstudy-outputs.json") == [
-        "I_Lowercase.gif", "legend.png", "stimuli.json"]
+        "I_Lowercase.gif", "legend.png", "practice-1.gif", "practice-2.gif", "stimuli.json"]

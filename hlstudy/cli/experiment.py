@@ -27,7 +27,7 @@ COMMANDS = {
 
 
 def add_experiment(c: Commands) -> None:
-    from hlstudy.experiment.build import DEFAULT_NAME, DEFAULT_PRACTICE
+    from hlstudy.experiment.build import DEFAULT_NAME
 
     experiment = c.group("experiment", "Build the browser rating experiment (jsPsych 8) whose data `hlstudy cohort "
                          "add` reads.", "hlstudy experiment build --stimuli stimuli/ --out experiment/")
@@ -40,8 +40,9 @@ def add_experiment(c: Commands) -> None:
                    help="questionnaire codebook with prompts and answer labels (default: questionnaires/codebook.toml)")
     p.add_argument("--consent", metavar="FILE", type=input_path,
                    help="information and consent text (HTML; start from `hlstudy experiment consent`)")
-    p.add_argument("--practice", type=non_negative_int, default=DEFAULT_PRACTICE, metavar="N",
-                   help=f"familiarisation trials before the ratings (default {DEFAULT_PRACTICE}; not analysed)")
+    p.add_argument("--practice", type=non_negative_int, default=None, metavar="N",
+                   help="familiarisation trials before the ratings, on the stimulus set's practice stimuli (never "
+                        "rated; default: all it has, 2 from `hlstudy stimuli`); not analysed")
     p.add_argument("--wait-for-drawing", action=argparse.BooleanOptionalAction, default=True,
                    help="Continue waits until the drawing has played to its end (default) as well as for the "
                         "slider to be moved")
@@ -77,14 +78,13 @@ def build(args: argparse.Namespace, paths: ProjectPaths) -> int:
     if args.stimuli:
         stimuli, about = read_stimulus_folder(args.stimuli)
     else:
-        from hlstudy.data import load_generated
+        from hlstudy.data import load_demonstrations, load_generated
         from hlstudy.parallel import default_jobs
-        from hlstudy.stimuli import stimulus_set
+        from hlstudy.stimuli import DEFAULT_PRACTICE, practice_trajectories, stimulus_set
 
-        by_character, legend_png, about = stimulus_set(load_generated(paths.generated), jobs=default_jobs(),
-                                                       progress=sys.stderr.isatty())
-        stimuli = {about["characters"][c]["file"]: data for c, data in by_character.items()}
-        stimuli["legend.png"] = legend_png
+        practice = practice_trajectories(load_demonstrations(paths.human), DEFAULT_PRACTICE)
+        stimuli, about = stimulus_set(load_generated(paths.generated), jobs=default_jobs(),
+                                      progress=sys.stderr.isatty(), practice=practice)
     files = experiment_files(stimuli, about, codebook, jspsych, texts=Texts(consent=consent_text),
                              practice=args.practice, name=args.name, wait_for_drawing=args.wait_for_drawing,
                              version=__version__)
@@ -93,7 +93,8 @@ def build(args: argparse.Namespace, paths: ProjectPaths) -> int:
         print(f"removed {len(removed)} file(s) of the earlier build that this one does not have (e.g. {removed[0]})")
     n_characters = len(about["characters"])
     print(f"wrote the experiment into {folder.path}: {n_characters} characters ({about['format'].upper()}), "
-          f"{args.practice} practice trial(s), {sum(len(p['items']) for p in questionnaire_pages(codebook))} "
+          f"{len(json.loads(files['experiment.json'])['practice'])} practice trial(s) (on stimuli never rated), "
+          f"{sum(len(p['items']) for p in questionnaire_pages(codebook))} "
           "questionnaire items, jsPsych from the npm registry (pinned, integrity checked)")
     read_with = json.loads(files["experiment.json"])["read_with"].replace("hlstudy", invoked_command(), 1)
     print(f"open {folder.path / 'index.html'}?participant=P01 or host the folder (HOW-TO-RUN.md); read the data "

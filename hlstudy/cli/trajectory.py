@@ -15,6 +15,7 @@ from hlstudy.cli.options import (
     dataset,
     input_path,
     non_empty,
+    non_negative_int,
     output_folder,
     positive_int,
     print_json,
@@ -109,7 +110,7 @@ def link(args: argparse.Namespace, paths: ProjectPaths) -> int:
 
 
 def add_stimuli(c: Commands) -> None:
-    from hlstudy.stimuli import DEFAULT_FPS, DEFAULT_SIZE_PX, FORMATS
+    from hlstudy.stimuli import DEFAULT_FPS, DEFAULT_PRACTICE, DEFAULT_SIZE_PX, FORMATS
 
     p = c.add("stimuli", stimuli, "hlstudy stimuli --out stimuli/ --format gif")
     p.add_argument("--from", dest="from_dir", metavar="DIR", type=input_path,
@@ -119,24 +120,31 @@ def add_stimuli(c: Commands) -> None:
     p.add_argument("--size", type=positive_int, default=DEFAULT_SIZE_PX, metavar="PX",
                    help=f"square canvas in pixels (default {DEFAULT_SIZE_PX})")
     p.add_argument("--fps", type=positive_int, default=DEFAULT_FPS, help=f"frames per second (default {DEFAULT_FPS})")
+    p.add_argument("--practice", type=non_negative_int, default=DEFAULT_PRACTICE, metavar="N",
+                   help=f"practice stimuli for the experiment's familiarisation trials: N human demonstrations the "
+                        f"robot draws, never rated (default {DEFAULT_PRACTICE})")
     add_output_options(p, default="ROOT/stimuli")
     add_dataset_option(p)
 
 
 def stimuli(args: argparse.Namespace, paths: ProjectPaths) -> int:
-    from hlstudy.data import load_generated
+    from hlstudy.data import load_demonstrations, load_generated
     from hlstudy.parallel import default_jobs
-    from hlstudy.stimuli import write_stimuli
+    from hlstudy.stimuli import practice_trajectories, write_stimuli
 
-    state = None if args.from_dir else dataset(args, paths)
+    # the published dataset is verified where it is read: the generated set, or the human
+    # demonstrations of the practice stimuli
+    state = None if args.from_dir and not args.practice else dataset(args, paths)
     folder = output_folder(args, paths, state, args.out or paths.root / "stimuli")
     generated = load_generated(Path(args.from_dir) if args.from_dir else paths.generated)
+    practice = practice_trajectories(load_demonstrations(paths.human), args.practice) if args.practice else None
     count, removed = write_stimuli(generated, folder, fmt=args.format, size_px=args.size, fps=args.fps,
-                                   jobs=default_jobs(), progress=sys.stderr.isatty())
+                                   jobs=default_jobs(), progress=sys.stderr.isatty(), practice=practice)
     if removed:
         print(f"removed {len(removed)} file(s) of the earlier stimulus set that this one does not have "
               f"(e.g. {removed[0]})")
-    print(f"wrote {count} stimuli, the force legend and stimuli.json into {folder.path}")
+    print(f"wrote {count} stimuli, {args.practice} practice stimuli (never rated), the force legend and stimuli.json "
+          f"into {folder.path}")
     return 0
 
 

@@ -261,7 +261,8 @@ def _provenance(export: Export, q_export: Export | None, scores: pd.DataFrame, r
                                                if export.ignored_files else []),
             "personal_data_left_out": _personal_summary(list(export.findings)),
             "counts": {"raters": n_raters, "characters": int(scores["char_id"].nunique()), "ratings": len(scores),
-                       "missing": n_raters * len(CHAR_IDS) - len(scores), "clipped": n_clipped},
+                       "missing": n_raters * len(CHAR_IDS) - len(scores), "clipped": n_clipped,
+                       "stopped_sessions": export.stopped_sessions},
             "warnings": warnings,
         },
         "questionnaire": None,
@@ -284,6 +285,9 @@ def _report_lines(export: Export, q_export: Export | None, provenance: dict, fin
     lines = [f"format: {export.description}" + (" (detected)" if detected else ""),
              f"rater ids: {provenance['ratings']['rater_ids']}"]
     lines += [e.describe() for e in export.excluded]
+    if export.stopped_sessions:
+        lines.append(f"sessions that stopped before the end: {export.stopped_sessions} (saved as they went; their "
+                     "ratings so far are kept: see the incomplete raters)")
     if q_export:
         lines += [f"questionnaire {q_export.description}: " + e.describe() for e in q_export.excluded]
     lines += [f"ignored: {i}" for i in export.ignored]

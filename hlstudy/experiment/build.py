@@ -12,7 +12,8 @@ The folder (written by ``hlstudy experiment build``)::
     HOW-TO-RUN.md       running it locally or on JATOS, Pavlovia, Cognition.run; reading the data
 
 The procedure follows the paper's second study: information and consent, instructions, a
-familiarisation block (``phase: practice``, left out by ``cohort add``), every character once
+familiarisation block on practice stimuli that are never rated (human demonstrations the robot
+draws, from ``hlstudy stimuli``; ``phase: practice``, left out by ``cohort add``), every character once
 in the participant's own order (:func:`hlstudy.experiment.order.trial_order`, seeded by the
 participant id), each drawing played once with a slider from "original font" (left) to
 "human writing" (right) that must be moved before Continue, then the codebook's Likert
@@ -32,9 +33,7 @@ from hlstudy.cohorts.normalise import SLIDER_LABELS
 from hlstudy.cohorts.questionnaires import LIKERT_TABLES, Item
 from hlstudy.errors import HlstudyError, InputFileError
 from hlstudy.escaping import html_text
-from hlstudy.experiment.order import trial_order
 
-DEFAULT_PRACTICE = 2
 DEFAULT_NAME = "hlstudy-rating"
 #: The slider of the paper's raters: left "original font", right "human writing", 0-100.
 SLIDER = {"min": 0, "max": 100, "step": 1, "start": 50, "width_px": 500,
@@ -42,8 +41,6 @@ SLIDER = {"min": 0, "max": 100, "step": 1, "start": 50, "width_px": 500,
 #: URL parameters that may carry the participant id, in this order (else JATOS' worker id,
 #: else a random code); the data always call it ``participant``.
 PARTICIPANT_PARAMETERS = ("participant", "PROLIFIC_PID", "workerId", "SONA_ID", "id")
-#: A seed of its own for choosing the familiarisation characters (the same for everyone).
-PRACTICE_SEED = "practice"
 PLACEHOLDER = "["
 
 #: Above a table's page when its codebook gives no ``[tables.<table>] preamble``: a question the
@@ -251,8 +248,15 @@ Read the data (one CSV per participant, or a JATOS export) with
 range is recorded in the data, so no --raw-min/--raw-max is needed; where hlstudy is not on
 your PATH, run it as `.venv/bin/hlstudy` from the project folder).
 
-Practice trials are left out, the slider value is the rating, the questionnaire's answers
-go into the cohort's questionnaire.csv. Ids from a recruitment platform (`?PROLIFIC_PID=...`,
+Practice trials (their own stimuli, never rated) are left out, the slider value is the rating,
+the questionnaire's answers go into the cohort's questionnaire.csv.
+
+The data are kept as the participant goes: on JATOS each trial replaces the study result with
+the data so far; elsewhere they are kept in the browser's storage until the final download.
+A session that stops half way (a closed tab, a crash) is not lost: on JATOS its result holds
+what was done; on a lab computer open `index.html?recover=1` in the same browser to download
+every stopped session as `{name}_<participant>_stopped.csv`.  `cohort add` keeps their ratings
+and counts the sessions that stopped before the end. Ids from a recruitment platform (`?PROLIFIC_PID=...`,
 `?workerId=...`) are personal data: `cohort add` refuses them unless `--drop-personal`, which
 turns them into pseudonyms R001, R002, ... Edit the texts in `config.js` if needed; rebuilding
 will not overwrite a file you changed (unless `--overwrite`).
@@ -260,7 +264,7 @@ will not overwrite a file you changed (unless `--overwrite`).
 
 
 def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str, Item], jspsych: dict[str, bytes],
-                     *, texts: Texts, practice: int = DEFAULT_PRACTICE, name: str = DEFAULT_NAME,
+                     *, texts: Texts, practice: int | None = None, name: str = DEFAULT_NAME,
                      wait_for_drawing: bool = True, version: str = "") -> dict[str, bytes]:
     """Every file of the experiment folder (relative path -> bytes).
 
@@ -283,12 +287,19 @@ def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str,
     characters = [parse_character(c) for c in about.get("characters", {})]
     if not characters:
         raise ExperimentError("the stimulus set describes no character")
-    if not 0 <= practice <= len(characters):
-        raise ExperimentError(f"--practice {practice}: choose 0 to {len(characters)}")
     for char in characters:
         if about["characters"][char]["file"] not in stimuli:
             raise ExperimentError(f"the stimulus of {char} ({about['characters'][char]['file']}) is missing")
-    chosen = trial_order(PRACTICE_SEED, characters)[:practice]
+    available = list(about.get("practice") or [])
+    practice = len(available) if practice is None else practice
+    if not 0 <= practice <= len(available):
+        raise ExperimentError(f"--practice {practice}: the stimulus set has {len(available)} practice stimuli (never "
+                              "rated; `hlstudy stimuli --practice N` draws N human demonstrations for them): choose 0 "
+                              f"to {len(available)}")
+    chosen = available[:practice]
+    for item in chosen:
+        if item.get("file") not in stimuli:
+            raise ExperimentError(f"the practice stimulus {item.get('id')!r} ({item.get('file')}) is missing")
     texts = replace(texts, consent=_without_comments(texts.consent))
     pages = questionnaire_pages(codebook) if codebook else []
     config = {
@@ -298,7 +309,9 @@ def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str,
                         "duration_ms": round(1000 * float(about["characters"][c].get("duration_s", 0.0)))}
                     for c in characters},
         "wait_for_drawing": wait_for_drawing,
-        "characters": characters, "practice": chosen, "slider": SLIDER,
+        "characters": characters, "slider": SLIDER,
+        "practice": [{"id": p["id"], "file": p["file"], "duration_ms": round(1000 * float(p.get("duration_s", 0.0)))}
+                     for p in chosen],
         "participant_parameters": list(PARTICIPANT_PARAMETERS), "file_prefix": f"{name}_",
         "questionnaire": pages, "demographics": demographics_form(codebook) if codebook else None,
         "texts": texts.as_config(practice, len(characters)),
@@ -307,7 +320,8 @@ def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str,
                  f"window.HLSTUDY_EXPERIMENT = {json.dumps(config, indent=1, ensure_ascii=False)};\n")
     versions = json.loads(jspsych.get("versions.json", b"[]"))
     jspsych_version = next((p["version"] for p in versions if p["name"] == "jspsych"), "")
-    described = {"name": name, "built_with": config["built_with"], "characters": characters, "practice": chosen,
+    described = {"name": name, "built_with": config["built_with"], "characters": characters,
+                 "practice": [{"id": p["id"], "from": p.get("from", "")} for p in chosen],
                  "wait_for_drawing": wait_for_drawing,
                  "slider": SLIDER, "stimuli": {k: about[k] for k in ("format", "size_px", "fps") if k in about},
                  "questionnaire_items": [i["item"] for p in pages for i in p["items"]]

@@ -13,6 +13,8 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 
 _MASK = 0xFFFFFFFF
+#: The seed of the familiarisation stimuli's choice (the same for every participant).
+PRACTICE_SEED = "practice"
 
 
 def participant_seed(participant: str) -> int:

@@ -33,11 +33,19 @@ def check_description(about: dict, where: str | Path = "stimuli.json") -> None:
     size = about.get("size_px")
     if isinstance(size, bool) or not isinstance(size, numbers.Integral) or not 1 <= size <= MAX_SIZE_PX:
         raise InputFileError(where, f"size_px {size!r} is not a whole number of pixels from 1 to {MAX_SIZE_PX}")
-    for name, entry in (about.get("characters") or {}).items():
+    entries = list((about.get("characters") or {}).items())
+    entries += [(p.get("id"), p) for p in about.get("practice") or [] if isinstance(p, dict)]
+    for name, entry in entries:
         duration = entry.get("duration_s", 0.0) if isinstance(entry, dict) else None
         if isinstance(duration, bool) or not isinstance(duration, numbers.Real) or not math.isfinite(duration) \
                 or duration < 0:
             raise InputFileError(where, f"character {name!r}: duration_s {duration!r} is not a number of seconds")
+
+
+def _plain_file(file: object) -> bool:
+    """A file name inside the folder: text, no folder part, not hidden, no control character."""
+    return (isinstance(file, str) and bool(file) and Path(file).name == file and not file.startswith(".")
+            and not any(ord(c) < 32 or c in "\\\x7f" for c in file))
 
 
 def read_stimulus_folder(folder: str | Path) -> tuple[dict[str, bytes], dict]:
@@ -63,14 +71,24 @@ def read_stimulus_folder(folder: str | Path) -> tuple[dict[str, bytes], dict]:
             raise InputFileError(described, f"has no {key!r}")
     check_description(about, described)
     files: dict[str, bytes] = {}
+    practice = about.get("practice", [])
+    if not isinstance(practice, list) or not all(isinstance(p, dict) for p in practice):
+        raise InputFileError(described, "'practice' is not a list of practice stimuli")
+    for k, entry in enumerate(practice, start=1):
+        file = entry.get("file")
+        if not _plain_file(file) or not isinstance(entry.get("id"), str):
+            raise InputFileError(described, f"practice stimulus {k}: no id, or {file!r} is not a plain file name")
+        if not (folder / file).is_file():
+            raise InputFileError(folder / file, f"the practice stimulus {entry['id']!r} listed in stimuli.json is "
+                                                "missing")
+        files[file] = (folder / file).read_bytes()
     for name, entry in about["characters"].items():
         try:
             parse_character(name)
         except CharacterError as exc:
             raise InputFileError(described, f"character {name!r}: {exc}") from None
         file = entry.get("file") if isinstance(entry, dict) else None
-        if not isinstance(file, str) or not file or Path(file).name != file or file.startswith(".") \
-                or any(ord(c) < 32 or c in "\\\x7f" for c in file):
+        if not _plain_file(file):
             raise InputFileError(described, f"character {name!r}: {file!r} is not a plain file name")
         path = folder / file
         if not path.is_file():

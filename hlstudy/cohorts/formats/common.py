@@ -98,6 +98,7 @@ class Interpretation:
     raters_from_file_names: bool = False
     id_findings: list[Finding] = field(default_factory=list)  # rater ids personal by what the export says of them
     declared_ranges: dict[tuple[float, float], str] = field(default_factory=dict)  # slider (min, max) -> where
+    stopped: int = 0  # sessions that stopped before the end (hlstudy's experiment marks session_complete)
 
 
 @dataclass(frozen=True)

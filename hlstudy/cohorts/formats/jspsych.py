@@ -324,6 +324,9 @@ def _interpret(table: RawTable, options: ReadOptions, personal: set[tuple[str, s
         out.counted[f"{name or '(no type)'} trials"] = int(count)
     if ignored_questions:
         out.ignored.append(f"survey questions not used: {', '.join(repr(q) for q in sorted(ignored_questions))}")
+    complete = table.position("session_complete")
+    if complete is not None and not table.values(complete).str.strip().str.lower().isin(TRUE_WORDS).any():
+        out.stopped = 1  # hlstudy's experiment saved this session as it went, and it never reached the end
     return out
 
 

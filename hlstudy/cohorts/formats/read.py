@@ -68,6 +68,7 @@ class Export:
     ignored_files: tuple[str, ...] = field(default_factory=tuple)
     declared_range: tuple[float, float] | None = None  # the slider's (min, max) as the export records it
     declared_by: str = ""  # where: "export.csv row 1: slider_min/slider_max"
+    stopped_sessions: int = 0  # sessions saved as they went that never reached the end (kept, counted)
 
     @property
     def personal_raters(self) -> bool:
@@ -263,5 +264,6 @@ def read_export(source: str | Path, options: ReadOptions | None = None, fmt: str
         rater_source=interpretation.rater_source, findings=tuple(findings), rater_findings=tuple(rater_findings),
         simulated_mark=tabular.has_simulated_mark(tables), ignored_files=tuple(skipped),
         declared_range=declared, declared_by=ranges.get(declared, "") if declared else "",
+        stopped_sessions=interpretation.stopped,
     )
 

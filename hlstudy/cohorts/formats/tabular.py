@@ -124,6 +124,7 @@ def merge(pieces: list[Interpretation]) -> Interpretation:
         out.id_findings += p.id_findings
         for pair, where in p.declared_ranges.items():
             out.declared_ranges.setdefault(pair, where)
+        out.stopped += p.stopped
     out.excluded = [Exclusion(n, what, reason) for (what, reason), n in excluded.items()]
     sources = list(dict.fromkeys(p.rater_source for p in pieces if p.rater_source))
     out.rater_source = "; ".join(sources)

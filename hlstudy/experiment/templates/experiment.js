@@ -75,9 +75,56 @@
     return C.stimulus_folder + encodeURIComponent(file);
   }
 
+  /* Progress kept on this computer as the participant goes (one entry per participant): a
+   * session that stops half way leaves its data, which ?recover=1 downloads. */
+  var STORE = "hlstudy:" + C.name + ":";
+  function storage() {
+    try { return window.localStorage; } catch (e) { return null; }  /* off in some private modes */
+  }
+  function fileName(id, suffix) {
+    return C.file_prefix + String(id).replace(/[^A-Za-z0-9._-]/g, "_") + suffix + ".csv";
+  }
+
+  /* ?recover=1: every stopped session kept here, downloaded as a CSV of its own (marked
+   * session_complete false, which `hlstudy cohort add` counts), then removed from the store. */
+  function recover() {
+    var store = storage();
+    var keys = [];
+    for (var k = 0; store && k < store.length; k++) {
+      if (store.key(k).indexOf(STORE) === 0) { keys.push(store.key(k)); }
+    }
+    keys.forEach(function (key) {
+      var blob = new Blob([store.getItem(key)], { type: "text/csv" });
+      var link = document.createElement("a");
+      link.href = URL.createObjectURL(blob);
+      link.download = fileName(key.slice(STORE.length), "_stopped");
+      document.body.appendChild(link);
+      link.click();
+      store.removeItem(key);
+    });
+    document.body.innerHTML = '<div class="hlstudy-text"><p id="hlstudy-recovered">' + keys.length +
+      " stopped session(s) downloaded from this browser.</p></div>";
+  }
+
   function run() {
-    var jsPsych = jsPsychModule.initJsPsych();
     var who = participantId();
+    var saving = null;
+    var consented = false;  /* nothing is kept, anywhere, before the participant agrees */
+    /* after every trial: the data so far go to JATOS (replacing the last copy) or to this
+     * browser's storage, so that a session that stops is not lost */
+    function keepProgress() {
+      if (!consented) { return; }
+      var csv = jsPsych.data.get().csv();
+      if (window.jatos && typeof window.jatos.submitResultData === "function") {
+        saving = Promise.resolve(saving).then(function () { return window.jatos.submitResultData(csv); });
+        return;
+      }
+      var store = storage();
+      if (store) {
+        try { store.setItem(STORE + who.id, csv); } catch (e) { /* full: the final save still runs */ }
+      }
+    }
+    var jsPsych = jsPsychModule.initJsPsych({ on_data_update: keepProgress });
     var order = trialOrder(who.id, C.characters);
     var showing = 0;
     var pavlovia = typeof window.jsPsychPavlovia !== "undefined";  /* the lab added Pavlovia's plugin */
@@ -87,7 +134,8 @@
       experiment: C.name,
       built_with: C.built_with,
       slider_min: C.slider.min,
-      slider_max: C.slider.max
+      slider_max: C.slider.max,
+      session_complete: false
     });
 
     /* Every stimulus is fetched once while the participant reads the instructions, so that a
@@ -98,7 +146,8 @@
     var preloaded = {};
     var shownUrl = null;
     function preload(onProgress) {
-      var files = C.characters.map(function (c) { return C.stimuli[c].file; });
+      var files = C.characters.map(function (c) { return C.stimuli[c].file; })
+        .concat(C.practice.map(function (p) { return p.file; }));
       if (window.location.protocol === "file:" || typeof window.fetch !== "function") {
         return Promise.resolve("from the folder");
       }
@@ -118,8 +167,17 @@
       });
     }
 
-    function stimulusHtml(character) {
-      var file = C.stimuli[character].file;
+    /* what a trial shows: a rated character's stimulus, or a practice stimulus (never rated) */
+    function ratedStimulus(character) {
+      return { file: C.stimuli[character].file, duration_ms: C.stimuli[character].duration_ms,
+               data: { character: character } };
+    }
+    function practiceStimulus(item) {
+      return { file: item.file, duration_ms: item.duration_ms, data: { practice_stimulus: item.id } };
+    }
+
+    function stimulusHtml(stimulus) {
+      var file = stimulus.file;
       showing += 1;
       if (shownUrl) { URL.revokeObjectURL(shownUrl); shownUrl = null; }
       var src;
@@ -137,12 +195,14 @@
       return '<video class="hlstudy-stimulus"' + attributes + " autoplay muted playsinline></video>";
     }
 
-    function ratingTrial(character, phase, position, count) {
+    function ratingTrial(stimulus, phase, position, count) {
       var counter = (phase === "practice" ? C.texts.practice_counter : C.texts.rating_counter)
         .replace("{n}", position).replace("{total}", count);
+      var data = { phase: phase, trial_order: position };
+      Object.keys(stimulus.data).forEach(function (key) { data[key] = stimulus.data[key]; });
       return {
         type: jsPsychHtmlSliderResponse,
-        stimulus: function () { return stimulusHtml(character); },
+        stimulus: function () { return stimulusHtml(stimulus); },
         labels: C.slider.labels,
         min: C.slider.min,
         max: C.slider.max,
@@ -152,7 +212,7 @@
         require_movement: true,
         button_label: C.texts.continue,
         prompt: '<p class="hlstudy-question">' + C.texts.question + '</p><p class="hlstudy-phase">' + counter + "</p>",
-        data: { phase: phase, character: character, trial_order: position },
+        data: data,
         on_load: function () {
           /* Continue waits until the slider has been moved and, unless the build said
            * --no-wait-for-drawing, until the drawing has played to its end (the rating is of the
@@ -177,25 +237,29 @@
           });
           update();
           if (!drawn) {
-            jsPsych.pluginAPI.setTimeout(function () { drawn = true; update(); }, C.stimuli[character].duration_ms);
+            jsPsych.pluginAPI.setTimeout(function () { drawn = true; update(); }, stimulus.duration_ms);
           }
         },
         on_finish: function (data) {
           /* the file shown, not the page's one-off address of its bytes */
-          data.stimulus = C.stimulus_folder + C.stimuli[character].file;
+          data.stimulus = C.stimulus_folder + stimulus.file;
         }
       };
     }
 
     function save() {
+      jsPsych.data.addProperties({ session_complete: true });  /* every row: this session reached the end */
       var csv = jsPsych.data.get().csv();
       if (window.jatos && typeof window.jatos.endStudy === "function") {
-        return window.jatos.endStudy(csv);  /* JATOS stores the CSV with the study result */
+        /* JATOS stores the CSV with the study result (after any progress copy still on its way) */
+        return Promise.resolve(saving).then(function () { return window.jatos.endStudy(csv); });
       }
       if (pavlovia) {
         return null;  /* the Pavlovia finish trial just before has stored it */
       }
-      jsPsych.data.get().localSave("csv", C.file_prefix + who.id.replace(/[^A-Za-z0-9._-]/g, "_") + ".csv");
+      jsPsych.data.get().localSave("csv", fileName(who.id, ""));
+      var store = storage();
+      if (store) { store.removeItem(STORE + who.id); }  /* saved whole: nothing to recover */
       return null;
     }
 
@@ -210,6 +274,7 @@
       data: { phase: "consent" },
       on_finish: function (data) {
         data.stimulus = "consent";  /* the text (with the lab's contact address) stays out of the data */
+        consented = data.response === 0;
         if (data.response !== 0) {
           jsPsych.abortExperiment(text(C.texts.declined));  /* nothing is saved without consent */
         }
@@ -238,8 +303,8 @@
       }
     });
     if (C.practice.length) {
-      C.practice.forEach(function (character, k) {
-        timeline.push(ratingTrial(character, "practice", k + 1, C.practice.length));
+      C.practice.forEach(function (item, k) {
+        timeline.push(ratingTrial(practiceStimulus(item), "practice", k + 1, C.practice.length));
       });
       timeline.push({
         type: jsPsychHtmlButtonResponse,
@@ -250,7 +315,7 @@
       });
     }
     order.forEach(function (character, k) {
-      timeline.push(ratingTrial(character, "rating", k + 1, order.length));
+      timeline.push(ratingTrial(ratedStimulus(character), "rating", k + 1, order.length));
     });
     C.questionnaire.forEach(function (page) {
       timeline.push({
@@ -289,7 +354,13 @@
   }
 
   window.hlstudyTrialOrder = trialOrder;  /* for checking an order in the browser's console */
-  if (window.jatos && typeof window.jatos.onLoad === "function") {
+  if (query.get("recover")) {
+    if (document.readyState === "loading") {  /* the script runs in <head>: wait for the body */
+      document.addEventListener("DOMContentLoaded", recover);
+    } else {
+      recover();
+    }
+  } else if (window.jatos && typeof window.jatos.onLoad === "function") {
     window.jatos.onLoad(run);
   } else {
     run();

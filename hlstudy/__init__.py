@@ -19,7 +19,8 @@ Analyses
     formula), :func:`ordbeta` (a bounded slider, any formula),
     :func:`anova` (type III F tests), :func:`compare` (nested fits: lme4's ``anova(m0, m1)``), :func:`r2`
     (Nakagawa's R²),
-    :func:`emmeans` (marginal means and contrasts),
+    :func:`emmeans` (marginal means and contrasts, of any fit), :func:`joint_tests` (emmeans' Wald
+    tests of every term, of any fit),
     :func:`fit_rating_model`, :func:`likert_model`, :func:`icc`,
     :func:`trajectory_features`, :func:`stroke_features`, :func:`link_features`, :func:`learn_character`,
     :func:`learn_characters`, :func:`compare_trajectory`, :func:`power_analysis`, :func:`trial_order` (the rating
@@ -66,6 +67,7 @@ _API: dict[str, str] = {
     "compare": "hlstudy.models.inference.comparison",
     "r2": "hlstudy.models.inference.r2",
     "emmeans": "hlstudy.models.inference.emmeans",
+    "joint_tests": "hlstudy.models.inference.joint_tests",
     "fit_rating_model": "hlstudy.analyses.rating_model",
     "likert_model": "hlstudy.analyses.likert",
     "clmm": "hlstudy.models.clmm",

@@ -5,13 +5,14 @@ fitted or computed it, a result offers
 
 * ``to_dict()``: a JSON-ready dict (numbers, text, lists, dicts; no numpy types, no frames),
   which ``hlstudy ... --json`` prints and the report writes;
-* ``summary()``: a plain-text account for a terminal or a notebook;
+* ``summary()``: a plain-text account for a terminal or a notebook (R's ``summary()``);
+* ``display()``: the short account R's ``print()`` gives, which is also its ``repr`` (so a
+  notebook cell's last line shows it), with ``_repr_html_`` for Jupyter;
 * its frames as attributes (``.fixed``, ``.table``, ...), documented by each class.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from typing import Any
 
@@ -20,24 +21,75 @@ import pandas as pd
 
 
 class Result:
-    """Base class of every result (subclasses implement :meth:`to_dict`; :meth:`summary`
-    defaults to the dict laid out as indented JSON).
+    """Base class of every result: subclasses implement :meth:`to_dict` and, where R has a
+    layout for them, :meth:`display` (``print(x)``) and :meth:`summary` (``summary(x)``).
+
+    A result prints as its display (``repr``, ``print``, a notebook cell's last line) and shows
+    as HTML in Jupyter (:meth:`_repr_html_`); without a layout of its own it prints its dict
+    as indented ``key: value`` lines.
 
     >>> class Mean(Result):
-    ...     def to_dict(self): return {"mean": np.float64(1.5)}
-    >>> print(Mean().summary())
-    {
-      "mean": 1.5
-    }
+    ...     def to_dict(self): return {"mean": np.float64(1.5), "n": 3}
+    >>> Mean()
+    mean: 1.5
+    n: 3
     """
 
     def to_dict(self) -> dict:
         """The result as a JSON-ready dict."""
         raise NotImplementedError
 
+    def display(self) -> str:
+        """The short account R's ``print()`` gives (default: :meth:`summary`)."""
+        return self.summary()
+
     def summary(self) -> str:
-        """The result as text."""
-        return json.dumps(json_ready(self.to_dict()), indent=2, allow_nan=True)
+        """The result as text (default: its dict as indented ``key: value`` lines)."""
+        return "\n".join(dict_lines(json_ready(self.to_dict())))
+
+    def html_tables(self) -> list[tuple[str, pd.DataFrame]]:
+        """The tables a notebook shows as HTML under the display's heading (default: none, so
+        the display is shown as monospaced text)."""
+        return []
+
+    def __repr__(self) -> str:
+        return self.display()
+
+    def _repr_html_(self) -> str:
+        from hlstudy.display import html_block
+
+        lines = self.display().splitlines()
+        tables = self.html_tables()
+        if not tables:
+            return html_block([], pre=lines)
+        return html_block(lines[:1], tables, notes=[n for n in lines if n.startswith(("note:", "Note:"))],
+                          pre=[line for line in lines[1:] if line.startswith("SIMULATED")])
+
+
+def dict_lines(value: Any, indent: int = 0) -> list[str]:
+    """A JSON-ready value as indented ``key: value`` lines (lists of plain values on one line).
+
+    >>> dict_lines({"a": 1, "b": {"c": [1, 2]}, "d": [{"e": None}]})
+    ['a: 1', 'b:', '  c: [1, 2]', 'd:', '  -', '    e: None']
+    """
+    pad = " " * indent
+    lines: list[str] = []
+    if isinstance(value, dict):
+        for k, v in value.items():
+            if isinstance(v, dict | list) and any(isinstance(x, dict | list) for x in
+                                                  (v.values() if isinstance(v, dict) else v)) or \
+                    isinstance(v, dict) and v:
+                lines.append(f"{pad}{k}:")
+                lines += dict_lines(v, indent + 2)
+            else:
+                lines.append(f"{pad}{k}: {v}")
+    elif isinstance(value, list):
+        for v in value:
+            lines.append(f"{pad}-")
+            lines += dict_lines(v, indent + 2)
+    else:
+        lines.append(f"{pad}{value}")
+    return lines
 
 
 def json_ready(value: Any) -> Any:

@@ -25,6 +25,7 @@ PACKAGE = Path(hl.__file__).resolve().parent
 #: The layers, lowest first: each a name and the modules (or packages) it holds.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("ground floor", ("hlstudy.errors", "hlstudy.paths", "hlstudy.characters", "hlstudy.hashing", "hlstudy.atomic",
+                      "hlstudy.display",
                       "hlstudy.containment",
                       "hlstudy.parallel", "hlstudy.provenance", "hlstudy.paper", "hlstudy.scale", "hlstudy.results",
                       "hlstudy.escaping", "hlstudy.library_warnings")),

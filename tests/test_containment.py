@@ -93,7 +93,7 @@ def _sha(data: bytes) -> str:
 def test_files_saved_into_the_report_folder_during_a_run_survive_the_swap(tmp_path, capsys):
     out = tmp_path / "figures"
     assert _finish(_start("old", out, 0.0))[0] == 0
-    run = _start("new", out, 0.4)
+    run = _start("new", out, 0.8)   # 6.4 s: time for two figure commands on a loaded machine
     try:
         _wait_for(lambda: _staging(tmp_path))
         (out / "my notes.txt").write_text("a user's own file")

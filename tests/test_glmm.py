@@ -180,7 +180,7 @@ def test_the_likert_model_is_the_studys_use_of_clmm():
     from hlstudy.analyses.likert import predicted_shares
 
     study = hl.likert_model(answers, answer="score", item="item", rater="rater")
-    items = pd.Categorical(answers["item"], categories=list(dict.fromkeys(answers["item"])), ordered=True)
+    items = pd.Categorical(answers["item"], categories=list(dict.fromkeys(answers["item"])))
     direct = hl.clmm("score ~ item + (1 | rater)", answers.assign(item=items))
     assert study.fixed["estimate"].to_numpy() == pytest.approx(direct.fixed["estimate"].to_numpy(), abs=1e-10)
     shares = predicted_shares(study)

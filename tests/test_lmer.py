@@ -252,7 +252,7 @@ def test_formulas_expand_as_lme4_expands_them(formula, fixed, intercept, random)
 
 @pytest.mark.parametrize("formula, position, words", [
     ("y ~ x + (1 | )", 14, "grouping column"),
-    ("y ~ log(x) + (1 | g)", 5, "function calls"),
+    ("y ~ spline(x) + (1 | g)", 5, "spline() is not a function hlstudy reads"),
     ("y ~ x + ", 8, "ends where a term"),
     ("y ~ (1 | g):x", 12, "interaction"),
     ("y ~ x | g", 7, "inside parentheses"),
@@ -272,9 +272,11 @@ def test_factor_coding_follows_r():
     data = _read("data_slopes.csv")
     m = hl.lmer("score ~ case * feat + (1 | rater)", data)
     assert list(m.fixed.index) == ["(Intercept)", "caseUppercase", "feat", "caseUppercase:feat"]
-    data["case"] = pd.Categorical(data["case"], categories=["Uppercase", "Lowercase"], ordered=True)
+    data["case"] = pd.Categorical(data["case"], categories=["Uppercase", "Lowercase"])   # R's relevel
     m = hl.lmer("score ~ case + (1 | rater)", data)
     assert list(m.fixed.index) == ["(Intercept)", "caseLowercase"]
+    data["case"] = data["case"].cat.as_ordered()   # an ordered factor: R's contr.poly
+    assert list(hl.lmer("score ~ case + (1 | rater)", data).fixed.index) == ["(Intercept)", "case.L"]
 
 
 # --- bad inputs: a clear ModelError, never a raw one ------------------------------------------

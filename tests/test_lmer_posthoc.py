@@ -46,8 +46,10 @@ def test_kenward_roger_refuses_ml_fits_and_huge_data():
     ml = hl.lmer("score ~ case + (1 | rater)", DATA, reml=False)
     with pytest.raises(ModelError, match="REML"):
         ml.fixed_effects(ddf="kenward-roger")
-    with pytest.raises(ModelError, match="unknown ddf"):
-        ml.fixed_effects(ddf="kr")
+    with pytest.raises(ModelError, match="REML"):   # "KR" is R's short name of Kenward-Roger
+        ml.fixed_effects(ddf="KR")
+    with pytest.raises(ModelError, match="unknown ddf 'containment'"):
+        ml.fixed_effects(ddf="containment")
 
 
 @pytest.mark.parametrize("case", REFERENCE["emmeans"],
@@ -69,9 +71,11 @@ def test_marginal_means_and_contrasts_agree_with_emmeans(fit, case):
     np.testing.assert_allclose(result.contrasts["p"], contrasts["p.value"], rtol=1e-3)
 
 
-def test_marginal_means_refuse_a_numeric_spec_and_unknown_levels(fit):
-    with pytest.raises(ModelError, match="not factors"):
+def test_marginal_means_ask_a_numeric_spec_for_its_values_and_refuse_unknown_levels(fit):
+    with pytest.raises(ModelError, match=r"\['feat'\] are numeric: give the values to compare with at="):
         hl.emmeans(fit, "feat")
+    with pytest.raises(ModelError, match="not variables of the fixed part"):
+        hl.emmeans(fit, "nosuch")
     with pytest.raises(ModelError, match="not among"):
         hl.emmeans(fit, "case", at={"kind": "spiral"})
     with pytest.raises(ModelError, match="unknown adjust"):

@@ -73,12 +73,12 @@ def test_mixed_model_fits_a_users_own_frame_as_lmer_does(dataset, terms):
     assert any(line.startswith("(Intercept)") for line in text.splitlines())
 
 
-def test_factor_levels_are_sorted_unless_ordered():
+def test_factor_levels_are_sorted_unless_a_categorical_orders_them():
     data = pd.read_csv(R_DIR / "data_case.csv")
     data["case"] = data["case"].map({"Uppercase": "upper", "Lowercase": "lower"})
     sorted_levels = mixed_model(data, fixed=["case"], groups=("rater", "character"))
     assert list(sorted_levels.fixed.index) == ["(Intercept)", "caseupper"]
-    data["case"] = pd.Categorical(data["case"], categories=["upper", "lower"], ordered=True)
+    data["case"] = pd.Categorical(data["case"], categories=["upper", "lower"])
     ordered = mixed_model(data, fixed=["case"], groups=("rater", "character"))
     assert list(ordered.fixed.index) == ["(Intercept)", "caselower"]
     # the same model with the other reference level: the effect changes sign, nothing else

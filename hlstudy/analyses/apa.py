@@ -71,19 +71,25 @@ def effect_sentence(name: str, estimate: float, se: float, t: float, df: float, 
 
 
 def results_paragraph(*, formula: str, structure: str, fixed: dict, f_test: dict, means: list[dict],
-                      contrast: dict, r2: dict, icc: dict, simulated: bool) -> str:
+                      contrast: dict, r2: dict, icc: dict, simulated: bool, singular: str = "") -> str:
     """The study's results paragraph from its tables' numbers.
 
     ``fixed``: the case coefficient (estimate, se, t, df, p); ``f_test``: its F test (F, num_df,
     den_df, p); ``means``: each case's marginal mean (case, emmean, se, ci_low, ci_high);
     ``contrast``: their difference (contrast, estimate, se, df, t, p); ``r2``: marginal and
-    conditional; ``icc``: ICC2 and ICC2k with their bounds; ``structure``: why this model.
+    conditional (NaN: not defined); ``icc``: ICC2 and ICC2k with their bounds; ``structure``: why
+    this model; ``singular``: the variance at zero when the reported fit is singular (what it means
+    is said).
     """
     parts = []
     if simulated:
         parts.append("SIMULATED DATA: these numbers come from hlstudy's simulated cohort, not from raters.")
     parts.append(f"Human-likeness scores were analysed with a linear mixed model, {formula}, fitted by REML; "
                  f"t and F tests use Satterthwaite's degrees of freedom. {structure}")
+    if singular:
+        parts.append(f"The fit was singular: the {singular} variance was estimated at zero, so the data show no "
+                     "variation of that kind beyond the residual (with few levels it cannot be told apart from it); "
+                     "the fixed effects' tests stand, but the random part is at its boundary.")
     parts.append(effect_sentence("case", fixed["estimate"], fixed["se"], fixed["t"], fixed["df"], fixed["p"])
                  + f" The type III test gave {apa_f(f_test['F'], f_test['num_df'], f_test['den_df'])}, "
                  f"{apa_p(f_test['p'])}.")
@@ -92,9 +98,14 @@ def results_paragraph(*, formula: str, structure: str, fixed: dict, f_test: dict
     parts.append(f"Estimated marginal means: {shown}; the difference ({contrast['contrast']}) was "
                  f"{contrast['estimate']:.2f}, SE = {contrast['se']:.2f}, {apa_t(contrast['t'], contrast['df'])}, "
                  f"{apa_p(contrast['p'])}.")
-    parts.append(f"The fixed effects explained R²m = {apa_number(r2['marginal'], 3, True)} of the variance, fixed "
-                 f"and random effects together R²c = {apa_number(r2['conditional'], 3, True)} (Nakagawa & "
-                 "Schielzeth, 2013).")
+    if r2["conditional"] == r2["conditional"]:
+        parts.append(f"The fixed effects explained R²m = {apa_number(r2['marginal'], 3, True)} of the variance, "
+                     f"fixed and random effects together R²c = {apa_number(r2['conditional'], 3, True)} (Nakagawa & "
+                     "Schielzeth, 2013).")
+    else:
+        parts.append(f"The fixed effects explained R²m = {apa_number(r2['marginal'], 3, True)} of the variance "
+                     "(without the random variances); R²c is not defined for a singular fit (Nakagawa & "
+                     "Schielzeth, 2013; performance's r2_nakagawa).")
     parts.append(f"Agreement between raters was ICC(2,1) = {apa_number(icc['ICC2']['value'], 3, True)}, 95% CI "
                  f"[{apa_number(icc['ICC2']['low'], 3, True)}, {apa_number(icc['ICC2']['high'], 3, True)}], and for "
                  f"the mean of the raters ICC(2,k) = {apa_number(icc['ICC2k']['value'], 3, True)}, 95% CI "

@@ -22,7 +22,7 @@ from hlstudy.results import Result
 from hlstudy.scale import NEUTRAL_SCORE
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class RatingsDescription(Result):
     """What :func:`describe_ratings` found.
 

@@ -78,10 +78,11 @@ def likert_model(data: pd.DataFrame, *, answer: str = "answer", item: str = "ite
         raise ModelError(f"every answer is {levels[0]:g}: there is no variation to model")
     if answered[rater].astype(str).nunique() < 2:
         raise ModelError("1 rater: the rater variance needs at least 2 raters")
-    # the codebook's item order as an ordered factor (its first level the reference); answers as
-    # ordered numbers; a row without an answer is left out by clmm, which says so
+    # the codebook's item order as the factor's levels (its first the reference; unordered, so treatment
+    # contrasts, as R's factor(levels = ) gives); answers as ordered numbers; a row without an answer
+    # is left out by clmm, which says so
     data_used = pd.DataFrame({"answer": frame[answer].to_numpy(),
-                              "item": pd.Categorical(frame[item].astype(str), categories=order, ordered=True),
+                              "item": pd.Categorical(frame[item].astype(str), categories=order),
                               "rater": frame[rater].astype(str).to_numpy()}, index=frame.index)
     data_used.attrs = dict(data.attrs)
     return clmm(LIKERT_FORMULA, data_used, nagq=nagq)
@@ -104,7 +105,7 @@ def predicted_shares(fit: CumulativeLinkMixedFit) -> pd.DataFrame:
     (['1', '2', '3', '4', '5'], True)
     """
     order = fit.model.levels["item"]
-    items = pd.DataFrame({"item": pd.Categorical(order, categories=order, ordered=True)})
+    items = pd.DataFrame({"item": pd.Categorical(order, categories=order)})
     probs = fit.predict(items, type="prob", random="average")
     return pd.DataFrame(probs.to_numpy(), index=pd.Index(order, name="item"), columns=list(fit.levels))
 

@@ -46,7 +46,7 @@ MAX_ABS_CORRELATION = 0.8
 _NO_LOGIT = pd.Series({"estimate": np.nan, "ci_low": np.nan, "ci_high": np.nan, "p": np.nan})
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class LinkResult(Result):
     """What :func:`link_features` found.
 

@@ -158,7 +158,7 @@ def simulate_power(components: Components, n_raters: list[int], effect: float, k
     return pd.DataFrame(rows)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class PowerResult(Result):
     """A power analysis with what it was computed from.
 

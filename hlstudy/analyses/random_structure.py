@@ -38,7 +38,7 @@ from hlstudy.results import Result, json_ready
 SELECTION_ALPHA = 0.2
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class RandomStructure(Result):
     """The intercepts-only and maximal fits, their likelihood-ratio test, the one reported and why."""
 
@@ -70,14 +70,17 @@ class RandomStructure(Result):
 
     @property
     def table(self) -> pd.DataFrame:
-        """One row per model: formula, fit checks, criteria, the case effect's test, chosen."""
+        """One row per model: formula, fit checks, the REML criterion, the ML refit's AIC, BIC and
+        deviance (the criteria the likelihood-ratio test compares, so side by side they agree), the
+        case effect's test, chosen."""
         rows = []
-        for label, fit in (("intercepts-only", self.intercepts), ("maximal", self.maximal)):
+        ml = self.test.table
+        for position, (label, fit) in enumerate((("intercepts-only", self.intercepts), ("maximal", self.maximal))):
             case = fit.fixed.loc[[t for t in fit.fixed.index if t.startswith("case")][0]]
             rows.append({"model": label, "formula": fit.formula, "singular": fit.singular,
-                         "converged": fit.converged, "reml_criterion": fit.criterion, "aic": fit.aic,
-                         "bic": fit.bic, "parameters": fit.n_parameters,
-                         "ml_deviance": float(self.test.table["deviance"].iloc[0 if label == "intercepts-only" else 1]),
+                         "converged": fit.converged, "reml_criterion": fit.criterion,
+                         "ml_aic": float(ml["AIC"].iloc[position]), "ml_bic": float(ml["BIC"].iloc[position]),
+                         "parameters": fit.n_parameters, "ml_deviance": float(ml["deviance"].iloc[position]),
                          "case_estimate": case["estimate"], "case_se": case["se"], "case_df": case["df"],
                          "case_p": case["p"], "chosen": label == self.chosen})
         return pd.DataFrame(rows).set_index("model")

@@ -94,7 +94,7 @@ def with_z_tests(fixed: pd.DataFrame) -> pd.DataFrame:
     return fixed.assign(p_z=2.0 * special.ndtr(-np.abs(fixed["t"].to_numpy(dtype=float))))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class ModelResult(Result):
     """The study's rating model: the score model (a :class:`~hlstudy.models.lmer.LinearMixedFit`),
     the same model on the logit scale (sensitivity; None when scores leave 0-100), an optional

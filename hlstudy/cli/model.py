@@ -75,11 +75,12 @@ def add_model(c: Commands) -> None:
                           "are score, case, cohort, rater (unique across cohorts), character, letter, trial and "
                           "any --covariates")
     own.add_argument("--data", metavar="FILE", type=input_path,
-                     help="fit --formula to this CSV/TSV instead of the cohorts (empty cells and NA are missing)")
+                     help="fit --formula to this CSV/TSV/xlsx instead of the cohorts, read as cohort add reads it "
+                          "(delimiter, decimal comma, encoding; empty cells and NA are missing)")
     add_data_limits(own)
     own.add_argument("--bounds", type=score_bounds, default=None, metavar="LO,HI",
                      help="--family ordbeta: the scale's ends (default 0,100); 0,1 for proportions")
-    own.add_argument("--ddf", choices=("satterthwaite", "kenward-roger"), default="satterthwaite",
+    own.add_argument("--ddf", type=ddf_name, default="satterthwaite",
                      help="df of the t and F tests: Satterthwaite (default, lmerTest's) or Kenward-Roger (pbkrtest's "
                           "adjusted SEs; REML, at most 5,000 observations)")
     method = own.add_mutually_exclusive_group()
@@ -88,11 +89,39 @@ def add_model(c: Commands) -> None:
 
 
 def add_data_limits(group) -> None:
-    """``--max-mb`` and ``--max-columns``: how much of a ``--data`` file is read before it is refused."""
+    """How a ``--data`` file is read: ``--sheet``, ``--factor``, ``--levels``, and how much of it
+    (``--max-mb``, ``--max-columns``) before it is refused."""
+    group.add_argument("--sheet", metavar="NAME", type=non_empty,
+                       help="--data FILE.xlsx: the sheet to read (default: the first)")
+    group.add_argument("--factor", metavar="COL[,COL]", type=name_list,
+                       help="--data: columns of numbers that are groups, not quantities (R's factor(x))")
+    group.add_argument("--levels", metavar="COL=a,b,c", type=column_levels, action="append", default=[],
+                       help="--data: a factor's levels in this order, the first the reference (R's factor(x, levels "
+                            "= c(...))); repeat for several columns")
     group.add_argument("--max-mb", type=positive_int, default=256, metavar="MB",
                        help="--data: the largest file read (default 256 MB)")
     group.add_argument("--max-columns", type=positive_int, default=10_000, metavar="N",
                        help="--data: the most columns its header may have (default 10,000)")
+
+
+def column_levels(text: str) -> tuple[str, list[str]]:
+    """``--levels COL=a,b,c`` as ``(column, levels)``."""
+    column, sep, rest = text.partition("=")
+    levels = [v.strip() for v in rest.split(",") if v.strip()]
+    if not sep or not column.strip() or len(levels) < 2:
+        raise argparse.ArgumentTypeError(f"{text!r}: write COL=level1,level2[,...] (at least two levels)")
+    return column.strip(), levels
+
+
+def ddf_name(text: str) -> str:
+    """``--ddf`` in any spelling R uses (Satterthwaite, Kenward-Roger, KR)."""
+    from hlstudy.models.design import ModelError
+    from hlstudy.models.inference.ddf import ddf_method
+
+    try:
+        return ddf_method(text)
+    except ModelError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def score_bounds(text: str) -> tuple[float, float]:
@@ -115,22 +144,37 @@ def own_data(args: argparse.Namespace, paths: ProjectPaths, cohort_data) -> tupl
     if args.data:
         if args.cohort or getattr(args, "covariates", None):
             raise HlstudyError("--data fits a table of your own: leave out --cohort and --covariates")
+    elif args.sheet is not None or args.factor is not None or args.levels:
+        raise HlstudyError("--sheet, --factor and --levels apply to a --data file")
+    if args.data:
         import sys
 
         from hlstudy.cohorts.formats.text import ReadLimits
         from hlstudy.cohorts.personal import redact_name
-        from hlstudy.data.model_data import read_model_data
+        from hlstudy.data.model_data import read_model_data, set_factors
 
         limits = ReadLimits(max_bytes=args.max_mb * 2**20, max_columns=args.max_columns)
-        data = read_model_data(args.data, limits)
+        data = read_model_data(args.data, limits, sheet=args.sheet)
         # a file named after a person (an export named by a participant's e-mail) is not written out
         name = redact_name(Path(args.data).name)
+        factors = [c.strip() for c in args.factor.split(",") if c.strip()] if args.factor else []
+        data = set_factors(data, factors, dict(args.levels), name)
+        data.attrs["read_line"] = f"{name}: {data.attrs['read_as']}, {len(data)} rows"
         refuse_personal_levels(data, args.formula, name)
         for note in data.attrs.get("notes", []):
             print(f"note: {name}: {note}", file=sys.stderr)
         return data, name
     chosen = study(args, paths)
     return cohort_data(chosen), ", ".join(chosen.cohorts)
+
+
+def say_how_read(data) -> None:
+    """One line on stderr, after the fit: how a ``--data`` file was read (delimiter, decimal mark,
+    encoding or sheet) and its rows."""
+    import sys
+
+    if "read_line" in data.attrs:
+        print(data.attrs["read_line"], file=sys.stderr)
 
 
 def refuse_personal_levels(data, formula: str, name: str) -> None:
@@ -199,11 +243,13 @@ def formula_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
 
     data, source = own_data(args, paths, cohort_data)
     if args.family == "ordbeta":
-        report_formula_model(args, paths, ordbeta_formula_model(data, args.formula, source=source,
-                                                                bounds=args.bounds or (0.0, 100.0)))
+        product = ordbeta_formula_model(data, args.formula, source=source, bounds=args.bounds or (0.0, 100.0))
+        say_how_read(data)
+        report_formula_model(args, paths, product)
         return 0
     folder = requested_folder(args, paths)
     product = fit_formula(data, args.formula, reml=args.reml, source=source, ddf=args.ddf)
+    say_how_read(data)
     for note in product.result.notes():
         print(f"note: {note}", file=sys.stderr)
     if args.json:
@@ -214,7 +260,8 @@ def formula_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
         print(product.tables[1].full_caption)
         print(product.tables[1].display.to_string(index=False))
         r2 = product.json["r2"]
-        print(f"\nR2 (Nakagawa): marginal {r2['marginal']:.4f}, conditional {r2['conditional']:.4f}")
+        conditional = "not defined (singular fit)" if r2["note"] else f"{r2['conditional']:.4f}"
+        print(f"\nR2 (Nakagawa): marginal {r2['marginal']:.4f}, conditional {conditional}")
     if folder is not None:
         print_written(write_tables(product.tables, folder))
     return 0
@@ -229,6 +276,8 @@ def model(args: argparse.Namespace, paths: ProjectPaths) -> int:
         return formula_model(args, paths)
     if args.data:
         raise HlstudyError("--data is the table a --formula is fitted to: pass the formula too")
+    if args.sheet is not None or args.factor is not None or args.levels:
+        raise HlstudyError("--sheet, --factor and --levels say how a --data file is read: pass --formula and --data")
     if args.bounds is not None:
         raise HlstudyError("--bounds is an option of a --formula model with --family ordbeta: pass the formula too")
     if args.ddf != "satterthwaite" or not args.reml:
@@ -280,7 +329,7 @@ def add_likert(c: Commands) -> None:
                           "(codebook order; the first is the reference), table, cohort and rater (unique across "
                           "cohorts)")
     own.add_argument("--data", metavar="FILE", type=input_path,
-                     help="fit --formula to this CSV/TSV instead of the cohorts' answers")
+                     help="fit --formula to this CSV/TSV/xlsx instead of the cohorts' answers")
     add_data_limits(own)
     own.add_argument("--link", choices=LINKS, default="logit", help="the cumulative link (default logit)")
     own.add_argument("--threshold", choices=THRESHOLDS, default="flexible",
@@ -308,11 +357,14 @@ def likert(args: argparse.Namespace, paths: ProjectPaths) -> int:
             return likert_answers(chosen, MODEL_TABLES[args.table] if args.table else None)
 
         data, source = own_data(args, paths, cohort_data)
-        report_formula_model(args, paths, clmm_formula_model(data, args.formula, source=source, link=args.link,
-                                                             threshold=args.threshold, nagq=args.nagq))
+        product = clmm_formula_model(data, args.formula, source=source, link=args.link, threshold=args.threshold,
+                                     nagq=args.nagq)
+        say_how_read(data)
+        report_formula_model(args, paths, product)
         return 0
     for flag, used in (("--data", args.data), ("--out", args.out), ("--link", args.link != "logit"),
-                       ("--threshold", args.threshold != "flexible")):
+                       ("--threshold", args.threshold != "flexible"), ("--sheet", args.sheet is not None),
+                       ("--factor", args.factor is not None), ("--levels", bool(args.levels))):
         if used:
             raise HlstudyError(f"{flag} is an option of a --formula model: pass the formula too")
     chosen = study(args, paths)

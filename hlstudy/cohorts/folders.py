@@ -581,7 +581,7 @@ def _listed(names: list[str], limit: int = 10) -> str:
     return shown + (f", ... ({len(names)} in all)" if len(names) > limit else "")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class AddReport(Result):
     """What ``cohort add`` found and did (printed line by line)."""
 

@@ -39,7 +39,7 @@ from hlstudy.paths import ProjectPaths
 from hlstudy.results import Result
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class CohortChange(Result):
     """What ``cohort remove`` / ``cohort rename`` did."""
 

@@ -183,7 +183,7 @@ def likert_answers(study: StudyRatings, table: str | None = None) -> pd.DataFram
         list(dict.fromkeys(answers["item"]))
     present = [i for i in order if i in set(answers["item"])]
     out = pd.DataFrame({"answer": answers["score"].to_numpy(),
-                        "item": pd.Categorical(answers["item"], categories=present, ordered=True),
+                        "item": pd.Categorical(answers["item"], categories=present),
                         "table": answers["table"].to_numpy(), "cohort": answers["cohort"].astype(str).to_numpy(),
                         "rater": (answers["cohort"].astype(str) + "/" + answers["rater"].astype(str)).to_numpy()})
     out.attrs = dict(answers.attrs)

@@ -66,7 +66,7 @@ def sha256_of(path: Path) -> str:
     return sha256_file(path)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class VerifyResult(Result):
     """Outcome of checking a dataset folder against the manifest."""
 

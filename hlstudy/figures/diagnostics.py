@@ -10,7 +10,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy import stats
 
-from hlstudy.figures.style import GREY, TEXT_WIDTH_IN, mark_simulated, paper_style
+from hlstudy.figures.style import GREY, TEXT_WIDTH_IN, PaperFigure, mark_simulated, paper_style
+from hlstudy.models.design import ModelError
 
 BLUE = "#0072B2"
 #: A caterpillar plot shows at most this many levels (the largest factor's extremes and middle).
@@ -39,6 +40,10 @@ def diagnostics_figure(fit, *, simulated: bool | None = None) -> Figure:
     >>> [ax.get_title() for ax in fig.axes][:3]
     ['Residuals vs fitted', 'Residuals', 'Subject: (Intercept)']
     """
+    if not hasattr(fit, "residuals"):
+        raise ModelError(f"diagnostics_figure draws a linear mixed model's residuals; a {type(fit).__name__} has no "
+                         "residuals on the response's scale: check its random effects with fit.ranef and its fit "
+                         "with hl.compare against a simpler model")
     simulated = fit.provenance.simulated if simulated is None else bool(simulated)
     ranef = fit.ranef
     effects = list(ranef.groupby(["grpvar", "term"], sort=False).groups)
@@ -47,7 +52,7 @@ def diagnostics_figure(fit, *, simulated: bool | None = None) -> Figure:
     columns = min(3, panels)
     rows = int(np.ceil(panels / columns))
     with paper_style():
-        fig = Figure(figsize=(TEXT_WIDTH_IN, 2.1 * rows), layout="constrained")
+        fig = PaperFigure(figsize=(TEXT_WIDTH_IN, 2.1 * rows), layout="constrained")
         axes = fig.subplots(rows, columns, squeeze=False).ravel()
         ax = axes[0]
         ax.scatter(fit.fitted, fit.residuals, s=4, color=BLUE, alpha=0.5, linewidths=0)

@@ -17,7 +17,7 @@ from matplotlib.patches import Patch
 
 from hlstudy.analyses.likert import likert_model, predicted_shares
 from hlstudy.cohorts.questionnaires import LIKERT_TABLES, TABLE_TITLES, Item
-from hlstudy.figures.style import SINGLE_COLUMN_IN, mark_simulated, paper_style
+from hlstudy.figures.style import SINGLE_COLUMN_IN, PaperFigure, mark_simulated, paper_style
 from hlstudy.models.design import ModelError
 from hlstudy.provenance import provenance_of
 
@@ -80,7 +80,7 @@ def likert_figure(likert: pd.DataFrame, codebook: dict[str, Item], *, simulated:
     tables = [t for t in LIKERT_TABLES if any(i.table == t and i.kind == "likert" for i in codebook.values())]
     n_items = [sum(1 for i in codebook.values() if i.table == t and i.kind == "likert") for t in tables]
     with paper_style():
-        fig = Figure(figsize=(SINGLE_COLUMN_IN, 0.9 + 0.3 * sum(n_items) + 0.35 * len(tables)),
+        fig = PaperFigure(figsize=(SINGLE_COLUMN_IN, 0.9 + 0.3 * sum(n_items) + 0.35 * len(tables)),
                      layout="constrained")
         axes = fig.subplots(len(tables), 1, sharex=True, squeeze=False,
                             gridspec_kw={"height_ratios": n_items})[:, 0]

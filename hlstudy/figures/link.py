@@ -9,7 +9,14 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from hlstudy.characters import get_character
-from hlstudy.figures.style import CASE_COLOURS, SINGLE_COLUMN_IN, TEXT_WIDTH_IN, mark_simulated, paper_style
+from hlstudy.figures.style import (
+    CASE_COLOURS,
+    SINGLE_COLUMN_IN,
+    TEXT_WIDTH_IN,
+    PaperFigure,
+    mark_simulated,
+    paper_style,
+)
 from hlstudy.kinematics.features import FEATURE_DICTIONARY
 
 SIGNIFICANT_FDR = 0.05
@@ -53,7 +60,7 @@ def forest_plot(table: pd.DataFrame, *, ax: Axes | None = None, simulated: bool 
     t = table.dropna(subset=["estimate"]).sort_values("estimate")
     with paper_style():
         if ax is None:
-            ax = Figure(figsize=(SINGLE_COLUMN_IN, 0.9 + 0.2 * len(t)), layout="constrained").add_subplot()
+            ax = PaperFigure(figsize=(SINGLE_COLUMN_IN, 0.9 + 0.2 * len(t)), layout="constrained").add_subplot()
         rows = np.arange(len(t))
         ax.hlines(rows, t["ci95_low"], t["ci95_high"], color="0.25", linewidth=0.8, gid="ci")
         significant = (t["p_fdr"] < SIGNIFICANT_FDR).to_numpy()
@@ -112,7 +119,7 @@ def scatter_figure(per_character: pd.DataFrame, features: list[str], table: pd.D
     """
     with paper_style():
         width = SINGLE_COLUMN_IN if len(features) == 1 else TEXT_WIDTH_IN
-        fig = Figure(figsize=(width, 2.4), layout="constrained")
+        fig = PaperFigure(figsize=(width, 2.4), layout="constrained")
         axes = fig.subplots(1, len(features), sharey=True, squeeze=False)[0]
         low, high = per_character["mean_score"].min(), per_character["mean_score"].max()
         y_range = (high - low) + 4

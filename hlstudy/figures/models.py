@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from hlstudy.figures.style import GREY, TEXT_WIDTH_IN, mark_simulated, paper_style
+from hlstudy.figures.style import GREY, TEXT_WIDTH_IN, PaperFigure, mark_simulated, paper_style
 from hlstudy.provenance import provenance_of
 from hlstudy.scale import SCORE_BOUNDS
 
@@ -66,7 +66,7 @@ def model_fit_figure(implied: pd.DataFrame, *, bounds: tuple[float, float] = SCO
     observed = score_bins(implied.loc[implied["model"] == "observed", "score"].to_numpy(), bounds)
     models = [m for m in MODEL_COLOURS if (implied["model"] == m).any()]
     with paper_style():
-        fig = Figure(figsize=(TEXT_WIDTH_IN, 2.4), layout="constrained")
+        fig = PaperFigure(figsize=(TEXT_WIDTH_IN, 2.4), layout="constrained")
         axes = fig.subplots(1, len(models), sharey=True, squeeze=False)[0]
         # the ends and beyond stand apart from the bins between, so the piles read as piles
         inner = len(observed) - 4

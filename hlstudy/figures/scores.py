@@ -21,6 +21,7 @@ from hlstudy.figures.style import (
     CASE_COLOURS,
     SINGLE_COLUMN_IN,
     TEXT_WIDTH_IN,
+    PaperFigure,
     mark_simulated,
     paper_style,
 )
@@ -81,7 +82,7 @@ def boxplot(data: pd.DataFrame, *, score: str = "score", character: str = "char_
     by_char = {c: g[score].to_numpy(float) for c, g in data.groupby(data[character].astype(str))}
     with paper_style():
         if ax is None:
-            ax = Figure(figsize=(TEXT_WIDTH_IN, 2.5), layout="constrained").add_subplot()
+            ax = PaperFigure(figsize=(TEXT_WIDTH_IN, 2.5), layout="constrained").add_subplot()
         positions = np.arange(1, len(CHARACTERS) + 1)
         values = [by_char.get(c.char_id, np.array([])) for c in CHARACTERS]
         boxes = ax.boxplot(values, positions=positions, widths=0.62, patch_artist=True, showfliers=False,
@@ -134,7 +135,7 @@ def cases_figure(ratings: pd.DataFrame, simulated: bool | None = None) -> Figure
     rng = np.random.default_rng(JITTER_SEED)
     grid = np.linspace(0, 100, 201)
     with paper_style():
-        fig = Figure(figsize=(SINGLE_COLUMN_IN, 2.4), layout="constrained")
+        fig = PaperFigure(figsize=(SINGLE_COLUMN_IN, 2.4), layout="constrained")
         ax = fig.add_subplot()
         for pos, case in enumerate(CASE_COLOURS):
             values = ratings.loc[ratings["case"] == case, "score"].to_numpy(float)
@@ -181,7 +182,7 @@ def power_figure(tables: dict[str, pd.DataFrame], simulated: bool = False) -> Fi
     markers = ("o", "s", "^", "D")
     colours = ("#000000", "#009E73", "#CC79A7", "#E69F00")
     with paper_style():
-        fig = Figure(figsize=(SINGLE_COLUMN_IN, 2.3), layout="constrained")
+        fig = PaperFigure(figsize=(SINGLE_COLUMN_IN, 2.3), layout="constrained")
         ax = fig.add_subplot()
         for i, (label, table) in enumerate(tables.items()):
             x, p = table["n_raters"].to_numpy(), table["power"].to_numpy()

@@ -53,6 +53,25 @@ PAPER_RC: dict[str, object] = {
 }
 
 
+class PaperFigure(Figure):
+    """A matplotlib :class:`~matplotlib.figure.Figure` that shows itself in a notebook: a cell
+    ending in one displays the image (no ``%matplotlib inline`` needed, no pyplot state), drawn
+    in the paper style at 150 dpi.
+
+    >>> fig = PaperFigure(figsize=(1, 1)); _ = fig.add_subplot().plot([0, 1])
+    >>> fig._repr_png_()[:8]
+    b'\\x89PNG\\r\\n\\x1a\\n'
+    """
+
+    def _repr_png_(self) -> bytes:
+        import io
+
+        buffer = io.BytesIO()
+        with paper_style():
+            self.savefig(buffer, format="png", dpi=150)
+        return buffer.getvalue()
+
+
 @contextlib.contextmanager
 def paper_style() -> Iterator[None]:
     """Context in which figures are drawn in the paper style (restores rcParams after).

@@ -19,7 +19,7 @@ from matplotlib.ticker import MaxNLocator
 
 from hlstudy.characters import get_character
 from hlstudy.data.demonstrations import TRAJECTORY_KEYS, continuous_time
-from hlstudy.figures.style import FORCE_CMAP, GENERATED_COLOUR, GREY, SINGLE_COLUMN_IN, paper_style
+from hlstudy.figures.style import FORCE_CMAP, GENERATED_COLOUR, GREY, SINGLE_COLUMN_IN, PaperFigure, paper_style
 from hlstudy.kinematics.strokes import add_stroke_column, human_stroke_index
 
 FORCE_LABEL = "Force (N)"
@@ -72,7 +72,7 @@ def demonstration_figure(trajectory: pd.DataFrame, title: str | None = None) -> 
     stroke = human_stroke_index(x, y, f)
     norm = Normalize(vmin=float(f.min()), vmax=float(f.max()))
     with paper_style():
-        fig = Figure(figsize=(SINGLE_COLUMN_IN, 5.4), layout="constrained")
+        fig = PaperFigure(figsize=(SINGLE_COLUMN_IN, 5.4), layout="constrained")
         top, view = _trajectory_axes(fig)
         segments, index = _segments(x, y, stroke)
         colours = (f[index] + f[index + 1]) / 2
@@ -115,7 +115,7 @@ def generated_figure(generated: pd.DataFrame, training: pd.DataFrame, title: str
     """
     gen = add_stroke_column(generated, ["char_id"]) if "stroke" not in generated else generated
     with paper_style():
-        fig = Figure(figsize=(SINGLE_COLUMN_IN, 5.0), layout="constrained")
+        fig = PaperFigure(figsize=(SINGLE_COLUMN_IN, 5.0), layout="constrained")
         top, view = _trajectory_axes(fig)
         keys = [k for k in TRAJECTORY_KEYS if k in training.columns]
         for _, demo in training.groupby(keys, observed=True, sort=True):
@@ -179,7 +179,7 @@ def output_figure(generated: pd.DataFrame, title: str | None = None) -> Figure:
     norm = Normalize(vmin=float(down_force.min()) if contact.any() else 0.0,
                      vmax=float(down_force.max()) if contact.any() else 1.0)
     with paper_style():
-        fig = Figure(figsize=(SINGLE_COLUMN_IN, 5.4), layout="constrained")
+        fig = PaperFigure(figsize=(SINGLE_COLUMN_IN, 5.4), layout="constrained")
         top, view = _trajectory_axes(fig)
         points = top.scatter(x[contact], y[contact], c=down_force, cmap=FORCE_CMAP, norm=norm, s=3,
                              linewidths=0, gid="pen-down")

@@ -44,7 +44,7 @@ def _key(d: ResampledDemonstration) -> tuple[int, int]:
     return d.participant, d.repetition
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class DemonstrationChoice(Result):
     """Which demonstrations the learner takes for one character: the ``selected`` most typical
     ones and the ``training`` ones (as (participant, repetition)), their mean duration (s)
@@ -69,7 +69,7 @@ class DemonstrationChoice(Result):
                 "training": [list(k) for k in self.training]}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class LearnedCharacter(Result):
     """What the learner chose and produced for one character."""
 

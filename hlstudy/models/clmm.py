@@ -231,7 +231,7 @@ def _ordinal_response(values: pd.Series, name: str) -> tuple[np.ndarray, tuple[s
     return np.searchsorted(levels, numbers), tuple(f"{v:g}" for v in levels), []
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class CumulativeLinkMixedFit(LaplaceResult, Result):
     """A fitted cumulative link mixed model (:func:`clmm`).
 
@@ -327,6 +327,50 @@ class CumulativeLinkMixedFit(LaplaceResult, Result):
             "notes": self.notes(), "simulated": self.provenance.simulated,
         })
 
+    def display(self) -> str:
+        """The fit as ordinal's ``print(clmm(...))`` shows it: the approximation, formula, fit
+        statistics, random effects, coefficients and thresholds (4 significant digits).
+
+        >>> import pandas as pd, hlstudy as hl
+        >>> wine = pd.read_csv("tests/R/ordinal_data/wine.csv")
+        >>> print(hl.clmm("rating ~ temp + contact + (1 | judge)", wine))
+        Cumulative Link Mixed Model fitted with the Laplace approximation
+        <BLANKLINE>
+        formula: rating ~ temp + contact + (1 | judge)
+        <BLANKLINE>
+         link  threshold nobs logLik AIC
+         logit flexible  72   -81.57 177.13
+        <BLANKLINE>
+        Random effects:
+         Groups Name        Variance Std.Dev.
+         judge  (Intercept) 1.279    1.131
+        Number of groups:  judge 9
+        <BLANKLINE>
+        Coefficients:
+          tempwarm contactyes
+             3.063      1.835
+        <BLANKLINE>
+        Thresholds:
+           1|2    2|3    3|4    4|5
+        -1.624  1.513  4.229  6.089
+        """
+        approx = ("the Laplace approximation" if self.fit.nagq <= 1
+                  else f"the adaptive Gauss-Hermite quadrature approximation with {self.fit.nagq} quadrature points")
+        lines = [f"Cumulative Link Mixed Model fitted with {approx}", "", f"formula: {self.formula}", ""]
+        if self.provenance.simulated:
+            lines.insert(0, "SIMULATED DATA: these answers come from hlstudy's simulator, not from raters")
+        stats = [["link", self.link], ["threshold", self.threshold], ["nobs", str(self.nobs)],
+                 ["logLik", f"{self.loglik:.2f}"], ["AIC", f"{self.aic:.2f}"]]
+        widths = [max(len(a), len(b)) for a, b in stats]
+        lines += [" " + " ".join(a.ljust(w) for (a, _), w in zip(stats, widths, strict=True)).rstrip(),
+                  " " + " ".join(b.ljust(w) for (_, b), w in zip(stats, widths, strict=True)).rstrip(), ""]
+        lines += ["Random effects:", *self.varcorr_lines(("Variance", "Std.Dev.")),
+                  "Number of groups:  " + " ".join(f"{k} {v}" for k, v in self.ngroups.items()), "",
+                  "Coefficients:", *self.fixed_vector_lines(self.fixed["estimate"], gap=1), "",
+                  "Thresholds:", *self.fixed_vector_lines(self.thresholds["estimate"], gap=1)]
+        lines += [f"Note: {n}" for n in self.notes()]
+        return "\n".join(lines)
+
     def summary(self) -> str:
         """The fit as text, laid out like ``summary(clmm(...))``."""
         approx = ("the Laplace approximation" if self.fit.nagq <= 1
@@ -375,7 +419,8 @@ def category_probabilities(alpha: np.ndarray, eta: np.ndarray, link: str = "logi
 
 
 def clmm(formula: str, data: pd.DataFrame, *, link: str = "logit", threshold: str = "flexible",
-         nagq: int = 1) -> CumulativeLinkMixedFit:
+         nagq: int = 1,
+         contrasts: dict[str, str] | None = None) -> CumulativeLinkMixedFit:
     """Fit a cumulative link mixed model (``ordinal::clmm``).
 
     Parameters
@@ -392,6 +437,8 @@ def clmm(formula: str, data: pd.DataFrame, *, link: str = "logit", threshold: st
     nagq : int
         1: the Laplace approximation (clmm's default); more: adaptive Gauss-Hermite
         quadrature with that many nodes (a single scalar random term only, as in clmm).
+    contrasts : dict, optional
+        A factor's coding by its name (R's ``contrasts = list(cond = "contr.sum")``), as :func:`hlstudy.lmer`.
 
     Returns
     -------
@@ -415,7 +462,10 @@ def clmm(formula: str, data: pd.DataFrame, *, link: str = "logit", threshold: st
     if not f.intercept:
         raise ModelError(f"{f.text!r} removes the intercept: in a cumulative link model the thresholds take its "
                          "place, so leave out '0 +' / '- 1'")
-    model = model_frame(f, data, gaussian=False)
+    if f.offsets:
+        raise ModelError(f"{', '.join(f.offsets)}: hl.clmm fits no offset yet (hl.lmer does); add the variable "
+                         "as a fixed effect, or fit the model in R")
+    model = model_frame(f, data, gaussian=False, contrasts=contrasts)
     codes, levels, unused = _ordinal_response(model.frame[f.response], f.response)
     if len(levels) < 2:
         raise ModelError(f"every answer in {f.response!r} is {levels[0]}: there is no variation to model")

@@ -26,12 +26,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from hlstudy.display import named_vector, r_format
 from hlstudy.results import Result
 
 #: The response families a study model is fitted in (``hl.mixed_model``, ``hlstudy model --family``).
 FAMILIES = ("gaussian", "ordbeta")
-#: R's significance codes line, under every coefficient table.
-SIGNIF_CODES = "Signif. codes:  0 '***' 0.001 '**' 0.01 '*' 0.05 '.' 0.1 ' ' 1"
 
 
 def p_text(p: float) -> str:
@@ -44,16 +43,6 @@ def p_text(p: float) -> str:
         return "NA"
     return "< 2e-16" if p < 2e-16 else f"{p:.3g}"
 
-
-def stars(p: float) -> str:
-    """R's significance stars.
-
-    >>> stars(0.0004), stars(0.03), stars(0.2)
-    ('***', '*', '')
-    """
-    if not np.isfinite(p):
-        return ""
-    return "***" if p < 0.001 else "**" if p < 0.01 else "*" if p < 0.05 else "." if p < 0.1 else ""
 
 
 class MixedFit(Result):
@@ -105,27 +94,39 @@ class MixedFit(Result):
         """What a reader must know about this fit."""
         return []
 
-    def random_effects_lines(self, varcorr: pd.DataFrame, residual: bool) -> list[str]:
-        """R's ``print(VarCorr(m))`` block: groups, names, variance, SD and correlations."""
-        terms = varcorr[varcorr["grp"] != "Residual"]
-        width = max([len("Groups"), *(len(str(g)) for g in varcorr["grp"])])
-        names = [str(v) for v in terms["var1"].dropna()]
-        name_width = max([len("Name"), *(len(v) for v in names)])
-        lines = [f" {'Groups':<{width}} {'Name':<{name_width}} {'Variance':>10} {'Std.Dev.':>9}  Corr"]
-        for group, rows in terms.groupby("grp", sort=False):
-            variances = rows[rows["var2"].isna()]
-            columns = list(variances["var1"])
-            corr = {(r.var1, r.var2): r.sdcor for r in rows[rows["var2"].notna()].itertuples()}
-            for i, r in enumerate(variances.itertuples()):
-                cells = []
-                for j in range(i):
-                    value = corr.get((columns[j], r.var1), corr.get((r.var1, columns[j]), np.nan))
-                    cells.append(f"{value:>5.2f}" if np.isfinite(value) else "  NaN")
-                lines.append(f" {str(group) if i == 0 else '':<{width}} {str(r.var1):<{name_width}} "
-                             f"{r.vcov:>10.4g} {r.sdcor:>9.4g}  {' '.join(cells)}".rstrip())
-        if residual:
-            row = varcorr[varcorr["grp"] == "Residual"].iloc[0]
-            lines.append(f" {'Residual':<{width}} {'':<{name_width}} {row.vcov:>10.4g} {row.sdcor:>9.4g}")
-        groups = ", ".join(f"{g}, {n}" for g, n in self.ngroups.items())
-        lines.append(f"Number of obs: {self.nobs}, groups:  {groups}")
-        return lines
+    def varcorr_lines(self, comp: tuple[str, ...] = ("Std.Dev.",), digits: int = 4,
+                      order: list[str] | None = None) -> list[str]:
+        """lme4's ``print(VarCorr(m), comp = comp)``: groups (in ``order`` if given), names, the
+        variances and/or SDs (each column formatted as one vector to ``digits`` significant digits)
+        and the correlations."""
+        vc = self.varcorr
+        if order:
+            rank = {g: i for i, g in enumerate([*order, "Residual"])}
+            vc = vc.sort_values("grp", key=lambda g: g.map(lambda v: rank.get(v, len(rank))), kind="stable")
+        plain = vc[vc["var2"].isna()].reset_index(drop=True)
+        values = {"Variance": r_format(plain["vcov"], digits), "Std.Dev.": r_format(plain["sdcor"], digits)}
+        n_corr = max([int((rows["var1"].notna() & rows["var2"].isna()).sum()) - 1
+                      for _, rows in vc.groupby("grp", sort=False)] + [0])
+        table = [["Groups", "Name", *comp] + (["Corr"] + [""] * (n_corr - 1) if n_corr else [])]
+        previous = None
+        for i, r in plain.iterrows():
+            corr = [""] * n_corr
+            if r.grp != "Residual":
+                names = list(plain.loc[(plain["grp"] == r.grp), "var1"])
+                k = names.index(r.var1)
+                for j in range(k):
+                    match = vc[(vc["grp"] == r.grp) & (((vc["var1"] == names[j]) & (vc["var2"] == r.var1))
+                                                      | ((vc["var1"] == r.var1) & (vc["var2"] == names[j])))]
+                    corr[j] = f"{float(match['sdcor'].iloc[0]):.2f}" if len(match) else ""
+            group = "" if r.grp == previous else str(r.grp)
+            previous = r.grp
+            table.append([group, "" if pd.isna(r.var1) else str(r.var1), *(values[c][i] for c in comp), *corr])
+        widths = [max(len(row[c]) for row in table) for c in range(len(table[0]))]
+        return [(" " + " ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True))).rstrip()
+                for row in table]
+
+    def fixed_vector_lines(self, estimates: pd.Series, gap: int = 2) -> list[str]:
+        """R's print of a named coefficient vector (``fixef(m)``) to 4 significant digits."""
+        if len(estimates) == 0:
+            return ["numeric(0)"]
+        return named_vector([str(n) for n in estimates.index], r_format(estimates.to_numpy(dtype=float), 4), gap)

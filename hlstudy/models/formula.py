@@ -15,7 +15,10 @@ order they first appear in the formula (R's ``terms()``).  A syntax error names 
 position: ``formula error at character 14 of 'y ~ x + (1 | )' (just after 'y ~ x + (1 |'):
 expected the grouping column's name after '|'``.
 
-Function calls (``log(x)``, ``I(x^2)``, ``poly``) are not part of it: make the column first.
+R's functions of a column are variables of their own, named as R deparses them:
+``factor(x)``, ``C(x, contr.sum)``, ``log(x)``, ``scale(x)``, ``I(x^2)``, ``poly(x, 2)``,
+``offset(x)``, ... (:mod:`hlstudy.models.transforms` evaluates them); ``offset()`` terms are
+kept apart (:attr:`Formula.offsets`).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from dataclasses import dataclass
 
 from hlstudy.models.design import ModelError, quote_name
 from hlstudy.models.limits import check
+from hlstudy.models.transforms import deparse, parse_call
 
 Term = tuple[str, ...]   # the variables of one term, in formula order; () is the intercept
 
@@ -74,6 +78,7 @@ class Formula:
     intercept: bool
     random: tuple[RandomTerm, ...]
     dropped: tuple[str, ...] = ()   # fixed terms that held the response, dropped as R drops them
+    offsets: tuple[str, ...] = ()   # offset(...) terms: added to the linear predictor, no coefficient
 
     @property
     def notes(self) -> list[str]:
@@ -87,6 +92,7 @@ class Formula:
     def variables(self) -> tuple[str, ...]:
         """Every column the formula uses, response first, each once."""
         seen: dict[str, None] = {self.response: None}
+        seen.update(dict.fromkeys(self.offsets))
         for term in self.fixed:
             seen.update(dict.fromkeys(term))
         for r in self.random:
@@ -129,13 +135,35 @@ class _Parser:
             start = m.start(kind) - (1 if kind == "quoted" else 0)
             if kind == "quoted":
                 kind = "name"
-            if kind == "name" and m.end() < len(text) and text[m.end():].lstrip().startswith("("):
-                self.fail(start, f"function calls such as {value}(...) are not supported: make a column of "
-                                 "the transformed values and use its name")
+            if kind == "name" and m.group("name") and text[m.end():].lstrip().startswith("("):
+                end = self.call_end(text, text.index("(", m.end()), start)
+                try:
+                    call = deparse(parse_call(text[start:end]))
+                except ModelError as error:
+                    self.fail(start, str(error))
+                self.tokens.append(("name", call, start))
+                pos = end
+                continue
             self.tokens.append((kind, value, start))
             pos = m.end()
         self.i = 0
         self.order: dict[str, int] = {}
+
+    def call_end(self, text: str, opening: int, start: int) -> int:
+        """Where the call whose ``(`` is at ``opening`` ends (just after its ``)``)."""
+        depth, quoted = 0, False
+        for pos in range(opening, len(text)):
+            ch = text[pos]
+            if ch == "`":
+                quoted = not quoted
+            elif not quoted and ch == "(":
+                depth += 1
+            elif not quoted and ch == ")":
+                depth -= 1
+                if depth == 0:
+                    return pos + 1
+        self.fail(start, "the call's '(' is never closed")
+        raise AssertionError  # pragma: no cover
 
     def fail(self, at: int, message: str) -> None:
         where = f"just after {self.text[:at].rstrip()!r}" if self.text[:at].strip() else "at its start"
@@ -170,9 +198,13 @@ class _Parser:
                 self.fail(at, f"the response {name!r} is also in the random-effect term {r.label}: a response "
                               "cannot group or vary itself")
         fixed = self.ordered(value.terms)
+        offsets = tuple(t[0] for t in fixed if len(t) == 1 and t[0].startswith("offset("))
+        if any(v.startswith("offset(") for t in fixed if len(t) > 1 for v in t):
+            self.fail(at, "an offset() cannot be part of an interaction")
+        fixed = tuple(t for t in fixed if not (len(t) == 1 and t[0] in offsets))
         dropped = tuple(term_label(t) for t in fixed if name in t)
         return Formula(self.text, name, tuple(t for t in fixed if name not in t), value.intercept is not False,
-                       tuple(value.random or ()), dropped)
+                       tuple(value.random or ()), dropped, offsets)
 
     def bounded(self, terms: list[frozenset[str]], at: int) -> list[frozenset[str]]:
         """``terms`` without repeats, refused (before any work on them) beyond the term limit."""
@@ -344,6 +376,13 @@ def parse_formula(text: str) -> Formula:
     >>> [r.label for r in parse_formula("y ~ a*b + (1 | g/h)").random], parse_formula("y ~ a*b").fixed_labels
     (['(1 | g)', '(1 | h:g)'], ('a', 'b', 'a:b'))
     """
-    if not isinstance(text, str) or "~" not in text:
-        raise ModelError(f"a model formula reads 'response ~ terms', e.g. 'score ~ case + (1 | rater)'; got {text!r}")
+    if not isinstance(text, str):
+        if hasattr(text, "columns"):   # hl.lmer(data, formula): R users' other order, in some packages
+            raise ModelError("the formula comes first, then the data, as in R's lmer(formula, data): "
+                             "hl.lmer('score ~ case + (1 | rater)', data); a DataFrame was given as the formula")
+        raise ModelError(f"a model formula is text reading 'response ~ terms', e.g. 'score ~ case + (1 | rater)'; "
+                         f"got a {type(text).__name__}")
+    if "~" not in text:
+        shown = text if len(text) <= 80 else text[:77] + "..."
+        raise ModelError(f"a model formula reads 'response ~ terms', e.g. 'score ~ case + (1 | rater)'; got {shown!r}")
     return _Parser(text).formula()

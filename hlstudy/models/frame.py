@@ -16,15 +16,25 @@ starts here.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 
 from hlstudy.models.blocks import Block
-from hlstudy.models.design import INTERCEPT, ModelError, column_count, is_factor, model_levels, model_matrix, quote_name
+from hlstudy.models.design import (
+    INTERCEPT,
+    ModelError,
+    column_count,
+    contrast_kind,
+    is_factor,
+    model_levels,
+    model_matrix,
+    quote_name,
+)
 from hlstudy.models.formula import Formula, RandomTerm, parse_formula, term_label
 from hlstudy.models.limits import check
+from hlstudy.models.transforms import Transform, is_call, learn, with_calls
 
 #: R's ``qr`` tolerance for a fixed-effect column that adds nothing to the ones before it.
 RANK_TOL = 1e-7
@@ -75,6 +85,14 @@ class ModelFrame:
     aliased: tuple[str, ...]
     assign: tuple[str, ...] = ()   # the term (R's label; "(Intercept)") of each column of x
     kept: tuple[int, ...] = ()     # the position of each column of x in the full design (before aliasing)
+    contrasts: dict[str, tuple[str, int]] = field(default_factory=dict)   # each factor's coding
+    bases: dict[str, list[str]] = field(default_factory=dict)      # poly(x, k): its columns' suffixes
+    transforms: dict[str, Transform] = field(default_factory=dict)  # each formula call, with its fitted state
+    offset: np.ndarray | None = None   # the offset() terms' sum per row (None: no offset)
+
+    def coding(self) -> dict:
+        """The keyword arguments :func:`~hlstudy.models.design.model_matrix` codes this model's terms with."""
+        return {"contrasts": self.contrasts, "bases": self.bases}
 
     @property
     def lower(self) -> np.ndarray:
@@ -106,14 +124,17 @@ def fixed_design(model: ModelFrame, data: pd.DataFrame) -> np.ndarray:
     """The fixed-effect design of new data with the fit's coding, columns as fitted (a missing
     column or an unseen factor level is an error)."""
     fixed_vars = {v for t in model.formula.fixed for v in t}
-    missing = [v for v in fixed_vars if v not in data.columns]
+    underlying = {u for v in fixed_vars for u in (model.transforms[v].variables if v in model.transforms else (v,))}
+    missing = sorted(v for v in underlying if v not in data.columns)
     if missing:
         raise ModelError(f"newdata has no column {', '.join(map(repr, missing))} (used by the fixed effects)")
+    data = with_calls(data, {v: t for v, t in model.transforms.items() if v in fixed_vars})
     for name in fixed_vars & set(model.levels):
         unseen = set(data[name].dropna().astype(str)) - set(model.levels[name])
         if unseen:
             raise ModelError(f"newdata's {name!r} has level(s) {sorted(unseen)} the model was not fitted to")
-    x = model_matrix(data, model.formula.fixed, model.formula.intercept, model.levels).to_numpy(dtype=float)
+    x = model_matrix(data, model.formula.fixed, model.formula.intercept, model.levels,
+                     **model.coding()).to_numpy(dtype=float)
     return x[:, list(model.kept)]  # by position: two columns may share a name
 
 
@@ -195,12 +216,15 @@ def _unique_names(names: list[str]) -> list[str]:
     return out
 
 
-def model_frame(formula: str | Formula, data: pd.DataFrame, *, gaussian: bool = True) -> ModelFrame:
+def model_frame(formula: str | Formula, data: pd.DataFrame, *, gaussian: bool = True,
+                contrasts: dict[str, object] | None = None) -> ModelFrame:
     """The rows, response, fixed design and random-effect layout :func:`lmer` fits.
 
     ``gaussian=False`` (the Laplace-fitted families, :mod:`hlstudy.models.glmm`) leaves the
     response to the family (``y`` is NaN; the response is ``frame[formula.response]``) and
-    skips the checks that only a residual variance needs.
+    skips the checks that only a residual variance needs.  ``contrasts``: a factor's coding by
+    its name (R's ``contrasts = list(cond = "contr.sum")``; default: treatment, an ordered
+    Categorical's ``contr.poly``).
 
     >>> d = pd.DataFrame({"y": [1.0, 2, 3, 4, 5, 7], "x": [0, 1, 2, 0, 1, None], "g": list("aabbcc")})
     >>> mf = model_frame("y ~ x + (1 | g)", d)
@@ -209,27 +233,35 @@ def model_frame(formula: str | Formula, data: pd.DataFrame, *, gaussian: bool = 
     """
     f = formula if isinstance(formula, Formula) else parse_formula(formula)
     if not isinstance(data, pd.DataFrame):
-        raise ModelError(f"the data must be a pandas DataFrame, not {type(data).__name__}")
+        raise ModelError(f"the data of {f.text!r} must be a pandas DataFrame (one row per observation), not a "
+                         f"{type(data).__name__}" + ("; read a file first: pd.read_csv(path)"
+                                                     if isinstance(data, str) else ""))
     repeated = sorted({str(c) for c in data.columns[data.columns.duplicated()]})
     if repeated:
         raise ModelError(f"the data have more than one column named {', '.join(map(repr, repeated))}: rename them")
+    transforms = {v: learn(v, data) for v in f.variables if is_call(v) and v not in data.columns}
+    data = with_calls(data, transforms)
     missing = [v for v in f.variables if v not in data.columns]
     if missing:
         raise ModelError(f"{f.text!r} uses {', '.join(map(repr, missing))}: no such column in the data "
                          f"(columns: {', '.join(map(str, data.columns))})")
-    frame = data[list(f.variables)]
+    bases = {t.name: list(t.suffixes) for t in transforms.values() if t.kind == "basis"}
+    originals = [u for t in transforms.values() for u in t.variables if u not in f.variables]
+    frame = data[list(dict.fromkeys([*f.variables, *originals]))
+                 + [f"{name}\x1f{s}" for name, suffixes in bases.items() for s in suffixes]]
     incomplete = frame.isna().any(axis=1).to_numpy()
     frame = frame.loc[~incomplete]
     if frame.empty:
         raise ModelError(f"no row has a value in every column {f.text!r} uses")
     response = frame[f.response]
+    offset = np.sum([frame[o].to_numpy(dtype=float) for o in f.offsets], axis=0) if f.offsets else None
     if not gaussian:
         y = np.full(len(frame), np.nan)
     elif is_factor(response):
         raise ModelError(f"the response {f.response!r} is not numeric (dtype {response.dtype}); "
                          "a linear mixed model needs numbers")
     if gaussian:
-        y = response.to_numpy(dtype=float)
+        y = response.to_numpy(dtype=float) - (0.0 if offset is None else offset)
         if not np.isfinite(y).all():
             raise ModelError(f"the response {f.response!r} has infinite values in row(s) "
                              f"{_row_numbers(data, frame.index[~np.isfinite(y)])}")
@@ -243,7 +275,8 @@ def model_frame(formula: str | Formula, data: pd.DataFrame, *, gaussian: bool = 
     groups = {g for r in f.random for g in r.group}
     used = [v for v in f.variables[1:] if v not in groups or any(v in t for r in f.random for t in r.terms)
             or any(v in t for t in f.fixed)]
-    levels = model_levels(frame, used)
+    levels = model_levels(frame, [v for v in used if v not in bases and v not in f.offsets])
+    coding = {"contrasts": _contrasts(frame, levels, transforms, contrasts or {}, f), "bases": bases}
     for term in f.fixed:
         for name in term:
             if name in levels and len(levels[name]) < 2:
@@ -257,7 +290,7 @@ def model_frame(formula: str | Formula, data: pd.DataFrame, *, gaussian: bool = 
                                                           for r in f.random)), f"the random part of {f.text!r}",
           "use uncorrelated terms (expr || g) or fewer columns per term")
     # each term's columns coded as part of the whole model, so that each column's term is known
-    parts = [model_matrix(frame, (term,), f.intercept, levels, present=f.fixed) for term in f.fixed]
+    parts = [model_matrix(frame, (term,), f.intercept, levels, present=f.fixed, **coding) for term in f.fixed]
     columns = ([pd.DataFrame({INTERCEPT: np.ones(len(frame))}, index=frame.index)] if f.intercept else []) + parts
     x_full = pd.concat(columns, axis=1) if columns else pd.DataFrame(index=frame.index)
     assign_full = ([INTERCEPT] if f.intercept else []) + [
@@ -287,7 +320,7 @@ def model_frame(formula: str | Formula, data: pd.DataFrame, *, gaussian: bool = 
             raise ModelError(f"the response {f.response!r} is constant within every level of {term.group_name!r}: "
                              "nothing is left for the residual variance (lme4 fits it with a residual SD near 0 and "
                              "warnings); model the level means without this grouping, or check the data")
-        z = model_matrix(frame, term.terms, term.intercept, levels)
+        z = model_matrix(frame, term.terms, term.intercept, levels, **coding)
         if gaussian and len(labels) * z.shape[1] >= n:
             raise ModelError(f"{term.label} has {len(labels) * z.shape[1]} random effects for {n} observations: "
                              "the variance parameters and the residual variance cannot be told apart; simplify it")
@@ -324,4 +357,28 @@ def model_frame(formula: str | Formula, data: pd.DataFrame, *, gaussian: bool = 
     check("dense_effects", sum(sizes[1:]), repr(f.text), "hlstudy's engine factors those densely (minutes per "
           "evaluation beyond it): lme4's sparse Cholesky is the tool for this design")
     return ModelFrame(f, frame, y, x, levels, tuple(layout), tuple(factors), at, int(incomplete.sum()), aliased,
-                      tuple(assign_full[j] for j in kept), tuple(kept))
+                      tuple(assign_full[j] for j in kept), tuple(kept), coding["contrasts"], bases, transforms, offset)
+
+
+def _contrasts(frame: pd.DataFrame, levels: dict[str, list[str]], transforms: dict[str, Transform],
+               given: dict[str, object], f: Formula) -> dict[str, tuple[str, int]]:
+    """Each factor's coding: ``given`` (by column or call name), a ``C()`` call's, an ordered
+    Categorical's ``contr.poly``, else ``contr.treatment`` - R's rule."""
+    unknown = [name for name in given if name not in levels and not any(
+        t.variables == (name,) for t in transforms.values() if t.kind == "factor")]
+    if unknown:
+        raise ModelError(f"contrasts= names {unknown}, not factors of {f.text!r} (factors: {sorted(levels)})")
+    out = {}
+    for name in levels:
+        t = transforms.get(name)
+        if name in given:
+            out[name] = contrast_kind(given[name])
+        elif t is not None and t.variables and t.variables[0] in given and t.contrasts is None:
+            out[name] = contrast_kind(given[t.variables[0]])
+        elif t is not None and t.contrasts is not None:
+            out[name] = t.contrasts
+        elif isinstance(frame[name].dtype, pd.CategoricalDtype) and frame[name].cat.ordered:
+            out[name] = ("poly", 1)
+        else:
+            out[name] = ("treatment", 1)
+    return out

@@ -32,9 +32,10 @@ import pandas as pd
 from scipy import special  # t quantiles and tails without importing scipy.stats
 
 import hlstudy.models.pls as pls
+from hlstudy.display import SIGNIF_CODES, named_vector, r_format, stars
 from hlstudy.models.blocks import canonical_theta, first_block, redundant_theta
 from hlstudy.models.design import ModelError, model_matrix
-from hlstudy.models.fitted import SIGNIF_CODES, MixedFit, p_text, stars
+from hlstudy.models.fitted import MixedFit, p_text
 from hlstudy.models.formula import parse_formula
 from hlstudy.models.frame import (
     ModelFrame,
@@ -45,6 +46,7 @@ from hlstudy.models.frame import (
     varcorr_frame,
 )
 from hlstudy.models.inference.anova import AnovaTable, anova
+from hlstudy.models.inference.ddf import ddf_method
 from hlstudy.models.inference.kenward_roger import KenwardRoger, kenward_roger, kr_test
 from hlstudy.models.inference.satterthwaite import (
     richardson_jacobian,
@@ -52,6 +54,7 @@ from hlstudy.models.inference.satterthwaite import (
     varpar_covariance,
 )
 from hlstudy.models.optimise import OptSummary, minimise
+from hlstudy.models.transforms import with_calls
 from hlstudy.parallel import blas_threads
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import json_ready
@@ -97,7 +100,8 @@ def start_theta(model: ModelFrame, start: np.ndarray | list[float] | dict | None
 
 
 def lmer(formula: str, data: pd.DataFrame, *, reml: bool = True, inference: bool = True,
-         start: np.ndarray | list[float] | dict | None = None) -> LinearMixedFit:
+         start: np.ndarray | list[float] | dict | None = None, contrasts: dict[str, str] | None = None
+         ) -> LinearMixedFit:
     """Fit a linear mixed model written in lme4's formula language (R: ``lmerTest::lmer``).
 
     Parameters
@@ -107,10 +111,12 @@ def lmer(formula: str, data: pd.DataFrame, *, reml: bool = True, inference: bool
         ``0 +`` / ``- 1`` for no intercept; random terms ``(1 | g)``, ``(x | g)`` and ``(1 + x | g)``
         (correlated), ``(0 + x | g)``, ``(x || g)`` (uncorrelated), ``(1 | a/b)`` (nested),
         ``(1 | a:b)``; one grouping factor or several, crossed or nested
-        (:mod:`hlstudy.models.formula`).
+        (:mod:`hlstudy.models.formula`); R's functions of a column: ``factor(x)``, ``C(x, contr.sum)``,
+        ``log(x)``, ``scale(x)``, ``I(x^2)``, ``poly(x, 2)``, ``offset(x)``, ...
+        (:mod:`hlstudy.models.transforms`).
     data : DataFrame
         One row per observation; numeric columns enter as numbers, any other as a factor
-        (levels sorted, or an ordered Categorical's order).
+        (levels sorted, or a Categorical's category order: its first category is the reference).
     reml : bool
         REML (default) or maximum likelihood.
     inference : bool
@@ -118,6 +124,10 @@ def lmer(formula: str, data: pd.DataFrame, *, reml: bool = True, inference: bool
         small fit's time): for the refits of a simulation or a bootstrap.
     start : array or dict, optional
         Starting theta (lme4's ``start``); the optimum does not depend on it.
+    contrasts : dict, optional
+        A factor's coding by its name, as R's ``contrasts = list(cond = "contr.sum")``:
+        ``"treatment"``, ``"sum"`` (type III tests as afex runs them), ``"poly"``
+        (:func:`hlstudy.models.design.contrast_kind`).
 
     Returns
     -------
@@ -138,7 +148,7 @@ def lmer(formula: str, data: pd.DataFrame, *, reml: bool = True, inference: bool
     >>> m.fixed.loc["caseUppercase", ["estimate", "df"]].round(3).tolist()
     [1.035, 50.0]
     """
-    mf = model_frame(formula, data)
+    mf = model_frame(formula, data, contrasts=contrasts)
     return _fit(mf, reml, inference, start_theta(mf, start), provenance_of(data))
 
 
@@ -183,7 +193,7 @@ def _criterion_hessian(system: pls.System, reml: bool, theta: np.ndarray, n_thet
     return (hessian + hessian.T) / 2
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class LinearMixedFit(MixedFit):
     """A linear mixed model fitted by :func:`lmer`.
 
@@ -252,6 +262,15 @@ class LinearMixedFit(MixedFit):
         lower = self.model.lower
         return bool(np.any(self.theta[lower == 0] < SINGULAR_TOL))
 
+    def zero_variances(self) -> list[str]:
+        """The random terms' variances at zero (``"rater (Intercept)"``), for saying what a singular fit is."""
+        out = []
+        for term in self.model.layout:
+            sd = np.sqrt(np.diag(self.term_covariance(term)))
+            out += [f"{term.name} {column}" for column, s in zip(term.columns, sd, strict=True)
+                    if s < SINGULAR_TOL * self.sigma]
+        return out
+
     @property
     def converged(self) -> bool:
         """lme4's ``checkConv``: a singular fit is not checked further; otherwise the scaled
@@ -271,6 +290,7 @@ class LinearMixedFit(MixedFit):
         """Fixed effects with t tests and 95 % CIs: ``ddf="satterthwaite"`` (lmerTest's default) or
         ``"kenward-roger"`` (pbkrtest's adjusted covariance, so the SEs change too, and its df;
         REML fits of at most 5,000 observations, :mod:`hlstudy.models.inference.kenward_roger`)."""
+        ddf = ddf_method(ddf)
         se = np.sqrt(np.diag(self.covariance(ddf)))
         df = self.df if ddf == "satterthwaite" else self.contrast_df(np.eye(len(self.beta)), ddf)
         t = self.beta / se
@@ -286,6 +306,7 @@ class LinearMixedFit(MixedFit):
 
     def covariance(self, ddf: str = "satterthwaite") -> np.ndarray:
         """Cov(beta): the fit's (``"satterthwaite"``) or pbkrtest's adjusted one (``"kenward-roger"``)."""
+        ddf = ddf_method(ddf)
         if ddf == "satterthwaite":
             return self.cov_beta
         if ddf == "kenward-roger":
@@ -294,6 +315,7 @@ class LinearMixedFit(MixedFit):
 
     def contrast_df(self, contrasts: np.ndarray, ddf: str = "satterthwaite") -> np.ndarray:
         """The df of each linear function l'beta (a row of ``contrasts``) by ``ddf``'s method."""
+        ddf = ddf_method(ddf)
         if ddf == "satterthwaite":
             return satterthwaite_df(contrasts, self.cov_beta, self.jacobian, self.cov_varpar)
         if ddf != "kenward-roger":
@@ -385,16 +407,17 @@ class LinearMixedFit(MixedFit):
 
     @property
     def fitted(self) -> np.ndarray:
-        """X beta + Z b for each observation used."""
+        """X beta + Z b (+ the offset) for each observation used."""
         out = self.model.x.to_numpy(dtype=float) @ self.beta
         for g, modes in zip(self.model.factors, self._modes(), strict=True):
             out = out + (g.block.z * modes[g.block.codes]).sum(axis=1)
-        return out
+        return out if self.model.offset is None else out + self.model.offset
 
     @property
     def residuals(self) -> np.ndarray:
         """y minus the fitted values."""
-        return self.model.y - self.fitted
+        offset = 0.0 if self.model.offset is None else self.model.offset
+        return self.model.y + offset - self.fitted
 
     def predict(self, newdata: pd.DataFrame | None = None, re_form: str | None = None) -> np.ndarray:
         """Predictions for ``newdata`` (default: the data fitted).
@@ -406,6 +429,11 @@ class LinearMixedFit(MixedFit):
         """
         data = self.model.frame if newdata is None else newdata
         out = fixed_design(self.model, data) @ self.beta
+        response = self.model.formula.response
+        data = with_calls(data, {v: t for v, t in self.model.transforms.items() if v != response
+                                 and (newdata is not None or t.kind != "basis")})
+        for name in self.model.formula.offsets:
+            out = out + data[name].to_numpy(dtype=float)
         for g, modes, chosen in zip(self.model.factors, self._modes(), self._terms_in(re_form), strict=True):
             if not chosen:
                 continue
@@ -419,7 +447,8 @@ class LinearMixedFit(MixedFit):
             for term, start in g.terms:
                 if (term.terms, term.intercept) not in chosen:
                     continue
-                z = model_matrix(data, term.terms, term.intercept, self.model.levels).to_numpy(dtype=float)
+                z = model_matrix(data, term.terms, term.intercept, self.model.levels,
+                                 **self.model.coding()).to_numpy(dtype=float)
                 b = np.where(index[:, None] >= 0, modes[np.maximum(index, 0), start:start + z.shape[1]], 0.0)
                 out = out + (z * b).sum(axis=1)
         return out
@@ -456,8 +485,17 @@ class LinearMixedFit(MixedFit):
             y = np.asarray(newresp, dtype=float).ravel()
             if y.shape != model.y.shape or not np.all(np.isfinite(y)):
                 raise ModelError(f"refit needs {len(model.y)} finite responses, one per row fitted")
-            model = replace(model, y=y, frame=model.frame.assign(**{model.formula.response: y}))
+            model = replace(model, y=y if model.offset is None else y - model.offset,
+                            frame=model.frame.assign(**{model.formula.response: y}))
         return _fit(model, self.reml if reml is None else reml, inference, self.theta, self.provenance)
+
+    def update(self, data: pd.DataFrame | None = None, *, reml: bool | None = None, inference: bool = False
+               ) -> LinearMixedFit:
+        """The same formula fitted to other data (R's ``update(m, data = d, REML = FALSE)``), with the
+        contrasts this fit was given."""
+        given = {k: v for k, v in self.model.contrasts.items() if k not in self.model.transforms}
+        return lmer(self.formula, self.model.frame if data is None else data,
+                    reml=self.reml if reml is None else reml, inference=inference, contrasts=given)
 
     def simulate(self, rng: np.random.Generator) -> np.ndarray:
         """One response drawn from the fitted model (lme4's ``simulate``): X beta, random effects
@@ -466,6 +504,8 @@ class LinearMixedFit(MixedFit):
         for g in self.model.factors:
             b = self.sigma * rng.standard_normal((g.block.levels, g.block.q)) @ g.block.factor(self.theta).T
             y = y + (g.block.z * b[g.block.codes]).sum(axis=1)
+        if self.model.offset is not None:
+            y = y + self.model.offset
         return y + rng.normal(0.0, self.sigma, len(y))
 
     # --- reporting -------------------------------------------------------------------------
@@ -508,9 +548,48 @@ class LinearMixedFit(MixedFit):
             "notes": self.notes(), "simulated": self.provenance.simulated,
         })
 
+    def display(self) -> str:
+        """The fit as lme4's ``print(m)`` shows it: method, formula, criterion, random-effect SDs,
+        counts and the fixed effects (then what a reader must know).  lme4's default optimiser
+        stops at a Subject SD of 24.7407 here and prints 24.741; at its exact optimum (bobyqa with
+        ``rhoend = 1e-12``) lme4 gives 24.74045, as below.
+
+        >>> import pandas as pd, hlstudy as hl
+        >>> print(hl.lmer("Reaction ~ Days + (Days | Subject)", pd.read_csv("tests/R/lme4_data/sleepstudy.csv")))
+        Linear mixed model fit by REML ['lmerModLmerTest']
+        Formula: Reaction ~ Days + (Days | Subject)
+        REML criterion at convergence: 1743.628
+        Random effects:
+         Groups   Name        Std.Dev. Corr
+         Subject  (Intercept) 24.740
+                  Days         5.922   0.07
+         Residual             25.592
+        Number of obs: 180, groups:  Subject, 18
+        Fixed Effects:
+        (Intercept)         Days
+             251.41        10.47
+        """
+        lines = [f"Linear mixed model fit by {'REML' if self.reml else 'maximum likelihood '} ['lmerModLmerTest']",
+                 f"Formula: {self.formula}"]
+        if self.provenance.simulated:
+            lines.insert(0, "SIMULATED DATA: these ratings come from hlstudy's simulator, not from raters")
+        if self.reml:
+            lines.append(f"REML criterion at convergence: {r_format([round(self.criterion, 4)], 7)[0]}")
+        else:
+            cells = r_format(np.round([self.aic, self.bic, self.loglik, self.criterion], 4), 7)
+            lines += named_vector(["AIC", "BIC", "logLik", "deviance", "df.resid"],
+                                  [c.strip() for c in cells] + [str(self.nobs - self.n_parameters)])
+        lines += ["Random effects:", *self.varcorr_lines()]
+        groups = ", ".join(f"{g}, {n}" for g, n in self.ngroups.items())
+        lines += [f"Number of obs: {self.nobs}, groups:  {groups}", "Fixed Effects:",
+                  *self.fixed_vector_lines(pd.Series(self.beta, index=self.model.x.columns))]
+        lines += [f"note: {n}" for n in self.notes()]
+        return "\n".join(lines)
+
     def summary(self, ddf: str = "satterthwaite") -> str:
         """The fit as text, laid out like lmerTest's ``summary()`` (``ddf``: see :meth:`fixed_effects`)."""
         method = "REML" if self.reml else "maximum likelihood"
+        ddf = ddf_method(ddf)
         tests = "Satterthwaite's" if ddf == "satterthwaite" else "Kenward-Roger's"
         lines = [f"Linear mixed model fit by {method}. t-tests use {tests} method [lmerModLmerTest]",
                  f"Formula: {self.formula}", ""]

@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 from scipy import special
 
+from hlstudy.display import named_vector, r_format
 from hlstudy.models.design import INTERCEPT, ModelError, is_factor
 from hlstudy.models.formula import parse_formula
 from hlstudy.models.frame import ModelFrame, model_frame
@@ -321,7 +322,7 @@ def simulate_ordered_beta(eta: np.ndarray, k1: float, k2: float, phi: float, rng
     return np.where(u < p0, 0.0, np.where(u < p0 + p1, 1.0, middle))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class OrderedBetaMixedFit(LaplaceResult, Result):
     """A fitted ordered beta mixed model (:func:`ordbeta`), as glmmTMB's ``ordbeta`` family fits it.
 
@@ -387,6 +388,53 @@ class OrderedBetaMixedFit(LaplaceResult, Result):
             "notes": self.notes(), "simulated": self.provenance.simulated,
         })
 
+    def display(self) -> str:
+        """The fit as glmmTMB's ``print()`` shows it (the response rescaled to 0-1 by the bounds,
+        as the R call has it): formula, fit statistics, random-effect SDs, the precision, the
+        cutpoints (as glmmTMB prints them, on the probability scale) and the fixed effects (4
+        significant digits).  glmmTMB prints a logLik of -452.0818 here for its -452.081854.
+
+        >>> import pandas as pd, hlstudy as hl
+        >>> print(hl.ordbeta("score ~ case + (1 | rater) + (1 | character)", pd.read_csv("tests/R/data_ordbeta.csv")))
+        Formula:          score ~ case + (1 | rater) + (1 | character)
+              AIC       BIC    logLik  df.resid
+         918.1637  953.1341 -452.0819      1085
+        Random-effects (co)variances:
+        <BLANKLINE>
+        Conditional model:
+         Groups    Name        Std.Dev.
+         rater     (Intercept) 0.7677
+         character (Intercept) 0.4452
+        <BLANKLINE>
+        Number of obs: 1092 / Conditional model: rater, 21; character, 52
+        <BLANKLINE>
+        Dispersion parameter for ordbeta family (): 4.16
+        <BLANKLINE>
+        lower cutoff estimate: 0.0982, 0.885
+        <BLANKLINE>
+        Fixed Effects:
+        <BLANKLINE>
+        Conditional model:
+          (Intercept)  caseUppercase
+               1.0304         0.3637
+        """
+        lines = [f"Formula:          {self.formula}"]
+        if self.provenance.simulated:
+            lines.insert(0, "SIMULATED DATA: these ratings come from hlstudy's simulator, not from raters")
+        cells = r_format(np.round([self.aic, self.bic, self.loglik], 4), 7)
+        lines += named_vector(["AIC", "BIC", "logLik", "df.resid"],
+                              [c.strip() for c in cells] + [str(self.nobs - self.n_parameters)])
+        order = list(dict.fromkeys(r.group_name for r in self.model.formula.random))   # glmmTMB keeps the formula's
+        groups = sorted(self.ngroups.items(), key=lambda kv: order.index(kv[0]) if kv[0] in order else len(order))
+        lines += ["Random-effects (co)variances:", "", "Conditional model:", *self.varcorr_lines(order=order), "",
+                  f"Number of obs: {self.nobs} / Conditional model: " + "; ".join(f"{k}, {v}" for k, v in groups),
+                  "",
+                  f"Dispersion parameter for ordbeta family (): {self.phi:.3g}", "",
+                  "lower cutoff estimate: " + ", ".join(f"{special.expit(k):.3g}" for k in self.fit.psi[1:]), "",
+                  "Fixed Effects:", "", "Conditional model:", *self.fixed_vector_lines(self.fixed["estimate"])]
+        lines += [f"Note: {n}" for n in self.notes()]
+        return "\n".join(lines)
+
     def summary(self) -> str:
         """The fit as text laid out like glmmTMB's ``summary()``, with the AMEs in points."""
         k1, k2 = self.cutpoints
@@ -441,7 +489,8 @@ def bounded_response(values: pd.Series, name: str, bounds: tuple[float, float]) 
     return (y - lo) / (hi - lo)
 
 
-def ordbeta(formula: str, data: pd.DataFrame, *, bounds: tuple[float, float] = SCORE_BOUNDS) -> OrderedBetaMixedFit:
+def ordbeta(formula: str, data: pd.DataFrame, *, bounds: tuple[float, float] = SCORE_BOUNDS,
+            contrasts: dict[str, str] | None = None) -> OrderedBetaMixedFit:
     """Fit an ordered beta mixed model with lme4-style random terms (glmmTMB's ``ordbeta`` family).
 
     The equivalent R call is ``glmmTMB(y ~ ..., family = ordbeta, data)`` with ``y`` the score
@@ -457,6 +506,8 @@ def ordbeta(formula: str, data: pd.DataFrame, *, bounds: tuple[float, float] = S
         out and counted.
     bounds : (float, float)
         The scale's ends (default 0-100), where scores pile up.
+    contrasts : dict, optional
+        A factor's coding by its name (R's ``contrasts = list(cond = "contr.sum")``), as :func:`hlstudy.lmer`.
 
     Returns
     -------
@@ -472,7 +523,10 @@ def ordbeta(formula: str, data: pd.DataFrame, *, bounds: tuple[float, float] = S
     (['(Intercept)', 'caseUppercase'], (-inf, inf))
     """
     f = parse_formula(formula)
-    model = model_frame(f, data, gaussian=False)
+    if f.offsets:
+        raise ModelError(f"{', '.join(f.offsets)}: hl.ordbeta fits no offset yet (hl.lmer does); add the variable "
+                         "as a fixed effect, or fit the model in R")
+    model = model_frame(f, data, gaussian=False, contrasts=contrasts)
     y = bounded_response(model.frame[f.response], f.response, bounds)
     x = model.x.to_numpy(dtype=float)
     family = OrderedBetaFamily(y)

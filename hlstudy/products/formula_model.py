@@ -12,7 +12,7 @@ import pandas as pd
 
 from hlstudy.models.clmm import clmm
 from hlstudy.models.inference.anova import AnovaTable, anova
-from hlstudy.models.inference.r2 import r2
+from hlstudy.models.inference.r2 import NakagawaR2, r2
 from hlstudy.models.lmer import LinearMixedFit, lmer
 from hlstudy.models.ordbeta import ordbeta
 from hlstudy.products.model import ModelProduct
@@ -20,7 +20,7 @@ from hlstudy.tables import Table, interval
 
 
 def lmer_tables(fit: LinearMixedFit, source: str, ddf: str = "satterthwaite", f_tests: AnovaTable | None = None,
-                shares: dict[str, float] | None = None) -> list[Table]:
+                shares: NakagawaR2 | None = None) -> list[Table]:
     """The fixed effects, the F tests and the variance components of ``fit`` as tables (named
     ``lmer_fixed_effects``, ``lmer_anova``, ``lmer_varcorr``), the fit's notes (dropped rows, a
     singular fit) and R² under them."""
@@ -31,7 +31,9 @@ def lmer_tables(fit: LinearMixedFit, source: str, ddf: str = "satterthwaite", f_
         "Kenward-Roger adjusted SEs and df (pbkrtest's method)"
     notes = (f"Model: {fit.formula}; {method}; {df_name}; n = {fit.nobs} observations ({groups}); "
              f"{'REML criterion' if fit.reml else 'deviance'} {fit.criterion:.3f}; R2 marginal "
-             f"{shares['marginal']:.3f}, conditional {shares['conditional']:.3f} (Nakagawa & Schielzeth 2013, "
+             f"{shares['marginal']:.3f}, conditional "
+             f"{'not defined (singular fit)' if shares.note else format(shares['conditional'], '.3f')} (Nakagawa & "
+             "Schielzeth 2013, "
              "Johnson 2014).", *fit.notes())
     fixed = fit.fixed_effects(ddf)
     display = pd.DataFrame({
@@ -70,7 +72,7 @@ def formula_model(data: pd.DataFrame, formula: str, *, reml: bool = True, source
     f_tests, shares = anova(fit, ddf=ddf), r2(fit)
     payload = {"source": source, **fit.to_dict(), "ddf": ddf,
                "fixed": {str(k): {c: float(v) for c, v in row.items()} for k, row in fit.fixed_effects(ddf).iterrows()},
-               "anova": f_tests.to_dict()["terms"], "r2": shares}
+               "anova": f_tests.to_dict()["terms"], "r2": shares.to_dict()}
     return ModelProduct(fit, payload, lmer_tables(fit, source, ddf, f_tests, shares))
 
 

@@ -252,7 +252,7 @@ def random_structure_display(choice: RandomStructure) -> pd.DataFrame:
     return pd.DataFrame({
         "Model": values.index, "Formula": values["formula"],
         "Singular": values["singular"].map({True: "yes", False: "no"}),
-        "ML deviance": values["ml_deviance"].map("{:.2f}".format), "AIC": values["aic"].map("{:.1f}".format),
+        "ML deviance": values["ml_deviance"].map("{:.2f}".format), "AIC (ML)": values["ml_aic"].map("{:.1f}".format),
         "Case effect": values["case_estimate"].map("{:.3f}".format), "SE": values["case_se"].map("{:.3f}".format),
         "df": values["case_df"].map("{:.1f}".format), "p": values["case_p"].map("{:.3g}".format),
         "Reported": values["chosen"].map({True: "yes", False: ""})}).reset_index(drop=True)

@@ -86,13 +86,14 @@ def write_results_section(ratings: pd.DataFrame, result: ModelResult, structure:
     paragraph = results_paragraph(
         formula=fit.formula, structure=f"Reported: the {structure.chosen} model, because {structure.reason}.",
         fixed=fixed.to_dict(), f_test=f_tests.loc["case"].to_dict(), means=means.means.to_dict(orient="records"),
-        contrast=means.contrasts.iloc[0].to_dict(), r2=shares, icc=by_form, simulated=simulated)
+        contrast=means.contrasts.iloc[0].to_dict(), r2=shares, icc=by_form, simulated=simulated,
+        singular=", ".join(fit.zero_variances()) if fit.singular else "")
     missing = bool((forms["method"] == "lmer").any())
     method = "lmer=TRUE: REML components, cells missing" if missing else "two-way ANOVA, complete data"
     calls = r_calls(structure, missing)
+    conditional = "not defined (singular fit)" if shares.note else f"{shares['conditional']:.4f}"
     notes = (f"Model: {fit.formula} (the {structure.chosen} model); REML; Satterthwaite df (lmerTest). R2 marginal "
-             f"{shares['marginal']:.4f}, conditional {shares['conditional']:.4f} (Nakagawa & Schielzeth 2013; "
-             "Johnson 2014).",)
+             f"{shares['marginal']:.4f}, conditional {conditional} (Nakagawa & Schielzeth 2013; Johnson 2014).",)
     tables = [
         Table("model_f_tests", f"Type III F tests of the reported rating model ({cohorts}).", f_tests,
               pd.DataFrame({"Term": f_tests.index, "F": f_tests["F"].map("{:.3f}".format),
@@ -124,7 +125,7 @@ def write_results_section(ratings: pd.DataFrame, result: ModelResult, structure:
     written = write_tables(tables, folder)
     written += save_figure(diagnostics_figure(fit, simulated=simulated), folder, "model_diagnostics")
     payload = {"simulated": simulated, "model": fit.formula, "chosen": structure.chosen, "paragraph": paragraph,
-               "r_calls": calls, "r2": shares, "f_tests": f_test_result.to_dict()["terms"],
+               "r_calls": calls, "r2": shares.to_dict(), "f_tests": f_test_result.to_dict()["terms"],
                "marginal_means": means.to_dict()}
     written.append(folder.write_json("model_results.json", payload))
     return ResultsSection(written, paragraph, calls, payload)

@@ -26,8 +26,10 @@ import numpy as np
 import pandas as pd
 from scipy import special  # F tails without importing scipy.stats
 
+from hlstudy.display import table_text
 from hlstudy.models.design import INTERCEPT, ModelError, model_matrix
 from hlstudy.models.formula import term_label
+from hlstudy.models.inference.ddf import ddf_method
 from hlstudy.models.inference.kenward_roger import KenwardRoger, kr_test
 from hlstudy.models.inference.satterthwaite import satterthwaite_df
 from hlstudy.provenance import Provenance
@@ -85,17 +87,21 @@ def doolittle_upper(x: np.ndarray, eps: float = 1e-6) -> np.ndarray:
 
 
 def _columns_of(fit: MixedFit) -> dict[str, list[int]]:
-    out: dict[str, list[int]] = {label: [] for label in fit.model.formula.fixed_labels}
-    for j, label in enumerate(fit.model.assign):
+    return _columns_by_assign(fit.model)
+
+
+def _columns_by_assign(mf: Any) -> dict[str, list[int]]:
+    out: dict[str, list[int]] = {label: [] for label in mf.formula.fixed_labels}
+    for j, label in enumerate(mf.assign):
         if label != INTERCEPT:
             out[label].append(j)
     return out
 
 
-def _contained_in(fit: MixedFit) -> dict[str, list[str]]:
+def _contained_in_model(mf: Any) -> dict[str, list[str]]:
     """For each term, the terms that contain it (SAS's definition, lmerTest's ``containment``)."""
-    terms = fit.model.formula.fixed
-    numeric = {v for t in terms for v in t if v not in fit.model.levels}
+    terms = mf.formula.fixed
+    numeric = {v for t in terms for v in t if v not in mf.levels}
     out = {}
     for small in terms:
         containing = []
@@ -115,29 +121,48 @@ def type1_contrasts(fit: MixedFit) -> dict[str, np.ndarray]:
 
 
 def type3_contrasts(fit: MixedFit) -> dict[str, np.ndarray]:
-    """Each term's type III contrast matrix (rows: hypotheses, columns: the coefficients)."""
+    """Each term's type III contrast matrix (rows: hypotheses, columns: the coefficients).
+
+    The hypotheses are built in treatment coding (SAS's containment rule, as lmerTest) and
+    carried to the fit's coding through the columns' linear relation (X = X_treatment M, so
+    L beta_treatment = L M beta): with ``contr.sum`` or ``contr.poly`` the F tests are the same
+    tests, as R's are whatever the coding.
+    """
     mf = fit.model
     x = mf.x.to_numpy(dtype=float)
     if x.shape[1] <= 1 or len(mf.formula.fixed) <= 1:
         return type1_contrasts(fit)
+    if all(kind == ("treatment", 1) for kind in mf.contrasts.values()):
+        return _type3_treatment(mf, x)
+    f = mf.formula
+    treatment = model_matrix(mf.frame, f.fixed, f.intercept, mf.levels, bases=mf.bases).to_numpy(dtype=float)
+    treatment = treatment[:, list(mf.kept)]
+    relation = np.linalg.lstsq(treatment, x, rcond=None)[0]   # X = X_treatment M
+    return {term: zapsmall(contrast @ relation) for term, contrast in _type3_treatment(mf, treatment).items()}
+
+
+def _type3_treatment(mf: Any, x: np.ndarray) -> dict[str, np.ndarray]:
+    """Type III contrasts of a treatment-coded design ``x`` of the model frame ``mf``."""
     parts = [np.ones((len(x), 1))] if mf.formula.intercept else []
     # each full column named with its term: two terms may give columns the same name
     names = [(INTERCEPT, INTERCEPT)] if mf.formula.intercept else []
     for term in mf.formula.fixed:
-        full = model_matrix(mf.frame, (term,), False, mf.levels)
+        full = model_matrix(mf.frame, (term,), False, mf.levels, bases=mf.bases)
         parts.append(full.to_numpy(dtype=float))
         names += [(term_label(term), c) for c in full.columns]
     x_full = np.hstack(parts)
     basic = zapsmall(np.linalg.lstsq(x, x_full, rcond=None)[0].T)   # (full columns, coefficients)
-    columns = _columns_of(fit)
-    contained = _contained_in(fit)
+    columns = _columns_by_assign(mf)
+    contained = _contained_in_model(mf)
     by_degree = sorted(mf.formula.fixed, key=lambda t: -len(t))
     for term in map(term_label, by_degree):
         if contained[term] and columns[term]:
             others = [j for c in contained[term] for j in columns[c]]
             a, b = basic[:, others], basic[:, columns[term]]
             basic[:, columns[term]] = zapsmall(b - a @ np.linalg.lstsq(a, b, rcond=None)[0])
-    rows = [names.index((term, c)) for term, c in zip(mf.assign, mf.x.columns, strict=True)]
+    treatment_names = model_matrix(mf.frame, mf.formula.fixed, mf.formula.intercept, mf.levels,
+                                   bases=mf.bases).columns[list(mf.kept)]
+    rows = [names.index((term, c)) for term, c in zip(mf.assign, treatment_names, strict=True)]
     out = {}
     for term, cols in columns.items():
         contrast = basic[rows][:, cols].T
@@ -185,7 +210,11 @@ def f_test(fit: MixedFit, contrast: np.ndarray) -> dict[str, float]:
             "p": float(special.fdtrc(q, den, f_value))}
 
 
-@dataclass(frozen=True)
+#: lmerTest's names of :attr:`AnovaTable.table`'s columns.
+R_COLUMNS = ("Sum Sq", "Mean Sq", "NumDF", "DenDF", "F value", "Pr(>F)")
+
+
+@dataclass(frozen=True, repr=False)
 class AnovaTable(Result):
     """F tests of a fit's fixed terms (:func:`anova`); ``table``: one row per term with
     ``sum_sq``, ``mean_sq``, ``num_df``, ``den_df``, ``F``, ``p`` (lmerTest's columns)."""
@@ -202,25 +231,48 @@ class AnovaTable(Result):
                            "terms": {str(k): {c: (int(v) if c == "num_df" else float(v)) for c, v in row.items()}
                                      for k, row in self.table.iterrows()}, "simulated": self.simulated})
 
-    def summary(self) -> str:
-        """The table laid out like lmerTest's ``anova()``."""
+    def display(self) -> str:
+        """The table as lmerTest's ``anova()`` prints it.
+
+        >>> import pandas as pd, hlstudy as hl
+        >>> d = pd.read_csv("tests/R/data_slopes.csv")
+        >>> print(hl.anova(hl.lmer("score ~ case * feat + (1 | rater) + (1 | character)", d)))
+        Type III Analysis of Variance Table with Satterthwaite's method
+                   Sum Sq Mean Sq NumDF  DenDF F value   Pr(>F)
+        case       164.71  164.71     1 47.770  0.7310 0.396835
+        feat      2577.96 2577.96     1 47.616 11.4408 0.001445 **
+        case:feat  121.41  121.41     1 47.612  0.5388 0.466522
+        ---
+        Signif. codes:  0 '***' 0.001 '**' 0.01 '*' 0.05 '.' 0.1 ' ' 1
+        """
         roman = {1: "I", 2: "II", 3: "III"}[self.type]
         method = "Satterthwaite's" if self.ddf == "satterthwaite" else "Kenward-Roger's"
         lines = [f"Type {roman} Analysis of Variance Table with {method} method"]
         if self.simulated:
             lines.insert(0, "SIMULATED DATA")
-        width = max([4, *(len(str(t)) for t in self.table.index)])
-        lines.append(f"{'':<{width}} {'Sum Sq':>10} {'Mean Sq':>10} {'NumDF':>5} {'DenDF':>8} {'F value':>8} "
-                     f"{'Pr(>F)':>9}")
-        for term, r in self.table.iterrows():
-            lines.append(f"{str(term):<{width}} {r['sum_sq']:>10.4g} {r['mean_sq']:>10.4g} {int(r['num_df']):>5d} "
-                         f"{r['den_df']:>8.3f} {r['F']:>8.4f} {r['p']:>9.3g}")
-        return "\n".join(lines)
+        if len(self.table) == 0:
+            return "\n".join(lines + ["(no fixed terms to test)"])
+        return "\n".join(lines + table_text(self.r_table(), 5, p_column="Pr(>F)", integers=["NumDF"],
+                                                  tests=["F value"]))
+
+    def summary(self) -> str:
+        """The table as text (:meth:`display`)."""
+        return self.display()
+
+    def r_table(self) -> pd.DataFrame:
+        """:attr:`table` with lmerTest's column names."""
+        return self.table.rename(columns=dict(zip(self.table.columns, R_COLUMNS, strict=True)))
+
+    def html_tables(self) -> list[tuple[str, pd.DataFrame]]:
+        return [("", self.r_table())]
 
 
-def anova(fit: MixedFit, *, type: int = 3, ddf: str = "satterthwaite") -> AnovaTable:  # noqa: A002
+def anova(fit: MixedFit, *others: MixedFit, type: int = 3, ddf: str = "satterthwaite"  # noqa: A002
+          ) -> AnovaTable:
     """Type III (or type I) F tests of ``fit``'s fixed terms with Satterthwaite's df, or with
-    ``ddf="kenward-roger"`` pbkrtest's scaled F and df (lmerTest's ``anova(m, ddf = "Kenward-Roger")``).
+    ``ddf="Kenward-Roger"`` pbkrtest's scaled F and df (lmerTest's ``anova(m, ddf = "Kenward-Roger")``;
+    the ddf in any case R spells it).  Given several fits, ``anova(m0, m1)`` is R's likelihood-ratio
+    test of nested models: :func:`hlstudy.compare`.
 
     >>> import pandas as pd, hlstudy as hl
     >>> d = pd.read_csv("tests/R/data_slopes.csv")
@@ -228,6 +280,17 @@ def anova(fit: MixedFit, *, type: int = 3, ddf: str = "satterthwaite") -> AnovaT
     >>> t.index.tolist(), t["num_df"].tolist()
     (['case', 'feat', 'case:feat'], [1, 1, 1])
     """
+    if others:
+        from hlstudy.models.inference.comparison import compare  # comparison imports the engine, which imports this
+
+        return compare(fit, *others)
+    if not hasattr(fit, "model") or not hasattr(fit, "beta"):
+        raise ModelError(f"anova takes a fitted model (hl.lmer(...)), not a {fit.__class__.__name__}")
+    if not hasattr(fit, "cov_beta"):
+        raise ModelError(f"hl.anova gives lmerTest's F tests of a linear mixed model; for a {fit.__class__.__name__} "
+                         "use hl.joint_tests(fit) (emmeans' joint_tests: Wald tests of every term), or "
+                         "hl.anova(smaller, larger) for a likelihood-ratio test")
+    ddf = ddf_method(ddf)
     if type not in (1, 3):
         raise ModelError(f"anova type {type!r}: hlstudy computes type 3 (lmerTest's default) and type 1 tests")
     contrasts = type3_contrasts(fit) if type == 3 else type1_contrasts(fit)

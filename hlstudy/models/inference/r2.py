@@ -10,23 +10,75 @@ with s²_f the variance of the fixed-effect predictions X beta (n - 1 in the den
 s²_e the residual variance, and s²_r = sum over random terms of tr(Sigma_t Z_t'Z_t) / n, Z_t the
 term's columns of the fixed-effect design (Johnson: the mean over observations of z' Sigma z;
 a random slope whose column is not a fixed effect is left out, as performance leaves it).
+
+A singular fit (a variance parameter theta below 1e-5, performance's tolerance) has no
+conditional R² (NA, with the reason), and its marginal R² leaves the random variances out,
+s²_f / (s²_f + s²_e), as performance 0.10 computes it.  R² of a model without a residual
+variance (an ordinal or ordered beta fit) is refused with the reason: performance has none for
+``clmm``, and the latent-scale variance of ``glmmTMB``'s ordered beta is not defined.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from hlstudy.models.design import ModelError
 from hlstudy.models.lmer import LinearMixedFit
+from hlstudy.results import Result
+
+#: performance's ``r2_nakagawa(tolerance = 1e-5)``: a theta below it makes the fit singular.
+SINGULAR_TOLERANCE = 1e-5
 
 
-def r2(fit: LinearMixedFit) -> dict[str, float]:
-    """``{"marginal": ..., "conditional": ...}`` for ``fit`` (see the module docstring).
+@dataclass(frozen=True, repr=False)
+class NakagawaR2(Result):
+    """Marginal and conditional R² (read like a dict: ``r["marginal"]``); ``note`` says why the
+    conditional one is NA when it is."""
+
+    marginal: float
+    conditional: float
+    note: str = ""
+
+    def __getitem__(self, key: str) -> float:
+        return {"marginal": self.marginal, "conditional": self.conditional}[key]
+
+    def keys(self) -> list[str]:
+        """``["marginal", "conditional"]``, as a dict's."""
+        return ["marginal", "conditional"]
+
+    def items(self) -> list[tuple[str, float]]:
+        """The two R² as a dict's items."""
+        return [(k, self[k]) for k in self.keys()]
+
+    def to_dict(self) -> dict:
+        """The two R² (NaN when not defined) and the note."""
+        return {"marginal": self.marginal, "conditional": self.conditional, "note": self.note}
+
+    def display(self) -> str:
+        """As performance prints ``r2_nakagawa``."""
+        def shown(v: float) -> str:
+            return "NA" if np.isnan(v) else f"{v:.3f}"
+
+        lines = ["# R2 for Mixed Models", "", f"  Conditional R2: {shown(self.conditional)}",
+                 f"     Marginal R2: {shown(self.marginal)}"]
+        return "\n".join(lines + ([f"note: {self.note}"] if self.note else []))
+
+
+def r2(fit: LinearMixedFit) -> NakagawaR2:
+    """Marginal and conditional R² of ``fit`` (see the module docstring).
 
     >>> import pandas as pd, hlstudy as hl
     >>> d = pd.read_csv("tests/R/lme4_data/sleepstudy.csv")
     >>> {k: round(v, 4) for k, v in r2(hl.lmer("Reaction ~ Days + (Days | Subject)", d)).items()}
     {'marginal': 0.2787, 'conditional': 0.7992}
     """
+    if not isinstance(fit, LinearMixedFit):
+        kind = type(fit).__name__
+        raise ModelError(f"R² (Nakagawa) is defined here for linear mixed models (hl.lmer), not a {kind}: an ordinal "
+                         "or ordered beta model has no residual variance on the response's scale, and performance's "
+                         "r2_nakagawa has no answer for clmm either; report the variance components and the AIC")
     x = fit.model.x
     fixed = float(np.var(x.to_numpy(dtype=float) @ fit.beta, ddof=1))
     random = 0.0
@@ -37,5 +89,11 @@ def r2(fit: LinearMixedFit) -> dict[str, float]:
         cov = fit.term_covariance(term)[np.ix_(keep, keep)]
         z = x[[term.columns[i] for i in keep]].to_numpy(dtype=float)
         random += float(np.einsum("ij,jk,ik->", z, cov, z)) / len(z)
+    lower = fit.model.lower
+    if np.any(fit.theta[lower == 0] < SINGULAR_TOLERANCE):
+        return NakagawaR2(fixed / (fixed + fit.sigma**2), float("nan"),
+                          "the fit is singular (a random-effect variance is zero), so the random effects' variance "
+                          "is not estimable: conditional R² not defined, marginal R² without the random variances "
+                          "(performance's r2_nakagawa)")
     total = fixed + random + fit.sigma**2
-    return {"marginal": fixed / total, "conditional": (fixed + random) / total}
+    return NakagawaR2(fixed / total, (fixed + random) / total)

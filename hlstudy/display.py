@@ -8,7 +8,8 @@ R users read results in R's layout; these helpers give it without R:
   common column width, wrapped at 80 characters);
 * :func:`table_text`: a table with R's column formatting, ``NA`` printed as R's ``print.anova``
   prints it (blank), p-values as ``format.pval`` and the significance stars;
-* :func:`html_block`: a result for Jupyter's ``_repr_html_``: its heading lines and its tables.
+* :func:`html_block`: a result for Jupyter's ``_repr_html_``: its heading lines and its tables;
+* :func:`counted`: "1 file", "12 files" in every message.
 """
 
 from __future__ import annotations
@@ -197,6 +198,15 @@ def table_text(frame: pd.DataFrame, digits: int = 5, *, p_column: str | None = N
     if p_column is not None and legend:
         lines += ["---", SIGNIF_CODES]
     return lines
+
+
+def counted(n: int, noun: str, plural: str | None = None) -> str:
+    """A count with its noun in the right number, thousands separated.
+
+    >>> counted(1, "file"), counted(12, "file"), counted(1500, "rater"), counted(2, "entry", "entries")
+    ('1 file', '12 files', '1,500 raters', '2 entries')
+    """
+    return f"{n:,} {noun if n == 1 else plural or noun + 's'}"
 
 
 def html_block(heading: Sequence[str], tables: Sequence[tuple[str, pd.DataFrame]] = (), notes: Sequence[str] = (),

@@ -159,10 +159,15 @@ def test_rename_moves_folder_and_metadata_together(project, export, capsys):
     cohort = load_cohort(project.ratings / "lab-c-2027")
     assert cohort.meta.name == "lab-c-2027" and not (project.ratings / "lab-c-2027" / PENDING_META).exists()
     add_cohort(project, _other(project), "lab-d")
-    with pytest.raises(CohortError, match="already exists"):
+    with pytest.raises(CohortError, match="already exists") as caught:
         rename_cohort(project, "lab-c-2027", "lab-d")
+    assert "cohort remove" not in str(caught.value)   # never advice to delete another cohort's ratings
     with pytest.raises(CohortError, match="reserved"):
         rename_cohort(project, "lab-c-2027", "simulated-paper")
+    shutil.copytree(REPO / "ratings" / "simulated-paper", project.ratings / "simulated-paper")
+    with pytest.raises(CohortError, match="shipped SIMULATED cohort's name: choose another name") as caught:
+        rename_cohort(project, "lab-c-2027", "simulated-paper")
+    assert "remove" not in str(caught.value)
 
 
 def _other(project):

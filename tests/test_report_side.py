@@ -207,7 +207,7 @@ def test_ctrl_c_with_both_processes_busy_ends_everything_at_once_in_one_line(tmp
                                start_new_session=True, preexec_fn=_as_from_a_terminal)
     seen = set()
     for line in process.stdout:
-        seen |= {name for name in ("[1/2] here", "[2/2] beside") if line.startswith(name)}
+        seen |= {name for name in ("[1/2] here:", "[2/2] beside (beside):") if line.startswith(name)}
         if len(seen) == 2:
             break
     time.sleep(0.5)

@@ -205,7 +205,9 @@ def simulate(args: argparse.Namespace, paths: ProjectPaths) -> int:
     params = replace(params, n_raters=args.raters, seed=args.seed if args.seed is not None else params.seed)
     for path in write_simulated_cohort(paths, args.name, params, replace_existing=args.replace):
         print(f"wrote {path}")
-    print(f"SIMULATED cohort {args.name!r}: {params.n_raters} raters, seed {params.seed}")
+    from hlstudy.display import counted
+
+    print(f"SIMULATED cohort {args.name!r}: {counted(params.n_raters, 'rater')}, seed {params.seed}")
     return 0
 
 

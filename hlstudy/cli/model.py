@@ -201,9 +201,9 @@ def report_formula_model(args: argparse.Namespace, paths: ProjectPaths, product)
     from hlstudy.tables import write_tables
 
     folder = requested_folder(args, paths)
-    for note in product.result.notes():
-        print(f"note: {note}", file=sys.stderr)
-    if args.json:
+    if args.json:   # the text's summary carries the notes; beside JSON they go to stderr, once
+        for note in product.result.notes():
+            print(f"note: {note}", file=sys.stderr)
         print_json(product.json)
     else:
         print(product.result.summary())
@@ -250,9 +250,9 @@ def formula_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
     folder = requested_folder(args, paths)
     product = fit_formula(data, args.formula, reml=args.reml, source=source, ddf=args.ddf)
     say_how_read(data)
-    for note in product.result.notes():
-        print(f"note: {note}", file=sys.stderr)
-    if args.json:
+    if args.json:   # the text's summary carries the notes; beside JSON they go to stderr, once
+        for note in product.result.notes():
+            print(f"note: {note}", file=sys.stderr)
         print_json(product.json)
     else:
         print(product.result.summary(args.ddf))

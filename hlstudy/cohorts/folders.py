@@ -36,6 +36,7 @@ from hlstudy.characters import CHAR_IDS, get_character
 from hlstudy.cohorts.formats.text import stripped_text
 from hlstudy.cohorts.normalise import SLIDER_LABELS, SliderRangeError, normalise_slider
 from hlstudy.cohorts.personal import personal_kind_of_id
+from hlstudy.display import counted
 from hlstudy.errors import HlstudyError, InputFileError
 from hlstudy.escaping import from_spreadsheet, to_spreadsheet
 from hlstudy.paths import ProjectPaths
@@ -609,8 +610,8 @@ class AddReport(Result):
     def summary(self) -> str:
         """Human-readable summary, one fact a line."""
         kind = "SIMULATED" if self.simulated else "real"
-        out = [f"cohort {self.name!r} ({kind}; {self.format}): {self.n_raters} raters, {self.n_characters} "
-               f"characters, {self.n_ratings} ratings",
+        out = [f"cohort {self.name!r} ({kind}; {self.format}): {counted(self.n_raters, 'rater')}, "
+               f"{counted(self.n_characters, 'character')}, {counted(self.n_ratings, 'rating')}",
                f"missing (rater, character) cells: {self.n_missing}",
                f"values clipped to the slider range: {self.n_clipped}", *self.lines]
         for other, ids in self.colliding_raters.items():

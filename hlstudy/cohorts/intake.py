@@ -48,6 +48,7 @@ from hlstudy.cohorts.personal import (
     scan_values,
     source_redactor,
 )
+from hlstudy.display import counted
 from hlstudy.errors import HlstudyError, InputFileError, plain
 from hlstudy.paths import ProjectPaths
 
@@ -296,7 +297,7 @@ def _report_lines(export: Export, q_export: Export | None, provenance: dict, fin
     if findings:
         lines.append("personal data left out (--drop-personal): " + "; ".join(f.describe() for f in findings))
     if responses is not None:
-        lines.append(f"questionnaire: {len(responses)} raters, items {', '.join(responses.columns[1:])}")
+        lines.append(f"questionnaire: {counted(len(responses), 'rater')}, items {', '.join(responses.columns[1:])}")
     else:
         lines.append("questionnaire: none (the questionnaire outputs of the report will be skipped)")
     if old_questionnaire_removed:

@@ -34,6 +34,7 @@ from hlstudy.cohorts.folders import (
     read_cohort_meta,
 )
 from hlstudy.cohorts.intake import check_name_for_real_data
+from hlstudy.display import counted
 from hlstudy.errors import HlstudyError
 from hlstudy.paths import ProjectPaths
 from hlstudy.results import Result
@@ -55,7 +56,8 @@ class CohortChange(Result):
     def summary(self) -> str:
         """One line, e.g. ``removed cohort 'lab-c-2072' (real): 2 raters, 104 ratings; ...``."""
         kind = "SIMULATED" if self.simulated else "real"
-        what = f"{self.n_raters} raters, {self.n_ratings} ratings; files {', '.join(self.files)}"
+        what = (f"{counted(self.n_raters, 'rater')}, {counted(self.n_ratings, 'rating')}; "
+                f"{'file' if len(self.files) == 1 else 'files'} {', '.join(self.files)}")
         if self.action == "removed":
             undo = (f"; kept in {self.kept} (undo: `hlstudy cohort restore {self.name}`)" if self.kept
                     else "; deleted for good (--purge)")
@@ -165,7 +167,8 @@ def removal_question(project: str | Path | ProjectPaths, name: str, purge: bool 
     _, change = _existing(ProjectPaths.of(project), name)
     kind = "SIMULATED" if change.simulated else "real"
     how = "deleted for good, with its kept copies" if purge else "a copy is kept for `hlstudy cohort restore`"
-    return f"remove cohort {name!r} ({kind}, {change.n_raters} raters, {change.n_ratings} ratings; {how})?"
+    return (f"remove cohort {name!r} ({kind}, {counted(change.n_raters, 'rater')}, "
+            f"{counted(change.n_ratings, 'rating')}; {how})?")
 
 
 def restore_cohort(project: str | Path | ProjectPaths, name: str) -> CohortChange:
@@ -217,8 +220,10 @@ def rename_cohort(project: str | Path | ProjectPaths, name: str, new_name: str) 
                               "name")
         target = paths.ratings / new_name
         if target.exists() or target.is_symlink():
-            raise CohortError(f"{target} already exists; remove it first (`hlstudy cohort remove {new_name}`) "
-                              "or choose another name")
+            if new_name.casefold() == SIMULATED_COHORT.casefold():
+                raise CohortError(f"{new_name!r} is the shipped SIMULATED cohort's name: choose another name")
+            raise CohortError(f"a cohort {new_name!r} already exists ({target}): choose another name (or rename "
+                              f"that cohort first: `hlstudy cohort rename {new_name} OTHER`)")
         check_name_for_real_data(paths, new_name, change.simulated)
         meta = read_cohort_meta(folder / META_FILE)
         write_text_atomic(folder / PENDING_META, replace(meta, name=new_name).to_toml())

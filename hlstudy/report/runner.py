@@ -13,6 +13,7 @@ from hlstudy.atomic import commit_folder, exclusive_run, remove_leftovers, stage
 from hlstudy.cohorts.folders import CohortSelection
 from hlstudy.containment import check_output_folder
 from hlstudy.data.fetch import dataset_state
+from hlstudy.display import counted
 from hlstudy.errors import HlstudyError, debugging, os_error_text
 from hlstudy.hashing import sha256_file
 from hlstudy.library_warnings import collected_warnings, warning_notes
@@ -138,11 +139,13 @@ def _say(text: str, err: bool = False) -> None:
         stream.flush()
 
 
-def _run_step(ctx: ReportContext, number: int, total: int, step: Step, say=_say) -> StepOutput | str:
+def _run_step(ctx: ReportContext, number: int, total: int, step: Step, say=_say, beside: bool = False
+              ) -> StepOutput | str:
     """Run one step: its output (with the warnings it raised as notes), or why it failed.
-    An OSError (disk full, a folder in the way) is raised: no later step could write either."""
+    An OSError (disk full, a folder in the way) is raised: no later step could write either.
+    ``beside``: it runs in the second process, so its lines are marked (they interleave)."""
     started = time.perf_counter()
-    say(f"[{number}/{total}] {step.name}: {step.description} ...", False)
+    say(f"[{number}/{total}] {step.name}{' (beside)' if beside else ''}: {step.description} ...", False)
     try:
         with collected_warnings() as caught:
             result = step.run(ctx)
@@ -157,7 +160,8 @@ def _run_step(ctx: ReportContext, number: int, total: int, step: Step, say=_say)
     result.notes = list(result.notes) + warning_notes(caught)
     for note in result.notes:
         say(f"    note ({step.name}): {note}", False)
-    say(f"    {step.name} done in {time.perf_counter() - started:.2f} s, {len(set(result.files))} files", False)
+    say(f"    {step.name} done in {time.perf_counter() - started:.2f} s, {counted(len(set(result.files)), 'file')}",
+        False)
     return result
 
 
@@ -168,7 +172,7 @@ def _side_lane(send, ctx: ReportContext, planned: list[tuple[int, Step]], total:
     say = lambda text, err=False: send(("say", text, err))  # noqa: E731
     for number, step in planned:
         try:
-            outcome = _run_step(ctx, number, total, step, say)
+            outcome = _run_step(ctx, number, total, step, say, beside=True)
         except OSError as exc:
             send(("oserror", step.name, exc))
             return
@@ -207,6 +211,8 @@ def _run_steps(ctx: ReportContext, planned: list[tuple[int, Step]], total: int) 
             if kind == "crashed":
                 _report_bug(message[1], _say)
 
+    _say(f"steps {', '.join(str(n) for n, _ in side)} run beside the others in a second process: their lines "
+         "are marked (beside) and come between the others'")
     with Beside(_side_lane, (ctx, side, total), hear) as lane:
         for number, step in main:
             outcomes[step.name] = _run_step(ctx, number, total, step)
@@ -263,7 +269,7 @@ def _run_staged(paths: ProjectPaths, out: Path, target: Path, dataset, force: bo
         entry = previous.get(step.name, {})
         if _kept(entry, step, fingerprint, out, force):
             _say(f"[{number}/{len(steps)}] {step.name}: {step.description} ...")
-            _say(f"    skipped: inputs unchanged ({len(entry['outputs'])} files up to date)")
+            _say(f"    skipped: inputs unchanged ({counted(len(entry['outputs']), 'file')} up to date)")
             decided[step.name] = ("kept", entry)
         else:
             decided[step.name] = ("run", fingerprint)

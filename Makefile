@@ -7,7 +7,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: report test test-lowest data lint bench clean
+.PHONY: report test test-fast test-lowest data lint bench clean
 
 report: data
 	$(BIN)/hlstudy report
@@ -18,6 +18,10 @@ TEST_WORKERS ?= 2
 
 test: data
 	$(BIN)/python -m pytest $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
+
+# The inner loop: everything but the tests marked slow (report runs, the browser, notebooks).
+test-fast: data
+	$(BIN)/python -m pytest $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile) -m "not slow"
 
 # The lowest versions pyproject.toml allows (uv's --resolution lowest-direct) in a second venv: the
 # tests whose numbers depend on the numerical libraries (the models, the report and its golden record).

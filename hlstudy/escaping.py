@@ -24,13 +24,18 @@ FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
 _NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 
 
-def markdown_text(text: object) -> str:
-    """Text for a Markdown paragraph: HTML special characters as entities.
+_ENTITY_LIKE = re.compile(r"&(?=#?[A-Za-z0-9]+;)")
 
-    >>> markdown_text("<img src=x onerror=alert(1)> & co")
-    '&lt;img src=x onerror=alert(1)&gt; &amp; co'
+
+def markdown_text(text: object) -> str:
+    """Text for a Markdown paragraph: ``<`` and ``>`` as entities (no HTML reaches a renderer), and
+    ``&`` only where it would start an entity (``&lt;`` typed by a rater stays text); a plain
+    ``&`` stays readable in the Markdown itself ("Nakagawa & Schielzeth").
+
+    >>> markdown_text("<img src=x onerror=alert(1)> & co &lt;b&gt;")
+    '&lt;img src=x onerror=alert(1)&gt; & co &amp;lt;b&amp;gt;'
     """
-    return html.escape(str(text), quote=False)
+    return _ENTITY_LIKE.sub("&amp;", str(text)).replace("<", "&lt;").replace(">", "&gt;")
 
 
 def markdown_cell(value: object) -> str:

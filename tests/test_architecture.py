@@ -296,6 +296,7 @@ STEPS += (Step("case-means", "mean rating per case", _case_means, cohort_inputs,
 '''
 
 
+@pytest.mark.slow
 def test_a_new_command_and_report_step_touch_three_files(tmp_path, dataset_dir):
     """A capability (one module), its command (one module, found by the registry) and its
     report step (an entry in the plan): three files, and both callers write the same table."""

@@ -72,6 +72,7 @@ def test_interrupt_says_so_and_exits_130(project, capsys, monkeypatch):
     assert "interrupted" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_an_interrupted_command_leaves_the_old_files(project, tmp_path, capsys, monkeypatch):
     import os
 
@@ -149,6 +150,7 @@ def test_outputs_never_go_into_the_inputs(project, capsys, argv):
     assert (project / "ratings" / "simulated-paper" / "ratings.csv").read_bytes() == cohort
 
 
+@pytest.mark.slow
 def test_a_file_hlstudy_did_not_write_is_never_overwritten(project, tmp_path, capsys):
     mine = tmp_path / "my_notes.csv"
     mine.write_text("my own work\n")
@@ -194,6 +196,7 @@ def test_a_modified_dataset_is_refused_with_the_list(damaged, capsys, argv):
     assert not (damaged / "figures").exists()
 
 
+@pytest.mark.slow
 def test_allow_modified_data_marks_every_output(damaged, capsys):
     from hlstudy.paths import ProjectPaths
     from hlstudy.report import STEPS, run_report
@@ -297,6 +300,7 @@ def bad_files(tmp_path_factory) -> dict[str, str]:
             "BINARY": str(folder / "binary.csv")}
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(argv=bad_invocations())
 def test_random_bad_arguments_never_give_a_traceback(project, bad_files, capsys, argv):

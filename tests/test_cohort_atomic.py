@@ -51,6 +51,7 @@ def _state(project: ProjectPaths) -> int:
     return int(overview["raters"].iloc[0])
 
 
+@pytest.mark.slow
 def test_sigkill_at_20_random_moments_leaves_old_or_new(project, tmp_path):
     add_cohort(project, _ratings_file(tmp_path / "old.csv", 3, 1), "big", 0, 100)
     large = _ratings_file(tmp_path / "large.csv", 2000, 2)  # 104,000 ratings
@@ -99,6 +100,7 @@ def test_a_failure_while_staging_leaves_the_old_cohort(project, tmp_path, monkey
     assert [p.name for p in project.ratings.iterdir() if p.name.startswith(".hlstudy-staging")] == []
 
 
+@pytest.mark.slow
 def test_two_concurrent_adds_end_in_one_whole_cohort(project, tmp_path):
     add_cohort(project, _ratings_file(tmp_path / "a.csv", 3, 1), "big", 0, 100)
     sources = [_ratings_file(tmp_path / f"c{k}.csv", n, k) for k, n in ((1, 400), (2, 700))]

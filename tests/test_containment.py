@@ -90,6 +90,7 @@ def _sha(data: bytes) -> str:
 
 
 # ------------------------------------------------------------------ the report's swap
+@pytest.mark.slow
 def test_files_saved_into_the_report_folder_during_a_run_survive_the_swap(tmp_path, capsys):
     out = tmp_path / "figures"
     assert _finish(_start("old", out, 0.0))[0] == 0
@@ -120,6 +121,7 @@ def test_files_saved_into_the_report_folder_during_a_run_survive_the_swap(tmp_pa
     assert OutputFolder(out).owns("fig6_boxplot.png") and OutputFolder(out / "y").owns("fig6_boxplot.png")
 
 
+@pytest.mark.slow
 def test_a_file_deleted_during_a_run_stays_deleted_and_the_copy_shares_the_files(tmp_path):
     out = tmp_path / "figures"
     assert _finish(_start("old", out, 0.0))[0] == 0
@@ -140,6 +142,7 @@ def test_a_file_deleted_during_a_run_stays_deleted_and_the_copy_shares_the_files
     assert (out / "part_1.txt").exists()  # deleted before the run wrote it again
 
 
+@pytest.mark.slow
 def test_an_output_edited_in_place_during_a_run_is_kept_and_the_step_says_so(tmp_path):
     out = tmp_path / "figures"
     assert _finish(_start("old", out, 0.0))[0] == 0
@@ -318,6 +321,7 @@ def _alive(pid: int) -> bool:
         return False
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the kernel's parent-death signal is Linux's")
 def test_a_report_killed_with_sigkill_leaves_no_worker_and_no_lock_behind(tmp_path):
     out = tmp_path / "figures"
@@ -359,6 +363,7 @@ CLI_SCRIPT = textwrap.dedent(f"""
 """)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["SIGKILL", "SIGINT"])
 def test_a_worker_ended_by_a_signal_interrupts_the_report_and_keeps_the_old_one(tmp_path, how):
     out = tmp_path / "figures"

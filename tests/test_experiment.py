@@ -90,6 +90,7 @@ def _about_me(k: int) -> dict[str, str]:
 
 
 # ---------------------------------------------------------------- without a browser
+@pytest.mark.slow
 def test_the_built_folder_holds_page_procedure_stimuli_and_pinned_jspsych(experiment, codebook):
     for name in ("index.html", "experiment.js", "config.js", "experiment.css", "experiment.json", "HOW-TO-RUN.md",
                  "stimuli/stimuli.json", "stimuli/A_Uppercase.gif", "jspsych/jspsych.js", "jspsych/LICENSE.txt",
@@ -240,6 +241,7 @@ def _browser_or_skip() -> None:
         pytest.skip(missing)
 
 
+@pytest.mark.slow
 def test_a_video_stimulus_plays_once_and_stops_on_the_whole_character(tmp_path, dataset_dir):
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support import expected_conditions as ec
@@ -273,6 +275,7 @@ def test_a_video_stimulus_plays_once_and_stops_on_the_whole_character(tmp_path, 
     assert state[2] == pytest.approx(state[3]) and state[3] == pytest.approx(frames / 10, abs=0.11)
 
 
+@pytest.mark.slow
 def test_each_participant_sees_every_character_once_in_their_own_seeded_order(sessions):
     _, files, shown, orders, _ = sessions
     assert all(order == trial_order(id_, list(CHAR_IDS)) for id_, order in orders.items())
@@ -303,6 +306,7 @@ def test_each_drawing_is_shown_from_the_preloaded_bytes_of_its_own_file(sessions
     assert (rated["stimulus"] == "stimuli/" + rated["character"] + ".gif").all()  # the file, not its blob address
 
 
+@pytest.mark.slow
 def test_cohort_add_reads_the_saved_csvs_without_a_map_and_the_scores_are_the_slider_positions(
         sessions, codebook, tmp_path, dataset_dir, capsys):
     downloads, _, shown, _, _ = sessions
@@ -350,6 +354,7 @@ JATOS_STUB = """window.jatos = {workerId: 4711, onLoad: function (run) { setTime
   endStudy: function (resultData) { window.jatosResult = resultData; return Promise.resolve(); }};"""
 
 
+@pytest.mark.slow
 def test_on_jatos_the_result_goes_to_the_study_and_reads_like_a_download(experiment, codebook, tmp_path, capsys):
 
     _browser_or_skip()
@@ -388,6 +393,7 @@ def test_on_jatos_the_result_goes_to_the_study_and_reads_like_a_download(experim
     assert 0 < len(kept) < 52 and set(kept["char_id"].astype(str)) <= set(shown)
 
 
+@pytest.mark.slow
 def test_declining_consent_ends_the_experiment_and_saves_nothing(experiment, tmp_path):
     import time
 
@@ -409,6 +415,7 @@ class _Stop(Exception):
     """A participant who leaves half way."""
 
 
+@pytest.mark.slow
 def test_a_session_that_stops_half_way_is_kept_in_the_browser_and_recovered(experiment, codebook, tmp_path, capsys):
     _browser_or_skip()
     downloads = tmp_path / "downloads"
@@ -441,6 +448,7 @@ def test_a_session_that_stops_half_way_is_kept_in_the_browser_and_recovered(expe
     assert "sessions that stopped before the end: 1" in said and "P09 5/52 trials" in said
 
 
+@pytest.mark.slow
 def test_a_gif_stimulus_plays_once_and_then_shows_the_whole_character(tmp_path, dataset_dir):
     """Continue waits for the drawing's end (the default), even with the slider moved; then
     screenshots: the still, and still the still a second later (a looping GIF would be
@@ -493,6 +501,7 @@ def test_a_gif_stimulus_plays_once_and_then_shows_the_whole_character(tmp_path, 
     assert np.abs(shots[0] - expected).max() <= 2  # the whole character, as rendered (up to colour management)
 
 
+@pytest.mark.slow
 def test_opened_as_a_file_the_experiment_runs_and_downloads_its_csv(experiment, codebook, tmp_path):
     """The lab's way without a server: index.html opened from the disk (file://), where a
     page cannot fetch its stimuli first; they are shown from the folder instead."""
@@ -508,6 +517,7 @@ def test_opened_as_a_file_the_experiment_runs_and_downloads_its_csv(experiment, 
     assert set(data["stimuli_shown"]) == {"from the folder"}
 
 
+@pytest.mark.slow
 def test_every_screen_fits_a_1366_by_650_laptop_and_continue_says_what_it_waits_for(experiment, codebook,
                                                                                       tmp_path):
     """At the default stimulus size (480 px), waiting for each drawing (shortened to 0.4 s)."""
@@ -612,6 +622,7 @@ def _hostile_stimuli(stimuli: Path, folder: Path, names: dict[str, str]) -> Path
     return folder
 
 
+@pytest.mark.slow
 def test_a_build_from_hostile_keys_prompts_and_file_names_runs_no_script_in_chromium(tmp_path, stimuli, capsys):
     _browser_or_skip()
     codebook_path = tmp_path / "codebook.toml"

@@ -107,6 +107,7 @@ _CELL = st.one_of(
 )
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(cells=st.lists(_CELL, min_size=1, max_size=12), decimal_comma=st.booleans())
 def test_the_plain_number_fast_path_gives_the_cell_by_cell_result(cells, decimal_comma, monkeypatch):

@@ -75,6 +75,7 @@ def test_round_letters_have_no_power_law_and_say_why(generated_features, human_f
     assert human_features[0]["powerlaw_beta"].median() == pytest.approx(-1 / 3, abs=0.03)
 
 
+@pytest.mark.slow
 def test_character_ranking_is_stable_across_nearby_filter_windows(demonstrations, generated):
     def ranking(frame, window):
         table = feature_tables(frame, window_s=window)[0]
@@ -132,6 +133,7 @@ def test_link_recovers_a_planted_feature_effect(generated_features, beta_logit):
     assert row["spearman_ci95_low"] < row["spearman_rho"] < row["spearman_ci95_high"]
 
 
+@pytest.mark.slow
 def test_link_json_has_the_documented_shape(generated_features):
     from hlstudy.cohorts import load_study
     from hlstudy.paths import ProjectPaths
@@ -170,6 +172,7 @@ def test_bootstrap_spearman_point_estimate_matches_scipy():
     assert bootstrap_spearman(matrix, feature, draws=400, seed=1) == (rho, (low, high))
 
 
+@pytest.mark.slow
 def test_cli_features_and_link(dataset_dir, tmp_path, capsys):
     from hlstudy.cli import main
 

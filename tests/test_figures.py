@@ -50,6 +50,7 @@ def _simulated_mark(fig) -> bool:
     return fig._suptitle is not None and fig._suptitle.get_text() == SIMULATED_TEXT
 
 
+@pytest.mark.slow
 def test_boxplot_has_52_boxes_in_registry_order_coloured_by_case(study):
     fig = boxplot_figure(study.ratings, simulated=True)
     ax = fig.axes[0]
@@ -178,6 +179,7 @@ def test_cases_figure_draws_each_case(study):
     assert _simulated_mark(fig)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(FIGURES))
 def test_every_figure_renders_to_pdf_and_png_reproducibly(name, project, tmp_path):
     first = render_figure(name, project, tmp_path / "a")
@@ -231,6 +233,7 @@ def link_result(study, generated, demonstrations):
     return link_ratings(study.ratings, generated, demonstrations, draws=50)
 
 
+@pytest.mark.slow
 def test_the_forest_plot_legend_names_filled_and_open_markers(link_result):
     from figure_checks import assert_readable, markers_without_legend
 
@@ -265,6 +268,12 @@ def test_the_link_scatter_keeps_tied_glyphs_readable(link_result):
             if w > 0 and h > 0:
                 areas.append(w * h / min(a.width * a.height, b.width * b.height))
         assert max(areas, default=0) < 0.35, (ax.get_xlabel(), sorted(areas)[-3:])
+    for ax, name in zip(fig.axes, features, strict=True):   # no glyph is drawn past the feature's range
+        values = link_result.per_character[name].dropna()
+        drawn = [t.get_position()[0] for t in ax.texts if str(t.get_gid()).startswith("glyph:")]
+        assert values.min() - 1e-12 <= min(drawn) and max(drawn) <= values.max() + 1e-12
+        assert "_" not in ax.get_xlabel()   # a reader's name, not a column's
+    assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == ["Uppercase", "Lowercase"]
 
 
 def test_the_model_fit_figure_ticks_keep_apart():

@@ -176,6 +176,7 @@ def test_an_xlsx_whose_used_range_reaches_xfd1048576_is_read_in_a_moment(project
     assert len(export.ratings) == 104 and time.perf_counter() - started < 30
 
 
+@pytest.mark.slow
 def test_an_xlsx_with_one_real_cell_at_xfd1048576_is_read_sparsely(tmp_path, capsys):
     """Issue 38: a 7 KB file with one cell at XFD1048576 was padded to 1,048,576 x 16,384 cells
     (MemoryError after 52 s under 4 GB)."""
@@ -366,6 +367,7 @@ def test_a_personal_file_name_is_not_printed_in_an_error(project, tmp_path, caps
     assert "ann.smith" not in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_two_processes_writing_one_folder_keep_each_others_entries(tmp_path):
     code = ("import sys\nfrom hlstudy.outputs import OutputFolder\nf = OutputFolder(sys.argv[1])\n"
             "for i in range(150):\n    f.write_text(f'{sys.argv[2]}_{i}.txt', str(i))\n")

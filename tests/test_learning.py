@@ -210,6 +210,7 @@ def test_csv_has_the_published_format_and_reads_back(tmp_path):
     assert trajectory_csv("A_Uppercase", traj) == main.read_text()
 
 
+@pytest.mark.slow
 def test_learning_one_character_is_reproducible(dataset_dir, tmp_path):
     frame = read_demonstration_file(dataset_dir / "human" / "T_Lowercase.csv")
     first, second = learn_character(frame), learn_character(frame)
@@ -226,6 +227,7 @@ def retrained_all(demonstrations):
     return learned, frames
 
 
+@pytest.mark.slow
 def test_retrained_set_is_within_the_authors_seed_spread(retrained_all, generated):
     _, frames = retrained_all
     table = compare_sets(frames, generated)
@@ -238,6 +240,7 @@ def test_retrained_set_is_within_the_authors_seed_spread(retrained_all, generate
     assert summary["median_abs_duration_difference_s"] < 0.2
 
 
+@pytest.mark.slow
 def test_cli_learn_json_and_a_retrained_set_for_tables(dataset_dir, tmp_path, capsys):
     from hlstudy.cli import main
 

@@ -152,6 +152,7 @@ STARTS = {"study": ([0.1, 3.0], [5.0, 0.01]), "slopes": ([0.5, 0.5, -0.3, 0.2], 
           "crowd_sparse": ([0.1, 0.1, 0.1], [3.0, 2.0, 0.5])}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES))
 def test_the_fit_does_not_depend_on_the_optimiser_s_start(case):
     """From lme4's start and two others (one of them a saddle on the study's cohort: from
@@ -170,6 +171,7 @@ def test_the_fit_does_not_depend_on_the_optimiser_s_start(case):
     assert first.evaluations < 80
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["study", "crowd_sparse"])
 def test_the_fit_does_not_depend_on_the_blas_threads(case, monkeypatch):
     """The dense part's factorisation on one BLAS thread and on every one (a design with a large
@@ -393,7 +395,7 @@ def test_cli_fits_the_maximal_model_to_the_cohorts_and_writes_its_tables(capsys,
     assert main(["--root", str(SHIPPED), "model", "--formula",
                  "score ~ case + (1 + case | rater) + (1 | character)", "--out", str(out)]) == 0
     captured = capsys.readouterr()
-    assert "Satterthwaite" in captured.out and "boundary (singular) fit" in captured.err
+    assert "Satterthwaite" in captured.out and captured.out.count("boundary (singular) fit") == 1   # said once
     assert (out / "lmer_fixed_effects.csv").is_file() and (out / "lmer_varcorr.csv").is_file()
     assert "SIMULATED" in (out / "lmer_fixed_effects.md").read_text()
 

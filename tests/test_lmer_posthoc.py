@@ -89,9 +89,15 @@ def test_diagnostics_figure_has_a_panel_per_effect_and_the_simulated_mark():
     fit = hl.lmer("score ~ case + (1 + case | rater_id) + (1 | character)", ratings)
     fig = hl.diagnostics_figure(fit)
     titles = [ax.get_title() for ax in fig.axes if ax.get_visible()]
-    assert titles[:2] == ["Residuals vs fitted", "Residuals"]
-    assert {"character: (Intercept)", "rater_id: (Intercept)", "rater_id: caseUppercase"} <= set(titles)
-    assert "rater_id: modes" in titles and is_marked_simulated(fig)
+    assert titles[:2] == ["Residuals vs fitted", "Normal Q-Q: residuals"]
+    assert {"Normal Q-Q: character (Intercept)", "Normal Q-Q: rater_id (Intercept)",
+            "Normal Q-Q: rater_id caseUppercase"} <= set(titles)
+    assert "rater_id: conditional modes" in titles and is_marked_simulated(fig)
+    caterpillar = next(ax for ax in fig.axes if ax.get_title() == "rater_id: conditional modes")
+    assert caterpillar.get_xlabel() == "random intercept (mode, 95% interval)"
+    ends = [t.get_text() for t in caterpillar.get_yticklabels()]
+    modes = fit.ranef.query("grpvar == 'rater_id' and term == '(Intercept)'").sort_values("condval")["grp"]
+    assert ends == [*modes.iloc[:2], *modes.iloc[-2:]]   # the extreme levels named
 
 
 def test_kenward_roger_on_lme4_s_sleepstudy():

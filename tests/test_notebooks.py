@@ -8,6 +8,9 @@ import pytest
 
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
 
+#: End to end (a report run, a browser, a notebook kernel): `make test-fast` leaves it out.
+pytestmark = pytest.mark.slow
+
 
 def test_there_is_a_notebook_per_chapter():
     assert [p.name[:2] for p in NOTEBOOKS] == ["01", "02", "03", "04", "05"]

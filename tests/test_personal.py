@@ -134,6 +134,7 @@ def test_pseudonyms_follow_first_appearance():
     assert pseudonyms(str(i) for i in range(1500))["1499"] == "R1500"
 
 
+@pytest.mark.slow
 def test_no_column_of_the_fixtures_data_is_mistaken_for_personal_data():
     from hlstudy.cohorts.formats import read_export
 

@@ -86,6 +86,7 @@ def test_every_result_prints_itself_and_shows_html_not_a_dataclass():
     assert results["anova"].table.loc["Days", "F"] == pytest.approx(45.853, abs=1e-3)   # the table a user indexes
 
 
+@pytest.mark.slow
 def test_a_notebook_shows_each_result_and_figure_as_its_last_line(tmp_path, dataset_dir, monkeypatch):
     """Executed without ``%matplotlib inline``: each cell's last line is displayed readably."""
     from nbclient import NotebookClient

@@ -14,6 +14,9 @@ from conftest import copy_shipped
 from hlstudy.paths import ProjectPaths
 from hlstudy.report import STEPS, Step, run_report
 
+#: End to end (a report run, a browser, a notebook kernel): `make test-fast` leaves it out.
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parents[1]
 ARGV = ["hlstudy", "report"]
 

@@ -19,6 +19,9 @@ from hlstudy.containment import ContainmentError
 from hlstudy.paths import ProjectPaths
 from hlstudy.report import run_report
 
+#: End to end (a report run, a browser, a notebook kernel): `make test-fast` leaves it out.
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parents[1]
 N_FILES = 12
 

@@ -48,6 +48,7 @@ def _ran_in(pids: Path) -> dict[str, int]:
     return {line.split()[0]: int(line.split()[1]) for line in pids.read_text().splitlines()}
 
 
+@pytest.mark.slow
 def test_side_steps_run_in_a_second_process_and_give_the_files_of_a_run_in_turn(project, tmp_path, monkeypatch):
     pids = tmp_path / "pids.txt"
     steps = (TABLES, _pid_step("here", False, pids), RATINGS, _pid_step("beside", True, pids))
@@ -196,6 +197,7 @@ WAITING_REPORT = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_ctrl_c_with_both_processes_busy_ends_everything_at_once_in_one_line(tmp_path):
     """Before, the workers went on with the queued items and an idle one printed a traceback."""

@@ -31,6 +31,7 @@ def _number(text: str) -> float:
     return float(text if not text.startswith((".", "-.")) else text.replace(".", "0.", 1))
 
 
+@pytest.mark.slow
 def test_every_number_of_the_paragraph_is_in_its_table(section):
     result, folder = section
     text = result.paragraph
@@ -94,6 +95,7 @@ def test_compare_by_parametric_bootstrap_is_seeded_and_bounded():
         hl.compare(small, large, small, method="bootstrap")
 
 
+@pytest.mark.slow
 def test_with_several_cohorts_the_model_step_reports_one_model_throughout(tmp_path):
     """Two cohorts: the headline table, the random-structure comparison (both structures), the F
     tests, marginal means, R², the paragraph and the R calls all have (1 | character:cohort)."""

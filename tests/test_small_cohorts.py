@@ -36,6 +36,7 @@ def two_raters(dataset_dir, tmp_path_factory) -> ProjectPaths:
     return paths
 
 
+@pytest.mark.slow
 def test_two_raters_report_not_estimable_cells_and_no_warning(two_raters, tmp_path, capfd):
     steps = tuple(s for s in STEPS if s.name in ("ratings", "model"))
     out = tmp_path / "out"

@@ -161,8 +161,8 @@ def remove_cohort(project: str | Path | ProjectPaths, name: str, purge: bool = F
 def removal_question(project: str | Path | ProjectPaths, name: str, purge: bool = False) -> str:
     """What ``cohort remove`` asks before removing (the cohort checked to exist first).
 
-    >>> removal_question(ProjectPaths.discover(), "simulated-paper")
-    "remove cohort 'simulated-paper' (SIMULATED, 21 raters, 1092 ratings; a copy is kept for `hlstudy cohort restore`)?"
+    >>> print(removal_question(ProjectPaths.discover(), "simulated-paper"))
+    remove cohort 'simulated-paper' (SIMULATED, 21 raters, 1,092 ratings; a copy is kept for ...)?
     """
     _, change = _existing(ProjectPaths.of(project), name)
     kind = "SIMULATED" if change.simulated else "real"

@@ -38,7 +38,7 @@ def diagnostics_figure(fit, *, simulated: bool | None = None) -> Figure:
     >>> d = pd.read_csv("tests/R/lme4_data/sleepstudy.csv")
     >>> fig = diagnostics_figure(hl.lmer("Reaction ~ Days + (Days | Subject)", d))
     >>> [ax.get_title() for ax in fig.axes][:3]
-    ['Residuals vs fitted', 'Residuals', 'Subject: (Intercept)']
+    ['Residuals vs fitted', 'Normal Q-Q: residuals', 'Normal Q-Q: Subject (Intercept)']
     """
     if not hasattr(fit, "residuals"):
         raise ModelError(f"diagnostics_figure draws a linear mixed model's residuals; a {type(fit).__name__} has no "
@@ -58,9 +58,10 @@ def diagnostics_figure(fit, *, simulated: bool | None = None) -> Figure:
         ax.scatter(fit.fitted, fit.residuals, s=4, color=BLUE, alpha=0.5, linewidths=0)
         ax.axhline(0, color=GREY, lw=0.8)
         ax.set(title="Residuals vs fitted", xlabel="fitted value", ylabel="residual")
-        _qq(axes[1], fit.residuals, "Residuals")
+        _qq(axes[1], fit.residuals, "Normal Q-Q: residuals")
         for ax, (group, term) in zip(axes[2:], effects, strict=False):
-            _qq(ax, ranef.loc[(ranef["grpvar"] == group) & (ranef["term"] == term), "condval"], f"{group}: {term}")
+            _qq(ax, ranef.loc[(ranef["grpvar"] == group) & (ranef["term"] == term), "condval"],
+                f"Normal Q-Q: {group} {term}")
         for ax, group in zip(axes[2 + len(effects):], factors, strict=False):
             part = ranef[(ranef["grpvar"] == group) & (ranef["term"] == ranef.loc[ranef["grpvar"] == group,
                                                                                    "term"].iloc[0])]
@@ -73,8 +74,13 @@ def diagnostics_figure(fit, *, simulated: bool | None = None) -> Figure:
                         elinewidth=0.6)
             ax.axvline(0, color=GREY, lw=0.8)
             shown = "" if len(part) == fit.ngroups.get(group, len(part)) else f" ({len(part)} of {fit.ngroups[group]})"
-            ax.set(title=f"{group}: modes{shown}", xlabel=f"{part['term'].iloc[0]} (95% interval)",
-                   ylabel="level (sorted)", yticks=[])
+            term = part["term"].iloc[0]
+            what = "intercept" if term == "(Intercept)" else f"{term} slope"
+            # the levels at both ends named (the ones a reader looks for); the rest by their place
+            named = sorted({0, 1, len(part) - 2, len(part) - 1} & set(range(len(part))))
+            ax.set(title=f"{group}: conditional modes{shown}", xlabel=f"random {what} (mode, 95% interval)",
+                   ylabel="level, sorted by mode")
+            ax.set_yticks(y[named], [str(part["grp"].iloc[i]) for i in named], fontsize=6)
         for ax in axes[panels:]:
             ax.set_visible(False)
         mark_simulated(fig, simulated)

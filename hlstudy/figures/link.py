@@ -7,8 +7,10 @@ import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from hlstudy.characters import get_character
+from hlstudy.display import counted
 from hlstudy.figures.style import (
     CASE_COLOURS,
     SINGLE_COLUMN_IN,
@@ -17,19 +19,9 @@ from hlstudy.figures.style import (
     mark_simulated,
     paper_style,
 )
-from hlstudy.kinematics.features import FEATURE_DICTIONARY
+from hlstudy.kinematics.features import feature_label
 
 SIGNIFICANT_FDR = 0.05
-
-
-def feature_label(name: str) -> str:
-    """Axis label of a feature: its name and unit (``ldlj`` -> ``ldlj``; ``duration_s`` -> ``duration_s (s)``).
-
-    >>> feature_label("duration_s")
-    'duration_s (s)'
-    """
-    unit = FEATURE_DICTIONARY.get(name, ("-", ""))[0]
-    return name if unit == "-" else f"{name} ({unit})"
 
 
 def forest_plot(table: pd.DataFrame, *, ax: Axes | None = None, simulated: bool = False) -> Axes:
@@ -56,6 +48,8 @@ def forest_plot(table: pd.DataFrame, *, ax: Axes | None = None, simulated: bool 
     ...                   "p_fdr": [0.2, 0.01], "n_characters": [52, 44]}, index=["a", "b"])
     >>> [x.get_text() for x in forest_plot(t).get_yticklabels()]
     ['b (n = 44)', 'a']
+    >>> t.index = ["ldlj", "force_var_n2"]; [x.get_text() for x in forest_plot(t).get_yticklabels()]
+    ['Force variance (n = 44)', 'Smoothness (LDLJ)']
     """
     t = table.dropna(subset=["estimate"]).sort_values("estimate")
     with paper_style():
@@ -69,7 +63,8 @@ def forest_plot(table: pd.DataFrame, *, ax: Axes | None = None, simulated: bool 
         ax.scatter(t["estimate"][~significant], rows[~significant], s=16, facecolors="white", edgecolors="black",
                    linewidths=0.8, zorder=3, gid="not-significant", label=f"p (BH) ≥ {SIGNIFICANT_FDR:g}")
         ax.axvline(0, color="0.5", linewidth=0.6, linestyle="--")
-        labels = [name if int(n) == int(t["n_characters"].max()) else f"{name} (n = {int(n)})"
+        labels = [feature_label(name, unit=False) if int(n) == int(t["n_characters"].max())
+                  else f"{feature_label(name, unit=False)} (n = {int(n)})"
                   for name, n in zip(t.index, t["n_characters"], strict=True)]
         ax.set_yticks(rows, labels)
         ax.set_ylim(-0.7, len(t) - 0.3)
@@ -87,21 +82,29 @@ def forest_figure(table: pd.DataFrame, simulated: bool = False) -> Figure:
     return forest_plot(table, simulated=simulated).figure
 
 
-def swarm_positions(x: np.ndarray, y: np.ndarray, glyph_x: float, glyph_y: float) -> np.ndarray:
+def swarm_positions(x: np.ndarray, y: np.ndarray, glyph_x: float, glyph_y: float,
+                    bounds: tuple[float, float] | None = None) -> np.ndarray:
     """x positions at which glyphs of size ``glyph_x`` by ``glyph_y`` (data units) do not
     touch: each point, in order of y, keeps its x unless a glyph already placed there is
     closer than ``glyph_y`` in y and ``glyph_x`` in x; then it moves to the nearest free
-    offset (+1, -1, +2, ... glyph widths).  Points whose glyphs do not touch stay put.
+    offset (+1, -1, +2, ... glyph widths) that stays within ``bounds`` (a share of 1 is never
+    drawn past 1).  Points whose glyphs do not touch stay put.
 
     >>> swarm_positions(np.array([1.0, 1.0, 1.0, 0.0]), np.array([50.0, 50.5, 51.0, 50.0]), 0.1, 1.0).round(2)
     array([1. , 1.1, 1. , 0. ])
+    >>> swarm_positions(np.array([1.0, 1.0]), np.array([50.0, 50.5]), 0.1, 1.0, bounds=(0.0, 1.0)).round(2)
+    array([1. , 0.9])
     """
+    lo, hi = bounds if bounds is not None else (-np.inf, np.inf)
     placed_x: list[float] = []
     placed_y: list[float] = []
     out = x.astype(float).copy()
     for i in np.argsort(y, kind="stable"):
-        for k in (0, 1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6, -6):
+        candidate = x[i]
+        for k in (0, 1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6, -6, 7, -7, 8, -8):
             candidate = x[i] + k * glyph_x
+            if not lo - 1e-12 <= candidate <= hi + 1e-12:
+                continue
             if all(abs(candidate - px) >= glyph_x * 0.999 or abs(y[i] - py) >= glyph_y
                    for px, py in zip(placed_x, placed_y, strict=True)):
                 break
@@ -113,7 +116,8 @@ def swarm_positions(x: np.ndarray, y: np.ndarray, glyph_x: float, glyph_y: float
 
 def scatter_figure(per_character: pd.DataFrame, features: list[str], table: pd.DataFrame,
                    simulated: bool = False) -> Figure:
-    """Per-character mean score against each feature; each character drawn as its glyph.
+    """Per-character mean score against each feature; each character drawn as its glyph in its
+    case's colour (a legend says which); glyphs that would overlap move sideways within the feature's range.
 
     ``per_character``: index char_id, a ``mean_score`` column and the feature columns.
     """
@@ -127,25 +131,30 @@ def scatter_figure(per_character: pd.DataFrame, features: list[str], table: pd.D
             data = per_character[[name, "mean_score"]].dropna()
             span = float(data[name].max() - data[name].min()) or 1.0
             # Characters with equal or close values (a contact share of exactly 1) would stack into one unreadable
-            # column: glyphs that would touch move sideways, as in a beeswarm (the caption says so).
+            # column: glyphs that would touch move sideways, as in a beeswarm, but never past the feature's range
+            # (a share stays within 0-1); the panel says how many moved.
             panel_in = (width - 0.5) / len(features)
-            x_shown = swarm_positions(data[name].to_numpy(float), data["mean_score"].to_numpy(float),
-                                      glyph_x=span * 1.12 * 0.085 / panel_in, glyph_y=y_range * 0.095 / 1.7)
-            for (char_id, (_, y)), shown in zip(data.iterrows(), x_shown, strict=True):
+            x_values, y_values = data[name].to_numpy(float), data["mean_score"].to_numpy(float)
+            x_shown = swarm_positions(x_values, y_values, glyph_x=span * 1.12 * 0.085 / panel_in,
+                                      glyph_y=y_range * 0.095 / 1.7, bounds=(x_values.min(), x_values.max()))
+            for char_id, shown, y in zip(data.index, x_shown, y_values, strict=True):
                 c = get_character(str(char_id))
                 ax.text(shown, y, c.glyph, ha="center", va="center", fontsize=7, color=CASE_COLOURS[c.case],
                         gid=f"glyph:{char_id}")
-            moved = int(np.sum(x_shown != data[name].to_numpy(float)))
-            pad_x = 0.06 * span + float(np.max(np.abs(x_shown - data[name].to_numpy(float)), initial=0.0))
+            moved = int(np.sum(x_shown != x_values))
+            pad_x = 0.06 * span
             ax.set_xlim(data[name].min() - pad_x, data[name].max() + pad_x)
             if moved:
-                ax.text(0.02, 0.02, f"{moved} glyphs moved sideways so that none overlap", transform=ax.transAxes,
-                        fontsize=5.5, color="0.4", gid="swarm-note")
+                ax.text(0.02, 0.02, f"{counted(moved, 'glyph')} moved sideways so that none overlap",
+                        transform=ax.transAxes, fontsize=5.5, color="0.4", gid="swarm-note")
             ax.set_xlabel(feature_label(name))
             row = table.loc[name]
             ax.set_title(f"Spearman ρ = {row['spearman_rho']:.2f} [{row['spearman_ci95_low']:.2f}, "
                          f"{row['spearman_ci95_high']:.2f}]", fontsize=7)
         axes[0].set_ylim(low - 2, high + 2)
         axes[0].set_ylabel("Mean score of the character")
+        axes[0].legend(handles=[Line2D([], [], linestyle="", marker="s", markersize=4, color=CASE_COLOURS[case],
+                                       label=case) for case in ("Uppercase", "Lowercase")],
+                       loc="lower right", frameon=False, fontsize=6, handletextpad=0.2, borderaxespad=0.2)
         mark_simulated(fig, simulated)
     return fig

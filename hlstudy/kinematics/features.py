@@ -94,6 +94,30 @@ FEATURE_DICTIONARY: dict[str, tuple[str, str]] = {
                              "law, left out of the aggregates"),
     "smoothness_reason": ("-", "why ldlj / sparc are NaN (empty when they are usable)"),
 }
+#: Each feature's name for a figure or a table a reader sees (the column names stay as they are).
+FEATURE_NAMES: dict[str, str] = {
+    "duration_s": "Duration", "n_strokes": "Strokes", "path_length_mm": "Path length",
+    "path_length_with_lifts_mm": "Path length with lifts", "contact_share": "Pen-down share",
+    "mean_speed_mm_s": "Mean speed", "peak_speed_mm_s": "Peak speed",
+    "speed_peaks_per_stroke": "Speed peaks per stroke",
+    "ldlj": "Smoothness (LDLJ)", "sparc": "Smoothness (SPARC)", "powerlaw_beta": "Power-law exponent \u03b2",
+    "powerlaw_k": "Power-law gain k", "powerlaw_r2": "Power-law R\u00b2", "force_mean_n": "Mean force",
+    "force_var_n2": "Force variance", "force_cv": "Force CV", "force_speed_r": "Force-speed correlation",
+    "n_still_strokes": "Still strokes", "humanlike_distance": "Distance to the human demonstrations",
+}
+def feature_label(name: str, unit: bool = True) -> str:
+    """A feature as a reader sees it: its name from :data:`FEATURE_NAMES` and its unit
+    (``duration_s`` -> ``Duration (s)``; ``force_var_n2`` -> ``Force variance (N²)``); a column the
+    dictionary does not know keeps its own name.
+
+    >>> feature_label("duration_s"), feature_label("force_var_n2"), feature_label("ldlj"), feature_label("xyz")
+    ('Duration (s)', 'Force variance (N²)', 'Smoothness (LDLJ)', 'xyz')
+    """
+    shown = FEATURE_NAMES.get(name, name)
+    symbol = FEATURE_DICTIONARY.get(name, ("-", ""))[0].replace("^2", "²").replace("^beta", "^β")
+    return shown if symbol == "-" or not unit else f"{shown} ({symbol})"
+
+
 # The per-stroke tables: their own wording, one stroke at a time.
 STROKE_DICTIONARY: dict[str, tuple[str, str]] = {
     "char_id": FEATURE_DICTIONARY["char_id"],

@@ -11,7 +11,7 @@ import pandas as pd
 from hlstudy.analyses.link import BOOTSTRAP_DRAWS, LinkResult, link_features
 from hlstudy.figures.link import forest_figure, scatter_figure
 from hlstudy.figures.style import save_figures
-from hlstudy.kinematics.features import feature_tables, generated_feature_table
+from hlstudy.kinematics.features import feature_label, feature_tables, generated_feature_table
 from hlstudy.outputs import OutputFolder
 from hlstudy.tables import Table, write_tables
 
@@ -21,7 +21,7 @@ def link_tables(result: LinkResult) -> list:
     t = result.table
     fmt = lambda v, spec: "" if pd.isna(v) else format(v, spec)  # noqa: E731
     display = pd.DataFrame({
-        "Feature": t.index,
+        "Feature": [feature_label(name) for name in t.index],
         "n chars": t["n_characters"].astype(int).astype(str),
         "Estimate (points/SD)": [fmt(v, ".2f") for v in t.get("estimate", pd.Series(np.nan, index=t.index))],
         "95% CI": [f"[{lo:.2f}, {hi:.2f}]" if pd.notna(lo) else "" for lo, hi in
@@ -34,7 +34,7 @@ def link_tables(result: LinkResult) -> list:
         "Ordered beta (points/SD)": [f"{v:.2f} [{lo:.2f}, {hi:.2f}]" if pd.notna(v) else "" for v, lo, hi in
                                      zip(t.get("estimate_ordbeta", np.nan), t.get("ci95_low_ordbeta", np.nan),
                                          t.get("ci95_high_ordbeta", np.nan), strict=False)],
-    })
+    }).reset_index(drop=True)   # the features are the first column: no second one from the index
     notes = ("Each row: crossed model score ~ case + z(feature) + (1|rater) + (1|character), REML, "
              "Satterthwaite df; estimate = score points per SD of the feature across characters; "
              "p (BH) = Benjamini-Hochberg across features. Spearman rho of the feature with the "
@@ -51,9 +51,10 @@ def link_tables(result: LinkResult) -> list:
     if len(result.multi):
         m = result.multi
         mdisplay = pd.DataFrame({
-            "Feature": m.index, "Estimate (points/SD)": m["estimate"].map("{:.2f}".format),
+            "Feature": [feature_label(name) for name in m.index],
+            "Estimate (points/SD)": m["estimate"].map("{:.2f}".format),
             "95% CI": [f"[{lo:.2f}, {hi:.2f}]" for lo, hi in zip(m["ci95_low"], m["ci95_high"], strict=True)],
-            "p": m["p"].map("{:.3g}".format), "VIF": m["vif"].map("{:.2f}".format)})
+            "p": m["p"].map("{:.3g}".format), "VIF": m["vif"].map("{:.2f}".format)}).reset_index(drop=True)
         tables.append(Table("link_multi_feature", "Multi-feature model of human-likeness", m.reset_index(),
                             mdisplay, result.simulated,
                             ("score ~ case + the strongest features (|r| < 0.8 between them) + (1|rater) + "

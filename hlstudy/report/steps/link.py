@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import pandas as pd
 
+from hlstudy.kinematics.features import feature_label
 from hlstudy.parallel import default_jobs
 from hlstudy.products.link import link_ratings, write_link_outputs
 from hlstudy.report.context import Block, ReportContext, Step, StepOutput, all_inputs
@@ -18,9 +19,12 @@ def section(payload: dict) -> list[Block]:
     """The report's link section, from :meth:`hlstudy.analyses.link.LinkResult.to_dict`."""
     ranked = sorted(((name, v) for name, v in payload["features"].items() if v["p"] is not None),
                     key=lambda item: item[1]["p"])
-    rows = [{"feature": name, "points per SD": f"{v['estimate']:.2f}",
-             "95% CI": f"[{v['ci95'][0]:.2f}, {v['ci95'][1]:.2f}]", "p": f"{v['p']:.3g}",
-             "p (BH)": f"{v['p_fdr']:.3g}", "Spearman rho": f"{v['spearman_rho']:.2f}"} for name, v in ranked]
+    def interval(bounds: list | None) -> str:
+        return "" if not bounds or bounds[0] is None else f"[{bounds[0]:.2f}, {bounds[1]:.2f}]"
+
+    rows = [{"Feature": feature_label(name), "points per SD": f"{v['estimate']:.2f}", "95% CI": interval(v["ci95"]),
+             "p": f"{v['p']:.3g}", "p (BH)": f"{v['p_fdr']:.3g}", "Spearman rho": f"{v['spearman_rho']:.2f}",
+             "rho 95% CI": interval(v.get("spearman_ci95"))} for name, v in ranked]
     return [("table", pd.DataFrame(rows)), ("image", ("link_forest.png", "forest plot of feature effects")),
             ("p", "In R, per feature: `lmerTest::lmer(score ~ case + scale(feature) + (1 | rater) + (1 | character), "
                   "data = ratings, REML = TRUE)`, then `p.adjust(p, \"BH\")` across features.")]

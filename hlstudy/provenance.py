@@ -31,6 +31,20 @@ class Provenance:
     cohorts: tuple[str, ...] = ()
     modified_dataset: bool = False
 
+    def sentence(self, what: str = "ratings") -> str:
+        """What the data are, in one sentence for a notebook or a log.
+
+        >>> Provenance(simulated=True, cohorts=("simulated-paper",)).sentence()
+        "SIMULATED ratings (cohort simulated-paper): from hlstudy's seeded simulator, not from raters."
+        >>> Provenance(cohorts=("lab-a", "lab-b")).sentence()
+        'Real ratings of cohorts lab-a, lab-b.'
+        """
+        names = ", ".join(self.cohorts) or "none named"
+        label = "cohort" if len(self.cohorts) == 1 else "cohorts"
+        if self.simulated:
+            return f"SIMULATED {what} ({label} {names}): from hlstudy's seeded simulator, not from raters."
+        return f"Real {what} of {label} {names}."
+
     def combine(self, other: Provenance) -> Provenance:
         """The provenance of something computed from both."""
         cohorts = tuple(dict.fromkeys((*self.cohorts, *other.cohorts)))

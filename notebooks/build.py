@@ -31,8 +31,8 @@ NB["01_dataset_and_tables.ipynb"] = [
 ("code", "one = demos.query(\"char_id == 'B_Uppercase' and participant == 2 and repetition == 2\")\nhl.demonstration_figure(one, \"B (uppercase), participant 2, repetition 2\")"),
 ]
 NB["02_ratings_models_boxplot.ipynb"] = [
-("md", "# 2. Ratings, the crossed mixed model and the boxplot\n\n**The ratings here are SIMULATED** (the study's rating files are not public): the committed cohort `ratings/simulated-paper` comes from the package's seeded simulator, calibrated to the paper's summary numbers. Every table and figure says so; the frames carry it (`ratings.attrs[\"hlstudy\"]`)."),
-("code", "%matplotlib inline\nimport hlstudy as hl\n\nratings = hl.load_ratings()\nprint(ratings.attrs[\"hlstudy\"])\nd = hl.describe_ratings(ratings)\n{\"n\": d.n, \"mean\": round(d.mean, 2), \"sd\": round(d.sd, 2), \"share above 50\": round(d.share_above_50, 3),\n \"rater means\": (round(d.rater_mean_min, 2), round(d.rater_mean_max, 2))}"),
+("md", "# 2. Ratings, the crossed mixed model and the boxplot\n\nThe ratings are the cohorts in `ratings/`, and the first cell says which. The repository ships `ratings/simulated-paper`, SIMULATED by the package's seeded simulator (the study's rating files are not public) and calibrated to the paper's summary numbers; once you add a real cohort, the loaders use the real cohorts instead. Every table and figure says which (the frames carry it: `hl.provenance_of(ratings)`)."),
+("code", "%matplotlib inline\nimport hlstudy as hl\n\nratings = hl.load_ratings()\nprint(hl.provenance_of(ratings).sentence())\nd = hl.describe_ratings(ratings)\n{\"n\": d.n, \"mean\": round(d.mean, 2), \"sd\": round(d.sd, 2), \"share above 50\": round(d.share_above_50, 3),\n \"rater means\": (round(d.rater_mean_min, 2), round(d.rater_mean_max, 2))}"),
 ("code", "d.by_case"),
 ("md", "## The crossed model: `score ~ case + (1 | rater) + (1 | character)`\n\nREML with Satterthwaite degrees of freedom (checked against lme4 / lmerTest in `tests/R/`), in lme4's formula language: `rater_key` is the rater (unique across cohorts), `char_id` the character."),
 ("code", "model = hl.lmer(\"score ~ case + (1 | rater_key) + (1 | char_id)\", ratings)\nprint(model.summary())"),
@@ -52,26 +52,27 @@ NB["02_ratings_models_boxplot.ipynb"] = [
 ("code", "ax = hl.boxplot(ratings)\nax.figure"),
 ]
 NB["03_features_and_link.ipynb"] = [
-("md", "# 3. Trajectory features and their link to human-likeness\n\nSmoothness (LDLJ, SPARC), the two-thirds power law, force and speed features of every trajectory; then, for each feature, the crossed model `score ~ case + z(feature) + (1|rater) + (1|character)`. **The ratings are SIMULATED**, so the links below illustrate the method, not the study's finding."),
+("md", "# 3. Trajectory features and their link to human-likeness\n\nSmoothness (LDLJ, SPARC), the two-thirds power law, force and speed features of every trajectory; then, for each feature, the crossed model `score ~ case + z(feature) + (1|rater) + (1|character)`. With the shipped SIMULATED ratings the links below illustrate the method, not the study's finding; the cell that fits them says which ratings they are."),
 ("code", "%matplotlib inline\nimport hlstudy as hl\n\nhuman = hl.trajectory_features(hl.load_demonstrations())\ngen = hl.trajectory_features(hl.load_generated(), reference=human)  # + the distance to the humans' own\ngen[[\"char_id\", \"n_strokes\", \"ldlj\", \"sparc\", \"powerlaw_beta\", \"powerlaw_reason\", \"force_cv\", \"humanlike_distance\"]].head(10)"),
 ("md", "Round letters have nearly constant curvature: the power-law fit is reported as not usable, with the reason, instead of a number."),
 ("code", "gen.loc[gen[\"powerlaw_beta\"].isna(), [\"char_id\", \"powerlaw_reason\"]]"),
 ("md", "Human handwriting follows the classic exponent (near -1/3):"),
 ("code", "human[\"powerlaw_beta\"].describe()"),
-("code", "result = hl.link_features(hl.load_ratings(), gen, draws=500)\nresult.table[[\"n_characters\", \"estimate\", \"ci95_low\", \"ci95_high\", \"p\", \"p_fdr\", \"spearman_rho\"]].sort_values(\"p\")"),
+("code", "ratings = hl.load_ratings()\nprint(hl.provenance_of(ratings).sentence())\nresult = hl.link_features(ratings, gen, draws=500)\nresult.table[[\"n_characters\", \"estimate\", \"ci95_low\", \"ci95_high\", \"p\", \"p_fdr\", \"spearman_rho\"]].sort_values(\"p\")"),
 ("code", "result.multi"),
 ("code", "ax = hl.forest_plot(result.table, simulated=result.simulated)\nax.figure"),
 ]
 NB["04_adding_a_cohort.ipynb"] = [
-("md", "# 4. Adding a cohort: from a rating export to the analyses of both cohorts\n\nA new lab sends a wide export (one row per rater, one column per character, slider 0-100). Here we make such a file from a small seeded model (so it is added with `simulated=True` and flagged SIMULATED), add it to a scratch copy of the project, and rerun the analyses with both cohorts."),
-("code", "%matplotlib inline\nimport shutil\nimport tempfile\nfrom pathlib import Path\n\nimport numpy as np\nimport pandas as pd\n\nimport hlstudy as hl\n\nrepository = hl.project()  # the project around this notebook\nscratch = Path(tempfile.mkdtemp()) / \"project\"\nfor folder in (\"ratings\", \"questionnaires\"):\n    shutil.copytree(repository.root / folder, scratch / folder)\nscratch"),
+("md", "# 4. Adding a cohort: from a rating export to the analyses of both cohorts\n\nA new lab sends a wide export (one row per rater, one column per character, slider 0-100). Here we make such a file from a small seeded model (so it is added with `simulated=True` and flagged SIMULATED), add it to a scratch project that holds only the shipped simulated cohort (your own cohorts are not copied anywhere), rerun the analyses with both cohorts, and remove the scratch folder at the end."),
+("code", "%matplotlib inline\nimport shutil\nimport tempfile\nfrom pathlib import Path\n\nimport numpy as np\nimport pandas as pd\n\nimport hlstudy as hl\n\nrepository = hl.project()  # the project around this notebook\nscratch = Path(tempfile.mkdtemp()) / \"project\"\nshutil.copytree(repository.ratings / \"simulated-paper\", scratch / \"ratings\" / \"simulated-paper\")\nshutil.copytree(repository.questionnaires, scratch / \"questionnaires\")\nscratch"),
 ("md", "The export, as a lab would send it (semicolon-separated, slider 0-100, 12 raters):"),
-("code", "rng = np.random.default_rng(7)\ncharacters = hl.load_ratings()[\"char_id\"].cat.categories\nscores = (72 + rng.normal(0, 8, (12, 1)) + rng.normal(0, 5, (1, len(characters)))\n          + rng.normal(0, 15, (12, len(characters)))).clip(0, 100).round(1)\nwide = pd.DataFrame(scores, columns=characters).rename_axis(\"char_id\", axis=1)\nwide.insert(0, \"rater\", [f\"B{i:02d}\" for i in range(1, 13)])\nexport = scratch.parent / \"lab-b-export.csv\"\nwide.to_csv(export, sep=\";\", index=False)\nprint(export.read_text()[:300])"),
+("code", "rng = np.random.default_rng(7)\ncharacters = hl.load_ratings(project=scratch)[\"char_id\"].cat.categories\nscores = (72 + rng.normal(0, 8, (12, 1)) + rng.normal(0, 5, (1, len(characters)))\n          + rng.normal(0, 15, (12, len(characters)))).clip(0, 100).round(1)\nwide = pd.DataFrame(scores, columns=characters).rename_axis(\"char_id\", axis=1)\nwide.insert(0, \"rater\", [f\"B{i:02d}\" for i in range(1, 13)])\nexport = scratch.parent / \"lab-b-export.csv\"\nwide.to_csv(export, sep=\";\", index=False)\nprint(export.read_text()[:300])"),
 ("code", "report = hl.add_cohort(scratch, export, \"lab-b\", 0, 100, simulated=True, metadata=hl.Metadata(lab=\"second lab (simulated)\"))\nprint(report.summary())"),
 ("md", "Both cohorts together: the rating model gains a cohort term (the cohorts' raters are distinct levels of the rater factor, `rater_key` = `cohort/rater`)."),
 ("code", "both = hl.load_ratings(project=scratch)\nprint(both.attrs[\"hlstudy\"], len(both))\nhl.fit_rating_model(both).fixed[[\"estimate\", \"se\", \"df\", \"p\"]]"),
 ("code", "pd.DataFrame({cohort: {\"mean\": d.mean, \"sd\": d.sd, \"share above 50\": d.share_above_50}\n              for cohort, d in ((c, hl.describe_ratings(g)) for c, g in both.groupby(\"cohort\"))})"),
-("md", "The whole report on the updated project is one command: `hlstudy --root <project> report` (it analyses every cohort the same way and says which it used)."),
+("md", "The whole report on the updated project is one command: `hlstudy --root <project> report` (it analyses every cohort the same way and says which it used). The scratch project goes:"),
+("code", "shutil.rmtree(scratch.parent)\nscratch.parent.exists()"),
 ]
 NB["05_learner.ipynb"] = [
 ("md", "# 5. The GMM+GMR learner\n\nFrom the human demonstrations of one character to its 100 Hz robot trajectory: 200 arc-length samples per demonstration, the 21 most typical demonstrations, 10 with the modal stroke count, a K = 20 mixture per stroke and Gaussian mixture regression. `hlstudy learn --all` does all 52 (about 9 s on 2 cores)."),

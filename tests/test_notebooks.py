@@ -36,3 +36,10 @@ def test_notebook_runs_and_is_committed_without_outputs(path, dataset_dir, monke
     assert figure_cells or path.stem.startswith("04"), "every chapter but the cohort one shows a figure"
     for cell in figure_cells:  # a figure cell must show the figure, not its repr
         assert any("image/png" in o.get("data", {}) for o in cell.outputs), cell.source
+    printed = "".join(o.get("text", "") for c in code for o in c.outputs if o.output_type == "stream")
+    raw = [o["text"] for c in code for o in c.outputs if o.output_type == "stream" and o.get("name") == "stderr"]
+    assert not [t for t in raw if "Warning" in t], raw   # no raw library warning reaches the reader
+    if path.stem.startswith(("02", "03")):   # the notebook says what data it analyses, from the data
+        assert "SIMULATED ratings (cohort simulated-paper)" in printed
+    if path.stem.startswith("04"):   # its scratch project is gone at the end
+        assert code[-1].outputs[-1]["data"]["text/plain"] == "False"

@@ -84,6 +84,28 @@ NB["05_learner.ipynb"] = [
 ("md", "The output in the published CSV format (robot-ready):"),
 ("code", "print(learned.published_csv()[:300])"),
 ]
+NB["06_your_own_design.ipynb"] = [
+("md", "# 6. Your own design: a mixed model from a CSV, as you would fit it in R\n\nAny table with one row per observation works. Here: lme4's `sleepstudy` (reaction times of 18 subjects over 10 days of sleep deprivation; `tests/R/lme4_data/`), read as you would read your own file, and ordinal's `wine` ratings for the ordinal model. Each result prints as R prints it, and each number is checked against R in `tests/test_r_idioms.py`."),
+("code", "import pandas as pd\nimport hlstudy as hl\n\nsleep = pd.read_csv(\"../tests/R/lme4_data/sleepstudy.csv\")   # your CSV: pd.read_csv(\"my_study.csv\")\nfit = hl.lmer(\"Reaction ~ Days + (Days | Subject)\", sleep)   # lme4::lmer, with lmerTest's tests\nfit"),
+("md", "The fit prints as lme4's `print(m)`: the random effects' SDs (subjects differ by about 25 ms at day 0 and 6 ms per day in their slopes, barely correlated) and the fixed effects (251 ms at day 0, 10.5 ms more per day). `fit.summary()` adds lmerTest's t tests. **Satterthwaite's df** (17 here) approximate how much information the test has: the slope varies between 18 subjects, so its test has about 18 - 1 df, not the 180 observations'."),
+("code", "print(fit.summary())"),
+("md", "F tests of each term, with Satterthwaite's df (lmerTest's default) and with Kenward-Roger's (pbkrtest's; it also adjusts the SEs for small samples). With a balanced design like this one the two agree."),
+("code", "hl.anova(fit)"),
+("code", "hl.anova(fit, ddf=\"Kenward-Roger\")"),
+("md", "Marginal means at chosen days and their contrast (emmeans' `emmeans(m, pairwise ~ Days, at = list(Days = c(0, 9)))`): nine days of deprivation add about 94 ms."),
+("code", "hl.emmeans(fit, \"pairwise ~ Days\", at={\"Days\": [0, 9]})"),
+("md", "Variance explained (performance's `r2_nakagawa`): the marginal R² by the fixed effects alone, the conditional by fixed and random effects together; a singular fit has no conditional R², and says so."),
+("code", "hl.r2(fit)"),
+("md", "Is the random slope needed? A likelihood-ratio test of the nested models (lme4's `anova(m0, m1)`; both refitted by ML first). A variance tested at its boundary makes the chi-square p conservative."),
+("code", "small = hl.lmer(\"Reaction ~ Days + (1 | Subject)\", sleep)\nhl.anova(small, fit)"),
+("md", "Diagnostics: residuals against fitted values (no pattern wanted), normal Q-Q plots of the residuals and of each random effect, and the subjects' conditional modes with their intervals (the most extreme subjects are named)."),
+("code", "hl.diagnostics_figure(fit)"),
+("md", "## Ordinal answers: a cumulative link mixed model (ordinal's `clmm`)\n\nFive-point ratings of wine bitterness by nine judges, by temperature and contact. The coefficients are log cumulative odds of a higher answer: warm wine is rated higher."),
+("code", "wine = pd.read_csv(\"../tests/R/ordinal_data/wine.csv\")\nordinal = hl.clmm(\"rating ~ temp * contact + (1 | judge)\", wine)\nordinal"),
+("md", "Post-hoc tests on the ordinal model, as emmeans gives them: the expected answer per temperature (`mode=\"mean.class\"`, 1-5), and the joint Wald tests of every term (df2 = Inf: z-based)."),
+("code", "hl.emmeans(ordinal, \"temp\", mode=\"mean.class\")"),
+("code", "hl.joint_tests(ordinal)"),
+]
 for name, cells in NB.items():
     nbformat.write(book(cells), HERE / name)
 print(f"wrote {len(NB)} notebooks in {HERE}")

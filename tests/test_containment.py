@@ -34,7 +34,8 @@ REPO = Path(__file__).resolve().parents[1]
 SHIPPED = Path(os.environ["HLSTUDY_ROOT"])
 
 # A report of one step that writes 8 files, pausing between them; with "workers" it first
-# runs 2 worker processes (map_in_order) that sleep.
+# runs 2 worker processes (map_in_order) that sleep; with a release file (argv[5]) it waits after the
+# first file until that file exists (so a test acts during the run however loaded the machine is).
 SCRIPT = textwrap.dedent(f"""
     import sys, time
     from pathlib import Path
@@ -44,6 +45,7 @@ SCRIPT = textwrap.dedent(f"""
     from hlstudy.report.context import Step, StepOutput
 
     token, out, pause, mode = sys.argv[1], Path(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
+    release = Path(sys.argv[5]) if len(sys.argv) > 5 else None
 
     def run(ctx):
         if mode == "workers":
@@ -52,6 +54,9 @@ SCRIPT = textwrap.dedent(f"""
         for k in range(8):
             files.append(ctx.folder.write_text(f"part_{{k}}.txt", token + "\\n"))
             time.sleep(pause)
+            deadline = time.time() + 120
+            while k == 0 and release is not None and not release.exists() and time.time() < deadline:
+                time.sleep(0.05)
         return StepOutput(files, notes=[token])
 
     step = Step("parts", "files that name their run", run, lambda ctx: [token])
@@ -59,8 +64,10 @@ SCRIPT = textwrap.dedent(f"""
 """)
 
 
-def _start(token: str, out: Path, pause: float, mode: str = "plain") -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-c", SCRIPT, token, str(out), str(pause), mode],
+def _start(token: str, out: Path, pause: float, mode: str = "plain", release: Path | None = None
+           ) -> subprocess.Popen:
+    extra = [str(release)] if release is not None else []
+    return subprocess.Popen([sys.executable, "-c", SCRIPT, token, str(out), str(pause), mode, *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -94,7 +101,8 @@ def _sha(data: bytes) -> str:
 def test_files_saved_into_the_report_folder_during_a_run_survive_the_swap(tmp_path, capsys):
     out = tmp_path / "figures"
     assert _finish(_start("old", out, 0.0))[0] == 0
-    run = _start("new", out, 0.8)   # 6.4 s: time for two figure commands on a loaded machine
+    release = tmp_path / "release"
+    run = _start("new", out, 0.05, release=release)   # it waits for the files below, however long they take
     try:
         _wait_for(lambda: _staging(tmp_path))
         (out / "my notes.txt").write_text("a user's own file")
@@ -106,8 +114,9 @@ def test_files_saved_into_the_report_folder_during_a_run_survive_the_swap(tmp_pa
         assert main(["--root", str(SHIPPED), "figure", "boxplot", "--out", str(out)]) == 0  # into the folder
         assert main(["--root", str(SHIPPED), "figure", "boxplot", "--out", str(out / "y")]) == 0  # a new subfolder
         capsys.readouterr()
-        assert run.poll() is None, "the report ended before the files were saved: make it slower"
+        assert run.poll() is None, "the report ended before the files were saved"
     finally:
+        release.touch()
         code, said, err = _finish(run)
     assert code == 0, err
     files = _tree(out)
@@ -127,7 +136,8 @@ def test_a_file_deleted_during_a_run_stays_deleted_and_the_copy_shares_the_files
     assert _finish(_start("old", out, 0.0))[0] == 0
     (out / "big.bin").write_bytes(os.urandom(1 << 16))
     inode = (out / "big.bin").stat().st_ino
-    run = _start("new", out, 0.3)
+    release = tmp_path / "release"
+    run = _start("new", out, 0.05, release=release)
     try:
         _wait_for(lambda: _staging(tmp_path))
         staged = _staging(tmp_path)[0]
@@ -136,6 +146,7 @@ def test_a_file_deleted_during_a_run_stays_deleted_and_the_copy_shares_the_files
         (out / "report.html").unlink()
         (out / "part_1.txt").unlink()
     finally:
+        release.touch()
         code, _, err = _finish(run)
     assert code == 0, err
     assert (out / "big.bin").stat().st_ino == inode and (out / "report.html").exists()  # written anew by the run
@@ -146,12 +157,14 @@ def test_a_file_deleted_during_a_run_stays_deleted_and_the_copy_shares_the_files
 def test_an_output_edited_in_place_during_a_run_is_kept_and_the_step_says_so(tmp_path):
     out = tmp_path / "figures"
     assert _finish(_start("old", out, 0.0))[0] == 0
-    run = _start("new", out, 0.3)
+    release = tmp_path / "release"
+    run = _start("new", out, 0.05, release=release)
     try:
         _wait_for(lambda: _staging(tmp_path))
         with open(out / "part_6.txt", "a") as handle:  # the same file as the staged copy's
             handle.write("the user's line\n")
     finally:
+        release.touch()
         code, _, err = _finish(run)
     assert code == 1 and "part_6.txt exists and was not written by hlstudy (or was changed since)" in err
     assert (out / "part_6.txt").read_text() == "old\nthe user's line\n"

@@ -121,6 +121,10 @@ def test_generated_figure_draws_every_training_sample_and_each_stroke(generated,
     n_strokes = int(contact[0]) + int((contact[1:] & ~contact[:-1]).sum())
     assert len(_by_gid(fig, "stroke:")) == n_strokes == 3
     assert len(_by_gid(fig, "pen-up")) == n_strokes - 1
+    fig.draw_without_rendering()   # the aspect is applied when the figure is drawn
+    top = fig.axes[0]   # the top view fits the letter: its x range is the data's plus margins, not twice it
+    data = np.concatenate([gen["x_mm"], demos["x_mm"]])
+    assert np.ptp(top.get_xlim()) < 1.25 * np.ptp(data)
 
 
 def test_output_figure_greys_pen_up_samples(generated):

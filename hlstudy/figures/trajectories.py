@@ -33,7 +33,7 @@ def _trajectory_axes(fig: Figure):
     view = fig.add_subplot(grid[1], projection="3d")
     top.set_xlabel("x (mm)")
     top.set_ylabel("y (mm)")
-    top.set_aspect("equal", adjustable="datalim")
+    top.set_aspect("equal", adjustable="box")   # the panel fits the letter: no empty half beside it
     view.set_xlabel("x (mm)", labelpad=-6)
     view.set_ylabel("y (mm)", labelpad=-6)
     view.set_zlabel("Time (s)", labelpad=-3)

@@ -228,7 +228,8 @@ def test_the_simulators_output_stays_simulated_whatever_the_route(project, tmp_p
     shipped = _simulated_project(project)
     frame = pd.read_csv(shipped)
     name, raw_max, replace = "copy", 1, False
-    if route == "replace":  # over an earlier copy (the shipped cohort's own name is reserved: test_hostile_inputs)
+    # over an earlier copy (the shipped cohort's own name is reserved: test_personal_data_and_crafted_files)
+    if route == "replace":
         replace = True
         frame.to_csv(tmp_path / "first.csv", index=False)
         add_cohort(project, tmp_path / "first.csv", name, 0, raw_max, allow_duplicate=True)

@@ -59,6 +59,6 @@ def test_library_warnings_become_one_note_each():
             np.log(np.array([-1.0]))
         np.array([1.0]) / np.array([0.0])
     notes = warning_notes(caught)
-    assert notes == ["a library warned (RuntimeWarning from test_small_cohorts, 4 times): invalid value encountered "
-                     "in log", "a library warned (RuntimeWarning from test_small_cohorts): divide by zero "
-                     "encountered in divide"]
+    assert notes == ["a library warned (RuntimeWarning from test_report_small_cohorts, 4 times): invalid value "
+                     "encountered in log", "a library warned (RuntimeWarning from test_report_small_cohorts): divide "
+                     "by zero encountered in divide"]

@@ -7,7 +7,7 @@ R users read results in R's layout; these helpers give it without R:
 * :func:`named_vector`: ``print()`` of a named vector (a names line over a values line, one
   common column width, wrapped at 80 characters);
 * :func:`table_text`: a table with R's column formatting, ``NA`` printed as R's ``print.anova``
-  prints it (blank), p-values as ``format.pval`` and the significance stars;
+  prints it (blank), p-values as ``printCoefmat`` formats them, and the significance stars;
 * :func:`html_block`: a result for Jupyter's ``_repr_html_``: its heading lines and its tables;
 * :func:`counted`: "1 file", "12 files" in every message.
 """
@@ -84,23 +84,6 @@ def r_format(values: Sequence[float] | np.ndarray, digits: int = 7, na: str = "N
             out.append(sci(x) if use_sci else f"{x:.{decimals}f}")
     width = max([len(s) for s in out], default=0)
     return [s.rjust(width) for s in out]
-
-
-def format_pval(p: float, digits: int = 4) -> str:
-    """R's ``format.pval(p, digits)`` as ``printCoefmat`` uses it (below 2.2e-16: ``< 2.2e-16``).
-
-    >>> format_pval(7.0718e-10), format_pval(0.03456), format_pval(1e-20), format_pval(float("nan"))
-    ('7.072e-10', '0.03456', '< 2.2e-16', 'NA')
-    """
-    if not math.isfinite(p):
-        return "NA"
-    if p < EPS_PVALUE:
-        return "< 2.2e-16"
-    text = f"{p:.{digits}g}"
-    if "e" in text:
-        mantissa, exponent = text.split("e")
-        text = f"{mantissa}e{exponent[0]}{exponent[1:].lstrip('0').zfill(2)}"
-    return text
 
 
 def stars(p: float) -> str:

@@ -98,7 +98,7 @@ def results_paragraph(*, formula: str, structure: str, fixed: dict, f_test: dict
     parts.append(f"Estimated marginal means: {shown}; the difference ({contrast['contrast']}) was "
                  f"{contrast['estimate']:.2f}, SE = {contrast['se']:.2f}, {apa_t(contrast['t'], contrast['df'])}, "
                  f"{apa_p(contrast['p'])}.")
-    if r2["conditional"] == r2["conditional"]:
+    if not math.isnan(r2["conditional"]):
         parts.append(f"The fixed effects explained R²m = {apa_number(r2['marginal'], 3, True)} of the variance, "
                      f"fixed and random effects together R²c = {apa_number(r2['conditional'], 3, True)} (Nakagawa & "
                      "Schielzeth, 2013).")

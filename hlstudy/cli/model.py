@@ -141,12 +141,11 @@ def own_data(args: argparse.Namespace, paths: ProjectPaths, cohort_data) -> tupl
     cohorts' frame ``cohort_data(chosen)`` builds, and the source to name in captions."""
     from pathlib import Path
 
+    if not args.data and (args.sheet is not None or args.factor is not None or args.levels):
+        raise HlstudyError("--sheet, --factor and --levels apply to a --data file")
     if args.data:
         if args.cohort or getattr(args, "covariates", None):
             raise HlstudyError("--data fits a table of your own: leave out --cohort and --covariates")
-    elif args.sheet is not None or args.factor is not None or args.levels:
-        raise HlstudyError("--sheet, --factor and --levels apply to a --data file")
-    if args.data:
         import sys
 
         from hlstudy.cohorts.formats.text import ReadLimits

@@ -125,6 +125,11 @@ class MixedFit(Result):
         return [(" " + " ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True))).rstrip()
                 for row in table]
 
+    def obs_line(self) -> str:
+        """lme4's ``Number of obs: 180, groups:  Subject, 18``."""
+        groups = ", ".join(f"{g}, {n}" for g, n in self.ngroups.items())
+        return f"Number of obs: {self.nobs}, groups:  {groups}"
+
     def fixed_vector_lines(self, estimates: pd.Series, gap: int = 2) -> list[str]:
         """R's print of a named coefficient vector (``fixef(m)``) to 4 significant digits."""
         if len(estimates) == 0:

@@ -429,9 +429,9 @@ class LinearMixedFit(MixedFit):
         """
         data = self.model.frame if newdata is None else newdata
         out = fixed_design(self.model, data) @ self.beta
-        response = self.model.formula.response
-        data = with_calls(data, {v: t for v, t in self.model.transforms.items() if v != response
-                                 and (newdata is not None or t.kind != "basis")})
+        if newdata is not None:   # the fitted frame holds every call's columns already
+            response = self.model.formula.response
+            data = with_calls(data, {v: t for v, t in self.model.transforms.items() if v != response})
         for name in self.model.formula.offsets:
             out = out + data[name].to_numpy(dtype=float)
         for g, modes, chosen in zip(self.model.factors, self._modes(), self._terms_in(re_form), strict=True):
@@ -579,9 +579,7 @@ class LinearMixedFit(MixedFit):
             cells = r_format(np.round([self.aic, self.bic, self.loglik, self.criterion], 4), 7)
             lines += named_vector(["AIC", "BIC", "logLik", "deviance", "df.resid"],
                                   [c.strip() for c in cells] + [str(self.nobs - self.n_parameters)])
-        lines += ["Random effects:", *self.varcorr_lines()]
-        groups = ", ".join(f"{g}, {n}" for g, n in self.ngroups.items())
-        lines += [f"Number of obs: {self.nobs}, groups:  {groups}", "Fixed Effects:",
+        lines += ["Random effects:", *self.varcorr_lines(), self.obs_line(), "Fixed Effects:",
                   *self.fixed_vector_lines(pd.Series(self.beta, index=self.model.x.columns))]
         lines += [f"note: {n}" for n in self.notes()]
         return "\n".join(lines)
@@ -618,8 +616,7 @@ class LinearMixedFit(MixedFit):
                 lines.append(f" {term.name if i == 0 else '':<{width}} {column:<{name_width}} {cov[i, i]:>10.4g} "
                              f"{sd[i]:>9.4g}  {corr}".rstrip())
         lines.append(f" {'Residual':<{width}} {'':<{name_width}} {self.sigma**2:>10.4g} {self.sigma:>9.4g}")
-        groups = ", ".join(f"{g}, {n}" for g, n in self.ngroups.items())
-        lines.append(f"Number of obs: {self.nobs}, groups:  {groups}")
+        lines.append(self.obs_line())
         lines += ["", "Fixed effects:"]
         fixed = self.fixed_effects(ddf)
         term_width = max(len(str(t)) for t in fixed.index)

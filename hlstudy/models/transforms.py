@@ -36,7 +36,14 @@ import numpy as np
 import pandas as pd
 from scipy import special
 
-from hlstudy.models.design import FORMULA_FUNCTIONS, ModelError, contrast_kind, poly_basis, poly_predict
+from hlstudy.models.design import (
+    FORMULA_FUNCTIONS,
+    ModelError,
+    contrast_kind,
+    factor_levels,
+    poly_basis,
+    poly_predict,
+)
 
 #: The functions a formula may call, each with what it makes.
 FUNCTIONS = FORMULA_FUNCTIONS
@@ -334,15 +341,14 @@ def _factor_labels(values: pd.Series) -> np.ndarray:
 
 
 def _sorted_levels(values: pd.Series) -> list[str]:
+    """factor()'s levels: a Categorical's or text's as :func:`~hlstudy.models.design.factor_levels`
+    gives them, booleans as R's FALSE/TRUE, numbers sorted as numbers (``2`` before ``10``)."""
     present = values.dropna()
-    if isinstance(values.dtype, pd.CategoricalDtype):
-        seen = set(present.unique())
-        return [str(c) for c in values.cat.categories if c in seen]
     if pd.api.types.is_bool_dtype(values):
         return [v for v in ("FALSE", "TRUE") if v in set(_factor_labels(present))]
-    if pd.api.types.is_numeric_dtype(values):
+    if pd.api.types.is_numeric_dtype(values) and not isinstance(values.dtype, pd.CategoricalDtype):
         return [_number(float(v)) for v in np.unique(present.to_numpy(dtype=float))]
-    return sorted(present.astype(str).unique().tolist())
+    return [str(v) for v in factor_levels(values)]
 
 
 def learn(text: str, data: pd.DataFrame) -> Transform:

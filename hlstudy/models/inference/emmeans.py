@@ -186,12 +186,6 @@ def reference_grid(fit: LinearMixedFit, at: dict | None = None) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=list(values))
 
 
-def _linear(fit: LinearMixedFit, rows: np.ndarray, cov: np.ndarray, ddf: str
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Estimate, SE and df of each linear function l'beta (a row of ``rows``)."""
-    return rows @ fit.beta, np.sqrt(np.einsum("ci,ij,cj->c", rows, cov, rows)), fit.contrast_df(rows, ddf)
-
-
 def _adjusted(p_raw: np.ndarray, t: np.ndarray, df: np.ndarray, n_means: int, adjust: str) -> np.ndarray:
     if adjust == "none" or len(p_raw) <= 1 and adjust != "tukey":
         return p_raw
@@ -243,6 +237,7 @@ class MeansScale:
     cell: object          # (rows of the cell's grid design) -> (estimates, gradients): one per output row
     df: object            # (gradients) -> df per row
     outputs: tuple[str, ...] = ("",)   # the output rows per cell (prob: one per response category)
+    bounds: tuple[float, float] | None = None   # response: the scale's ends the link is back-transformed to
 
 
 def _numeric_gradient(function, params: np.ndarray) -> np.ndarray:
@@ -321,7 +316,7 @@ def means_scale(fit: object, mode: str | None, type: str | None, ddf: str) -> Me
             return MeansScale("emmean", fit.fit.beta, cov, link, lambda g: np.full(len(g), residual))
         if type == "response":
             return MeansScale("response", fit.fit.beta, cov, link, lambda g: np.full(len(g), residual),
-                          ("response", lo, hi))
+                              bounds=(lo, hi))
         raise ModelError(f"type {type!r}: choose 'link' (default) or 'response' (points on the scale)")
     raise ModelError(f"emmeans takes a fit of hl.lmer, hl.clmm or hl.ordbeta, not a {fit.__class__.__name__}")
 
@@ -392,8 +387,8 @@ def emmeans(fit: LinearMixedFit, specs: str | list[str], *, by: str | list[str] 
                                                                                       0.5 + level / 2))
     low, high = estimate - quantile * se, estimate + quantile * se
     shown_estimate, shown_se = estimate, se
-    if scale.name == "response":   # emmeans' regrid: the link scale's mean and interval back-transformed
-        _, lo, hi = scale.outputs
+    if scale.bounds is not None:   # emmeans' regrid: the link scale's mean and interval back-transformed
+        lo, hi = scale.bounds
         mu = special.expit(estimate)
         shown_estimate, shown_se = lo + (hi - lo) * mu, se * mu * (1 - mu) * (hi - lo)
         low, high = lo + (hi - lo) * special.expit(low), lo + (hi - lo) * special.expit(high)

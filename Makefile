@@ -7,7 +7,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: report test test-fast test-lowest data lint bench clean
+.PHONY: report test test-fast test-lowest docs data lint bench clean
 
 report: data
 	$(BIN)/hlstudy report
@@ -37,6 +37,15 @@ test-lowest: data
 	VIRTUAL_ENV=$(LOWEST) $(LOWEST)-tools/bin/uv pip install --quiet --resolution lowest-direct -e ".[test]"
 	$(LOWEST)/bin/python -m pytest $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile) $(LOWEST_TESTS)
 
+# The documentation site (Sphinx, docs/conf.py says why) into docs/_build/html: warnings are errors,
+# the notebooks run against the dataset and the project's cohorts.  DOCS_OPTIONS="-D nb_execution_mode=off"
+# builds without running them.
+DOCS_OPTIONS ?=
+
+docs: data
+	$(BIN)/python -m sphinx -W --keep-going -q -b html $(DOCS_OPTIONS) docs docs/_build/html
+	@echo "the site: docs/_build/html/index.html"
+
 data: $(STAMP)
 	$(BIN)/hlstudy data fetch
 
@@ -54,8 +63,8 @@ bench: data
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test]"
+	$(BIN)/python -m pip install --quiet -e ".[test,docs]"
 	touch $(STAMP)
 
 clean:
-	rm -rf $(VENV) $(LOWEST) $(LOWEST)-tools .pytest_cache
+	rm -rf $(VENV) $(LOWEST) $(LOWEST)-tools .pytest_cache docs/_build docs/_generated

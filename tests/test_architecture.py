@@ -230,9 +230,9 @@ def test_a_users_own_frame_is_fitted_without_renaming(tmp_path):
     assert "REML criterion" in model.summary()
 
 
-def test_the_readme_api_example_runs_on_a_users_frame():
-    readme = (PACKAGE.parent / "README.md").read_text()
-    block = readme.split("## The Python API", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+def test_the_docs_api_example_runs_on_a_users_frame():
+    readme = (PACKAGE.parent / "docs" / "models.md").read_text()
+    block = readme.split("## Using the API", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
     ratings = hl.load_ratings()
     my_ratings = pd.DataFrame({"rater": ratings["rater_key"].astype(str),
                                "character": ratings["char_id"].astype(str),

@@ -309,9 +309,9 @@ def test_a_likert_label_never_touches_a_full_bar(study):
     assert label_left - bar_right >= 3  # pixels at 100 dpi
 
 
-def test_the_readme_names_the_colours_the_figures_draw():
+def test_the_docs_name_the_colours_the_figures_draw():
     from hlstudy.figures.style import CASE_COLOURS
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (Path(__file__).resolve().parents[1] / "docs" / "outputs.md").read_text()
     assert CASE_COLOURS == {"Uppercase": "#0072B2", "Lowercase": "#D55E00"}
     assert "lowercase red" not in readme and "lowercase vermillion" in readme

@@ -86,7 +86,7 @@ def test_ordbeta_with_a_correlated_slope_agrees_with_glmmtmb():
                          ("uncorrelated", "score ~ case + x + (1 + x || rater) + (1 | character)")):
         m, ref = hl.ordbeta(formula, SLOPES), ORDBETA[key]
         assert m.nobs == ref["nobs"] == 2074                 # the 6 NA scores left out, and said so
-        assert any("6 observation(s)" in n for n in m.notes())
+        assert any("6 observations with a missing value" in n for n in m.notes())
         assert list(m.fixed.index) == list(ref["fixed"])
         for name, values in ref["fixed"].items():
             assert m.fixed.loc[name, "estimate"] == pytest.approx(values["estimate"], abs=1e-4)
@@ -202,7 +202,7 @@ def test_likert_and_model_commands_fit_formulas(tmp_path, capsys):
     payload = json.loads(out.out)
     assert payload["nobs"] == 2074 and payload["fixed"]["x"]["estimate"] == pytest.approx(
         ORDBETA["slope"]["fixed"]["x"]["estimate"], abs=1e-4)
-    assert "6 observation(s)" in out.err
+    assert "6 observations with a missing value" in out.err
     proportions = tmp_path / "proportions.csv"
     SLOPES.assign(score=SLOPES["score"] / 100).to_csv(proportions, index=False)
     assert main(["--root", str(SHIPPED), "model", "--family", "ordbeta", "--formula", "score ~ case + (1 | rater)",
@@ -214,10 +214,10 @@ def test_likert_and_model_commands_fit_formulas(tmp_path, capsys):
     assert main(["--root", str(SHIPPED), "likert", "--link", "probit"]) == 2
 
 
-def test_the_readme_clmm_and_ordbeta_example_runs():
+def test_the_docs_clmm_and_ordbeta_example_runs():
     from hlstudy.cohorts.study import model_data
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (Path(__file__).resolve().parents[1] / "docs" / "models.md").read_text()
     block = readme.split("Ordinal answers and bounded sliders", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
     q = hl.load_questionnaires(project=SHIPPED)
     answers = q.assign(answer=q["score"], rater=q["cohort"] + "/" + q["rater"])

@@ -314,7 +314,7 @@ def test_rank_deficient_fixed_part_drops_the_aliased_column_with_a_note():
     (lambda d: d.assign(Reaction=d["Subject"].astype(float)), "Reaction ~ Days + (1 | Subject)",
      "constant within every level of 'Subject'"),
     (lambda d: d.assign(Days=d["Days"].where(d.index != 3, np.inf)), "Reaction ~ Days + (1 | Subject)",
-     "'Days' has infinite values in row(s) [4]"),  # 1-based: index 3 is the 4th row
+     "'Days' has infinite values in row [4]"),  # 1-based: index 3 is the 4th row
     (lambda d: pd.concat([d, d[["Days"]]], axis=1), "Reaction ~ Days + (1 | Subject)",
      "more than one column named 'Days'"),
 ])
@@ -447,9 +447,9 @@ def test_mixed_model_gives_lmertest_s_df_for_ml_and_singular_fits(name, dv, fixe
     assert m.singular is ref["singular"]
 
 
-def test_the_readme_lmer_example_runs():
-    readme = (Path(__file__).parents[1] / "README.md").read_text()
-    block = readme.split("## The Python API", 1)[1].split("```python\n")[2].split("```", 1)[0]
+def test_the_docs_lmer_example_runs():
+    readme = (Path(__file__).parents[1] / "docs" / "models.md").read_text()
+    block = readme.split("## Using the API", 1)[1].split("```python\n")[2].split("```", 1)[0]
     assert "hl.lmer(" in block
     ratings = hl.load_ratings(project=SHIPPED)
     data = pd.DataFrame({"rater": ratings["rater_key"], "character": ratings["char_id"].astype(str),

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import atexit
 import os
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -33,6 +34,48 @@ def copy_shipped(root: Path) -> Path:
             target.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(source, target)
     return Path(root)
+
+
+def slider_export(path: Path, n_raters: int = 12) -> Path:
+    """A real-looking cohort's long export (not the simulator's values): slider 0-100, one decimal,
+    seeded; ``path`` gets columns participant, character, rating."""
+    import numpy as np
+    import pandas as pd
+
+    from hlstudy.characters import CHAR_IDS
+
+    rng = np.random.default_rng(2027)
+    leniency = rng.normal(0, 12, n_raters)
+    values = np.clip(70 + leniency[:, None] + rng.normal(0, 18, (n_raters, 52)), 0, 100).round(1)
+    pd.DataFrame({"participant": np.repeat([f"L{i:02d}" for i in range(n_raters)], 52),
+                  "character": np.tile(CHAR_IDS, n_raters), "rating": values.ravel()}).to_csv(path, index=False)
+    return path
+
+
+#: Words that end in "s" and are singular (a count of one may take them).
+_SINGULAR_S = {"analysis", "class", "process", "status", "axis", "yes", "plus", "less", "bias", "focus", "basis",
+               "ms", "days", "series", "gaussian's", "lmertest's"}
+#: A count other than one with a singular noun: "0 file", "52 character".
+_MANY_SINGULAR = re.compile(r"(?<![\d.,:/-])(?:0|[2-9]|[1-9]\d+|\d{1,3}(?:,\d{3})+) (file|rater|rating|character|"
+                            r"row|step|cell|answer|cohort|item|trajectory|value|observation|level|column|trial|"
+                            r"session|folder|note|stroke|participant|demonstration|score)\b(?![-'(])")
+_ONE_ANY_PLURAL = re.compile(r"(?<![\d.,:/-])1 ([a-z]+s)\b(?![-'(])")
+#: R's own wording, kept as R prints it.
+_R_WORDING = ("observation(s) deleted due to missingness", "refitting model(s) with ML")
+
+
+def wording_slips(text: str) -> list[str]:
+    """The number slips, glued notes and repeated notes in a command's output."""
+    found = [m.group(0) for m in _ONE_ANY_PLURAL.finditer(text) if m.group(1) not in _SINGULAR_S]
+    found += [m.group(0) for m in _MANY_SINGULAR.finditer(text)]
+    plain = text
+    for wording in _R_WORDING:
+        plain = plain.replace(wording, "")
+    found += re.findall(r"\w+\(s\)", plain)
+    found += re.findall(r"\d(?:note|Note|warning|Warning):", text)
+    notes = [line.strip() for line in text.splitlines() if line.strip().startswith("note:")]
+    found += [f"twice: {n}" for n in {n for n in notes if notes.count(n) > 1}]
+    return found
 
 
 def _dataset_dir() -> Path | None:

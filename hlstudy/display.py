@@ -189,7 +189,16 @@ def counted(n: int, noun: str, plural: str | None = None) -> str:
     >>> counted(1, "file"), counted(12, "file"), counted(1500, "rater"), counted(2, "entry", "entries")
     ('1 file', '12 files', '1,500 raters', '2 entries')
     """
-    return f"{n:,} {noun if n == 1 else plural or noun + 's'}"
+    return f"{n:,} {agree(n, noun, plural)}"
+
+
+def agree(n: int, singular: str, plural: str | None = None) -> str:
+    """The word that agrees with a count of ``n`` (a noun, or a verb: "is" / "are").
+
+    >>> agree(1, "column"), agree(3, "column"), agree(1, "is", "are"), agree(2, "has", "have")
+    ('column', 'columns', 'is', 'have')
+    """
+    return singular if n == 1 else plural or singular + "s"
 
 
 def html_block(heading: Sequence[str], tables: Sequence[tuple[str, pd.DataFrame]] = (), notes: Sequence[str] = (),

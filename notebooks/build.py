@@ -47,7 +47,7 @@ NB["02_ratings_models_boxplot.ipynb"] = [
 ("md", "## A bounded slider: the ordered beta model\n\nThe slider ends at 0 and 100; real sliders pile up there. The ordered beta model (glmmTMB's `ordbeta`, checked against it in `tests/R/`) models the piles and the values between, with the same crossed intercepts, and reports each term's average marginal effect in points. This simulated cohort has no rating at either end, so both cutpoints are left out, and said so:"),
 ("code", "ordbeta = hl.ordbeta(\"score ~ case + (1 | rater_key) + (1 | char_id)\", ratings)\nprint(ordbeta.notes())\nordbeta.ame"),
 ("md", "The Likert answers are ordinal: a cumulative link mixed model (`ordinal::clmm`), `answer ~ item + (1 | rater)`, for Table III's items:"),
-("code", "questionnaire = hl.load_questionnaires()\nlikert = hl.likert_model(questionnaire[questionnaire[\"table\"] == \"influencing_factors\"])\nlikert.fixed"),
+("code", "questionnaire = hl.load_questionnaires()   # no rows when the cohorts were added without a questionnaire\nif questionnaire.empty:\n    print(\"No questionnaire in these cohorts: the Likert model needs one (cohort add --questionnaire).\")\nelse:\n    likert = hl.likert_model(questionnaire[questionnaire[\"table\"] == \"influencing_factors\"])\n    display(likert.fixed)"),
 ("md", "## Fig. 6"),
 ("code", "ax = hl.boxplot(ratings)\nax.figure"),
 ]

@@ -1,7 +1,7 @@
-"""Issue 26's cohort cases: data added twice refused, cohorts removed and renamed in one step,
-the export's own slider range winning, incomplete raters named (each failed on the main
-before the issue: a second copy was accepted, ``--raw-max 200`` halved every score, a rater
-with 26 of 52 trials went unnamed)."""
+"""What `cohort add` checks before it writes, and the cohort commands around it: data added twice
+refused (the same export, or the same ratings under other ids), remove / restore / rename in one
+step, the export's own slider range against the declared one, incomplete raters named, and each
+text file's delimiter, decimal mark and encoding detected and said."""
 
 from __future__ import annotations
 
@@ -254,7 +254,7 @@ def test_incomplete_raters_are_named_and_min_trials_leaves_them_out(project, tmp
         in report.summary()
     strict = add_cohort(project, path, "lab", replace=True, min_trials=40)
     assert strict.n_raters == 1 and strict.n_missing == 0
-    assert "left out with fewer than --min-trials 40 ratings: 1 rater(s) (P02)" in strict.summary()
+    assert "left out with fewer than --min-trials 40 ratings: 1 rater (P02)" in strict.summary()
     assert set(load_ratings(["lab"], project=project)["rater"]) == {"P01"}
     with pytest.raises(Exception, match="every rater has fewer than --min-trials 53|--min-trials must be between"):
         add_cohort(project, path, "lab", replace=True, min_trials=53)

@@ -95,7 +95,7 @@ def test_model_data_with_e_mail_ids_as_a_factor_is_refused_before_any_output(pro
     data.to_csv(tmp_path / "mine.csv", index=False)
     out = tmp_path / "tables"
     err = _refused(_run(project, "model", "--formula", "score ~ rater + (1 | g)", "--data", str(tmp_path / "mine.csv"),
-                        "--out", str(out)), "column 'rater' (60 value(s) that look like e-mail", "replace them")
+                        "--out", str(out)), "column 'rater' (60 values that look like e-mail", "replace them")
     assert "@uni.example" not in err and not out.exists()
 
 
@@ -132,7 +132,7 @@ def test_a_missing_value_code_is_refused_even_with_clip_until_declared(project, 
     code, out, err = _run(project, "cohort", "add", str(path), "--name", "spss", "--raw-min", "0", "--raw-max", "100",
                           "--missing-codes", "-99,999")
     assert code == 0, err
-    assert "missing-value codes -99, 999 (--missing-codes): 1 cell(s) read as missing ratings" in out
+    assert "missing-value codes -99, 999 (--missing-codes): 1 cell read as missing ratings" in out
     assert len(hl.load_ratings(["spss"], project=project)) == 103
 
 

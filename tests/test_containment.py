@@ -124,7 +124,7 @@ def test_files_saved_into_the_report_folder_during_a_run_survive_the_swap(tmp_pa
     assert {"fig6_boxplot.pdf", "fig6_boxplot.png", "y/fig6_boxplot.pdf", "y/fig6_boxplot.png"} <= set(files)
     assert files["part_7.txt"] == b"new\n"  # the report's own, and the user's edit beside it
     assert files["part_7 (yours).txt"] == b"the user's edit of an output the report rewrites"
-    assert "kept 6 file(s) saved into" in said and "kept as part_7 (yours).txt" in said
+    assert "kept 6 files saved into" in said and "kept as part_7 (yours).txt" in said
     # hlstudy still knows the figure as its own: drawn again into the folder without --overwrite
     assert main(["--root", str(SHIPPED), "figure", "boxplot", "--out", str(out)]) == 0
     assert OutputFolder(out).owns("fig6_boxplot.png") and OutputFolder(out / "y").owns("fig6_boxplot.png")

@@ -183,7 +183,7 @@ def test_the_consent_template_is_printed_and_its_placeholders_flagged(tmp_path, 
                  "--out", str(out), "--practice", "0"]) == 0
     captured = capsys.readouterr()
     assert "placeholder" not in captured.err
-    assert "0 practice trial(s) (on stimuli never rated), 8 questionnaire items" in captured.out
+    assert "0 practice trials (on stimuli never rated), 8 questionnaire items" in captured.out
     assert "ethics ref. 2027-01" in (out / "config.js").read_text()
     (tmp_path / "nothing").mkdir()
     assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(tmp_path / "nothing"), "--out",
@@ -202,7 +202,7 @@ def test_the_consent_template_is_printed_and_its_placeholders_flagged(tmp_path, 
     (out / "notes-of-the-lab.txt").write_text("keep me")
     assert main(["--root", str(SHIPPED), "experiment", "build", "--stimuli", str(two), "--consent", str(edited),
                  "--out", str(out), "--practice", "0"]) == 0
-    assert "removed 52 file(s) of the earlier build" in capsys.readouterr().out  # 50 stimuli, 2 practice
+    assert "removed 52 files of the earlier build" in capsys.readouterr().out  # 50 stimuli, 2 practice
     assert sorted(p.name for p in (out / "stimuli").iterdir()) == ["B_Uppercase.gif", "I_Lowercase.gif",
                                                                   "stimuli.json"]
     assert (out / "notes-of-the-lab.txt").read_text() == "keep me"
@@ -434,7 +434,7 @@ def test_a_session_that_stops_half_way_is_kept_in_the_browser_and_recovered(expe
         assert list(downloads.iterdir()) == []
         driver.get(f"{url}/index.html?recover=1")
         waiting(driver, 10).until(lambda d: d.find_elements("id", "hlstudy-recovered"))
-        assert "1 stopped session(s)" in driver.find_element("id", "hlstudy-recovered").text
+        assert "1 stopped session downloaded" in driver.find_element("id", "hlstudy-recovered").text
         stopped = wait_for_download(downloads, data_file_name("hlstudy-rating", "P09").replace(".csv", "_stopped.csv"))
         left = driver.execute_script("return Object.keys(window.localStorage);")
     assert left == []  # recovered once, then removed from the browser

@@ -112,7 +112,7 @@ def test_psychopy_folder_with_a_google_forms_questionnaire(project, truth):
                         declare_real="fixture")
     assert report.format == "psychopy"
     text = report.summary()
-    assert "42 trials excluded: practice loop" in text and "42 file(s) of other kinds" in text
+    assert "42 trials excluded: practice loop" in text and "42 files of other kinds" in text
     scores, questionnaire, ratings = _added(project, "lab")
     pd.testing.assert_series_equal(scores, truth[0], check_exact=True)
     pd.testing.assert_frame_equal(questionnaire, truth[1], check_dtype=False)

@@ -57,7 +57,7 @@ def test_missing_answers_are_left_out_with_a_note_and_bad_ones_refused():
     data = DATA[TABLES["III"]].copy()
     data.loc[data.index[:3], "answer"] = np.nan
     model = hl.likert_model(data)
-    assert model.notes() == ["3 observation(s) with a missing value in a column the formula uses were left out "
+    assert model.notes() == ["3 observations with a missing value in a column the formula uses were left out "
                              "(R's na.omit)"] and model.nobs == 81
     data = data.astype({"answer": object})
     data.loc[data.index[5], "answer"] = "often"

@@ -269,7 +269,7 @@ def test_demographic_answers_are_checked_against_the_codebook(project, tmp_path,
     with pytest.raises(InputFileError, match=message):
         add_cohort(project, source, "lab", 0, 100, questionnaire=answers)
     report = add_cohort(project, source, "lab", 0, 100, questionnaire=answers, invalid_answers="missing")
-    assert any("1 questionnaire answer(s) outside" in w for w in report.warnings)
+    assert any("1 questionnaire answer outside" in w for w in report.warnings)
     stored = pd.read_csv(project.ratings / "lab" / "questionnaire.csv").set_index("rater")
     assert stored.loc["P2", "age"] == 30 and stored.loc["P2", "gender"] == "female"
     assert pd.isna(stored.loc["P1", "age"]) or pd.isna(stored.loc["P1", "gender"])

@@ -178,7 +178,7 @@ def test_predictions_transform_new_data_with_the_fitted_state():
 
 @pytest.mark.parametrize("formula, words", [
     ("Reaction ~ spline(Days) + (1 | Subject)", "spline() is not a function hlstudy reads"),
-    ("Reaction ~ log(Days) + (1 | Subject)", "log(Days) is not finite for 18 value(s)"),
+    ("Reaction ~ log(Days) + (1 | Subject)", "log(Days) is not finite for 18 values"),
     ("Reaction ~ poly(Days, 12) + (1 | Subject)", "less than the number of distinct values"),
     ("Reaction ~ log(Days + 1 + (1 | Subject)", "never closed"),
     ("Reaction ~ I(Subject^2) + (1 | Subject)", "needs numbers"),

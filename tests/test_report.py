@@ -10,7 +10,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from conftest import copy_shipped
+from conftest import copy_shipped, slider_export, wording_slips
 from hlstudy.paths import ProjectPaths
 from hlstudy.report import STEPS, Step, run_report
 
@@ -37,6 +37,12 @@ def first_run(project):
 
 def _files(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_the_report_s_text_has_no_number_slips(first_run, real_run):
+    for folder in (first_run, real_run):
+        text = (folder / "report.md").read_text()
+        assert wording_slips(text) == [], folder.name
 
 
 def test_report_states_provenance_and_flags_simulated_data(first_run):
@@ -113,22 +119,7 @@ def test_a_failing_step_is_named_and_the_others_still_run(project, tmp_path, cap
     assert "FAILED broken: planted failure" in captured.err
     assert (out / "table_1_demonstrations.csv").is_file()
     text = (out / "report.md").read_text()
-    assert "1 step(s) FAILED: broken" in text and "FAILED: ValueError: planted failure" in text
-
-
-def _slider_export(path: Path, n_raters: int = 12) -> Path:
-    """A real-looking cohort (not the simulator's values): slider 0-100, one decimal."""
-    import numpy as np
-    import pandas as pd
-
-    from hlstudy.characters import CHAR_IDS
-
-    rng = np.random.default_rng(2027)
-    leniency = rng.normal(0, 12, n_raters)
-    values = np.clip(70 + leniency[:, None] + rng.normal(0, 18, (n_raters, 52)), 0, 100).round(1)
-    pd.DataFrame({"participant": np.repeat([f"L{i:02d}" for i in range(n_raters)], 52),
-                  "character": np.tile(CHAR_IDS, n_raters), "rating": values.ravel()}).to_csv(path, index=False)
-    return path
+    assert "1 step FAILED: broken" in text and "FAILED: ValueError: planted failure" in text
 
 
 @pytest.fixture(scope="module")
@@ -141,7 +132,7 @@ def real_run(project, first_run, tmp_path_factory):
     for folder in ("ratings", "questionnaires"):
         shutil.copytree(project.root / folder, root / folder)
     paths = ProjectPaths.at(root, project.demonstrations)
-    add_cohort(paths, _slider_export(root / "lab.csv"), "paris-2027", 0, 100)
+    add_cohort(paths, slider_export(root / "lab.csv"), "paris-2027", 0, 100)
     out = root / "figures"
     shutil.copytree(first_run, out)
     assert run_report(paths, out, argv=ARGV) == 0
@@ -150,7 +141,7 @@ def real_run(project, first_run, tmp_path_factory):
 
 def test_a_real_cohort_is_analysed_and_the_simulated_one_left_out(real_run):
     text = (real_run / "report.md").read_text()
-    assert "Rating cohorts analysed: paris-2027. Simulated cohort(s) simulated-paper left out" in text
+    assert "Rating cohorts analysed: paris-2027. Simulated cohort simulated-paper left out" in text
     assert "| paris-2027 | real | used | 12 | 624 | no |" in text
     assert "| simulated-paper | simulated | left out | 21 | 1092 | yes |" in text
     assert "FAILED" not in text

@@ -80,7 +80,7 @@ def test_a_failing_side_step_is_named_and_every_other_step_still_runs(project, t
     assert (out / "table_1_demonstrations.csv").is_file() and (out / "here.txt").is_file()
     assert (out / "ratings_overall.csv").is_file()
     text = (out / "report.md").read_text()
-    assert "1 step(s) FAILED: broken" in text and "FAILED: ValueError: planted failure beside" in text
+    assert "1 step FAILED: broken" in text and "FAILED: ValueError: planted failure beside" in text
 
 
 def test_a_side_step_that_cannot_write_ends_the_run_and_leaves_no_folder(project, tmp_path, monkeypatch):
@@ -108,7 +108,7 @@ def test_a_side_process_that_dies_fails_its_steps_and_the_others_stand(project, 
     captured = capsys.readouterr()
     assert "the side process ended unexpectedly (exit code 3)" in captured.err
     text = (out / "report.md").read_text()
-    assert "2 step(s) FAILED: dies, tables" in text
+    assert "2 steps FAILED: dies, tables" in text
     assert (out / "here.txt").is_file()
 
 

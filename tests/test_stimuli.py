@@ -166,6 +166,6 @@ def test_stimuli_command_from_a_folder_of_trajectories(tmp_path, capsys, dataset
     (source / "RL_B_Uppercase.csv").unlink()  # one character fewer: its old stimulus is removed
     assert main(["--root", str(SHIPPED), "stimuli", "--from", str(source), "--out", str(out), "--size", "96",
                  "--fps", "10"]) == 0
-    assert "removed 1 file(s) of the earlier stimulus set" in capsys.readouterr().out
+    assert "removed 1 file of the earlier stimulus set" in capsys.readouterr().out
     assert sorted(p.name for p in out.iterdir() if p.name != ".hlstudy-outputs.json") == [
         "I_Lowercase.gif", "legend.png", "practice-1.gif", "practice-2.gif", "stimuli.json"]

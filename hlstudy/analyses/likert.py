@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from hlstudy.display import agree, counted
 from hlstudy.models.clmm import CumulativeLinkMixedFit, clmm
 from hlstudy.models.design import ModelError
 
@@ -69,10 +70,13 @@ def likert_model(data: pd.DataFrame, *, answer: str = "answer", item: str = "ite
     order = list(items) if items is not None else list(dict.fromkeys(answered[item].astype(str)))
     unknown = sorted(set(answered[item].astype(str)) - set(order))
     if unknown:
-        raise ModelError(f"item(s) {unknown} are not in the given order {order}")
+        raise ModelError(f"{agree(len(unknown), 'item')} {unknown} {agree(len(unknown), 'is', 'are')} not in "
+                         f"the given order {order}")
     order = [i for i in order if i in set(answered[item].astype(str))]
+    if answered.empty:
+        raise ModelError("no questionnaire answers to model (a cohort added without --questionnaire has none)")
     if len(order) < 2:
-        raise ModelError(f"{len(order)} item: the model compares at least two items")
+        raise ModelError(f"{counted(len(order), 'item')} answered: the model compares at least two items")
     levels = sorted(answered[answer].unique().tolist())
     if len(levels) < 2:
         raise ModelError(f"every answer is {levels[0]:g}: there is no variation to model")

@@ -20,6 +20,7 @@ import pandas as pd
 from scipy import special  # the normal tail without importing scipy.stats
 
 from hlstudy.cohorts.study import model_data
+from hlstudy.display import agree, counted
 from hlstudy.models.design import INTERCEPT, ModelError, quote_name
 from hlstudy.models.inference.comparison import compare
 from hlstudy.models.lmer import LinearMixedFit, lmer
@@ -215,7 +216,8 @@ def check_ratings(data: pd.DataFrame) -> None:
         empty = data[column].isna().to_numpy() | (data[column].astype(str) == "nan").to_numpy()
         if empty.any():
             rows = ", ".join(str(r + 1) for r in np.flatnonzero(empty)[:5]) + (", ..." if empty.sum() > 5 else "")
-            raise ModelError(f"the {what} is missing in {int(empty.sum())} rating(s) (rows {rows}): drop them first")
+            raise ModelError(f"the {what} is missing in {counted(int(empty.sum()), 'rating')} "
+                             f"({agree(int(empty.sum()), 'row')} {rows}): drop them first")
         levels = data[column].nunique()
         if levels < 2:
             raise ModelError(f"{levels} {what}: a crossed model needs at least 2 {what}s to separate their variance "

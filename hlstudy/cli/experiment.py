@@ -18,6 +18,7 @@ from hlstudy.cli.options import (
     output_folder,
 )
 from hlstudy.cli.registry import Commands
+from hlstudy.display import counted
 from hlstudy.paths import ProjectPaths
 
 #: The commands of this module and their one-line help (read by :mod:`hlstudy.cli.registry`).
@@ -90,10 +91,12 @@ def build(args: argparse.Namespace, paths: ProjectPaths) -> int:
                              version=__version__)
     removed = folder.replace_set(files, "experiment.json")
     if removed:
-        print(f"removed {len(removed)} file(s) of the earlier build that this one does not have (e.g. {removed[0]})")
+        print(f"removed {counted(len(removed), 'file')} of the earlier build that this one does not have (e.g. "
+              f"{removed[0]})")
     n_characters = len(about["characters"])
     print(f"wrote the experiment into {folder.path}: {n_characters} characters ({about['format'].upper()}), "
-          f"{len(json.loads(files['experiment.json'])['practice'])} practice trial(s) (on stimuli never rated), "
+          f"{counted(len(json.loads(files['experiment.json'])['practice']), 'practice trial')} (on stimuli "
+          f"never rated), "
           f"{sum(len(p['items']) for p in questionnaire_pages(codebook))} "
           "questionnaire items, jsPsych from the npm registry (pinned, integrity checked)")
     read_with = json.loads(files["experiment.json"])["read_with"].replace("hlstudy", invoked_command(), 1)
@@ -101,7 +104,7 @@ def build(args: argparse.Namespace, paths: ProjectPaths) -> int:
           f"with: {read_with}  (DATA: the folder of the participants' CSV files; NEW-COHORT: a name of yours)")
     left = unedited_placeholders(consent_text)
     if left:
-        print(f"note: the consent text still has {len(left)} template placeholder(s) such as {left[0]}: copy "
+        print(f"note: the consent text still has {counted(len(left), 'template placeholder')} such as {left[0]}: copy "
               "hlstudy's template (hlstudy experiment consent > consent.html), edit it, and build with "
               "--consent consent.html", file=sys.stderr)
     return 0

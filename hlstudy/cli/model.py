@@ -207,7 +207,7 @@ def report_formula_model(args: argparse.Namespace, paths: ProjectPaths, product)
     else:
         print(product.result.summary())
         print()
-        print_tables(product.tables)
+        print_tables(product.tables, shown=product.result.notes())
     if folder is not None:
         print_written(write_tables(product.tables, folder))
 

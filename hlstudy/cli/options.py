@@ -13,6 +13,7 @@ import json
 import math
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from hlstudy.paths import ProjectPaths
@@ -59,15 +60,22 @@ def requested_folder(args: argparse.Namespace, paths: ProjectPaths, state=None):
     return output_folder(args, paths, state)
 
 
-def print_tables(tables: list) -> None:
-    """Each table's caption (SIMULATED-marked where it is) and its display, on stdout."""
+def print_tables(tables: list, shown: Sequence[str] = ()) -> None:
+    """Each table's caption (SIMULATED-marked where it is) and its display, on stdout; the notes
+    that tables share once, under the last of them, and none of those already ``shown`` (a
+    summary printed above them)."""
+    printed = set(shown)
     for k, table in enumerate(tables):
         if k:
             print()
         print(table.full_caption)
         print(table.display.to_string(index=False))
+        if k + 1 < len(tables) and tuple(tables[k + 1].notes) == tuple(table.notes):
+            continue
         for note in table.notes:
-            print(f"  {note}")
+            if note not in printed:
+                print(f"  {note}")
+                printed.add(note)
 
 
 def invoked_command(argv0: str | None = None) -> str:

@@ -27,6 +27,7 @@ from hlstudy.cli.options import (
     window_seconds,
 )
 from hlstudy.cli.registry import Commands
+from hlstudy.display import counted
 from hlstudy.errors import HlstudyError
 from hlstudy.paths import ProjectPaths
 
@@ -141,7 +142,7 @@ def stimuli(args: argparse.Namespace, paths: ProjectPaths) -> int:
     count, removed = write_stimuli(generated, folder, fmt=args.format, size_px=args.size, fps=args.fps,
                                    jobs=default_jobs(), progress=sys.stderr.isatty(), practice=practice)
     if removed:
-        print(f"removed {len(removed)} file(s) of the earlier stimulus set that this one does not have "
+        print(f"removed {counted(len(removed), 'file')} of the earlier stimulus set that this one does not have "
               f"(e.g. {removed[0]})")
     print(f"wrote {count} stimuli, {args.practice} practice stimuli (never rated), the force legend and stimuli.json "
           f"into {folder.path}")
@@ -193,8 +194,8 @@ def learn(args: argparse.Namespace, paths: ProjectPaths) -> int:
     learned = learn_characters(demonstrations, char_ids, config=config, progress=sys.stderr.isatty(),
                                jobs=args.jobs or default_jobs())
     written = write_learned(learned, folder)
-    print(f"learned {len(learned)} character(s) in {time.perf_counter() - started:.1f} s; "
-          f"wrote {len(written)} files into {folder.path}")
+    print(f"learned {counted(len(learned), 'character')} in {time.perf_counter() - started:.1f} s; "
+          f"wrote {counted(len(written), 'file')} into {folder.path}")
     return 0
 
 

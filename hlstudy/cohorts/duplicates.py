@@ -58,7 +58,8 @@ class Overlap:
         if self.same_raters:
             shown = ", ".join(f"{new} = {old}" if new != old else str(new) for new, old in self.same_raters[:5])
             more = f", ... ({len(self.same_raters)} in all)" if len(self.same_raters) > 5 else ""
-            parts.append(f"identical ratings for {len(self.same_raters)} of {n_raters} raters ({shown}{more})")
+            share = "its one rater" if n_raters == 1 else f"{len(self.same_raters)} of {n_raters} raters"
+            parts.append(f"identical ratings for {share} ({shown}{more})")
         return f"cohort {self.cohort!r} already holds " + " and ".join(parts)
 
 

@@ -36,7 +36,7 @@ from hlstudy.characters import CHAR_IDS, get_character
 from hlstudy.cohorts.formats.text import stripped_text
 from hlstudy.cohorts.normalise import SLIDER_LABELS, SliderRangeError, normalise_slider
 from hlstudy.cohorts.personal import personal_kind_of_id
-from hlstudy.display import counted
+from hlstudy.display import agree, counted
 from hlstudy.errors import HlstudyError, InputFileError
 from hlstudy.escaping import from_spreadsheet, to_spreadsheet
 from hlstudy.paths import ProjectPaths
@@ -360,7 +360,7 @@ def select_cohorts(paths: ProjectPaths, names: list[str] | None = None, allow_mi
                               "--cohort, or pass --allow-mixed to combine them knowingly")
         return CohortSelection(tuple(names), (), "", problems, allow_mixed)
     if not readable:
-        hint = f" ({len(problems)} folder(s) could not be read: {'; '.join(problems)})" if problems else ""
+        hint = f" ({counted(len(problems), 'folder')} could not be read: {'; '.join(problems)})" if problems else ""
         raise CohortError(f"no cohorts under {paths.ratings}{hint}; run `hlstudy simulate` or `hlstudy cohort add`")
     real = [n for n, m in readable.items() if not m.simulated]
     simulated = [n for n, m in readable.items() if m.simulated]
@@ -368,7 +368,8 @@ def select_cohorts(paths: ProjectPaths, names: list[str] | None = None, allow_mi
         chosen = sorted(readable) if allow_mixed else simulated
         note = "real and simulated cohorts combined (--allow-mixed)" if allow_mixed and real and simulated else ""
         return CohortSelection(tuple(chosen), (), note, problems, allow_mixed)
-    note = (f"simulated cohort(s) {', '.join(simulated)} left out: real cohorts exist (pick cohorts with "
+    note = (f"simulated {agree(len(simulated), 'cohort')} {', '.join(simulated)} left out: real cohorts exist "
+            f"(pick cohorts with "
             "--cohort, or combine them with --allow-mixed)") if simulated else ""
     return CohortSelection(tuple(real), tuple(simulated), note, problems, allow_mixed)
 
@@ -517,7 +518,7 @@ def normalise_ratings(ratings: pd.DataFrame, meta: CohortMeta, clip: bool = Fals
     except SliderRangeError as exc:
         bad = present.iloc[int(exc.positions[0])]
         raise InputFileError(
-            bad["file"], f"{exc.positions.size} value(s) outside the slider range "
+            bad["file"], f"{counted(exc.positions.size, 'value')} outside the slider range "
             f"[{meta.raw_min:g}, {meta.raw_max:g}], first {float(bad['raw']):g}; check --raw-min/--raw-max, or pass "
             "--clip to clip them (the count is reported)", row=int(bad["row"]), column=str(bad["column"]),
             line=int(bad["line"])) from None

@@ -48,7 +48,7 @@ from hlstudy.cohorts.personal import (
     scan_values,
     source_redactor,
 )
-from hlstudy.display import counted
+from hlstudy.display import agree, counted
 from hlstudy.errors import HlstudyError, InputFileError, plain
 from hlstudy.paths import ProjectPaths
 
@@ -99,7 +99,8 @@ def check_name_for_real_data(paths: ProjectPaths, name: str, simulated: bool) ->
         return
     tracked = git_tracked(paths.root, paths.ratings / name)
     if tracked:
-        raise CohortError(f"git tracks {len(tracked)} file(s) under {paths.ratings / name} (e.g. {tracked[0]}): real "
+        raise CohortError(f"git tracks {counted(len(tracked), 'file')} under {paths.ratings / name} (e.g. "
+                          f"{tracked[0]}): real "
                           "ratings there would be committed; choose another name, or `git rm -r --cached` that "
                           "folder first")
 
@@ -293,7 +294,7 @@ def _report_lines(export: Export, q_export: Export | None, provenance: dict, fin
         lines += [f"questionnaire {q_export.description}: " + e.describe() for e in q_export.excluded]
     lines += [f"ignored: {i}" for i in export.ignored]
     if export.ignored_files:
-        lines.append(f"ignored: {len(export.ignored_files)} file(s) of other kinds in the folder")
+        lines.append(f"ignored: {counted(len(export.ignored_files), 'file')} of other kinds in the folder")
     if findings:
         lines.append("personal data left out (--drop-personal): " + "; ".join(f.describe() for f in findings))
     if responses is not None:
@@ -365,7 +366,7 @@ def incomplete_raters(scores: pd.DataFrame, responses: pd.DataFrame | None, left
         more = f", ... ({len(short)} in all)" if len(short) > limit else ""
         lines.append(f"incomplete raters (kept; --min-trials N leaves out raters below N): {shown}{more}")
     if left_out:
-        lines.append(f"left out with fewer than --min-trials {min_trials} ratings: {len(left_out)} rater(s) "
+        lines.append(f"left out with fewer than --min-trials {min_trials} ratings: {counted(len(left_out), 'rater')} "
                      f"({', '.join(left_out[:limit])}{', ...' if len(left_out) > limit else ''})")
     return lines
 
@@ -420,7 +421,7 @@ def _missing_codes(ratings: pd.DataFrame, codes: tuple[float, ...]) -> tuple[pd.
         return ratings, ""
     coded = ratings["raw"].isin(list(codes)).to_numpy()
     shown = ", ".join(f"{c:g}" for c in codes)
-    line = f"missing-value codes {shown} (--missing-codes): {int(coded.sum())} cell(s) read as missing ratings"
+    line = f"missing-value codes {shown} (--missing-codes): {counted(int(coded.sum()), 'cell')} read as missing ratings"
     return ratings.assign(raw=ratings["raw"].where(~coded)), line
 
 
@@ -436,7 +437,8 @@ def _refuse_far_outside(ratings: pd.DataFrame, raw_min: float, raw_max: float, c
     value = float(bad["raw"])
     advice = (f"is it a missing-value code (SPSS -99, 999)? declare it with --missing-codes {plain(value)}; else check "
               "--raw-min/--raw-max" + ("" if clip else ", or pass --clip to clip values just outside the range"))
-    raise InputFileError(bad["file"], f"{far.size} value(s) outside the slider range [{raw_min:g}, {raw_max:g}]"
+    raise InputFileError(bad["file"], f"{counted(far.size, 'value')} outside the slider range [{raw_min:g}, "
+                                      f"{raw_max:g}]"
                          + (f" by more than {CLIP_TOLERANCE:.0%} of its width (too far to clip)" if clip else "")
                          + f", first {plain(value)}; {advice}", row=int(bad["row"]), column=str(bad["column"]),
                          line=int(bad["line"]))
@@ -520,13 +522,15 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
     if len(answers) and mapping:
         unknown = set(answers["rater"]) - set(mapping)
         if unknown:
-            raise InputFileError(questionnaire or source, f"{len(unknown)} questionnaire rater(s) have no ratings "
+            raise InputFileError(questionnaire or source, f"{counted(len(unknown), 'questionnaire rater')} "
+                                                          f"{agree(len(unknown), 'has', 'have')} no ratings "
                                                           "(ids not shown: they are personal)", column="rater")
         answers = answers.assign(rater=answers["rater"].map(mapping))
     responses = _questionnaire_responses(answers, codebook, set(scores["rater"].unique()), questionnaire or source,
                                          request.invalid_answers)
     if responses is not None and responses.attrs.get("invalid_answers"):
-        warnings.append(f"{responses.attrs['invalid_answers']} questionnaire answer(s) outside the codebook's range "
+        warnings.append(f"{counted(responses.attrs['invalid_answers'], 'questionnaire answer')} outside the "
+                        f"codebook's range "
                         "or options kept as missing (--invalid-answers missing)")
     # 6. simulated or real
     flag = _simulated_flag(scores, export, paths, simulated, declare_real)

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hlstudy.display import counted
 from hlstudy.errors import plain
 from hlstudy.scale import SCORE_MAX, SCORE_MIN
 
@@ -49,7 +50,7 @@ def normalise_slider(raw: np.ndarray | list[float], raw_min: float, raw_max: flo
     outside = np.flatnonzero((values < raw_min) | (values > raw_max))
     if outside.size and not clip:
         raise SliderRangeError(
-            f"{outside.size} value(s) outside the slider range [{raw_min}, {raw_max}], first "
+            f"{counted(outside.size, 'value')} outside the slider range [{raw_min}, {raw_max}], first "
             f"{plain(values[outside[0]])}; pass clip to clip them to the range", outside)
     clipped = np.clip(values, raw_min, raw_max)
     # Multiply first: (raw - min) * 100 is exact for whole slider steps, so one correctly

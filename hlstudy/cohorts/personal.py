@@ -30,6 +30,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hlstudy.display import agree, counted
+
 # kind -> (exact tokens, stems matched inside the joined name)
 _NAME_RULES: dict[str, tuple[frozenset[str], tuple[str, ...]]] = {
     "e-mail": (frozenset({"email", "emails", "mail", "courriel", "correo", "mailadresse"}),
@@ -249,7 +251,7 @@ def scan_ids(file: str, label: str, values: Iterable[str]) -> list[Finding]:
     """A finding for identifiers (rater ids) that look like personal data.
 
     >>> [f.describe() for f in scan_ids("export.csv", "rater", ["P1", "Maria Garcia", "John Smith"])]
-    ["export.csv: column 'rater' (2 value(s) that look like name, first at row 2)"]
+    ["export.csv: column 'rater' (2 values that look like name, first at row 2)"]
     """
     kinds = [personal_kind_of_id(v) for v in values]
     hits = [(k, i) for i, k in enumerate(kinds) if k is not None]
@@ -352,7 +354,8 @@ class Finding:
         if self.by == "name":
             return f"{file}: column {self.column!r} ({self.kind}, by its name)"
         where = f", first at row {self.row}" if self.row is not None else ""
-        return f"{file}: column {self.column!r} ({self.count} value(s) that look like {self.kind}{where})"
+        return (f"{file}: column {self.column!r} ({counted(self.count, 'value')} that "
+                f"{agree(self.count, 'looks', 'look')} like {self.kind}{where})")
 
 
 def scan_column_names(file: str, columns: Iterable[str]) -> list[Finding]:

@@ -32,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 from hlstudy.cohorts.formats.text import numbers_or_error
+from hlstudy.display import agree
 from hlstudy.errors import InputFileError
 from hlstudy.escaping import from_spreadsheet
 
@@ -300,7 +301,8 @@ def read_responses(path: str | Path, codebook: dict[str, Item], cohort: str = ""
         raise InputFileError(path, "the first column must be 'rater' (a canonical questionnaire file)")
     unknown = [c for c in raw.columns[1:] if c not in codebook]
     if unknown:
-        raise InputFileError(path, f"column(s) {unknown} are not in the codebook; its items: "
+        raise InputFileError(path, f"{agree(len(unknown), 'column')} {unknown} "
+                                   f"{agree(len(unknown), 'is', 'are')} not in the codebook; its items: "
                                    f"{', '.join(codebook)}", column=unknown[0])
     if raw["rater"].duplicated().any():
         row = int(np.flatnonzero(raw["rater"].duplicated().to_numpy())[0]) + 1

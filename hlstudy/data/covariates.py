@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 
 from hlstudy.characters import CHAR_IDS, get_character, normalise_case, parse_character
+from hlstudy.display import agree
 from hlstudy.errors import HlstudyError, InputFileError
 from hlstudy.provenance import provenance_of, with_provenance
 
@@ -81,7 +82,8 @@ def attach_covariates(ratings: pd.DataFrame, covariates: pd.DataFrame, source: s
     table = table.drop(columns=[column] if column != "char_id" else [])
     clashes = [c for c in table.columns if c != "char_id" and c in ratings.columns]
     if clashes:
-        raise InputFileError(source, f"covariate column(s) {clashes} have the names of the ratings' own columns; "
+        raise InputFileError(source, f"covariate {agree(len(clashes), 'column')} {clashes} "
+                                     f"{agree(len(clashes), 'has', 'have')} the names of the ratings' own columns; "
                                      "rename them", column=clashes[0])
     merged = ratings.assign(char_id=ratings["char_id"].astype(str)).merge(table, on="char_id", how="left")
     merged["char_id"] = pd.Categorical(merged["char_id"], categories=list(CHAR_IDS), ordered=True)

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hlstudy.display import agree
 from hlstudy.errors import InputFileError, plain
 
 
@@ -39,7 +40,7 @@ def read_numeric_csv(
     if missing:
         raise InputFileError(
             path,
-            f"missing column(s) {missing}; found {list(frame.columns)}",
+            f"missing {agree(len(missing), 'column')} {missing}; found {list(frame.columns)}",
             column=missing[0],
         )
     for column in numeric:

@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from hlstudy.cohorts.formats.text import MISSING_WORDS, ReadLimits, parse_numbers, read_grid, reading_as
+from hlstudy.display import agree
 from hlstudy.errors import InputFileError
 
 #: A column is numbers when at least this share of its filled cells are (the rest: errors).
@@ -119,8 +120,10 @@ def set_factors(frame: pd.DataFrame, factors: list[str] | tuple[str, ...] = (),
             absent = [v for v in given if v not in set(text.dropna())]
             unnamed = sorted(set(text.dropna()) - set(given))
             if absent or unnamed or len(set(given)) < len(given):
-                problem = (f"level(s) {absent} do not occur in it" if absent else
-                           f"its value(s) {unnamed[:10]} are not among the levels given" if unnamed else
+                problem = (f"{agree(len(absent), 'level')} {absent} {agree(len(absent), 'does', 'do')} not "
+                           f"occur in it" if absent else
+                           f"its {agree(len(unnamed), 'value')} {unnamed[:10]} "
+                           f"{agree(len(unnamed), 'is', 'are')} not among the levels given" if unnamed else
                            "a level is given twice")
                 raise InputFileError(Path(source), f"--levels {column}={','.join(given)}: {problem}", column=column)
             order = given

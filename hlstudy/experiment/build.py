@@ -31,6 +31,7 @@ from pathlib import Path
 from hlstudy.characters import parse_character
 from hlstudy.cohorts.normalise import SLIDER_LABELS
 from hlstudy.cohorts.questionnaires import LIKERT_TABLES, Item
+from hlstudy.display import counted
 from hlstudy.errors import HlstudyError, InputFileError
 from hlstudy.escaping import html_text
 
@@ -222,7 +223,7 @@ def _template(name: str) -> bytes:
 def _how_to_run(name: str, n_characters: int, n_practice: int) -> str:
     return f"""# Running this experiment
 
-Built by hlstudy: {n_characters} characters, {n_practice} practice trial(s), jsPsych at the pinned
+Built by hlstudy: {n_characters} characters, {counted(n_practice, "practice trial")}, jsPsych at the pinned
 versions in `jspsych/versions.json`.
 
 - **In the lab**: open `index.html?participant=P01` in a browser (or serve the folder:

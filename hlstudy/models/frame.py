@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from hlstudy.display import agree, counted
 from hlstudy.models.blocks import Block
 from hlstudy.models.design import (
     INTERCEPT,
@@ -132,7 +133,8 @@ def fixed_design(model: ModelFrame, data: pd.DataFrame) -> np.ndarray:
     for name in fixed_vars & set(model.levels):
         unseen = set(data[name].dropna().astype(str)) - set(model.levels[name])
         if unseen:
-            raise ModelError(f"newdata's {name!r} has level(s) {sorted(unseen)} the model was not fitted to")
+            raise ModelError(f"newdata's {name!r} has {agree(len(unseen), 'level')} {sorted(unseen)} the model "
+                             f"was not fitted to")
     x = model_matrix(data, model.formula.fixed, model.formula.intercept, model.levels,
                      **model.coding()).to_numpy(dtype=float)
     return x[:, list(model.kept)]  # by position: two columns may share a name
@@ -263,15 +265,17 @@ def model_frame(formula: str | Formula, data: pd.DataFrame, *, gaussian: bool = 
     if gaussian:
         y = response.to_numpy(dtype=float) - (0.0 if offset is None else offset)
         if not np.isfinite(y).all():
-            raise ModelError(f"the response {f.response!r} has infinite values in row(s) "
-                             f"{_row_numbers(data, frame.index[~np.isfinite(y)])}")
+            infinite = frame.index[~np.isfinite(y)]
+            raise ModelError(f"the response {f.response!r} has infinite values in {agree(len(infinite), 'row')} "
+                             f"{_row_numbers(data, infinite)}")
         if np.ptp(y) == 0:
             raise ModelError(f"every value of the response {f.response!r} is {y[0]:g}: there is no variation to model")
     for name in f.variables[1:]:
         values = frame[name]
         if not is_factor(values) and not np.isfinite(values.to_numpy(dtype=float)).all():
-            rows = _row_numbers(data, frame.index[~np.isfinite(values.to_numpy(dtype=float))])
-            raise ModelError(f"the column {name!r} has infinite values in row(s) {rows}: a model needs finite numbers")
+            infinite = frame.index[~np.isfinite(values.to_numpy(dtype=float))]
+            raise ModelError(f"the column {name!r} has infinite values in {agree(len(infinite), 'row')} "
+                             f"{_row_numbers(data, infinite)}: a model needs finite numbers")
     groups = {g for r in f.random for g in r.group}
     used = [v for v in f.variables[1:] if v not in groups or any(v in t for r in f.random for t in r.terms)
             or any(v in t for t in f.fixed)]
@@ -300,7 +304,8 @@ def model_frame(formula: str | Formula, data: pd.DataFrame, *, gaussian: bool = 
     x = x_full.iloc[:, kept]
     n = len(frame)
     if len(kept) >= n:
-        raise ModelError(f"{f.text!r} has {len(kept)} estimable fixed effects for {n} observation(s): a mixed model "
+        raise ModelError(f"{f.text!r} has {counted(len(kept), 'estimable fixed effect')} for "
+                         f"{counted(n, 'observation')}: a mixed model "
                          "needs more observations than fixed effects (nothing would be left for the variances); "
                          "drop terms or add data")
     if not f.random:

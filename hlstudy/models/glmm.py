@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 from scipy import special  # normal tails without importing scipy.stats
 
+from hlstudy.display import agree, counted
 from hlstudy.models.design import ModelError
 from hlstudy.models.fitted import MixedFit
 from hlstudy.models.formula import term_label
@@ -117,10 +118,11 @@ def standard_notes(model: ModelFrame, fit: LaplaceFit, table: pd.DataFrame, resp
     """Dropped rows and columns, coefficients not estimable, a zero variance, a doubtful optimum."""
     out = list(model.formula.notes)
     if model.dropped_rows:
-        out.append(f"{model.dropped_rows} observation(s) with a missing value in a column the formula uses were "
+        out.append(f"{counted(model.dropped_rows, 'observation')} with a missing value in a column the formula uses "
+                   f"{agree(model.dropped_rows, 'was', 'were')} "
                    "left out (R's na.omit)")
     if model.aliased:
-        out.append(f"fixed-effect model matrix is rank deficient so dropping {len(model.aliased)} column(s): "
+        out.append(f"fixed-effect model matrix is rank deficient so dropping {counted(len(model.aliased), 'column')}: "
                    f"{', '.join(model.aliased)}")
     for name, row in table.iterrows():
         if not row.estimable:

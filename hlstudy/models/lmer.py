@@ -32,7 +32,7 @@ import pandas as pd
 from scipy import special  # t quantiles and tails without importing scipy.stats
 
 import hlstudy.models.pls as pls
-from hlstudy.display import SIGNIF_CODES, named_vector, r_format, stars
+from hlstudy.display import SIGNIF_CODES, agree, counted, named_vector, r_format, stars
 from hlstudy.models.blocks import canonical_theta, first_block, redundant_theta
 from hlstudy.models.design import ModelError, model_matrix
 from hlstudy.models.fitted import MixedFit, p_text
@@ -517,7 +517,8 @@ class LinearMixedFit(MixedFit):
             out.append(f"{self.model.dropped_rows} observation(s) deleted due to missingness")
         if self.model.aliased:
             out.append(f"fixed-effect model matrix is rank deficient so dropping {len(self.model.aliased)} "
-                       f"column(s) / coefficient(s): {', '.join(self.model.aliased)}")
+                       f"{agree(len(self.model.aliased), 'column')} / {agree(len(self.model.aliased), 'coefficient')}: "
+                       f"{', '.join(self.model.aliased)}")
         if self.singular:
             out.append("boundary (singular) fit: a variance is zero or a correlation is +-1 (see lme4's "
                        "?isSingular); simplify the random effects")
@@ -528,7 +529,7 @@ class LinearMixedFit(MixedFit):
                        f"{size} (lme4's tolerance {GRADIENT_TOL:g}); simplify the random effects, or rescale a "
                        "predictor whose values are large")
         if self.flat_directions and not self.singular:
-            out.append(f"the deviance's Hessian has {self.flat_directions} eigenvalue(s) close to zero "
+            out.append(f"the deviance's Hessian has {counted(self.flat_directions, 'eigenvalue')} close to zero "
                        "(lmerTest: the model may not have converged)")
         return out
 

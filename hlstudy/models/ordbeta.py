@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 from scipy import special
 
-from hlstudy.display import named_vector, r_format
+from hlstudy.display import agree, counted, named_vector, r_format
 from hlstudy.models.design import INTERCEPT, ModelError, is_factor
 from hlstudy.models.formula import parse_formula
 from hlstudy.models.frame import ModelFrame, model_frame
@@ -479,7 +479,8 @@ def bounded_response(values: pd.Series, name: str, bounds: tuple[float, float]) 
     bad = np.flatnonzero(~np.isfinite(y) | (y < lo) | (y > hi))
     if len(bad):
         i = int(bad[0])
-        raise ModelError(f"{len(bad)} value(s) of {name!r} lie outside the bounds {lo:g}-{hi:g} (first: row "
+        raise ModelError(f"{counted(len(bad), 'value')} of {name!r} {agree(len(bad), 'lies', 'lie')} outside "
+                         f"the bounds {lo:g}-{hi:g} (first: row "
                          f"{values.index[i]}, {y[i]:g}); the ordered beta model needs every score within them")
     if (lo, hi) == SCORE_BOUNDS and y.max() <= 1.0 and y.min() >= 0.0:
         raise ModelError(f"every value of {name!r} lies within 0-1 while the bounds are 0-100: these look like "

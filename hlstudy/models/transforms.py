@@ -36,6 +36,7 @@ import numpy as np
 import pandas as pd
 from scipy import special
 
+from hlstudy.display import agree, counted
 from hlstudy.models.design import (
     FORMULA_FUNCTIONS,
     ModelError,
@@ -261,7 +262,8 @@ def _arithmetic(node: Node, data: pd.DataFrame, where: str) -> np.ndarray:
                 bad = np.flatnonzero(~np.isnan(x) & ((x <= 0) | (x >= 1)))
             if len(bad):
                 rows = ", ".join(str(int(r) + 1) for r in bad[:5])
-                raise ModelError(f"{where}: {deparse(node)} is not finite for {len(bad)} value(s) (row(s) {rows}: "
+                raise ModelError(f"{where}: {deparse(node)} is not finite for {counted(len(bad), 'value')} "
+                                 f"({agree(len(bad), 'row')} {rows}: "
                                  f"{x[bad[0]]:g}); R would give -Inf/NaN and lme4 refuses it")
         with np.errstate(all="ignore"):
             return _ELEMENTWISE[name](x)

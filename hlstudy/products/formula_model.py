@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import pandas as pd
 
+from hlstudy.display import counted
 from hlstudy.models.clmm import clmm
 from hlstudy.models.inference.anova import AnovaTable, anova
 from hlstudy.models.inference.r2 import NakagawaR2, r2
@@ -19,17 +20,26 @@ from hlstudy.products.model import ModelProduct
 from hlstudy.tables import Table, interval
 
 
+def groups_text(ngroups: dict[str, int]) -> str:
+    """The grouping factors with their numbers of levels, as lme4's ``Number of obs`` line names them.
+
+    >>> groups_text({"character": 52, "rater": 21})
+    'character, 52; rater, 21'
+    """
+    return "; ".join(f"{g}, {n}" for g, n in ngroups.items())
+
+
 def lmer_tables(fit: LinearMixedFit, source: str, ddf: str = "satterthwaite", f_tests: AnovaTable | None = None,
                 shares: NakagawaR2 | None = None) -> list[Table]:
     """The fixed effects, the F tests and the variance components of ``fit`` as tables (named
     ``lmer_fixed_effects``, ``lmer_anova``, ``lmer_varcorr``), the fit's notes (dropped rows, a
     singular fit) and R² under them."""
     method = "REML" if fit.reml else "maximum likelihood"
-    groups = ", ".join(f"{n} {g}" for g, n in fit.ngroups.items())
+    groups = groups_text(fit.ngroups)
     shares = shares or r2(fit)
     df_name = "Satterthwaite df (lmerTest's method)" if ddf == "satterthwaite" else \
         "Kenward-Roger adjusted SEs and df (pbkrtest's method)"
-    notes = (f"Model: {fit.formula}; {method}; {df_name}; n = {fit.nobs} observations ({groups}); "
+    notes = (f"Model: {fit.formula}; {method}; {df_name}; n = {fit.nobs} observations, groups: {groups}; "
              f"{'REML criterion' if fit.reml else 'deviance'} {fit.criterion:.3f}; R2 marginal "
              f"{shares['marginal']:.3f}, conditional "
              f"{'not defined (singular fit)' if shares.note else format(shares['conditional'], '.3f')} (Nakagawa & "
@@ -114,9 +124,9 @@ def ordbeta_formula_model(data: pd.DataFrame, formula: str, *, source: str = "da
     fit = ordbeta(formula, data, bounds=bounds)
     lo, hi = fit.bounds
     k1, k2 = fit.cutpoints
-    groups = ", ".join(f"{n} {g}" for g, n in fit.ngroups.items())
+    groups = groups_text(fit.ngroups)
     notes = (f"Model: {fit.formula}, family ordered beta (glmmTMB's ordbeta), bounds {lo:g}-{hi:g}; Laplace "
-             f"approximation; n = {fit.nobs} ({groups}); {fit.n_at_bounds[0]} score(s) at {lo:g}, "
+             f"approximation; n = {fit.nobs}, groups: {groups}; {counted(fit.n_at_bounds[0], 'score')} at {lo:g}, "
              f"{fit.n_at_bounds[1]} at {hi:g}; phi {fit.phi:.3f}; cutpoints {k1:.3f}, {k2:.3f}; logLik "
              f"{fit.loglik:.3f}. Coefficients on the logit scale, Wald z tests; AMEs in points at the fitted "
              "random effects (delta-method 95% CI).", *fit.notes())
@@ -147,10 +157,10 @@ def clmm_formula_model(data: pd.DataFrame, formula: str, *, source: str = "data"
     ['clmm_coefficients', 'clmm_varcorr']
     """
     fit = clmm(formula, data, link=link, threshold=threshold, nagq=nagq)
-    groups = ", ".join(f"{n} {g}" for g, n in fit.ngroups.items())
+    groups = groups_text(fit.ngroups)
     approximation = "Laplace approximation" if nagq <= 1 else f"adaptive Gauss-Hermite quadrature, {nagq} nodes"
     notes = (f"Model: {fit.formula}, cumulative {link} link, {threshold} thresholds (ordinal::clmm); "
-             f"{approximation}; n = {fit.nobs} ({groups}); logLik {fit.loglik:.3f}, AIC {fit.aic:.2f}. "
+             f"{approximation}; n = {fit.nobs}, groups: {groups}; logLik {fit.loglik:.3f}, AIC {fit.aic:.2f}. "
              "A positive coefficient means higher answers; Wald z tests.", *fit.notes())
     simulated = fit.provenance.simulated
     vc = fit.varcorr

@@ -11,6 +11,7 @@ from hlstudy.analyses.describe import demographics_summary, describe_ratings
 from hlstudy.characters import get_character
 from hlstudy.cohorts import StudyRatings
 from hlstudy.cohorts.questionnaires import LIKERT_TABLES, TABLE_TITLES, Item
+from hlstudy.display import agree
 from hlstudy.paper import PAPER_DEMOGRAPHICS, PAPER_LIKERT
 from hlstudy.products.paper import paper_rating_rows
 from hlstudy.provenance import provenance_of
@@ -229,7 +230,8 @@ def participants_table(study: StudyRatings) -> Table:
 def questionnaire_note(study: StudyRatings) -> list[str]:
     """What the reader must know when some or all cohorts have no questionnaire."""
     if study.without_questionnaire and len(study.likert):
-        return [f"no questionnaire in cohort(s) {', '.join(study.without_questionnaire)}: Tables III-IV use the "
+        return [f"no questionnaire in {agree(len(study.without_questionnaire), 'cohort')} "
+                f"{', '.join(study.without_questionnaire)}: Tables III-IV use the "
                 "other cohorts' answers"]
     if not len(study.likert):
         return [f"no questionnaire in {', '.join(study.cohorts)}: questionnaire tables, tests and Likert figure "

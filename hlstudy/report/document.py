@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from hlstudy.display import counted
 from hlstudy.escaping import markdown_cell, markdown_text
 from hlstudy.hashing import sha256_file
 from hlstudy.paths import ProjectPaths
@@ -265,7 +266,8 @@ def build_report(ctx: ReportContext, record: RunRecord) -> list[Block]:
                                  "number computed from ratings or questionnaires below is simulated, not measured."))
     blocks.append(("p", " ".join(_selection_lines(ctx))))
     if record.failed:
-        blocks.append(("banner", f"{len(record.failed)} step(s) FAILED: {', '.join(record.failed)}; their sections "
+        blocks.append(("banner", f"{counted(len(record.failed), 'step')} FAILED: {', '.join(record.failed)}; "
+                                 f"their sections "
                                  "below say why and show no numbers."))
     blocks += [("p", f"Command: {command_text(record.command)}"),
                ("list", [f"seeds: bootstrap (link) {BOOTSTRAP_SEED}; power {POWER_SEED}; the simulated cohort's "

@@ -104,7 +104,7 @@ def _say_moved(moved: list[tuple[str, str]], target: Path) -> None:
     if not moved:
         return
     beside = [(a, b) for a, b in moved if a != b]
-    _say(f"kept {len(moved)} file(s) saved into {target} during the run (e.g. {moved[0][1]})")
+    _say(f"kept {counted(len(moved), 'file')} saved into {target} during the run (e.g. {moved[0][1]})")
     for old, new in beside:
         _say(f"note: the report wrote its own {old}; the one saved meanwhile is kept as {new}")
 
@@ -301,11 +301,12 @@ def _run_staged(paths: ProjectPaths, out: Path, target: Path, dataset, force: bo
     removed = [name for name in sorted(adopted) if name not in owned and name not in REPORT_FILES
                and folder.remove(name)]
     if removed:
-        print(f"removed {len(removed)} output(s) that no step of this run owns (e.g. {removed[0]})", flush=True)
+        print(f"removed {counted(len(removed), 'output')} that no step of this run owns (e.g. "
+              f"{removed[0]})", flush=True)
     save_cache(out, cache)
     for path in write_report(ctx, record):
         print(f"wrote {target / Path(path).relative_to(out)}")
     if record.failed:
-        print(f"report: {len(record.failed)} step(s) failed: {', '.join(record.failed)}", file=sys.stderr)
+        print(f"report: {counted(len(record.failed), 'step')} failed: {', '.join(record.failed)}", file=sys.stderr)
         return 1
     return 0

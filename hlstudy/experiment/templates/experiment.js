@@ -103,7 +103,7 @@
       store.removeItem(key);
     });
     document.body.innerHTML = '<div class="hlstudy-text"><p id="hlstudy-recovered">' + keys.length +
-      " stopped session(s) downloaded from this browser.</p></div>";
+      (keys.length === 1 ? " stopped session" : " stopped sessions") + " downloaded from this browser.</p></div>";
   }
 
   function run() {

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 from scipy import special  # t quantiles and tails without importing scipy.stats
 
-from hlstudy.display import r_format
+from hlstudy.display import agree, r_format
 from hlstudy.models.design import INTERCEPT, ModelError
 from hlstudy.models.frame import fixed_design
 from hlstudy.models.inference.ddf import ddf_method
@@ -174,7 +174,7 @@ def reference_grid(fit: LinearMixedFit, at: dict | None = None) -> pd.DataFrame:
             shown = [str(c) for c in factors[v]]
             bad = [c for c in chosen if str(c) not in shown and c not in factors[v]]
             if bad:
-                raise ModelError(f"at= gives {v!r} the level(s) {bad}, not among {shown}")
+                raise ModelError(f"at= gives {v!r} the {agree(len(bad), 'level')} {bad}, not among {shown}")
             values[v] = [factors[v][shown.index(str(c))] if str(c) in shown else c for c in chosen]
         else:
             given = at.get(v, float(fit.model.frame[v].astype(float).mean()))

@@ -15,12 +15,14 @@ Analyses
     :func:`dataset_summaries`, :func:`tables_vs_paper` (Tables I-II beside the paper), :func:`results_vs_paper`
     (every printed result beside the reproduced one),
     :func:`describe_ratings`, :func:`describe_questionnaire`, :func:`mixed_model`
-    (Gaussian or ordered beta), :func:`lmer` (any lme4 formula), :func:`clmm` (ordinal answers, any
+    (Gaussian or ordered beta), :func:`lmer` (any lme4 formula), :func:`glmer` (binomial or Poisson answers, any
+    formula), :func:`clmm` (ordinal answers, any
     formula), :func:`ordbeta` (a bounded slider, any formula),
     :func:`anova` (type III F tests), :func:`compare` (nested fits: lme4's ``anova(m0, m1)``), :func:`r2`
     (Nakagawa's R²),
     :func:`emmeans` (marginal means and contrasts, of any fit), :func:`joint_tests` (emmeans' Wald
-    tests of every term, of any fit),
+    tests of every term, of any fit), :func:`simulated_residuals` (DHARMa's quantile residuals of a
+    glmer fit),
     :func:`fit_rating_model`, :func:`likert_model`, :func:`icc`,
     :func:`trajectory_features`, :func:`stroke_features`, :func:`link_features`, :func:`learn_character`,
     :func:`learn_characters`, :func:`compare_trajectory`, :func:`power_analysis`, :func:`trial_order` (the rating
@@ -63,11 +65,13 @@ _API: dict[str, str] = {
     "describe_questionnaire": "hlstudy.analyses.describe",
     "mixed_model": "hlstudy.models.mixed",
     "lmer": "hlstudy.models.lmer",
+    "glmer": "hlstudy.models.glmer",
     "anova": "hlstudy.models.inference.anova",
     "compare": "hlstudy.models.inference.comparison",
     "r2": "hlstudy.models.inference.r2",
     "emmeans": "hlstudy.models.inference.emmeans",
     "joint_tests": "hlstudy.models.inference.joint_tests",
+    "simulated_residuals": "hlstudy.models.inference.quantile_residuals",
     "fit_rating_model": "hlstudy.analyses.rating_model",
     "likert_model": "hlstudy.analyses.likert",
     "clmm": "hlstudy.models.clmm",

@@ -69,7 +69,7 @@ def test_mixed_model_fits_a_users_own_frame_as_lmer_does(dataset, terms):
     assert text.splitlines()[0].startswith("Linear mixed model fit by REML. t-tests use Satterthwaite's method")
     assert f"Formula: score ~ {' + '.join(terms)} + (1 | rater) + (1 | character)" in text
     assert f"REML criterion at convergence: {ref['reml_criterion']:.1f}" in text
-    assert (f"Number of obs: {len(data)}, groups:  character, 52, rater, {data['rater'].nunique()}") in text
+    assert (f"Number of obs: {len(data)}, groups:  character, 52; rater, {data['rater'].nunique()}") in text
     assert any(line.startswith("(Intercept)") for line in text.splitlines())
 
 

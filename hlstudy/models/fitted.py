@@ -17,8 +17,9 @@ attribute       what                                       R
 ``summary()``   the fit as R's ``summary()`` prints it      ``summary(m)``
 ==============  =========================================  ======================
 
-:class:`hlstudy.models.lmer.LinearMixedFit`, :class:`hlstudy.models.clmm.CumulativeLinkMixedFit`
-and :class:`hlstudy.models.ordbeta.OrderedBetaMixedFit` are its three kinds.
+:class:`hlstudy.models.lmer.LinearMixedFit`, :class:`hlstudy.models.glmer.GeneralizedLinearMixedFit`,
+:class:`hlstudy.models.clmm.CumulativeLinkMixedFit` and :class:`hlstudy.models.ordbeta.OrderedBetaMixedFit`
+are its four kinds.
 """
 
 from __future__ import annotations
@@ -126,8 +127,8 @@ class MixedFit(Result):
                 for row in table]
 
     def obs_line(self) -> str:
-        """lme4's ``Number of obs: 180, groups:  Subject, 18``."""
-        groups = ", ".join(f"{g}, {n}" for g, n in self.ngroups.items())
+        """lme4's ``Number of obs: 7584, groups:  id, 316; item, 24``."""
+        groups = "; ".join(f"{g}, {n}" for g, n in self.ngroups.items())
         return f"Number of obs: {self.nobs}, groups:  {groups}"
 
     def fixed_vector_lines(self, estimates: pd.Series, gap: int = 2) -> list[str]:

@@ -387,3 +387,61 @@ def _contrasts(frame: pd.DataFrame, levels: dict[str, list[str]], transforms: di
         else:
             out[name] = ("treatment", 1)
     return out
+
+
+def linear_predictor(model: ModelFrame, beta: np.ndarray, modes: list[np.ndarray] | tuple[np.ndarray, ...],
+                     newdata: pd.DataFrame | None = None, re_form: str | None = None) -> np.ndarray:
+    """The linear predictor of ``newdata`` (default: the rows fitted): X beta, the offsets and the
+    random effects ``modes`` (levels x q per grouping factor, in ``model.factors`` order) of the
+    terms ``re_form`` keeps - None every one (lme4's default), ``"NA"`` or ``"~0"`` none, or a
+    formula of some of them (``"~(1 | rater)"``).  A level not seen in the fit gets no random
+    effect (lme4's ``allow.new.levels = TRUE``); a fixed factor's unseen level is an error.
+
+    >>> import hlstudy as hl
+    >>> m = model_frame("score ~ case + (1 | rater_key)", hl.load_ratings())
+    >>> eta = linear_predictor(m, np.array([70.0, 2.0]), [np.zeros((21, 1))], re_form="NA")
+    >>> sorted(set(eta.tolist()))   # lowercase characters at the intercept, uppercase 2 above it
+    [70.0, 72.0]
+    """
+    data = model.frame if newdata is None else newdata
+    out = fixed_design(model, data) @ beta
+    if newdata is not None:   # the fitted frame holds every call's columns already
+        response = model.formula.response
+        data = with_calls(data, {v: t for v, t in model.transforms.items() if v != response})
+    for name in model.formula.offsets:
+        out = out + data[name].to_numpy(dtype=float)
+    for g, b_modes, chosen in zip(model.factors, modes, random_terms_in(model, re_form), strict=True):
+        if not chosen:
+            continue
+        group = next(t for t, _ in g.terms).group
+        absent = [c for c in group if c not in data.columns]
+        if absent:
+            raise ModelError(f"newdata has no column {', '.join(map(repr, absent))} (grouping factor {g.name!r})")
+        keys = (data[group[0]].astype(str) if len(group) == 1 else
+                data[list(group)].astype(str).agg(":".join, axis=1))
+        index = pd.Index(g.levels).get_indexer(keys.to_numpy())
+        for term, start in g.terms:
+            if (term.terms, term.intercept) not in chosen:
+                continue
+            z = model_matrix(data, term.terms, term.intercept, model.levels, **model.coding()).to_numpy(dtype=float)
+            b = np.where(index[:, None] >= 0, b_modes[np.maximum(index, 0), start:start + z.shape[1]], 0.0)
+            out = out + (z * b).sum(axis=1)
+    return out
+
+
+def random_terms_in(model: ModelFrame, re_form: str | None) -> list[set]:
+    """Per grouping factor, the random terms (``(terms, intercept)``) that ``re_form`` keeps."""
+    everything = [{(t.terms, t.intercept) for t, _ in g.terms} for g in model.factors]
+    if re_form is None:
+        return everything
+    text = str(re_form).strip()
+    if text in ("NA", "~0", "~ 0", "0"):
+        return [set() for _ in model.factors]
+    wanted = parse_formula("response " + (text if text.startswith("~") else "~ " + text)).random
+    chosen: list[set] = [set() for _ in model.factors]
+    names = [g.name for g in model.factors]
+    for term in wanted:
+        if term.group_name not in names or (term.terms, term.intercept) not in everything[names.index(term.group_name)]:
+            raise ModelError(f"re_form's {term.label} is not a random term of {model.formula.text!r}")
+        chosen[names.index(term.group_name)].add((term.terms, term.intercept))
+    return chosen

@@ -1,5 +1,5 @@
-"""What the formula models fitted by the Laplace engine share (:func:`hlstudy.clmm`,
-:func:`hlstudy.ordbeta`): the random-effect covariances in R's ``VarCorr`` layout, the Wald
+"""What the formula models fitted by the Laplace engine share (:func:`hlstudy.glmer`,
+:func:`hlstudy.clmm`, :func:`hlstudy.ordbeta`): the random-effect covariances in R's ``VarCorr`` layout, the Wald
 table with the terms that cannot be estimated marked as such, the notes a reader needs, and
 the linear predictor of new data.
 

@@ -61,6 +61,21 @@ class Terms:
     ll_p: np.ndarray | None = None
     d1_p: np.ndarray | None = None
     d2_p: np.ndarray | None = None
+    #: The weights of the approximation's log-determinant and their derivative in eta, when they
+    #: are not -d2 and -d3: lme4's glmer takes the expected (Fisher) information
+    #: (dmu/deta)^2 / V(mu) there, which differs from the observed one for a non-canonical link.
+    w: np.ndarray | None = None
+    dw: np.ndarray | None = None
+
+    @property
+    def det_weights(self) -> np.ndarray:
+        """The weights of log det(M'WM + I)."""
+        return -self.d2 if self.w is None else self.w
+
+    @property
+    def det_weights_derivative(self) -> np.ndarray:
+        """Their derivative in eta."""
+        return -self.d3 if self.dw is None else self.dw
 
 
 class Family(Protocol):
@@ -254,6 +269,11 @@ class LaplaceProblem:
         self.v = v
         return v, value, t, h, parts, m
 
+    def det_factor(self, t: Terms, h: BlockedCholesky, parts: list[np.ndarray]) -> BlockedCholesky:
+        """The factor whose log-determinant the approximation takes: ``h`` itself, unless the
+        family's determinant weights differ from its observed information (:class:`Terms`)."""
+        return h if t.w is None else self.factor(t.w, parts)
+
     def unpack(self, params: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         p, nt = self.p, self.n_theta
         return params[:p], params[p:p + nt], params[p + nt:]
@@ -266,6 +286,7 @@ class LaplaceProblem:
         except (np.linalg.LinAlgError, ValueError):
             self.v = np.zeros(self.n_v)
             return -np.inf
+        h = self.det_factor(t, h, parts)
         if nagq <= 1:
             out = value - 0.5 * h.logdet
         else:
@@ -293,12 +314,14 @@ class LaplaceProblem:
         """The Laplace log-likelihood and its exact gradient in (beta, theta, psi)."""
         beta, theta, psi = self.unpack(params)
         v, value, t, h, parts, m = self.modes(beta, theta, psi)
-        loglik = value - 0.5 * h.logdet
+        det = self.det_factor(t, h, parts)
+        loglik = value - 0.5 * det.logdet
         n, p, nt, npsi = self.n, self.p, self.n_theta, len(psi)
         total = p + nt + npsi
-        w, w3 = -t.d2, -t.d3
-        # s_i = m_i H^-1 m_i' and, per block, the active part of H^-1 m_i'
-        y_parts = self._active_inverse(h, parts)
+        w, w3 = t.det_weights, t.det_weights_derivative
+        # s_i = m_i D^-1 m_i' and, per block, the active part of D^-1 m_i' (D: the determinant's
+        # factor; the mode's implicit derivative below solves with the observed information H)
+        y_parts = self._active_inverse(det, parts)
         s = sum(np.einsum("na,na->n", parts[i], y_parts[i]) for i in range(len(self.blocks)))
         d_eta = np.zeros((n, total))
         d_eta[:, :p] = self.x

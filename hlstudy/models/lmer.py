@@ -34,13 +34,12 @@ from scipy import special  # t quantiles and tails without importing scipy.stats
 import hlstudy.models.pls as pls
 from hlstudy.display import SIGNIF_CODES, agree, counted, named_vector, r_format, stars
 from hlstudy.models.blocks import canonical_theta, first_block, redundant_theta
-from hlstudy.models.design import ModelError, model_matrix
+from hlstudy.models.design import ModelError
 from hlstudy.models.fitted import MixedFit, p_text
-from hlstudy.models.formula import parse_formula
 from hlstudy.models.frame import (
     ModelFrame,
     TermLayout,
-    fixed_design,
+    linear_predictor,
     model_frame,
     term_covariance,
     varcorr_frame,
@@ -54,7 +53,6 @@ from hlstudy.models.inference.satterthwaite import (
     varpar_covariance,
 )
 from hlstudy.models.optimise import OptSummary, minimise
-from hlstudy.models.transforms import with_calls
 from hlstudy.parallel import blas_threads
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import json_ready
@@ -427,48 +425,7 @@ class LinearMixedFit(MixedFit):
         (``"~(1 | rater)"``).  A level not seen in the fit gets no random effect (lme4's
         ``allow.new.levels = TRUE``); a fixed factor's unseen level is an error.
         """
-        data = self.model.frame if newdata is None else newdata
-        out = fixed_design(self.model, data) @ self.beta
-        if newdata is not None:   # the fitted frame holds every call's columns already
-            response = self.model.formula.response
-            data = with_calls(data, {v: t for v, t in self.model.transforms.items() if v != response})
-        for name in self.model.formula.offsets:
-            out = out + data[name].to_numpy(dtype=float)
-        for g, modes, chosen in zip(self.model.factors, self._modes(), self._terms_in(re_form), strict=True):
-            if not chosen:
-                continue
-            group = next(t for t, _ in g.terms).group
-            absent = [c for c in group if c not in data.columns]
-            if absent:
-                raise ModelError(f"newdata has no column {', '.join(map(repr, absent))} (grouping factor {g.name!r})")
-            keys = (data[group[0]].astype(str) if len(group) == 1 else
-                    data[list(group)].astype(str).agg(":".join, axis=1))
-            index = pd.Index(g.levels).get_indexer(keys.to_numpy())
-            for term, start in g.terms:
-                if (term.terms, term.intercept) not in chosen:
-                    continue
-                z = model_matrix(data, term.terms, term.intercept, self.model.levels,
-                                 **self.model.coding()).to_numpy(dtype=float)
-                b = np.where(index[:, None] >= 0, modes[np.maximum(index, 0), start:start + z.shape[1]], 0.0)
-                out = out + (z * b).sum(axis=1)
-        return out
-
-    def _terms_in(self, re_form: str | None) -> list[set]:
-        everything = [{(t.terms, t.intercept) for t, _ in g.terms} for g in self.model.factors]
-        if re_form is None:
-            return everything
-        text = str(re_form).strip()
-        if text in ("NA", "~0", "~ 0", "0"):
-            return [set() for _ in self.model.factors]
-        wanted = parse_formula("response " + (text if text.startswith("~") else "~ " + text)).random
-        chosen = [set() for _ in self.model.factors]
-        names = [g.name for g in self.model.factors]
-        for term in wanted:
-            if term.group_name not in names or (term.terms, term.intercept) not in everything[
-                    names.index(term.group_name)]:
-                raise ModelError(f"re_form's {term.label} is not a random term of {self.formula!r}")
-            chosen[names.index(term.group_name)].add((term.terms, term.intercept))
-        return chosen
+        return linear_predictor(self.model, self.beta, self._modes(), newdata, re_form)
 
     def refit(self, newresp: np.ndarray | None = None, *, reml: bool | None = None, inference: bool = False
               ) -> LinearMixedFit:

@@ -55,7 +55,8 @@ CASES = {
 }
 
 
-def _r(script: str, *args: str) -> str:
+def run_r(script: str, *args: str) -> str:
+    """Run an R script with arguments; its standard output (a failure ends the benchmark with R's error)."""
     with tempfile.NamedTemporaryFile("w", suffix=".R", delete=False) as f:
         f.write(script)
     run = subprocess.run(["Rscript", f.name, *args], capture_output=True, text=True, check=False)
@@ -75,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     import hlstudy as hl
 
     with tempfile.TemporaryDirectory() as tmp:
-        _r(EXPORT, tmp)
+        run_r(EXPORT, tmp)
         for label, (file, formula, factors, rows) in CASES.items():
             data = pd.read_csv(Path(tmp) / file)
             if rows:
@@ -94,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
                         fit = hl.lmer(formula, data)
                         times[who] = time.perf_counter() - start
                     else:
-                        ref = json.loads(_r(FIT, str(path), formula, ",".join(factors)).strip().splitlines()[-1])
+                        ref = json.loads(run_r(FIT, str(path), formula, ",".join(factors)).strip().splitlines()[-1])
                         times[who] = ref["time"]
                 fixed = fit.fixed
                 gaps = {k: float(np.max(np.abs(fixed[c].to_numpy() - np.asarray(ref[k], dtype=float))

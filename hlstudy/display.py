@@ -126,6 +126,42 @@ def zapsmall(values: np.ndarray, digits: int) -> np.ndarray:
     return np.round(values, max(0, int(np.floor(digits - np.log10(finite.max()) + 0.5))))
 
 
+def format_pval(p: Sequence[float] | np.ndarray, digits: int) -> list[str]:
+    """R's ``format.pval(p, digits)`` as ``printCoefmat`` calls it: the p-values of exponent -3 or
+    more (-4 too, when ``digits`` > 1) formatted together, the smaller ones together, those below
+    machine epsilon as ``< 2.2e-16`` (fewer digits beside narrow neighbours, as R shortens it).
+
+    >>> format_pval([1.789e-09, 0.0012118, 0.00054936, 0.000218], 3)
+    ['1.79e-09', '0.001212', '0.000549', '0.000218']
+    >>> format_pval([1e-20, 0.5], 3), format_pval([1e-20, 0.51234], 4)
+    (['<2e-16', '0.5'], ['<2e-16', '0.5123'])
+    """
+    p = np.asarray(p, dtype=float)
+    out = ["NA"] * len(p)
+    finite = np.isfinite(p)
+    tiny = finite & (p < EPS_PVALUE)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        exponent = np.floor(np.log10(np.where(p > 0, p, 1e-50)))
+    fixed = (exponent >= -3) | ((exponent == -4) & (digits > 1))
+    rest = finite & ~tiny
+    for group in (rest & fixed, rest & ~fixed):
+        if group.any():
+            for i, cell in zip(np.flatnonzero(group), r_format(p[group], digits), strict=True):
+                out[i] = cell.strip()
+    if tiny.any():
+        small = max(1, digits - 2)
+        sep = " " if small != 1 else ""
+        if rest.any():
+            width = max(len(out[i]) for i in np.flatnonzero(rest))
+            if small > 1 and small + 6 > width:
+                small = max(1, width - 7)
+            sep = "" if small == 1 and width <= 6 else " "
+        text = "<" + sep + r_format([EPS_PVALUE], small)[0].strip()
+        for i in np.flatnonzero(tiny):
+            out[i] = text
+    return out
+
+
 def table_text(frame: pd.DataFrame, digits: int = 5, *, p_column: str | None = None,
                integers: Sequence[str] = (), tests: Sequence[str] = (), blank_na: bool = True,
                row_names: bool = True, legend: bool = True) -> list[str]:
@@ -148,10 +184,8 @@ def table_text(frame: pd.DataFrame, digits: int = 5, *, p_column: str | None = N
         values = frame[name]
         na = "" if blank_na else "NA"
         if name == p_column:
-            p = values.to_numpy(dtype=float)
-            cells = r_format(np.where(p < EPS_PVALUE, np.nan, p), 4, na="")
-            cells = [na if pd.isna(v) else "< 2.2e-16" if v < EPS_PVALUE else c.strip()
-                     for v, c in zip(p, cells, strict=True)]
+            cells = [na if c == "NA" else c for c in format_pval(values.to_numpy(dtype=float),
+                                                                 max(1, min(5, digits - 1)))]
         elif name in integers:
             cells = [na if pd.isna(v) else str(int(round(float(v)))) for v in values]
         elif pd.api.types.is_numeric_dtype(values) and not pd.api.types.is_bool_dtype(values):

@@ -277,7 +277,7 @@ def test_a_singular_fit_has_no_conditional_r2_as_performance_says():
     assert shares["marginal"] == pytest.approx(ref["marginal"], rel=1e-6)
     assert np.isnan(shares["conditional"]) and "singular" in shares.note
     assert "Conditional R2: NA" in repr(shares)
-    with pytest.raises(ModelError, match="R² \\(Nakagawa\\) is defined here for linear mixed models"):
+    with pytest.raises(ModelError, match="R² \\(Nakagawa\\) is defined here for linear and binomial mixed models"):
         hl.r2(hl.clmm("score ~ item + (1 | rater)", hl.load_questionnaires().query("table == 'collaboration'")))
 
 

@@ -43,7 +43,9 @@ class MarginalMeans(Result):
     simulated: bool = False
     level: float = 0.95
     family: int = 0    # means compared in each family of pairwise contrasts
-    scale: str = "emmean"   # emmeans' name of the estimate: emmean, prob, mean.class, response
+    scale: str = "emmean"   # emmeans' name of the estimate: emmean, prob, mean.class, response, rate
+    ratio: str = ""   # the contrasts' name when they are ratios (odds.ratio, ratio)
+    notes: tuple[str, str] = ("", "")   # what the display says under the means and under the contrasts
 
     def display(self) -> str:
         """The means (and contrasts) as emmeans prints them: 3 significant digits, p to 4 decimals.
@@ -75,14 +77,15 @@ class MarginalMeans(Result):
                   "residual": "the residual df (as emmeans for glmmTMB)"}.get(self.ddf, self.ddf)
         lines += ["$emmeans", *emmeans_table(means), "", f"Degrees-of-freedom method: {method}",
                   f"Confidence level used: {self.level:g}"]
-        if self.scale == "response":
-            lines.append("Intervals are back-transformed from the logit scale (points on the scale)")
+        if self.notes[0]:
+            lines.append(self.notes[0])
         if len(self.contrasts):
             contrasts = self.contrasts.rename(columns={"se": "SE", "t": "z.ratio" if asymptotic else "t.ratio",
-                                                       "p": "p.value"})
+                                                       "p": "p.value", **({"estimate": self.ratio} if self.ratio
+                                                                          else {})})
             lines += ["", "$contrasts", *emmeans_table(contrasts), "", f"Degrees-of-freedom method: {method}"]
-            if self.scale == "response":
-                lines.append("Contrasts are on the logit scale (log odds ratios), as emmeans' pairs()")
+            if self.notes[1]:
+                lines.append(self.notes[1])
             if self.adjust != "none":
                 lines.append(f"P value adjustment: {self.adjust} method for comparing a family of {self.family} "
                              "estimates")
@@ -237,7 +240,12 @@ class MeansScale:
     cell: object          # (rows of the cell's grid design) -> (estimates, gradients): one per output row
     df: object            # (gradients) -> df per row
     outputs: tuple[str, ...] = ("",)   # the output rows per cell (prob: one per response category)
-    bounds: tuple[float, float] | None = None   # response: the scale's ends the link is back-transformed to
+    #: type="response": eta -> (the mean on the response scale, its derivative in eta), emmeans' regrid
+    back: object = None
+    #: the contrasts' back-transformation: "odds.ratio" (logit), "ratio" (log), "" (they stay on the link)
+    ratio: str = ""
+    #: the lines the display adds under the means and under the contrasts
+    notes: tuple[str, str] = ("", "")
 
 
 def _numeric_gradient(function, params: np.ndarray) -> np.ndarray:
@@ -252,9 +260,20 @@ def _numeric_gradient(function, params: np.ndarray) -> np.ndarray:
     return np.column_stack(columns) if columns else np.zeros((len(function(params)), 0))
 
 
+def _number_like(labels: pd.Series) -> bool:
+    """Whether every label reads as a number (emmeans then names a contrast's levels with their
+    factor's name: "period1 / period2").
+
+    >>> _number_like(pd.Series(["1", "2"])), _number_like(pd.Series(["a", "2"]))
+    (True, False)
+    """
+    return bool(pd.to_numeric(labels, errors="coerce").notna().all())
+
+
 def means_scale(fit: object, mode: str | None, type: str | None, ddf: str) -> MeansScale:  # noqa: A002 - emmeans' name
     """The scale ``mode`` (clmm) or ``type`` (ordbeta) asks for, on ``fit``'s parameters."""
     from hlstudy.models.clmm import CumulativeLinkMixedFit, category_probabilities
+    from hlstudy.models.glmer import GeneralizedLinearMixedFit, inverse_link
     from hlstudy.models.ordbeta import OrderedBetaMixedFit
 
     if isinstance(fit, LinearMixedFit):
@@ -315,10 +334,39 @@ def means_scale(fit: object, mode: str | None, type: str | None, ddf: str) -> Me
         if type in (None, "link"):
             return MeansScale("emmean", fit.fit.beta, cov, link, lambda g: np.full(len(g), residual))
         if type == "response":
+            def points(eta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                mu = special.expit(eta)
+                return lo + (hi - lo) * mu, (hi - lo) * mu * (1 - mu)
             return MeansScale("response", fit.fit.beta, cov, link, lambda g: np.full(len(g), residual),
-                              bounds=(lo, hi))
+                              back=points, notes=("Intervals are back-transformed from the logit scale (points on the "
+                                                  "scale)", "Contrasts are on the logit scale (log odds ratios), as "
+                                                  "emmeans' pairs()"))
         raise ModelError(f"type {type!r}: choose 'link' (default) or 'response' (points on the scale)")
-    raise ModelError(f"emmeans takes a fit of hl.lmer, hl.clmm or hl.ordbeta, not a {fit.__class__.__name__}")
+    if isinstance(fit, GeneralizedLinearMixedFit):
+        if mode is not None:
+            raise ModelError("a glmer fit's scale is chosen with type= ('link' or 'response'), as emmeans' type")
+        p = len(fit.fit.beta)
+        cov = fit.fit.cov[:p, :p]
+
+        def linear(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            g = rows.mean(axis=0, keepdims=True)
+            return g @ fit.fit.beta, g
+        if type in (None, "link"):
+            return MeansScale("emmean", fit.fit.beta, cov, linear, infinite)
+        if type == "response":
+            def mean(eta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                step = 1e-6 * np.maximum(1.0, np.abs(eta))
+                return (inverse_link(fit.link, eta), (inverse_link(fit.link, eta + step)
+                                                      - inverse_link(fit.link, eta - step)) / (2 * step))
+            ratio = {"logit": "odds.ratio", "log": "ratio"}.get(fit.link, "")
+            contrast_note = (f"Tests are performed on the {'log odds ratio' if fit.link == 'logit' else 'log'} scale"
+                             if ratio else f"Contrasts are on the {fit.link} scale, as emmeans' pairs()")
+            return MeansScale("prob" if fit.family_name == "binomial" else "rate", fit.fit.beta, cov, linear,
+                              infinite, back=mean, ratio=ratio,
+                              notes=(f"Intervals are back-transformed from the {fit.link} scale", contrast_note))
+        raise ModelError(f"type {type!r}: choose 'link' (default) or 'response' (probabilities or rates)")
+    raise ModelError(f"emmeans takes a fit of hl.lmer, hl.glmer, hl.clmm or hl.ordbeta, not a "
+                     f"{fit.__class__.__name__}")
 
 
 def emmeans(fit: LinearMixedFit, specs: str | list[str], *, by: str | list[str] | None = None,
@@ -369,7 +417,7 @@ def emmeans(fit: LinearMixedFit, specs: str | list[str], *, by: str | list[str] 
     keys = shown.agg("\x1f".join, axis=1) if by + specs else pd.Series("", index=grid.index)
     cells = list(dict.fromkeys(keys))
     estimates, gradients, labels = [], [], []
-    category = scale.name == "prob"
+    category = len(scale.outputs) > 1   # clmm's mode="prob": one mean per answer category
     response = fit.model.formula.response
     for cell in cells:
         value, gradient = scale.cell(x[(keys == cell).to_numpy()])
@@ -387,11 +435,10 @@ def emmeans(fit: LinearMixedFit, specs: str | list[str], *, by: str | list[str] 
                                                                                       0.5 + level / 2))
     low, high = estimate - quantile * se, estimate + quantile * se
     shown_estimate, shown_se = estimate, se
-    if scale.bounds is not None:   # emmeans' regrid: the link scale's mean and interval back-transformed
-        lo, hi = scale.bounds
-        mu = special.expit(estimate)
-        shown_estimate, shown_se = lo + (hi - lo) * mu, se * mu * (1 - mu) * (hi - lo)
-        low, high = lo + (hi - lo) * special.expit(low), lo + (hi - lo) * special.expit(high)
+    if scale.back is not None:   # emmeans' regrid: the link scale's mean and interval back-transformed
+        shown_estimate, slope = scale.back(estimate)
+        shown_se = se * np.abs(slope)
+        low, high = scale.back(low)[0], scale.back(high)[0]
     means = labels[specs + by].assign(emmean=shown_estimate, se=shown_se, df=df, ci_low=low, ci_high=high)
     contrasts = pd.DataFrame(columns=["contrast", *by, "estimate", "se", "df", "t", "p"])
     groups = {}
@@ -410,8 +457,12 @@ def emmeans(fit: LinearMixedFit, specs: str | list[str], *, by: str | list[str] 
             c_df = np.asarray(scale.df(diff), dtype=float)
             t = est / c_se
             p = _adjusted(2 * special.stdtr(c_df, -np.abs(t)), t, c_df, len(index), adjust)
-            named = labels[specs].apply(lambda c: (c.name + c) if c.name in numeric else c)   # emmeans' "Days5"
-            name = [" ".join(named.loc[i]) + " - " + " ".join(named.loc[j]) for i, j in pairs]
+            # emmeans' "Days5", "period1": a numeric variable's or number-like levels' name in front
+            named = labels[specs].apply(lambda c: (c.name + c) if c.name in numeric or _number_like(c) else c)
+            between = " / " if scale.ratio else " - "
+            name = [" ".join(named.loc[i]) + between + " ".join(named.loc[j]) for i, j in pairs]
+            if scale.ratio:   # exp of the log ratio, its SE by the delta method; the test stays on the log scale
+                est, c_se = np.exp(est), np.exp(est) * c_se
             frame = pd.DataFrame({"contrast": name, "estimate": est, "se": c_se, "df": c_df, "t": t, "p": p})
             for k, column in enumerate(by):
                 frame.insert(1 + k, column, (group if isinstance(group, tuple) else (group,))[k])
@@ -420,4 +471,5 @@ def emmeans(fit: LinearMixedFit, specs: str | list[str], *, by: str | list[str] 
             contrasts = pd.concat(frames, ignore_index=True)
     family = max((len(index) for index in groups.values()), default=0) if pairwise else 0
     method = ddf if isinstance(fit, LinearMixedFit) else "asymptotic" if np.isinf(df).all() else "residual"
-    return MarginalMeans(means, contrasts, adjust, method, fit.provenance.simulated, level, family, scale.name)
+    return MarginalMeans(means, contrasts, adjust, method, fit.provenance.simulated, level, family, scale.name,
+                         scale.ratio, scale.notes)

@@ -30,6 +30,9 @@ from hlstudy.results import Result
 
 #: performance's ``r2_nakagawa(tolerance = 1e-5)``: a theta below it makes the fit singular.
 SINGULAR_TOLERANCE = 1e-5
+#: The latent scale's distribution variance of a binomial model by its link (Nakagawa et al. 2017):
+#: the logistic's pi^2 / 3, the normal's 1, the Gumbel's pi^2 / 6.
+DISTRIBUTION_VARIANCE = {"logit": np.pi ** 2 / 3, "probit": 1.0, "cloglog": np.pi ** 2 / 6}
 
 
 @dataclass(frozen=True, repr=False)
@@ -66,7 +69,7 @@ class NakagawaR2(Result):
         return "\n".join(lines + ([f"note: {self.note}"] if self.note else []))
 
 
-def r2(fit: LinearMixedFit) -> NakagawaR2:
+def r2(fit: object) -> NakagawaR2:
     """Marginal and conditional R² of ``fit`` (see the module docstring).
 
     >>> import pandas as pd, hlstudy as hl
@@ -74,26 +77,50 @@ def r2(fit: LinearMixedFit) -> NakagawaR2:
     >>> {k: round(v, 4) for k, v in r2(hl.lmer("Reaction ~ Days + (Days | Subject)", d)).items()}
     {'marginal': 0.2787, 'conditional': 0.7992}
     """
-    if not isinstance(fit, LinearMixedFit):
+    from hlstudy.models.frame import term_covariance
+    from hlstudy.models.glmer import GeneralizedLinearMixedFit
+
+    if isinstance(fit, GeneralizedLinearMixedFit):
+        if fit.family_name != "binomial":
+            raise ModelError("R² of a Poisson glmer needs performance's observation-level variance of the null "
+                             "model, which hlstudy does not compute yet: report the variance components and the "
+                             "likelihood-ratio test (hl.compare)")
+        beta, theta, residual = fit.fit.beta, fit.fit.theta, DISTRIBUTION_VARIANCE[fit.link]
+        lower = np.array([c == 0 for g in fit.model.factors for c in _lower_flags(g.block.template)])
+    elif isinstance(fit, LinearMixedFit):
+        beta, theta, residual, lower = fit.beta, fit.theta, fit.sigma ** 2, fit.model.lower == 0
+    else:
         kind = type(fit).__name__
-        raise ModelError(f"R² (Nakagawa) is defined here for linear mixed models (hl.lmer), not a {kind}: an ordinal "
-                         "or ordered beta model has no residual variance on the response's scale, and performance's "
-                         "r2_nakagawa has no answer for clmm either; report the variance components and the AIC")
+        raise ModelError(f"R² (Nakagawa) is defined here for linear and binomial mixed models (hl.lmer, hl.glmer), "
+                         f"not a {kind}: an ordinal or ordered beta model has no residual variance on the response's "
+                         "scale, and performance's r2_nakagawa has no answer for clmm either; report the variance "
+                         "components and the AIC")
     x = fit.model.x
-    fixed = float(np.var(x.to_numpy(dtype=float) @ fit.beta, ddof=1))
+    fixed = float(np.var(x.to_numpy(dtype=float) @ beta, ddof=1))
     random = 0.0
     for term in fit.model.layout:
         keep = [i for i, c in enumerate(term.columns) if c in x.columns]
         if not keep:
             continue
-        cov = fit.term_covariance(term)[np.ix_(keep, keep)]
+        cov = term_covariance(term, theta)[np.ix_(keep, keep)]
+        if isinstance(fit, LinearMixedFit):
+            cov = cov * fit.sigma ** 2   # lmer's theta is relative to the residual SD
         z = x[[term.columns[i] for i in keep]].to_numpy(dtype=float)
         random += float(np.einsum("ij,jk,ik->", z, cov, z)) / len(z)
-    lower = fit.model.lower
-    if np.any(fit.theta[lower == 0] < SINGULAR_TOLERANCE):
-        return NakagawaR2(fixed / (fixed + fit.sigma**2), float("nan"),
+    if np.any(np.abs(theta[lower]) < SINGULAR_TOLERANCE):
+        return NakagawaR2(fixed / (fixed + residual), float("nan"),
                           "the fit is singular (a random-effect variance is zero), so the random effects' variance "
                           "is not estimable: conditional R² not defined, marginal R² without the random variances "
                           "(performance's r2_nakagawa)")
-    total = fixed + random + fit.sigma**2
+    total = fixed + random + residual
     return NakagawaR2(fixed / total, (fixed + random) / total)
+
+
+def _lower_flags(template: np.ndarray) -> list[int]:
+    """0 for each theta entry of ``template`` on its diagonal (a standard deviation), 1 below it."""
+    flags = {}
+    for i in range(template.shape[0]):
+        for j in range(template.shape[1]):
+            if template[i, j] >= 0:
+                flags[int(template[i, j])] = 0 if i == j else 1
+    return [flags[k] for k in sorted(flags)]

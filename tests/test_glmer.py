@@ -134,6 +134,8 @@ def test_variance_components_and_modes_are_lme4_s(key):
     theirs = pd.Series(ref["ranef"]["condval"], index=pd.MultiIndex.from_arrays(
         [ref["ranef"]["grpvar"], ref["ranef"]["term"], ref["ranef"]["grp"]]))
     np.testing.assert_allclose(modes.loc[theirs.index], theirs, atol=1e-4)   # lme4 stops ~1e-5 short
+    sds = fit.ranef.set_index(["grpvar", "term", "grp"])["condsd"]
+    np.testing.assert_allclose(sds.loc[theirs.index], ref["ranef"]["condsd"], rtol=1e-4)
     np.testing.assert_allclose(fit.fitted[:10], ref["fitted"], rtol=1e-4)
     np.testing.assert_allclose(fit.predict(re_form="NA")[:10], ref["predict_link_population"], rtol=2e-5, atol=1e-5)
 
@@ -256,3 +258,21 @@ def test_the_diagnostics_figure_of_a_glmer_fit_shows_dharma_s_panels():
     assert titles[0].startswith("Q-Q: simulated residuals (KS p = ") and titles[1] == "Residuals vs predicted"
     assert titles[2].startswith("Dispersion ") and "Normal Q-Q: subject (Intercept)" in titles
     assert "image/png" in fig._repr_mimebundle_() if hasattr(fig, "_repr_mimebundle_") else fig._repr_png_()
+
+
+def test_complete_separation_is_marked_not_estimable_without_a_raw_warning():
+    import warnings
+
+    rng = np.random.default_rng(2)
+    group = np.where(np.arange(200) < 40, "a", "b")
+    d = pd.DataFrame({"y": np.where(group == "a", 1, (rng.random(200) < 0.4).astype(int)), "grp": group,
+                      "g": np.repeat(np.arange(10), 20).astype(str)})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fit = hl.glmer("y ~ grp + (1 | g)", d)
+    row = fit.fixed.loc["grpb"]
+    assert row["estimate"] == -np.inf and not row["estimable"] and np.isnan(row["se"])
+    assert any("grpb is not estimable" in n and "separation" in n for n in fit.notes())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert "not estimable" in fit.summary()

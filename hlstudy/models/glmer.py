@@ -33,7 +33,7 @@ from hlstudy.models.design import INTERCEPT, ModelError, is_factor
 from hlstudy.models.formula import parse_formula
 from hlstudy.models.frame import ModelFrame, linear_predictor, model_frame
 from hlstudy.models.glmm import LaplaceResult, standard_errors, standard_notes, wald_table
-from hlstudy.models.laplace import LaplaceFit, Terms, fit_laplace
+from hlstudy.models.laplace import LaplaceFit, LaplaceProblem, Terms, fit_laplace
 from hlstudy.models.transforms import learn, with_calls
 from hlstudy.provenance import Provenance, provenance_of
 from hlstudy.results import Result, json_ready
@@ -353,6 +353,34 @@ class GeneralizedLinearMixedFit(LaplaceResult, Result):
         """lme4's ``isSingular``: a diagonal entry of theta below 1e-4."""
         return bool(self.fit.singular or np.any(np.abs(self._theta_diagonal()) < SINGULAR_TOL))
 
+    @cached_property
+    def ranef(self) -> pd.DataFrame:
+        """The conditional modes and their conditional SDs, one row per grouping factor, term column
+        and level (``grpvar``, ``term``, ``grp``, ``condval``, ``condsd``: lme4's
+        ``as.data.frame(ranef(m, condVar = TRUE))``, the SDs from the approximation's Fisher-weighted
+        H at the modes, as lme4's)."""
+        frame = LaplaceResult.ranef.fget(self)
+        frame["condsd"] = np.concatenate([sd[:, j] for sd, g in zip(self._conditional_sds(), self.model.factors,
+                                                                    strict=True) for j in range(len(g.columns))])
+        return frame
+
+    def _conditional_sds(self) -> list[np.ndarray]:
+        """Per grouping factor (levels x q): sqrt(diag(Lambda H^-1 Lambda')) at the optimum."""
+        blocks = [g.block for g in self.model.factors]
+        problem = LaplaceProblem(self.model.x.to_numpy(dtype=float), blocks, self.family, self.model.n_theta)
+        _, _, terms, h, parts, _ = problem.modes(self.fit.beta, self.fit.theta, self.fit.psi)
+        first_inverse, _, rest_inverse = problem.det_factor(terms, h, parts).inverse_parts()
+        out = []
+        for i, block in enumerate(blocks):
+            lam = block.factor(self.fit.theta)
+            if i == problem.first:
+                cov = first_inverse
+            else:
+                at = problem.starts[i] - problem.kq + block.q * np.arange(block.levels)[:, None] + np.arange(block.q)
+                cov = rest_inverse[at[:, :, None], at[:, None, :]]
+            out.append(np.sqrt(np.einsum("ij,ljk,ik->li", lam, cov, lam)))
+        return out
+
     def _theta_diagonal(self) -> np.ndarray:
         out = []
         for g in self.model.factors:
@@ -382,7 +410,8 @@ class GeneralizedLinearMixedFit(LaplaceResult, Result):
     def pearson_residuals(self) -> np.ndarray:
         """(y - mu) / sqrt(V(mu)) of the rows fitted (``residuals(m, "pearson")``)."""
         mu = self.fitted
-        return (self.family.y - mu) / np.sqrt(self.family.variance(mu))
+        with np.errstate(invalid="ignore", divide="ignore"):   # mu at 0 or 1 (separation): NaN, as R gives
+            return (self.family.y - mu) / np.sqrt(self.family.variance(mu))
 
     def simulate(self, rng: np.random.Generator) -> np.ndarray:
         """One response drawn from the fitted model (lme4's ``simulate``): new random effects from
@@ -449,7 +478,7 @@ class GeneralizedLinearMixedFit(LaplaceResult, Result):
         widths = [max(len(a), len(b)) + 1 for a, b in zip(names, values, strict=True)]
         lines += ["".join(f"{a:>{w}}" for a, w in zip(names, widths, strict=True)),
                   "".join(f"{b:>{w}}" for b, w in zip(values, widths, strict=True)), ""]
-        quantiles = np.quantile(self.pearson_residuals(), [0, 0.25, 0.5, 0.75, 1])
+        quantiles = np.nanquantile(self.pearson_residuals(), [0, 0.25, 0.5, 0.75, 1])
         lines += ["Scaled residuals:", "     Min       1Q   Median       3Q      Max",
                   " ".join(f"{v:>8.4f}" for v in quantiles), "", "Random effects:",
                   *self.varcorr_lines(("Variance", "Std.Dev.")), self.obs_line(), "", "Fixed effects:"]

@@ -30,6 +30,7 @@ as glmmTMB's ``sdreport`` does.
 from __future__ import annotations
 
 import functools
+import warnings
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -461,7 +462,9 @@ def fit_laplace(x: np.ndarray, blocks: list[Block], n_theta: int, family: Family
     free = opt.free
     if opt.hessian is not None and np.all(np.isfinite(opt.hessian)):
         try:
-            cov[np.ix_(free, free)] = linalg.inv(opt.hessian)
+            with warnings.catch_warnings():   # a separated coefficient's flat direction: said as "not estimable"
+                warnings.simplefilter("ignore", linalg.LinAlgWarning)
+                cov[np.ix_(free, free)] = linalg.inv(opt.hessian)
         except linalg.LinAlgError:
             pass
     grad_norm = float(np.max(np.abs(opt.gradient[free]))) if len(free) else 0.0

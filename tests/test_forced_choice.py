@@ -1,0 +1,85 @@
+"""The forced-choice analysis (hlstudy.analyses.forced_choice): shares with Wilson intervals, per-rater
+d' and criterion with the log-linear correction, the glmer of the source, and clear errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from hlstudy.analyses.forced_choice import (
+    analyse_forced_choice,
+    check_answers,
+    judged_human_shares,
+    signal_detection,
+    wilson_interval,
+)
+from hlstudy.models.design import ModelError
+
+
+def _design(n_raters: int = 60, n_each: int = 20, log_odds_ratio: float = -0.8, seed: int = 5) -> pd.DataFrame:
+    """Seeded answers: rater and stimulus intercepts, robot drawings judged human less often."""
+    rng = np.random.default_rng(seed)
+    stimuli = [(f"{s}{k:02d}", s) for s in ("human", "robot") for k in range(n_each)]
+    rater_effect, stimulus_effect = rng.normal(0, 0.6, n_raters), rng.normal(0, 0.4, len(stimuli))
+    rows = []
+    for r in range(n_raters):
+        for j, (stimulus, source) in enumerate(stimuli):
+            eta = 0.6 + log_odds_ratio * (source == "robot") + rater_effect[r] + stimulus_effect[j]
+            rows.append((f"R{r:03d}", stimulus, f"char{j % 10}", source, int(rng.random() < 1 / (1 + np.exp(-eta)))))
+    return pd.DataFrame(rows, columns=["rater", "stimulus", "char_id", "source", "answer"])
+
+
+def test_wilson_intervals_are_r_s_prop_test_without_continuity_correction():
+    # R: prop.test(8, 10, correct = FALSE)$conf.int -> 0.4901625 0.9433178
+    #    prop.test(0, 12, correct = FALSE)$conf.int -> 0 0.2424940
+    low, high = wilson_interval(np.array([8, 0]), np.array([10, 12]))
+    np.testing.assert_allclose(low, [0.4901625, 0.0], atol=1e-7)
+    np.testing.assert_allclose(high, [0.9433178, 0.2424940], atol=1e-7)
+
+
+def test_d_prime_and_criterion_with_the_log_linear_correction_by_hand():
+    # rater a: 10 of 10 human drawings judged human, 3 of 10 robot ones: H = 10.5/11, F = 3.5/11
+    d = pd.DataFrame({"rater": "a", "stimulus": [f"s{i}" for i in range(20)], "char_id": "A_Uppercase",
+                      "source": ["human"] * 10 + ["robot"] * 10, "answer": [1] * 10 + [1, 1, 1] + [0] * 7})
+    row = signal_detection(d).iloc[0]
+    h, f = 10.5 / 11, 3.5 / 11
+    assert (row.hits, row.false_alarms) == (10, 3)
+    assert row.hit_rate == pytest.approx(h) and row.false_alarm_rate == pytest.approx(f)
+    assert row.d_prime == pytest.approx(stats.norm.ppf(h) - stats.norm.ppf(f))
+    assert row.criterion == pytest.approx(-(stats.norm.ppf(h) + stats.norm.ppf(f)) / 2)
+    assert np.isfinite(row.d_prime)   # a hit rate of 1 stays finite
+
+
+def test_the_model_recovers_the_robot_drawings_odds_ratio():
+    result = analyse_forced_choice(_design())
+    row = result.model.fixed.loc["sourcerobot"]
+    assert abs(row.estimate - (-0.8)) < 2.5 * row.se
+    assert result.odds_ratio == pytest.approx(np.exp(row.estimate))
+    assert result.ci_low == pytest.approx(np.exp(row.ci_low)) and result.ci_high == pytest.approx(np.exp(row.ci_high))
+    assert result.raters["d_prime"].mean() > 0   # the human drawings are judged human more often
+    shares = result.shares.groupby("source")["share"].mean()
+    assert shares["human"] > shares["robot"]
+    assert "odds ratio robot / human" in repr(result)
+
+
+def test_shares_count_every_answer_once():
+    d = _design(n_raters=10)
+    shares = judged_human_shares(d)
+    assert shares["n"].sum() == len(d) and shares["judged_human"].sum() == d["answer"].sum()
+    assert ((shares["ci_low"] <= shares["share"]) & (shares["share"] <= shares["ci_high"])).all()
+
+
+def test_answers_in_words_are_read_and_a_bad_value_is_named():
+    d = _design(n_raters=3)
+    words = d.assign(answer=np.where(d["answer"] == 1, "Human", "robot"), source=d["source"].str.upper())
+    assert check_answers(words)["answer"].tolist() == d["answer"].tolist()
+    with pytest.raises(ModelError, match=r"answer 'maybe' \(row 2, column 'answer'\)"):
+        check_answers(d.assign(answer=["0", "maybe"] + ["1"] * (len(d) - 2)))
+    with pytest.raises(ModelError, match=r"source 'cyborg' \(row 1, column 'source'\)"):
+        check_answers(d.assign(source=["cyborg"] + ["human"] * (len(d) - 1)))
+    with pytest.raises(ModelError, match="missing: stimulus"):
+        check_answers(d.drop(columns="stimulus"))
+    with pytest.raises(ModelError, match="d' needs both"):
+        signal_detection(d[d["source"] == "human"])

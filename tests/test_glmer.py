@@ -276,3 +276,32 @@ def test_complete_separation_is_marked_not_estimable_without_a_raw_warning():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert "not estimable" in fit.summary()
+
+
+def test_the_command_line_fits_a_glmer_formula_on_a_file(capsys, tmp_path):
+    import json as json_module
+
+    from conftest import wording_slips
+    from hlstudy.cli import main
+
+    cbpp = str(R_DIR / "lme4_data" / "cbpp.csv")
+    formula = "cbind(incidence, size - incidence) ~ period + (1 | herd)"
+    assert main(["model", "--family", "binomial", "--formula", formula, "--data", cbpp, "--factor", "period,herd",
+                 "--out", str(tmp_path / "out")]) == 0
+    out, err = capsys.readouterr()
+    assert "Generalized linear mixed model fit by maximum likelihood (Laplace Approximation) [glmerMod]" in out
+    assert "period2      -0.9923     0.3066  -3.236 0.001212 **" in out
+    assert wording_slips(out + err) == []
+    assert (tmp_path / "out" / "glmer_fixed_effects.csv").is_file()
+    assert main(["model", "--family", "binomial", "--formula", formula, "--data", cbpp, "--factor", "period,herd",
+                 "--nagq", "10", "--json"]) == 0
+    payload = json_module.loads(capsys.readouterr().out)
+    assert payload["nagq"] == 10 and payload["fixed"]["period2"]["estimate"] == pytest.approx(
+        MODELS["cbpp_agq"]["estimate"][1], rel=1e-6)
+    counts = str(R_DIR / "data_glmer_counts.csv")
+    assert main(["model", "--family", "poisson", "--formula", MODELS["counts"]["formula"], "--data", counts]) == 0
+    assert " Family: poisson  ( log )" in capsys.readouterr().out
+    assert main(["model", "--family", "binomial"]) == 2
+    assert "pass the formula too" in capsys.readouterr().err
+    assert main(["model", "--formula", "count ~ treated + (1 | site)", "--data", counts, "--link", "probit"]) == 2
+    assert "--link (an option of --family binomial or poisson)" in capsys.readouterr().err

@@ -44,6 +44,10 @@ COMMANDS = {
 }
 
 
+#: The families ``--formula`` fits with lme4's glmer (:func:`hlstudy.glmer`).
+GLMER_FAMILIES = ("binomial", "poisson")
+
+
 def add_model(c: Commands) -> None:
     from hlstudy.analyses.rating_model import BOOTSTRAP_LRT_SEED
     from hlstudy.models.fitted import FAMILIES
@@ -58,9 +62,10 @@ def add_model(c: Commands) -> None:
     p.add_argument("--char-by-cohort", action=argparse.BooleanOptionalAction, default=None,
                    help="add (1 | character:cohort) (default: whenever cohort or case:cohort is tested, i.e. "
                         "with several cohorts)")
-    p.add_argument("--family", choices=FAMILIES, default="gaussian",
+    p.add_argument("--family", choices=(*FAMILIES, *GLMER_FAMILIES), default="gaussian",
                    help="gaussian (default: REML, Satterthwaite) or ordbeta (ordered beta model of the bounded "
-                        "slider, its piles at 0 and 100; effects also in points)")
+                        "slider, its piles at 0 and 100; effects also in points); with --formula also binomial or "
+                        "poisson (lme4's glmer)")
     p.add_argument("--sensitivity", action="store_true",
                    help="also the sensitivity analyses the report has: the logit-scale model, the ordered beta model "
                         "(scores within 0-100), their comparison in points, and the raters' ICC (default: the one "
@@ -80,6 +85,14 @@ def add_model(c: Commands) -> None:
     add_data_limits(own)
     own.add_argument("--bounds", type=score_bounds, default=None, metavar="LO,HI",
                      help="--family ordbeta: the scale's ends (default 0,100); 0,1 for proportions")
+    own.add_argument("--link", choices=("logit", "probit", "cloglog", "log"), default=None,
+                     help="--family binomial: logit (default), probit or cloglog; poisson: log")
+    own.add_argument("--nagq", type=positive_int, default=1, metavar="N",
+                     help="--family binomial/poisson: adaptive Gauss-Hermite nodes (default 1, the Laplace "
+                          "approximation; more needs one random intercept term, as lme4)")
+    own.add_argument("--weights", metavar="COLUMN", type=non_empty,
+                     help="--family binomial: the column of trials when the response is a proportion (lme4's "
+                          "weights)")
     own.add_argument("--ddf", type=ddf_name, default="satterthwaite",
                      help="df of the t and F tests: Satterthwaite (default, lmerTest's) or Kenward-Roger (pbkrtest's "
                           "adjusted SEs; REML, at most 5,000 observations)")
@@ -184,8 +197,9 @@ def refuse_personal_levels(data, formula: str, name: str) -> None:
 
     from hlstudy.cohorts.personal import scan_values
     from hlstudy.models.formula import parse_formula
+    from hlstudy.models.glmer import readable_formula
 
-    for column in parse_formula(formula).variables:
+    for column in parse_formula(readable_formula(formula)).variables:
         if column in data.columns and not pd.api.types.is_numeric_dtype(data[column]):
             for finding in scan_values(name, column, data[column].dropna().astype(str)):
                 raise HlstudyError(f"{finding.describe()}: the model would print and write them as coefficient or "
@@ -223,11 +237,14 @@ def formula_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
     clashes = [flag for flag, used in (("--terms", args.terms), ("--interaction", args.interaction),
                                        ("--char-by-cohort", args.char_by_cohort is not None),
                                        ("--bootstrap", args.bootstrap), ("--sensitivity", args.sensitivity)) if used]
-    if args.family == "ordbeta":
+    if args.family != "gaussian":
         clashes += [flag for flag, used in (("--ddf", args.ddf != "satterthwaite"), ("--ml", not args.reml))
                     if used]
-    elif args.bounds is not None:
+    if args.family != "ordbeta" and args.bounds is not None:
         clashes.append("--bounds (an option of --family ordbeta)")
+    if args.family not in GLMER_FAMILIES:
+        clashes += [f"{flag} (an option of --family binomial or poisson)" for flag, used in
+                    (("--link", args.link), ("--nagq", args.nagq != 1), ("--weights", args.weights)) if used]
     if clashes:
         raise HlstudyError(f"--formula says the whole model: leave out {', '.join(clashes)}")
 
@@ -241,6 +258,14 @@ def formula_model(args: argparse.Namespace, paths: ProjectPaths) -> int:
         return model_data(ratings)
 
     data, source = own_data(args, paths, cohort_data)
+    if args.family in GLMER_FAMILIES:
+        from hlstudy.products.formula_model import glmer_formula_model
+
+        product = glmer_formula_model(data, args.formula, source=source, family=args.family, link=args.link,
+                                      nagq=args.nagq, weights=args.weights)
+        say_how_read(data)
+        report_formula_model(args, paths, product)
+        return 0
     if args.family == "ordbeta":
         product = ordbeta_formula_model(data, args.formula, source=source, bounds=args.bounds or (0.0, 100.0))
         say_how_read(data)
@@ -279,6 +304,9 @@ def model(args: argparse.Namespace, paths: ProjectPaths) -> int:
         raise HlstudyError("--sheet, --factor and --levels say how a --data file is read: pass --formula and --data")
     if args.bounds is not None:
         raise HlstudyError("--bounds is an option of a --formula model with --family ordbeta: pass the formula too")
+    if args.family in GLMER_FAMILIES or args.link or args.nagq != 1 or args.weights:
+        raise HlstudyError("--family binomial/poisson (and --link, --nagq, --weights) fit a --formula of your own "
+                           "(lme4's glmer): pass the formula too")
     if args.ddf != "satterthwaite" or not args.reml:
         raise HlstudyError("--ddf and --ml are options of a --formula model: pass the formula too")
     if args.terms and not args.covariates:

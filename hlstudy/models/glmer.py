@@ -275,6 +275,17 @@ def _column(expression: str, data: pd.DataFrame) -> np.ndarray:
     return with_calls(data, {call: learn(call, data)})[call].to_numpy(dtype=float)
 
 
+def readable_formula(formula: str) -> str:
+    """The formula as the formula reader takes it: a ``cbind(successes, failures)`` response as one
+    back-quoted name (its columns are counts); any other formula unchanged.
+
+    >>> readable_formula("cbind(k, n - k) ~ x + (1 | g)")
+    '`cbind(k, n - k)` ~ x + (1 | g)'
+    """
+    left, sep, right = formula.partition("~")
+    return f"`{left.strip()}` ~{right}" if sep and _CBIND.match(left) else formula
+
+
 def _cbind_response(formula: str, data: pd.DataFrame) -> tuple[str, pd.DataFrame, np.ndarray | None]:
     """``cbind(successes, failures) ~ ...`` as a proportion column (named by the call, back-quoted
     in the formula the engine reads) and the trials as weights; other formulas unchanged."""
@@ -293,7 +304,7 @@ def _cbind_response(formula: str, data: pd.DataFrame) -> tuple[str, pd.DataFrame
     with np.errstate(invalid="ignore", divide="ignore"):
         proportion = np.where(trials > 0, successes / trials, 0.0)
     proportion = np.where(np.isfinite(successes) & np.isfinite(failures), proportion, np.nan)
-    return f"`{name}` ~{right}", data.assign(**{name: proportion}), trials
+    return readable_formula(formula), data.assign(**{name: proportion}), trials
 
 
 class GeneralizedLinearMixedFit(LaplaceResult, Result):

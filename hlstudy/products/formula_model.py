@@ -12,6 +12,7 @@ import pandas as pd
 
 from hlstudy.display import counted
 from hlstudy.models.clmm import clmm
+from hlstudy.models.glmer import glmer
 from hlstudy.models.inference.anova import AnovaTable, anova
 from hlstudy.models.inference.r2 import NakagawaR2, r2
 from hlstudy.models.lmer import LinearMixedFit, lmer
@@ -168,4 +169,29 @@ def clmm_formula_model(data: pd.DataFrame, formula: str, *, source: str = "data"
         Table("clmm_coefficients", f"Cumulative link mixed model {fit.formula}: thresholds and coefficients "
               f"({source}).", fit.coefficients, wald_display(fit.coefficients), simulated, notes),
         Table("clmm_varcorr", f"Cumulative link mixed model {fit.formula}: random effects ({source}).",
+              vc.set_index(["grp", "var1", "var2"]), varcorr_display(vc), simulated, notes)])
+
+
+def glmer_formula_model(data: pd.DataFrame, formula: str, *, source: str = "data", family: str = "binomial",
+                        link: str | None = None, nagq: int = 1, weights: str | None = None) -> ModelProduct:
+    """Fit ``formula`` as a generalised linear mixed model (:func:`hlstudy.glmer`); its JSON and two
+    tables (``glmer_fixed_effects``, ``glmer_varcorr``).
+
+    >>> import pandas as pd
+    >>> cbpp = pd.read_csv("tests/R/lme4_data/cbpp.csv", dtype={"period": str, "herd": str})
+    >>> product = glmer_formula_model(cbpp, "cbind(incidence, size - incidence) ~ period + (1 | herd)")
+    >>> [t.name for t in product.tables], product.tables[0].display["Estimate"].tolist()[:2]
+    (['glmer_fixed_effects', 'glmer_varcorr'], ['-1.399', '-0.992'])
+    """
+    fit = glmer(formula, data, family=family, link=link, nagq=nagq, weights=weights)
+    approximation = "Laplace approximation" if nagq <= 1 else f"adaptive Gauss-Hermite quadrature, {nagq} nodes"
+    notes = (f"Model: {fit.formula}, family {fit.family_name} ({fit.link} link; lme4's glmer); {approximation}; "
+             f"n = {fit.nobs}, groups: {groups_text(fit.ngroups)}; logLik {fit.loglik:.3f}, AIC {fit.aic:.2f}. "
+             "Coefficients on the link scale, Wald z tests.", *fit.notes())
+    simulated = fit.provenance.simulated
+    vc = fit.varcorr
+    return ModelProduct(fit, {"source": source, **fit.to_dict()}, [
+        Table("glmer_fixed_effects", f"Generalised linear mixed model {fit.formula}: fixed effects ({source}).",
+              fit.fixed, wald_display(fit.fixed), simulated, notes),
+        Table("glmer_varcorr", f"Generalised linear mixed model {fit.formula}: random effects ({source}).",
               vc.set_index(["grp", "var1", "var2"]), varcorr_display(vc), simulated, notes)])

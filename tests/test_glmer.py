@@ -67,7 +67,7 @@ def test_the_objective_is_lme4_s_and_its_optimum_at_least_as_high(key):
     assert fit.fixed.index.tolist() == ref["names"]
     assert _objective_at(fit, np.array(ref["estimate"]), ref["theta"]) == pytest.approx(ref["loglik"], abs=1e-5)
     assert fit.loglik >= ref["loglik"] - 1e-9
-    assert fit.fit.gradient < 1e-8   # the exact gradient at the optimum
+    assert fit.fit.gradient < 1e-8 and fit.converged   # the exact gradient at the optimum
     assert fit.aic == pytest.approx(-2 * fit.loglik + 2 * len(ref["names"]) + 2 * len(_as_list(ref["theta"])))
     assert fit.deviance == pytest.approx(-2 * fit.loglik) and fit.df_resid == ref["df_resid"]
     assert fit.nobs == ref["nobs"] and fit.singular is ref["singular"]

@@ -360,6 +360,13 @@ class GeneralizedLinearMixedFit(LaplaceResult, Result):
         return self.nobs - self.n_parameters
 
     @property
+    def converged(self) -> bool:
+        """Whether the optimiser ended at a stationary point (its Newton steps on the exact gradient
+        shrank below 1e-12; lme4's ``checkConv`` asks its finite-difference gradient for 2e-3).  A
+        singular fit is judged by :attr:`singular`, as lme4 does."""
+        return bool(self.fit.converged)
+
+    @property
     def singular(self) -> bool:
         """lme4's ``isSingular``: a diagonal entry of theta below 1e-4."""
         return bool(self.fit.singular or np.any(np.abs(self._theta_diagonal()) < SINGULAR_TOL))

@@ -128,8 +128,10 @@ out$posthoc <- list(
   counts_response = frame(emmeans(tmb_counts, ~ treated, type = "response", offset = 0)),
   counts_ratios = frame(pairs(emmeans(tmb_counts, ~ treated, type = "response", offset = 0))),
   r2 = list(cbpp = r2(m_cbpp), cbpp_cloglog = r2(refit("cbpp_cloglog", cbpp)), verb = r2(refit("verb", verb)),
-            verb_probit = r2(refit("verb_probit", verb)), slopes = r2(refit("slopes", slopes)))
+            verb_probit = r2(refit("verb_probit", verb)), slopes = r2(refit("slopes", slopes)),
+            grouse = r2(refit("grouse", grouse)), counts = r2(refit("counts", counts)))
 )
 out$software$emmeans <- as.character(packageVersion("emmeans"))
 out$software$performance <- as.character(packageVersion("performance"))
+out$software$insight <- as.character(packageVersion("insight"))
 write_json(out, "tests/R/glmer.json", digits = NA, auto_unbox = TRUE, pretty = TRUE, na = "null")

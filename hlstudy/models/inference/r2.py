@@ -16,6 +16,10 @@ conditional R² (NA, with the reason), and its marginal R² leaves the random va
 s²_f / (s²_f + s²_e), as performance 0.10 computes it.  R² of a model without a residual
 variance (an ordinal or ordered beta fit) is refused with the reason: performance has none for
 ``clmm``, and the latent-scale variance of ``glmmTMB``'s ordered beta is not defined.
+
+A binomial :func:`hlstudy.glmer` fit takes its link's distribution variance as s²_e (pi^2 / 3 for
+logit, 1 for probit, pi^2 / 6 for cloglog); a Poisson fit the lognormal approximation
+log(1 + 1 / mu) with mu from the null model (:func:`poisson_variance`), as performance does.
 """
 
 from __future__ import annotations
@@ -81,11 +85,8 @@ def r2(fit: object) -> NakagawaR2:
     from hlstudy.models.glmer import GeneralizedLinearMixedFit
 
     if isinstance(fit, GeneralizedLinearMixedFit):
-        if fit.family_name != "binomial":
-            raise ModelError("R² of a Poisson glmer needs performance's observation-level variance of the null "
-                             "model, which hlstudy does not compute yet: report the variance components and the "
-                             "likelihood-ratio test (hl.compare)")
-        beta, theta, residual = fit.fit.beta, fit.fit.theta, DISTRIBUTION_VARIANCE[fit.link]
+        residual = (DISTRIBUTION_VARIANCE[fit.link] if fit.family_name == "binomial" else poisson_variance(fit))
+        beta, theta = fit.fit.beta, fit.fit.theta
         lower = np.array([c == 0 for g in fit.model.factors for c in _lower_flags(g.block.template)])
     elif isinstance(fit, LinearMixedFit):
         beta, theta, residual, lower = fit.beta, fit.theta, fit.sigma ** 2, fit.model.lower == 0
@@ -114,6 +115,19 @@ def r2(fit: object) -> NakagawaR2:
                           "(performance's r2_nakagawa)")
     total = fixed + random + residual
     return NakagawaR2(fixed / total, (fixed + random) / total)
+
+
+def poisson_variance(fit) -> float:
+    """The observation-level variance of a Poisson fit on the log scale, performance's (insight 0.19)
+    lognormal approximation: log(1 + 1 / mu), mu = exp(intercept) of the null model - the same
+    random terms and offsets, no fixed effect but the intercept - fitted to the same rows."""
+    from hlstudy.models.glmer import glmer
+
+    f = fit.model.formula
+    rhs = " + ".join(["1", *f.offsets, *(r.label for r in f.random)])
+    null = glmer(f"`{f.response}` ~ {rhs}", fit.model.frame, family="poisson",
+                 weights=None if np.all(fit.family.weights == 1) else fit.family.weights)
+    return float(np.log1p(1.0 / np.exp(null.fit.beta[0])))
 
 
 def _lower_flags(template: np.ndarray) -> list[int]:

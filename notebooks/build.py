@@ -105,6 +105,12 @@ NB["06_your_own_design.ipynb"] = [
 ("md", "Post-hoc tests on the ordinal model, as emmeans gives them: the expected answer per temperature (`mode=\"mean.class\"`, 1-5), and the joint Wald tests of every term (df2 = Inf: z-based)."),
 ("code", "hl.emmeans(ordinal, \"temp\", mode=\"mean.class\")"),
 ("code", "hl.joint_tests(ordinal)"),
+("md", "## Yes/no answers and counts: a generalised linear mixed model (lme4's `glmer`)\n\nContagious bovine pleuropneumonia in 15 herds over four periods (lme4's `cbpp`): of `size` animals, `incidence` fell ill. The response is `cbind(successes, failures)`, as in R; the coefficients are log odds against period 1, with Wald z tests."),
+("code", "cbpp = pd.read_csv(\"../tests/R/lme4_data/cbpp.csv\", dtype={\"period\": str, \"herd\": str})\nillness = hl.glmer(\"cbind(incidence, size - incidence) ~ period + (1 | herd)\", cbpp, family=\"binomial\")\nprint(illness.summary())"),
+("md", "On the probability scale with the odds ratios between periods (emmeans' `type = \"response\"`): a ratio above 1 means the first period had the higher odds of illness; the tests stay on the log odds scale."),
+("code", "hl.emmeans(illness, \"pairwise ~ period\", type=\"response\")"),
+("md", "A GLMM has no residuals on its response's scale: the diagnostics are DHARMa's simulated quantile residuals, uniform when the model fits (a straight Q-Q line, flat quartile curves, a dispersion near 1)."),
+("code", "hl.diagnostics_figure(illness)"),
 ]
 for name, cells in NB.items():
     nbformat.write(book(cells), HERE / name)

@@ -318,7 +318,8 @@ class GeneralizedLinearMixedFit(LaplaceResult, Result):
     varcorr : DataFrame
         R's ``as.data.frame(VarCorr(m))`` (no residual row: the family has no residual scale).
     ranef : DataFrame
-        The conditional modes (``grpvar``, ``term``, ``grp``, ``condval``).
+        The conditional modes and their conditional SDs (``grpvar``, ``term``, ``grp``, ``condval``,
+        ``condsd``: lme4's ``as.data.frame(ranef(m, condVar = TRUE))``).
     """
 
     def __init__(self, model: ModelFrame, fit: LaplaceFit, family: BinomialFamily | PoissonFamily,
@@ -576,7 +577,7 @@ def glmer(formula: str, data: pd.DataFrame, *, family: str = "binomial", link: s
     if prior is not None:
         frame = frame.assign(**{name: prior})
     f = parse_formula(engine_formula)
-    model = model_frame(f, frame if prior is None else frame, gaussian=False, contrasts=contrasts)
+    model = model_frame(f, frame, gaussian=False, contrasts=contrasts)
     kept = model.frame
     if prior is not None:   # rows the formula's columns dropped are dropped from the weights too
         kept_weights = frame.loc[kept.index, name].to_numpy(dtype=float)

@@ -131,3 +131,4 @@ def test_the_readme_s_model_example_runs_as_written(monkeypatch):
     fit = namespace["fit"]
     assert fit.fixed.loc["Days", "df"] == pytest.approx(17.0, abs=1e-3)   # lmerTest's Satterthwaite df
     assert "Linear mixed model fit by REML" in repr(fit)
+    assert namespace["ill"].fixed.index.tolist() == ["(Intercept)", "period2", "period3", "period4"]

@@ -33,7 +33,8 @@ Errors
     option a model cannot take), :class:`InputFileError` (names the file, row and column)
 Figures
     :func:`boxplot`, :func:`forest_plot` (axes-level, ``ax=``); :func:`demonstration_figure`,
-    :func:`generated_figure`, :func:`output_figure`, :func:`likert_figure`, :func:`diagnostics_figure`
+    :func:`generated_figure`, :func:`output_figure`, :func:`likert_figure`, :func:`diagnostics_figure`,
+    :func:`forced_choice_figure`
     (figure-level)
 
 Examples
@@ -94,6 +95,7 @@ _API: dict[str, str] = {
     "output_figure": "hlstudy.figures.trajectories",
     "likert_figure": "hlstudy.figures.likert",
     "diagnostics_figure": "hlstudy.figures.diagnostics",
+    "forced_choice_figure": "hlstudy.figures.forced_choice",
     "Provenance": "hlstudy.provenance",
     "provenance_of": "hlstudy.provenance",
     # the errors a caller catches: every one of hlstudy's, a model's, an input file's

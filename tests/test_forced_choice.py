@@ -83,3 +83,23 @@ def test_answers_in_words_are_read_and_a_bad_value_is_named():
         check_answers(d.drop(columns="stimulus"))
     with pytest.raises(ModelError, match="d' needs both"):
         signal_detection(d[d["source"] == "human"])
+
+
+def test_the_figure_shows_every_character_and_rater_readably():
+    from figure_checks import assert_readable
+
+    import hlstudy as hl
+    from hlstudy.characters import CHAR_IDS
+
+    d = _design(n_raters=15)
+    d["char_id"] = [CHAR_IDS[int(s[-2:]) % 52] for s in d["stimulus"]]
+    result = hl.analyse_forced_choice(d)
+    fig = hl.forced_choice_figure(result, simulated=True)
+    shares_ax, raters_ax = fig.axes
+    assert len(shares_ax.get_xticklabels()) == d["char_id"].nunique()
+    assert shares_ax.get_ylim() == (0.0, 1.0)
+    assert raters_ax.get_title() == "15 raters" and len(raters_ax.collections[0].get_offsets()) == 15
+    assert [t.get_text() for t in shares_ax.get_legend().get_texts()] == ["human demonstrations",
+                                                                        "robot drawing (GMM+GMR)"]
+    assert any("SIMULATED" in t.get_text() for t in fig.texts)
+    assert_readable(fig)

@@ -25,7 +25,8 @@ Analyses
     glmer fit),
     :func:`fit_rating_model`, :func:`likert_model`, :func:`icc`,
     :func:`trajectory_features`, :func:`stroke_features`, :func:`link_features`,
-    :func:`analyse_forced_choice` (a human-or-robot cohort: shares, glmer, d'), :func:`learn_character`,
+    :func:`analyse_forced_choice` (a human-or-robot cohort: shares, glmer, d'), :func:`link_judged_human`
+    (its link to the features), :func:`learn_character`,
     :func:`learn_characters`, :func:`compare_trajectory`, :func:`power_analysis`, :func:`trial_order` (the rating
     experiment's per-participant order)
 Errors
@@ -83,6 +84,7 @@ _API: dict[str, str] = {
     "stroke_features": "hlstudy.kinematics.features",
     "link_features": "hlstudy.analyses.link",
     "analyse_forced_choice": "hlstudy.analyses.forced_choice",
+    "link_judged_human": "hlstudy.analyses.forced_choice",
     "learn_character": "hlstudy.learning.pipeline",
     "learn_characters": "hlstudy.learning.pipeline",
     "compare_trajectory": "hlstudy.learning.compare",

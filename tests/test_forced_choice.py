@@ -103,3 +103,28 @@ def test_the_figure_shows_every_character_and_rater_readably():
                                                                         "robot drawing (GMM+GMR)"]
     assert any("SIMULATED" in t.get_text() for t in fig.texts)
     assert_readable(fig)
+
+
+def test_the_link_finds_the_feature_that_makes_robot_drawings_look_human():
+    from hlstudy.analyses.forced_choice import link_judged_human
+    from hlstudy.characters import CHAR_IDS
+
+    rng = np.random.default_rng(8)
+    smooth = rng.normal(0, 1, 52)                     # drives the answers
+    noise = rng.normal(0, 1, 52)                      # does not
+    patchy = np.where(np.arange(52) % 4 == 0, np.nan, rng.normal(0, 1, 52))   # NaN for 13 characters
+    features = pd.DataFrame({"char_id": CHAR_IDS, "ldlj": smooth, "sparc": noise, "powerlaw_beta": patchy})
+    rater_effect = rng.normal(0, 0.5, 40)
+    rows = [(f"R{r}", f"robot-{c}", c, "robot",
+             int(rng.random() < 1 / (1 + np.exp(-(0.2 + 0.8 * smooth[j] + rater_effect[r])))))
+            for r in range(40) for j, c in enumerate(CHAR_IDS)]
+    answers = pd.DataFrame(rows, columns=["rater", "stimulus", "char_id", "source", "answer"])
+    table = link_judged_human(answers, features, ["ldlj", "sparc", "powerlaw_beta", "not_a_feature"]).set_index(
+        "feature")
+    assert list(table.index) == ["ldlj", "sparc", "powerlaw_beta"]
+    assert abs(table.loc["ldlj", "estimate"] - 0.8) < 2.5 * table.loc["ldlj", "se"]
+    assert table.loc["ldlj", "p_fdr"] < 1e-6 and table.loc["sparc", "p_fdr"] > 0.01
+    assert table.loc["ldlj", "spearman_rho"] > 0.5
+    assert table.loc["powerlaw_beta", "n_characters"] == 39
+    assert (table["p_fdr"] >= table["p"] - 1e-15).all()
+    assert table.loc["ldlj", "odds_ratio"] == pytest.approx(np.exp(table.loc["ldlj", "estimate"]))

@@ -10,6 +10,10 @@ it human, else 0), optionally ``confidence``.  The analysis:
   coefficient ``sourcerobot`` is the log odds of a robot drawing being judged human against a
   human one's; its exponent, with the Wald interval, is the odds ratio (1: raters cannot tell them
   apart);
+* which trajectory features go with a robot drawing being judged human (:func:`link_judged_human`):
+  per feature, ``answer ~ z(feature) + (1 | rater) + (1 | stimulus)`` on the robot drawings' answers
+  (the log odds per SD of the feature across characters, Wald CI, p, Benjamini-Hochberg across
+  features) and the Spearman correlation of each character's share judged human with the feature;
 * per rater, signal detection with the human drawings as the signal: hit rate H = P(judged human |
   human), false-alarm rate F = P(judged human | robot), each with the log-linear correction
   (Hautus 1995: (count + 0.5) / (n + 1), so that rates of 0 and 1 stay finite), sensitivity
@@ -184,3 +188,65 @@ def analyse_forced_choice(answers: pd.DataFrame) -> ForcedChoiceResult:
     return ForcedChoiceResult(judged_human_shares(data), signal_detection(data), fit, float(np.exp(row.estimate)),
                               float(np.exp(row.ci_low)), float(np.exp(row.ci_high)), float(row.p),
                               provenance_of(answers).simulated)
+
+
+def link_judged_human(answers: pd.DataFrame, features: pd.DataFrame,
+                      names: tuple[str, ...] | list[str] | None = None) -> pd.DataFrame:
+    """Per trajectory feature: how a robot drawing's odds of being judged human change per SD of the
+    feature across characters (glmer), with the Spearman correlation of the characters' shares judged
+    human with it (module docstring).  ``features`` has one row per character (``char_id``) and the
+    feature columns (:func:`hlstudy.trajectory_features` of the generated trajectories); ``names``
+    defaults to the movement features it holds.  Columns: ``feature``, ``n_characters``,
+    ``estimate`` (log odds per SD), ``se``, ``ci_low``, ``ci_high``, ``odds_ratio``, ``p``, ``p_fdr``,
+    ``spearman_rho``, ``spearman_p``.
+
+    Examples
+    --------
+    >>> from hlstudy.characters import CHAR_IDS
+    >>> rng = np.random.default_rng(2)
+    >>> smooth = pd.Series(rng.normal(0, 1, 52), index=CHAR_IDS)
+    >>> rows = [(f"r{r}", f"robot-{c}", c, "robot", int(rng.random() < special.expit(smooth[c])))
+    ...         for r in range(20) for c in CHAR_IDS]
+    >>> answers = pd.DataFrame(rows, columns=["rater", "stimulus", "char_id", "source", "answer"])
+    >>> table = link_judged_human(answers, pd.DataFrame({"char_id": CHAR_IDS, "ldlj": smooth.to_numpy()}))
+    >>> table[["feature", "n_characters"]].values.tolist(), bool(table["estimate"].iloc[0] > 0)
+    ([['ldlj', 52]], True)
+    """
+    from scipy import stats
+    from statsmodels.stats.multitest import multipletests
+
+    from hlstudy.kinematics.features import MOVEMENT_FEATURES
+
+    data = check_answers(answers)
+    robot = data[data["source"] == "robot"]
+    if robot.empty:
+        raise ModelError("no answers to robot drawings: the link is of the generated trajectories' features")
+    if "char_id" not in features.columns:
+        raise ModelError("the features need a char_id column (one row per character)")
+    per_char = features.drop_duplicates("char_id").set_index("char_id")
+    names = [n for n in (names or MOVEMENT_FEATURES) if n in per_char.columns]
+    if not names:
+        raise ModelError("none of the features to link is a column of the features frame")
+    shares = robot.groupby("char_id")["answer"].mean()
+    rows = []
+    for name in names:
+        values = pd.to_numeric(per_char[name], errors="coerce")
+        known = values.dropna()
+        known = known[known.index.isin(robot["char_id"].unique())]
+        if len(known) < 3 or known.std(ddof=1) == 0:
+            continue
+        z = (known - known.mean()) / known.std(ddof=1)
+        part = robot[robot["char_id"].isin(z.index)]
+        part = part.assign(feature_z=part["char_id"].map(z).astype(float))
+        fit = glmer("answer ~ feature_z + (1 | rater) + (1 | stimulus)", part, family="binomial")
+        row = fit.fixed.loc["feature_z"]
+        rho, rho_p = stats.spearmanr(known.to_numpy(), shares.reindex(known.index).to_numpy())
+        rows.append({"feature": name, "n_characters": int(len(known)), "estimate": row.estimate, "se": row.se,
+                     "ci_low": row.ci_low, "ci_high": row.ci_high, "odds_ratio": float(np.exp(row.estimate)),
+                     "p": row.p, "spearman_rho": float(rho), "spearman_p": float(rho_p)})
+    table = pd.DataFrame(rows)
+    if len(table):
+        ok = table["p"].notna()
+        table["p_fdr"] = np.nan
+        table.loc[ok, "p_fdr"] = multipletests(table.loc[ok, "p"], method="fdr_bh")[1]
+    return table

@@ -29,10 +29,10 @@ import pandas as pd
 from scipy import special
 
 from hlstudy.display import SIGNIF_CODES, named_vector, r_format, table_text
-from hlstudy.models.design import INTERCEPT, ModelError, is_factor
+from hlstudy.models.design import ModelError, is_factor
 from hlstudy.models.formula import parse_formula
 from hlstudy.models.frame import ModelFrame, linear_predictor, model_frame
-from hlstudy.models.glmm import LaplaceResult, standard_errors, standard_notes, wald_table
+from hlstudy.models.glmm import LaplaceResult, standard_notes
 from hlstudy.models.laplace import LaplaceFit, LaplaceProblem, Terms, fit_laplace
 from hlstudy.models.transforms import learn, with_calls
 from hlstudy.provenance import Provenance, provenance_of
@@ -82,6 +82,18 @@ def inverse_link(link: str, eta: np.ndarray) -> np.ndarray:
     ([1.0], [0.5])
     """
     return np.exp(eta) if link == "log" else link_parts(link, eta)[0]
+
+
+def inverse_link_derivative(link: str, eta: np.ndarray) -> np.ndarray:
+    """dmu/deta (the delta method's slope on the response scale).
+
+    >>> [inverse_link_derivative(link, np.array([0.0])).tolist() for link in ("logit", "log")]
+    [[0.25], [1.0]]
+    """
+    if link == "log":
+        return np.exp(eta)
+    mu, r1, *_ = link_parts(link, eta)
+    return r1 * mu
 
 
 @dataclass(frozen=True)
@@ -340,12 +352,6 @@ class GeneralizedLinearMixedFit(LaplaceResult, Result):
     def nagq(self) -> int:
         """1: the Laplace approximation; more: adaptive Gauss-Hermite nodes."""
         return self.fit.nagq
-
-    @cached_property
-    def fixed(self) -> pd.DataFrame:
-        se = standard_errors(self.fit.cov)[:len(self.fit.beta)]
-        return wald_table(list(self.model.x.columns), self.fit.beta, se,
-                          check=np.array([c != INTERCEPT for c in self.model.x.columns]))
 
     @property
     def n_parameters(self) -> int:

@@ -20,7 +20,7 @@ import pandas as pd
 from scipy import special  # normal tails without importing scipy.stats
 
 from hlstudy.display import agree, counted
-from hlstudy.models.design import ModelError
+from hlstudy.models.design import INTERCEPT, ModelError
 from hlstudy.models.fitted import MixedFit
 from hlstudy.models.formula import term_label
 from hlstudy.models.frame import ModelFrame, fixed_design, term_covariance, varcorr_frame
@@ -55,6 +55,13 @@ class LaplaceResult(MixedFit):
     def n_parameters(self) -> int:
         """Fixed effects, variance parameters and the family's parameters."""
         return len(self.fit.beta) + len(self.fit.theta) + len(self.fit.psi)
+
+    @cached_property
+    def fixed(self) -> pd.DataFrame:
+        """The fixed effects' Wald table (:func:`wald_table`; the intercept never marked as running off)."""
+        se = standard_errors(self.fit.cov)[:len(self.fit.beta)]
+        return wald_table(list(self.model.x.columns), self.fit.beta, se,
+                          check=np.array([c != INTERCEPT for c in self.model.x.columns]))
 
     @property
     def singular(self) -> bool:

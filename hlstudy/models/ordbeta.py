@@ -23,14 +23,13 @@ for continuous data with lower and upper bounds. Political Analysis 31(4), 519-5
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 import pandas as pd
 from scipy import special
 
 from hlstudy.display import agree, counted, named_vector, r_format
-from hlstudy.models.design import INTERCEPT, ModelError, is_factor
+from hlstudy.models.design import ModelError, is_factor
 from hlstudy.models.formula import parse_formula
 from hlstudy.models.frame import ModelFrame, model_frame
 from hlstudy.models.glmm import (
@@ -38,9 +37,7 @@ from hlstudy.models.glmm import (
     average_effects,
     counterfactual_designs,
     random_part,
-    standard_errors,
     standard_notes,
-    wald_table,
 )
 from hlstudy.models.laplace import LaplaceFit, Terms, fit_laplace
 from hlstudy.provenance import Provenance, provenance_of
@@ -344,12 +341,6 @@ class OrderedBetaMixedFit(LaplaceResult, Result):
     n_at_bounds: tuple[int, int]
     ame: pd.DataFrame
     provenance: Provenance = Provenance()
-
-    @cached_property
-    def fixed(self) -> pd.DataFrame:
-        se = standard_errors(self.fit.cov)[:len(self.fit.beta)]
-        return wald_table(list(self.model.x.columns), self.fit.beta, se,
-                          check=np.array([c != INTERCEPT for c in self.model.x.columns]))
 
     @property
     def phi(self) -> float:

@@ -111,6 +111,23 @@ def varcorr_display(vc: pd.DataFrame) -> pd.DataFrame:
         "SD / correlation": vc["sdcor"].map(lambda v: "NaN" if pd.isna(v) else f"{v:.3f}")})
 
 
+def approximation_text(nagq: int) -> str:
+    """How a Laplace-engine fit integrated its random effects, for a table's note.
+
+    >>> approximation_text(1), approximation_text(10)
+    ('Laplace approximation', 'adaptive Gauss-Hermite quadrature, 10 nodes')
+    """
+    return "Laplace approximation" if nagq <= 1 else f"adaptive Gauss-Hermite quadrature, {nagq} nodes"
+
+
+def random_effects_table(name: str, model: str, fit, source: str, notes: tuple[str, ...]) -> Table:
+    """A Laplace-engine fit's random effects (``VarCorr``) as the table ``name``; ``model`` names
+    the kind of model in the caption."""
+    vc = fit.varcorr
+    return Table(name, f"{model} {fit.formula}: random effects ({source}).", vc.set_index(["grp", "var1", "var2"]),
+                 varcorr_display(vc), fit.provenance.simulated, notes)
+
+
 def ordbeta_formula_model(data: pd.DataFrame, formula: str, *, source: str = "data",
                           bounds: tuple[float, float] = (0.0, 100.0)) -> ModelProduct:
     """Fit ``formula`` as an ordered beta mixed model (:func:`hlstudy.ordbeta`); its JSON and three
@@ -137,13 +154,11 @@ def ordbeta_formula_model(data: pd.DataFrame, formula: str, *, source: str = "da
         "SE": ame["se"].map("{:.3f}".format),
         "95% CI": [interval(lo_, hi_) for lo_, hi_ in zip(ame["ci_low"], ame["ci_high"], strict=True)]})
     simulated = fit.provenance.simulated
-    vc = fit.varcorr
     tables = [Table("ordbeta_fixed_effects", f"Ordered beta mixed model {fit.formula}: fixed effects ({source}).",
                     fit.fixed, wald_display(fit.fixed), simulated, notes),
               Table("ordbeta_ame", f"Ordered beta mixed model {fit.formula}: average marginal effects ({source}).",
                     ame, ame_display.reset_index(drop=True), simulated, notes),
-              Table("ordbeta_varcorr", f"Ordered beta mixed model {fit.formula}: random effects ({source}).",
-                    vc.set_index(["grp", "var1", "var2"]), varcorr_display(vc), simulated, notes)]
+              random_effects_table("ordbeta_varcorr", "Ordered beta mixed model", fit, source, notes)]
     return ModelProduct(fit, {"source": source, **fit.to_dict()}, tables)
 
 
@@ -158,18 +173,14 @@ def clmm_formula_model(data: pd.DataFrame, formula: str, *, source: str = "data"
     ['clmm_coefficients', 'clmm_varcorr']
     """
     fit = clmm(formula, data, link=link, threshold=threshold, nagq=nagq)
-    groups = groups_text(fit.ngroups)
-    approximation = "Laplace approximation" if nagq <= 1 else f"adaptive Gauss-Hermite quadrature, {nagq} nodes"
     notes = (f"Model: {fit.formula}, cumulative {link} link, {threshold} thresholds (ordinal::clmm); "
-             f"{approximation}; n = {fit.nobs}, groups: {groups}; logLik {fit.loglik:.3f}, AIC {fit.aic:.2f}. "
-             "A positive coefficient means higher answers; Wald z tests.", *fit.notes())
-    simulated = fit.provenance.simulated
-    vc = fit.varcorr
+             f"{approximation_text(nagq)}; n = {fit.nobs}, groups: {groups_text(fit.ngroups)}; logLik "
+             f"{fit.loglik:.3f}, AIC {fit.aic:.2f}. A positive coefficient means higher answers; Wald z tests.",
+             *fit.notes())
     return ModelProduct(fit, {"source": source, **fit.to_dict()}, [
         Table("clmm_coefficients", f"Cumulative link mixed model {fit.formula}: thresholds and coefficients "
-              f"({source}).", fit.coefficients, wald_display(fit.coefficients), simulated, notes),
-        Table("clmm_varcorr", f"Cumulative link mixed model {fit.formula}: random effects ({source}).",
-              vc.set_index(["grp", "var1", "var2"]), varcorr_display(vc), simulated, notes)])
+              f"({source}).", fit.coefficients, wald_display(fit.coefficients), fit.provenance.simulated, notes),
+        random_effects_table("clmm_varcorr", "Cumulative link mixed model", fit, source, notes)])
 
 
 def glmer_formula_model(data: pd.DataFrame, formula: str, *, source: str = "data", family: str = "binomial",
@@ -184,14 +195,10 @@ def glmer_formula_model(data: pd.DataFrame, formula: str, *, source: str = "data
     (['glmer_fixed_effects', 'glmer_varcorr'], ['-1.399', '-0.992'])
     """
     fit = glmer(formula, data, family=family, link=link, nagq=nagq, weights=weights)
-    approximation = "Laplace approximation" if nagq <= 1 else f"adaptive Gauss-Hermite quadrature, {nagq} nodes"
-    notes = (f"Model: {fit.formula}, family {fit.family_name} ({fit.link} link; lme4's glmer); {approximation}; "
-             f"n = {fit.nobs}, groups: {groups_text(fit.ngroups)}; logLik {fit.loglik:.3f}, AIC {fit.aic:.2f}. "
-             "Coefficients on the link scale, Wald z tests.", *fit.notes())
-    simulated = fit.provenance.simulated
-    vc = fit.varcorr
+    notes = (f"Model: {fit.formula}, family {fit.family_name} ({fit.link} link; lme4's glmer); "
+             f"{approximation_text(nagq)}; n = {fit.nobs}, groups: {groups_text(fit.ngroups)}; logLik "
+             f"{fit.loglik:.3f}, AIC {fit.aic:.2f}. Coefficients on the link scale, Wald z tests.", *fit.notes())
     return ModelProduct(fit, {"source": source, **fit.to_dict()}, [
         Table("glmer_fixed_effects", f"Generalised linear mixed model {fit.formula}: fixed effects ({source}).",
-              fit.fixed, wald_display(fit.fixed), simulated, notes),
-        Table("glmer_varcorr", f"Generalised linear mixed model {fit.formula}: random effects ({source}).",
-              vc.set_index(["grp", "var1", "var2"]), varcorr_display(vc), simulated, notes)])
+              fit.fixed, wald_display(fit.fixed), fit.provenance.simulated, notes),
+        random_effects_table("glmer_varcorr", "Generalised linear mixed model", fit, source, notes)])

@@ -273,7 +273,7 @@ def _number_like(labels: pd.Series) -> bool:
 def means_scale(fit: object, mode: str | None, type: str | None, ddf: str) -> MeansScale:  # noqa: A002 - emmeans' name
     """The scale ``mode`` (clmm) or ``type`` (ordbeta) asks for, on ``fit``'s parameters."""
     from hlstudy.models.clmm import CumulativeLinkMixedFit, category_probabilities
-    from hlstudy.models.glmer import GeneralizedLinearMixedFit, inverse_link
+    from hlstudy.models.glmer import GeneralizedLinearMixedFit, inverse_link, inverse_link_derivative
     from hlstudy.models.ordbeta import OrderedBetaMixedFit
 
     if isinstance(fit, LinearMixedFit):
@@ -355,9 +355,7 @@ def means_scale(fit: object, mode: str | None, type: str | None, ddf: str) -> Me
             return MeansScale("emmean", fit.fit.beta, cov, linear, infinite)
         if type == "response":
             def mean(eta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-                step = 1e-6 * np.maximum(1.0, np.abs(eta))
-                return (inverse_link(fit.link, eta), (inverse_link(fit.link, eta + step)
-                                                      - inverse_link(fit.link, eta - step)) / (2 * step))
+                return inverse_link(fit.link, eta), inverse_link_derivative(fit.link, eta)
             ratio = {"logit": "odds.ratio", "log": "ratio"}.get(fit.link, "")
             contrast_note = (f"Tests are performed on the {'log odds ratio' if fit.link == 'logit' else 'log'} scale"
                              if ratio else f"Contrasts are on the {fit.link} scale, as emmeans' pairs()")

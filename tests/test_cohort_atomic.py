@@ -15,8 +15,9 @@ import pytest
 
 from hlstudy import atomic
 from hlstudy.characters import CHAR_IDS
-from hlstudy.cohorts.folders import cohort_overview, load_cohort
+from hlstudy.cohorts.folders import load_cohort
 from hlstudy.cohorts.intake import add_cohort
+from hlstudy.cohorts.overview import cohort_overview
 from hlstudy.paths import ProjectPaths
 
 REPO = Path(__file__).resolve().parents[1]

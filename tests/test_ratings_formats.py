@@ -17,7 +17,6 @@ from hlstudy.cohorts.duplicates import DuplicateCohortError
 from hlstudy.cohorts.folders import (
     CohortError,
     CohortMeta,
-    cohort_overview,
     load_cohort,
     load_cohorts,
     normalise_ratings,
@@ -26,6 +25,7 @@ from hlstudy.cohorts.folders import (
 from hlstudy.cohorts.formats import read_export
 from hlstudy.cohorts.intake import add_cohort
 from hlstudy.cohorts.normalise import SliderRangeError, normalise_slider
+from hlstudy.cohorts.overview import cohort_overview
 from hlstudy.cohorts.simulate import SimulationParameters, write_simulated_cohort
 from hlstudy.errors import InputFileError
 from hlstudy.paths import ProjectPaths

@@ -47,10 +47,15 @@ def add_cohort(c: Commands) -> None:
     p.add_argument("source", metavar="SRC", type=input_path,
                    help="rating export: a file (.csv .tsv .txt .json .xlsx) or a folder of per-participant files")
     p.add_argument("--name", required=True, help="cohort name (folder name: letters, digits, . _ -)")
+    p.add_argument("--task", choices=TASKS, default="rating",
+                   help="rating: slider ratings (default); forced-choice: human-or-robot answers (the data of "
+                        "`hlstudy experiment build --task forced-choice`, or a long table rater, stimulus, source, "
+                        "answer[, confidence]), stored as a cohort of that kind")
     p.add_argument("--raw-min", type=finite_float,
-                   help="slider value at the left end ('original font'); needed unless the export records the "
-                        "range (jsPsych slider_min/slider_max, PsychoPy ticks), which wins")
-    p.add_argument("--raw-max", type=finite_float, help="slider value at the right end ('human writing')")
+                   help="slider value at the left end ('original font'; with --task forced-choice the confidence "
+                        "scale's 'guessing' end); needed unless the export records the range (jsPsych "
+                        "slider_min/slider_max, PsychoPy ticks), which wins")
+    p.add_argument("--raw-max", type=finite_float, help="slider value at the right end ('human writing'; 'certain')")
     p.add_argument("--allow-duplicate", action="store_true",
                    help="add although another cohort holds the same export or the same raters' ratings "
                         "(refused by default: they would be counted twice)")
@@ -142,12 +147,21 @@ def rename(args: argparse.Namespace, paths: ProjectPaths) -> int:
     return 0
 
 
+#: What ``cohort add --task`` takes: the paper's slider ratings, or a human-or-robot study.
+TASKS = ("rating", "forced-choice")
+#: Options of ``cohort add`` that only a rating export has (refused with --task forced-choice).
+RATING_ONLY = {"format": "auto", "map": None, "questionnaire": None, "questionnaire_map": None, "value_column": None,
+               "clip": False, "missing_codes": (), "confirm_range": False, "min_trials": 0}
+
+
 def add(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.cohorts.formats import ReadOptions
     from hlstudy.cohorts.formats.text import ReadLimits
     from hlstudy.cohorts.intake import Metadata, add_cohort
 
     limits = ReadLimits(max_bytes=args.max_mb * 2**20, max_cells=args.max_cells, max_columns=args.max_columns)
+    if args.task == "forced-choice":
+        return _add_forced_choice(args, paths, limits)
     reading = ReadOptions(character_map=args.map, questionnaire_map=args.questionnaire_map, sheet=args.sheet,
                           rater_column=args.rater_column, value_column=args.value_column, format=args.format,
                           limits=limits)
@@ -164,8 +178,32 @@ def add(args: argparse.Namespace, paths: ProjectPaths) -> int:
     return 0
 
 
+def _add_forced_choice(args: argparse.Namespace, paths: ProjectPaths, limits) -> int:
+    from hlstudy.cohorts.forced_choice import add_forced_choice_cohort
+    from hlstudy.cohorts.formats import ReadOptions
+    from hlstudy.cohorts.intake import Metadata
+    from hlstudy.errors import HlstudyError
+
+    given = [f"--{k.replace('_', '-')}" for k, default in RATING_ONLY.items() if getattr(args, k) != default]
+    if given:
+        raise HlstudyError(f"{', '.join(given)}: not for --task forced-choice (these read slider ratings); a "
+                           "forced-choice export has one answer per row or trial")
+    report = add_forced_choice_cohort(paths, args.source, args.name, args.raw_min, args.raw_max,
+                                      reading=ReadOptions(rater_column=args.rater_column, sheet=args.sheet,
+                                                          limits=limits),
+                                      metadata=Metadata(args.lab, args.site, args.date, args.notes),
+                                      replace=args.replace, drop_personal=args.drop_personal,
+                                      simulated=args.simulated, declare_real=args.declare_real or "",
+                                      allow_duplicate=args.allow_duplicate, invalid_answers=args.invalid_answers,
+                                      key_out=args.key_out)
+    print(report.summary())
+    for warning in report.warnings:
+        print(f"hlstudy: warning: {warning}", file=sys.stderr)
+    return 0
+
+
 def list_cohorts(args: argparse.Namespace, paths: ProjectPaths) -> int:
-    from hlstudy.cohorts.folders import cohort_overview
+    from hlstudy.cohorts.overview import cohort_overview
 
     overview, problems = cohort_overview(paths)
     if overview.empty:
@@ -173,6 +211,8 @@ def list_cohorts(args: argparse.Namespace, paths: ProjectPaths) -> int:
     else:
         overview["simulated"] = overview["simulated"].map({True: "SIMULATED", False: "real"})
         overview["questionnaire"] = overview["questionnaire"].map({True: "yes", False: "no"})
+        if (overview["kind"] == "rating").all():  # the columns of a project without forced-choice cohorts
+            overview = overview.drop(columns=["kind", "answers"])
         print(overview.to_string(index=False))
     for problem in problems:
         print(f"not read: {problem}", file=sys.stderr)
@@ -186,12 +226,17 @@ def list_cohorts(args: argparse.Namespace, paths: ProjectPaths) -> int:
 
 def add_simulate(c: Commands) -> None:
     from hlstudy.cohorts.simulate import SIMULATED_COHORT, SimulationParameters
+    from hlstudy.cohorts.simulate_forced_choice import SIMULATED_FORCED_CHOICE, ForcedChoiceParameters
 
     simulation = SimulationParameters()
     p = c.add("simulate", simulate, "hlstudy simulate --name simulated-paper --replace")
-    p.add_argument("--name", default=SIMULATED_COHORT, help=f"cohort name (default: {SIMULATED_COHORT})")
-    p.add_argument("--raters", type=rater_count, default=simulation.n_raters,
-                   help=f"number of raters (2-100000; default {simulation.n_raters})")
+    p.add_argument("--task", choices=TASKS, default="rating",
+                   help="rating: the slider cohort calibrated to the paper (default); forced-choice: a human-or-robot "
+                        f"cohort ({SIMULATED_FORCED_CHOICE}, {ForcedChoiceParameters().n_raters} raters by default)")
+    p.add_argument("--name", help=f"cohort name (default: {SIMULATED_COHORT}; {SIMULATED_FORCED_CHOICE})")
+    p.add_argument("--raters", type=rater_count,
+                   help=f"number of raters (2-100000; default {simulation.n_raters}, forced choice "
+                        f"{ForcedChoiceParameters().n_raters})")
     p.add_argument("--seed", type=seed_int, help="random seed (default: the committed cohort's)")
     p.add_argument("--replace", action="store_true", help="overwrite an existing cohort")
 
@@ -199,15 +244,24 @@ def add_simulate(c: Commands) -> None:
 def simulate(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from dataclasses import replace
 
-    from hlstudy.cohorts.simulate import SimulationParameters, write_simulated_cohort
-
-    params = SimulationParameters()
-    params = replace(params, n_raters=args.raters, seed=args.seed if args.seed is not None else params.seed)
-    for path in write_simulated_cohort(paths, args.name, params, replace_existing=args.replace):
-        print(f"wrote {path}")
+    from hlstudy.cohorts.simulate import SIMULATED_COHORT, SimulationParameters, write_simulated_cohort
+    from hlstudy.cohorts.simulate_forced_choice import (
+        SIMULATED_FORCED_CHOICE,
+        ForcedChoiceParameters,
+        write_simulated_forced_choice,
+    )
     from hlstudy.display import counted
 
-    print(f"SIMULATED cohort {args.name!r}: {counted(params.n_raters, 'rater')}, seed {params.seed}")
+    forced = args.task == "forced-choice"
+    params = ForcedChoiceParameters() if forced else SimulationParameters()
+    params = replace(params, n_raters=args.raters or params.n_raters,
+                     seed=args.seed if args.seed is not None else params.seed)
+    name = args.name or (SIMULATED_FORCED_CHOICE if forced else SIMULATED_COHORT)
+    write = write_simulated_forced_choice if forced else write_simulated_cohort
+    for path in write(paths, name, params, replace_existing=args.replace):
+        print(f"wrote {path}")
+    print(f"SIMULATED {'forced-choice ' if forced else ''}cohort {name!r}: {counted(params.n_raters, 'rater')}, "
+          f"seed {params.seed}")
     return 0
 
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from hlstudy.cohorts.folders import cohort_names, load_cohort
+from hlstudy.cohorts.folders import RATING, cohort_names, load_cohort
 from hlstudy.errors import HlstudyError
 from hlstudy.paths import ProjectPaths
 
@@ -159,7 +159,7 @@ def compare_with_cohorts(paths: ProjectPaths, name: str, ratings: pd.DataFrame, 
     new_profiles = rater_profiles(ratings)
     new_ids = set(ratings["rater"].astype(str).unique())
     overlaps = []
-    for other in cohort_names(paths):
+    for other in cohort_names(paths, RATING):
         if other == name:
             continue
         try:

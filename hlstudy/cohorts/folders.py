@@ -4,9 +4,12 @@
 
 * ``cohort.toml``: name, lab, site, date, notes, whether the ratings are simulated, the
   slider range, whether the folder has a questionnaire (example in ``ratings/README.md``);
+  a forced-choice cohort says ``kind = "forced-choice"`` (see
+  :mod:`hlstudy.cohorts.forced_choice`) and its ``[slider]`` is the confidence slider's;
 * ``ratings.csv``: the canonical long file, one row per rating present: ``rater``,
   ``char_id``, ``raw``, ``score`` (0-100), and ``trial``, ``timestamp``, ``rt_ms`` where the
-  export had them; a simulated cohort's rows start with ``data = SIMULATED``;
+  export had them; a simulated cohort's rows start with ``data = SIMULATED`` (a forced-choice
+  cohort has ``answers.csv`` instead, one row per answer);
 * ``questionnaire.csv`` (optional): one row per rater, one column per codebook item;
 * ``provenance.json``: where the data came from (file name, size, SHA-256, detected
   format), what was excluded and why, warnings; never a personal value;
@@ -49,6 +52,11 @@ RATINGS_FILE = "ratings.csv"
 QUESTIONNAIRE_FILE = "questionnaire.csv"
 PROVENANCE_FILE = "provenance.json"
 GITIGNORE_FILE = ".gitignore"
+ANSWERS_FILE = "answers.csv"  # a forced-choice cohort's canonical file (hlstudy.cohorts.forced_choice)
+#: The kinds of cohort: slider ratings (the paper's task) and human-or-robot answers.
+RATING, FORCED_CHOICE = "rating", "forced-choice"
+KINDS = (RATING, FORCED_CHOICE)
+DATA_FILES = {RATING: RATINGS_FILE, FORCED_CHOICE: ANSWERS_FILE}
 CANONICAL_COLUMNS = ("rater", "char_id", "raw", "score", "trial", "timestamp", "rt_ms")
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 TOP_FRACTION = 0.2  # "no value in the top (bottom) 20 % of the declared range" warns
@@ -74,7 +82,17 @@ class CohortMeta:
     notes: str = ""
     questionnaire: bool = False
     declared_real: str = ""  # why a cohort that resembles simulated data was declared real
+    kind: str = RATING  # RATING or FORCED_CHOICE (then the slider is the confidence slider)
     format_version: int = FORMAT_VERSION
+
+    @property
+    def data_file(self) -> str:
+        """The canonical file of this kind of cohort (``ratings.csv`` or ``answers.csv``).
+
+        >>> CohortMeta("c", 0, 100, False, kind=FORCED_CHOICE).data_file
+        'answers.csv'
+        """
+        return DATA_FILES[self.kind]
 
     def to_toml(self) -> str:
         """The metadata as ``cohort.toml`` text."""
@@ -87,6 +105,8 @@ class CohortMeta:
             f"format_version = {self.format_version}", f"name = {q(self.name)}", f"lab = {q(self.lab)}",
             f"site = {q(self.site)}", f"date = {q(self.date)}", f"simulated = {str(self.simulated).lower()}",
         ]
+        if self.kind != RATING:  # a rating cohort's file stays as earlier versions wrote it
+            lines.insert(2, f"kind = {q(self.kind)}")
         if self.declared_real:
             lines.append(f"declared_real = {q(self.declared_real)}")
         lines += [
@@ -126,6 +146,9 @@ def read_cohort_meta(path: str | Path) -> CohortMeta:
     for key in ("simulated", "questionnaire"):
         if not isinstance(doc.get(key, False), bool):
             raise InputFileError(path, f"{key} must be true or false")
+    kind = doc.get("kind", RATING)
+    if kind not in KINDS:
+        raise InputFileError(path, f"kind = {kind!r} is not one of {', '.join(repr(k) for k in KINDS)}")
     try:
         raw_min, raw_max = float(slider["raw_min"]), float(slider["raw_max"])
     except (TypeError, ValueError):
@@ -136,6 +159,7 @@ def read_cohort_meta(path: str | Path) -> CohortMeta:
         left_label=str(slider.get("left_label", SLIDER_LABELS[0])),
         right_label=str(slider.get("right_label", SLIDER_LABELS[1])), notes=str(doc.get("notes", "")),
         questionnaire=bool(doc.get("questionnaire", False)), declared_real=str(doc.get("declared_real", "")),
+        kind=kind,
     )
     if not (math.isfinite(meta.raw_min) and math.isfinite(meta.raw_max) and meta.raw_max > meta.raw_min):
         raise InputFileError(path, f"slider raw_max ({meta.raw_max}) must exceed raw_min ({meta.raw_min})")
@@ -256,6 +280,9 @@ def load_cohort(folder: str | Path, codebook: dict | None = None) -> Cohort:
     if not (folder / META_FILE).is_file():
         raise CohortError(f"{folder} is not a cohort folder: no {META_FILE}")
     meta = read_cohort_meta(folder / META_FILE)
+    if meta.kind != RATING:
+        raise CohortError(f"{folder} is a {meta.kind} cohort, not a rating cohort: read it with "
+                          "hlstudy.load_forced_choice")
     if not (folder / RATINGS_FILE).is_file():
         raise CohortError(f"{folder} has no {RATINGS_FILE}")
     ratings = read_canonical_ratings(folder / RATINGS_FILE, meta)
@@ -288,6 +315,10 @@ class CohortEntry:
     meta: CohortMeta | None
     problem: str = ""
 
+    def of_kind(self, kind: str | None) -> bool:
+        """True if the entry is a readable cohort of ``kind`` (any kind when None)."""
+        return self.meta is not None and (kind is None or self.meta.kind == kind)
+
 
 def scan_cohorts(paths: ProjectPaths) -> list[CohortEntry]:
     """Every visible folder under ``ratings/`` with its metadata or its problem (sorted).
@@ -304,19 +335,22 @@ def scan_cohorts(paths: ProjectPaths) -> list[CohortEntry]:
             entries.append(CohortEntry(folder.name, None, "a symbolic link, not a cohort folder"))
         elif not (folder / META_FILE).is_file():
             entries.append(CohortEntry(folder.name, None, f"not a cohort folder (no {META_FILE})"))
-        elif not (folder / RATINGS_FILE).is_file():
-            entries.append(CohortEntry(folder.name, None, f"no {RATINGS_FILE}"))
         else:
             try:
-                entries.append(CohortEntry(folder.name, read_cohort_meta(folder / META_FILE)))
+                meta = read_cohort_meta(folder / META_FILE)
             except HlstudyError as exc:
                 entries.append(CohortEntry(folder.name, None, str(exc)))
+                continue
+            if (folder / meta.data_file).is_file():
+                entries.append(CohortEntry(folder.name, meta))
+            else:
+                entries.append(CohortEntry(folder.name, None, f"no {meta.data_file}"))
     return entries
 
 
-def cohort_names(paths: ProjectPaths) -> list[str]:
-    """Names of the readable cohort folders under ``ratings/`` (sorted)."""
-    return [e.name for e in scan_cohorts(paths) if e.meta is not None]
+def cohort_names(paths: ProjectPaths, kind: str | None = None) -> list[str]:
+    """Names of the readable cohort folders under ``ratings/`` (sorted), of one ``kind`` or all."""
+    return [e.name for e in scan_cohorts(paths) if e.of_kind(kind)]
 
 
 @dataclass(frozen=True)
@@ -330,8 +364,9 @@ class CohortSelection:
     allow_mixed: bool = False
 
 
-def select_cohorts(paths: ProjectPaths, names: list[str] | None = None, allow_mixed: bool = False) -> CohortSelection:
-    """The cohorts an analysis uses, the same rule for every command and report step.
+def select_cohorts(paths: ProjectPaths, names: list[str] | None = None, allow_mixed: bool = False,
+                   kind: str = RATING) -> CohortSelection:
+    """The cohorts of one ``kind`` an analysis uses, the same rule for every command and report step.
 
     * ``names`` given: those (all must be readable; simulated with real only with
       ``allow_mixed``);
@@ -344,12 +379,18 @@ def select_cohorts(paths: ProjectPaths, names: list[str] | None = None, allow_mi
     """
     entries = scan_cohorts(paths)
     problems = tuple(f"ratings/{e.name}: {e.problem}" for e in entries if e.meta is None)
-    readable = {e.name: e.meta for e in entries if e.meta is not None}
+    readable = {e.name: e.meta for e in entries if e.of_kind(kind)}
+    other = {e.name: e.meta.kind for e in entries if e.meta is not None and e.meta.kind != kind}
+    what = "cohorts" if kind == RATING else f"{kind} cohorts"
     if names:
         names = list(dict.fromkeys(names))
         unreadable = {e.name: e.problem for e in entries if e.meta is None and e.name in names}
         if unreadable:
             raise CohortError("; ".join(f"cohort {n!r} cannot be read: {why}" for n, why in unreadable.items()))
+        wrong = [f"{n!r} is a {other[n]} cohort" for n in names if n in other]
+        if wrong:
+            raise CohortError(f"{'; '.join(wrong)}, not one of the {what} this analysis reads; available: "
+                              f"{sorted(readable)}")
         unknown = [n for n in names if n not in readable]
         if unknown:
             raise CohortError(f"no cohort {unknown} under {paths.ratings}; available: {sorted(readable)}")
@@ -361,17 +402,61 @@ def select_cohorts(paths: ProjectPaths, names: list[str] | None = None, allow_mi
         return CohortSelection(tuple(names), (), "", problems, allow_mixed)
     if not readable:
         hint = f" ({counted(len(problems), 'folder')} could not be read: {'; '.join(problems)})" if problems else ""
-        raise CohortError(f"no cohorts under {paths.ratings}{hint}; run `hlstudy simulate` or `hlstudy cohort add`")
+        raise CohortError(f"no {what} under {paths.ratings}{hint}; run `hlstudy simulate"
+                          + ("" if kind == RATING else f" --task {kind}") + "` or `hlstudy cohort add"
+                          + ("" if kind == RATING else f" --task {kind}") + "`")
     real = [n for n, m in readable.items() if not m.simulated]
     simulated = [n for n, m in readable.items() if m.simulated]
     if allow_mixed or not real:
         chosen = sorted(readable) if allow_mixed else simulated
         note = "real and simulated cohorts combined (--allow-mixed)" if allow_mixed and real and simulated else ""
         return CohortSelection(tuple(chosen), (), note, problems, allow_mixed)
-    note = (f"simulated {agree(len(simulated), 'cohort')} {', '.join(simulated)} left out: real cohorts exist "
+    note = (f"simulated {agree(len(simulated), 'cohort')} {', '.join(simulated)} left out: real {what} exist "
             f"(pick cohorts with "
             "--cohort, or combine them with --allow-mixed)") if simulated else ""
     return CohortSelection(tuple(real), tuple(simulated), note, problems, allow_mixed)
+
+
+def names_of_kind(paths: ProjectPaths, names: list[str] | None, kind: str) -> list[str] | None:
+    """The ``names`` (from ``--cohort``) that are cohorts of ``kind``, or that are no readable cohort
+    of another kind (so that a wrong name is still reported); None when none was named.
+
+    >>> names_of_kind(ProjectPaths.discover(), ["simulated-paper", "simulated-forced-choice"], FORCED_CHOICE)
+    ['simulated-forced-choice']
+    """
+    if not names:
+        return None
+    other = {e.name for e in scan_cohorts(paths) if e.meta is not None and e.meta.kind != kind}
+    return [n for n in names if n not in other]
+
+
+def select_forced_choice(paths: ProjectPaths, names: list[str] | None, allow_mixed: bool,
+                         ratings: CohortSelection | None) -> tuple[CohortSelection | None, str]:
+    """The forced-choice cohorts a report analyses beside the rating cohorts ``ratings``, or None
+    and why not.  The rule of :func:`select_cohorts` per kind, and one more: the shipped
+    SIMULATED forced-choice cohort is left out when the rating cohorts are real (a lab's report
+    shows no simulated section it did not ask for; name it with ``--cohort`` or pass
+    ``--allow-mixed``).
+
+    >>> selection, why = select_forced_choice(ProjectPaths.discover(), None, False, None)
+    >>> selection.names, why
+    (('simulated-forced-choice',), '')
+    """
+    chosen = names_of_kind(paths, names, FORCED_CHOICE)
+    if names and not chosen:
+        return None, "no forced-choice cohort among the cohorts named with --cohort"
+    try:
+        selection = select_cohorts(paths, chosen, allow_mixed, kind=FORCED_CHOICE)
+    except CohortError as exc:
+        return None, str(exc)
+    readable = {e.name: e.meta for e in scan_cohorts(paths) if e.meta is not None}
+    simulated = all(readable[n].simulated for n in selection.names)
+    real_ratings = ratings is not None and any(not readable[n].simulated for n in ratings.names if n in readable)
+    if not chosen and not allow_mixed and simulated and real_ratings:
+        return None, (f"the simulated forced-choice {agree(len(selection.names), 'cohort')} "
+                      f"{', '.join(selection.names)} left out: the rating cohorts are real (name it with --cohort, "
+                      "or pass --allow-mixed)")
+    return selection, ""
 
 
 def load_cohorts(paths: ProjectPaths, names: list[str] | None = None, allow_mixed: bool = False,
@@ -400,32 +485,6 @@ def combine_ratings(cohorts: list[Cohort]) -> pd.DataFrame:
     combined = pd.concat(frames, ignore_index=True)
     combined["char_id"] = pd.Categorical(combined["char_id"].astype(str), categories=list(CHAR_IDS), ordered=True)
     return combined
-
-
-def cohort_overview(paths: ProjectPaths) -> tuple[pd.DataFrame, list[str]]:
-    """``cohort list``: one row per readable cohort, and one line per folder that is not.
-
-    A folder whose files fail validation is listed among the problems, not fatal.
-    """
-    from hlstudy.cohorts.questionnaires import read_codebook
-
-    codebook = read_codebook(paths.codebook) if paths.codebook.is_file() else {}
-    rows, problems = [], []
-    for entry in scan_cohorts(paths):
-        if entry.meta is None:
-            problems.append(f"ratings/{entry.name}: {entry.problem}")
-            continue
-        try:
-            cohort = load_cohort(paths.ratings / entry.name, codebook)
-        except HlstudyError as exc:
-            problems.append(f"ratings/{entry.name}: {exc}")
-            continue
-        rows.append({"cohort": entry.name, "simulated": cohort.meta.simulated, "raters": cohort.n_raters,
-                     "characters": int(cohort.ratings["char_id"].nunique()), "ratings": len(cohort.ratings),
-                     "missing": cohort.n_missing, "questionnaire": cohort.responses is not None,
-                     "lab": cohort.meta.lab, "date": cohort.meta.date})
-    columns = ["cohort", "simulated", "raters", "characters", "ratings", "missing", "questionnaire", "lab", "date"]
-    return pd.DataFrame(rows, columns=columns), problems
 
 
 # ---------------------------------------------------------------- writing a cohort
@@ -474,6 +533,14 @@ def write_cohort(paths: ProjectPaths, meta: CohortMeta, ratings: pd.DataFrame, r
     ``ratings`` needs rater, char_id, raw, score (and optional trial, timestamp, rt_ms);
     ``responses`` is the canonical questionnaire frame (or None).
     """
+    return write_cohort_files(paths, meta, {RATINGS_FILE: canonical_ratings_csv(ratings, meta.simulated)}, responses,
+                              provenance, replace_existing)
+
+
+def write_cohort_files(paths: ProjectPaths, meta: CohortMeta, data: dict[str, str], responses: pd.DataFrame | None,
+                       provenance: dict, replace_existing: bool = False) -> list[Path]:
+    """Write a cohort folder of any kind atomically: ``cohort.toml``, the ``data`` files (name ->
+    text), the questionnaire, ``provenance.json`` and, for real data, the ``.gitignore``."""
     check_cohort_name(meta.name)
     target = paths.ratings / meta.name
     with folder_lock(paths.ratings):
@@ -488,7 +555,8 @@ def write_cohort(paths: ProjectPaths, meta: CohortMeta, ratings: pd.DataFrame, r
         staged = staging_folder(paths.ratings, meta.name)
         try:
             (staged / META_FILE).write_text(meta.to_toml(), encoding="utf-8")
-            (staged / RATINGS_FILE).write_text(canonical_ratings_csv(ratings, meta.simulated), encoding="utf-8")
+            for file, text in data.items():
+                (staged / file).write_text(text, encoding="utf-8")
             if responses is not None:
                 (staged / QUESTIONNAIRE_FILE).write_text(canonical_questionnaire_csv(responses), encoding="utf-8")
             (staged / PROVENANCE_FILE).write_text(json.dumps(provenance, indent=2, sort_keys=True) + "\n",
@@ -599,6 +667,7 @@ class AddReport(Result):
     lines: tuple[str, ...] = ()
     warnings: tuple[str, ...] = ()
     colliding_raters: dict[str, list[str]] = field(default_factory=dict)
+    kind: str = RATING
 
     def to_dict(self) -> dict:
         """The report as a JSON-ready dict (counts, flags, lines, warnings, files written)."""
@@ -606,15 +675,20 @@ class AddReport(Result):
                 "n_characters": self.n_characters, "n_ratings": self.n_ratings, "n_missing": self.n_missing,
                 "n_clipped": self.n_clipped, "simulated": self.simulated, "written": [str(p) for p in self.written],
                 "lines": list(self.lines), "warnings": list(self.warnings),
-                "colliding_raters": {k: list(v) for k, v in self.colliding_raters.items()}}
+                "colliding_raters": {k: list(v) for k, v in self.colliding_raters.items()}, "kind": self.kind}
 
     def summary(self) -> str:
         """Human-readable summary, one fact a line."""
         kind = "SIMULATED" if self.simulated else "real"
-        out = [f"cohort {self.name!r} ({kind}; {self.format}): {counted(self.n_raters, 'rater')}, "
-               f"{counted(self.n_characters, 'character')}, {counted(self.n_ratings, 'rating')}",
-               f"missing (rater, character) cells: {self.n_missing}",
-               f"values clipped to the slider range: {self.n_clipped}", *self.lines]
+        if self.kind == FORCED_CHOICE:
+            out = [f"forced-choice cohort {self.name!r} ({kind}; {self.format}): {counted(self.n_raters, 'rater')}, "
+                   f"{counted(self.n_characters, 'character')}, {counted(self.n_ratings, 'answer')}",
+                   f"missing (rater, stimulus) cells: {self.n_missing}", *self.lines]
+        else:
+            out = [f"cohort {self.name!r} ({kind}; {self.format}): {counted(self.n_raters, 'rater')}, "
+                   f"{counted(self.n_characters, 'character')}, {counted(self.n_ratings, 'rating')}",
+                   f"missing (rater, character) cells: {self.n_missing}",
+                   f"values clipped to the slider range: {self.n_clipped}", *self.lines]
         for other, ids in self.colliding_raters.items():
             out.append(f"rater ids also used in cohort {other!r}: {_listed(ids)} (kept apart as cohort/rater)")
         out += [f"wrote {p}" for p in self.written]

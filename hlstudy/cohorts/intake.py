@@ -77,7 +77,8 @@ def _check_range(raw_min: float, raw_max: float) -> None:
         raise CohortError(f"--raw-max ({raw_max:g}) must be greater than --raw-min ({raw_min:g})")
 
 
-def _check_target(paths: ProjectPaths, name: str, replace: bool) -> None:
+def check_target(paths: ProjectPaths, name: str, replace: bool) -> None:
+    """The target folder may be written: no link, no other folder, an existing cohort only with ``replace``."""
     target = paths.ratings / name
     if target.is_symlink():
         raise CohortError(f"{target} is a symbolic link; hlstudy does not replace links (remove it yourself)")
@@ -90,11 +91,12 @@ def _check_target(paths: ProjectPaths, name: str, replace: bool) -> None:
 def check_name_for_real_data(paths: ProjectPaths, name: str, simulated: bool) -> None:
     """The shipped simulated cohort's name is reserved, and real ratings never go where git
     tracks files (they would be committed with the next ``git commit -a``)."""
-    from hlstudy.cohorts.simulate import SIMULATED_COHORT
+    from hlstudy.cohorts.simulate import SIMULATED_COHORT, SIMULATED_FORCED_CHOICE
 
-    if name.casefold() == SIMULATED_COHORT.casefold():  # on a case-insensitive disk they are one folder
-        raise CohortError(f"the name {name!r} is reserved for the shipped SIMULATED cohort (`hlstudy simulate` "
-                          "writes it); give your cohort a name of its own")
+    for reserved in (SIMULATED_COHORT, SIMULATED_FORCED_CHOICE):
+        if name.casefold() == reserved.casefold():  # on a case-insensitive disk they are one folder
+            raise CohortError(f"the name {name!r} is reserved for a shipped SIMULATED cohort (`hlstudy simulate` "
+                              "writes it); give your cohort a name of its own")
     if simulated:
         return
     tracked = git_tracked(paths.root, paths.ratings / name)
@@ -126,7 +128,8 @@ def git_tracked(root: Path, folder: Path) -> list[str]:
     return done.stdout.split() if done.returncode == 0 else []
 
 
-def _personal_error(source: str | Path, findings: list[Finding]) -> PersonalDataError:
+def personal_error(source: str | Path, findings: list[Finding]) -> PersonalDataError:
+    """The refusal of an export with personal data: where they are, never what."""
     by_name = [f for f in findings if f.by == "name"]
     by_content = [f for f in findings if f.by == "content"]
     parts = []
@@ -150,7 +153,8 @@ def _pseudonymise(export: Export, questionnaire: Export | None) -> dict[str, str
     return pseudonyms(export.ratings["rater"])
 
 
-def _final_scan(frames: dict[str, pd.DataFrame], texts: dict[str, str]) -> list[Finding]:
+def final_scan(frames: dict[str, pd.DataFrame], texts: dict[str, str]) -> list[Finding]:
+    """Personal values left in what is about to be written (frames and free texts)."""
     found = []
     for label, frame in frames.items():
         for column in frame.columns:
@@ -161,7 +165,8 @@ def _final_scan(frames: dict[str, pd.DataFrame], texts: dict[str, str]) -> list[
     return found
 
 
-def _provenance_source(export: Export, mapping: dict[str, str] | None) -> dict:
+def provenance_source(export: Export, mapping: dict[str, str] | None) -> dict:
+    """The export's identity as provenance.json records it (file names redacted, sizes, SHA-256)."""
     files = [{"name": redact_name(f.name, mapping), "size": f.size, "sha256": f.sha256} for f in export.files]
     if len(files) == 1:
         return {"kind": "file", **files[0]}
@@ -231,8 +236,9 @@ def _simulated_flag(scores: pd.DataFrame, export: Export, paths: ProjectPaths, s
     return is_simulated, why, declared
 
 
-def _questionnaire_responses(answers: pd.DataFrame, codebook: dict, raters: set[str],
+def questionnaire_responses(answers: pd.DataFrame, codebook: dict, raters: set[str],
                              where: str | Path, invalid: str = "refuse") -> pd.DataFrame | None:
+    """The canonical questionnaire of ``answers`` (None without answers); raters must have data."""
     from hlstudy.cohorts.questionnaires import answers_to_responses
 
     if answers.empty:
@@ -257,7 +263,7 @@ def _provenance(export: Export, q_export: Export | None, scores: pd.DataFrame, r
     provenance = {
         "format_version": FORMAT_VERSION,
         "ratings": {
-            "source": _provenance_source(export, mapping), "format": export.format, "description": export.description,
+            "source": provenance_source(export, mapping), "format": export.format, "description": export.description,
             "rater_ids": rater_ids, "excluded": _exclusions(export),
             "ignored": list(export.ignored) + ([f"{len(export.ignored_files)} files of other kinds"]
                                                if export.ignored_files else []),
@@ -273,7 +279,7 @@ def _provenance(export: Export, q_export: Export | None, scores: pd.DataFrame, r
     if responses is not None:
         origin = q_export or export
         provenance["questionnaire"] = {
-            "source": _provenance_source(origin, mapping), "format": origin.format,
+            "source": provenance_source(origin, mapping), "format": origin.format,
             "items": [c for c in responses.columns if c != "rater"], "raters": len(responses),
             "excluded": _exclusions(origin),
             "personal_data_left_out": _personal_summary(list(q_export.findings) if q_export else []),
@@ -474,7 +480,7 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
         raise CohortError(f"--min-trials must be between 0 and {len(CHAR_IDS)}, got {request.min_trials}")
     if simulated and declare_real:
         raise CohortError("--simulated and --declare-real contradict each other")
-    _check_target(paths, name, request.replace)
+    check_target(paths, name, request.replace)
     # 2. the exports
     codebook = read_codebook(paths.codebook) if paths.codebook.is_file() else {}
     options = _resolved(request.reading, codebook)
@@ -484,7 +490,7 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
     findings = list(export.findings) + (list(q_export.findings) if q_export else [])
     findings += [f for label, text in metadata.texts().items() for f in scan_text(label, text)]
     if findings and not request.drop_personal:
-        raise _personal_error(source, findings)
+        raise personal_error(source, findings)
     if request.drop_personal:
         metadata = metadata.redacted()
     mapping = _pseudonymise(export, q_export)
@@ -526,7 +532,7 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
                                                           f"{agree(len(unknown), 'has', 'have')} no ratings "
                                                           "(ids not shown: they are personal)", column="rater")
         answers = answers.assign(rater=answers["rater"].map(mapping))
-    responses = _questionnaire_responses(answers, codebook, set(scores["rater"].unique()), questionnaire or source,
+    responses = questionnaire_responses(answers, codebook, set(scores["rater"].unique()), questionnaire or source,
                                          request.invalid_answers)
     if responses is not None and responses.attrs.get("invalid_answers"):
         warnings.append(f"{counted(responses.attrs['invalid_answers'], 'questionnaire answer')} outside the "
@@ -540,7 +546,7 @@ def prepare_cohort(paths: ProjectPaths, request: CohortRequest) -> PreparedCohor
     # 7. nothing personal in what is written
     canonical = scores[[c for c in CANONICAL_COLUMNS if c in scores.columns]].reset_index(drop=True)
     frames = {"ratings": canonical, **({"questionnaire": responses} if responses is not None else {})}
-    leaks = _final_scan(frames, metadata.texts())
+    leaks = final_scan(frames, metadata.texts())
     if leaks:
         raise PersonalDataError(
             "personal data would be written even with --drop-personal: " + "; ".join(f.describe() for f in leaks)

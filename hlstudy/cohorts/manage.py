@@ -25,6 +25,7 @@ from pathlib import Path
 
 from hlstudy.atomic import TRASH_PREFIX, folder_lock, fsync_directory, remove_leftovers, write_text_atomic
 from hlstudy.cohorts.folders import (
+    FORCED_CHOICE,
     META_FILE,
     PENDING_META,
     RATINGS_FILE,
@@ -52,11 +53,12 @@ class CohortChange(Result):
     n_ratings: int
     files: tuple[str, ...]
     kept: str = ""   # removed: where the restorable copy is ("" after --purge); restored: from where
+    unit: str = "rating"  # what a data row is: a rating, or a forced-choice cohort's answer
 
     def summary(self) -> str:
         """One line, e.g. ``removed cohort 'lab-c-2072' (real): 2 raters, 104 ratings; ...``."""
         kind = "SIMULATED" if self.simulated else "real"
-        what = (f"{counted(self.n_raters, 'rater')}, {counted(self.n_ratings, 'rating')}; "
+        what = (f"{counted(self.n_raters, 'rater')}, {counted(self.n_ratings, self.unit)}; "
                 f"{'file' if len(self.files) == 1 else 'files'} {', '.join(self.files)}")
         if self.action == "removed":
             undo = (f"; kept in {self.kept} (undo: `hlstudy cohort restore {self.name}`)" if self.kept
@@ -85,12 +87,18 @@ def _existing(paths: ProjectPaths, name: str) -> tuple[Path, CohortChange]:
                                                                             if known else ""))
     meta = read_cohort_meta(folder / META_FILE)
     try:
-        ratings = read_canonical_ratings(folder / RATINGS_FILE, meta)
+        if meta.kind == FORCED_CHOICE:
+            from hlstudy.cohorts.forced_choice import read_canonical_answers
+
+            ratings = read_canonical_answers(folder / meta.data_file, meta)
+        else:
+            ratings = read_canonical_ratings(folder / RATINGS_FILE, meta)
         n_raters, n_ratings = int(ratings["rater"].nunique()), len(ratings)
     except HlstudyError:  # a damaged cohort can still be removed or renamed; its counts are unknown
         n_raters, n_ratings = 0, 0
     files = tuple(sorted(p.name for p in folder.iterdir()))
-    return folder, CohortChange("", name, "", meta.simulated, n_raters, n_ratings, files)
+    return folder, CohortChange("", name, "", meta.simulated, n_raters, n_ratings, files,
+                                unit="answer" if meta.kind == FORCED_CHOICE else "rating")
 
 
 #: Where removed cohorts are kept, restorable (hidden: no loader reads it; each copy keeps
@@ -154,8 +162,7 @@ def remove_cohort(project: str | Path | ProjectPaths, name: str, purge: bool = F
             os.rename(folder, target)
             fsync_directory(paths.ratings)
             kept = f"ratings/{REMOVED_FOLDER}/{target.name}"
-    return CohortChange("removed", name, "", change.simulated, change.n_raters, change.n_ratings, change.files,
-                        kept)
+    return replace(change, action="removed", kept=kept)
 
 
 def removal_question(project: str | Path | ProjectPaths, name: str, purge: bool = False) -> str:
@@ -190,8 +197,7 @@ def restore_cohort(project: str | Path | ProjectPaths, name: str) -> CohortChang
         os.rename(source, target)
         fsync_directory(paths.ratings)
     _, change = _existing(paths, name)
-    return CohortChange("restored", name, "", change.simulated, change.n_raters, change.n_ratings, change.files,
-                        f"ratings/{REMOVED_FOLDER}/{source.name}")
+    return replace(change, action="restored", kept=f"ratings/{REMOVED_FOLDER}/{source.name}")
 
 
 def rename_cohort(project: str | Path | ProjectPaths, name: str, new_name: str) -> CohortChange:
@@ -231,5 +237,4 @@ def rename_cohort(project: str | Path | ProjectPaths, name: str, new_name: str) 
         fsync_directory(paths.ratings)
         os.replace(target / PENDING_META, target / META_FILE)
         fsync_directory(target)
-    return CohortChange("renamed", name, new_name, change.simulated, change.n_raters, change.n_ratings,
-                        change.files)
+    return replace(change, action="renamed", new_name=new_name)

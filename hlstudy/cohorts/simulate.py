@@ -49,6 +49,7 @@ from hlstudy.paths import ProjectPaths
 from hlstudy.scale import NEUTRAL_SCORE
 
 SIMULATED_COHORT = "simulated-paper"  # the cohort the project ships
+SIMULATED_FORCED_CHOICE = "simulated-forced-choice"  # its forced-choice cohort (hlstudy.cohorts.simulate_forced_choice)
 THRESHOLDS = np.array([1.5, 2.5, 3.5, 4.5])
 
 
@@ -319,7 +320,7 @@ def simulated_references(paths: ProjectPaths) -> dict[str, pd.DataFrame]:
 
     references = {"the simulator's default output": simulated_ratings(SimulationParameters())}
     for entry in scan_cohorts(paths):
-        if entry.meta is None or not entry.meta.simulated:
+        if not entry.of_kind("rating") or not entry.meta.simulated:
             continue
         try:
             references[f"the simulated cohort {entry.name!r}"] = load_cohort(paths.ratings / entry.name).ratings

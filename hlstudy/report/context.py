@@ -32,6 +32,8 @@ class ReportContext:
     folder: OutputFolder | None = None
     dataset: DatasetState = field(default_factory=DatasetState)
     progress: bool = field(default_factory=lambda: sys.stderr.isatty())
+    forced_choice: CohortSelection | None = None  # the forced-choice cohorts, analysed by their own step
+    forced_choice_note: str = ""  # why there are none
     _study: object | None = None
     _loaded: dict = field(default_factory=dict)
 
@@ -153,6 +155,14 @@ def cohort_inputs(ctx: ReportContext) -> list[Path | str]:
     names = ", ".join(ctx.selection.names)
     return [f"cohorts: {names}; allow_mixed: {ctx.selection.allow_mixed}", ctx.paths.codebook,
             *[ctx.paths.ratings / n for n in ctx.selection.names]]
+
+
+def forced_choice_inputs(ctx: ReportContext) -> list[Path | str]:
+    """What the forced-choice step depends on: its selection, its cohort folders, the trajectories."""
+    if ctx.forced_choice is None:
+        return [f"no forced-choice cohorts: {ctx.forced_choice_note}"]
+    return [f"forced-choice cohorts: {', '.join(ctx.forced_choice.names)}", *dataset_inputs(ctx),
+            *[ctx.paths.ratings / n for n in ctx.forced_choice.names]]
 
 
 def dataset_inputs(ctx: ReportContext) -> list[Path | str]:

@@ -116,11 +116,13 @@ def dependency_versions() -> pd.DataFrame:
 
 def _cohort_blocks(ctx) -> tuple[list[Block], bool]:
     """The cohorts of the project: which this report used, which it left out and why."""
-    from hlstudy.cohorts.folders import cohort_overview
+    from hlstudy.cohorts.overview import cohort_overview
 
     paths, selection = ctx.paths, ctx.selection
-    used = set(selection.names) if selection else set()
+    used = (set(selection.names) if selection else set()) | (set(ctx.forced_choice.names) if ctx.forced_choice
+                                                             else set())
     overview, problems = cohort_overview(paths)
+    both_kinds = bool((overview["kind"] != "rating").any())
     rows = []
     for r in overview.itertuples():
         files = [p for p in files_under(paths.ratings / r.cohort) if p.name != ".gitignore"]
@@ -129,9 +131,12 @@ def _cohort_blocks(ctx) -> tuple[list[Block], bool]:
             data, status = ("SIMULATED" if r.simulated else "real"), "used"
         else:
             data, status = ("simulated" if r.simulated else "real"), "left out"
-        rows.append({"cohort": r.cohort, "data": data, "in this report": status, "raters": r.raters,
-                     "ratings": r.ratings, "questionnaire": "yes" if r.questionnaire else "no", "lab": r.lab,
-                     "files (sha256, first 16 hex)": digest})
+        row = {"cohort": r.cohort, "kind": r.kind, "data": data, "in this report": status, "raters": r.raters,
+               "ratings": r.ratings, "answers": r.answers, "questionnaire": "yes" if r.questionnaire else "no",
+               "lab": r.lab, "files (sha256, first 16 hex)": digest}
+        if not both_kinds:  # a project of rating cohorts only: their columns alone
+            del row["kind"], row["answers"]
+        rows.append(row)
     simulated = bool(len(overview)) and bool(overview[overview["cohort"].isin(used)]["simulated"].any())
     blocks: list[Block] = [("h2", "Cohorts"), ("table", pd.DataFrame(rows))]
     declared = [f"{r.cohort}: {m}" for r in overview.itertuples() if r.cohort in used
@@ -228,6 +233,8 @@ def _selection_lines(ctx) -> list[str]:
     lines = [f"Rating cohorts analysed: {', '.join(selection.names)}."]
     if selection.note:
         lines.append(selection.note[0].upper() + selection.note[1:] + ".")
+    if ctx.forced_choice is not None:
+        lines.append(f"Forced-choice cohorts analysed: {', '.join(ctx.forced_choice.names)}.")
     return lines
 
 
@@ -262,8 +269,9 @@ def build_report(ctx: ReportContext, record: RunRecord) -> list[Block]:
                                  f"({ctx.dataset.problems}); every result computed from them is marked and is not "
                                  "a reproduction of the paper (--allow-modified-data)."))
     if simulated:
-        blocks.append(("banner", "SIMULATED DATA: at least one rating cohort in this report is simulated. Every "
-                                 "number computed from ratings or questionnaires below is simulated, not measured."))
+        blocks.append(("banner", "SIMULATED DATA: at least one cohort in this report is simulated. Every "
+                                 "number computed from ratings, answers or questionnaires below is simulated, not "
+                                 "measured."))
     blocks.append(("p", " ".join(_selection_lines(ctx))))
     if record.failed:
         blocks.append(("banner", f"{counted(len(record.failed), 'step')} FAILED: {', '.join(record.failed)}; "

@@ -10,7 +10,18 @@ renders its own section of the report from its in-memory result (``STEP``, a
 from __future__ import annotations
 
 from hlstudy.report.context import Step
-from hlstudy.report.steps import features, figures, learner, link, model, paper, power, ratings, tables
+from hlstudy.report.steps import (
+    features,
+    figures,
+    forced_choice,
+    learner,
+    link,
+    model,
+    paper,
+    power,
+    ratings,
+    tables,
+)
 
-STEPS: tuple[Step, ...] = (tables.STEP, ratings.STEP, model.STEP, features.STEP, link.STEP, learner.STEP, power.STEP,
-                           figures.STEP, paper.STEP)
+STEPS: tuple[Step, ...] = (tables.STEP, ratings.STEP, model.STEP, features.STEP, link.STEP, forced_choice.STEP,
+                           learner.STEP, power.STEP, figures.STEP, paper.STEP)

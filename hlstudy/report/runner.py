@@ -29,8 +29,9 @@ REPORT_FILES = ("report.md", "report.html")
 
 
 def _selection(paths: ProjectPaths, cohorts: list[str] | None, allow_mixed: bool) -> tuple[CohortSelection | None, str]:
-    from hlstudy.cohorts.folders import select_cohorts
+    from hlstudy.cohorts.folders import RATING, names_of_kind, select_cohorts
 
+    cohorts = names_of_kind(paths, cohorts, RATING)  # forced-choice names are the forced-choice step's
     try:
         return select_cohorts(paths, cohorts, allow_mixed), ""
     except HlstudyError as exc:
@@ -245,8 +246,12 @@ def _run_staged(paths: ProjectPaths, out: Path, target: Path, dataset, force: bo
     adopted = {name: digest for entry in previous.values() for name, digest in entry.get("outputs", {}).items()}
     folder = project_output_folder(paths, out, overwrite=overwrite, modified_dataset=dataset.modified,
                                    adopt=adopted)
+    from hlstudy.cohorts.folders import select_forced_choice
+
     selection, selection_error = _selection(paths, cohorts, allow_mixed)
-    ctx = ReportContext(paths, out, selection, selection_error, folder, dataset)
+    forced_choice, forced_choice_note = select_forced_choice(paths, cohorts, allow_mixed, selection)
+    ctx = ReportContext(paths, out, selection, selection_error, folder, dataset, forced_choice=forced_choice,
+                        forced_choice_note=forced_choice_note)
     if selection is not None:
         if selection.note:
             print(f"cohorts: {', '.join(selection.names)} ({selection.note})", flush=True)

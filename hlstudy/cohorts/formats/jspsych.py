@@ -218,8 +218,10 @@ def interpret(tables: list[RawTable], options: ReadOptions, personal: set[tuple[
     return merge([_interpret(t, options, personal, several) for t in tables])
 
 
-def _rater(table: RawTable, options: ReadOptions, personal: set[tuple[str, str]],
-           several_results: bool) -> tuple[str, str, set[tuple[str, str]], bool]:
+def result_rater(table: RawTable, options: ReadOptions, personal: set[tuple[str, str]],
+                 several_results: bool) -> tuple[str, str, set[tuple[str, str]], bool]:
+    """The participant of one result: (id, where it came from, the (file, column) read as ids,
+    whether the id is the file's stem)."""
     position = find_rater_column(table, options, personal, required=False)
     if position is None:
         if several_results:
@@ -240,7 +242,7 @@ def _rater(table: RawTable, options: ReadOptions, personal: set[tuple[str, str]]
 LAB_ID_SOURCES = frozenset({"url:participant", "random", "jatos", ""})
 
 
-def _platform_ids(table: RawTable, rater_columns: set[tuple[str, str]]) -> list[Finding]:
+def platform_ids(table: RawTable, rater_columns: set[tuple[str, str]]) -> list[Finding]:
     """A finding when ``participant_source`` (written by hlstudy's experiment) says the id came
     from a recruitment platform's URL parameter (``url:PROLIFIC_PID``, ``url:SONA_ID``, ``url:id``):
     such ids identify a person on that platform, numeric or not."""
@@ -302,12 +304,17 @@ def _interpret(table: RawTable, options: ReadOptions, personal: set[tuple[str, s
     trial_type = table.position("trial_type")
     if trial_type is None:
         raise InputFileError(table.file, "no trial_type column: not jsPsych data")
-    rater, source, rater_columns, from_stem = _rater(table, options, personal, several_results)
+    phase = table.position("phase")
+    if phase is not None and (table.values(phase).str.lower() == "choice").any():
+        raise InputFileError(table.file, "this is the data of a forced-choice experiment (phase 'choice': human or "
+                                         "robot?), not of ratings: add it with `hlstudy cohort add DATA --task "
+                                         "forced-choice --name NEW-COHORT`")
+    rater, source, rater_columns, from_stem = result_rater(table, options, personal, several_results)
     types = table.values(trial_type)
     practice = _practice_rows(table)
     sliders = types.isin(SLIDER_PLUGINS).to_numpy()
     out = Interpretation(empty_ratings(), empty_answers(), rater_source=source, rater_columns=rater_columns,
-                         raters_from_file_names=from_stem, id_findings=_platform_ids(table, rater_columns))
+                         raters_from_file_names=from_stem, id_findings=platform_ids(table, rater_columns))
     if (sliders & practice).any():
         out.excluded.append(Exclusion(int((sliders & practice).sum()), "slider trials", "practice / familiarisation"))
     rating_index = np.flatnonzero(sliders & ~practice)
@@ -317,7 +324,7 @@ def _interpret(table: RawTable, options: ReadOptions, personal: set[tuple[str, s
         if low is not None and high is not None:
             out.declared_ranges = declared_ranges(table, rating_index, low, high, "slider_min/slider_max")
     survey = types.isin(SURVEY_PLUGINS).to_numpy() & ~practice
-    answers, ignored_questions = _answers(table, options, np.flatnonzero(survey), rater)
+    answers, ignored_questions = survey_answers(table, options, np.flatnonzero(survey), rater)
     out.answers = answers
     other = types[~sliders & ~survey]
     for name, count in other.value_counts().sort_index().items():
@@ -354,7 +361,9 @@ def _ratings(table: RawTable, options: ReadOptions, index: np.ndarray, rater: st
                          trial, None, rt_ms)
 
 
-def _answers(table: RawTable, options: ReadOptions, index: np.ndarray, rater: str) -> tuple[pd.DataFrame, set[str]]:
+def survey_answers(table: RawTable, options: ReadOptions, index: np.ndarray,
+                   rater: str) -> tuple[pd.DataFrame, set[str]]:
+    """The questionnaire answers of the survey trials at ``index``, and the questions not used."""
     rows, ignored = [], set()
     response = table.position("response")
     types = table.values(table.position("trial_type"))

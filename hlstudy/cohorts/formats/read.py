@@ -143,7 +143,7 @@ def _interpret(fmt: str, tables: list[RawTable], options: ReadOptions,
     return _MODULES[fmt].interpret(tables, options, personal)
 
 
-def _scan(tables: list[RawTable]) -> list[Finding]:
+def scan_tables(tables: list[RawTable]) -> list[Finding]:
     findings: list[Finding] = []
     seen: set[tuple[str, str, str]] = set()
     for table in tables:
@@ -203,7 +203,7 @@ def read_export(source: str | Path, options: ReadOptions | None = None, fmt: str
     chosen = kinds[0]
     try:
         tables = [table for path in files for table in _load(chosen, path, options)]
-        findings = _scan(tables)
+        findings = scan_tables(tables)
         personal = {(f.file, f.column) for f in findings}
         interpretation = _interpret(chosen, tables, options, personal)
     except InputFileError as exc:

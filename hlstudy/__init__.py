@@ -8,9 +8,9 @@ dataset) into every result, table and figure built on them.
 
 Loaders
     :func:`load_demonstrations`, :func:`load_generated`, :func:`load_ratings`,
-    :func:`load_questionnaires`, :func:`find_time_quirks`, :func:`verify_dataset`,
-    :func:`add_cohort` (with :class:`ReadOptions`, :class:`Metadata`), :func:`project` (a project's
-    folders)
+    :func:`load_questionnaires`, :func:`load_forced_choice` (human-or-robot answers), :func:`find_time_quirks`,
+    :func:`verify_dataset`, :func:`add_cohort` (with :class:`ReadOptions`, :class:`Metadata`),
+    :func:`add_forced_choice_cohort`, :func:`project` (a project's folders)
 Analyses
     :func:`dataset_summaries`, :func:`tables_vs_paper` (Tables I-II beside the paper), :func:`results_vs_paper`
     (every printed result beside the reproduced one),
@@ -55,9 +55,11 @@ _API: dict[str, str] = {
     "load_generated": "hlstudy.data.generated",
     "load_ratings": "hlstudy.cohorts.study",
     "load_questionnaires": "hlstudy.cohorts.study",
+    "load_forced_choice": "hlstudy.cohorts.forced_choice",
     "find_time_quirks": "hlstudy.data.demonstrations",
     "verify_dataset": "hlstudy.data.fetch",
     "add_cohort": "hlstudy.cohorts.intake",
+    "add_forced_choice_cohort": "hlstudy.cohorts.forced_choice",
     "ReadOptions": "hlstudy.cohorts.formats.common",
     "Metadata": "hlstudy.cohorts.intake",
     "project": "hlstudy.paths",

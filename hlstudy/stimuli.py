@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hlstudy.characters import CHAR_IDS
 from hlstudy.errors import HlstudyError
 from hlstudy.outputs import OutputFolder
 
@@ -329,7 +330,6 @@ def practice_trajectories(demonstrations: pd.DataFrame, count: int = DEFAULT_PRA
     (['practice-1', 'practice-2'], 'bool')
     """
     from hlstudy.experiment.order import PRACTICE_SEED, trial_order
-    from hlstudy.kinematics.strokes import human_stroke_index
 
     characters = list(pd.unique(demonstrations["char_id"].astype(str)))
     if count > len(characters):
@@ -340,37 +340,104 @@ def practice_trajectories(demonstrations: pd.DataFrame, count: int = DEFAULT_PRA
         rows = demonstrations[demonstrations["char_id"].astype(str) == char]
         first = rows.sort_values(["participant", "repetition", "sample"]).iloc[0]
         one = rows[(rows["participant"] == first["participant"]) & (rows["repetition"] == first["repetition"])]
-        one = one.sort_values("sample")
-        stroke = human_stroke_index(one["x_mm"].to_numpy(), one["y_mm"].to_numpy(), one["force_n"].to_numpy())
-        starts = np.concatenate([[False], np.diff(stroke) > 0])
-        parts.append(pd.DataFrame({
-            "practice_id": f"practice-{k}", "char_id": char, "participant": one["participant"].to_numpy(),
-            "repetition": one["repetition"].to_numpy(), "t_s": one["t_s"].to_numpy(float),
-            "x_mm": one["x_mm"].to_numpy(float), "y_mm": one["y_mm"].to_numpy(float),
-            "force_n": one["force_n"].to_numpy(float), "contact": ~starts}))
+        parts.append(_as_drawn(one, "practice_id", f"practice-{k}"))
     return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(
         columns=["practice_id", "char_id", "participant", "repetition", "t_s", "x_mm", "y_mm", "force_n", "contact"])
 
 
-def _centred(trajectory: pd.DataFrame, canvas: Canvas) -> pd.DataFrame:
-    """A practice trajectory moved (and shrunk if it must be) into the rated set's canvas, so that
-    it is drawn at the same scale and with the same force mapping as the stimuli rated."""
+def _as_drawn(one: pd.DataFrame, id_column: str, id_value: str) -> pd.DataFrame:
+    """One demonstration as a trajectory the robot draws: pen lifts by the authors' rule (a
+    stroke's first sample is pen-up, so no line joins two strokes)."""
+    from hlstudy.kinematics.strokes import human_stroke_index
+
+    one = one.sort_values("sample")
+    stroke = human_stroke_index(one["x_mm"].to_numpy(), one["y_mm"].to_numpy(), one["force_n"].to_numpy())
+    starts = np.concatenate([[False], np.diff(stroke) > 0])
+    return pd.DataFrame({
+        id_column: id_value, "char_id": str(one["char_id"].iloc[0]), "participant": one["participant"].to_numpy(),
+        "repetition": one["repetition"].to_numpy(), "t_s": one["t_s"].to_numpy(float),
+        "x_mm": one["x_mm"].to_numpy(float), "y_mm": one["y_mm"].to_numpy(float),
+        "force_n": one["force_n"].to_numpy(float), "contact": ~starts})
+
+
+#: The seed of the forced-choice experiment's draw of human demonstrations (the same for every build).
+HUMAN_SEED = "human-stimuli"
+
+
+def human_trajectories(demonstrations: pd.DataFrame, characters: list[str] | None = None, *,
+                       practice: pd.DataFrame | None = None, seed: str = HUMAN_SEED) -> pd.DataFrame:
+    """One human demonstration per character for the forced-choice experiment, as trajectories
+    the robot draws: a seeded draw balanced over the demonstrators (the participants in a
+    seeded order, dealt to the characters in turn, so each demonstrator gives 2 or 3 of the 52;
+    a demonstrator without that character passes it to the next), of that participant's
+    repetitions one in a seeded order, never a practice stimulus's.  Columns: ``stimulus_id``
+    (``human-<char_id>``), ``char_id``, ``participant``, ``repetition``, ``t_s``, ``x_mm``,
+    ``y_mm``, ``force_n``, ``contact``.
+
+    >>> import hlstudy as hl
+    >>> h = human_trajectories(hl.load_demonstrations(characters=["B_Uppercase", "I_Lowercase"]))
+    >>> sorted(h["stimulus_id"].unique()), h.groupby("stimulus_id")["participant"].nunique().tolist()
+    (['human-B_Uppercase', 'human-I_Lowercase'], [1, 1])
+    """
+    from hlstudy.cohorts.simulate_forced_choice import stimulus_id
+    from hlstudy.experiment.order import trial_order
+
+    ids = demonstrations["char_id"].astype(str)
+    by_character = dict(list(demonstrations.groupby(ids, sort=False)))
+    characters = list(characters or [c for c in CHAR_IDS if c in by_character])
+    taken = set() if practice is None or practice.empty else set(
+        practice[["char_id", "participant", "repetition"]].drop_duplicates().itertuples(index=False, name=None))
+    people = trial_order(seed, sorted(demonstrations["participant"].astype(str).unique()))
+    parts = []
+    for k, char in enumerate(characters):
+        rows = by_character.get(char)
+        if rows is None:
+            raise StimulusError(f"no human demonstration of {char}")
+        for person in people[k % len(people):] + people[:k % len(people)]:
+            mine = rows[rows["participant"].astype(str) == person]
+            repetitions = [r for r in sorted(mine["repetition"].unique()) if (char, mine["participant"].iloc[0], r)
+                           not in taken] if len(mine) else []
+            if repetitions:
+                chosen = trial_order(f"{seed}:{char}", [str(r) for r in repetitions])[0]
+                one = mine[mine["repetition"].astype(str) == chosen]
+                parts.append(_as_drawn(one, "stimulus_id", stimulus_id("human", char)))
+                break
+        else:
+            raise StimulusError(f"every demonstration of {char} is a practice stimulus")
+    return pd.concat(parts, ignore_index=True)
+
+
+def _centred(trajectory: pd.DataFrame, canvas: Canvas, centre: tuple[float, float] | None = None) -> pd.DataFrame:
+    """A human trajectory moved (and shrunk if it must be) into the rated set's canvas, so that
+    it is drawn at the same scale and with the same force mapping as the stimuli rated; its
+    centre at ``centre`` (mm; default the canvas's)."""
     x, y = trajectory["x_mm"].to_numpy(float), trajectory["y_mm"].to_numpy(float)
     width = max(np.ptp(x), np.ptp(y), 1e-9)
     room = min(canvas.xlim[1] - canvas.xlim[0], canvas.ylim[1] - canvas.ylim[0]) * 0.9
     scale = min(1.0, room / width)
+    tx, ty = centre or (sum(canvas.xlim) / 2, sum(canvas.ylim) / 2)
+    half = width * scale / 2  # the whole drawing stays on the canvas
+    tx = float(np.clip(tx, canvas.xlim[0] + half, canvas.xlim[1] - half))
+    ty = float(np.clip(ty, canvas.ylim[0] + half, canvas.ylim[1] - half))
     cx, cy = (x.max() + x.min()) / 2, (y.max() + y.min()) / 2
-    return trajectory.assign(x_mm=(x - cx) * scale + sum(canvas.xlim) / 2,
-                             y_mm=(y - cy) * scale + sum(canvas.ylim) / 2)
+    return trajectory.assign(x_mm=(x - cx) * scale + tx, y_mm=(y - cy) * scale + ty)
+
+
+def _centre(trajectory: pd.DataFrame) -> tuple[float, float]:
+    x, y = trajectory["x_mm"].to_numpy(float), trajectory["y_mm"].to_numpy(float)
+    return float(x.max() + x.min()) / 2, float(y.max() + y.min()) / 2
 
 
 def stimulus_set(generated: pd.DataFrame, *, fmt: str = "gif", size_px: int = DEFAULT_SIZE_PX,
                  fps: int = DEFAULT_FPS, jobs: int = 1, progress: bool = False,
-                 practice: pd.DataFrame | None = None) -> tuple[dict[str, bytes], dict]:
+                 practice: pd.DataFrame | None = None,
+                 human: pd.DataFrame | None = None) -> tuple[dict[str, bytes], dict]:
     """Every character's stimulus, the practice stimuli (``practice``: from
-    :func:`practice_trajectories`, drawn on the same canvas, never rated) and the legend, as
-    file bytes by file name, and a description (canvas, force mapping, frames and duration per
-    character, ``practice``: id, file, duration and source per practice stimulus).
+    :func:`practice_trajectories`, drawn on the same canvas, never rated), the human stimuli of a
+    forced-choice experiment (``human``: from :func:`human_trajectories`, each drawn on the same
+    canvas with the same force mapping, centred where the robot drawing of its character is) and
+    the legend, as file bytes by file name, and a description (canvas, force mapping, frames and
+    duration per character, ``practice`` and ``human``: id, file, duration and source of each).
 
     >>> import hlstudy as hl
     >>> files, about = stimulus_set(hl.load_generated(characters=["L_Uppercase"]), size_px=60, fps=5)
@@ -386,9 +453,13 @@ def stimulus_set(generated: pd.DataFrame, *, fmt: str = "gif", size_px: int = DE
     parts = [(str(c), part) for c, part in generated.groupby(generated["char_id"].astype(str), sort=False)]
     extra = [] if practice is None or practice.empty else [
         (str(k), _centred(part, canvas)) for k, part in practice.groupby("practice_id", sort=False)]
-    durations = {c: float(part["t_s"].max() - part["t_s"].min()) for c, part in parts + extra}
-    blobs = map_in_order(stimulus_bytes, [(part, canvas, fmt, size_px, fps) for _, part in parts + extra], jobs,
-                         "stimuli" if progress else None)
+    centres = {c: _centre(part) for c, part in parts}
+    people = [] if human is None or human.empty else [
+        (str(k), _centred(part, canvas, centres.get(str(part["char_id"].iloc[0]))))
+        for k, part in human.groupby("stimulus_id", sort=False)]
+    durations = {c: float(part["t_s"].max() - part["t_s"].min()) for c, part in parts + extra + people}
+    blobs = map_in_order(stimulus_bytes, [(part, canvas, fmt, size_px, fps) for _, part in parts + extra + people],
+                         jobs, "stimuli" if progress else None)
     buffer = io.BytesIO()
     legend(canvas, size_px).savefig(buffer, format="png", metadata={"Software": None})
     about = {"format": fmt, "fps": fps, "size_px": size_px,
@@ -403,7 +474,14 @@ def stimulus_set(generated: pd.DataFrame, *, fmt: str = "gif", size_px: int = DE
              "from": f"human demonstration of {part['char_id'].iloc[0]} (participant {part['participant'].iloc[0]}, "
                      f"repetition {part['repetition'].iloc[0]}), centred on the canvas; for familiarisation only"}
             for k, part in extra]
-    files = {f"{name}.{fmt}": blob for (name, _), blob in zip(parts + extra, blobs, strict=True)}
+    if people:
+        about["human"] = [
+            {"id": k, "character": str(part["char_id"].iloc[0]), "file": f"{k}.{fmt}", "duration_s": durations[k],
+             "frames": frame_count(durations[k], fps),
+             "from": f"human demonstration (participant {part['participant'].iloc[0]}, repetition "
+                     f"{part['repetition'].iloc[0]}), drawn as the robot drawings are"}
+            for k, part in people]
+    files = {f"{name}.{fmt}": blob for (name, _), blob in zip(parts + extra + people, blobs, strict=True)}
     files["legend.png"] = buffer.getvalue()
     about["files"] = sorted([*files, "stimuli.json"])
     return files, about
@@ -411,11 +489,11 @@ def stimulus_set(generated: pd.DataFrame, *, fmt: str = "gif", size_px: int = DE
 
 def write_stimuli(generated: pd.DataFrame, folder: OutputFolder, *, fmt: str = "gif", size_px: int = DEFAULT_SIZE_PX,
                   fps: int = DEFAULT_FPS, jobs: int = 1, progress: bool = False,
-                  practice: pd.DataFrame | None = None) -> tuple[int, list[str]]:
+                  practice: pd.DataFrame | None = None, human: pd.DataFrame | None = None) -> tuple[int, list[str]]:
     """Write the :func:`stimulus_set` of ``generated`` into ``folder`` (the stimuli, ``legend.png``
     and ``stimuli.json``), removing what an earlier set there had and this one does not;
     returns the number of stimuli and the names removed."""
     files, about = stimulus_set(generated, fmt=fmt, size_px=size_px, fps=fps, jobs=jobs, progress=progress,
-                                practice=practice)
+                                practice=practice, human=human)
     files["stimuli.json"] = (json.dumps(folder.mark_json(about), indent=2) + "\n").encode("utf-8")
     return len(about["characters"]), folder.replace_set(files, "stimuli.json")

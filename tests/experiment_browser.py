@@ -152,9 +152,7 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
     ``on_screen(driver, kind, button_selector)``: called on each screen as it appears (kind
     ``button``, ``rating``, ``likert``, ``form``), before anything is clicked.
     """
-    from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
-    from selenium.webdriver.support import expected_conditions as ec
     wait = waiting(driver, 30)
     driver.get(f"{url}/index.html" + (f"?participant={participant}" if participant is not None else ""))
     previous = _click(driver, wait, "I agree")
@@ -196,6 +194,18 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
         wait.until(lambda d, button=next_button: d.execute_script("return !arguments[0].disabled;", button))
         next_button.click()
         previous = slider
+    questionnaire(driver, wait, answers, demographics, on_screen, screenshots)
+    wait.until(lambda d: "Thank you" in d.page_source)
+    return shown
+
+
+def questionnaire(driver, wait, answers: dict[str, int], demographics: dict[str, str] | None, on_screen=None,
+                  screenshots: dict[str, Path] | None = None) -> None:
+    """The Likert pages (``answers``: 1-5 per codebook item) and the demographics form, as a
+    participant fills them in (the form first sent empty: the browser refuses it)."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support import expected_conditions as ec
+
     page = 0
     while driver.find_elements(By.ID, "jspsych-survey-likert-form"):
         form = driver.find_element(By.ID, "jspsych-survey-likert-form")
@@ -230,8 +240,6 @@ def take_part(driver, url: str, participant: str | None, positions: dict[str, in
                 field.send_keys(value)
         submit.click()
         wait.until(ec.staleness_of(form))
-    wait.until(lambda d: "Thank you" in d.page_source)
-    return shown
 
 
 def wait_for_download(folder: Path, name: str, timeout_s: float = 30) -> Path:
@@ -243,3 +251,74 @@ def wait_for_download(folder: Path, name: str, timeout_s: float = 30) -> Path:
             return target
         time.sleep(0.1)
     raise AssertionError(f"{target} was not downloaded; the folder holds {sorted(p.name for p in folder.iterdir())}")
+
+
+#: The forced choice's screens: a drawing with its two buttons, the confidence slider, a page.
+CHOICE_SCREEN_JS = """
+const previous = arguments[0];
+if (previous && document.contains(previous)) return null;
+const stimulus = document.querySelector('.hlstudy-stimulus');
+const buttons = Array.from(document.querySelectorAll('.jspsych-btn'));
+if (stimulus && buttons.length === 2) {
+  const phase = document.querySelector('.hlstudy-phase');
+  return {kind: 'choice', buttons: buttons, file: stimulus.getAttribute('data-file'),
+          counter: phase ? phase.textContent.trim() : '', enabled: buttons.every(b => !b.disabled)};
+}
+const slider = document.getElementById('jspsych-html-slider-response-response');
+const next = document.getElementById('jspsych-html-slider-response-next');
+if (slider && next) return {kind: 'confidence', slider: slider, next: next};
+if (document.getElementById('jspsych-survey-likert-form')) return {kind: 'likert'};
+const button = document.querySelector('.jspsych-btn');
+if (button && !button.disabled) return {kind: 'button', button: button};
+return null;
+"""
+
+
+def take_choice_part(driver, url: str, participant: str, answers: dict[str, str], confidence: dict[str, int] | None,
+                     likert: dict[str, int], demographics: dict[str, str] | None = None) -> list[str]:
+    """One participant of the forced-choice experiment from consent to the end; returns the files of
+    the drawings judged, in the order shown.  ``answers``: "human" or "robot" per stimulus file
+    stem; ``confidence``: the confidence slider's position (0-100) per stimulus file stem."""
+    from selenium.common.exceptions import StaleElementReferenceException
+    from selenium.webdriver.common.keys import Keys
+
+    def screen_after(previous):
+        try:
+            return driver.execute_script(CHOICE_SCREEN_JS, previous)
+        except StaleElementReferenceException:
+            return driver.execute_script(CHOICE_SCREEN_JS, None)
+
+    wait = waiting(driver, 30)
+    driver.get(f"{url}/index.html?participant={participant}")
+    previous = _click(driver, wait, "I agree")
+    shown: list[str] = []
+    last = None
+    while True:
+        screen = wait.until(lambda d, gone=previous: screen_after(gone))
+        if screen["kind"] == "likert":
+            break
+        if screen["kind"] == "button":
+            screen["button"].click()
+            previous = screen["button"]
+            continue
+        if screen["kind"] == "choice":
+            stem = Path(screen["file"]).stem
+            practice = screen["counter"].startswith("Practice")
+            label = "Human" if (practice or answers[stem] == "human") else "Robot"
+            if not practice:
+                shown.append(stem)
+                last = stem
+            wait.until(lambda d, b=screen["buttons"]: d.execute_script("return arguments[0].every(x => !x.disabled);",
+                                                                       b))
+            button = next(b for b in screen["buttons"] if b.text.strip() == label)
+            button.click()
+            previous = button
+            continue
+        value = confidence[last]
+        slider = screen["slider"]
+        slider.send_keys(Keys.HOME + Keys.PAGE_UP * (value // 10) + Keys.ARROW_RIGHT * (value % 10))
+        screen["next"].click()
+        previous = slider
+    questionnaire(driver, wait, likert, demographics)
+    wait.until(lambda d: "Thank you" in d.page_source)
+    return shown

@@ -28,13 +28,19 @@ COMMANDS = {
 
 
 def add_experiment(c: Commands) -> None:
-    from hlstudy.experiment.build import DEFAULT_NAME
+    from hlstudy.experiment.build import DEFAULT_NAMES, TASKS
 
     experiment = c.group("experiment", "Build the browser rating experiment (jsPsych 8) whose data `hlstudy cohort "
                          "add` reads.", "hlstudy experiment build --stimuli stimuli/ --out experiment/")
     p = c.add("build", build, "hlstudy experiment build --stimuli stimuli/ --out experiment/ --consent consent.html",
               "write a self-contained jsPsych 8 experiment folder: consent, instructions, practice, every character "
               "once in a per-participant order with the paper's slider, then the codebook's Likert items", experiment)
+    p.add_argument("--task", choices=TASKS, default="rating",
+                   help="rating: the paper's slider (default); forced-choice: 'Was this written by a human or by a "
+                        "robot?' on each robot drawing and one human demonstration per character drawn the same way")
+    p.add_argument("--confidence", action="store_true",
+                   help="with --task forced-choice: a 'How sure are you?' slider (guessing to certain) after each "
+                        "answer")
     p.add_argument("--stimuli", metavar="DIR", type=input_path,
                    help="a folder written by `hlstudy stimuli` (default: make GIFs of the 52 published trajectories)")
     p.add_argument("--codebook", metavar="FILE", type=input_path,
@@ -47,8 +53,9 @@ def add_experiment(c: Commands) -> None:
     p.add_argument("--wait-for-drawing", action=argparse.BooleanOptionalAction, default=True,
                    help="Continue waits until the drawing has played to its end (default) as well as for the "
                         "slider to be moved")
-    p.add_argument("--name", default=DEFAULT_NAME, type=file_name_part,
-                   help=f"experiment name, the start of each data file's name (default {DEFAULT_NAME})")
+    p.add_argument("--name", type=file_name_part,
+                   help=f"experiment name, the start of each data file's name (default {DEFAULT_NAMES['rating']}; "
+                        f"{DEFAULT_NAMES['forced-choice']})")
     p.add_argument("--jspsych-from", metavar="DIR", type=input_path,
                    help="folder with the pinned jsPsych .tgz files (default: the npm registry, then a cache)")
     add_output_options(p, default="ROOT/experiment")
@@ -60,7 +67,9 @@ def add_experiment(c: Commands) -> None:
 def build(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy import __version__
     from hlstudy.cohorts.questionnaires import read_codebook
+    from hlstudy.errors import HlstudyError
     from hlstudy.experiment.build import (
+        DEFAULT_NAMES,
         Texts,
         experiment_files,
         questionnaire_pages,
@@ -70,6 +79,10 @@ def build(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.experiment.jspsych import jspsych_files
     from hlstudy.experiment.stimulus_folder import read_stimulus_folder
 
+    if args.confidence and args.task != "forced-choice":
+        raise HlstudyError("--confidence is the forced choice's slider: add --task forced-choice (the rating task's "
+                           "slider is the rating)")
+    name = args.name or DEFAULT_NAMES[args.task]
     codebook = read_codebook(Path(args.codebook) if args.codebook else paths.codebook)
     consent_text = read_consent(args.consent)
     state = None if args.stimuli else dataset(args, paths)
@@ -81,20 +94,26 @@ def build(args: argparse.Namespace, paths: ProjectPaths) -> int:
     else:
         from hlstudy.data import load_demonstrations, load_generated
         from hlstudy.parallel import default_jobs
-        from hlstudy.stimuli import DEFAULT_PRACTICE, practice_trajectories, stimulus_set
+        from hlstudy.stimuli import DEFAULT_PRACTICE, human_trajectories, practice_trajectories, stimulus_set
 
-        practice = practice_trajectories(load_demonstrations(paths.human), DEFAULT_PRACTICE)
+        demonstrations = load_demonstrations(paths.human)
+        practice = practice_trajectories(demonstrations, DEFAULT_PRACTICE)
+        human = human_trajectories(demonstrations, practice=practice) if args.task == "forced-choice" else None
         stimuli, about = stimulus_set(load_generated(paths.generated), jobs=default_jobs(),
-                                      progress=sys.stderr.isatty(), practice=practice)
+                                      progress=sys.stderr.isatty(), practice=practice, human=human)
     files = experiment_files(stimuli, about, codebook, jspsych, texts=Texts(consent=consent_text),
-                             practice=args.practice, name=args.name, wait_for_drawing=args.wait_for_drawing,
-                             version=__version__)
+                             practice=args.practice, name=name, wait_for_drawing=args.wait_for_drawing,
+                             version=__version__, task=args.task, confidence=args.confidence)
     removed = folder.replace_set(files, "experiment.json")
     if removed:
         print(f"removed {counted(len(removed), 'file')} of the earlier build that this one does not have (e.g. "
               f"{removed[0]})")
     n_characters = len(about["characters"])
-    print(f"wrote the experiment into {folder.path}: {n_characters} characters ({about['format'].upper()}), "
+    judged = (f"{len(json.loads(files['experiment.json'])['stimuli_ids'])} drawings to judge human or robot ("
+              f"{n_characters} robot, the rest human demonstrations drawn the same way"
+              + (", each with a confidence slider" if args.confidence else "") + ")"
+              if args.task == "forced-choice" else f"{n_characters} characters")
+    print(f"wrote the experiment into {folder.path}: {judged} ({about['format'].upper()}), "
           f"{counted(len(json.loads(files['experiment.json'])['practice']), 'practice trial')} (on stimuli "
           f"never rated), "
           f"{sum(len(p['items']) for p in questionnaire_pages(codebook))} "

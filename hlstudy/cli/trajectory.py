@@ -124,6 +124,9 @@ def add_stimuli(c: Commands) -> None:
     p.add_argument("--practice", type=non_negative_int, default=DEFAULT_PRACTICE, metavar="N",
                    help=f"practice stimuli for the experiment's familiarisation trials: N human demonstrations the "
                         f"robot draws, never rated (default {DEFAULT_PRACTICE})")
+    p.add_argument("--human", action="store_true",
+                   help="also one human demonstration per character (a seeded draw balanced over the demonstrators), "
+                        "drawn the same way, for `hlstudy experiment build --task forced-choice`")
     add_output_options(p, default="ROOT/stimuli")
     add_dataset_option(p)
 
@@ -131,21 +134,25 @@ def add_stimuli(c: Commands) -> None:
 def stimuli(args: argparse.Namespace, paths: ProjectPaths) -> int:
     from hlstudy.data import load_demonstrations, load_generated
     from hlstudy.parallel import default_jobs
-    from hlstudy.stimuli import practice_trajectories, write_stimuli
+    from hlstudy.stimuli import human_trajectories, practice_trajectories, write_stimuli
 
     # the published dataset is verified where it is read: the generated set, or the human
     # demonstrations of the practice stimuli
-    state = None if args.from_dir and not args.practice else dataset(args, paths)
+    state = None if args.from_dir and not args.practice and not args.human else dataset(args, paths)
     folder = output_folder(args, paths, state, args.out or paths.root / "stimuli")
     generated = load_generated(Path(args.from_dir) if args.from_dir else paths.generated)
-    practice = practice_trajectories(load_demonstrations(paths.human), args.practice) if args.practice else None
+    demonstrations = load_demonstrations(paths.human) if args.practice or args.human else None
+    practice = practice_trajectories(demonstrations, args.practice) if args.practice else None
+    human = (human_trajectories(demonstrations, sorted(generated["char_id"].astype(str).unique()), practice=practice)
+             if args.human else None)
     count, removed = write_stimuli(generated, folder, fmt=args.format, size_px=args.size, fps=args.fps,
-                                   jobs=default_jobs(), progress=sys.stderr.isatty(), practice=practice)
+                                   jobs=default_jobs(), progress=sys.stderr.isatty(), practice=practice, human=human)
     if removed:
         print(f"removed {counted(len(removed), 'file')} of the earlier stimulus set that this one does not have "
               f"(e.g. {removed[0]})")
-    print(f"wrote {count} stimuli, {args.practice} practice stimuli (never rated), the force legend and stimuli.json "
-          f"into {folder.path}")
+    extra = f", {counted(len(human['stimulus_id'].unique()), 'human stimulus', 'human stimuli')}" if args.human else ""
+    print(f"wrote {count} stimuli{extra}, {args.practice} practice stimuli (never rated), the force legend and "
+          f"stimuli.json into {folder.path}")
     return 0
 
 

@@ -11,6 +11,12 @@ The folder (written by ``hlstudy experiment build``)::
     experiment.json     what was built: characters, practice, slider, items, versions
     HOW-TO-RUN.md       running it locally or on JATOS, Pavlovia, Cognition.run; reading the data
 
+With ``--task forced-choice`` the judged trials ask instead "Was this written by a human or by
+a robot?" of each robot drawing and of one human demonstration per character drawn the same
+way (two buttons, the answer recorded as ``human``/``robot`` with the drawing's ``source``),
+optionally followed by a confidence slider; consent, practice, progress saving and the
+questionnaire are the rating task's.
+
 The procedure follows the paper's second study: information and consent, instructions, a
 familiarisation block on practice stimuli that are never rated (human demonstrations the robot
 draws, from ``hlstudy stimuli``; ``phase: practice``, left out by ``cohort add``), every character once
@@ -29,16 +35,23 @@ from importlib import resources
 from pathlib import Path
 
 from hlstudy.characters import parse_character
+from hlstudy.cohorts.forced_choice import CONFIDENCE_LABELS
 from hlstudy.cohorts.normalise import SLIDER_LABELS
 from hlstudy.cohorts.questionnaires import LIKERT_TABLES, Item
+from hlstudy.cohorts.simulate_forced_choice import stimulus_id
 from hlstudy.display import counted
 from hlstudy.errors import HlstudyError, InputFileError
 from hlstudy.escaping import html_text
 
 DEFAULT_NAME = "hlstudy-rating"
+#: The two tasks: the paper's slider ratings, and human or robot? (a forced choice).
+TASKS = ("rating", "forced-choice")
+DEFAULT_NAMES = {"rating": DEFAULT_NAME, "forced-choice": "hlstudy-forced-choice"}
 #: The slider of the paper's raters: left "original font", right "human writing", 0-100.
 SLIDER = {"min": 0, "max": 100, "step": 1, "start": 50, "width_px": 500,
           "labels": list(SLIDER_LABELS)}
+#: The forced choice's optional confidence slider: left a guess, right certain, 0-100.
+CONFIDENCE = {"min": 0, "max": 100, "step": 1, "start": 50, "width_px": 500, "labels": list(CONFIDENCE_LABELS)}
 #: URL parameters that may carry the participant id, in this order (else JATOS' worker id,
 #: else a random code); the data always call it ``participant``.
 PARTICIPANT_PARAMETERS = ("participant", "PROLIFIC_PID", "workerId", "SONA_ID", "id")
@@ -86,13 +99,38 @@ class Texts:
     continue_: str = field(default="Continue")
     wait_drawing: str = "Continue waits until the drawing has finished playing."
     wait_slider: str = "Move the slider to your rating to continue."
+    choice_question: str = "Was this written by a human or by a robot?"
+    human_label: str = "Human"
+    robot_label: str = "Robot"
+    choice_counter: str = "Drawing {n} of {total}"
+    wait_choice: str = "The buttons wait until the drawing has finished playing."
+    confidence_question: str = "How sure are you?"
+    wait_confidence: str = "Move the slider to how sure you are to continue."
 
-    def as_config(self, n_practice: int, n_characters: int) -> dict[str, str]:
-        """The texts as config.js holds them, the defaults filled in for this design.
+    def as_config(self, n_practice: int, n_characters: int, task: str = "rating") -> dict[str, str]:
+        """The texts as config.js holds them, the defaults filled in for this design
+        (``n_characters``: the drawings to judge).
 
         >>> Texts(consent="<p>ok</p>").as_config(0, 52)["practice_done"][:45]
         '<p>The practice is over. Now you will rate 52'
+        >>> Texts(consent="<p>ok</p>").as_config(0, 104, "forced-choice")["instructions"][:62]
+        '<p>In this study you will see 104 drawings of letters, one at '
         """
+        if task == "forced-choice":
+            instructions = self.instructions or (
+                f"<p>In this study you will see {n_characters} drawings of letters, one at a time. Some were "
+                "written by people on a touchscreen, some by a robot that learned from them; all are shown the same "
+                "way, by a simulated marker whose trace is thicker and darker where it presses harder.</p>"
+                "<p>Watch each drawing to its end, then answer: <em>was this written by a human or by a "
+                "robot?</em> There is no feedback. Each drawing is played once.</p>"
+                + (f"<p>First, {n_practice} practice drawing{'s' if n_practice != 1 else ''} let you get used to the "
+                   "question; they are not analysed.</p>" if n_practice else ""))
+            practice_done = self.practice_done or (
+                f"<p>The practice is over. Now you will judge {n_characters} drawings, one at a time, in random "
+                "order.</p>")
+            out = {k: v for k, v in self.__dict__.items() if k != "continue_"}
+            out.update(instructions=instructions, practice_done=practice_done, **{"continue": self.continue_})
+            return out
         instructions = self.instructions or (
             "<p>In this study a simulated robot draws letters of the Latin alphabet with a marker. The trace is "
             "thicker and darker where the robot presses harder.</p>"
@@ -220,10 +258,21 @@ def _template(name: str) -> bytes:
     return resources.files("hlstudy.experiment").joinpath(f"templates/{name}").read_bytes()
 
 
-def _how_to_run(name: str, n_characters: int, n_practice: int) -> str:
+def _how_to_run(name: str, n_characters: int, n_practice: int, task: str = "rating", n_drawings: int = 0) -> str:
+    if task == "forced-choice":
+        what = (f"a forced choice (human or robot?) on {n_drawings} drawings, the {n_characters} robot drawings and "
+                f"{n_drawings - n_characters} human demonstrations drawn the same way")
+        order = "drawings"
+        add = "hlstudy cohort add DATA --task forced-choice --name NEW-COHORT"
+        kept = ("Practice trials are left out, each choice trial is an answer (`answer`: human or robot; "
+                "`source`: who drew it), a confidence trial after it its confidence")
+    else:
+        what, order = f"{n_characters} characters", "characters"
+        add = "hlstudy cohort add DATA --format jspsych --name NEW-COHORT"
+        kept = "Practice trials (their own stimuli, never rated) are left out, the slider value is the rating"
     return f"""# Running this experiment
 
-Built by hlstudy: {n_characters} characters, {counted(n_practice, "practice trial")}, jsPsych at the pinned
+Built by hlstudy: {what}, {counted(n_practice, "practice trial")}, jsPsych at the pinned
 versions in `jspsych/versions.json`.
 
 - **In the lab**: open `index.html?participant=P01` in a browser (or serve the folder:
@@ -238,18 +287,19 @@ versions in `jspsych/versions.json`.
 - **Cognition.run**: upload the files of `stimuli/`, paste `config.js` and then `experiment.js`
   as the task code (set `"stimulus_folder": ""` in `config.js`); Cognition.run saves jsPsych's data.
 
-The order of the characters depends only on the participant id: the same id always gets
-the same order (`hlstudy.experiment.trial_order(id, characters)` gives it in Python).
+The order of the {order} depends only on the participant id: the same id always gets
+the same order (`hlstudy.experiment.trial_order(id, {order if order == "characters" else "stimuli_ids"})` gives
+it in Python).
 
 Read the data (one CSV per participant, or a JATOS export) with
 
-    hlstudy cohort add DATA --format jspsych --name NEW-COHORT
+    {add}
 
 (DATA: the folder of the participants' CSV files; NEW-COHORT: a name of yours; the slider's
 range is recorded in the data, so no --raw-min/--raw-max is needed; where hlstudy is not on
 your PATH, run it as `.venv/bin/hlstudy` from the project folder).
 
-Practice trials (their own stimuli, never rated) are left out, the slider value is the rating,
+{kept},
 the questionnaire's answers go into the cohort's questionnaire.csv.
 
 The data are kept as the participant goes: on JATOS each trial replaces the study result with
@@ -264,15 +314,44 @@ will not overwrite a file you changed (unless `--overwrite`).
 """
 
 
+def _choice_stimuli(about: dict, characters: list[str], stimuli: dict[str, bytes]) -> list[dict]:
+    """The drawings of a forced-choice experiment: each character's robot drawing and the set's human
+    stimuli (``about["human"]``, from ``hlstudy stimuli --human``), each with its id, file, duration,
+    character and source."""
+    human = about.get("human") or []
+    if not human:
+        raise ExperimentError("the stimulus set has no human stimuli for the forced choice: make it with "
+                              "`hlstudy stimuli --human` (one demonstration per character, drawn the same way)")
+    robot = [{"id": stimulus_id("robot", c), "file": about["characters"][c]["file"],
+              "duration_ms": round(1000 * float(about["characters"][c].get("duration_s", 0.0))), "character": c,
+              "source": "robot"} for c in characters]
+    people = []
+    for k, item in enumerate(human, start=1):
+        if not isinstance(item, dict) or item.get("file") not in stimuli:
+            raise ExperimentError(f"the human stimulus {k} ({item.get('file') if isinstance(item, dict) else item!r}) "
+                                  "is missing")
+        people.append({"id": str(item["id"]), "file": item["file"],
+                       "duration_ms": round(1000 * float(item.get("duration_s", 0.0))),
+                       "character": parse_character(str(item.get("character", ""))), "source": "human"})
+    ids = [c["id"] for c in robot + people]
+    if len(set(ids)) != len(ids):
+        raise ExperimentError("two drawings of the forced choice share an id")
+    return robot + people
+
+
 def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str, Item], jspsych: dict[str, bytes],
                      *, texts: Texts, practice: int | None = None, name: str = DEFAULT_NAME,
-                     wait_for_drawing: bool = True, version: str = "") -> dict[str, bytes]:
+                     wait_for_drawing: bool = True, version: str = "", task: str = "rating",
+                     confidence: bool = False) -> dict[str, bytes]:
     """Every file of the experiment folder (relative path -> bytes).
 
     ``stimuli``: file name -> bytes, and ``about`` their description (``stimuli.json`` as
     :func:`hlstudy.stimuli.stimulus_set` writes it); ``jspsych``: from
     :func:`hlstudy.experiment.jspsych.jspsych_files`; ``wait_for_drawing``: Continue waits
-    until the drawing has played to its end (and the slider was moved).  The same inputs
+    until the drawing has played to its end (and the slider was moved).  ``task``:
+    ``"rating"`` (the paper's slider) or ``"forced-choice"`` (each robot drawing and each of the
+    set's human stimuli once, "Was this written by a human or by a robot?" with two buttons,
+    and with ``confidence`` a slider "How sure are you?" after each answer).  The same inputs
     give the same bytes.
 
     >>> about = {"format": "gif", "size_px": 8, "fps": 5,
@@ -285,6 +364,8 @@ def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str,
     from hlstudy.experiment.stimulus_folder import check_description
 
     check_description(about)
+    if task not in TASKS:
+        raise ExperimentError(f"task {task!r} is not one of {', '.join(TASKS)}")
     characters = [parse_character(c) for c in about.get("characters", {})]
     if not characters:
         raise ExperimentError("the stimulus set describes no character")
@@ -303,6 +384,7 @@ def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str,
             raise ExperimentError(f"the practice stimulus {item.get('id')!r} ({item.get('file')}) is missing")
     texts = replace(texts, consent=_without_comments(texts.consent))
     pages = questionnaire_pages(codebook) if codebook else []
+    choices = _choice_stimuli(about, characters, stimuli) if task == "forced-choice" else []
     config = {
         "name": name, "built_with": f"hlstudy {version}".strip(), "format": about["format"],
         "size_px": int(about["size_px"]), "stimulus_folder": "stimuli/",
@@ -315,7 +397,9 @@ def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str,
                      for p in chosen],
         "participant_parameters": list(PARTICIPANT_PARAMETERS), "file_prefix": f"{name}_",
         "questionnaire": pages, "demographics": demographics_form(codebook) if codebook else None,
-        "texts": texts.as_config(practice, len(characters)),
+        "texts": texts.as_config(practice, len(choices) if choices else len(characters), task),
+        "task": task, "choice_stimuli": choices,
+        "confidence": CONFIDENCE if task == "forced-choice" and confidence else None,
     }
     config_js = ("/* Written by `hlstudy experiment build`: the study's settings and texts (edit here). */\n"
                  f"window.HLSTUDY_EXPERIMENT = {json.dumps(config, indent=1, ensure_ascii=False)};\n")
@@ -329,12 +413,16 @@ def experiment_files(stimuli: dict[str, bytes], about: dict, codebook: dict[str,
                  + (config["demographics"]["items"] if config["demographics"] else []),
                  "jspsych": versions, "order": "hlstudy.experiment.trial_order(participant, characters)",
                  "read_with": "hlstudy cohort add DATA --format jspsych --name NEW-COHORT"}
+    if task == "forced-choice":
+        described.update(task=task, stimuli_ids=[c["id"] for c in choices], confidence=config["confidence"],
+                         order="hlstudy.experiment.trial_order(participant, stimuli_ids)",
+                         read_with="hlstudy cohort add DATA --task forced-choice --name NEW-COHORT")
     files = {
         "index.html": _template("index.html").replace(b"__JSPSYCH_VERSION__", jspsych_version.encode()),
         "experiment.js": _template("experiment.js"),
         "experiment.css": _template("experiment.css"),
         "config.js": config_js.encode("utf-8"),
-        "HOW-TO-RUN.md": _how_to_run(name, len(characters), practice).encode(),
+        "HOW-TO-RUN.md": _how_to_run(name, len(characters), practice, task, len(choices)).encode(),
         "stimuli/stimuli.json": (json.dumps(about, indent=2) + "\n").encode(),
     }
     files.update({f"stimuli/{file}": data for file, data in stimuli.items()})

@@ -34,7 +34,7 @@ def check_description(about: dict, where: str | Path = "stimuli.json") -> None:
     if isinstance(size, bool) or not isinstance(size, numbers.Integral) or not 1 <= size <= MAX_SIZE_PX:
         raise InputFileError(where, f"size_px {size!r} is not a whole number of pixels from 1 to {MAX_SIZE_PX}")
     entries = list((about.get("characters") or {}).items())
-    entries += [(p.get("id"), p) for p in about.get("practice") or [] if isinstance(p, dict)]
+    entries += [(p.get("id"), p) for key in ("practice", "human") for p in about.get(key) or [] if isinstance(p, dict)]
     for name, entry in entries:
         duration = entry.get("duration_s", 0.0) if isinstance(entry, dict) else None
         if isinstance(duration, bool) or not isinstance(duration, numbers.Real) or not math.isfinite(duration) \
@@ -71,17 +71,22 @@ def read_stimulus_folder(folder: str | Path) -> tuple[dict[str, bytes], dict]:
             raise InputFileError(described, f"has no {key!r}")
     check_description(about, described)
     files: dict[str, bytes] = {}
-    practice = about.get("practice", [])
-    if not isinstance(practice, list) or not all(isinstance(p, dict) for p in practice):
-        raise InputFileError(described, "'practice' is not a list of practice stimuli")
-    for k, entry in enumerate(practice, start=1):
-        file = entry.get("file")
-        if not _plain_file(file) or not isinstance(entry.get("id"), str):
-            raise InputFileError(described, f"practice stimulus {k}: no id, or {file!r} is not a plain file name")
-        if not (folder / file).is_file():
-            raise InputFileError(folder / file, f"the practice stimulus {entry['id']!r} listed in stimuli.json is "
-                                                "missing")
-        files[file] = (folder / file).read_bytes()
+    for key, what in (("practice", "practice stimulus"), ("human", "human stimulus")):
+        listed = about.get(key, [])
+        if not isinstance(listed, list) or not all(isinstance(p, dict) for p in listed):
+            raise InputFileError(described, f"{key!r} is not a list of {what.replace('stimulus', 'stimuli')}")
+        for k, entry in enumerate(listed, start=1):
+            file = entry.get("file")
+            if not _plain_file(file) or not isinstance(entry.get("id"), str):
+                raise InputFileError(described, f"{what} {k}: no id, or {file!r} is not a plain file name")
+            if key == "human":
+                try:
+                    parse_character(str(entry.get("character", "")))
+                except CharacterError as exc:
+                    raise InputFileError(described, f"{what} {entry['id']!r}: {exc}") from None
+            if not (folder / file).is_file():
+                raise InputFileError(folder / file, f"the {what} {entry['id']!r} listed in stimuli.json is missing")
+            files[file] = (folder / file).read_bytes()
     for name, entry in about["characters"].items():
         try:
             parse_character(name)

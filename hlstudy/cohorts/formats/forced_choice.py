@@ -38,6 +38,7 @@ from hlstudy.cohorts.formats.naming import AmbiguousName, character_named_by
 from hlstudy.cohorts.formats.read import SourceFile, scan_tables, source_files
 from hlstudy.cohorts.formats.text import numbers_or_error, read_text, stripped_text
 from hlstudy.cohorts.personal import Finding, scan_file_name, scan_ids
+from hlstudy.display import agree
 from hlstudy.errors import InputFileError
 from hlstudy.hashing import sha256_file
 
@@ -291,7 +292,8 @@ def read_choice_export(source: str | Path, options: ReadOptions | None = None) -
         said = "; ".join(f"[{lo:g}, {hi:g}] in {where}" for (lo, hi), where in list(read.ranges.items())[:3])
         raise InputFileError(source, f"the export records different confidence ranges ({said}); one cohort has one "
                                      "confidence slider")
-    excluded = (Exclusion(read.practice, "practice trials", "practice / familiarisation"),) if read.practice else ()
+    excluded = ((Exclusion(read.practice, agree(read.practice, "practice trial"), "practice / familiarisation"),)
+                if read.practice else ())
     fmt = "jspsych" if own else "long"
     description = ("forced-choice jsPsych data (hlstudy experiment --task forced-choice)" if own
                    else "forced-choice long table (one row per answer)")

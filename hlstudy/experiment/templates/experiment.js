@@ -1,8 +1,10 @@
 /* The rating experiment written by `hlstudy experiment build`: consent, instructions,
  * familiarisation trials, every character once in this participant's own order with a
- * slider from "original font" to "human writing", then the questionnaire.  Everything
- * study-specific (texts, characters, items) is in config.js; the data are jsPsych's CSV,
- * read by `hlstudy cohort add` without a map file. */
+ * slider from "original font" to "human writing", then the questionnaire.  With the task
+ * "forced-choice" every drawing (robot and human) once instead, "human or robot?" with two
+ * buttons and an optional confidence slider.  Everything study-specific (texts, characters,
+ * items) is in config.js; the data are jsPsych's CSV, read by `hlstudy cohort add` without a
+ * map file. */
 (function () {
   "use strict";
 
@@ -125,7 +127,11 @@
       }
     }
     var jsPsych = jsPsychModule.initJsPsych({ on_data_update: keepProgress });
-    var order = trialOrder(who.id, C.characters);
+    var forcedChoice = C.task === "forced-choice";
+    var choiceById = {};
+    (C.choice_stimuli || []).forEach(function (item) { choiceById[item.id] = item; });
+    var order = forcedChoice ? trialOrder(who.id, C.choice_stimuli.map(function (item) { return item.id; }))
+      : trialOrder(who.id, C.characters);
     var showing = 0;
     var pavlovia = typeof window.jsPsychPavlovia !== "undefined";  /* the lab added Pavlovia's plugin */
     jsPsych.data.addProperties({
@@ -147,7 +153,9 @@
     var shownUrl = null;
     function preload(onProgress) {
       var files = C.characters.map(function (c) { return C.stimuli[c].file; })
-        .concat(C.practice.map(function (p) { return p.file; }));
+        .concat(C.practice.map(function (p) { return p.file; }))
+        .concat((C.choice_stimuli || []).filter(function (item) { return item.source !== "robot"; })
+          .map(function (item) { return item.file; }));
       if (window.location.protocol === "file:" || typeof window.fetch !== "function") {
         return Promise.resolve("from the folder");
       }
@@ -247,6 +255,77 @@
       };
     }
 
+    /* A forced-choice trial: the drawing, "human or robot?", two buttons that wait (unless
+     * --no-wait-for-drawing) until it has played; the answer is recorded as a word. */
+    function choiceStimulus(item) {
+      return { file: item.file, duration_ms: item.duration_ms,
+               data: { stimulus_id: item.id, character: item.character, source: item.source } };
+    }
+    function choiceTrial(stimulus, phase, position, count) {
+      var counter = (phase === "practice" ? C.texts.practice_counter : C.texts.choice_counter)
+        .replace("{n}", position).replace("{total}", count);
+      var data = { phase: phase === "practice" ? "practice" : "choice", trial_order: position };
+      Object.keys(stimulus.data).forEach(function (key) { data[key] = stimulus.data[key]; });
+      return {
+        type: jsPsychHtmlButtonResponse,
+        stimulus: function () { return stimulusHtml(stimulus); },
+        choices: [C.texts.human_label, C.texts.robot_label],
+        prompt: '<p class="hlstudy-question">' + C.texts.choice_question + '</p><p class="hlstudy-phase">' + counter +
+          "</p>",
+        data: data,
+        on_load: function () {
+          var buttons = Array.prototype.slice.call(document.querySelectorAll(".jspsych-btn"));
+          var hint = document.createElement("p");
+          hint.id = "hlstudy-hint";
+          hint.className = "hlstudy-hint";
+          hint.setAttribute("aria-live", "polite");
+          var group = document.getElementById("jspsych-html-button-response-btngroup");
+          group.parentNode.insertBefore(hint, group.nextSibling);
+          var update = function (drawn) {
+            buttons.forEach(function (b) { b.disabled = !drawn; b.title = drawn ? "" : C.texts.wait_choice; });
+            hint.textContent = drawn ? "" : C.texts.wait_choice;
+          };
+          update(!C.wait_for_drawing);
+          if (C.wait_for_drawing) {
+            jsPsych.pluginAPI.setTimeout(function () { update(true); }, stimulus.duration_ms);
+          }
+        },
+        on_finish: function (data) {
+          data.stimulus = C.stimulus_folder + stimulus.file;
+          data.answer = data.response === 0 ? "human" : (data.response === 1 ? "robot" : "");
+        }
+      };
+    }
+    function confidenceTrial(item, position) {
+      return {
+        type: jsPsychHtmlSliderResponse,
+        stimulus: '<p class="hlstudy-question">' + C.texts.confidence_question + "</p>",
+        labels: C.confidence.labels,
+        min: C.confidence.min,
+        max: C.confidence.max,
+        step: C.confidence.step,
+        slider_start: C.confidence.start,
+        slider_width: C.confidence.width_px,
+        require_movement: true,
+        button_label: C.texts.continue,
+        data: { phase: "confidence", trial_order: position, stimulus_id: item.id, character: item.character,
+                source: item.source, confidence_min: C.confidence.min, confidence_max: C.confidence.max },
+        on_load: function () {
+          var slider = document.getElementById("jspsych-html-slider-response-response");
+          var button = document.getElementById("jspsych-html-slider-response-next");
+          var hint = document.createElement("p");
+          hint.id = "hlstudy-hint";
+          hint.className = "hlstudy-hint";
+          hint.textContent = C.texts.wait_confidence;
+          button.parentNode.insertBefore(hint, button.nextSibling);
+          ["mousedown", "touchstart", "change", "input"].forEach(function (event) {
+            slider.addEventListener(event, function () { hint.textContent = ""; });
+          });
+        },
+        on_finish: function (data) { data.stimulus = "confidence"; }
+      };
+    }
+
     function save() {
       jsPsych.data.addProperties({ session_complete: true });  /* every row: this session reached the end */
       var csv = jsPsych.data.get().csv();
@@ -304,7 +383,8 @@
     });
     if (C.practice.length) {
       C.practice.forEach(function (item, k) {
-        timeline.push(ratingTrial(practiceStimulus(item), "practice", k + 1, C.practice.length));
+        timeline.push(forcedChoice ? choiceTrial(practiceStimulus(item), "practice", k + 1, C.practice.length)
+          : ratingTrial(practiceStimulus(item), "practice", k + 1, C.practice.length));
       });
       timeline.push({
         type: jsPsychHtmlButtonResponse,
@@ -314,8 +394,13 @@
         on_finish: function (data) { data.stimulus = "practice done"; }
       });
     }
-    order.forEach(function (character, k) {
-      timeline.push(ratingTrial(ratedStimulus(character), "rating", k + 1, order.length));
+    order.forEach(function (key, k) {
+      if (!forcedChoice) {
+        timeline.push(ratingTrial(ratedStimulus(key), "rating", k + 1, order.length));
+        return;
+      }
+      timeline.push(choiceTrial(choiceStimulus(choiceById[key]), "choice", k + 1, order.length));
+      if (C.confidence) { timeline.push(confidenceTrial(choiceById[key], k + 1)); }
     });
     C.questionnaire.forEach(function (page) {
       timeline.push({

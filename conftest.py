@@ -21,7 +21,7 @@ matplotlib.use("Agg")
 
 REPO = Path(__file__).resolve().parent
 #: What the repository ships of ratings/ and questionnaires/.
-SHIPPED = ("ratings/simulated-paper", "ratings/README.md", "questionnaires")
+SHIPPED = ("ratings/simulated-paper", "ratings/simulated-forced-choice", "ratings/README.md", "questionnaires")
 
 
 def copy_shipped(root: Path) -> Path:

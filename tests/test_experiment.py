@@ -338,7 +338,7 @@ def test_cohort_add_reads_the_saved_csvs_without_a_map_and_the_scores_are_the_sl
 
     out = root / "figures"
     steps = tuple(s for s in STEPS if s.inputs is not dataset_inputs)
-    assert [s.name for s in steps] == ["ratings", "model", "link", "power", "figures", "paper"]
+    assert [s.name for s in steps] == ["ratings", "model", "link", "forced_choice", "power", "figures", "paper"]
     assert run_report(ProjectPaths.at(root, dataset_dir), out, steps=steps, cohorts=["browser-2027"],
                       argv=["hlstudy", "report", "--cohort", "browser-2027"]) == 0
     report = (out / "report.md").read_text()

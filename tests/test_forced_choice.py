@@ -105,6 +105,24 @@ def test_the_figure_shows_every_character_and_rater_readably():
     assert_readable(fig)
 
 
+def test_shares_of_none_and_all_have_their_bound_at_the_share_and_draw(tmp_path):
+    """Three raters who all judge one character's robot drawing human (a share of 1) and another's
+    robot (0): the interval's bound is the share itself, never beyond it by a rounding error, and
+    the figure draws them (matplotlib refuses a negative error bar)."""
+    import hlstudy as hl
+
+    d = _design(n_raters=3, n_each=4)
+    d["char_id"] = d["stimulus"].str[-2:].map({"00": "A_Uppercase", "01": "B_Uppercase", "02": "C_Uppercase",
+                                               "03": "D_Uppercase"})
+    d.loc[d["stimulus"] == "robot00", "answer"] = 1
+    d.loc[d["stimulus"] == "robot01", "answer"] = 0
+    shares = judged_human_shares(d).set_index(["char_id", "source"])
+    assert shares.loc[("A_Uppercase", "robot"), ["share", "ci_high"]].tolist() == [1.0, 1.0]
+    assert shares.loc[("B_Uppercase", "robot"), ["share", "ci_low"]].tolist() == [0.0, 0.0]
+    assert (shares["ci_low"] <= shares["share"]).all() and (shares["share"] <= shares["ci_high"]).all()
+    hl.forced_choice_figure(hl.analyse_forced_choice(d)).savefig(tmp_path / "fc.png")
+
+
 def test_the_link_finds_the_feature_that_makes_robot_drawings_look_human():
     from hlstudy.analyses.forced_choice import link_judged_human
     from hlstudy.characters import CHAR_IDS

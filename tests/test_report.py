@@ -54,7 +54,8 @@ def test_report_states_provenance_and_flags_simulated_data(first_run):
     assert "dataset: 36 of 41 printed values match" in text
     assert "| Table I | duration_s mean | 2.802 | 2.802 | yes | dataset |" in text
     assert "| Table II | duration_s std | 0.744 | 0.747 | NO | dataset |" in text
-    assert "SIMULATED cohort" in text and "| simulated-paper | SIMULATED | used | 21 | 1092 | yes |" in text
+    assert "SIMULATED cohort" in text and "| simulated-paper | rating | SIMULATED | used | 21 | 1092 |  | yes |" in text
+    assert "| simulated-forced-choice | forced-choice | SIMULATED | used | 20 |  | 2080 | no |" in text
     assert "Rating cohorts analysed: simulated-paper." in text
     assert "| simulated-paper | 21 | 21 | 22-48; M = 27.00, SD = 6.37 (n = 21) | 7 female, 14 male |" in text
     import platform
@@ -142,8 +143,12 @@ def real_run(project, first_run, tmp_path_factory):
 def test_a_real_cohort_is_analysed_and_the_simulated_one_left_out(real_run):
     text = (real_run / "report.md").read_text()
     assert "Rating cohorts analysed: paris-2027. Simulated cohort simulated-paper left out" in text
-    assert "| paris-2027 | real | used | 12 | 624 | no |" in text
-    assert "| simulated-paper | simulated | left out | 21 | 1092 | yes |" in text
+    assert "| paris-2027 | rating | real | used | 12 | 624 |  | no |" in text
+    assert "| simulated-paper | rating | simulated | left out | 21 | 1092 |  | yes |" in text
+    # the shipped forced-choice cohort stays out beside real ratings, and the report says why
+    assert "| simulated-forced-choice | forced-choice | simulated | left out | 20 |  | 2080 | no |" in text
+    assert "No forced-choice analysis: the simulated forced-choice cohort simulated-forced-choice left out: the " \
+           "rating cohorts are real" in text
     assert "FAILED" not in text
     assert "| paris-2027 | 12 | 0 | absent | absent |" in text  # participants: no questionnaire
     model = (real_run / "model.json").read_text()
@@ -201,7 +206,7 @@ def test_a_failed_step_leaves_no_number_of_its_own_anywhere(project, tmp_path):
         assert not (out / name).exists(), name
     everything = b"".join(p.read_bytes() for p in out.rglob("*") if p.is_file())
     assert [n for n in numbers if n.encode() in everything] == []
-    assert (out / "ratings_overall.csv").is_file() and "| flat | real | used | 3 | 156 |" in text
+    assert (out / "ratings_overall.csv").is_file() and "| flat | rating | real | used | 3 | 156 |" in text
 
 
 def _golden():

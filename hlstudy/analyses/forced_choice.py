@@ -49,13 +49,17 @@ def wilson_interval(successes: np.ndarray, n: np.ndarray, level: float = 0.95) -
 
     >>> [round(float(v[0]), 4) for v in wilson_interval(np.array([8]), np.array([10]))]
     [0.4902, 0.9433]
+    >>> low, high = wilson_interval(np.array([0, 3]), np.array([3, 3]))
+    >>> float(low[0]), float(high[1])
+    (0.0, 1.0)
     """
     z = special.ndtri(0.5 + level / 2)
     n = np.asarray(n, dtype=float)
     p = np.asarray(successes, dtype=float) / n
     centre = (p + z ** 2 / (2 * n)) / (1 + z ** 2 / n)
     half = z * np.sqrt(p * (1 - p) / n + z ** 2 / (4 * n ** 2)) / (1 + z ** 2 / n)
-    return centre - half, centre + half
+    # at a share of 0 or 1 the bound is the share itself: rounding must not put it on the wrong side
+    return np.minimum(centre - half, p), np.maximum(centre + half, p)
 
 
 def check_answers(answers: pd.DataFrame) -> pd.DataFrame:
@@ -117,7 +121,7 @@ def signal_detection(answers: pd.DataFrame) -> pd.DataFrame:
     """
     data = check_answers(answers)
     rows = []
-    for rater, group in data.groupby("rater", sort=True):
+    for rater, group in data.groupby("rater", observed=True, sort=True):
         human, robot = group[group["source"] == "human"], group[group["source"] == "robot"]
         if not len(human) or not len(robot):
             raise ModelError(f"rater {rater!r} answered {counted(len(human), 'human drawing')} and "
@@ -227,7 +231,7 @@ def link_judged_human(answers: pd.DataFrame, features: pd.DataFrame,
     names = [n for n in (names or MOVEMENT_FEATURES) if n in per_char.columns]
     if not names:
         raise ModelError("none of the features to link is a column of the features frame")
-    shares = robot.groupby("char_id")["answer"].mean()
+    shares = robot.groupby("char_id", observed=True)["answer"].mean()
     rows = []
     for name in names:
         values = pd.to_numeric(per_char[name], errors="coerce")

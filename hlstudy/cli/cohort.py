@@ -188,7 +188,7 @@ def _add_forced_choice(args: argparse.Namespace, paths: ProjectPaths, limits) ->
     if given:
         raise HlstudyError(f"{', '.join(given)}: not for --task forced-choice (these read slider ratings); a "
                            "forced-choice export has one answer per row or trial")
-    report = add_forced_choice_cohort(paths, args.source, args.name, args.raw_min, args.raw_max,
+    report = add_forced_choice_cohort(paths, args.source, args.name, raw_min=args.raw_min, raw_max=args.raw_max,
                                       reading=ReadOptions(rater_column=args.rater_column, sheet=args.sheet,
                                                           limits=limits),
                                       metadata=Metadata(args.lab, args.site, args.date, args.notes),

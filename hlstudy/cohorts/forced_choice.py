@@ -493,8 +493,8 @@ def prepare_forced_choice(paths: ProjectPaths, request: ChoiceRequest) -> tuple:
     return meta, canonical, responses, provenance, report, mapping
 
 
-def add_forced_choice_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str,
-                             raw_min: float | None = None, raw_max: float | None = None, *,
+def add_forced_choice_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str, *,
+                             raw_min: float | None = None, raw_max: float | None = None,
                              reading: ReadOptions | None = None, metadata: object | None = None,
                              replace: bool = False, drop_personal: bool = False, simulated: bool = False,
                              declare_real: str = "", allow_duplicate: bool = False, invalid_answers: str = "refuse",

@@ -132,7 +132,8 @@ def _cohort_blocks(ctx) -> tuple[list[Block], bool]:
         else:
             data, status = ("simulated" if r.simulated else "real"), "left out"
         row = {"cohort": r.cohort, "kind": r.kind, "data": data, "in this report": status, "raters": r.raters,
-               "ratings": r.ratings, "answers": r.answers, "questionnaire": "yes" if r.questionnaire else "no",
+               "ratings": r.ratings if r.kind == "rating" else "", "answers": r.answers if r.kind != "rating" else "",
+               "questionnaire": "yes" if r.questionnaire else "no",
                "lab": r.lab, "files (sha256, first 16 hex)": digest}
         if not both_kinds:  # a project of rating cohorts only: their columns alone
             del row["kind"], row["answers"]
@@ -229,10 +230,11 @@ def _steps_blocks(record) -> list[Block]:
 def _selection_lines(ctx) -> list[str]:
     selection = ctx.selection
     if selection is None:
-        return [f"Rating cohorts: none ({ctx.selection_error})."]
-    lines = [f"Rating cohorts analysed: {', '.join(selection.names)}."]
-    if selection.note:
-        lines.append(selection.note[0].upper() + selection.note[1:] + ".")
+        lines = [f"Rating cohorts: none ({ctx.selection_error})."]
+    else:
+        lines = [f"Rating cohorts analysed: {', '.join(selection.names)}."]
+        if selection.note:
+            lines.append(selection.note[0].upper() + selection.note[1:] + ".")
     if ctx.forced_choice is not None:
         lines.append(f"Forced-choice cohorts analysed: {', '.join(ctx.forced_choice.names)}.")
     return lines

@@ -96,11 +96,34 @@ def is_long(table: RawTable, options: ReadOptions) -> bool:
     return bool(keys & set(CHARACTER_ALIASES)) and (bool(keys & set(VALUE_ALIASES)) or bool(options.value_column))
 
 
+def refuse_forced_choice(table: RawTable) -> None:
+    """A table of human-or-robot answers (``source`` and ``answer`` columns of ``human``/``robot``)
+    is not a rating export: an error that names the command which reads it.
+
+    >>> from hlstudy.cohorts.formats.common import RawTable
+    >>> t = RawTable(Path("a.csv"), ["rater", "source", "answer"], pd.DataFrame({0: ["P1"], 1: ["robot"],
+    ...              2: ["human"]}), np.array([1]), np.array([2]), False)
+    >>> refuse_forced_choice(t)
+    Traceback (most recent call last):
+    ...
+    hlstudy.errors.InputFileError: a.csv: this is a forced-choice export (source and answer: human or robot), ...
+    """
+    columns = [table.position(name) for name in ("source", "answer")]
+    if None in columns:
+        return
+    words = {"human", "robot"}
+    if all(set(table.values(c).str.lower()) - {""} <= words for c in columns) and len(table.data):
+        raise InputFileError(table.file, "this is a forced-choice export (source and answer: human or robot), not "
+                                         "ratings: add it with `hlstudy cohort add DATA --task forced-choice --name "
+                                         "NEW-COHORT`")
+
+
 def interpret(tables: list[RawTable], options: ReadOptions, personal: set[tuple[str, str]],
               layout: str | None = None) -> Interpretation:
     """Read long or wide tables (``layout`` None: decided per table from its columns)."""
     pieces = []
     for table in tables:
+        refuse_forced_choice(table)
         chosen = layout or ("long" if is_long(table, options) else "wide")
         pieces.append(_interpret_long(table, options, personal) if chosen == "long"
                       else _interpret_wide(table, options, personal))

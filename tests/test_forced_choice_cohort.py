@@ -303,3 +303,27 @@ def test_the_report_step_writes_its_tables_figure_and_section_marked_simulated(t
     assert payload["odds_ratio"] == pytest.approx(np.exp(model.fixed.loc["sourcerobot", "estimate"]), rel=1e-12)
     assert (out / "forced_choice.png").is_file() and (out / "forced_choice.pdf").is_file()
     assert "SIMULATED" in (out / "forced_choice_model.md").read_text().splitlines()[0]
+
+
+def test_the_command_writes_the_report_steps_files(tmp_path, dataset_dir, capsys):
+    """`hlstudy forced-choice --out` and the report's step: the same tables, value for value."""
+    from hlstudy.report import run_report
+    from hlstudy.report.steps import forced_choice
+
+    root = ["--root", str(shipped_root()), "--data-dir", str(dataset_dir)]
+    assert main([*root, "forced-choice", "--out", str(tmp_path / "command")]) == 0
+    assert run_report(ProjectPaths.at(shipped_root(), dataset_dir), tmp_path / "report", steps=(forced_choice.STEP,),
+                      argv=["hlstudy", "report"]) == 0
+    tables = sorted(p.name for p in (tmp_path / "command").glob("forced_choice_*.csv"))
+    assert len(tables) == 4
+    for name in tables:
+        assert (tmp_path / "command" / name).read_bytes() == (tmp_path / "report" / name).read_bytes(), name
+    capsys.readouterr()
+    assert main([*root, "forced-choice", "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["simulated"] and payload["judged_human"]["robot"] == {"judged_human": 605, "n": 1040,
+                                                                         "share": 605 / 1040}
+    assert main([*root, "forced-choice"]) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("SIMULATED DATA. Judged human, per character and source")
+    assert "Human demonstration: judged human % [95% CI]" in printed

@@ -35,6 +35,8 @@ COMMANDS = {
     "cohort": "add, list, remove and rename rater cohorts",
     "simulate": "write a SIMULATED cohort from the calibrated, seeded generative model",
     "ratings": "descriptive results of the ratings",
+    "forced-choice": "human or robot? a forced-choice cohort's shares judged human, glmer of the source, d', "
+                     "features",
 }
 
 
@@ -293,4 +295,40 @@ def describe(args: argparse.Namespace, paths: ProjectPaths) -> int:
     return 0
 
 
-PARSERS = {"cohort": add_cohort, "simulate": add_simulate, "ratings": add_ratings}
+def add_forced_choice(c: Commands) -> None:
+    from hlstudy.cli.options import add_dataset_option
+
+    p = c.add("forced-choice", forced_choice, "hlstudy forced-choice --cohort simulated-forced-choice --out results/")
+    add_cohort_options(p)
+    add_output_options(p)
+    add_dataset_option(p)
+
+
+def forced_choice(args: argparse.Namespace, paths: ProjectPaths) -> int:
+    from hlstudy.cli.options import dataset
+    from hlstudy.cohorts.forced_choice import load_forced_choice
+    from hlstudy.data import load_generated
+    from hlstudy.kinematics.features import feature_tables
+    from hlstudy.products.forced_choice import (
+        forced_choice_results,
+        forced_choice_tables,
+        write_forced_choice_outputs,
+    )
+
+    state = dataset(args, paths)
+    folder = requested_folder(args, paths, state)
+    answers = load_forced_choice(args.cohort, project=paths, allow_mixed=args.allow_mixed)
+    result, link = forced_choice_results(answers, feature_tables(load_generated(paths.generated))[0])
+    if args.json:
+        from hlstudy.products.forced_choice import forced_choice_payload
+
+        print_json(forced_choice_payload(result, link), state)
+        return 0
+    if folder is None:
+        print_tables(forced_choice_tables(result, link))
+        return 0
+    print_written(write_forced_choice_outputs(result, link, folder)[0])
+    return 0
+
+
+PARSERS = {"cohort": add_cohort, "simulate": add_simulate, "ratings": add_ratings, "forced-choice": add_forced_choice}

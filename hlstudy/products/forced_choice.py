@@ -29,6 +29,10 @@ R_CALLS = (
 )
 
 
+#: The two sources as the tables name them.
+LABELS = {"robot": "Robot drawing", "human": "Human demonstration"}
+
+
 def analysis_answers(answers: pd.DataFrame) -> pd.DataFrame:
     """The answers with raters named uniquely across cohorts (``cohort/rater`` when there are
     several cohorts, the cohort's own ids when one).
@@ -61,10 +65,10 @@ def shares_table(result: ForcedChoiceResult) -> Table:
                 row.update({f"{source}_n": int(r["n"]), f"{source}_judged_human": int(r["judged_human"]),
                             f"{source}_share": float(r["share"]), f"{source}_ci_low": float(r["ci_low"]),
                             f"{source}_ci_high": float(r["ci_high"])})
-                cells[f"{source.capitalize()} drawing: judged human % [95% CI]"] = (
+                cells[f"{LABELS[source]}: judged human % [95% CI]"] = (
                     f"{_percent(r['share'])} [{_percent(r['ci_low'])}, {_percent(r['ci_high'])}] (n = {int(r['n'])})")
             else:
-                cells[f"{source.capitalize()} drawing: judged human % [95% CI]"] = ""
+                cells[f"{LABELS[source]}: judged human % [95% CI]"] = ""
         if len(row) > 1:
             rows.append(row)
             display.append(cells)
@@ -136,13 +140,16 @@ def forced_choice_results(answers: pd.DataFrame, features: pd.DataFrame | None =
     return result, link
 
 
-def write_forced_choice_outputs(result: ForcedChoiceResult, link: pd.DataFrame | None,
-                                folder: OutputFolder) -> tuple[list[Path], dict]:
-    """The tables, ``forced_choice.json`` and the figure; returns the files and the JSON payload."""
+def forced_choice_tables(result: ForcedChoiceResult, link: pd.DataFrame | None) -> list[Table]:
+    """The shares, the model, the raters and (given) the link, as tables."""
     tables = [shares_table(result), model_table(result), raters_table(result)]
     if link is not None and len(link):
         tables.append(link_table(link, result.simulated))
-    written = write_tables(tables, folder)
+    return tables
+
+
+def forced_choice_payload(result: ForcedChoiceResult, link: pd.DataFrame | None) -> dict:
+    """What ``forced_choice.json`` (and ``hlstudy forced-choice --json``) holds."""
     by_source = result.shares.groupby("source")[["judged_human", "n"]].sum()
     payload = result.to_dict()
     payload["judged_human"] = {s: {"judged_human": int(r.judged_human), "n": int(r.n),
@@ -153,6 +160,14 @@ def write_forced_choice_outputs(result: ForcedChoiceResult, link: pd.DataFrame |
                        {r.feature: {"odds_ratio": r.odds_ratio, "p": r.p, "p_fdr": r.p_fdr,
                                     "spearman_rho": r.spearman_rho} for r in link.itertuples()})
     payload["r_calls"] = list(R_CALLS)
+    return payload
+
+
+def write_forced_choice_outputs(result: ForcedChoiceResult, link: pd.DataFrame | None,
+                                folder: OutputFolder) -> tuple[list[Path], dict]:
+    """The tables, ``forced_choice.json`` and the figure; returns the files and the JSON payload."""
+    written = write_tables(forced_choice_tables(result, link), folder)
+    payload = forced_choice_payload(result, link)
     written.append(folder.write_json("forced_choice.json", payload))
     written += save_figures([("forced_choice", forced_choice_figure, (result,))], folder)
     return written, payload

@@ -34,6 +34,18 @@ def browser_missing() -> str | None:
     return None
 
 
+def browser_or_skip() -> None:
+    """Skip a browser test where no browser can run, or fail it where one must
+    (``HLSTUDY_REQUIRE_BROWSER``, as CI sets)."""
+    import pytest
+
+    missing = browser_missing()
+    if missing:
+        if os.environ.get("HLSTUDY_REQUIRE_BROWSER"):
+            pytest.fail(f"the browser test must run here (HLSTUDY_REQUIRE_BROWSER): {missing}")
+        pytest.skip(missing)
+
+
 class _Quiet(http.server.SimpleHTTPRequestHandler):
     def log_message(self, *args) -> None:  # noqa: D102 - the test's output stays readable
         pass

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import io
 import json
-import os
 import re
 import shutil
 import sys
@@ -16,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from experiment_browser import browser_missing, chromium, serve, take_part, wait_for_download, waiting
+from experiment_browser import browser_or_skip, chromium, serve, take_part, wait_for_download, waiting
 
 from conftest import shipped_root
 from hlstudy.characters import CHAR_IDS
@@ -215,7 +214,7 @@ def test_the_consent_template_is_printed_and_its_placeholders_flagged(tmp_path, 
 @pytest.fixture(scope="module")
 def sessions(experiment, codebook, tmp_path_factory):
     """Three participants, one browser each, through the whole experiment."""
-    _browser_or_skip()
+    browser_or_skip()
     downloads = tmp_path_factory.mktemp("downloads")
     shown, digests = {}, {}
     with serve(experiment) as url:
@@ -233,14 +232,6 @@ def sessions(experiment, codebook, tmp_path_factory):
     return downloads, files, shown, dict(zip(MORE_IDS, orders, strict=True)), digests
 
 
-def _browser_or_skip() -> None:
-    missing = browser_missing()
-    if missing:
-        if os.environ.get("HLSTUDY_REQUIRE_BROWSER"):
-            pytest.fail(f"the browser test must run here (HLSTUDY_REQUIRE_BROWSER): {missing}")
-        pytest.skip(missing)
-
-
 @pytest.mark.slow
 def test_a_video_stimulus_plays_once_and_stops_on_the_whole_character(tmp_path, dataset_dir):
     from selenium.webdriver.common.by import By
@@ -248,7 +239,7 @@ def test_a_video_stimulus_plays_once_and_stops_on_the_whole_character(tmp_path, 
 
     from hlstudy.stimuli import ffmpeg_executable
 
-    _browser_or_skip()
+    browser_or_skip()
     if ffmpeg_executable() is None:
         pytest.skip("no ffmpeg and no imageio-ffmpeg")
     source = tmp_path / "two"
@@ -357,7 +348,7 @@ JATOS_STUB = """window.jatos = {workerId: 4711, onLoad: function (run) { setTime
 @pytest.mark.slow
 def test_on_jatos_the_result_goes_to_the_study_and_reads_like_a_download(experiment, codebook, tmp_path, capsys):
 
-    _browser_or_skip()
+    browser_or_skip()
     hosted = tmp_path / "jatos-component"
     shutil.copytree(experiment, hosted)
     (hosted / "jatos.js").write_text(JATOS_STUB)
@@ -399,7 +390,7 @@ def test_declining_consent_ends_the_experiment_and_saves_nothing(experiment, tmp
 
     from selenium.webdriver.common.by import By
 
-    _browser_or_skip()
+    browser_or_skip()
     downloads = tmp_path / "downloads"
     with serve(experiment) as url, chromium(downloads) as driver:
         driver.get(f"{url}/index.html?participant=NO1")
@@ -417,7 +408,7 @@ class _Stop(Exception):
 
 @pytest.mark.slow
 def test_a_session_that_stops_half_way_is_kept_in_the_browser_and_recovered(experiment, codebook, tmp_path, capsys):
-    _browser_or_skip()
+    browser_or_skip()
     downloads = tmp_path / "downloads"
     rated: list[str] = []
 
@@ -463,7 +454,7 @@ def test_a_gif_stimulus_plays_once_and_then_shows_the_whole_character(tmp_path, 
     import hlstudy as hl
     from hlstudy.stimuli import Canvas, still
 
-    _browser_or_skip()
+    browser_or_skip()
     source = tmp_path / "two"
     source.mkdir()
     for name in ("RL_B_Uppercase.csv", "RL_I_Lowercase.csv"):
@@ -505,7 +496,7 @@ def test_a_gif_stimulus_plays_once_and_then_shows_the_whole_character(tmp_path, 
 def test_opened_as_a_file_the_experiment_runs_and_downloads_its_csv(experiment, codebook, tmp_path):
     """The lab's way without a server: index.html opened from the disk (file://), where a
     page cannot fetch its stimuli first; they are shown from the folder instead."""
-    _browser_or_skip()
+    browser_or_skip()
     downloads = tmp_path / "downloads"
     with chromium(downloads) as driver:
         shown = take_part(driver, experiment.as_uri(), "F1", _positions(1), _answers(1, codebook),
@@ -521,7 +512,7 @@ def test_opened_as_a_file_the_experiment_runs_and_downloads_its_csv(experiment, 
 def test_every_screen_fits_a_1366_by_650_laptop_and_continue_says_what_it_waits_for(experiment, codebook,
                                                                                       tmp_path):
     """At the default stimulus size (480 px), waiting for each drawing (shortened to 0.4 s)."""
-    _browser_or_skip()
+    browser_or_skip()
     site = tmp_path / "site"
     shutil.copytree(experiment, site)
     config = site / "config.js"
@@ -624,7 +615,7 @@ def _hostile_stimuli(stimuli: Path, folder: Path, names: dict[str, str]) -> Path
 
 @pytest.mark.slow
 def test_a_build_from_hostile_keys_prompts_and_file_names_runs_no_script_in_chromium(tmp_path, stimuli, capsys):
-    _browser_or_skip()
+    browser_or_skip()
     codebook_path = tmp_path / "codebook.toml"
     keys = _hostile_codebook(codebook_path)
     names = {"B_Uppercase": 'B' + _payload("file") + '.gif', "I_Lowercase": "I" + _payload("file, single", "'")

@@ -5,7 +5,6 @@ the report's forced-choice section exactly (issue 41, part 2)."""
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from pathlib import Path
 
@@ -13,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from experiment_browser import (
-    browser_missing,
+    browser_or_skip,
     chromium,
     serve,
     take_choice_part,
@@ -30,14 +29,6 @@ from hlstudy.experiment.build import data_file_name
 
 SHIPPED = shipped_root()
 PARTICIPANTS = ("P01", "lab-b_07", "Zoë-3")
-
-
-def _browser_or_skip() -> None:
-    missing = browser_missing()
-    if missing:
-        if os.environ.get("HLSTUDY_REQUIRE_BROWSER"):
-            pytest.fail(f"the browser test must run here (HLSTUDY_REQUIRE_BROWSER): {missing}")
-        pytest.skip(missing)
 
 
 @pytest.fixture(scope="module")
@@ -126,7 +117,7 @@ def test_a_stimulus_set_without_human_drawings_is_refused_with_the_command_that_
 # ---------------------------------------------------------------- three participants in Chromium
 @pytest.fixture(scope="module")
 def sessions(experiment, codebook, tmp_path_factory):
-    _browser_or_skip()
+    browser_or_skip()
     downloads = tmp_path_factory.mktemp("downloads")
     ids = json.loads((experiment / "experiment.json").read_text())["stimuli_ids"]
     likert = {c: 1 + i % 5 for i, (c, item) in enumerate(codebook.items()) if item.kind == "likert"}
@@ -200,7 +191,7 @@ def test_the_buttons_wait_for_the_drawing_and_every_screen_fits_a_1366_by_650_la
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
 
-    _browser_or_skip()
+    browser_or_skip()
     site = tmp_path / "site"
     shutil.copytree(experiment, site)
     config = site / "config.js"

@@ -272,39 +272,64 @@ def load_cohort(folder: str | Path, codebook: dict | None = None) -> Cohort:
     >>> load_cohort(ProjectPaths.discover().ratings / "simulated-paper").n_raters
     21
     """
-    from hlstudy.cohorts.questionnaires import read_codebook, read_responses
-
     folder = Path(folder)
+    meta = open_cohort_folder(folder, RATING)
+    ratings = read_canonical_ratings(folder / RATINGS_FILE, meta)
+    responses = cohort_questionnaire(folder, meta, set(ratings["rater"].unique()), codebook)
+    provenance = cohort_provenance(folder)
+    n_missing = int(ratings["rater"].nunique() * len(CHAR_IDS) - len(ratings))
+    return Cohort(meta, folder, ratings.reset_index(drop=True), n_missing, responses, provenance)
+
+
+def open_cohort_folder(folder: Path, kind: str) -> CohortMeta:
+    """The metadata of a cohort folder of ``kind`` whose data file is there, or why not.
+
+    >>> open_cohort_folder(ProjectPaths.discover().ratings / "simulated-paper", FORCED_CHOICE)
+    Traceback (most recent call last):
+    ...
+    hlstudy.cohorts.folders.CohortError: .../simulated-paper is a rating cohort, not a forced-choice one: ...
+    """
     if folder.is_symlink():
         raise CohortError(f"{folder} is a symbolic link; a cohort folder must be a real folder")
     if not (folder / META_FILE).is_file():
         raise CohortError(f"{folder} is not a cohort folder: no {META_FILE}")
     meta = read_cohort_meta(folder / META_FILE)
-    if meta.kind != RATING:
-        raise CohortError(f"{folder} is a {meta.kind} cohort, not a rating cohort: read it with "
-                          "hlstudy.load_forced_choice")
-    if not (folder / RATINGS_FILE).is_file():
-        raise CohortError(f"{folder} has no {RATINGS_FILE}")
-    ratings = read_canonical_ratings(folder / RATINGS_FILE, meta)
-    responses = None
-    if meta.questionnaire:
-        path = folder / QUESTIONNAIRE_FILE
-        if not path.is_file():
-            raise CohortError(f"{folder}: cohort.toml says questionnaire = true but there is no {QUESTIONNAIRE_FILE}")
-        if codebook is None:
-            codebook = read_codebook(folder.parent.parent / "questionnaires" / "codebook.toml")
-        responses = read_responses(path, codebook, cohort=meta.name)
-        unknown = sorted(set(responses.other["rater"].unique()) - set(ratings["rater"].unique()))
-        if unknown:
-            raise InputFileError(path, f"questionnaire raters without ratings: {unknown[:10]}", column="rater")
-    provenance = {}
-    if (folder / PROVENANCE_FILE).is_file():
-        try:
-            provenance = json.loads((folder / PROVENANCE_FILE).read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise InputFileError(folder / PROVENANCE_FILE, f"cannot read: {exc}") from None
-    n_missing = int(ratings["rater"].nunique() * len(CHAR_IDS) - len(ratings))
-    return Cohort(meta, folder, ratings.reset_index(drop=True), n_missing, responses, provenance)
+    if meta.kind != kind:
+        reader = "hlstudy.load_ratings" if meta.kind == RATING else "hlstudy.load_forced_choice"
+        raise CohortError(f"{folder} is a {meta.kind} cohort, not a {kind} one: read it with {reader}")
+    if not (folder / meta.data_file).is_file():
+        raise CohortError(f"{folder} has no {meta.data_file}")
+    return meta
+
+
+def cohort_questionnaire(folder: Path, meta: CohortMeta, raters: set[str], codebook: dict | None = None):
+    """A cohort folder's questionnaire (:class:`hlstudy.cohorts.questionnaires.Responses`), or None;
+    every rater in it must be one of ``raters`` (those with data)."""
+    from hlstudy.cohorts.questionnaires import read_codebook, read_responses
+
+    if not meta.questionnaire:
+        return None
+    path = folder / QUESTIONNAIRE_FILE
+    if not path.is_file():
+        raise CohortError(f"{folder}: cohort.toml says questionnaire = true but there is no {QUESTIONNAIRE_FILE}")
+    if codebook is None:
+        codebook = read_codebook(folder.parent.parent / "questionnaires" / "codebook.toml")
+    responses = read_responses(path, codebook, cohort=meta.name)
+    unknown = sorted(set(responses.other["rater"].unique()) - raters)
+    if unknown:
+        raise InputFileError(path, f"questionnaire raters without {'ratings' if meta.kind == RATING else 'answers'}: "
+                                   f"{unknown[:10]}", column="rater")
+    return responses
+
+
+def cohort_provenance(folder: Path) -> dict:
+    """A cohort folder's ``provenance.json`` (empty without one)."""
+    if not (folder / PROVENANCE_FILE).is_file():
+        return {}
+    try:
+        return json.loads((folder / PROVENANCE_FILE).read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise InputFileError(folder / PROVENANCE_FILE, f"cannot read: {exc}") from None
 
 
 @dataclass(frozen=True)

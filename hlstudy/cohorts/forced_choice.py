@@ -32,13 +32,13 @@ from hlstudy.cohorts.folders import (
     ANSWERS_FILE,
     FORCED_CHOICE,
     FORMAT_VERSION,
-    META_FILE,
-    QUESTIONNAIRE_FILE,
     AddReport,
     CohortError,
     CohortMeta,
     check_cohort_name,
-    read_cohort_meta,
+    cohort_provenance,
+    cohort_questionnaire,
+    open_cohort_folder,
     select_cohorts,
     write_cohort_files,
 )
@@ -216,34 +216,11 @@ def load_forced_choice_cohort(folder: str | Path, codebook: dict | None = None) 
     >>> load_forced_choice_cohort(ProjectPaths.discover().ratings / "simulated-forced-choice").n_raters
     20
     """
-    from hlstudy.cohorts.questionnaires import read_codebook, read_responses
-
     folder = Path(folder)
-    if folder.is_symlink():
-        raise CohortError(f"{folder} is a symbolic link; a cohort folder must be a real folder")
-    if not (folder / META_FILE).is_file():
-        raise CohortError(f"{folder} is not a cohort folder: no {META_FILE}")
-    meta = read_cohort_meta(folder / META_FILE)
-    if meta.kind != FORCED_CHOICE:
-        raise CohortError(f"{folder} is a {meta.kind} cohort, not a forced-choice one: read it with "
-                          "hlstudy.load_ratings")
-    if not (folder / ANSWERS_FILE).is_file():
-        raise CohortError(f"{folder} has no {ANSWERS_FILE}")
+    meta = open_cohort_folder(folder, FORCED_CHOICE)
     answers = read_canonical_answers(folder / ANSWERS_FILE, meta)
-    responses = None
-    if meta.questionnaire:
-        path = folder / QUESTIONNAIRE_FILE
-        if not path.is_file():
-            raise CohortError(f"{folder}: cohort.toml says questionnaire = true but there is no {QUESTIONNAIRE_FILE}")
-        if codebook is None:
-            codebook = read_codebook(folder.parent.parent / "questionnaires" / "codebook.toml")
-        responses = read_responses(path, codebook, cohort=meta.name)
-    provenance = {}
-    if (folder / "provenance.json").is_file():
-        try:
-            provenance = json.loads((folder / "provenance.json").read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise InputFileError(folder / "provenance.json", f"cannot read: {exc}") from None
+    responses = cohort_questionnaire(folder, meta, set(answers["rater"].unique()), codebook)
+    provenance = cohort_provenance(folder)
     n_missing = int(answers["rater"].nunique() * answers["stimulus"].nunique() - len(answers))
     return ForcedChoiceCohort(meta, folder, answers.reset_index(drop=True), n_missing, responses, provenance)
 

@@ -116,33 +116,29 @@ class Texts:
         >>> Texts(consent="<p>ok</p>").as_config(0, 104, "forced-choice")["instructions"][:62]
         '<p>In this study you will see 104 drawings of letters, one at '
         """
+        practice = (f"<p>First, {n_practice} practice drawing{'s' if n_practice != 1 else ''} let you get used to "
+                    f"the {'question' if task == 'forced-choice' else 'scale'}; they are not analysed.</p>"
+                    if n_practice else "")
         if task == "forced-choice":
             instructions = self.instructions or (
                 f"<p>In this study you will see {n_characters} drawings of letters, one at a time. Some were "
                 "written by people on a touchscreen, some by a robot that learned from them; all are shown the same "
                 "way, by a simulated marker whose trace is thicker and darker where it presses harder.</p>"
                 "<p>Watch each drawing to its end, then answer: <em>was this written by a human or by a "
-                "robot?</em> There is no feedback. Each drawing is played once.</p>"
-                + (f"<p>First, {n_practice} practice drawing{'s' if n_practice != 1 else ''} let you get used to the "
-                   "question; they are not analysed.</p>" if n_practice else ""))
-            practice_done = self.practice_done or (
-                f"<p>The practice is over. Now you will judge {n_characters} drawings, one at a time, in random "
-                "order.</p>")
-            out = {k: v for k, v in self.__dict__.items() if k != "continue_"}
-            out.update(instructions=instructions, practice_done=practice_done, **{"continue": self.continue_})
-            return out
-        instructions = self.instructions or (
-            "<p>In this study a simulated robot draws letters of the Latin alphabet with a marker. The trace is "
-            "thicker and darker where the robot presses harder.</p>"
-            "<p>Watch each drawing: judge both how the robot moves and the character it writes. Then rate it on the "
-            "scale below the drawing, from <em>original font</em> (left: like the typeface the robot was given) to "
-            "<em>human writing</em> (right: as if a person had written it). Move the slider to your rating and "
-            "click Continue. There are no right or wrong answers. Each drawing is played once.</p>"
-            + (f"<p>First, {n_practice} practice drawing{'s' if n_practice != 1 else ''} let you get used to the "
-               "scale; they are not analysed.</p>" if n_practice else ""))
+                "robot?</em> There is no feedback. Each drawing is played once.</p>" + practice)
+            done = f"judge {n_characters} drawings"
+        else:
+            instructions = self.instructions or (
+                "<p>In this study a simulated robot draws letters of the Latin alphabet with a marker. The trace is "
+                "thicker and darker where the robot presses harder.</p>"
+                "<p>Watch each drawing: judge both how the robot moves and the character it writes. Then rate it on "
+                "the scale below the drawing, from <em>original font</em> (left: like the typeface the robot was "
+                "given) to <em>human writing</em> (right: as if a person had written it). Move the slider to your "
+                "rating and click Continue. There are no right or wrong answers. Each drawing is played once.</p>"
+                + practice)
+            done = f"rate {n_characters} characters"
         practice_done = self.practice_done or (
-            f"<p>The practice is over. Now you will rate {n_characters} characters, one at a time, in random "
-            "order.</p>")
+            f"<p>The practice is over. Now you will {done}, one at a time, in random order.</p>")
         out = {k: v for k, v in self.__dict__.items() if k != "continue_"}
         out.update(instructions=instructions, practice_done=practice_done, **{"continue": self.continue_})
         return out

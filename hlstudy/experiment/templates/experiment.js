@@ -203,6 +203,16 @@
       return '<video class="hlstudy-stimulus"' + attributes + " autoplay muted playsinline></video>";
     }
 
+    /* The line under a trial's button(s) that says what it waits for (read out by screen readers). */
+    function hintAfter(element) {
+      var hint = document.createElement("p");
+      hint.id = "hlstudy-hint";
+      hint.className = "hlstudy-hint";
+      hint.setAttribute("aria-live", "polite");
+      element.parentNode.insertBefore(hint, element.nextSibling);
+      return hint;
+    }
+
     function ratingTrial(stimulus, phase, position, count) {
       var counter = (phase === "practice" ? C.texts.practice_counter : C.texts.rating_counter)
         .replace("{n}", position).replace("{total}", count);
@@ -228,11 +238,7 @@
            * Runs after the plugin's own handlers. */
           var slider = document.getElementById("jspsych-html-slider-response-response");
           var button = document.getElementById("jspsych-html-slider-response-next");
-          var hint = document.createElement("p");
-          hint.id = "hlstudy-hint";
-          hint.className = "hlstudy-hint";
-          hint.setAttribute("aria-live", "polite");
-          button.parentNode.insertBefore(hint, button.nextSibling);
+          var hint = hintAfter(button);
           var moved = false;
           var drawn = !C.wait_for_drawing;
           var update = function () {
@@ -275,12 +281,7 @@
         data: data,
         on_load: function () {
           var buttons = Array.prototype.slice.call(document.querySelectorAll(".jspsych-btn"));
-          var hint = document.createElement("p");
-          hint.id = "hlstudy-hint";
-          hint.className = "hlstudy-hint";
-          hint.setAttribute("aria-live", "polite");
-          var group = document.getElementById("jspsych-html-button-response-btngroup");
-          group.parentNode.insertBefore(hint, group.nextSibling);
+          var hint = hintAfter(document.getElementById("jspsych-html-button-response-btngroup"));
           var update = function (drawn) {
             buttons.forEach(function (b) { b.disabled = !drawn; b.title = drawn ? "" : C.texts.wait_choice; });
             hint.textContent = drawn ? "" : C.texts.wait_choice;
@@ -313,11 +314,8 @@
         on_load: function () {
           var slider = document.getElementById("jspsych-html-slider-response-response");
           var button = document.getElementById("jspsych-html-slider-response-next");
-          var hint = document.createElement("p");
-          hint.id = "hlstudy-hint";
-          hint.className = "hlstudy-hint";
+          var hint = hintAfter(button);
           hint.textContent = C.texts.wait_confidence;
-          button.parentNode.insertBefore(hint, button.nextSibling);
           ["mousedown", "touchstart", "change", "input"].forEach(function (event) {
             slider.addEventListener(event, function () { hint.textContent = ""; });
           });

@@ -260,16 +260,18 @@ def _how_to_run(name: str, n_characters: int, n_practice: int, task: str = "rati
                 f"{n_drawings - n_characters} human demonstrations drawn the same way")
         order = "drawings"
         add = "hlstudy cohort add DATA --task forced-choice --name NEW-COHORT"
-        kept = ("Practice trials are left out, each choice trial is an answer (`answer`: human or robot; "
+        kept = ("Practice trials are left out, each choice trial is an answer (`answer`: human or robot;\n"
                 "`source`: who drew it), a confidence trial after it its confidence")
+        unit, slider = "answers", "the confidence slider's"
     else:
         what, order = f"{n_characters} characters", "characters"
         add = "hlstudy cohort add DATA --format jspsych --name NEW-COHORT"
         kept = "Practice trials (their own stimuli, never rated) are left out, the slider value is the rating"
+        unit, slider = "ratings", "the slider's"
     return f"""# Running this experiment
 
-Built by hlstudy: {what}, {counted(n_practice, "practice trial")}, jsPsych at the pinned
-versions in `jspsych/versions.json`.
+Built by hlstudy: {what},
+{counted(n_practice, "practice trial")}, jsPsych at the pinned versions in `jspsych/versions.json`.
 
 - **In the lab**: open `index.html?participant=P01` in a browser (or serve the folder:
   `python -m http.server` and open `http://localhost:8000/?participant=P01`). At the end the browser
@@ -291,7 +293,7 @@ Read the data (one CSV per participant, or a JATOS export) with
 
     {add}
 
-(DATA: the folder of the participants' CSV files; NEW-COHORT: a name of yours; the slider's
+(DATA: the folder of the participants' CSV files; NEW-COHORT: a name of yours; {slider}
 range is recorded in the data, so no --raw-min/--raw-max is needed; where hlstudy is not on
 your PATH, run it as `.venv/bin/hlstudy` from the project folder).
 
@@ -302,7 +304,7 @@ The data are kept as the participant goes: on JATOS each trial replaces the stud
 the data so far; elsewhere they are kept in the browser's storage until the final download.
 A session that stops half way (a closed tab, a crash) is not lost: on JATOS its result holds
 what was done; on a lab computer open `index.html?recover=1` in the same browser to download
-every stopped session as `{name}_<participant>_stopped.csv`.  `cohort add` keeps their ratings
+every stopped session as `{name}_<participant>_stopped.csv`.  `cohort add` keeps their {unit}
 and counts the sessions that stopped before the end. Ids from a recruitment platform (`?PROLIFIC_PID=...`,
 `?workerId=...`) are personal data: `cohort add` refuses them unless `--drop-personal`, which
 turns them into pseudonyms R001, R002, ... Edit the texts in `config.js` if needed; rebuilding

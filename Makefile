@@ -29,6 +29,7 @@ LOWEST ?= .venv-lowest
 LOWEST_TESTS ?= tests/test_report.py tests/test_lmer.py tests/test_lmer_anova.py tests/test_lmer_posthoc.py \
 	tests/test_rating_model.py tests/test_glmm.py tests/test_ordbeta.py tests/test_likert_model.py \
 	tests/test_reliability.py tests/test_power.py tests/test_results_section.py tests/test_r_idioms.py tests/test_glmer.py \
+	tests/test_forced_choice.py \
 	hlstudy/models
 
 test-lowest: data

@@ -146,3 +146,40 @@ def test_the_link_finds_the_feature_that_makes_robot_drawings_look_human():
     assert table.loc["powerlaw_beta", "n_characters"] == 39
     assert (table["p_fdr"] >= table["p"] - 1e-15).all()
     assert table.loc["ldlj", "odds_ratio"] == pytest.approx(np.exp(table.loc["ldlj", "estimate"]))
+
+
+def test_the_shipped_cohorts_analysis_is_lme4s_glmmtmbs_and_rs():
+    """tests/R/forced_choice.R: the same model by lme4 1.1 and glmmTMB on the shipped simulated
+    forced-choice cohort, prop.test's intervals and d' written out with qnorm."""
+    import json
+    from pathlib import Path
+
+    import hlstudy as hl
+
+    ref = json.loads((Path(__file__).parent / "R" / "forced_choice.json").read_text())
+    result = hl.analyse_forced_choice(hl.load_forced_choice())
+    fixed = result.model.fixed
+    for term in ("(Intercept)", "sourcerobot"):
+        for source in ("lme4", "glmmTMB"):
+            theirs = ref[source]["fixed"][term]
+            assert abs(fixed.loc[term, "estimate"] - theirs["estimate"]) < 2e-5 * theirs["se"], (source, term)
+        # glmmTMB's SEs come from an exact Hessian; lme4's from finite differences of its PIRLS deviance
+        assert fixed.loc[term, "se"] == pytest.approx(ref["glmmTMB"]["fixed"][term]["se"], rel=5e-6)
+        assert fixed.loc[term, "se"] == pytest.approx(ref["lme4"]["fixed"][term]["se"], rel=5e-5)
+    assert result.model.loglik == pytest.approx(ref["glmmTMB"]["loglik"], abs=1e-8)
+    assert result.model.loglik == pytest.approx(ref["lme4"]["loglik"], abs=1e-8)
+    sds = result.model.varcorr.set_index("grp")["sdcor"]
+    for group in ("rater", "stimulus"):
+        assert sds[group] == pytest.approx(ref["glmmTMB"]["sd"][f"{group}.(Intercept)"], rel=1e-5)
+    for key in ("odds_ratio", "ci_low", "ci_high"):
+        assert getattr(result, key) == pytest.approx(ref["odds_ratio"]["estimate" if key == "odds_ratio" else key],
+                                                     rel=2e-5)
+    shares = result.shares.set_index(["char_id", "source"])
+    for row in ref["wilson"]:
+        mine = shares.loc[(row["char_id"], row["source"])]
+        assert (mine["judged_human"], mine["n"]) == (row["judged_human"], row["n"])
+        np.testing.assert_allclose([mine["ci_low"], mine["ci_high"]], row["ci"], atol=1e-12)
+    raters = result.raters.set_index("rater")
+    for row in ref["sdt"]:
+        assert raters.loc[row["rater"], "d_prime"] == pytest.approx(row["d_prime"], abs=1e-12)
+        assert raters.loc[row["rater"], "criterion"] == pytest.approx(row["criterion"], abs=1e-12)

@@ -372,8 +372,10 @@ def prepare_forced_choice(paths: ProjectPaths, request: ChoiceRequest) -> tuple:
         PersonalDataError,
         check_name_for_real_data,
         check_target,
+        exclusions,
         final_scan,
         personal_error,
+        personal_summary,
         provenance_source,
         questionnaire_responses,
     )
@@ -440,12 +442,8 @@ def prepare_forced_choice(paths: ProjectPaths, request: ChoiceRequest) -> tuple:
     provenance = {"format_version": FORMAT_VERSION,
                   "answers": {"source": provenance_source(export, mapping), "format": export.format,
                               "description": export.description, "rater_ids": rater_ids,
-                              "excluded": [{"count": e.count, "what": e.what, "reason": e.reason}
-                                           for e in export.excluded],
-                              "confidence_range": range_line, "counts": counts, "warnings": warnings,
-                              "personal_data_left_out": {"columns_left_out": len({(f.file, f.column)
-                                                                                  for f in export.findings}),
-                                                         "kinds": sorted({f.kind for f in export.findings})}},
+                              "excluded": exclusions(export), "confidence_range": range_line, "counts": counts,
+                              "warnings": warnings, "personal_data_left_out": personal_summary(list(export.findings))},
                   "simulated": {"flag": simulated, "why": why, "declared_real": declared}}
     lines = [f"format: {export.description}", f"rater ids: {rater_ids}", range_line,
              f"answers judged human: {counts['judged_human']} of {counts['answers']}",

@@ -176,7 +176,8 @@ def provenance_source(export: Export, mapping: dict[str, str] | None) -> dict:
             "size": int(sum(f["size"] for f in files)), "sha256_of_sorted_file_hashes": combined}
 
 
-def _personal_summary(findings: list[Finding]) -> dict:
+def personal_summary(findings: list[Finding]) -> dict:
+    """What provenance.json says of the personal data left out: how many columns, which kinds."""
     columns = {(f.file, f.column) for f in findings}
     return {"columns_left_out": len(columns), "kinds": sorted({f.kind for f in findings})}
 
@@ -252,7 +253,8 @@ def questionnaire_responses(answers: pd.DataFrame, codebook: dict, raters: set[s
     return responses
 
 
-def _exclusions(export: Export) -> list[dict]:
+def exclusions(export: Export) -> list[dict]:
+    """The rows an export's reader left out on purpose, as provenance.json records them."""
     return [{"count": e.count, "what": e.what, "reason": e.reason} for e in export.excluded]
 
 
@@ -264,10 +266,10 @@ def _provenance(export: Export, q_export: Export | None, scores: pd.DataFrame, r
         "format_version": FORMAT_VERSION,
         "ratings": {
             "source": provenance_source(export, mapping), "format": export.format, "description": export.description,
-            "rater_ids": rater_ids, "excluded": _exclusions(export),
+            "rater_ids": rater_ids, "excluded": exclusions(export),
             "ignored": list(export.ignored) + ([f"{len(export.ignored_files)} files of other kinds"]
                                                if export.ignored_files else []),
-            "personal_data_left_out": _personal_summary(list(export.findings)),
+            "personal_data_left_out": personal_summary(list(export.findings)),
             "counts": {"raters": n_raters, "characters": int(scores["char_id"].nunique()), "ratings": len(scores),
                        "missing": n_raters * len(CHAR_IDS) - len(scores), "clipped": n_clipped,
                        "stopped_sessions": export.stopped_sessions},
@@ -281,8 +283,8 @@ def _provenance(export: Export, q_export: Export | None, scores: pd.DataFrame, r
         provenance["questionnaire"] = {
             "source": provenance_source(origin, mapping), "format": origin.format,
             "items": [c for c in responses.columns if c != "rater"], "raters": len(responses),
-            "excluded": _exclusions(origin),
-            "personal_data_left_out": _personal_summary(list(q_export.findings) if q_export else []),
+            "excluded": exclusions(origin),
+            "personal_data_left_out": personal_summary(list(q_export.findings) if q_export else []),
         }
     return provenance
 

@@ -35,9 +35,9 @@ from hlstudy.cohorts.formats.common import (
     is_practice,
 )
 from hlstudy.cohorts.formats.naming import AmbiguousName, character_named_by
-from hlstudy.cohorts.formats.read import SourceFile, scan_tables, source_files
+from hlstudy.cohorts.formats.read import SourceFile, identity_findings, scan_tables, source_files
 from hlstudy.cohorts.formats.text import numbers_or_error, read_text, stripped_text
-from hlstudy.cohorts.personal import Finding, scan_file_name, scan_ids
+from hlstudy.cohorts.personal import Finding
 from hlstudy.display import agree
 from hlstudy.errors import InputFileError
 from hlstudy.hashing import sha256_file
@@ -181,12 +181,10 @@ def _read_jspsych(table: RawTable, options: ReadOptions, personal: set[tuple[str
                                  strict=True):
                 into.ranges.setdefault((float(lo), float(hi)), f"{table.file.name} row {int(table.rows[i])}: "
                                                                "confidence_min/confidence_max")
-        following = {}
-        for k, i in enumerate(confident):
-            before = chosen[chosen < i]
-            if before.size and stimuli[int(np.flatnonzero(chosen == before[-1])[0])] == ids[k]:
-                following[int(before[-1])] = values[k]
-        confidence = np.array([following.get(int(i), np.nan) for i in chosen])
+        before = np.searchsorted(chosen, confident) - 1  # the choice trial each one follows
+        for k, position in enumerate(before):
+            if position >= 0 and stimuli[position] == ids[k]:
+                confidence[position] = values[k]
     order_at = table.position("trial_order")
     trial = _numbers(table, order_at, chosen) if order_at is not None else np.arange(1, chosen.size + 1, dtype=float)
     into.choices.append(_frame(table, chosen, np.full(chosen.size, rater, dtype=object), stimuli, char_ids, sources,
@@ -270,24 +268,8 @@ def read_choice_export(source: str | Path, options: ReadOptions | None = None) -
     choices = pd.concat(read.choices, ignore_index=True)
     choices["rater"] = stripped_text(choices["rater"].astype(str))
     answers = pd.concat(read.answers, ignore_index=True) if read.answers else empty_answers()
-    rater_findings = [f for f in findings if (f.file, f.column) in read.rater_columns]
-    if read.from_stems:
-        stems = pd.Series([p.stem for p in files])
-        from hlstudy.cohorts.personal import scan_values
-
-        found = scan_values(Path(source).name, "file name", stems)
-        rater_findings += found
-        findings += found
-    if not rater_findings:
-        found = scan_ids(Path(source).name, "rater ids", list(choices["rater"].unique()))
-        rater_findings += found
-        findings += found
-    rater_findings += read.id_findings
-    findings += read.id_findings
-    names = [(f"the name of file {k + 1} of {len(files)}", p.name) for k, p in enumerate(files)]
-    if Path(source).is_dir():
-        names.append(("the folder's name", Path(source).name))
-    findings += [f for label, name in names for f in scan_file_name(name, label)]
+    findings, rater_findings = identity_findings(source, files, list(choices["rater"].unique()), findings,
+                                                 read.rater_columns, read.from_stems, read.id_findings)
     if len(read.ranges) > 1:
         said = "; ".join(f"[{lo:g}, {hi:g}] in {where}" for (lo, hi), where in list(read.ranges.items())[:3])
         raise InputFileError(source, f"the export records different confidence ranges ({said}); one cohort has one "
@@ -299,8 +281,8 @@ def read_choice_export(source: str | Path, options: ReadOptions | None = None) -
                    else "forced-choice long table (one row per answer)")
     if len(files) > 1:
         description += f", {len(files)} files"
-    ignored = tuple(f"survey questions not used: {', '.join(repr(q) for q in sorted(read.ignored))}"
-                    for _ in [0] if read.ignored)
+    ignored = ((f"survey questions not used: {', '.join(repr(q) for q in sorted(read.ignored))}",)
+               if read.ignored else ())
     return ChoiceExport(
         format=fmt, description=description, source=Path(source),
         files=tuple(SourceFile(p.name, p.stat().st_size, sha256_file(p)) for p in files),

@@ -31,7 +31,8 @@ FORMAT_TITLES = {"long": "long table (one row per rating)", "wide": "wide table 
                  "gforms": "Google Forms responses"}
 _MODULES = {"qualtrics": qualtrics, "jspsych": jspsych, "psychopy": psychopy, "gforms": gforms}
 
-__all__ = ["FORMATS", "FORMAT_TITLES", "Export", "SourceFile", "detect_format", "read_export", "source_files"]
+__all__ = ["FORMATS", "FORMAT_TITLES", "Export", "SourceFile", "detect_format", "identity_findings", "read_export",
+           "source_files"]
 
 
 @dataclass(frozen=True)
@@ -161,6 +162,38 @@ def scan_tables(tables: list[RawTable]) -> list[Finding]:
     return findings
 
 
+def identity_findings(source: str | Path, files: list[Path], raters: list[str], findings: list[Finding],
+                      rater_columns: set[tuple[str, str]], raters_from_file_names: bool,
+                      id_findings: list[Finding]) -> tuple[list[Finding], list[Finding]]:
+    """Every personal-data finding of an export and those that make its rater ids personal: the
+    cell findings of the rater columns, file stems read as ids, ids that are people's names or
+    e-mails whatever their column, ids a platform gave (``id_findings``), and a file or folder
+    named after a participant.
+
+    >>> found, raters = identity_findings("x.csv", [Path("x.csv")], ["ann@uni.example"], [], set(), False, [])
+    >>> [f.column for f in raters], len(found)
+    (['rater ids'], 1)
+    """
+    findings = list(findings)
+    rater_findings = [f for f in findings if (f.file, f.column) in rater_columns]
+    if raters_from_file_names:
+        found = scan_values(str(Path(source).name), "file name", pd.Series([p.stem for p in files]))
+        rater_findings += found
+        findings += found
+    if not rater_findings:  # ids that are people's names or e-mails, whatever their column is called
+        found = scan_ids(str(Path(source).name), "rater ids", raters)
+        rater_findings += found
+        findings += found
+    rater_findings += id_findings  # e.g. jsPsych's participant_source: a platform's URL id
+    findings += id_findings
+    # A file or folder named after a participant: found like any other personal value.
+    names = [(f"the name of file {k + 1} of {len(files)}", p.name) for k, p in enumerate(files)]
+    if Path(source).is_dir():
+        names.append(("the folder's name", Path(source).name))
+    findings += [f for label, name in names for f in scan_file_name(name, label)]
+    return findings, rater_findings
+
+
 def _with_detected_format(exc: InputFileError, files: list[Path], options: ReadOptions, fmt: str) -> InputFileError:
     """A reading error under a ``--format`` the user gave: the same error, plus the format the
     file looks like when that is another one (instead of advice that fits the wrong format)."""
@@ -211,25 +244,11 @@ def read_export(source: str | Path, options: ReadOptions | None = None, fmt: str
             raise
         raise _with_detected_format(exc, files, options, fmt) from None
     ratings = interpretation.ratings.reset_index(drop=True)
-    rater_findings = [f for f in findings if (f.file, f.column) in interpretation.rater_columns]
-    if interpretation.raters_from_file_names:
-        stems = pd.Series([p.stem for p in files])
-        for finding in scan_values(str(Path(source).name), "file name", stems):
-            rater_findings.append(finding)
-            findings.append(finding)
     if len(ratings):
         ratings["rater"] = stripped_text(ratings["rater"])
-        if not rater_findings:  # ids that are people's names or e-mails, whatever their column is called
-            found = scan_ids(str(Path(source).name), "rater ids", list(ratings["rater"].unique()))
-            rater_findings += found
-            findings += found
-    rater_findings += interpretation.id_findings  # e.g. jsPsych's participant_source: a platform's URL id
-    findings += interpretation.id_findings
-    # A file or folder named after a participant: found like any other personal value.
-    names = [(f"the name of file {k + 1} of {len(files)}", p.name) for k, p in enumerate(files)]
-    if Path(source).is_dir():
-        names.append(("the folder's name", Path(source).name))
-    findings += [f for label, name in names for f in scan_file_name(name, label)]
+    findings, rater_findings = identity_findings(
+        source, files, list(ratings["rater"].unique()) if len(ratings) else [], findings,
+        interpretation.rater_columns, interpretation.raters_from_file_names, interpretation.id_findings)
     ranges = interpretation.declared_ranges
     if len(ranges) > 1:
         said = "; ".join(f"[{lo:g}, {hi:g}] in {where}" for (lo, hi), where in list(ranges.items())[:3])

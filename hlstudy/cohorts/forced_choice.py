@@ -515,7 +515,7 @@ def add_forced_choice_cohort(project: str | Path | ProjectPaths, source: str | P
     >>> report.n_raters, report.n_missing, hl.load_forced_choice(project=project)["answer"].tolist()
     (2, 1, [1, 0, 0])
     """
-    from hlstudy.cohorts.intake import check_key_file, write_key_file
+    from hlstudy.cohorts.intake import check_key_file, written_report
 
     paths = ProjectPaths.of(project)
     if key_out is not None:
@@ -523,12 +523,6 @@ def add_forced_choice_cohort(project: str | Path | ProjectPaths, source: str | P
     request = ChoiceRequest(source, name, raw_min, raw_max, reading or ReadOptions(), metadata, replace,
                             drop_personal, simulated, declare_real, allow_duplicate, invalid_answers)
     meta, answers, responses, provenance, report, mapping = prepare_forced_choice(paths, request)
-    if key_out is not None and not mapping:
-        report = replaced(report, lines=report.lines + ("--key-out: no rater id was replaced, so no key was written",))
     written = write_cohort_files(paths, meta, {ANSWERS_FILE: canonical_answers_csv(answers, meta.simulated)},
                                  responses, provenance, replace_existing=request.replace)
-    if key_out is not None and mapping:
-        write_key_file(key_out, mapping)
-        report = replaced(report, lines=report.lines + (f"pseudonym key: {len(mapping)} ids written to {key_out} "
-                                                        "(personal data: keep it apart)",))
-    return replaced(report, written=tuple(written))
+    return written_report(report, written, key_out, mapping)

@@ -669,17 +669,22 @@ def add_cohort(project: str | Path | ProjectPaths, source: str | Path, name: str
                             metadata or Metadata(), replace, clip, drop_personal, simulated, declare_real,
                             invalid_answers, allow_duplicate, min_trials, tuple(missing_codes), confirm_range)
     prepared = prepare_cohort(paths, request)
-    report = prepared.report
-    if key_out is not None and not prepared.pseudonyms:
-        report = replaced(report, lines=report.lines + ("--key-out: no rater id was replaced, so no key was "
-                                                        "written",))
     written = write_cohort(paths, prepared.meta, prepared.ratings, prepared.responses, prepared.provenance,
                            replace_existing=request.replace)
-    if key_out is not None and prepared.pseudonyms:
-        write_key_file(key_out, prepared.pseudonyms)
-        said = f"pseudonym key: {len(prepared.pseudonyms)} ids written to {key_out} (personal data: keep it apart)"
-        report = replaced(report, lines=report.lines + (said,))
-    return replaced(report, written=tuple(written))
+    return written_report(prepared.report, written, key_out, prepared.pseudonyms)
+
+
+def written_report(report: AddReport, written: list[Path], key_out: str | Path | None,
+                   mapping: dict[str, str] | None) -> AddReport:
+    """The report of a cohort just written, with the files, and the pseudonym key written to
+    ``key_out`` when rater ids were replaced (said either way when a key was asked for)."""
+    said: tuple[str, ...] = ()
+    if key_out is not None and mapping:
+        write_key_file(key_out, mapping)
+        said = (f"pseudonym key: {len(mapping)} ids written to {key_out} (personal data: keep it apart)",)
+    elif key_out is not None:
+        said = ("--key-out: no rater id was replaced, so no key was written",)
+    return replaced(report, lines=report.lines + said, written=tuple(written))
 
 
 def check_key_file(paths: ProjectPaths, key_out: str | Path) -> None:

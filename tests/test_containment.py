@@ -88,6 +88,19 @@ def _staging(parent: Path) -> list[Path]:
     return [p for p in parent.iterdir() if p.name.startswith(".hlstudy-staging-")]
 
 
+def _in_step(parent: Path) -> bool:
+    """True once the run is inside its step (its staged copy complete, its first file written, paused
+    for the release): a file the test changes then is a change made during the run, never one the
+    staged copy picks up as it links the folder's files."""
+    def said_new(staged: Path) -> bool:
+        try:
+            return (staged / "part_0.txt").read_text() == "new\n"
+        except OSError:
+            return False
+
+    return any(said_new(staged) for staged in _staging(parent))
+
+
 def _tree(folder: Path) -> dict[str, bytes]:
     return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
@@ -104,7 +117,7 @@ def test_files_saved_into_the_report_folder_during_a_run_survive_the_swap(tmp_pa
     release = tmp_path / "release"
     run = _start("new", out, 0.05, release=release)   # it waits for the files below, however long they take
     try:
-        _wait_for(lambda: _staging(tmp_path))
+        _wait_for(lambda: _in_step(tmp_path))
         (out / "my notes.txt").write_text("a user's own file")
         # an editor's save: a new file put in place of the output (an edit in place is refused below)
         (out / "edit.tmp").write_text("the user's edit of an output the report rewrites")
@@ -139,7 +152,7 @@ def test_a_file_deleted_during_a_run_stays_deleted_and_the_copy_shares_the_files
     release = tmp_path / "release"
     run = _start("new", out, 0.05, release=release)
     try:
-        _wait_for(lambda: _staging(tmp_path))
+        _wait_for(lambda: _in_step(tmp_path))
         staged = _staging(tmp_path)[0]
         _wait_for(lambda: (staged / "big.bin").exists())
         assert (staged / "big.bin").stat().st_ino == inode  # a hard link, not a copy of the bytes
@@ -160,7 +173,7 @@ def test_an_output_edited_in_place_during_a_run_is_kept_and_the_step_says_so(tmp
     release = tmp_path / "release"
     run = _start("new", out, 0.05, release=release)
     try:
-        _wait_for(lambda: _staging(tmp_path))
+        _wait_for(lambda: _in_step(tmp_path))
         with open(out / "part_6.txt", "a") as handle:  # the same file as the staged copy's
             handle.write("the user's line\n")
     finally:
